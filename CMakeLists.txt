@@ -1,0 +1,56 @@
+cmake_minimum_required(VERSION 3.20)
+project(testbed LANGUAGES C CXX)
+
+# Simulation-backed synthetic testbed for 3D object detection.
+# Layering (arrows = may link): models -> scenes -> sim -> detectors -> eval -> tools.
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+  set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+option(TESTBED_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(TESTBED_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d)
+find_package(assimp REQUIRED)
+find_package(TinyGLTF REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(TBB REQUIRED)
+find_package(CLI11 QUIET)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+find_package(Threads REQUIRED)
+
+# Where the shipped assets and the shared real models live (overridable at run time
+# with TESTBED_ASSETS / TESTBED_SHARED).
+set(TESTBED_ASSETS_DIR ${CMAKE_SOURCE_DIR}/assets)
+set(TESTBED_SHARED_DIR ${CMAKE_SOURCE_DIR}/../shared)
+
+add_subdirectory(models)
+add_subdirectory(scenes)
+add_subdirectory(sim)
+add_subdirectory(tools)
+
+if(TESTBED_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()

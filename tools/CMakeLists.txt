@@ -1,0 +1,10 @@
+# tools: the `testbed` command (one dispatcher, thin commands) and benchmarks.
+add_executable(testbed testbed.cc)
+target_link_libraries(testbed PRIVATE testbed_sim testbed_scenes testbed_models
+  CLI11::CLI11 nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
+
+if(TESTBED_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(bench_render bench_render.cc)
+  target_link_libraries(bench_render PRIVATE testbed_sim benchmark::benchmark)
+endif()
