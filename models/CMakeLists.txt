@@ -6,9 +6,23 @@ add_library(testbed_models
   procedural.cc
 )
 target_include_directories(testbed_models PUBLIC ${CMAKE_SOURCE_DIR})
+# tiny_gltf.h includes <stb_image.h>, which Debian installs under /usr/include/stb.
+find_path(STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb)
+if(STB_INCLUDE_DIR)
+  target_include_directories(testbed_models SYSTEM PRIVATE ${STB_INCLUDE_DIR})
+endif()
 target_link_libraries(testbed_models
   PUBLIC Eigen3::Eigen
-  PRIVATE assimp::assimp TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
+  PRIVATE TinyGLTF::TinyGLTF assimp::assimp nlohmann_json::nlohmann_json
           opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(testbed_models PRIVATE
   TESTBED_ASSETS_DIR="${TESTBED_ASSETS_DIR}" TESTBED_SHARED_DIR="${TESTBED_SHARED_DIR}")
+
+# tests/models/procedural_test.cc runs ORB (features2d); tests/CMakeLists.txt links only
+# core/imgproc/imgcodecs for the models tests, so add it once all targets exist.
+function(testbed_models_link_test_extras)
+  if(TARGET procedural_test)
+    target_link_libraries(procedural_test PRIVATE opencv_features2d)
+  endif()
+endfunction()
+cmake_language(DEFER DIRECTORY ${CMAKE_SOURCE_DIR} CALL testbed_models_link_test_extras)

@@ -79,6 +79,9 @@ class ModelLibrary {
   // Adds every *.json manifest found (recursively) under `folder`; throws
   // std::runtime_error naming the manifest and field on bad input.
   void AddFolder(const std::filesystem::path& folder);
+  // As above; with `skip_missing_files`, manifests whose mesh file does not exist are
+  // skipped instead of throwing (Default() uses this so a checkout without ../shared works).
+  void AddFolder(const std::filesystem::path& folder, bool skip_missing_files);
   void AddManifest(const std::filesystem::path& manifest);
 
   bool Contains(int id) const;

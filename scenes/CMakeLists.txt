@@ -2,6 +2,7 @@
 add_library(testbed_scenes
   scene.cc
   scene_io.cc
+  json_reader_internal.cc
   generators.cc
 )
 target_include_directories(testbed_scenes PUBLIC ${CMAKE_SOURCE_DIR})

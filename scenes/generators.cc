@@ -1,1 +1,491 @@
-// placeholder: being written
+#include "scenes/generators.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <system_error>
+
+#include "scenes/json_reader_internal.h"
+
+namespace testbed {
+
+using scenes_internal::Json;
+using scenes_internal::JsonCursor;
+using scenes_internal::JsonObject;
+
+namespace {
+
+constexpr double kDegToRad = M_PI / 180.0;
+
+std::string Num(double v) {
+  std::ostringstream os;
+  os.precision(17);
+  os << v;
+  return os.str();
+}
+
+// A number (fixed) or {"min", "max"} with min <= max.
+Range ParseRange(const JsonCursor& c) {
+  if (c.IsNumber()) {
+    const double v = c.Double();
+    return Range{v, v};
+  }
+  if (!c.IsObject()) c.Fail("must be a number or {\"min\": a, \"max\": b}");
+  JsonObject o(c, {"min", "max"});
+  Range r{o.Required("min").Double(), o.Required("max").Double()};
+  if (r.min > r.max) o.Required("max").Fail("must be >= min (" + Num(r.min) + "), got " + Num(r.max));
+  return r;
+}
+
+IntRange ParseIntRange(const JsonCursor& c) {
+  if (c.IsNumber()) {
+    const int v = c.Int();
+    return IntRange{v, v};
+  }
+  if (!c.IsObject()) c.Fail("must be an integer or {\"min\": a, \"max\": b}");
+  JsonObject o(c, {"min", "max"});
+  IntRange r{o.Required("min").Int(), o.Required("max").Int()};
+  if (r.min > r.max) {
+    o.Required("max").Fail("must be >= min (" + std::to_string(r.min) + "), got " +
+                           std::to_string(r.max));
+  }
+  return r;
+}
+
+// Fails at `c` (or its "min" / "max") unless lo <= range <= hi.
+template <typename R, typename T>
+void CheckRange(const JsonCursor& c, const R& r, T lo, T hi, bool lo_open,
+                const std::string& what) {
+  auto at = [&](const char* key) { return c.IsObject() ? c.Key(key) : c; };
+  if (lo_open ? !(r.min > lo) : !(r.min >= lo)) {
+    at("min").Fail(std::string("must be ") + (lo_open ? "> " : ">= ") + Num(lo) + what +
+                   ", got " + Num(r.min));
+  }
+  if (!(r.max <= hi)) at("max").Fail("must be <= " + Num(hi) + what + ", got " + Num(r.max));
+}
+
+std::vector<int> ParseIds(const JsonCursor& c) {
+  std::vector<int> ids;
+  std::set<int> seen;
+  for (std::size_t i = 0, n = c.ArraySize(); i < n; ++i) {
+    const JsonCursor e = c.At(i);
+    const int id = e.Int();
+    if (id <= 0) e.Fail("model id must be > 0, got " + std::to_string(id));
+    if (!seen.insert(id).second) e.Fail("duplicate model id " + std::to_string(id));
+    ids.push_back(id);
+  }
+  return ids;
+}
+
+CameraPreset ParseCameraPreset(const JsonCursor& c) {
+  CameraPreset cam;
+  JsonObject o(c, {"sensor", "intrinsics", "distance", "elevation_deg", "azimuth_deg",
+                   "look_at_jitter", "min_depth", "max_depth"});
+  if (auto v = o.Optional("sensor")) {
+    cam.sensor = v->String();
+    if (cam.sensor.empty()) v->Fail("must not be empty");
+  }
+  cam.intrinsics = scenes_internal::ParseIntrinsics(o.Required("intrinsics"));
+  const JsonCursor d = o.Required("distance");
+  cam.view.distance = ParseRange(d);
+  CheckRange(d, cam.view.distance, 0.0, 1e6, true, " metres");
+  const JsonCursor e = o.Required("elevation_deg");
+  cam.view.elevation_deg = ParseRange(e);
+  CheckRange(e, cam.view.elevation_deg, 0.0, 90.0, true, " degrees");
+  if (auto v = o.Optional("azimuth_deg")) cam.view.azimuth_deg = ParseRange(*v);
+  if (auto v = o.Optional("look_at_jitter")) cam.look_at_jitter = v->NonNegativeDouble();
+  if (auto v = o.Optional("min_depth")) cam.min_depth = v->NonNegativeDouble();
+  if (auto v = o.Optional("max_depth")) {
+    cam.max_depth = v->PositiveDouble();
+    if (cam.max_depth <= cam.min_depth) {
+      v->Fail("must be > min_depth (" + Num(cam.min_depth) + "), got " + Num(cam.max_depth));
+    }
+  } else if (cam.max_depth <= cam.min_depth) {
+    o.Required("min_depth").Fail("must be < max_depth (10 by default)");
+  }
+  return cam;
+}
+
+// Rectangle-axis projections for the separating axis test.
+void Project(const Footprint& f, const Eigen::Vector2d& axis, double* lo, double* hi) {
+  *lo = *hi = f.corners[0].dot(axis);
+  for (int i = 1; i < 4; ++i) {
+    const double p = f.corners[i].dot(axis);
+    *lo = std::min(*lo, p);
+    *hi = std::max(*hi, p);
+  }
+}
+
+bool Separated(const Footprint& a, const Footprint& b, const Footprint& edges_of) {
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector2d e = edges_of.corners[(i + 1) % 4] - edges_of.corners[i];
+    if (e.norm() < 1e-15) continue;
+    const Eigen::Vector2d axis(-e.y(), e.x());
+    double alo, ahi, blo, bhi;
+    Project(a, axis.normalized(), &alo, &ahi);
+    Project(b, axis.normalized(), &blo, &bhi);
+    if (ahi <= blo || bhi <= alo) return true;
+  }
+  return false;
+}
+
+bool InsideArea(const Footprint& f, double half_x, double half_y) {
+  for (const Eigen::Vector2d& p : f.corners) {
+    if (std::abs(p.x()) > half_x || std::abs(p.y()) > half_y) return false;
+  }
+  return true;
+}
+
+// Partial Fisher-Yates: the first n of `ids` in random order.
+std::vector<int> Choose(std::vector<int> ids, int n, RandomStream& rng) {
+  n = std::min<int>(n, static_cast<int>(ids.size()));
+  for (int i = 0; i < n; ++i) {
+    const int j = rng.UniformInt(i, static_cast<int>(ids.size()) - 1);
+    std::swap(ids[i], ids[j]);
+  }
+  ids.resize(n);
+  return ids;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------- presets
+
+ScenePreset ParsePreset(const std::string& json_text, const std::string& source_name) {
+  const Json j = scenes_internal::ParseJsonText(json_text, source_name);
+  const JsonCursor root{&j, source_name, ""};
+  JsonObject o(root, {"name", "description", "generator", "objects", "num_objects",
+                      "distractors", "num_distractors", "support", "placement_area",
+                      "min_gap", "yaw_deg", "max_tries", "background", "lights", "ambient",
+                      "shadows", "camera", "frames_per_scene"});
+  ScenePreset p;
+  p.source = source_name;
+  {
+    const JsonCursor n = o.Required("name");
+    p.name = n.String();
+    if (p.name.empty()) n.Fail("must not be empty");
+  }
+  if (auto v = o.Optional("description")) p.description = v->String();
+  {
+    const JsonCursor g = o.Required("generator");
+    p.generator = g.String();
+    if (p.generator != "tabletop") g.Fail("unknown generator \"" + p.generator + "\" (known: tabletop)");
+  }
+  const JsonCursor objects = o.Required("objects");
+  p.objects = ParseIds(objects);
+  if (p.objects.empty()) objects.Fail("must list at least one model id");
+  {
+    const JsonCursor n = o.Required("num_objects");
+    p.num_objects = ParseIntRange(n);
+    CheckRange(n, p.num_objects, 0, static_cast<int>(p.objects.size()), false,
+               " (the number of listed objects)");
+  }
+  if (auto v = o.Optional("distractors")) {
+    p.distractors = ParseIds(*v);
+    for (std::size_t i = 0; i < p.distractors.size(); ++i) {
+      if (std::count(p.objects.begin(), p.objects.end(), p.distractors[i])) {
+        v->At(i).Fail("model id " + std::to_string(p.distractors[i]) +
+                      " is also listed in /objects");
+      }
+    }
+  }
+  if (auto v = o.Optional("num_distractors")) {
+    p.num_distractors = ParseIntRange(*v);
+    CheckRange(*v, p.num_distractors, 0, static_cast<int>(p.distractors.size()), false,
+               " (the number of listed distractors)");
+  }
+  if (auto v = o.Optional("support")) p.support = scenes_internal::ParseSupport(*v);
+  p.placement_size_x = p.support.size_x;
+  p.placement_size_y = p.support.size_y;
+  if (auto v = o.Optional("placement_area")) {
+    JsonObject a(*v, {"size_x", "size_y"});
+    const JsonCursor sx = a.Required("size_x"), sy = a.Required("size_y");
+    p.placement_size_x = sx.PositiveDouble();
+    p.placement_size_y = sy.PositiveDouble();
+    if (p.support.enabled && p.placement_size_x > p.support.size_x) {
+      sx.Fail("must be <= support size_x (" + Num(p.support.size_x) + "), got " +
+              Num(p.placement_size_x));
+    }
+    if (p.support.enabled && p.placement_size_y > p.support.size_y) {
+      sy.Fail("must be <= support size_y (" + Num(p.support.size_y) + "), got " +
+              Num(p.placement_size_y));
+    }
+  }
+  if (auto v = o.Optional("min_gap")) p.min_gap = v->NonNegativeDouble();
+  if (auto v = o.Optional("yaw_deg")) p.yaw_deg = ParseRange(*v);
+  if (auto v = o.Optional("max_tries")) {
+    p.max_tries = v->Int();
+    if (p.max_tries <= 0) v->Fail("must be > 0, got " + std::to_string(p.max_tries));
+  }
+  if (auto v = o.Optional("background")) {
+    if (v->IsArray()) {
+      p.background_min = p.background_max = v->Color();
+    } else {
+      JsonObject b(*v, {"min", "max"});
+      p.background_min = b.Required("min").Color();
+      p.background_max = b.Required("max").Color();
+      for (int i = 0; i < 3; ++i) {
+        if (p.background_min[i] > p.background_max[i]) {
+          b.Required("max").At(i).Fail("must be >= min");
+        }
+      }
+    }
+  }
+  if (auto v = o.Optional("lights")) {
+    if (v->IsArray()) {
+      p.random_lights = false;
+      p.lights.clear();
+      for (std::size_t i = 0, n = v->ArraySize(); i < n; ++i) {
+        p.lights.push_back(scenes_internal::ParseLight(v->At(i)));
+      }
+    } else {
+      p.random_lights = true;
+      JsonObject l(*v, {"count", "elevation_deg", "azimuth_deg", "intensity"});
+      LightRandomization& r = p.light_randomization;
+      if (auto c = l.Optional("count")) {
+        r.count = ParseIntRange(*c);
+        CheckRange(*c, r.count, 0, 16, false, "");
+      }
+      if (auto c = l.Optional("elevation_deg")) {
+        r.elevation_deg = ParseRange(*c);
+        CheckRange(*c, r.elevation_deg, 0.0, 90.0, true, " degrees");
+      }
+      if (auto c = l.Optional("azimuth_deg")) r.azimuth_deg = ParseRange(*c);
+      if (auto c = l.Optional("intensity")) {
+        r.intensity = ParseRange(*c);
+        CheckRange(*c, r.intensity, 0.0, 1e6, false, "");
+      }
+    }
+  }
+  if (auto v = o.Optional("ambient")) {
+    p.ambient = ParseRange(*v);
+    CheckRange(*v, p.ambient, 0.0, 1e6, false, "");
+  }
+  if (auto v = o.Optional("shadows")) p.shadows = v->Bool();
+  p.camera = ParseCameraPreset(o.Required("camera"));
+  if (auto v = o.Optional("frames_per_scene")) {
+    p.frames_per_scene = v->Int();
+    if (p.frames_per_scene < 1) v->Fail("must be >= 1, got " + std::to_string(p.frames_per_scene));
+  }
+  return p;
+}
+
+ScenePreset LoadPreset(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw SceneError(path.string(), "", "cannot open file: no such file");
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw SceneError(path.string(), "", "cannot open file for reading");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ParsePreset(ss.str(), path.string());
+}
+
+ScenePreset FindPreset(const std::string& name_or_path) {
+  std::error_code ec;
+  const bool looks_like_path = name_or_path.find('/') != std::string::npos ||
+                               (name_or_path.size() > 5 &&
+                                name_or_path.compare(name_or_path.size() - 5, 5, ".json") == 0) ||
+                               std::filesystem::is_regular_file(name_or_path, ec);
+  if (looks_like_path) return LoadPreset(name_or_path);
+  const std::filesystem::path dir = AssetsDir() / "scenes";
+  const std::filesystem::path file = dir / (name_or_path + ".json");
+  if (std::filesystem::is_regular_file(file, ec)) return LoadPreset(file);
+  std::vector<std::string> names;
+  for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    if (it->path().extension() == ".json") names.push_back(it->path().stem().string());
+  }
+  std::sort(names.begin(), names.end());
+  std::string list;
+  for (const std::string& n : names) list += (list.empty() ? "" : ", ") + n;
+  throw SceneError(name_or_path, "",
+                   "unknown scene preset (looked in " + dir.string() + "; available: " +
+                       (list.empty() ? "none" : list) + ")");
+}
+
+// ----------------------------------------------------------------------- footprints
+
+Footprint FootprintOf(const ModelInfo& info, const Eigen::Isometry3d& world_from_obj,
+                      double grow) {
+  const double x0 = info.min.x() - grow, y0 = info.min.y() - grow;
+  const double x1 = info.min.x() + info.size.x() + grow;
+  const double y1 = info.min.y() + info.size.y() + grow;
+  const Eigen::Vector2d local[4] = {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}};
+  const Eigen::Matrix2d R = world_from_obj.linear().topLeftCorner<2, 2>();
+  const Eigen::Vector2d t = world_from_obj.translation().head<2>();
+  Footprint f;
+  for (int i = 0; i < 4; ++i) f.corners[i] = R * local[i] + t;
+  return f;
+}
+
+bool FootprintsOverlap(const Footprint& a, const Footprint& b) {
+  return !Separated(a, b, a) && !Separated(a, b, b);
+}
+
+// ---------------------------------------------------------------------------- views
+
+Eigen::Vector3d EyeFromSpherical(const Eigen::Vector3d& target, double distance,
+                                 double elevation_deg, double azimuth_deg) {
+  const double el = elevation_deg * kDegToRad, az = azimuth_deg * kDegToRad;
+  return target + distance * Eigen::Vector3d(std::cos(el) * std::cos(az),
+                                             std::cos(el) * std::sin(az), std::sin(el));
+}
+
+Eigen::Isometry3d SampleLookAt(RandomStream& rng, const ViewRange& view,
+                               const Eigen::Vector3d& target) {
+  const double d = view.distance.Sample(rng);
+  const double el = view.elevation_deg.Sample(rng);
+  const double az = view.azimuth_deg.Sample(rng);
+  return LookAt(EyeFromSpherical(target, d, el, az), target);
+}
+
+std::vector<Eigen::Isometry3d> SampleViewSphere(int n, double radius,
+                                                const Eigen::Vector3d& center,
+                                                bool hemisphere) {
+  std::vector<Eigen::Isometry3d> poses;
+  if (n <= 0) return poses;
+  poses.reserve(n);
+  const double golden_angle = M_PI * (3.0 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double f = (i + 0.5) / n;
+    const double z = hemisphere ? 1.0 - f : 1.0 - 2.0 * f;
+    const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
+    const double phi = golden_angle * i;
+    const Eigen::Vector3d dir(r * std::cos(phi), r * std::sin(phi), z);
+    poses.push_back(LookAt(center + radius * dir, center));
+  }
+  return poses;
+}
+
+// -------------------------------------------------------------------------- generator
+
+Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
+                    std::uint64_t scene_seed, std::vector<std::string>* warnings) {
+  // Every id must exist whatever the seed draws, so errors do not depend on the seed.
+  auto check_ids = [&](const std::vector<int>& ids, const char* key) {
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      if (!library.Contains(ids[i])) {
+        throw SceneError(preset.source.empty() ? preset.name : preset.source,
+                         std::string("/") + key + "/" + std::to_string(i),
+                         "unknown model id " + std::to_string(ids[i]));
+      }
+    }
+  };
+  check_ids(preset.objects, "objects");
+  check_ids(preset.distractors, "distractors");
+
+  // Independent streams so that, e.g., the cameras do not change when a model's size
+  // changes the number of placement tries.
+  RandomStream layout_rng(HashKey({scene_seed, 1}));
+  RandomStream look_rng(HashKey({scene_seed, 2}));
+  RandomStream camera_rng(HashKey({scene_seed, 3}));
+
+  Scene s;
+  s.name = preset.name + "_" + std::to_string(scene_seed);
+  s.support = preset.support;
+  for (int i = 0; i < 3; ++i) {
+    s.background[i] = static_cast<float>(
+        Range{preset.background_min[i], preset.background_max[i]}.Sample(look_rng));
+  }
+  if (preset.random_lights) {
+    s.lights.clear();
+    const LightRandomization& r = preset.light_randomization;
+    const int count = r.count.Sample(look_rng);
+    for (int i = 0; i < count; ++i) {
+      Light l;
+      l.type = Light::Type::kDirectional;
+      const double el = r.elevation_deg.Sample(look_rng);
+      const double az = r.azimuth_deg.Sample(look_rng);
+      l.direction = -EyeFromSpherical(Eigen::Vector3d::Zero(), 1.0, el, az);
+      l.intensity = r.intensity.Sample(look_rng);
+      s.lights.push_back(l);
+    }
+  } else {
+    s.lights = preset.lights;
+  }
+  s.ambient = preset.ambient.Sample(look_rng);
+  s.shadows = preset.shadows;
+
+  // Which objects: targets, then distractors.
+  struct Item {
+    int id;
+    bool is_target;
+  };
+  std::vector<Item> items;
+  const int n_targets = preset.num_objects.Sample(layout_rng);
+  for (int id : Choose(preset.objects, n_targets, layout_rng)) items.push_back({id, true});
+  const int n_distractors = preset.num_distractors.Sample(layout_rng);
+  for (int id : Choose(preset.distractors, n_distractors, layout_rng)) {
+    items.push_back({id, false});
+  }
+
+  // Larger footprints first: random sequential placement jams less often that way.
+  std::vector<double> area;
+  for (const Item& item : items) {
+    const ModelInfo& info = library.Get(item.id)->info;
+    area.push_back((info.size.x() + preset.min_gap) * (info.size.y() + preset.min_gap));
+  }
+  std::vector<std::size_t> order(items.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return area[a] > area[b]; });
+  std::vector<Item> sorted;
+  for (std::size_t i : order) sorted.push_back(items[i]);
+  items = std::move(sorted);
+
+  const double half_x = 0.5 * preset.placement_size_x;
+  const double half_y = 0.5 * preset.placement_size_y;
+  const double grow = 0.5 * preset.min_gap;
+  std::vector<Footprint> placed;
+  for (const Item& item : items) {
+    const ModelInfo& info = library.Get(item.id)->info;
+    bool ok = false;
+    Eigen::Isometry3d world_from_obj = Eigen::Isometry3d::Identity();
+    for (int t = 0; t < preset.max_tries && !ok; ++t) {
+      const double x = layout_rng.Uniform(-half_x, half_x);
+      const double y = layout_rng.Uniform(-half_y, half_y);
+      const double yaw = preset.yaw_deg.Sample(layout_rng) * kDegToRad;
+      world_from_obj = Eigen::Isometry3d::Identity();
+      world_from_obj.translation() = Eigen::Vector3d(x, y, -info.min.z());
+      world_from_obj.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      if (!InsideArea(FootprintOf(info, world_from_obj, 0), half_x, half_y)) continue;
+      const Footprint grown = FootprintOf(info, world_from_obj, grow);
+      ok = std::none_of(placed.begin(), placed.end(),
+                        [&](const Footprint& f) { return FootprintsOverlap(f, grown); });
+      if (ok) placed.push_back(grown);
+    }
+    if (ok) {
+      ObjectInstance inst;
+      inst.obj_id = item.id;
+      inst.world_from_obj = world_from_obj;
+      inst.is_target = item.is_target;
+      s.instances.push_back(inst);
+    } else if (warnings) {
+      warnings->push_back(s.name + ": model " + std::to_string(item.id) + " did not fit after " +
+                          std::to_string(preset.max_tries) + " tries; left out");
+    }
+  }
+
+  for (int k = 0; k < preset.frames_per_scene; ++k) {
+    CameraSpec cam;
+    cam.name = "view" + std::to_string(k);
+    cam.sensor = preset.camera.sensor;
+    cam.intrinsics = preset.camera.intrinsics;
+    cam.min_depth = preset.camera.min_depth;
+    cam.max_depth = preset.camera.max_depth;
+    const double j = preset.camera.look_at_jitter;
+    Eigen::Vector3d target = Eigen::Vector3d::Zero();
+    if (j > 0) {
+      target.x() = camera_rng.Uniform(-j, j);
+      target.y() = camera_rng.Uniform(-j, j);
+    }
+    cam.world_from_cam = SampleLookAt(camera_rng, preset.camera.view, target);
+    s.cameras.push_back(cam);
+  }
+  return s;
+}
+
+}  // namespace testbed

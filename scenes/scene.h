@@ -78,4 +78,15 @@ struct Scene {
 Eigen::Isometry3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
                          const Eigen::Vector3d& up = Eigen::Vector3d::UnitZ());
 
+// Exact (bitwise on every double / float) equality, e.g. for JSON round trips and for
+// checking that a sharded run equals the unsharded one. Lights compare every field
+// (direction and position) whatever their type.
+bool operator==(const CameraIntrinsics& a, const CameraIntrinsics& b);
+bool operator==(const CameraSpec& a, const CameraSpec& b);
+bool operator==(const ObjectInstance& a, const ObjectInstance& b);
+bool operator==(const SupportPlane& a, const SupportPlane& b);
+bool operator==(const Light& a, const Light& b);
+bool operator==(const Scene& a, const Scene& b);
+inline bool operator!=(const Scene& a, const Scene& b) { return !(a == b); }
+
 }  // namespace testbed

@@ -1,1 +1,883 @@
-// placeholder: being written
+// The Embree ray caster (sim/renderer.h).
+//
+// Structure:
+//   - one RTCDevice per Renderer; a memory monitor callback tracks what Embree holds;
+//   - one RTCScene per model (a triangle geometry over our own shared vertex / index
+//     buffers), built on first use and kept for the Renderer's life;
+//   - per SetScene: a top-level RTCScene with instance k as geometry ID k and the support
+//     plane (its own 2-triangle geometry) as geometry ID N, plus one "solo" scene per
+//     instance (that instance alone, same transform) used for the amodal masks, so the
+//     amodal rays see exactly the object-space rays the primary rays saw;
+//   - Render: 4x4 pixel packets (rtcIntersect16) in 16x16 pixel tiles inside
+//     tbb::parallel_for within a task_arena of options.threads threads. Shading, normals
+//     and object coordinates come from the hit primID / barycentrics after the cast.
+//     Every output pixel depends only on its own rays, so the result is byte-identical
+//     for any thread count; the only reductions (pixel counts, boxes) are integer ones.
+//
+// Ground truth choices (BOP's scene_gt_info semantics, computed exactly):
+//   - px_count_visib / mask_visib: pixels whose first hit is the instance AND whose
+//     depth is valid (inside [min_depth, max_depth]); BOP's visibility is defined on the
+//     depth image, so a pixel without valid depth does not count as visible;
+//   - mask / px_count_all: the amodal silhouette = rays cast against that instance alone
+//     (any forward hit, no depth range) over the projected box of its model, on the
+//     3W x 3H canvas [-W, 2W) x [-H, 2H) centred on the image; px_count_all counts the
+//     whole canvas, mask is its part inside the image;
+//   - px_count_valid: amodal pixels inside the image where the frame depth is valid;
+//   - visib_fract = px_count_visib / px_count_all; boxes [x, y, w, h], w = xmax - xmin,
+//     bbox_obj on the enlarged canvas (may be negative / exceed the image).
+#include "sim/renderer.h"
+
+#include <embree3/rtcore.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "models/model_io.h"
+#include "models/procedural.h"
+
+namespace testbed {
+namespace {
+
+constexpr unsigned kInvalidId = RTC_INVALID_GEOMETRY_ID;
+constexpr int kPacket = 4;   // packets are 4 x 4 pixels
+constexpr int kTile = 16;    // parallel work items are 16 x 16 pixels
+constexpr int kSupportTextureSize = 512;
+constexpr std::uint64_t kSupportTextureSeed = 0x5u;
+
+// Camera rays: origin and rotation in the world frame; the direction of pixel (u, v) is
+// R * ((u - cx) / fx, (v - cy) / fy, 1), so the hit parameter t equals the depth z.
+struct CameraRays {
+  Eigen::Matrix3f world_R_cam;
+  Eigen::Vector3f origin;
+  float fx, fy, cx, cy;
+
+  explicit CameraRays(const CameraSpec& c) {
+    world_R_cam = c.world_from_cam.rotation().cast<float>();
+    origin = c.world_from_cam.translation().cast<float>();
+    fx = static_cast<float>(c.intrinsics.fx);
+    fy = static_cast<float>(c.intrinsics.fy);
+    cx = static_cast<float>(c.intrinsics.cx);
+    cy = static_cast<float>(c.intrinsics.cy);
+  }
+  Eigen::Vector3f CamDir(int u, int v) const {
+    return {(static_cast<float>(u) - cx) / fx, (static_cast<float>(v) - cy) / fy, 1.0f};
+  }
+};
+
+// Fills a 16-ray packet for the 4 x 4 block at (x0, y0); lanes outside [0, xend) x
+// [0, yend) (or outside the canvas given) are invalid.
+inline bool FillPacket(const CameraRays& cam, int x0, int y0, int xbeg, int ybeg, int xend,
+                       int yend, RTCRay16& ray, int* valid) {
+  bool any = false;
+  for (int i = 0; i < 16; ++i) {
+    const int x = x0 + (i & 3), y = y0 + (i >> 2);
+    const bool ok = x >= xbeg && x < xend && y >= ybeg && y < yend;
+    valid[i] = ok ? -1 : 0;
+    any |= ok;
+    const Eigen::Vector3f d = cam.world_R_cam * cam.CamDir(x, y);
+    ray.org_x[i] = cam.origin.x();
+    ray.org_y[i] = cam.origin.y();
+    ray.org_z[i] = cam.origin.z();
+    ray.tnear[i] = 0.0f;
+    ray.dir_x[i] = d.x();
+    ray.dir_y[i] = d.y();
+    ray.dir_z[i] = d.z();
+    ray.time[i] = 0.0f;
+    ray.tfar[i] = std::numeric_limits<float>::infinity();
+    ray.mask[i] = 0xFFFFFFFFu;
+    ray.id[i] = static_cast<unsigned>(i);
+    ray.flags[i] = 0;
+  }
+  return any;
+}
+
+inline void ResetHits(RTCHit16& hit) {
+  for (int i = 0; i < 16; ++i) {
+    hit.geomID[i] = kInvalidId;
+    hit.instID[0][i] = kInvalidId;
+  }
+}
+
+RTCIntersectContext CoherentContext() {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  return ctx;
+}
+
+inline std::uint8_t ToByte(float x) {
+  x = std::min(1.0f, std::max(0.0f, x));
+  return static_cast<std::uint8_t>(x * 255.0f + 0.5f);
+}
+
+bool LooksLikeImagePath(const std::string& s) {
+  if (s.find('/') != std::string::npos || s.find('\\') != std::string::npos) return true;
+  const std::string ext = std::filesystem::path(s).extension().string();
+  return !ext.empty();
+}
+
+struct ModelData {
+  std::shared_ptr<const Model> model;
+  RTCScene scene = nullptr;
+  std::vector<float> vertices;         // 3 n + 1 floats: Embree may read 16 bytes per vertex
+  std::vector<std::uint32_t> indices;  // 3 m
+  Eigen::AlignedBox3f box;
+  bool has_normals = false, has_uvs = false, has_colors = false;
+  double build_ms = 0;
+
+  std::size_t BufferBytes() const {
+    return vertices.capacity() * sizeof(float) + indices.capacity() * sizeof(std::uint32_t);
+  }
+};
+
+struct InstanceData {
+  const ModelData* model = nullptr;
+  Eigen::Isometry3d world_from_obj = Eigen::Isometry3d::Identity();
+  Eigen::Matrix3f world_R_obj = Eigen::Matrix3f::Identity();
+  RTCScene solo = nullptr;  // this instance alone (amodal masks)
+};
+
+// What the shading of one hit needs, computed from primID / barycentrics.
+struct SurfacePoint {
+  Eigen::Vector3f n_world;   // shading normal, unit, facing the camera
+  Eigen::Vector3f ng_world;  // geometric normal, unit, facing the camera
+  Eigen::Vector3f p_world;
+  Eigen::Vector3f albedo;    // sRGB [0, 1]
+};
+
+}  // namespace
+
+struct Renderer::Impl {
+  const ModelLibrary& library;
+  RTCDevice device = nullptr;
+  std::atomic<long long> embree_bytes{0};
+
+  std::map<int, std::unique_ptr<ModelData>> models;  // built model BVHs, by obj_id
+  std::map<std::string, std::shared_ptr<const Texture>> texture_cache;
+
+  // Current scene.
+  bool has_scene = false;
+  Scene scene;  // copy of the description (lights, support, background, instances)
+  RTCScene top = nullptr;
+  std::vector<InstanceData> instances;
+  unsigned support_geom_id = kInvalidId;
+  std::shared_ptr<const Texture> support_texture;
+  BuildStats stats;
+
+  mutable std::mutex arena_mutex;
+  mutable std::map<int, std::unique_ptr<tbb::task_arena>> arenas;
+
+  explicit Impl(const ModelLibrary& lib) : library(lib) {
+    device = rtcNewDevice(nullptr);
+    if (!device) {
+      throw std::runtime_error("Renderer: rtcNewDevice failed (error " +
+                               std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))) +
+                               ")");
+    }
+    rtcSetDeviceErrorFunction(
+        device,
+        [](void*, RTCError code, const char* str) {
+          std::cerr << "embree error " << static_cast<int>(code) << ": " << (str ? str : "")
+                    << "\n";
+        },
+        nullptr);
+    rtcSetDeviceMemoryMonitorFunction(
+        device,
+        [](void* ptr, ssize_t bytes, bool /*post*/) {
+          static_cast<Impl*>(ptr)->embree_bytes.fetch_add(static_cast<long long>(bytes));
+          return true;
+        },
+        this);
+  }
+
+  ~Impl() {
+    ReleaseSceneObjects();
+    for (auto& [id, m] : models) {
+      if (m->scene) rtcReleaseScene(m->scene);
+    }
+    models.clear();
+    if (device) rtcReleaseDevice(device);
+  }
+
+  void CheckDevice(const char* what) const {
+    const RTCError e = rtcGetDeviceError(device);
+    if (e != RTC_ERROR_NONE) {
+      throw std::runtime_error(std::string("Renderer: Embree error ") +
+                               std::to_string(static_cast<int>(e)) + " in " + what);
+    }
+  }
+
+  void ReleaseSceneObjects() {
+    for (auto& inst : instances) {
+      if (inst.solo) rtcReleaseScene(inst.solo);
+    }
+    instances.clear();
+    if (top) rtcReleaseScene(top);
+    top = nullptr;
+    support_geom_id = kInvalidId;
+  }
+
+  tbb::task_arena& Arena(int threads) const {
+    const int n = threads > 0 ? threads : tbb::task_arena::automatic;
+    std::lock_guard<std::mutex> lock(arena_mutex);
+    auto& a = arenas[n];
+    if (!a) a = std::make_unique<tbb::task_arena>(n);
+    return *a;
+  }
+
+  ModelData& BuildModel(int obj_id) {
+    auto it = models.find(obj_id);
+    if (it != models.end()) return *it->second;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto md = std::make_unique<ModelData>();
+    md->model = library.Get(obj_id);
+    const Mesh& mesh = md->model->mesh;
+    const std::size_t nv = mesh.positions.size(), nt = mesh.triangles.size();
+    md->has_normals = mesh.normals.size() == nv && nv > 0;
+    md->has_uvs = mesh.uvs.size() == nv && nv > 0;
+    md->has_colors = mesh.colors.size() == nv && nv > 0;
+    if (mesh.materials.empty()) {
+      throw std::invalid_argument("Renderer: model id " + std::to_string(obj_id) +
+                                  " has no material");
+    }
+    md->vertices.resize(3 * nv + 1, 0.0f);
+    md->box.setEmpty();
+    for (std::size_t i = 0; i < nv; ++i) {
+      md->vertices[3 * i + 0] = mesh.positions[i].x();
+      md->vertices[3 * i + 1] = mesh.positions[i].y();
+      md->vertices[3 * i + 2] = mesh.positions[i].z();
+      md->box.extend(mesh.positions[i]);
+    }
+    md->indices.resize(3 * nt);
+    for (std::size_t f = 0; f < nt; ++f) {
+      for (int c = 0; c < 3; ++c) {
+        const int idx = mesh.triangles[f][c];
+        if (idx < 0 || static_cast<std::size_t>(idx) >= nv) {
+          throw std::invalid_argument("Renderer: model id " + std::to_string(obj_id) +
+                                      ": triangle " + std::to_string(f) +
+                                      " indexes vertex " + std::to_string(idx) + " of " +
+                                      std::to_string(nv));
+        }
+        md->indices[3 * f + c] = static_cast<std::uint32_t>(idx);
+      }
+      const int mat = mesh.MaterialOf(f);
+      if (mat < 0 || static_cast<std::size_t>(mat) >= mesh.materials.size()) {
+        throw std::invalid_argument("Renderer: model id " + std::to_string(obj_id) +
+                                    ": face " + std::to_string(f) + " has material " +
+                                    std::to_string(mat));
+      }
+    }
+    md->scene = rtcNewScene(device);
+    rtcSetSceneBuildQuality(md->scene, RTC_BUILD_QUALITY_HIGH);
+    if (nt > 0) {
+      RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+      rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                 md->vertices.data(), 0, 3 * sizeof(float), nv);
+      rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                 md->indices.data(), 0, 3 * sizeof(std::uint32_t), nt);
+      rtcSetGeometryBuildQuality(g, RTC_BUILD_QUALITY_HIGH);
+      rtcCommitGeometry(g);
+      rtcAttachGeometryByID(md->scene, g, 0);
+      rtcReleaseGeometry(g);
+    }
+    rtcCommitScene(md->scene);
+    CheckDevice("model BVH build");
+    md->build_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+            .count();
+    auto& ref = *md;
+    models.emplace(obj_id, std::move(md));
+    return ref;
+  }
+
+  std::shared_ptr<const Texture> SupportTexture(const std::string& name) {
+    auto it = texture_cache.find(name);
+    if (it != texture_cache.end()) return it->second;
+    Texture tex;
+    if (LooksLikeImagePath(name)) {
+      tex = LoadTexture(name);
+    } else {
+      tex = ProceduralTexture(name, kSupportTextureSize, kSupportTextureSeed);
+    }
+    auto p = std::make_shared<const Texture>(std::move(tex));
+    texture_cache.emplace(name, p);
+    return p;
+  }
+
+  // Attaches instance geometry `k` of `inst` to `target` with ID `id`.
+  void AttachInstance(RTCScene target, const InstanceData& inst, unsigned id) {
+    RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
+    rtcSetGeometryInstancedScene(g, inst.model->scene);
+    float xfm[12];  // 3 x 4 column major
+    const Eigen::Matrix4d m = inst.world_from_obj.matrix();
+    for (int c = 0; c < 4; ++c) {
+      for (int r = 0; r < 3; ++r) xfm[3 * c + r] = static_cast<float>(m(r, c));
+    }
+    rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
+    rtcCommitGeometry(g);
+    rtcAttachGeometryByID(target, g, id);
+    rtcReleaseGeometry(g);
+  }
+
+  // Shading inputs of the hit in lane i of `rh` (which must be a hit).
+  SurfacePoint Surface(const RTCRayHit16& rh, int i, Eigen::Vector3f* p_obj) const {
+    SurfacePoint s;
+    const Eigen::Vector3f org(rh.ray.org_x[i], rh.ray.org_y[i], rh.ray.org_z[i]);
+    const Eigen::Vector3f dir(rh.ray.dir_x[i], rh.ray.dir_y[i], rh.ray.dir_z[i]);
+    const float t = rh.ray.tfar[i];
+    s.p_world = org + t * dir;
+    const unsigned inst_id = rh.hit.instID[0][i];
+    if (inst_id == kInvalidId) {  // the support plane
+      s.n_world = Eigen::Vector3f::UnitZ();
+      s.ng_world = s.n_world;
+      const SupportPlane& sp = scene.support;
+      s.albedo = sp.color;
+      if (support_texture && !support_texture->empty()) {
+        const float scale = static_cast<float>(sp.texture_scale > 0 ? sp.texture_scale : 1.0);
+        s.albedo = s.albedo.cwiseProduct(
+            support_texture->Sample(s.p_world.x() / scale, s.p_world.y() / scale));
+      }
+      if (p_obj) p_obj->setZero();
+    } else {
+      const InstanceData& inst = instances[inst_id];
+      const ModelData& md = *inst.model;
+      const Mesh& mesh = md.model->mesh;
+      const unsigned prim = rh.hit.primID[i];
+      const Eigen::Vector3i& tri = mesh.triangles[prim];
+      const float bu = rh.hit.u[i], bv = rh.hit.v[i], bw = 1.0f - bu - bv;
+      const Eigen::Vector3f& p0 = mesh.positions[tri[0]];
+      const Eigen::Vector3f& p1 = mesh.positions[tri[1]];
+      const Eigen::Vector3f& p2 = mesh.positions[tri[2]];
+      Eigen::Vector3f ng = (p1 - p0).cross(p2 - p0);
+      const float ngn = ng.norm();
+      ng = ngn > 0 ? Eigen::Vector3f(ng / ngn) : Eigen::Vector3f::UnitZ();
+      Eigen::Vector3f n = ng;
+      if (md.has_normals) {
+        n = bw * mesh.normals[tri[0]] + bu * mesh.normals[tri[1]] + bv * mesh.normals[tri[2]];
+        const float nn = n.norm();
+        n = nn > 1e-12f ? Eigen::Vector3f(n / nn) : ng;
+      }
+      s.n_world = inst.world_R_obj * n;
+      s.ng_world = inst.world_R_obj * ng;
+      const Material& mat = mesh.materials[mesh.MaterialOf(prim)];
+      s.albedo = mat.base_color;
+      if (mat.texture && md.has_uvs && !mat.texture->empty()) {
+        const Eigen::Vector2f uv =
+            bw * mesh.uvs[tri[0]] + bu * mesh.uvs[tri[1]] + bv * mesh.uvs[tri[2]];
+        s.albedo = s.albedo.cwiseProduct(mat.texture->Sample(uv.x(), uv.y()));
+      }
+      if (md.has_colors) {
+        const Eigen::Vector3f c =
+            bw * mesh.colors[tri[0]] + bu * mesh.colors[tri[1]] + bv * mesh.colors[tri[2]];
+        s.albedo = s.albedo.cwiseProduct(c);
+      }
+      if (p_obj) *p_obj = bw * p0 + bu * p1 + bv * p2;
+    }
+    if (s.ng_world.dot(dir) > 0) s.ng_world = -s.ng_world;
+    if (s.n_world.dot(dir) > 0) s.n_world = -s.n_world;
+    return s;
+  }
+};
+
+Renderer::Renderer(const ModelLibrary& library) : impl_(std::make_unique<Impl>(library)) {}
+Renderer::~Renderer() = default;
+
+void Renderer::SetScene(const Scene& scene) {
+  Impl& im = *impl_;
+  // Validate every id first so a bad scene leaves the renderer unchanged.
+  for (std::size_t k = 0; k < scene.instances.size(); ++k) {
+    const int id = scene.instances[k].obj_id;
+    if (!im.library.Contains(id)) {
+      throw std::out_of_range("Renderer::SetScene: instance " + std::to_string(k) +
+                              ": unknown model id " + std::to_string(id));
+    }
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  std::shared_ptr<const Texture> support_texture;
+  if (scene.support.enabled) support_texture = im.SupportTexture(scene.support.texture);
+
+  std::vector<ModelData*> inst_models(scene.instances.size());
+  for (std::size_t k = 0; k < scene.instances.size(); ++k) {
+    inst_models[k] = &im.BuildModel(scene.instances[k].obj_id);
+  }
+
+  im.ReleaseSceneObjects();
+  im.scene = scene;
+  im.support_texture = support_texture;
+  im.top = rtcNewScene(im.device);
+  rtcSetSceneBuildQuality(im.top, RTC_BUILD_QUALITY_MEDIUM);
+  im.instances.resize(scene.instances.size());
+  for (std::size_t k = 0; k < scene.instances.size(); ++k) {
+    InstanceData& inst = im.instances[k];
+    inst.model = inst_models[k];
+    inst.world_from_obj = scene.instances[k].world_from_obj;
+    inst.world_R_obj = inst.world_from_obj.rotation().cast<float>();
+    im.AttachInstance(im.top, inst, static_cast<unsigned>(k));
+    inst.solo = rtcNewScene(im.device);
+    im.AttachInstance(inst.solo, inst, 0);
+    rtcCommitScene(inst.solo);
+  }
+  if (scene.support.enabled && scene.support.size_x > 0 && scene.support.size_y > 0) {
+    RTCGeometry g = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+        g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), 4));
+    auto* idx = static_cast<std::uint32_t*>(rtcSetNewGeometryBuffer(
+        g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(std::uint32_t), 2));
+    const float hx = static_cast<float>(scene.support.size_x / 2);
+    const float hy = static_cast<float>(scene.support.size_y / 2);
+    const float corners[4][3] = {{-hx, -hy, 0}, {hx, -hy, 0}, {hx, hy, 0}, {-hx, hy, 0}};
+    for (int i = 0; i < 4; ++i) {
+      for (int c = 0; c < 3; ++c) v[3 * i + c] = corners[i][c];
+    }
+    const std::uint32_t tris[6] = {0, 1, 2, 0, 2, 3};
+    std::memcpy(idx, tris, sizeof(tris));
+    rtcCommitGeometry(g);
+    im.support_geom_id = static_cast<unsigned>(scene.instances.size());
+    rtcAttachGeometryByID(im.top, g, im.support_geom_id);
+    rtcReleaseGeometry(g);
+  }
+  rtcCommitScene(im.top);
+  im.CheckDevice("top-level commit");
+  im.has_scene = true;
+
+  std::set<int> unique;
+  for (const auto& inst : scene.instances) unique.insert(inst.obj_id);
+  im.stats = BuildStats{};
+  im.stats.build_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  for (int id : unique) im.stats.triangles += im.models.at(id)->model->mesh.NumTriangles();
+  im.stats.instances = scene.instances.size();
+}
+
+BuildStats Renderer::Stats() const {
+  BuildStats s = impl_->stats;
+  // Everything Embree holds on the device (BVHs of all cached models, top level, solo
+  // scenes, the support plane) plus our shared vertex / index buffers.
+  long long bytes = std::max(0LL, impl_->embree_bytes.load());
+  for (const auto& [id, m] : impl_->models) bytes += static_cast<long long>(m->BufferBytes());
+  s.bvh_bytes = static_cast<std::size_t>(bytes);
+  return s;
+}
+
+namespace {
+
+void CheckCamera(const CameraSpec& camera) {
+  const CameraIntrinsics& in = camera.intrinsics;
+  if (in.width <= 0 || in.height <= 0 || !(in.fx > 0) || !(in.fy > 0) ||
+      !std::isfinite(in.cx) || !std::isfinite(in.cy)) {
+    std::ostringstream os;
+    os << "Renderer: camera '" << camera.name << "': invalid intrinsics (width "
+       << in.width << ", height " << in.height << ", fx " << in.fx << ", fy " << in.fy
+       << "): need width, height, fx, fy > 0";
+    throw std::invalid_argument(os.str());
+  }
+}
+
+// Runs body(x0, y0, x1, y1) over kTile x kTile tiles of a W x H image in parallel.
+template <typename Body>
+void ForEachTile(int width, int height, const Body& body) {
+  const int tx = (width + kTile - 1) / kTile, ty = (height + kTile - 1) / kTile;
+  tbb::parallel_for(tbb::blocked_range<int>(0, tx * ty), [&](const tbb::blocked_range<int>& r) {
+    for (int t = r.begin(); t != r.end(); ++t) {
+      const int x0 = (t % tx) * kTile, y0 = (t / tx) * kTile;
+      body(x0, y0, std::min(width, x0 + kTile), std::min(height, y0 + kTile));
+    }
+  });
+}
+
+}  // namespace
+
+cv::Mat Renderer::RawDepth(const CameraSpec& camera, int threads) const {
+  const Impl& im = *impl_;
+  if (!im.has_scene) throw std::logic_error("Renderer::RawDepth called before SetScene");
+  CheckCamera(camera);
+  const int W = camera.intrinsics.width, H = camera.intrinsics.height;
+  cv::Mat out(H, W, CV_32F);
+  const CameraRays cam(camera);
+  im.Arena(threads).execute([&] {
+    ForEachTile(W, H, [&](int x0, int y0, int x1, int y1) {
+      RTCIntersectContext ctx = CoherentContext();
+      RTCRayHit16 rh;
+      alignas(64) int valid[16];
+      for (int py = y0; py < y1; py += kPacket) {
+        for (int px = x0; px < x1; px += kPacket) {
+          FillPacket(cam, px, py, 0, 0, x1, y1, rh.ray, valid);
+          ResetHits(rh.hit);
+          rtcIntersect16(valid, im.top, &ctx, &rh);
+          for (int i = 0; i < 16; ++i) {
+            if (!valid[i]) continue;
+            const int x = px + (i & 3), y = py + (i >> 2);
+            float d = 0.0f;
+            if (rh.hit.geomID[i] != kInvalidId) {
+              const float dx = rh.ray.dir_x[i], dy = rh.ray.dir_y[i], dz = rh.ray.dir_z[i];
+              d = rh.ray.tfar[i] * std::sqrt(dx * dx + dy * dy + dz * dz);
+            }
+            out.at<float>(y, x) = d;
+          }
+        }
+      }
+    });
+  });
+  return out;
+}
+
+Frame Renderer::Render(const CameraSpec& camera, const RenderOptions& options) const {
+  const Impl& im = *impl_;
+  if (!im.has_scene) throw std::logic_error("Renderer::Render called before SetScene");
+  CheckCamera(camera);
+  const int W = camera.intrinsics.width, H = camera.intrinsics.height;
+  const CameraRays cam(camera);
+  const Scene& scene = im.scene;
+  const int n_inst = static_cast<int>(im.instances.size());
+
+  const bool want_color = options.color;
+  const bool want_gt = options.ground_truth;
+  const bool want_normals = options.normals;
+  const bool want_oc = options.object_coords;
+  const bool shadows = want_color && (options.shadows || scene.shadows) && !scene.lights.empty();
+  const bool need_surface = want_color || want_normals || want_oc;
+  const float min_depth = static_cast<float>(camera.min_depth);
+  const float max_depth = static_cast<float>(camera.max_depth);
+
+  Frame frame;
+  frame.image.camera = camera.name;
+  frame.image.intrinsics = camera.intrinsics;
+  frame.image.world_from_cam = camera.world_from_cam;
+  // Depth is always computed (GT needs its validity); it is returned when asked for.
+  cv::Mat depth(H, W, CV_32F);
+  cv::Mat color, ids, normals, ocoords;
+  if (want_color) color.create(H, W, CV_8UC3);
+  if (want_gt) ids.create(H, W, CV_16U);
+  if (want_normals) normals.create(H, W, CV_32FC3);
+  if (want_oc) ocoords.create(H, W, CV_32FC3);
+
+  const Eigen::Matrix3f cam_R_world = cam.world_R_cam.transpose();
+  const std::uint8_t bg[3] = {ToByte(scene.background.z()), ToByte(scene.background.y()),
+                              ToByte(scene.background.x())};
+  // Light directions (towards the light) for directional lights, in the world frame.
+  struct LightF {
+    bool directional;
+    Eigen::Vector3f to_light;  // directional: unit vector towards the light
+    Eigen::Vector3f position;
+    float intensity;
+  };
+  std::vector<LightF> lights;
+  for (const Light& l : scene.lights) {
+    LightF lf;
+    lf.directional = l.type == Light::Type::kDirectional;
+    const Eigen::Vector3d d = l.direction.norm() > 0 ? Eigen::Vector3d(-l.direction.normalized())
+                                                     : Eigen::Vector3d::UnitZ();
+    lf.to_light = d.cast<float>();
+    lf.position = l.position.cast<float>();
+    lf.intensity = static_cast<float>(l.intensity);
+    lights.push_back(lf);
+  }
+  const float ambient = static_cast<float>(scene.ambient);
+  const std::size_t n_lights = lights.size();
+
+  im.Arena(options.threads).execute([&] {
+    ForEachTile(W, H, [&](int x0, int y0, int x1, int y1) {
+      RTCIntersectContext ctx = CoherentContext();
+      RTCRayHit16 rh;
+      RTCRay16 shadow;
+      alignas(64) int valid[16];
+      alignas(64) int svalid[16];
+      SurfacePoint sp[16];
+      float shade[16];
+      for (int py = y0; py < y1; py += kPacket) {
+        for (int px = x0; px < x1; px += kPacket) {
+          FillPacket(cam, px, py, 0, 0, x1, y1, rh.ray, valid);
+          ResetHits(rh.hit);
+          rtcIntersect16(valid, im.top, &ctx, &rh);
+          bool hit[16];
+          for (int i = 0; i < 16; ++i) {
+            hit[i] = valid[i] && rh.hit.geomID[i] != kInvalidId;
+            if (!valid[i]) continue;
+            const int x = px + (i & 3), y = py + (i >> 2);
+            float z = 0.0f;
+            if (hit[i]) {
+              z = rh.ray.tfar[i];
+              if (!(z >= min_depth && z <= max_depth)) z = 0.0f;
+            }
+            depth.at<float>(y, x) = z;
+            if (want_gt) {
+              const unsigned inst = rh.hit.instID[0][i];
+              ids.at<std::uint16_t>(y, x) =
+                  hit[i] && inst != kInvalidId ? static_cast<std::uint16_t>(inst + 1) : 0;
+            }
+          }
+          if (!need_surface) continue;
+          for (int i = 0; i < 16; ++i) {
+            if (!hit[i]) continue;
+            const int x = px + (i & 3), y = py + (i >> 2);
+            Eigen::Vector3f p_obj;
+            sp[i] = im.Surface(rh, i, want_oc ? &p_obj : nullptr);
+            if (want_normals) {
+              const Eigen::Vector3f n = cam_R_world * sp[i].n_world;
+              normals.at<cv::Vec3f>(y, x) = cv::Vec3f(n.x(), n.y(), n.z());
+            }
+            if (want_oc) ocoords.at<cv::Vec3f>(y, x) = cv::Vec3f(p_obj.x(), p_obj.y(), p_obj.z());
+            shade[i] = ambient;
+          }
+          if (want_normals || want_oc) {
+            for (int i = 0; i < 16; ++i) {
+              if (!valid[i] || hit[i]) continue;
+              const int x = px + (i & 3), y = py + (i >> 2);
+              if (want_normals) normals.at<cv::Vec3f>(y, x) = cv::Vec3f(0, 0, 0);
+              if (want_oc) ocoords.at<cv::Vec3f>(y, x) = cv::Vec3f(0, 0, 0);
+            }
+          }
+          if (!want_color) continue;
+          for (std::size_t li = 0; li < n_lights; ++li) {
+            const LightF& L = lights[li];
+            float ndotl[16];
+            bool any = false;
+            for (int i = 0; i < 16; ++i) {
+              ndotl[i] = 0.0f;
+              svalid[i] = 0;
+              if (!hit[i]) continue;
+              Eigen::Vector3f l = L.to_light;
+              float dist = std::numeric_limits<float>::infinity();
+              if (!L.directional) {
+                l = L.position - sp[i].p_world;
+                dist = l.norm();
+                l = dist > 0 ? Eigen::Vector3f(l / dist) : Eigen::Vector3f::UnitZ();
+              }
+              ndotl[i] = std::max(0.0f, sp[i].n_world.dot(l));
+              if (shadows && ndotl[i] > 0) {
+                // Offset along the camera-facing geometric normal (or away from it when
+                // the light is on the other side of the surface).
+                const float side = sp[i].ng_world.dot(l) >= 0 ? 1.0f : -1.0f;
+                const Eigen::Vector3f o = sp[i].p_world + side * 1e-4f * sp[i].ng_world;
+                shadow.org_x[i] = o.x();
+                shadow.org_y[i] = o.y();
+                shadow.org_z[i] = o.z();
+                shadow.dir_x[i] = l.x();
+                shadow.dir_y[i] = l.y();
+                shadow.dir_z[i] = l.z();
+                shadow.tnear[i] = 0.0f;
+                shadow.tfar[i] = L.directional ? std::numeric_limits<float>::infinity()
+                                               : std::max(0.0f, dist - 1e-4f);
+                shadow.time[i] = 0.0f;
+                shadow.mask[i] = 0xFFFFFFFFu;
+                shadow.id[i] = static_cast<unsigned>(i);
+                shadow.flags[i] = 0;
+                svalid[i] = -1;
+                any = true;
+              }
+            }
+            if (shadows && any) {
+              RTCIntersectContext sctx;
+              rtcInitIntersectContext(&sctx);
+              rtcOccluded16(svalid, im.top, &sctx, &shadow);
+            }
+            for (int i = 0; i < 16; ++i) {
+              if (!hit[i]) continue;
+              const bool lit = !shadows || !svalid[i] || shadow.tfar[i] >= 0.0f;
+              if (lit) shade[i] += L.intensity * ndotl[i];
+            }
+          }
+          for (int i = 0; i < 16; ++i) {
+            if (!valid[i]) continue;
+            const int x = px + (i & 3), y = py + (i >> 2);
+            auto* c = color.ptr<std::uint8_t>(y) + 3 * x;
+            if (hit[i]) {
+              const Eigen::Vector3f rgb = sp[i].albedo * shade[i];
+              c[0] = ToByte(rgb.z());
+              c[1] = ToByte(rgb.y());
+              c[2] = ToByte(rgb.x());
+            } else {
+              c[0] = bg[0];
+              c[1] = bg[1];
+              c[2] = bg[2];
+            }
+          }
+        }
+      }
+    });
+  });
+
+  if (options.depth) frame.image.depth = depth;
+  if (want_color) frame.image.color = color;
+  frame.gt.normals = normals;
+  frame.gt.object_coords = ocoords;
+  if (!want_gt) return frame;
+  frame.gt.instance_ids = ids;
+
+  // ---- Ground truth. ----
+  const Eigen::Isometry3d cam_from_world = camera.world_from_cam.inverse();
+  frame.gt.instances.resize(n_inst);
+  struct Box {
+    int xmin = std::numeric_limits<int>::max(), ymin = std::numeric_limits<int>::max();
+    int xmax = std::numeric_limits<int>::min(), ymax = std::numeric_limits<int>::min();
+    void Add(int x, int y) {
+      xmin = std::min(xmin, x);
+      ymin = std::min(ymin, y);
+      xmax = std::max(xmax, x);
+      ymax = std::max(ymax, y);
+    }
+    std::array<int, 4> Bop() const {
+      if (xmax < xmin) return {-1, -1, -1, -1};
+      return {xmin, ymin, xmax - xmin, ymax - ymin};
+    }
+  };
+  std::vector<Box> visib_box(n_inst);
+  for (int k = 0; k < n_inst; ++k) {
+    InstanceGt& g = frame.gt.instances[k];
+    g.gt_id = k;
+    g.obj_id = scene.instances[k].obj_id;
+    g.is_target = scene.instances[k].is_target;
+    g.cam_from_obj = cam_from_world * scene.instances[k].world_from_obj;
+    g.mask = cv::Mat::zeros(H, W, CV_8U);
+    g.mask_visib = cv::Mat::zeros(H, W, CV_8U);
+  }
+  // Visible pixels: first hit with valid depth (one serial integer pass).
+  for (int y = 0; y < H; ++y) {
+    const auto* id_row = ids.ptr<std::uint16_t>(y);
+    const auto* d_row = depth.ptr<float>(y);
+    for (int x = 0; x < W; ++x) {
+      const int id = id_row[x];
+      if (id == 0 || d_row[x] <= 0.0f) continue;
+      InstanceGt& g = frame.gt.instances[id - 1];
+      g.mask_visib.ptr<std::uint8_t>(y)[x] = 255;
+      ++g.px_count_visib;
+      visib_box[id - 1].Add(x, y);
+    }
+  }
+  for (int k = 0; k < n_inst; ++k) frame.gt.instances[k].bbox_visib = visib_box[k].Bop();
+
+  // Amodal silhouettes on the enlarged canvas, rays against each instance alone.
+  struct Rect {
+    int x0, y0, x1, y1;  // [x0, x1) x [y0, y1), canvas coordinates (image pixels)
+    int Width() const { return std::max(0, x1 - x0); }
+    int Height() const { return std::max(0, y1 - y0); }
+  };
+  const int cx0 = -W, cy0 = -H, cx1 = 2 * W, cy1 = 2 * H;
+  std::vector<Rect> rects(n_inst);
+  std::vector<std::vector<std::uint8_t>> canvas(n_inst);
+  struct Band {
+    int k, y0;
+  };
+  std::vector<Band> bands;
+  for (int k = 0; k < n_inst; ++k) {
+    const Eigen::AlignedBox3f& box = im.instances[k].model->box;
+    Rect r{cx0, cy0, cx1, cy1};
+    if (box.isEmpty()) {
+      r = Rect{0, 0, 0, 0};
+    } else {
+      const Eigen::Isometry3d& cam_from_obj = frame.gt.instances[k].cam_from_obj;
+      double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
+      bool behind = false;
+      for (int c = 0; c < 8; ++c) {
+        const Eigen::Vector3d corner =
+            box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c)).cast<double>();
+        const Eigen::Vector3d pc = cam_from_obj * corner;
+        if (!(pc.z() > 1e-6)) {
+          behind = true;
+          break;
+        }
+        const double u = camera.intrinsics.fx * pc.x() / pc.z() + camera.intrinsics.cx;
+        const double v = camera.intrinsics.fy * pc.y() / pc.z() + camera.intrinsics.cy;
+        umin = std::min(umin, u);
+        umax = std::max(umax, u);
+        vmin = std::min(vmin, v);
+        vmax = std::max(vmax, v);
+      }
+      if (!behind) {
+        // Pixel centres inside the projected box, one pixel of margin; clipped.
+        const auto clampd = [](double a, int lo, int hi) {
+          return static_cast<int>(std::max<double>(lo, std::min<double>(hi, a)));
+        };
+        r.x0 = clampd(std::floor(umin) - 1, cx0, cx1);
+        r.x1 = clampd(std::ceil(umax) + 2, cx0, cx1);
+        r.y0 = clampd(std::floor(vmin) - 1, cy0, cy1);
+        r.y1 = clampd(std::ceil(vmax) + 2, cy0, cy1);
+      }
+    }
+    rects[k] = r;
+    canvas[k].assign(static_cast<std::size_t>(r.Width()) * r.Height(), 0);
+    for (int y = r.y0; y < r.y1; y += kPacket) bands.push_back({k, y});
+  }
+  im.Arena(options.threads).execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, bands.size()),
+                      [&](const tbb::blocked_range<std::size_t>& range) {
+      RTCIntersectContext ctx = CoherentContext();
+      RTCRay16 ray;
+      alignas(64) int valid[16];
+      for (std::size_t b = range.begin(); b != range.end(); ++b) {
+        const int k = bands[b].k, py = bands[b].y0;
+        const Rect& r = rects[k];
+        std::uint8_t* cv_data = canvas[k].data();
+        const int rw = r.Width();
+        const std::uint16_t id = static_cast<std::uint16_t>(k + 1);
+        for (int px = r.x0; px < r.x1; px += kPacket) {
+          if (!FillPacket(cam, px, py, r.x0, r.y0, r.x1, r.y1, ray, valid)) continue;
+          bool any = false;
+          for (int i = 0; i < 16; ++i) {
+            if (!valid[i]) continue;
+            const int x = px + (i & 3), y = py + (i >> 2);
+            // The primary ray already hit this instance first: no need to cast again.
+            if (x >= 0 && x < W && y >= 0 && y < H && ids.at<std::uint16_t>(y, x) == id) {
+              cv_data[static_cast<std::size_t>(y - r.y0) * rw + (x - r.x0)] = 1;
+              valid[i] = 0;
+            } else {
+              any = true;
+            }
+          }
+          if (!any) continue;
+          rtcOccluded16(valid, im.instances[k].solo, &ctx, &ray);
+          for (int i = 0; i < 16; ++i) {
+            if (!valid[i] || ray.tfar[i] >= 0.0f) continue;  // tfar = -inf on a hit
+            const int x = px + (i & 3), y = py + (i >> 2);
+            cv_data[static_cast<std::size_t>(y - r.y0) * rw + (x - r.x0)] = 1;
+          }
+        }
+      }
+    });
+    tbb::parallel_for(0, n_inst, [&](int k) {
+      InstanceGt& g = frame.gt.instances[k];
+      const Rect& r = rects[k];
+      const int rw = r.Width();
+      Box box;
+      for (int y = r.y0; y < r.y1; ++y) {
+        const std::uint8_t* row = canvas[k].data() + static_cast<std::size_t>(y - r.y0) * rw;
+        const bool in_y = y >= 0 && y < H;
+        std::uint8_t* mrow = in_y ? g.mask.ptr<std::uint8_t>(y) : nullptr;
+        const float* drow = in_y ? depth.ptr<float>(y) : nullptr;
+        for (int x = r.x0; x < r.x1; ++x) {
+          if (!row[x - r.x0]) continue;
+          ++g.px_count_all;
+          box.Add(x, y);
+          if (in_y && x >= 0 && x < W) {
+            mrow[x] = 255;
+            if (drow[x] > 0.0f) ++g.px_count_valid;
+          }
+        }
+      }
+      g.bbox_obj = box.Bop();
+      g.visib_fract = g.px_count_all > 0
+                          ? static_cast<double>(g.px_count_visib) / g.px_count_all
+                          : 0.0;
+    });
+  });
+  return frame;
+}
+
+}  // namespace testbed

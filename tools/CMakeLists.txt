@@ -1,7 +1,14 @@
 # tools: the `testbed` command (one dispatcher, thin commands) and benchmarks.
-add_executable(testbed testbed.cc)
+add_executable(testbed
+  testbed.cc
+  cmd_models.cc
+  cmd_render.cc
+  cmd_generate.cc
+  previews.cc
+)
+target_include_directories(testbed PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(testbed PRIVATE testbed_sim testbed_scenes testbed_models
-  CLI11::CLI11 nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
+  CLI11::CLI11 nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)
 
 if(TESTBED_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

@@ -1,1 +1,52 @@
-int main() { return 0; }
+// testbed: the one command-line entry point. `testbed <command> --help` for each command.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "tools/commands.h"
+
+namespace {
+
+struct Command {
+  const char* name;
+  int (*run)(int, char**);
+  const char* help;
+};
+
+const Command kCommands[] = {
+    {"models", testbed::RunModels, "list, export or describe the model library"},
+    {"render", testbed::RunRender, "render one scene file from every camera of its rig"},
+    {"generate", testbed::RunGenerate, "write a BOP dataset of generated scenes"},
+};
+
+void PrintUsage() {
+  std::printf(
+      "testbed: simulation-backed synthetic testbed for 3D object detection\n\n"
+      "usage: testbed <command> [options]   (testbed <command> --help for its options)\n\n"
+      "commands:\n");
+  for (const Command& c : kCommands) std::printf("  %-10s %s\n", c.name, c.help);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") ||
+      !std::strcmp(argv[1], "help")) {
+    PrintUsage();
+    return argc < 2 ? 1 : 0;
+  }
+  for (const Command& c : kCommands) {
+    if (std::strcmp(argv[1], c.name) != 0) continue;
+    try {
+      return c.run(argc - 1, argv + 1);
+    } catch (const std::exception& e) {
+      std::string msg = e.what();
+      for (char& ch : msg) if (ch == '\n') ch = ' ';
+      std::fprintf(stderr, "testbed %s: error: %s\n", c.name, msg.c_str());
+      return 2;
+    }
+  }
+  std::fprintf(stderr, "testbed: error: unknown command '%s' (run testbed --help)\n", argv[1]);
+  return 2;
+}

@@ -1,0 +1,179 @@
+#pragma once
+// Scene generators: presets (JSON generator configs) -> random Scenes, and view samplers.
+//
+//   ScenePreset p = FindPreset("tabletop_basic");        // assets/scenes/NAME.json or a path
+//   ModelLibrary lib = ModelLibrary::Builtin();
+//   Scene s = GenerateScene(p, lib, SceneSeed(run_seed, scene_index));
+//   // s.cameras[k] ("view0".."view{K-1}") is image k of this BOP scene.
+//
+// A generated Scene is a pure function of (preset, library, scene_seed): every draw comes
+// from testbed::RandomStreams derived from scene_seed (one for the layout, one for
+// lights / background / ambient, one for the cameras, so e.g. the cameras do not move
+// when a model's size changes how many placement tries the layout takes). No std
+// distributions.
+//
+// Frames of one layout: a BOP scene holds several images of the same layout. The
+// generator returns ONE Scene per layout whose cameras are the frames: `frames_per_scene`
+// cameras named view0..view{K-1}, each an independent SampleLookAt draw. Renderers treat
+// camera k as image k of the scene.
+//
+// Tabletop layout: each object stands upright (model z axis = world z) on the table z = 0
+// (its bounding-box bottom touches the table) with a random yaw. Its footprint is the
+// model bounding box's xy rectangle, rotated by the yaw and grown by min_gap / 2 on every
+// side; footprints must lie inside the placement area (centred on the origin) and must
+// not overlap (separating-axis test on the rectangles). Objects are placed largest
+// footprint first (so instances come in that order, targets and distractors mixed);
+// each gets `max_tries`
+// random positions; an object that does not fit is dropped with a warning (fail softly:
+// place as many as fit).
+//
+// Preset JSON (strict like scene files: unknown keys, wrong types, bad ranges throw
+// SceneError "FILE: /json/pointer: constraint"). RANGE is a number (fixed value) or
+// {"min": a, "max": b} with a <= b, drawn uniformly; INT_RANGE the same with integers.
+// {
+//   "name": "tabletop_basic",                       required
+//   "description": "...",                           optional, free text
+//   "generator": "tabletop",                        required (only "tabletop" so far)
+//   "objects": [1, 2, 3],                           required, model ids (targets), distinct
+//   "num_objects": INT_RANGE,                       required, 0 <= min <= max <= #objects;
+//                                                   drawn without replacement
+//   "distractors": [ids],                           optional, default [] (is_target false)
+//   "num_distractors": INT_RANGE,                   optional, default 0, max <= #distractors
+//   "support": {... as in a scene file ...},        optional
+//   "placement_area": {"size_x": m, "size_y": m},   optional, default the support size;
+//                                                   must fit on an enabled support
+//   "min_gap": 0.01,                                optional, metres between footprints
+//   "yaw_deg": RANGE,                               optional, default 0..360
+//   "max_tries": 200,                               optional, tries per object, > 0
+//   "background": [r, g, b] or {"min": [3], "max": [3]},   optional
+//   "lights": [scene-file lights]                   optional fixed list, or random:
+//             {"count": INT_RANGE, "elevation_deg": RANGE, "azimuth_deg": RANGE,
+//              "intensity": RANGE}                  directional lights from the sky
+//   "ambient": RANGE,                               optional, >= 0
+//   "shadows": false,                               optional
+//   "camera": {                                     required
+//     "sensor": "ideal",                            optional
+//     "intrinsics": {width, height, fx, fy, cx, cy},  required
+//     "distance": RANGE,                            required, metres eye-to-target, > 0
+//     "elevation_deg": RANGE,                       required, above the table, (0, 90]
+//     "azimuth_deg": RANGE,                         optional, default 0..360 (from +x to +y)
+//     "look_at_jitter": 0.05,                       optional, metres: target = origin +
+//                                                   (U(-j, j), U(-j, j), 0)
+//     "min_depth": 0.05, "max_depth": 10.0},        optional
+//   "frames_per_scene": 1                           optional, K >= 1 cameras per layout
+// }
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "models/model_library.h"
+#include "models/random.h"
+#include "scenes/scene.h"
+#include "scenes/scene_io.h"
+
+namespace testbed {
+
+// Uniform range [min, max]; min == max is a fixed value.
+struct Range {
+  double min = 0, max = 0;
+  double Sample(RandomStream& rng) const { return min == max ? min : rng.Uniform(min, max); }
+};
+struct IntRange {
+  int min = 0, max = 0;
+  int Sample(RandomStream& rng) const { return min == max ? min : rng.UniformInt(min, max); }
+};
+
+// Camera placement: eye at `distance` from the target, `elevation_deg` above the
+// horizontal plane through the target (90 = straight down), `azimuth_deg` around world z
+// measured from +x towards +y. Angles are drawn uniformly in degrees.
+struct ViewRange {
+  Range distance{0.9, 1.1};         // metres
+  Range elevation_deg{45, 70};
+  Range azimuth_deg{0, 360};
+};
+
+struct CameraPreset {
+  std::string sensor = "ideal";
+  CameraIntrinsics intrinsics;
+  ViewRange view;
+  double look_at_jitter = 0;  // metres
+  double min_depth = 0.05, max_depth = 10.0;
+};
+
+struct LightRandomization {
+  IntRange count{1, 2};
+  Range elevation_deg{35, 85};
+  Range azimuth_deg{0, 360};
+  Range intensity{0.4, 0.8};
+};
+
+struct ScenePreset {
+  std::string name;
+  std::string description;
+  std::string source;  // file it was read from (names errors found while generating)
+  std::string generator = "tabletop";
+  std::vector<int> objects;      // target model ids
+  IntRange num_objects{1, 1};
+  std::vector<int> distractors;  // distractor model ids
+  IntRange num_distractors{0, 0};
+  SupportPlane support;
+  double placement_size_x = 1.2, placement_size_y = 0.8;  // metres, centred on origin
+  double min_gap = 0.01;                                   // metres
+  Range yaw_deg{0, 360};
+  int max_tries = 200;
+  Eigen::Vector3f background_min{0.35f, 0.37f, 0.40f};
+  Eigen::Vector3f background_max{0.35f, 0.37f, 0.40f};
+  bool random_lights = false;
+  std::vector<Light> lights{Light{}};  // used when !random_lights
+  LightRandomization light_randomization;  // used when random_lights
+  Range ambient{0.3, 0.3};
+  bool shadows = false;
+  CameraPreset camera;
+  int frames_per_scene = 1;
+};
+
+// Strict reading (see the schema above); throw SceneError.
+ScenePreset LoadPreset(const std::filesystem::path& path);
+ScenePreset ParsePreset(const std::string& json_text, const std::string& source_name);
+// A path (contains '/', ends in ".json" or names an existing file) is loaded as is; a
+// bare name resolves to AssetsDir()/"scenes"/NAME.json. Unknown names throw SceneError
+// listing the available presets.
+ScenePreset FindPreset(const std::string& name_or_path);
+
+// A random scene of the preset's generator. `warnings` (optional) receives one line per
+// object that did not fit. Throws SceneError (naming preset.source and the JSON path) if
+// an id is not in `library`.
+Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
+                    std::uint64_t scene_seed, std::vector<std::string>* warnings = nullptr);
+
+// n deterministic, nearly uniform viewpoints on a Fibonacci sphere of `radius` around
+// `center` (upper half, z >= center.z, if `hemisphere`); each a world_from_cam LookAt
+// towards `center` with up = world z.
+std::vector<Eigen::Isometry3d> SampleViewSphere(int n, double radius,
+                                                const Eigen::Vector3d& center,
+                                                bool hemisphere);
+
+// Eye position for given distance / elevation / azimuth (degrees) around `target`.
+Eigen::Vector3d EyeFromSpherical(const Eigen::Vector3d& target, double distance,
+                                 double elevation_deg, double azimuth_deg);
+
+// One random world_from_cam looking at `target` from the ranges in `view` (draws, in
+// order: distance, elevation, azimuth).
+Eigen::Isometry3d SampleLookAt(RandomStream& rng, const ViewRange& view,
+                               const Eigen::Vector3d& target = Eigen::Vector3d::Zero());
+
+// Footprint of a model standing upright on the table: the model bounding box's xy
+// rectangle under `world_from_obj` (only its yaw and xy translation matter). Corners in
+// counter-clockwise order, world xy, metres. Exposed for tests and other generators.
+struct Footprint {
+  Eigen::Vector2d corners[4];
+};
+Footprint FootprintOf(const ModelInfo& info, const Eigen::Isometry3d& world_from_obj,
+                      double grow = 0);
+// True if the two convex quadrilaterals overlap (touching counts as not overlapping).
+bool FootprintsOverlap(const Footprint& a, const Footprint& b);
+
+}  // namespace testbed

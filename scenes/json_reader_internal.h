@@ -1,0 +1,94 @@
+#pragma once
+// PRIVATE to scenes/*.cc: strict JSON reading helpers shared by scene_io.cc and
+// generators.cc. Never include this from a public header (it pulls in nlohmann/json,
+// which public headers of this module keep out).
+//
+// Every failure throws SceneError "SOURCE: /json/pointer: constraint".
+//
+//   nlohmann::json j = ParseJsonText(text, "tabletop.json");   // line:col on bad syntax
+//   JsonObject root(JsonCursor{&j, "tabletop.json", ""}, {"name", "instances"});
+//   std::string name = root.Optional("name") ? root.Optional("name")->String() : "";
+//   root.Required("instances").Array();
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <initializer_list>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "scenes/scene_io.h"
+
+namespace testbed {
+namespace scenes_internal {
+
+using Json = nlohmann::ordered_json;  // keeps key order when writing
+
+// Parses text; throws SceneError "SOURCE:LINE:COL: malformed JSON: ..." on bad syntax
+// and "SOURCE: /path/key: duplicate key" on a key given twice in one object.
+Json ParseJsonText(const std::string& text, const std::string& source);
+
+// JSON pointer escaping of one reference token ("~" -> "~0", "/" -> "~1").
+std::string EscapePointerToken(const std::string& key);
+
+// Pretty print with `indent` spaces per level; arrays of scalars stay on one line.
+std::string PrettyDump(const Json& j, int indent = 2);
+
+// Shortest decimal value that reads back as the same float (for readable files).
+double ReadableFloat(float f);
+
+// A position in a parsed document: the value, the file it came from and its path.
+struct JsonCursor {
+  const Json* value = nullptr;
+  std::string source;
+  std::string path;  // JSON pointer; "" is the root
+
+  [[noreturn]] void Fail(const std::string& constraint) const;
+  JsonCursor At(std::size_t index) const;    // requires an array
+  JsonCursor Key(const std::string& key) const;  // requires an object with the key
+
+  bool IsNumber() const { return value->is_number(); }
+  bool IsString() const { return value->is_string(); }
+  bool IsArray() const { return value->is_array(); }
+  bool IsObject() const { return value->is_object(); }
+
+  double Double() const;                 // any finite number
+  double PositiveDouble() const;         // > 0
+  double NonNegativeDouble() const;      // >= 0
+  int Int() const;                       // integer (no fraction), fits int
+  bool Bool() const;
+  std::string String() const;
+  std::size_t ArraySize() const;         // requires an array
+  // Array of exactly n finite numbers.
+  std::vector<double> Doubles(std::size_t n) const;
+  Eigen::Vector3d Vec3() const;
+  Eigen::Vector3f Color() const;  // 3 numbers in [0, 1]
+};
+
+// A JSON object whose keys are checked against an allowed list at construction.
+class JsonObject {
+ public:
+  JsonObject(const JsonCursor& cursor, std::initializer_list<const char*> allowed);
+  bool Has(const std::string& key) const;
+  JsonCursor Required(const std::string& key) const;
+  std::optional<JsonCursor> Optional(const std::string& key) const;
+  const JsonCursor& cursor() const { return cursor_; }
+
+ private:
+  JsonCursor cursor_;
+};
+
+// Pose forms (see scene_io.h): {"R"|"rpy_deg"|"quat_wxyz", "t"}, a 16-number row-major
+// matrix, and (allow_look_at) {"look_at": {"eye", "target", "up"}}.
+Eigen::Isometry3d ParsePose(const JsonCursor& c, bool allow_look_at);
+Json PoseToJson(const Eigen::Isometry3d& pose);
+
+SupportPlane ParseSupport(const JsonCursor& c);
+Json SupportToJson(const SupportPlane& s);
+Light ParseLight(const JsonCursor& c);
+Json LightToJson(const Light& l);
+CameraIntrinsics ParseIntrinsics(const JsonCursor& c);
+Json IntrinsicsToJson(const CameraIntrinsics& k);
+
+}  // namespace scenes_internal
+}  // namespace testbed

@@ -1,0 +1,50 @@
+#pragma once
+// Shared pieces of the `testbed` commands: flag parsing with one-line errors, the
+// --threads flag, atomic JSON output files.
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+
+namespace testbed {
+
+// Parses argv into `app`. Returns -1 to go on, or the exit code when the command is
+// done (0 after --help). Bad flags throw std::invalid_argument with CLI11's message.
+inline int ParseFlags(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+    return -1;
+  } catch (const CLI::CallForHelp&) {
+    std::cout << app.help();
+    return 0;
+  } catch (const CLI::CallForAllHelp&) {
+    std::cout << app.help("", CLI::AppFormatMode::All);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    throw std::invalid_argument(std::string(e.what()) + " (see --help)");
+  }
+}
+
+inline void AddThreadsFlag(CLI::App& app, int& threads) {
+  app.add_option("--threads", threads, "worker threads (0 = all cores)")
+      ->check(CLI::NonNegativeNumber);
+}
+
+// Writes `j` to `path` through a temporary file and a rename, so a reader never sees
+// half a file.
+inline void WriteJsonAtomic(const std::filesystem::path& path, const nlohmann::json& j) {
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp);
+    if (!out) throw std::runtime_error(path.string() + ": cannot open for writing");
+    out << j.dump(2) << "\n";
+    if (!out) throw std::runtime_error(path.string() + ": write failed");
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+}  // namespace testbed

@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Quick start, command 1: install the Debian packages, build, and run the main job.
+# For now the main job generates a small BOP dataset of the tabletop_basic preset and
+# prints where it went and what it holds (later: the closed-loop demo).
+# Usage: bash tools/quickstart.sh [OUT_DIR]   (default out/quickstart)
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+out=${1:-$root/out/quickstart}
+bash "$root/tools/install_deps.sh"
+bash "$root/tools/build.sh"
+tb="${BUILD_DIR:-$root/build}/bin/testbed"
+"$tb" generate --preset tabletop_basic --scenes 4 --seed 1 --out "$out"
+echo
+echo "dataset: $out"
+echo "  camera.json, models/ ($(ls "$out/models" | grep -c '\.ply$') PLY models in mm, models_info.json)"
+for s in "$out"/test/*/; do
+  n=$(ls "$s/rgb" | wc -l)
+  echo "  $(basename "$(dirname "$s")")/$(basename "$s"): $n frames (rgb, depth, mask, mask_visib, scene_gt*.json)"
+done
+echo "  previews of one frame: $out/test/000000/rgb/000000.png"
