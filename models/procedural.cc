@@ -309,7 +309,7 @@ void DrawPanel(cv::Mat& img, cv::Rect r, RandomStream& rng, const std::string& b
   cv::rectangle(roi, fine, cv::Scalar(245, 245, 240), cv::FILLED);
   DrawFinePrint(roi, rng, cv::Rect(fine.x + 4, fine.y, fine.width - 8, fine.height - 4), cv::Scalar(20, 20, 20));
   if (table) {
-    const cv::Rect t(W / 2, H / 3, W * 2 / 5, H * 2 / 5);
+    const cv::Rect t(barcode ? W / 20 : W / 2, H / 3, W * 2 / 5, H * 2 / 5);
     DrawTable(roi, rng, t, cv::Scalar(10, 10, 10));
   }
   if (barcode) {

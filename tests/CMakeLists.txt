@@ -15,4 +15,9 @@ endfunction()
 testbed_add_tests(models "testbed_models;opencv_core;opencv_imgcodecs;opencv_imgproc")
 testbed_add_tests(scenes "testbed_scenes;nlohmann_json::nlohmann_json")
 testbed_add_tests(sim "testbed_sim;opencv_core;opencv_imgcodecs;opencv_imgproc;nlohmann_json::nlohmann_json")
-testbed_add_tests(tools "testbed_sim;nlohmann_json::nlohmann_json")
+testbed_add_tests(tools "testbed_sim;opencv_core;nlohmann_json::nlohmann_json")
+
+# The CLI tests run the testbed binary.
+if(TARGET testbed_cli_test)
+  add_dependencies(testbed_cli_test testbed)
+endif()

@@ -30,7 +30,7 @@ inline int ParseFlags(CLI::App& app, int argc, char** argv) {
 
 inline void AddThreadsFlag(CLI::App& app, int& threads) {
   app.add_option("--threads", threads, "worker threads (0 = all cores)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, 4096));
 }
 
 // Writes `j` to `path` through a temporary file and a rename, so a reader never sees

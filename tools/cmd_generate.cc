@@ -80,7 +80,7 @@ int RunGenerate(int argc, char** argv) {
   std::uint64_t seed = 0;
   app.add_option("--preset", preset_name, "preset name (assets/scenes/NAME.json) or JSON file")
       ->required();
-  app.add_option("--scenes", scenes, "number of scenes in the whole run")->check(CLI::PositiveNumber);
+  app.add_option("--scenes", scenes, "number of scenes in the whole run")->check(CLI::Range(1, 100000000));
   app.add_option("--seed", seed, "run seed; scene i uses SceneSeed(seed, i)");
   app.add_option("--out", out_dir, "dataset folder")->required();
   app.add_option("--sensor", sensor, "sensor model for every camera (name or file)");

@@ -29,7 +29,7 @@ int RunRender(int argc, char** argv) {
   app.add_option("--out", out_dir, "output folder")->required();
   app.add_option("--sensor", sensor, "sensor model for every camera (name or file)");
   app.add_option("--repeat", repeat, "render each frame N times and report timing")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1, 100000000));
   app.add_flag("--normals", normals, "also render normals and object coordinates (timing)");
   AddThreadsFlag(app, threads);
   if (int rc = ParseFlags(app, argc, argv); rc >= 0) return rc;

@@ -428,3 +428,24 @@ TEST(SampleLookAt, WithinRangesAndDeterministic) {
 
 }  // namespace
 }  // namespace testbed
+
+namespace testbed {
+namespace {
+
+TEST(ExampleScene, ObjectsRestOnTheTableWithoutOverlap) {
+  const ModelLibrary lib = ModelLibrary::Builtin();
+  if (lib.Ids().empty()) GTEST_SKIP() << "built-in models not available yet";
+  const Scene s = LoadScene(
+      std::filesystem::path(TESTBED_SOURCE_DIR) / "assets" / "scenes" / "example_scene.json", lib);
+  std::vector<Footprint> fps;
+  for (const ObjectInstance& inst : s.instances) {
+    const ModelInfo& info = lib.Get(inst.obj_id)->info;
+    EXPECT_NEAR(inst.world_from_obj.translation().z() + info.min.z(), 0, 1e-9);
+    const Footprint f = FootprintOf(info, inst.world_from_obj, 0.005);
+    for (const Footprint& g : fps) EXPECT_FALSE(FootprintsOverlap(f, g)) << inst.obj_id;
+    fps.push_back(f);
+  }
+}
+
+}  // namespace
+}  // namespace testbed

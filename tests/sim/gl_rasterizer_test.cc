@@ -211,7 +211,7 @@ TEST(GlRasterizer, BoxSilhouetteFollowsPixelCentreConvention) {
         const bool near_edge = std::abs(u - u0) < 1e-3 || std::abs(u - u1) < 1e-3 ||
                                std::abs(v - v0) < 1e-3 || std::abs(v - v1) < 1e-3;
         if (near_edge) continue;
-        const bool in_hull = u >= hu0 - 1 && u <= hu1 + 1 && v >= hv0 - 1 && v <= hv1 + 1;
+        const bool in_hull = u >= hu0 && u <= hu1 && v >= hv0 && v <= hv1;
         if (!in_face && in_hull) continue;
         const std::uint16_t id = f.instance_ids.at<std::uint16_t>(v, u);
         if ((id == 1) != in_face) ++mismatches;

@@ -1,0 +1,187 @@
+// End-to-end tests of the `testbed` command: bad input gives one clear line and a
+// non-zero exit, generate is deterministic across thread counts, resumes after an
+// interruption, and writes a BOP dataset that reads back.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "sim/bop_dataset.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code = 0;
+  std::string out;  // stdout + stderr
+};
+
+Result RunTestbed(const std::string& args) {
+  const std::string cmd = std::string(TESTBED_BIN_DIR) + "/testbed " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return {-1, "popen failed"};
+  std::array<char, 4096> buf;
+  while (fgets(buf.data(), buf.size(), p)) r.out += buf.data();
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+fs::path TempDir(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("testbed_cli_" + name + "_" + std::to_string(getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void WriteFile(const fs::path& p, const std::string& s) { std::ofstream(p) << s; }
+
+// Every regular file below `dir` (relative path -> bytes), skipping the timing summaries.
+std::map<std::string, std::string> Snapshot(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    const std::string rel = fs::relative(e.path(), dir).string();
+    if (rel.rfind("generate_", 0) == 0) continue;  // wall-clock timing differs
+    files[rel] = ReadFile(e.path());
+  }
+  return files;
+}
+
+std::string SceneWith(const std::string& camera_width, int obj_id) {
+  return R"({"name": "t", "instances": [{"obj_id": )" + std::to_string(obj_id) +
+         R"(, "world_from_obj": {"rpy_deg": [0, 0, 0], "t": [0, 0, 0]}}],
+  "cameras": [{"name": "c", "intrinsics": {"width": )" + camera_width +
+         R"(, "height": 120, "fx": 150, "fy": 150, "cx": 79.5, "cy": 59.5},
+  "world_from_cam": {"look_at": {"eye": [0.5, 0.0, 0.5], "target": [0, 0, 0]}}}]})";
+}
+
+}  // namespace
+
+TEST(TestbedCli, HelpAndUnknownCommand) {
+  EXPECT_EQ(RunTestbed("--help").code, 0);
+  for (const char* c : {"models", "render", "generate"}) {
+    const Result r = RunTestbed(std::string(c) + " --help");
+    EXPECT_EQ(r.code, 0) << c;
+    EXPECT_NE(r.out.find("--"), std::string::npos) << c;
+  }
+  const Result r = RunTestbed("frobnicate");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("frobnicate"), std::string::npos);
+}
+
+TEST(TestbedCli, BadInputNamesTheProblem) {
+  const fs::path d = TempDir("bad");
+  // Missing scene file.
+  Result r = RunTestbed("render --scene " + (d / "nope.json").string() + " --out " + (d / "o1").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("nope.json"), std::string::npos) << r.out;
+  // Malformed JSON.
+  WriteFile(d / "broken.json", "{\"name\": \"x\",\n \"instances\": [ }");
+  r = RunTestbed("render --scene " + (d / "broken.json").string() + " --out " + (d / "o2").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("broken.json"), std::string::npos) << r.out;
+  // Negative resolution: the JSON path of the field is named.
+  WriteFile(d / "neg.json", SceneWith("-160", 1));
+  r = RunTestbed("render --scene " + (d / "neg.json").string() + " --out " + (d / "o3").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("width"), std::string::npos) << r.out;
+  // Unknown model id.
+  WriteFile(d / "unknown.json", SceneWith("160", 9999));
+  r = RunTestbed("render --scene " + (d / "unknown.json").string() + " --out " + (d / "o4").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("9999"), std::string::npos) << r.out;
+  // Unknown preset and bad flags.
+  r = RunTestbed("generate --preset no_such_preset --scenes 1 --out " + (d / "o5").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("no_such_preset"), std::string::npos) << r.out;
+  r = RunTestbed("generate --preset tabletop_basic --scenes 1 --shard 3/2 --out " + (d / "o6").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("--shard"), std::string::npos) << r.out;
+  r = RunTestbed("generate --preset tabletop_basic --scenes 1 --sensor warp_drive --out " + (d / "o7").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("warp_drive"), std::string::npos) << r.out;
+  // Nothing was left looking complete by any of the failed runs.
+  for (const char* o : {"o1", "o2", "o3", "o4", "o5", "o6", "o7"})
+    EXPECT_FALSE(fs::exists(d / o / "test")) << o;
+  // Errors are one line.
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+  fs::remove_all(d);
+}
+
+TEST(TestbedCli, GenerateIsDeterministicAcrossThreadCounts) {
+  const fs::path d = TempDir("det");
+  const std::string common = "generate --preset tabletop_basic --scenes 2 --seed 7 --out ";
+  ASSERT_EQ(RunTestbed(common + (d / "t1").string() + " --threads 1").code, 0);
+  ASSERT_EQ(RunTestbed(common + (d / "t2").string() + " --threads 2").code, 0);
+  const auto a = Snapshot(d / "t1"), b = Snapshot(d / "t2");
+  ASSERT_GT(a.size(), 10u);
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [name, bytes] : a) {
+    ASSERT_TRUE(b.count(name)) << name;
+    EXPECT_TRUE(bytes == b.at(name)) << name << " differs between 1 and 2 threads";
+  }
+  // A different seed gives a different dataset.
+  ASSERT_EQ(RunTestbed("generate --preset tabletop_basic --scenes 2 --seed 8 --out " + (d / "t3").string()).code, 0);
+  EXPECT_NE(Snapshot(d / "t3").at("test/000000/scene_gt.json"), a.at("test/000000/scene_gt.json"));
+  fs::remove_all(d);
+}
+
+TEST(TestbedCli, GenerateResumesAndShardsAgree) {
+  const fs::path d = TempDir("resume");
+  const std::string common = "generate --preset tabletop_basic --scenes 3 --seed 3 --out ";
+  ASSERT_EQ(RunTestbed(common + (d / "full").string()).code, 0);
+  // Shards 0/2 and 1/2 into one folder give the same dataset as one run.
+  ASSERT_EQ(RunTestbed(common + (d / "sharded").string() + " --shard 0/2").code, 0);
+  ASSERT_EQ(RunTestbed(common + (d / "sharded").string() + " --shard 1/2").code, 0);
+  const auto full = Snapshot(d / "full");
+  EXPECT_TRUE(full == Snapshot(d / "sharded"));
+  // Simulate a kill in scene 1: its final folder vanishes, a half-written .partial stays.
+  const fs::path run = d / "killed";
+  ASSERT_EQ(RunTestbed(common + run.string()).code, 0);
+  fs::rename(run / "test" / "000001", run / "test" / "000001.partial");
+  fs::remove(run / "test" / "000001.partial" / "scene_gt.json");
+  {
+    testbed::BopReader reader(run);
+    EXPECT_EQ(reader.Scenes("test"), (std::vector<int>{0, 2}));
+  }
+  const Result r = RunTestbed(common + run.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("1 scenes written, 2 already complete"), std::string::npos) << r.out;
+  EXPECT_TRUE(full == Snapshot(run));
+  fs::remove_all(d);
+}
+
+TEST(TestbedCli, RenderWritesReadableDatasetAndTiming) {
+  const fs::path d = TempDir("render");
+  const Result r = RunTestbed("render --scene " + std::string(TESTBED_SOURCE_DIR) +
+                       "/assets/scenes/example_scene.json --out " + (d / "out").string() +
+                       " --repeat 3");
+  ASSERT_EQ(r.code, 0) << r.out;
+  testbed::BopReader reader(d / "out");
+  ASSERT_EQ(reader.Scenes("test"), std::vector<int>{0});
+  const testbed::BopScene s = reader.LoadScene("test", 0);
+  ASSERT_EQ(s.images.size(), 1u);
+  EXPECT_EQ(s.images.at(0).gts.size(), 4u);
+  const cv::Mat depth = reader.LoadDepth(s, 0);
+  EXPECT_GT(cv::countNonZero(depth), depth.total() / 2);
+  const std::string summary = ReadFile(d / "out" / "render.json");
+  EXPECT_NE(summary.find("\"median\""), std::string::npos);
+  EXPECT_NE(summary.find("\"repeat\": 3"), std::string::npos);
+  fs::remove_all(d);
+}
