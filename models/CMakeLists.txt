@@ -17,12 +17,3 @@ target_link_libraries(testbed_models
           opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(testbed_models PRIVATE
   TESTBED_ASSETS_DIR="${TESTBED_ASSETS_DIR}" TESTBED_SHARED_DIR="${TESTBED_SHARED_DIR}")
-
-# tests/models/procedural_test.cc runs ORB (features2d); tests/CMakeLists.txt links only
-# core/imgproc/imgcodecs for the models tests, so add it once all targets exist.
-function(testbed_models_link_test_extras)
-  if(TARGET procedural_test)
-    target_link_libraries(procedural_test PRIVATE opencv_features2d)
-  endif()
-endfunction()
-cmake_language(DEFER DIRECTORY ${CMAKE_SOURCE_DIR} CALL testbed_models_link_test_extras)

@@ -12,7 +12,7 @@ function(testbed_add_tests folder libs)
   endforeach()
 endfunction()
 
-testbed_add_tests(models "testbed_models;opencv_core;opencv_imgcodecs;opencv_imgproc")
+testbed_add_tests(models "testbed_models;opencv_core;opencv_imgcodecs;opencv_imgproc;opencv_features2d")
 testbed_add_tests(scenes "testbed_scenes;nlohmann_json::nlohmann_json")
 testbed_add_tests(sim "testbed_sim;opencv_core;opencv_imgcodecs;opencv_imgproc;nlohmann_json::nlohmann_json")
 testbed_add_tests(tools "testbed_sim;opencv_core;nlohmann_json::nlohmann_json")

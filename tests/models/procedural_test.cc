@@ -168,6 +168,7 @@ TEST(Procedural, GroceryFrontFacesAreRichInOrbKeypointsAtOneMetre) {
     std::vector<cv::KeyPoint> kps;
     cv::ORB::create(1000)->detect(img, kps);
     EXPECT_GE(kps.size(), 300u) << "face " << w << "x" << h << " px";
+    std::cout << m.name << ": " << kps.size() << " ORB keypoints on a " << w << "x" << h << " px face\n";
     // The faces differ between boxes (own labels): textures are not identical.
     if (i > 0) {
       EXPECT_FALSE(Models()[i].mesh.materials[0].texture->rgb == Models()[0].mesh.materials[0].texture->rgb);
