@@ -310,8 +310,8 @@ void CheckShippedPreset(const ModelLibrary& lib) {
     EXPECT_LE(s.instances.size(), 8u);
     EXPECT_LE(warnings.size(), 1u);  // at most one object left out
     warned += !warnings.empty();
-    ASSERT_EQ(s.cameras.size(), 1u);
-    const CameraSpec& c = s.cameras[0];
+    ASSERT_EQ(s.cameras.size(), static_cast<std::size_t>(p.frames_per_scene));
+    for (const CameraSpec& c : s.cameras)
     for (const ObjectInstance& inst : s.instances) {
       const Eigen::Vector3d q = c.world_from_cam.inverse() * inst.world_from_obj.translation();
       ASSERT_GT(q.z(), 0);
