@@ -46,6 +46,7 @@ set(TESTBED_SHARED_DIR ${CMAKE_SOURCE_DIR}/../shared)
 add_subdirectory(models)
 add_subdirectory(scenes)
 add_subdirectory(sim)
+add_subdirectory(detectors)
 add_subdirectory(eval)
 add_subdirectory(tools)
 

@@ -174,17 +174,8 @@ json LoadJson(const fs::path& path) {
   try {
     return json::parse(text);
   } catch (const json::parse_error& e) {
-    std::size_t line = 1, col = 1;
-    for (std::size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        col = 1;
-      } else {
-        ++col;
-      }
-    }
-    throw std::runtime_error(path.string() + ": line " + std::to_string(line) + ", column " +
-                             std::to_string(col) + ": invalid JSON: " + e.what());
+    // e.what() names the line and column.
+    throw std::runtime_error(path.string() + ": invalid JSON: " + e.what());
   }
 }
 
@@ -406,7 +397,7 @@ void SceneWriter::AddFrame(int im_id, const Frame& frame, const Scene& scene) {
   std::string error;
   if (!in.IsValid(&error)) throw std::invalid_argument(where + "intrinsics: " + error);
   const int w = in.width, h = in.height;
-  const auto check_size = [&](const cv::Mat& m, const char* name, int type) {
+  const auto check_size = [&](const cv::Mat& m, const std::string& name, int type) {
     if (m.empty()) return;
     if (m.cols != w || m.rows != h || m.type() != type) {
       throw std::invalid_argument(where + name + " is " + std::to_string(m.cols) + "x" +
@@ -424,6 +415,19 @@ void SceneWriter::AddFrame(int im_id, const Frame& frame, const Scene& scene) {
                                 std::to_string(scene.instances.size()) +
                                 " (render with ground_truth = true)");
   }
+  for (std::size_t k = 0; k < frame.gt.instances.size(); ++k) {
+    const InstanceGt& g = frame.gt.instances[k];
+    if (g.obj_id != scene.instances[k].obj_id) {
+      throw std::invalid_argument(where + "gt.instances[" + std::to_string(k) + "].obj_id = " +
+                                  std::to_string(g.obj_id) + " but scene.instances[" +
+                                  std::to_string(k) + "].obj_id = " +
+                                  std::to_string(scene.instances[k].obj_id));
+    }
+    check_size(g.mask, "gt.instances[" + std::to_string(k) + "].mask", CV_8U);
+    check_size(g.mask_visib, "gt.instances[" + std::to_string(k) + "].mask_visib", CV_8U);
+  }
+  // Nothing below throws on bad input; the annotations are committed only at the end, so
+  // a failed AddFrame (I/O error) leaves the scene's records unchanged.
   const std::string name = Im6(im_id);
   const std::string rgb_rel = "rgb/" + name + (s.options.rgb_jpg ? ".jpg" : ".png");
 
@@ -457,29 +461,24 @@ void SceneWriter::AddFrame(int im_id, const Frame& frame, const Scene& scene) {
 
   // scene_camera.json
   const Eigen::Isometry3d cam_from_world = frame.image.world_from_cam.inverse();
-  s.scene_camera[im_id] = json{{"cam_K", RowMajor(in.K())},
+  const json camera_entry = json{{"cam_K", RowMajor(in.K())},
                                {"depth_scale", s.options.depth_scale},
                                {"cam_R_w2c", RowMajor(cam_from_world.linear())},
                                {"cam_t_w2c", Vec(cam_from_world.translation() * 1000.0)}};
 
   // Per instance: scene_gt, scene_gt_info, masks, COCO, targets.
   json gt_list = json::array(), info_list = json::array();
-  s.coco_images.push_back(json{{"id", im_id},
+  const json coco_image = json{{"id", im_id},
                                {"file_name", rgb_rel},
                                {"width", w},
                                {"height", h},
                                {"license", 1},
                                {"coco_url", ""},
-                               {"flickr_url", ""}});
+                               {"flickr_url", ""}};
+  std::vector<json> annotations;
+  std::map<int, int> targets;  // obj_id -> count
   for (std::size_t k = 0; k < frame.gt.instances.size(); ++k) {
     const InstanceGt& g = frame.gt.instances[k];
-    if (g.obj_id != scene.instances[k].obj_id) {
-      throw std::invalid_argument(where + "gt.instances[" + std::to_string(k) + "].obj_id = " +
-                                  std::to_string(g.obj_id) + " but scene.instances[" +
-                                  std::to_string(k) + "].obj_id = " +
-                                  std::to_string(scene.instances[k].obj_id));
-    }
-    s.seen_obj_ids.insert(g.obj_id);
     gt_list.push_back(json{{"obj_id", g.obj_id},
                            {"cam_R_m2c", RowMajor(g.cam_from_obj.linear())},
                            {"cam_t_m2c", Vec(g.cam_from_obj.translation() * 1000.0)}});
@@ -499,8 +498,6 @@ void SceneWriter::AddFrame(int im_id, const Frame& frame, const Scene& scene) {
       }
     }
     cv::Mat full = g.mask.empty() ? visib : g.mask;
-    check_size(visib, "mask_visib", CV_8U);
-    check_size(full, "mask", CV_8U);
     if (s.options.write_masks) {
       const std::string mname = name + "_" + Im6(static_cast<int>(k)) + ".png";
       cv::Mat full01 = full != 0, visib01 = visib != 0;  // 0/255
@@ -511,8 +508,8 @@ void SceneWriter::AddFrame(int im_id, const Frame& frame, const Scene& scene) {
     const int area = cv::countNonZero(visib);
     if (area > 0 && cv::countNonZero(full) > 0) {
       const CocoRle rle = EncodeRle(visib);
-      s.coco_annotations.push_back(
-          json{{"id", s.next_annotation_id++},
+      annotations.push_back(
+          json{{"id", s.next_annotation_id + static_cast<int>(annotations.size())},
                {"image_id", im_id},
                {"category_id", g.obj_id},
                {"iscrowd", 0},
@@ -524,11 +521,18 @@ void SceneWriter::AddFrame(int im_id, const Frame& frame, const Scene& scene) {
                {"ignore", g.visib_fract < 0.1}});
     }
     if (scene.instances[k].is_target && g.visib_fract >= 0.1) {
-      ++s.target_counts[{im_id, g.obj_id}];
+      ++targets[g.obj_id];
     }
   }
+  // Commit.
+  s.scene_camera[im_id] = camera_entry;
   s.scene_gt[im_id] = gt_list;
   s.scene_gt_info[im_id] = info_list;
+  s.coco_images.push_back(coco_image);
+  s.next_annotation_id += static_cast<int>(annotations.size());
+  for (json& a : annotations) s.coco_annotations.push_back(std::move(a));
+  for (const auto& [obj_id, n] : targets) s.target_counts[{im_id, obj_id}] += n;
+  for (const ObjectInstance& inst : scene.instances) s.seen_obj_ids.insert(inst.obj_id);
 }
 
 std::vector<BopTarget> SceneWriter::Targets() const {

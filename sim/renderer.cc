@@ -81,31 +81,73 @@ struct CameraRays {
   }
 };
 
-// Fills a 16-ray packet for the 4 x 4 block at (x0, y0); lanes outside [0, xend) x
-// [0, yend) (or outside the canvas given) are invalid.
+// Fills a 16-ray packet for the 4 x 4 block at (x0, y0); lanes outside [xbeg, xend) x
+// [ybeg, yend) are invalid. Returns whether any lane is valid.
 inline bool FillPacket(const CameraRays& cam, int x0, int y0, int xbeg, int ybeg, int xend,
                        int yend, RTCRay16& ray, int* valid) {
   bool any = false;
-  for (int i = 0; i < 16; ++i) {
-    const int x = x0 + (i & 3), y = y0 + (i >> 2);
-    const bool ok = x >= xbeg && x < xend && y >= ybeg && y < yend;
-    valid[i] = ok ? -1 : 0;
-    any |= ok;
-    const Eigen::Vector3f d = cam.world_R_cam * cam.CamDir(x, y);
-    ray.org_x[i] = cam.origin.x();
-    ray.org_y[i] = cam.origin.y();
-    ray.org_z[i] = cam.origin.z();
-    ray.tnear[i] = 0.0f;
-    ray.dir_x[i] = d.x();
-    ray.dir_y[i] = d.y();
-    ray.dir_z[i] = d.z();
-    ray.time[i] = 0.0f;
-    ray.tfar[i] = std::numeric_limits<float>::infinity();
-    ray.mask[i] = 0xFFFFFFFFu;
-    ray.id[i] = static_cast<unsigned>(i);
-    ray.flags[i] = 0;
+  const Eigen::Matrix3f& R = cam.world_R_cam;
+  for (int j = 0; j < 4; ++j) {
+    const int y = y0 + j;
+    const float b = (static_cast<float>(y) - cam.cy) / cam.fy;
+    const float rx = R(0, 1) * b + R(0, 2), ry = R(1, 1) * b + R(1, 2),
+                rz = R(2, 1) * b + R(2, 2);
+    const bool y_ok = y >= ybeg && y < yend;
+    for (int c = 0; c < 4; ++c) {
+      const int i = 4 * j + c, x = x0 + c;
+      const bool ok = y_ok && x >= xbeg && x < xend;
+      valid[i] = ok ? -1 : 0;
+      any |= ok;
+      const float a = (static_cast<float>(x) - cam.cx) / cam.fx;
+      ray.org_x[i] = cam.origin.x();
+      ray.org_y[i] = cam.origin.y();
+      ray.org_z[i] = cam.origin.z();
+      ray.tnear[i] = 0.0f;
+      ray.dir_x[i] = R(0, 0) * a + rx;
+      ray.dir_y[i] = R(1, 0) * a + ry;
+      ray.dir_z[i] = R(2, 0) * a + rz;
+      ray.time[i] = 0.0f;
+      ray.tfar[i] = std::numeric_limits<float>::infinity();
+      ray.mask[i] = 0xFFFFFFFFu;
+      ray.id[i] = static_cast<unsigned>(i);
+      ray.flags[i] = 0;
+    }
   }
   return any;
+}
+
+// Bilinear texture lookup with wrap-around: the same arithmetic as Texture::Sample
+// (texel centres at (i + 0.5) / width, v up), inlined for the shading loop. `tex` must
+// be non-empty with a full rgb buffer.
+inline Eigen::Vector3f SampleTexture(const Texture& tex, float u, float v) {
+  if (!std::isfinite(u) || !std::isfinite(v)) return Eigen::Vector3f(1.f, 1.f, 1.f);
+  const int w = tex.width, h = tex.height;
+  const float x = u * static_cast<float>(w) - 0.5f;
+  const float y = (1.f - v) * static_cast<float>(h) - 0.5f;
+  const float fx = std::floor(x), fy = std::floor(y);
+  const float ax = x - fx, ay = y - fy;
+  const auto wrap = [](long i, int n) {
+    if (i >= 0 && i < n) return static_cast<int>(i);
+    const long r = i % n;
+    return static_cast<int>(r < 0 ? r + n : r);
+  };
+  const long ix = static_cast<long>(fx), iy = static_cast<long>(fy);
+  const int x0 = wrap(ix, w), x1 = wrap(ix + 1, w), y0 = wrap(iy, h), y1 = wrap(iy + 1, h);
+  const std::uint8_t* r0 = tex.rgb.data() + static_cast<std::size_t>(y0) * w * 3;
+  const std::uint8_t* r1 = tex.rgb.data() + static_cast<std::size_t>(y1) * w * 3;
+  Eigen::Vector3f out;
+  for (int c = 0; c < 3; ++c) {
+    const float p00 = r0[3 * x0 + c], p10 = r0[3 * x1 + c];
+    const float p01 = r1[3 * x0 + c], p11 = r1[3 * x1 + c];
+    out[c] = ((1.f - ay) * ((1.f - ax) * p00 + ax * p10) +
+              ay * ((1.f - ax) * p01 + ax * p11)) / 255.f;
+  }
+  return out;
+}
+
+inline bool UsableTexture(const Texture* t) {
+  return t && !t->empty() &&
+         t->rgb.size() >= static_cast<std::size_t>(t->width) * t->height * 3;
 }
 
 inline void ResetHits(RTCHit16& hit) {
@@ -349,10 +391,10 @@ struct Renderer::Impl {
       s.ng_world = s.n_world;
       const SupportPlane& sp = scene.support;
       s.albedo = sp.color;
-      if (support_texture && !support_texture->empty()) {
+      if (UsableTexture(support_texture.get())) {
         const float scale = static_cast<float>(sp.texture_scale > 0 ? sp.texture_scale : 1.0);
         s.albedo = s.albedo.cwiseProduct(
-            support_texture->Sample(s.p_world.x() / scale, s.p_world.y() / scale));
+            SampleTexture(*support_texture, s.p_world.x() / scale, s.p_world.y() / scale));
       }
       if (p_obj) p_obj->setZero();
     } else {
@@ -378,10 +420,10 @@ struct Renderer::Impl {
       s.ng_world = inst.world_R_obj * ng;
       const Material& mat = mesh.materials[mesh.MaterialOf(prim)];
       s.albedo = mat.base_color;
-      if (mat.texture && md.has_uvs && !mat.texture->empty()) {
+      if (md.has_uvs && UsableTexture(mat.texture.get())) {
         const Eigen::Vector2f uv =
             bw * mesh.uvs[tri[0]] + bu * mesh.uvs[tri[1]] + bv * mesh.uvs[tri[2]];
-        s.albedo = s.albedo.cwiseProduct(mat.texture->Sample(uv.x(), uv.y()));
+        s.albedo = s.albedo.cwiseProduct(SampleTexture(*mat.texture, uv.x(), uv.y()));
       }
       if (md.has_colors) {
         const Eigen::Vector3f c =
@@ -818,7 +860,11 @@ Frame Renderer::Render(const CameraSpec& camera, const RenderOptions& options) c
   im.Arena(options.threads).execute([&] {
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, bands.size()),
                       [&](const tbb::blocked_range<std::size_t>& range) {
-      RTCIntersectContext ctx = CoherentContext();
+      // Incoherent on purpose: Embree 3.13.5's coherent rtcOccluded16 was seen to loop
+      // forever on these single-instance scenes (after RawDepth had run); the
+      // incoherent path is unaffected and costs little for these small BVHs.
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
       RTCRay16 ray;
       alignas(64) int valid[16];
       for (std::size_t b = range.begin(); b != range.end(); ++b) {

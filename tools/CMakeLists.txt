@@ -4,10 +4,16 @@ add_executable(testbed
   cmd_models.cc
   cmd_render.cc
   cmd_generate.cc
+  cmd_merge.cc
+  cmd_detect.cc
+  cmd_eval.cc
+  cmd_bench.cc
+  cmd_report.cc
+  cmd_runs.cc
   previews.cc
 )
 target_include_directories(testbed PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(testbed PRIVATE testbed_sim testbed_scenes testbed_models
+target_link_libraries(testbed PRIVATE testbed_eval testbed_detectors testbed_sim testbed_scenes testbed_models
   CLI11::CLI11 nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)
 
 if(TESTBED_BUILD_BENCHMARKS)

@@ -7,5 +7,11 @@ namespace testbed {
 int RunModels(int argc, char** argv);    // testbed models list|export|info
 int RunRender(int argc, char** argv);    // testbed render --scene S.json --out DIR
 int RunGenerate(int argc, char** argv);  // testbed generate --preset P --scenes N ...
+int RunMerge(int argc, char** argv);     // testbed merge DIR... --out DIR
+int RunDetect(int argc, char** argv);    // testbed detect --detector D --dataset DIR --out R.csv
+int RunEval(int argc, char** argv);      // testbed eval --dataset DIR --results R.csv --out S.json
+int RunBench(int argc, char** argv);     // testbed bench --preset P --detector D ...
+int RunReport(int argc, char** argv);    // testbed report DIR
+int RunRuns(int argc, char** argv);      // testbed runs list|show|compare
 
 }  // namespace testbed

@@ -18,6 +18,12 @@ const Command kCommands[] = {
     {"models", testbed::RunModels, "list, export or describe the model library"},
     {"render", testbed::RunRender, "render one scene file from every camera of its rig"},
     {"generate", testbed::RunGenerate, "write a BOP dataset of generated scenes"},
+    {"merge", testbed::RunMerge, "merge shards of one generate run into one dataset"},
+    {"detect", testbed::RunDetect, "run a detector over a BOP dataset, write BOP results"},
+    {"eval", testbed::RunEval, "score results against a dataset's ground truth"},
+    {"bench", testbed::RunBench, "closed loop in memory: generate, detect, evaluate, report"},
+    {"report", testbed::RunReport, "HTML report from a bench / eval output folder"},
+    {"runs", testbed::RunRuns, "the experiment database: list, show, compare runs"},
 };
 
 void PrintUsage() {

@@ -131,7 +131,7 @@ std::vector<Frame> RenderFrames(const ModelLibrary& lib, const Scene& scene) {
   Renderer r(lib);
   r.SetScene(scene);
   RenderOptions opt;
-  opt.threads = 1;
+  opt.threads = 2;
   std::vector<Frame> frames;
   for (const CameraSpec& c : scene.cameras) frames.push_back(r.Render(c, opt));
   return frames;
@@ -521,6 +521,7 @@ TEST(BopDataset, MalformedFilesNameFileFieldAndConstraint) {
       ADD_FAILURE() << "no exception for " << text.substr(0, 200);
     } catch (const std::runtime_error& e) {
       const std::string msg = e.what();
+      std::printf("error: %s\n", msg.c_str());
       EXPECT_NE(msg.find(file.string()), std::string::npos) << msg;
       for (const std::string& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << msg;
     }
@@ -543,7 +544,7 @@ TEST(BopDataset, MalformedFilesNameFileFieldAndConstraint) {
   bad = nlohmann::json::object();
   bad["01"] = j["1"];
   expect_error(gt_path, bad.dump(), {"scene_gt.json[\"01\"]", "plain"});
-  expect_error(gt_path, good.substr(0, good.size() / 2), {"line", "invalid JSON"});
+  expect_error(gt_path, good.substr(0, good.size() / 2), {"invalid JSON", "line 2"});
 
   const fs::path info_path = dir / "scene_gt_info.json";
   nlohmann::json info = nlohmann::json::parse(ReadFile(info_path));
@@ -559,7 +560,7 @@ TEST(BopDataset, MalformedFilesNameFileFieldAndConstraint) {
   camj["1"]["depth_scale"] = -1;
   expect_error(cam_path, camj.dump(), {"scene_camera.json[\"1\"].depth_scale", "> 0"});
   ASSERT_NO_THROW(r.LoadScene("test", 3));  // restored
-  fs::remove_all(root);
+  if (!std::getenv("BOP_TEST_KEEP")) fs::remove_all(root);
 }
 
 // Measures PNG compression levels on a rendered frame (the default is level 1).
