@@ -576,7 +576,14 @@ struct GlRasterizer::Impl {
 
 GlRasterizer::GlRasterizer(const ModelLibrary& library)
     : impl_(std::make_unique<Impl>(library)) {
-  impl_->Init();
+  try {
+    impl_->Init();
+  } catch (...) {
+    Impl::Release();
+    if (impl_->context) OSMesaDestroyContext(impl_->context);
+    impl_->context = nullptr;
+    throw;
+  }
 }
 
 GlRasterizer::~GlRasterizer() {

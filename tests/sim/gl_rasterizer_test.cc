@@ -383,5 +383,58 @@ TEST(GlRasterizer, AgreesWithEmbreeRayCasterOnRandomScenes) {
   }
 }
 
+TEST(GlRasterizer, AgreesWithEmbreeOnBuiltinTexturedModels) {
+  const ModelLibrary lib = ModelLibrary::Builtin();
+  const std::vector<int> ids = lib.Ids();
+  ASSERT_FALSE(ids.empty());
+  GlRasterizer gl(lib);
+  Renderer rc(lib);
+  RenderOptions opt;
+  opt.threads = 2;
+  for (std::uint64_t seed = 20; seed < 23; ++seed) {
+    RandomStream rng(seed);
+    Scene scene = RandomScene(seed);
+    scene.support.texture = "wood";
+    for (ObjectInstance& inst : scene.instances) {
+      inst.obj_id = ids[rng.UniformInt(0, static_cast<int>(ids.size()) - 1)];
+      inst.world_from_obj.translation().z() = 0.0;  // builtin objects rest on z = 0
+      inst.world_from_obj.linear() =
+          Eigen::AngleAxisd(rng.Uniform(0, 2 * M_PI), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    }
+    const CameraSpec& cam = scene.cameras[0];
+    rc.SetScene(scene);
+    const Frame ref = rc.Render(cam, opt);
+    const GlFrame got = gl.Render(scene, cam);
+    const cv::Mat stable = StableMask(ref.gt.instance_ids) & StableMask(got.instance_ids);
+    int stable_px = 0, agree = 0, depth_px = 0, bad = 0;
+    double max_err = 0, color_err = 0;
+    for (int y = 0; y < got.depth.rows; ++y) {
+      for (int x = 0; x < got.depth.cols; ++x) {
+        if (!stable.at<std::uint8_t>(y, x)) continue;
+        ++stable_px;
+        if (ref.gt.instance_ids.at<std::uint16_t>(y, x) != got.instance_ids.at<std::uint16_t>(y, x))
+          continue;
+        ++agree;
+        const float za = ref.image.depth.at<float>(y, x), zb = got.depth.at<float>(y, x);
+        if (!(za > 0 && zb > 0)) continue;
+        ++depth_px;
+        max_err = std::max(max_err, static_cast<double>(std::abs(za - zb)));
+        if (std::abs(za - zb) > 0.5e-3) ++bad;
+        const cv::Vec3b ca = ref.image.color.at<cv::Vec3b>(y, x);
+        const cv::Vec3b cb = got.color.at<cv::Vec3b>(y, x);
+        for (int c = 0; c < 3; ++c) color_err += std::abs(int(ca[c]) - int(cb[c]));
+      }
+    }
+    const double mean_color = color_err / std::max(1, 3 * depth_px);
+    std::printf("builtin seed %d: id agreement %.5f, max |dz| %.3g m, mean |dcolour| %.3f\n",
+                static_cast<int>(seed), static_cast<double>(agree) / std::max(1, stable_px),
+                max_err, mean_color);
+    EXPECT_GT(stable_px, 100000);
+    EXPECT_GT(static_cast<double>(agree) / std::max(1, stable_px), 0.99);
+    EXPECT_EQ(bad, 0) << "max |dz| = " << max_err;
+    EXPECT_LT(mean_color, 2.0);
+  }
+}
+
 }  // namespace
 }  // namespace testbed
