@@ -28,11 +28,13 @@
 #include "sim/renderer.h"
 
 #include <embree3/rtcore.h>
+#include <sys/mman.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -173,6 +175,62 @@ bool LooksLikeImagePath(const std::string& s) {
   if (s.find('/') != std::string::npos || s.find('\\') != std::string::npos) return true;
   const std::string ext = std::filesystem::path(s).extension().string();
   return !ext.empty();
+}
+
+// Zero-filled image buffers straight from anonymous mmap: the kernel hands out zero
+// pages lazily, so a mask whose object covers a few percent of the image costs a few
+// page faults instead of a memset of the whole image (masks are ~20 images per frame).
+class ZeroPageAllocator final : public cv::MatAllocator {
+ public:
+  cv::UMatData* allocate(int dims, const int* sizes, int type, void* data0, size_t* step,
+                         cv::AccessFlag, cv::UMatUsageFlags) const override {
+    std::size_t total = CV_ELEM_SIZE(type);
+    for (int i = dims - 1; i >= 0; --i) {
+      if (step) {
+        if (data0 && step[i] != cv::Mat::AUTO_STEP) {
+          total = step[i];
+        } else {
+          step[i] = total;
+        }
+      }
+      total *= static_cast<std::size_t>(sizes[i]);
+    }
+    void* p = data0;
+    if (!p) {
+      p = mmap(nullptr, std::max<std::size_t>(total, 1), PROT_READ | PROT_WRITE,
+               MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+      if (p == MAP_FAILED) throw std::bad_alloc();
+    }
+    auto* u = new cv::UMatData(this);
+    u->data = u->origdata = static_cast<uchar*>(p);
+    u->size = total;
+    if (data0) u->flags |= cv::UMatData::USER_ALLOCATED;
+    return u;
+  }
+  bool allocate(cv::UMatData* u, cv::AccessFlag, cv::UMatUsageFlags) const override {
+    return u != nullptr;
+  }
+  void deallocate(cv::UMatData* u) const override {
+    if (!u) return;
+    if (!(u->flags & cv::UMatData::USER_ALLOCATED) && u->origdata) {
+      munmap(u->origdata, std::max<std::size_t>(u->size, 1));
+      u->origdata = nullptr;
+    }
+    delete u;
+  }
+};
+
+// Never destroyed: Mats handed out may outlive any Renderer.
+const ZeroPageAllocator* ZeroPages() {
+  static const ZeroPageAllocator* a = new ZeroPageAllocator();
+  return a;
+}
+
+cv::Mat ZeroMask(int rows, int cols) {
+  cv::Mat m;
+  m.allocator = const_cast<ZeroPageAllocator*>(ZeroPages());
+  m.create(rows, cols, CV_8U);
+  return m;
 }
 
 struct ModelData {
@@ -379,7 +437,7 @@ struct Renderer::Impl {
   }
 
   // Shading inputs of the hit in lane i of `rh` (which must be a hit).
-  SurfacePoint Surface(const RTCRayHit16& rh, int i, Eigen::Vector3f* p_obj) const {
+  SurfacePoint Surface(const RTCRayHit16& rh, int i, bool need_ng, Eigen::Vector3f* p_obj) const {
     SurfacePoint s;
     const Eigen::Vector3f org(rh.ray.org_x[i], rh.ray.org_y[i], rh.ray.org_z[i]);
     const Eigen::Vector3f dir(rh.ray.dir_x[i], rh.ray.dir_y[i], rh.ray.dir_z[i]);
@@ -407,17 +465,25 @@ struct Renderer::Impl {
       const Eigen::Vector3f& p0 = mesh.positions[tri[0]];
       const Eigen::Vector3f& p1 = mesh.positions[tri[1]];
       const Eigen::Vector3f& p2 = mesh.positions[tri[2]];
-      Eigen::Vector3f ng = (p1 - p0).cross(p2 - p0);
-      const float ngn = ng.norm();
-      ng = ngn > 0 ? Eigen::Vector3f(ng / ngn) : Eigen::Vector3f::UnitZ();
+      Eigen::Vector3f ng = Eigen::Vector3f::UnitZ();
+      if (need_ng || !md.has_normals) {
+        ng = (p1 - p0).cross(p2 - p0);
+        const float ngn = ng.norm();
+        ng = ngn > 0 ? Eigen::Vector3f(ng / ngn) : Eigen::Vector3f::UnitZ();
+      }
       Eigen::Vector3f n = ng;
       if (md.has_normals) {
         n = bw * mesh.normals[tri[0]] + bu * mesh.normals[tri[1]] + bv * mesh.normals[tri[2]];
         const float nn = n.norm();
-        n = nn > 1e-12f ? Eigen::Vector3f(n / nn) : ng;
+        if (nn > 1e-12f) {
+          n /= nn;
+        } else {
+          ng = (p1 - p0).cross(p2 - p0).normalized();
+          n = ng;
+        }
       }
       s.n_world = inst.world_R_obj * n;
-      s.ng_world = inst.world_R_obj * ng;
+      s.ng_world = need_ng ? Eigen::Vector3f(inst.world_R_obj * ng) : s.n_world;
       const Material& mat = mesh.materials[mesh.MaterialOf(prim)];
       s.albedo = mat.base_color;
       if (md.has_uvs && UsableTexture(mat.texture.get())) {
@@ -670,7 +736,7 @@ Frame Renderer::Render(const CameraSpec& camera, const RenderOptions& options) c
             if (!hit[i]) continue;
             const int x = px + (i & 3), y = py + (i >> 2);
             Eigen::Vector3f p_obj;
-            sp[i] = im.Surface(rh, i, want_oc ? &p_obj : nullptr);
+            sp[i] = im.Surface(rh, i, shadows, want_oc ? &p_obj : nullptr);
             if (want_normals) {
               const Eigen::Vector3f n = cam_R_world * sp[i].n_world;
               normals.at<cv::Vec3f>(y, x) = cv::Vec3f(n.x(), n.y(), n.z());
@@ -780,31 +846,15 @@ Frame Renderer::Render(const CameraSpec& camera, const RenderOptions& options) c
       return {xmin, ymin, xmax - xmin, ymax - ymin};
     }
   };
-  std::vector<Box> visib_box(n_inst);
   for (int k = 0; k < n_inst; ++k) {
     InstanceGt& g = frame.gt.instances[k];
     g.gt_id = k;
     g.obj_id = scene.instances[k].obj_id;
     g.is_target = scene.instances[k].is_target;
     g.cam_from_obj = cam_from_world * scene.instances[k].world_from_obj;
-    g.mask = cv::Mat::zeros(H, W, CV_8U);
-    g.mask_visib = cv::Mat::zeros(H, W, CV_8U);
+    g.mask = ZeroMask(H, W);
+    g.mask_visib = ZeroMask(H, W);
   }
-  // Visible pixels: first hit with valid depth (one serial integer pass).
-  for (int y = 0; y < H; ++y) {
-    const auto* id_row = ids.ptr<std::uint16_t>(y);
-    const auto* d_row = depth.ptr<float>(y);
-    for (int x = 0; x < W; ++x) {
-      const int id = id_row[x];
-      if (id == 0 || d_row[x] <= 0.0f) continue;
-      InstanceGt& g = frame.gt.instances[id - 1];
-      g.mask_visib.ptr<std::uint8_t>(y)[x] = 255;
-      ++g.px_count_visib;
-      visib_box[id - 1].Add(x, y);
-    }
-  }
-  for (int k = 0; k < n_inst; ++k) frame.gt.instances[k].bbox_visib = visib_box[k].Bop();
-
   // Amodal silhouettes on the enlarged canvas, rays against each instance alone.
   struct Rect {
     int x0, y0, x1, y1;  // [x0, x1) x [y0, y1), canvas coordinates (image pixels)
@@ -918,6 +968,23 @@ Frame Renderer::Render(const CameraSpec& camera, const RenderOptions& options) c
         }
       }
       g.bbox_obj = box.Bop();
+      // Visible pixels (first hit with valid depth) lie inside the amodal rectangle.
+      Box vbox;
+      const int vx0 = std::max(0, r.x0), vx1 = std::min(W, r.x1);
+      const int vy0 = std::max(0, r.y0), vy1 = std::min(H, r.y1);
+      const std::uint16_t id = static_cast<std::uint16_t>(k + 1);
+      for (int y = vy0; y < vy1; ++y) {
+        const auto* id_row = ids.ptr<std::uint16_t>(y);
+        const float* drow = depth.ptr<float>(y);
+        std::uint8_t* vrow = g.mask_visib.ptr<std::uint8_t>(y);
+        for (int x = vx0; x < vx1; ++x) {
+          if (id_row[x] != id || !(drow[x] > 0.0f)) continue;
+          vrow[x] = 255;
+          ++g.px_count_visib;
+          vbox.Add(x, y);
+        }
+      }
+      g.bbox_visib = vbox.Bop();
       g.visib_fract = g.px_count_all > 0
                           ? static_cast<double>(g.px_count_visib) / g.px_count_all
                           : 0.0;
