@@ -1,1 +1,110 @@
-// placeholder: being written
+#include "detectors/detector.h"
+
+#include <algorithm>
+#include <functional>
+#include <stdexcept>
+
+#include "detectors/external.h"
+#include "detectors/gt_perturbed.h"
+
+namespace testbed {
+namespace {
+
+// "null": detects nothing. The floor of every score and a check that commands handle
+// images without detections.
+class NullDetector : public Detector {
+ public:
+  explicit NullDetector(DetectorParams p) : params_(std::move(p)) {}
+  std::string Name() const override { return "null"; }
+  std::string Description() const override { return "detects nothing (the floor of every score)"; }
+  const DetectorParams& Params() const override { return params_; }
+  void Train(const ModelLibrary&, const TrainingRenderer&) override {}
+  Detections Detect(const Capture&) const override { return {}; }
+
+ private:
+  DetectorParams params_;
+};
+
+struct Entry {
+  DetectorInfo info;
+  std::function<std::unique_ptr<Detector>(DetectorParams)> make;  // pipelines
+  std::function<std::unique_ptr<Detector>(DetectorParams, std::shared_ptr<const GroundTruthOracle>)>
+      make_reference;
+};
+
+const std::vector<Entry>& Registry() {
+  static const std::vector<Entry> entries = [] {
+    std::vector<Entry> e;
+    e.push_back({{"external",
+                  "any program that reads a BOP dataset and writes BOP results (dataset-level)",
+                  DetectorInfo::Kind::kExternal, ExternalParamSpecs()},
+                 nullptr,
+                 nullptr});
+    e.push_back({{"gt-perturbed",
+                  std::string("ground truth plus known noise (") + kReferenceNote +
+                      "): calibrates the scoring",
+                  DetectorInfo::Kind::kReference, GtPerturbedParamSpecs()},
+                 nullptr,
+                 [](DetectorParams p, std::shared_ptr<const GroundTruthOracle> o) {
+                   return std::make_unique<GtPerturbedDetector>(std::move(p), std::move(o));
+                 }});
+    e.push_back({{"null", "detects nothing (the floor of every score)",
+                  DetectorInfo::Kind::kPipeline, {}},
+                 [](DetectorParams p) { return std::make_unique<NullDetector>(std::move(p)); },
+                 nullptr});
+    std::sort(e.begin(), e.end(),
+              [](const Entry& a, const Entry& b) { return a.info.name < b.info.name; });
+    return e;
+  }();
+  return entries;
+}
+
+const Entry& Find(const std::string& name) {
+  std::string list;
+  for (const Entry& e : Registry()) {
+    if (e.info.name == name) return e;
+    list += (list.empty() ? "" : ", ") + e.info.name;
+  }
+  throw std::invalid_argument("unknown detector '" + name + "' (available: " + list + ")");
+}
+
+}  // namespace
+
+std::vector<DetectorInfo> RegisteredDetectors() {
+  std::vector<DetectorInfo> out;
+  for (const Entry& e : Registry()) out.push_back(e.info);
+  return out;
+}
+
+const DetectorInfo& FindDetector(const std::string& name) { return Find(name).info; }
+
+DetectorParams ParseDetectorParams(const std::string& name, const std::string& params_json) {
+  return DetectorParams::Parse(name, Find(name).info.params, params_json);
+}
+
+std::unique_ptr<Detector> MakeDetector(const std::string& name, const std::string& params_json) {
+  const Entry& e = Find(name);
+  DetectorParams p = DetectorParams::Parse(name, e.info.params, params_json);
+  if (e.info.kind == DetectorInfo::Kind::kReference) {
+    throw std::invalid_argument("detector '" + name + "' is a reference that reads ground truth: "
+                                "make it with MakeReferenceDetector and an oracle");
+  }
+  if (e.info.kind == DetectorInfo::Kind::kExternal) {
+    throw std::invalid_argument("detector '" + name + "' runs on a dataset on disk "
+                                "(RunExternalDetector), not per capture");
+  }
+  return e.make(std::move(p));
+}
+
+std::unique_ptr<Detector> MakeReferenceDetector(const std::string& name,
+                                                const std::string& params_json,
+                                                std::shared_ptr<const GroundTruthOracle> oracle) {
+  const Entry& e = Find(name);
+  DetectorParams p = DetectorParams::Parse(name, e.info.params, params_json);
+  if (e.info.kind != DetectorInfo::Kind::kReference) {
+    throw std::invalid_argument("detector '" + name + "' is not a reference detector");
+  }
+  return e.make_reference(std::move(p), std::move(oracle));
+}
+
+}  // namespace testbed

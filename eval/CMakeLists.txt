@@ -1,10 +1,15 @@
 # eval: pose errors, BOP19 matching and Average Recall, results files. Never links detectors.
+find_package(SQLite3 REQUIRED)
 add_library(testbed_eval
   pose_error.cc
   bop_scoring.cc
   results_io.cc
+  measures.cc
+  experiment_db.cc
+  report.cc
 )
 target_include_directories(testbed_eval PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(testbed_eval
   PUBLIC testbed_sim testbed_models
-  PRIVATE nlohmann_json::nlohmann_json opencv_core TBB::tbb)
+  PRIVATE nlohmann_json::nlohmann_json opencv_core TBB::tbb
+          SQLite::SQLite3 opencv_imgproc opencv_imgcodecs)

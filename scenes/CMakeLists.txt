@@ -1,11 +1,16 @@
-# scenes: scene description, JSON scene files and presets, generators, view samplers.
+# scenes: scene description, JSON scene files and presets, generators, view samplers,
+# camera rigs, physics settling (Bullet: PRIVATE, never in a public header).
+find_package(Bullet REQUIRED)
 add_library(testbed_scenes
   scene.cc
   scene_io.cc
   json_reader_internal.cc
   generators.cc
+  physics.cc
+  rigs.cc
 )
 target_include_directories(testbed_scenes PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(testbed_scenes SYSTEM PRIVATE ${BULLET_INCLUDE_DIRS})
 target_link_libraries(testbed_scenes
   PUBLIC testbed_models Eigen3::Eigen
-  PRIVATE nlohmann_json::nlohmann_json)
+  PRIVATE nlohmann_json::nlohmann_json ${BULLET_LIBRARIES})

@@ -108,6 +108,111 @@ CameraPreset ParseCameraPreset(const JsonCursor& c) {
   return cam;
 }
 
+RigPreset ParseRig(const JsonCursor& c) {
+  RigPreset r;
+  if (!c.IsObject()) c.Fail("must be an object {\"type\": ...}");
+  const JsonCursor t = c.Key("type");
+  r.name = t.String();
+  if (r.name == "look_at_random") {
+    r.type = RigPreset::Type::kLookAtRandom;
+    JsonObject o(c, {"type"});
+  } else if (r.name == "quarter_sphere") {
+    r.type = RigPreset::Type::kQuarterSphere;
+    JsonObject o(c, {"type", "distance", "views_per_row", "azimuth_deg", "elevation_deg",
+                     "front_azimuth_deg"});
+    QuarterSphereOptions& q = r.quarter_sphere;
+    if (auto v = o.Optional("distance")) q.distance = v->PositiveDouble();
+    if (auto v = o.Optional("views_per_row")) {
+      q.views_per_row.clear();
+      for (std::size_t i = 0, n = v->ArraySize(); i < n; ++i) {
+        const int k = v->At(i).Int();
+        if (k < 1) v->At(i).Fail("must be >= 1, got " + std::to_string(k));
+        q.views_per_row.push_back(k);
+      }
+      if (q.views_per_row.empty()) v->Fail("must list at least one row");
+    }
+    if (auto v = o.Optional("azimuth_deg")) {
+      const Range a = ParseRange(*v);
+      CheckRange(*v, a, -360.0, 360.0, false, " degrees");
+      q.azimuth_min_deg = a.min;
+      q.azimuth_max_deg = a.max;
+    }
+    if (auto v = o.Optional("elevation_deg")) {
+      const Range e = ParseRange(*v);
+      CheckRange(*v, e, -89.0, 89.0, false, " degrees");
+      q.elevation_min_deg = e.min;
+      q.elevation_max_deg = e.max;
+    }
+    if (auto v = o.Optional("front_azimuth_deg")) r.front_azimuth_deg = ParseRange(*v);
+  } else if (r.name == "view_sphere") {
+    r.type = RigPreset::Type::kViewSphere;
+    JsonObject o(c, {"type", "views", "distance", "hemisphere"});
+    if (auto v = o.Optional("views")) {
+      r.view_sphere_views = v->Int();
+      if (r.view_sphere_views < 1) v->Fail("must be >= 1, got " + std::to_string(r.view_sphere_views));
+    }
+    if (auto v = o.Optional("distance")) r.view_sphere_distance = v->PositiveDouble();
+    if (auto v = o.Optional("hemisphere")) r.view_sphere_hemisphere = v->Bool();
+  } else if (r.name == "turntable") {
+    r.type = RigPreset::Type::kTurntable;
+    JsonObject o(c, {"type", "views", "distance", "elevation_deg", "start_azimuth_deg"});
+    TurntableOptions& tt = r.turntable;
+    if (auto v = o.Optional("views")) {
+      tt.views = v->Int();
+      if (tt.views < 1) v->Fail("must be >= 1, got " + std::to_string(tt.views));
+    }
+    if (auto v = o.Optional("distance")) tt.distance = v->PositiveDouble();
+    if (auto v = o.Optional("elevation_deg")) {
+      tt.elevation_deg = v->Double();
+      if (!(tt.elevation_deg > -90 && tt.elevation_deg < 90)) v->Fail("must be in (-90, 90) degrees");
+    }
+    if (auto v = o.Optional("start_azimuth_deg")) r.start_azimuth_deg = ParseRange(*v);
+  } else if (r.name == "trajectory") {
+    r.type = RigPreset::Type::kTrajectory;
+    JsonObject o(c, {"type", "frames", "keyframes", "distance", "elevation_deg",
+                     "azimuth_sweep_deg", "target_jitter"});
+    TrajectoryOptions& tr = r.trajectory;
+    if (auto v = o.Optional("frames")) {
+      tr.frames = v->Int();
+      if (tr.frames < 2) v->Fail("must be >= 2, got " + std::to_string(tr.frames));
+    }
+    if (auto v = o.Optional("keyframes")) {
+      tr.keyframes = v->Int();
+      if (tr.keyframes < 2) v->Fail("must be >= 2, got " + std::to_string(tr.keyframes));
+    }
+    if (auto v = o.Optional("distance")) {
+      const Range d = ParseRange(*v);
+      CheckRange(*v, d, 0.0, 1e6, true, " metres");
+      tr.distance_min = d.min;
+      tr.distance_max = d.max;
+    }
+    if (auto v = o.Optional("elevation_deg")) {
+      const Range e = ParseRange(*v);
+      CheckRange(*v, e, 0.0, 89.999, true, " degrees");
+      tr.elevation_min_deg = e.min;
+      tr.elevation_max_deg = e.max;
+    }
+    if (auto v = o.Optional("azimuth_sweep_deg")) tr.azimuth_sweep_deg = v->Double();
+    if (auto v = o.Optional("target_jitter")) tr.target_jitter = v->NonNegativeDouble();
+  } else if (r.name == "shopfloor") {
+    r.type = RigPreset::Type::kShopFloor;
+    JsonObject o(c, {"type", "cameras", "size_x", "size_y", "mount_height", "table_height"});
+    ShopFloorOptions& sf = r.shopfloor;
+    if (auto v = o.Optional("cameras")) {
+      sf.cameras = v->Int();
+      if (sf.cameras < 1) v->Fail("must be >= 1, got " + std::to_string(sf.cameras));
+    }
+    if (auto v = o.Optional("size_x")) sf.size_x = v->PositiveDouble();
+    if (auto v = o.Optional("size_y")) sf.size_y = v->PositiveDouble();
+    if (auto v = o.Optional("mount_height")) sf.mount_height = v->PositiveDouble();
+    if (auto v = o.Optional("table_height")) sf.table_height = v->NonNegativeDouble();
+  } else {
+    t.Fail("unknown rig \"" + r.name +
+           "\" (known: look_at_random, quarter_sphere, view_sphere, turntable, trajectory, shopfloor)");
+  }
+  return r;
+}
+
 // Rectangle-axis projections for the separating axis test.
 void Project(const Footprint& f, const Eigen::Vector2d& axis, double* lo, double* hi) {
   *lo = *hi = f.corners[0].dot(axis);
@@ -159,7 +264,9 @@ ScenePreset ParsePreset(const std::string& json_text, const std::string& source_
   JsonObject o(root, {"name", "description", "generator", "objects", "num_objects",
                       "distractors", "num_distractors", "support", "placement_area",
                       "min_gap", "yaw_deg", "max_tries", "background", "lights", "ambient",
-                      "shadows", "camera", "frames_per_scene"});
+                      "shadows", "camera", "frames_per_scene", "placement", "bin",
+                      "physics", "support_textures", "visib_fract", "visib_attempts",
+                      "rig"});
   ScenePreset p;
   p.source = source_name;
   {
@@ -268,6 +375,71 @@ ScenePreset ParsePreset(const std::string& json_text, const std::string& source_
   if (auto v = o.Optional("frames_per_scene")) {
     p.frames_per_scene = v->Int();
     if (p.frames_per_scene < 1) v->Fail("must be >= 1, got " + std::to_string(p.frames_per_scene));
+  }
+  if (auto v = o.Optional("placement")) {
+    const std::string m = v->String();
+    if (m == "drop") p.drop = true;
+    else if (m != "upright") v->Fail("must be \"upright\" or \"drop\", got \"" + m + "\"");
+  }
+  if (auto v = o.Optional("bin")) {
+    if (!p.drop) v->Fail("needs \"placement\": \"drop\"");
+    JsonObject b(*v, {"size_x", "size_y", "height", "wall_thickness"});
+    p.physics.bin = true;
+    p.physics.bin_size_x = b.Required("size_x").PositiveDouble();
+    p.physics.bin_size_y = b.Required("size_y").PositiveDouble();
+    p.physics.bin_height = b.Required("height").PositiveDouble();
+    if (auto w = b.Optional("wall_thickness")) p.physics.bin_wall_thickness = w->PositiveDouble();
+    if (p.support.enabled && (p.physics.bin_size_x > p.support.size_x ||
+                              p.physics.bin_size_y > p.support.size_y)) {
+      v->Fail("bin must fit on the support (" + Num(p.support.size_x) + " x " +
+              Num(p.support.size_y) + " m)");
+    }
+    p.placement_size_x = p.physics.bin_size_x;
+    p.placement_size_y = p.physics.bin_size_y;
+  }
+  if (auto v = o.Optional("physics")) {
+    if (!p.drop) v->Fail("needs \"placement\": \"drop\"");
+    JsonObject ph(*v, {"steps", "time_step", "max_time_s", "friction", "restitution", "drop_gap"});
+    SettleOptions& so = p.physics;
+    if (auto w = ph.Optional("steps")) {
+      so.steps = w->Int();
+      if (so.steps < 1) w->Fail("must be >= 1, got " + std::to_string(so.steps));
+    }
+    if (auto w = ph.Optional("time_step")) {
+      so.time_step = w->PositiveDouble();
+      if (so.time_step > 0.1) w->Fail("must be <= 0.1 s, got " + Num(so.time_step));
+    }
+    if (auto w = ph.Optional("max_time_s")) so.max_time_s = w->PositiveDouble();
+    if (auto w = ph.Optional("friction")) so.friction = w->NonNegativeDouble();
+    if (auto w = ph.Optional("restitution")) {
+      so.restitution = w->NonNegativeDouble();
+      if (so.restitution > 1) w->Fail("must be <= 1, got " + Num(so.restitution));
+    }
+    if (auto w = ph.Optional("drop_gap")) so.drop_gap = w->NonNegativeDouble();
+  }
+  if (auto v = o.Optional("support_textures")) {
+    for (std::size_t i = 0, n = v->ArraySize(); i < n; ++i) {
+      const std::string t = v->At(i).String();
+      if (t.empty()) v->At(i).Fail("must not be empty");
+      p.support_textures.push_back(t);
+    }
+    if (p.support_textures.empty()) v->Fail("must list at least one texture");
+  }
+  if (auto v = o.Optional("visib_fract")) {
+    p.target_visib = true;
+    p.visib_fract = ParseRange(*v);
+    CheckRange(*v, p.visib_fract, 0.0, 1.0, false, "");
+  }
+  if (auto v = o.Optional("visib_attempts")) {
+    p.visib_attempts = v->Int();
+    if (p.visib_attempts < 1) v->Fail("must be >= 1, got " + std::to_string(p.visib_attempts));
+  }
+  if (auto v = o.Optional("rig")) {
+    p.rig = ParseRig(*v);
+    if (p.rig.type != RigPreset::Type::kLookAtRandom && o.Has("frames_per_scene")) {
+      o.Required("frames_per_scene").Fail("only with the look_at_random rig (rig \"" + p.rig.name +
+                                          "\" decides the views)");
+    }
   }
   return p;
 }
@@ -408,6 +580,11 @@ Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
   }
   s.ambient = preset.ambient.Sample(look_rng);
   s.shadows = preset.shadows;
+  if (!preset.support_textures.empty()) {
+    RandomStream texture_rng(HashKey({scene_seed, 5}));
+    s.support.texture = preset.support_textures[texture_rng.UniformInt(
+        0, static_cast<int>(preset.support_textures.size()) - 1)];
+  }
 
   // Which objects: targets, then distractors.
   struct Item {
@@ -440,7 +617,31 @@ Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
   const double half_y = 0.5 * preset.placement_size_y;
   const double grow = 0.5 * preset.min_gap;
   std::vector<Footprint> placed;
-  for (const Item& item : items) {
+  if (preset.drop) {
+    // Random xy (bounding circle inside the area), then physics: objects may stack.
+    for (const Item& item : items) {
+      const ModelInfo& info = library.Get(item.id)->info;
+      const double r = 0.5 * info.diameter;
+      const double ax = std::max(0.0, half_x - r), ay = std::max(0.0, half_y - r);
+      ObjectInstance inst;
+      inst.obj_id = item.id;
+      inst.is_target = item.is_target;
+      const double x = ax > 0 ? layout_rng.Uniform(-ax, ax) : 0.0;
+      const double y = ay > 0 ? layout_rng.Uniform(-ay, ay) : 0.0;
+      inst.world_from_obj.translation() =
+          Eigen::Vector3d(x, y, 0) - (info.min + 0.5 * info.size).cwiseProduct(Eigen::Vector3d(1, 1, 0));
+      s.instances.push_back(inst);
+    }
+    SettleOptions so = preset.physics;
+    so.seed = HashKey({scene_seed, 4});
+    const SettleReport report = SettleScene(s, library, so);
+    if (!report.at_rest && warnings) {
+      warnings->push_back(s.name + ": physics did not come to rest in " +
+                          std::to_string(report.steps) + " steps (max speed " +
+                          Num(report.max_speed) + " m/s)");
+    }
+  }
+  for (const Item& item : preset.drop ? std::vector<Item>{} : items) {
     const ModelInfo& info = library.Get(item.id)->info;
     bool ok = false;
     Eigen::Isometry3d world_from_obj = Eigen::Isometry3d::Identity();
@@ -469,6 +670,47 @@ Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
     }
   }
 
+  std::vector<Eigen::Isometry3d> rig_poses;
+  const RigPreset& rig = preset.rig;
+  switch (rig.type) {
+    case RigPreset::Type::kLookAtRandom:
+      break;
+    case RigPreset::Type::kQuarterSphere: {
+      QuarterSphereOptions q = rig.quarter_sphere;
+      q.front_azimuth_deg = rig.front_azimuth_deg.Sample(camera_rng);
+      rig_poses = QuarterSphereRig(q);
+      break;
+    }
+    case RigPreset::Type::kViewSphere:
+      rig_poses = SampleViewSphere(rig.view_sphere_views, rig.view_sphere_distance,
+                                   Eigen::Vector3d::Zero(), rig.view_sphere_hemisphere);
+      break;
+    case RigPreset::Type::kTurntable: {
+      TurntableOptions t = rig.turntable;
+      t.start_azimuth_deg = rig.start_azimuth_deg.Sample(camera_rng);
+      rig_poses = TurntableRig(t);
+      break;
+    }
+    case RigPreset::Type::kTrajectory:
+      rig_poses = SmoothTrajectory(camera_rng, rig.trajectory);
+      break;
+    case RigPreset::Type::kShopFloor:
+      rig_poses = ShopFloorRig(rig.shopfloor);
+      break;
+  }
+  if (rig.type != RigPreset::Type::kLookAtRandom) {
+    for (std::size_t k = 0; k < rig_poses.size(); ++k) {
+      CameraSpec cam;
+      cam.name = "view" + std::to_string(k);
+      cam.sensor = preset.camera.sensor;
+      cam.intrinsics = preset.camera.intrinsics;
+      cam.min_depth = preset.camera.min_depth;
+      cam.max_depth = preset.camera.max_depth;
+      cam.world_from_cam = rig_poses[k];
+      s.cameras.push_back(cam);
+    }
+    return s;
+  }
   for (int k = 0; k < preset.frames_per_scene; ++k) {
     CameraSpec cam;
     cam.name = "view" + std::to_string(k);

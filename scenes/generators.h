@@ -60,7 +60,41 @@
 //     "look_at_jitter": 0.05,                       optional, metres: target = origin +
 //                                                   (U(-j, j), U(-j, j), 0)
 //     "min_depth": 0.05, "max_depth": 10.0},        optional
-//   "frames_per_scene": 1                           optional, K >= 1 cameras per layout
+//   "frames_per_scene": 1,                          optional, K >= 1 cameras per layout
+//                                                   (look_at_random rig only)
+//   "placement": "upright",                         optional, "upright" (footprints, as
+//                                                   above) or "drop": random xy in the
+//                                                   placement area (or bin), then
+//                                                   SettleScene (physics.h) drops every
+//                                                   object with a random orientation
+//   "bin": {"size_x": m, "size_y": m, "height": m, "wall_thickness": 0.01},
+//                                                   optional, "drop" only: static walls;
+//                                                   the drop area is the bin's inside
+//                                                   (physics only: the walls are not
+//                                                   rendered, scenes have no static props)
+//   "physics": {"steps", "time_step", "max_time_s", "friction", "restitution",
+//               "drop_gap"},                        optional, "drop" only (SettleOptions)
+//   "support_textures": ["wood", "checker", ...],   optional: one drawn per scene
+//                                                   (replaces support.texture)
+//   "visib_fract": {"min": a, "max": b},            optional, 0 <= a <= b <= 1: every
+//   "visib_attempts": 20,                           target of every view should be this
+//                                                   visible; sim/occlusion_targeting.h
+//                                                   retries layouts (GenerateScene itself
+//                                                   ignores it)
+//   "rig": {"type": "look_at_random"}               optional camera rig (rigs.h), one of
+//     {"type": "quarter_sphere", "distance": 0.8, "views_per_row": [6, 5],
+//      "azimuth_deg": {"min": -90, "max": 90}, "elevation_deg": {"min": 0, "max": 45},
+//      "front_azimuth_deg": RANGE}                  (front drawn per scene)
+//     {"type": "view_sphere", "views": 20, "distance": 0.8, "hemisphere": true}
+//     {"type": "turntable", "views": 36, "distance": 1.0, "elevation_deg": 30,
+//      "start_azimuth_deg": RANGE}
+//     {"type": "trajectory", "frames": 300, "keyframes": 6, "distance": RANGE,
+//      "elevation_deg": RANGE, "azimuth_sweep_deg": 180, "target_jitter": 0.05}
+//                                                   (keys drawn per scene)
+//     {"type": "shopfloor", "cameras": 4, "size_x": 8, "size_y": 5,
+//      "mount_height": 1.8}
+//   With a rig other than look_at_random the camera's "distance" / "elevation_deg" are
+//   still required (they document the nominal view) but the rig decides the poses.
 // }
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -71,6 +105,8 @@
 
 #include "models/model_library.h"
 #include "models/random.h"
+#include "scenes/physics.h"
+#include "scenes/rigs.h"
 #include "scenes/scene.h"
 #include "scenes/scene_io.h"
 
@@ -110,6 +146,21 @@ struct LightRandomization {
   Range intensity{0.4, 0.8};
 };
 
+struct RigPreset {
+  enum class Type { kLookAtRandom, kQuarterSphere, kViewSphere, kTurntable, kTrajectory, kShopFloor };
+  Type type = Type::kLookAtRandom;
+  std::string name = "look_at_random";  // the JSON "type"
+  QuarterSphereOptions quarter_sphere;
+  Range front_azimuth_deg{0, 0};        // quarter_sphere, per scene
+  int view_sphere_views = 20;
+  double view_sphere_distance = 0.8;
+  bool view_sphere_hemisphere = true;
+  TurntableOptions turntable;
+  Range start_azimuth_deg{0, 0};        // turntable, per scene
+  TrajectoryOptions trajectory;
+  ShopFloorOptions shopfloor;
+};
+
 struct ScenePreset {
   std::string name;
   std::string description;
@@ -133,6 +184,14 @@ struct ScenePreset {
   bool shadows = false;
   CameraPreset camera;
   int frames_per_scene = 1;
+  // Stress knobs (see the schema above).
+  bool drop = false;                     // "placement": "drop"
+  SettleOptions physics;                 // drop: bin, friction, steps, ...
+  std::vector<std::string> support_textures;  // empty: support.texture
+  bool target_visib = false;             // "visib_fract" given
+  Range visib_fract{0, 1};
+  int visib_attempts = 20;
+  RigPreset rig;
 };
 
 // Strict reading (see the schema above); throw SceneError.

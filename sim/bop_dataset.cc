@@ -3,6 +3,8 @@
 #include "sim/bop_dataset.h"
 
 #include <algorithm>
+#include <array>
+#include <cstring>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -362,6 +364,28 @@ bool BopWriterOptions::Check(std::string* error) const {
 
 // ------------------------------------------------------------------ SceneWriter
 
+namespace {
+// CV_32F metres -> CV_16U depth_mm / depth_scale (0 = invalid, clamped to 65535).
+cv::Mat DepthToPng16(const cv::Mat& depth, double depth_scale) {
+  cv::Mat d16(depth.rows, depth.cols, CV_16U);
+  const double to_units = 1000.0 / depth_scale;
+  for (int y = 0; y < depth.rows; ++y) {
+    const float* src = depth.ptr<float>(y);
+    std::uint16_t* dst = d16.ptr<std::uint16_t>(y);
+    for (int x = 0; x < depth.cols; ++x) {
+      const double z = src[x];
+      if (!(z > 0) || !std::isfinite(z)) {
+        dst[x] = 0;
+        continue;
+      }
+      const double v = std::round(z * to_units);
+      dst[x] = static_cast<std::uint16_t>(std::min(v, 65535.0));
+    }
+  }
+  return d16;
+}
+}  // namespace
+
 struct SceneWriter::Impl {
   BopWriterOptions options;
   std::string split;
@@ -370,6 +394,7 @@ struct SceneWriter::Impl {
   std::vector<int> category_ids;  // empty: the obj_ids seen
   std::string dataset_name;
   std::map<int, json> scene_camera, scene_gt, scene_gt_info;
+  std::map<int, json> scene_depth_invalid_info;  // AddSensorFrame only
   std::vector<json> coco_images, coco_annotations;
   int next_annotation_id = 1;
   std::set<int> seen_obj_ids;
@@ -441,22 +466,8 @@ void SceneWriter::AddFrame(int im_id, const Frame& frame, const Scene& scene) {
     }
   }
   if (!frame.image.depth.empty()) {
-    cv::Mat d16(h, w, CV_16U);
-    const double to_units = 1000.0 / s.options.depth_scale;
-    for (int y = 0; y < h; ++y) {
-      const float* src = frame.image.depth.ptr<float>(y);
-      std::uint16_t* dst = d16.ptr<std::uint16_t>(y);
-      for (int x = 0; x < w; ++x) {
-        const double z = src[x];
-        if (!(z > 0) || !std::isfinite(z)) {
-          dst[x] = 0;
-          continue;
-        }
-        const double v = std::round(z * to_units);
-        dst[x] = static_cast<std::uint16_t>(std::min(v, 65535.0));
-      }
-    }
-    WriteImage(s.partial_dir / "depth" / (name + ".png"), d16, s.PngParams());
+    WriteImage(s.partial_dir / "depth" / (name + ".png"),
+               DepthToPng16(frame.image.depth, s.options.depth_scale), s.PngParams());
   }
 
   // scene_camera.json
@@ -535,6 +546,53 @@ void SceneWriter::AddFrame(int im_id, const Frame& frame, const Scene& scene) {
   for (const ObjectInstance& inst : scene.instances) s.seen_obj_ids.insert(inst.obj_id);
 }
 
+void SceneWriter::AddSensorFrame(int im_id, const SensorFrame& f, const Scene& scene) {
+  Impl& s = *impl_;
+  const std::string where = "SceneWriter::AddSensorFrame(" + std::to_string(im_id) + "): ";
+  const int w = f.frame.image.intrinsics.width, h = f.frame.image.intrinsics.height;
+  const auto check = [&](const cv::Mat& m, const char* what, int type) {
+    if (m.empty()) return;
+    if (m.cols != w || m.rows != h || m.type() != type) {
+      throw std::invalid_argument(where + what + " has the wrong size or type");
+    }
+  };
+  check(f.invalid_reason, "invalid_reason", CV_8U);
+  check(f.depth_exact, "depth_exact", CV_32F);
+  AddFrame(im_id, f.frame, scene);
+  const std::string name = Im6(im_id);
+  std::error_code ec;
+  if (!f.invalid_reason.empty()) {
+    fs::create_directories(s.partial_dir / "depth_invalid", ec);
+    WriteImage(s.partial_dir / "depth_invalid" / (name + ".png"), f.invalid_reason,
+               s.PngParams());
+    std::array<long, kNumDepthInvalid> counts{};
+    for (int y = 0; y < h; ++y) {
+      const auto* r = f.invalid_reason.ptr<std::uint8_t>(y);
+      for (int x = 0; x < w; ++x) {
+        if (r[x] < kNumDepthInvalid) ++counts[r[x]];
+      }
+    }
+    json c = json::object();
+    for (int k = 0; k < kNumDepthInvalid; ++k) {
+      c[DepthInvalidName(static_cast<DepthInvalid>(k))] = counts[k];
+    }
+    s.scene_depth_invalid_info[im_id] = c;
+  }
+  const cv::Mat& measured = f.frame.image.depth;
+  if (!f.depth_exact.empty() && !measured.empty()) {
+    bool differs = false;
+    for (int y = 0; y < h && !differs; ++y) {
+      differs = std::memcmp(measured.ptr<float>(y), f.depth_exact.ptr<float>(y),
+                            sizeof(float) * static_cast<std::size_t>(w)) != 0;
+    }
+    if (differs) {
+      fs::create_directories(s.partial_dir / "depth_exact", ec);
+      WriteImage(s.partial_dir / "depth_exact" / (name + ".png"),
+                 DepthToPng16(f.depth_exact, s.options.depth_scale), s.PngParams());
+    }
+  }
+}
+
 std::vector<BopTarget> SceneWriter::Targets() const {
   std::vector<BopTarget> t;
   for (const auto& [key, count] : impl_->target_counts) {
@@ -554,6 +612,10 @@ std::vector<BopTarget> SceneWriter::Finish() {
   WriteText(s.partial_dir / "scene_camera.json", FormatTopDict(entries(s.scene_camera)));
   WriteText(s.partial_dir / "scene_gt.json", FormatTopDict(entries(s.scene_gt)));
   WriteText(s.partial_dir / "scene_gt_info.json", FormatTopDict(entries(s.scene_gt_info)));
+  if (!s.scene_depth_invalid_info.empty()) {
+    WriteText(s.partial_dir / "scene_depth_invalid_info.json",
+              FormatTopDict(entries(s.scene_depth_invalid_info)));
+  }
   if (s.options.write_coco) {
     std::vector<int> cats = s.category_ids;
     if (cats.empty()) cats.assign(s.seen_obj_ids.begin(), s.seen_obj_ids.end());

@@ -7,6 +7,8 @@
 //   ROOT/{split}/{scene_id:06d}/scene_camera.json, scene_gt.json, scene_gt_info.json,
 //       scene_gt_coco.json, rgb/{im_id:06d}.png|jpg, depth/{im_id:06d}.png,
 //       mask/{im_id:06d}_{gt_id:06d}.png, mask_visib/{im_id:06d}_{gt_id:06d}.png
+//       (AddSensorFrame also: depth_invalid/{im_id:06d}.png, depth_exact/{im_id:06d}.png,
+//       scene_depth_invalid_info.json)
 //
 // A scene is written into `{scene_id:06d}.partial/` and renamed to its final name only
 // by SceneWriter::Finish(), after every file is on disk; readers ignore `*.partial`, so a
@@ -47,6 +49,7 @@
 #include "models/model_library.h"
 #include "scenes/scene.h"
 #include "sim/frame.h"
+#include "sim/sensor.h"
 
 namespace testbed {
 
@@ -102,6 +105,12 @@ class SceneWriter {
   // Throws std::invalid_argument on inconsistent input (duplicate im_id, sizes, missing
   // ground truth) and std::runtime_error on I/O failure.
   void AddFrame(int im_id, const Frame& frame, const Scene& scene);
+  // AddFrame(im_id, f.frame, scene) plus the sensor layers: depth_invalid/{im_id:06d}.png
+  // (CV_8U DepthInvalid codes), the per-image counts of each reason in
+  // scene_depth_invalid_info.json ({"im_id": {"valid": n, "no_surface": n, ...}}), and
+  // depth_exact/{im_id:06d}.png (same encoding as depth/) when the measured depth differs
+  // from the exact one (noisy sensors).
+  void AddSensorFrame(int im_id, const SensorFrame& f, const Scene& scene);
   // Targets of the frames added so far (sorted by im_id, obj_id; inst_count > 0 only).
   std::vector<BopTarget> Targets() const;
   // Writes the JSON files and renames the folder to its final name. Returns Targets().

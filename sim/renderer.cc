@@ -13,6 +13,11 @@
 //     and object coordinates come from the hit primID / barycentrics after the cast.
 //     Every output pixel depends only on its own rays, so the result is byte-identical
 //     for any thread count; the only reductions (pixel counts, boxes) are integer ones.
+//   - Ray generation is pluggable: CameraRays::table (sim/lens.h RayTable) replaces the
+//     pinhole formula inside FillPacket (one branch per packet); the amodal canvas
+//     outside the image uses RayTable::CanvasDir (the distortion model extended past its
+//     invertible radius), and the amodal rectangle of a distorted camera is the
+//     distorted image of the projected box's boundary.
 //
 // Ground truth choices (BOP's scene_gt_info semantics, computed exactly):
 //   - px_count_visib / mask_visib: pixels whose first hit is the instance AND whose
@@ -69,6 +74,10 @@ struct CameraRays {
   Eigen::Matrix3f world_R_cam;
   Eigen::Vector3f origin;
   float fx, fy, cx, cy;
+  // Distorted / arbitrary cameras (sim/lens.h): per-pixel camera-frame rays with z = 1
+  // replace the pinhole formula; pixels outside the table (amodal canvas) use
+  // RayTable::CanvasDir. nullptr = pinhole.
+  const RayTable* table = nullptr;
 
   explicit CameraRays(const CameraSpec& c) {
     world_R_cam = c.world_from_cam.rotation().cast<float>();
@@ -85,8 +94,12 @@ struct CameraRays {
 
 // Fills a 16-ray packet for the 4 x 4 block at (x0, y0); lanes outside [xbeg, xend) x
 // [ybeg, yend) are invalid. Returns whether any lane is valid.
+bool FillPacketTable(const CameraRays& cam, int x0, int y0, int xbeg, int ybeg, int xend,
+                     int yend, RTCRay16& ray, int* valid);
+
 inline bool FillPacket(const CameraRays& cam, int x0, int y0, int xbeg, int ybeg, int xend,
                        int yend, RTCRay16& ray, int* valid) {
+  if (cam.table) return FillPacketTable(cam, x0, y0, xbeg, ybeg, xend, yend, ray, valid);
   bool any = false;
   const Eigen::Matrix3f& R = cam.world_R_cam;
   for (int j = 0; j < 4; ++j) {
@@ -108,6 +121,42 @@ inline bool FillPacket(const CameraRays& cam, int x0, int y0, int xbeg, int ybeg
       ray.dir_x[i] = R(0, 0) * a + rx;
       ray.dir_y[i] = R(1, 0) * a + ry;
       ray.dir_z[i] = R(2, 0) * a + rz;
+      ray.time[i] = 0.0f;
+      ray.tfar[i] = std::numeric_limits<float>::infinity();
+      ray.mask[i] = 0xFFFFFFFFu;
+      ray.id[i] = static_cast<unsigned>(i);
+      ray.flags[i] = 0;
+    }
+  }
+  return any;
+}
+
+// FillPacket for a camera with a ray table: the same arithmetic as the pinhole path
+// (R * (a, b, 1) summed in the same order), so a zero-distortion table gives the same
+// rays bit for bit.
+bool FillPacketTable(const CameraRays& cam, int x0, int y0, int xbeg, int ybeg, int xend,
+                     int yend, RTCRay16& ray, int* valid) {
+  bool any = false;
+  const Eigen::Matrix3f& R = cam.world_R_cam;
+  const RayTable& t = *cam.table;
+  for (int j = 0; j < 4; ++j) {
+    const int y = y0 + j;
+    const bool y_ok = y >= ybeg && y < yend;
+    for (int c = 0; c < 4; ++c) {
+      const int i = 4 * j + c, x = x0 + c;
+      const bool ok = y_ok && x >= xbeg && x < xend;
+      valid[i] = ok ? -1 : 0;
+      any |= ok;
+      Eigen::Vector3f d(0.0f, 0.0f, 1.0f);
+      if (ok) d = (x >= 0 && x < t.width && y >= 0 && y < t.height) ? t.Dir(x, y) : t.CanvasDir(x, y);
+      const float a = d.x(), b = d.y();
+      ray.org_x[i] = cam.origin.x();
+      ray.org_y[i] = cam.origin.y();
+      ray.org_z[i] = cam.origin.z();
+      ray.tnear[i] = 0.0f;
+      ray.dir_x[i] = R(0, 0) * a + (R(0, 1) * b + R(0, 2));
+      ray.dir_y[i] = R(1, 0) * a + (R(1, 1) * b + R(1, 2));
+      ray.dir_z[i] = R(2, 0) * a + (R(2, 1) * b + R(2, 2));
       ray.time[i] = 0.0f;
       ray.tfar[i] = std::numeric_limits<float>::infinity();
       ray.mask[i] = 0xFFFFFFFFu;
@@ -436,6 +485,10 @@ struct Renderer::Impl {
     rtcReleaseGeometry(g);
   }
 
+  // Render with pinhole rays (table == nullptr) or a ray table (Renderer::Render).
+  Frame RenderRays(const CameraSpec& camera, const RenderOptions& options,
+                   const RayTable* table) const;
+
   // Shading inputs of the hit in lane i of `rh` (which must be a hit).
   SurfacePoint Surface(const RTCRayHit16& rh, int i, bool need_ng, Eigen::Vector3f* p_obj) const {
     SurfacePoint s;
@@ -646,12 +699,97 @@ cv::Mat Renderer::RawDepth(const CameraSpec& camera, int threads) const {
   return out;
 }
 
-Frame Renderer::Render(const CameraSpec& camera, const RenderOptions& options) const {
+cv::Mat Renderer::Occluded(const CameraSpec& camera, const cv::Mat& points_in_cam,
+                           const Eigen::Vector3d& emitter_in_cam, int threads) const {
   const Impl& im = *impl_;
+  if (!im.has_scene) throw std::logic_error("Renderer::Occluded called before SetScene");
+  if (points_in_cam.type() != CV_32FC3) {
+    throw std::invalid_argument("Renderer::Occluded: points_in_cam must be CV_32FC3");
+  }
+  const int W = points_in_cam.cols, H = points_in_cam.rows;
+  cv::Mat out(H, W, CV_8U, cv::Scalar(0));
+  const Eigen::Matrix3f R = camera.world_from_cam.rotation().cast<float>();
+  const Eigen::Vector3f t = camera.world_from_cam.translation().cast<float>();
+  const Eigen::Vector3f e_world = (camera.world_from_cam * emitter_in_cam).cast<float>();
+  im.Arena(threads).execute([&] {
+    ForEachTile(W, H, [&](int x0, int y0, int x1, int y1) {
+      // Incoherent: see the note on coherent rtcOccluded16 in the amodal pass below.
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      RTCRay16 ray;
+      alignas(64) int valid[16];
+      for (int py = y0; py < y1; py += kPacket) {
+        for (int px = x0; px < x1; px += kPacket) {
+          bool any = false;
+          for (int i = 0; i < 16; ++i) {
+            const int x = px + (i & 3), y = py + (i >> 2);
+            valid[i] = 0;
+            ray.tnear[i] = 0.0f;
+            ray.tfar[i] = 0.0f;
+            ray.org_x[i] = ray.org_y[i] = ray.org_z[i] = 0.0f;
+            ray.dir_x[i] = ray.dir_y[i] = 0.0f;
+            ray.dir_z[i] = 1.0f;
+            ray.time[i] = 0.0f;
+            ray.mask[i] = 0xFFFFFFFFu;
+            ray.id[i] = static_cast<unsigned>(i);
+            ray.flags[i] = 0;
+            if (x >= x1 || y >= y1) continue;
+            const cv::Vec3f& pc = points_in_cam.at<cv::Vec3f>(y, x);
+            if (!(pc[2] > 0.0f)) continue;
+            const Eigen::Vector3f p = R * Eigen::Vector3f(pc[0], pc[1], pc[2]) + t;
+            Eigen::Vector3f d = e_world - p;
+            const float dist = d.norm();
+            if (!(dist > 2e-3f)) continue;
+            d /= dist;
+            ray.org_x[i] = p.x();
+            ray.org_y[i] = p.y();
+            ray.org_z[i] = p.z();
+            ray.dir_x[i] = d.x();
+            ray.dir_y[i] = d.y();
+            ray.dir_z[i] = d.z();
+            ray.tnear[i] = 1e-3f;  // 1 mm: clears the surface the point lies on
+            ray.tfar[i] = dist - 1e-4f;
+            valid[i] = -1;
+            any = true;
+          }
+          if (!any) continue;
+          rtcOccluded16(valid, im.top, &ctx, &ray);
+          for (int i = 0; i < 16; ++i) {
+            if (!valid[i] || ray.tfar[i] >= 0.0f) continue;  // tfar = -inf when blocked
+            out.at<std::uint8_t>(py + (i >> 2), px + (i & 3)) = 1;
+          }
+        }
+      }
+    });
+  });
+  return out;
+}
+
+Frame Renderer::Render(const CameraSpec& camera, const RenderOptions& options) const {
+  return impl_->RenderRays(camera, options, nullptr);
+}
+
+Frame Renderer::Render(const CameraSpec& camera, const RenderOptions& options,
+                       const RayTable& rays) const {
+  if (rays.width != camera.intrinsics.width || rays.height != camera.intrinsics.height ||
+      rays.dirs.size() != static_cast<std::size_t>(rays.width) * rays.height) {
+    throw std::invalid_argument("Renderer: camera '" + camera.name + "': ray table is " +
+                                std::to_string(rays.width) + "x" + std::to_string(rays.height) +
+                                " but the image is " + std::to_string(camera.intrinsics.width) +
+                                "x" + std::to_string(camera.intrinsics.height));
+  }
+  return impl_->RenderRays(camera, options, &rays);
+}
+
+Frame Renderer::Impl::RenderRays(const CameraSpec& camera, const RenderOptions& options,
+                                 const RayTable* table) const {
+  const Impl& im = *this;
   if (!im.has_scene) throw std::logic_error("Renderer::Render called before SetScene");
   CheckCamera(camera);
   const int W = camera.intrinsics.width, H = camera.intrinsics.height;
-  const CameraRays cam(camera);
+  CameraRays cam(camera);
+  cam.table = table;
+  const bool distorted = table && !table->distortion.IsZero();
   const Scene& scene = im.scene;
   const int n_inst = static_cast<int>(im.instances.size());
 
@@ -876,6 +1014,7 @@ Frame Renderer::Render(const CameraSpec& camera, const RenderOptions& options) c
     } else {
       const Eigen::Isometry3d& cam_from_obj = frame.gt.instances[k].cam_from_obj;
       double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
+      double xnmin = 1e300, xnmax = -1e300, ynmin = 1e300, ynmax = -1e300;  // z = 1 plane
       bool behind = false;
       for (int c = 0; c < 8; ++c) {
         const Eigen::Vector3d corner =
@@ -887,10 +1026,45 @@ Frame Renderer::Render(const CameraSpec& camera, const RenderOptions& options) c
         }
         const double u = camera.intrinsics.fx * pc.x() / pc.z() + camera.intrinsics.cx;
         const double v = camera.intrinsics.fy * pc.y() / pc.z() + camera.intrinsics.cy;
+        xnmin = std::min(xnmin, pc.x() / pc.z());
+        xnmax = std::max(xnmax, pc.x() / pc.z());
+        ynmin = std::min(ynmin, pc.y() / pc.z());
+        ynmax = std::max(ynmax, pc.y() / pc.z());
         umin = std::min(umin, u);
         umax = std::max(umax, u);
         vmin = std::min(vmin, v);
         vmax = std::max(vmax, v);
+      }
+      if (!behind && distorted) {
+        // Distorted camera: the box's undistorted projection is inside the rectangle
+        // [xnmin, xnmax] x [ynmin, ynmax]; the extended distortion is a monotone map, so
+        // the distorted image of that rectangle is bounded by the image of its boundary
+        // (sampled densely; the margin below absorbs the sampling).
+        const Distortion& dist = table->distortion;
+        umin = vmin = 1e300;
+        umax = vmax = -1e300;
+        constexpr int kSamples = 64;
+        for (int e = 0; e < 4; ++e) {
+          for (int s = 0; s <= kSamples; ++s) {
+            const double f = static_cast<double>(s) / kSamples;
+            Eigen::Vector2d q;
+            if (e == 0) q = {xnmin + f * (xnmax - xnmin), ynmin};
+            if (e == 1) q = {xnmin + f * (xnmax - xnmin), ynmax};
+            if (e == 2) q = {xnmin, ynmin + f * (ynmax - ynmin)};
+            if (e == 3) q = {xnmax, ynmin + f * (ynmax - ynmin)};
+            const Eigen::Vector2d pd = DistortPointExtended(q, dist, table->radial_limit);
+            const double u = camera.intrinsics.fx * pd.x() + camera.intrinsics.cx;
+            const double v = camera.intrinsics.fy * pd.y() + camera.intrinsics.cy;
+            umin = std::min(umin, u);
+            umax = std::max(umax, u);
+            vmin = std::min(vmin, v);
+            vmax = std::max(vmax, v);
+          }
+        }
+        umin -= 2;
+        vmin -= 2;
+        umax += 2;
+        vmax += 2;
       }
       if (!behind) {
         // Pixel centres inside the projected box, one pixel of margin; clipped.

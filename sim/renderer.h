@@ -17,6 +17,7 @@
 #include "models/model_library.h"
 #include "scenes/scene.h"
 #include "sim/frame.h"
+#include "sim/lens.h"
 
 namespace testbed {
 
@@ -47,10 +48,23 @@ class Renderer {
   // Makes `scene` current; reuses model BVHs already built. Throws on unknown ids.
   void SetScene(const Scene& scene);
   Frame Render(const CameraSpec& camera, const RenderOptions& options) const;
+  // Same layers and ground truth, for a camera whose per-pixel rays come from `rays`
+  // (sim/lens.h, e.g. a distorted lens); rays.width/height must match the intrinsics.
+  // Depth is z along each ray (the table's rays have z = 1).
+  Frame Render(const CameraSpec& camera, const RenderOptions& options,
+               const RayTable& rays) const;
 
   // Depth only through rtcIntersect16 packets, hit distance only: the baseline that
   // benchmarks compare Render against. Returns ray distance (not z) per pixel, 0 on miss.
   cv::Mat RawDepth(const CameraSpec& camera, int threads = 0) const;
+
+  // Shadow test towards an emitter (structured-light projector, stereo right camera):
+  // for each pixel with points_in_cam z > 0 (CV_32FC3, camera frame, metres), whether
+  // the segment from that surface point to `emitter_in_cam` (camera frame) is blocked by
+  // the current scene. Returns CV_8U, 1 = blocked, 0 = free or no point. Incoherent
+  // rtcOccluded16 packets; identical for any thread count.
+  cv::Mat Occluded(const CameraSpec& camera, const cv::Mat& points_in_cam,
+                   const Eigen::Vector3d& emitter_in_cam, int threads = 0) const;
 
   BuildStats Stats() const;
 

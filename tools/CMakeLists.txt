@@ -19,5 +19,5 @@ target_link_libraries(testbed PRIVATE testbed_eval testbed_detectors testbed_sim
 if(TESTBED_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(bench_render bench_render.cc)
-  target_link_libraries(bench_render PRIVATE testbed_sim benchmark::benchmark)
+  target_link_libraries(bench_render PRIVATE testbed_sim benchmark::benchmark opencv_calib3d)
 endif()

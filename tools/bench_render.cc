@@ -23,6 +23,10 @@
 #include "models/random.h"
 #include "scenes/scene.h"
 #include "sim/renderer.h"
+#include "sim/stereo_matching.h"
+
+#include <opencv2/calib3d.hpp>
+#include "sim/sensor.h"
 
 namespace {
 
@@ -318,5 +322,114 @@ BENCHMARK(BM_RawEmbreeDepth)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecon
 BENCHMARK(BM_RenderDepth)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RenderFull)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BuildBvh)->Arg(10)->Arg(100)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// 640x480 kinect_v1 frame (depth + RGB + GT through SensorSimulator::Capture) against the
+// ideal frame (the same Capture with the "ideal" preset, same camera) in the same run;
+// counter ratio_vs_ideal is the sensor model's overhead (target <= 1.6).
+void BM_SensorKinectV1(benchmark::State& state) {
+  const testbed::Renderer& r = Prepared();
+  testbed::CameraSpec cam = World().scene.cameras[0];
+  const testbed::SensorSimulator kinect(r, testbed::LoadSensorPreset("kinect_v1"));
+  const testbed::SensorSimulator ideal(r, testbed::LoadSensorPreset("ideal"));
+  cam.intrinsics = kinect.EffectiveCamera(cam).intrinsics;  // both at 640x480, f 580
+  testbed::RenderOptions opt;
+  opt.threads = static_cast<int>(state.range(0));
+  benchmark::DoNotOptimize(kinect.Capture(cam, opt, 1, 0));  // warm-up
+  benchmark::DoNotOptimize(ideal.Capture(cam, opt, 1, 0));
+  double total = 0;
+  int iters = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(kinect.Capture(cam, opt, 1, iters));
+    total += MsSince(t0);
+    ++iters;
+  }
+  double ideal_ms = 0;
+  const int n = std::max(5, iters);
+  for (int i = 0; i < n; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(ideal.Capture(cam, opt, 1, i));
+    ideal_ms += MsSince(t0);
+  }
+  ideal_ms /= n;
+  const double ms = total / std::max(1, iters);
+  state.counters["ms"] = ms;
+  state.counters["ideal_ms"] = ideal_ms;
+  state.counters["ratio_vs_ideal"] = ideal_ms > 0 ? ms / ideal_ms : 0;
+}
+BENCHMARK(BM_SensorKinectV1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// ---- Faithful stereo (sim/stereo_matching.h) and OpenCV's StereoSGBM for reference. ----
+namespace {
+
+testbed::CameraSpec Zed2kCamera() {
+  testbed::CameraSpec cam;
+  cam.name = "zed_2k";
+  cam.intrinsics.width = 2208;
+  cam.intrinsics.height = 1242;
+  cam.intrinsics.fx = cam.intrinsics.fy = 1208;  // SENSORS.md section 3 [derived]
+  cam.intrinsics.cx = 1103.5;
+  cam.intrinsics.cy = 620.5;
+  cam.min_depth = 0.3;
+  cam.max_depth = 20;
+  cam.world_from_cam = testbed::LookAt({0.0, -0.9, 0.7}, {0.0, 0.0, 0.03});
+  return cam;
+}
+
+// zed_2k faithful stereo at 2208x1242 (baseline 0.12 m, BlenderProc SGBM settings,
+// MODE_HH, 256 disparities): render_ms (left + right views + IR) and match_ms separately.
+void BM_StereoZed2kFaithful(benchmark::State& state) {
+  const testbed::Renderer& r = Prepared();
+  const testbed::CameraSpec cam = Zed2kCamera();
+  testbed::StereoMatchParams p;
+  double render = 0, match = 0;
+  int iters = 0;
+  for (auto _ : state) {
+    const testbed::StereoMatchResult m = testbed::RenderAndMatchStereo(r, cam, 0.12, p, 1, iters);
+    benchmark::DoNotOptimize(m.depth_measured.data);
+    render += m.render_ms;
+    match += m.match_ms;
+    ++iters;
+  }
+  state.counters["render_ms"] = render / std::max(1, iters);
+  state.counters["match_ms"] = match / std::max(1, iters);
+}
+
+// OpenCV's StereoSGBM alone (same settings, MODE_HH, 128 disparities) on a pair
+// rendered once at state.range(0) x state.range(1).
+void BM_OpenCvSgbm(benchmark::State& state) {
+  const testbed::Renderer& r = Prepared();
+  testbed::CameraSpec cam = World().scene.cameras[0];
+  const int w = static_cast<int>(state.range(0)), h = static_cast<int>(state.range(1));
+  cam.intrinsics.width = w;
+  cam.intrinsics.height = h;
+  cam.intrinsics.fx = cam.intrinsics.fy = 525.0 * w / 640.0;
+  cam.intrinsics.cx = (w - 1) / 2.0;
+  cam.intrinsics.cy = (h - 1) / 2.0;
+  testbed::StereoMatchParams p;
+  p.num_disparities = 128;
+  const testbed::StereoMatchResult pair = testbed::RenderAndMatchStereo(r, cam, 0.05, p, 1, 0);
+  cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
+      p.min_disparity, p.num_disparities, p.block_size, p.p1, p.p2, p.disp12_max_diff,
+      p.pre_filter_cap, p.uniqueness_ratio, p.speckle_window_size, p.speckle_range,
+      cv::StereoSGBM::MODE_HH);
+  cv::Mat disp;
+  double total = 0;
+  int iters = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    sgbm->compute(pair.left, pair.right, disp);
+    benchmark::DoNotOptimize(disp.data);
+    total += MsSince(t0);
+    ++iters;
+  }
+  state.counters["match_ms"] = total / std::max(1, iters);
+  state.counters["Mpx"] = w * h / 1e6;
+}
+
+}  // namespace
+
+BENCHMARK(BM_StereoZed2kFaithful)->Iterations(3)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OpenCvSgbm)->Args({640, 480})->Args({1280, 720})->UseRealTime()->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

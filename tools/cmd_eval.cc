@@ -1,6 +1,112 @@
-// placeholder while being written
-#include <stdexcept>
+// testbed eval --dataset DIR --results R.csv --out SCORES.json: BOP19 AR and the papers'
+// measures of a results file against a BOP dataset's ground truth, with breakdowns; the
+// regression gate (--baseline) exits 3 when a score drops.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "eval/bop_scoring.h"
+#include "eval/measures.h"
+#include "eval/results_io.h"
+#include "sim/bop_dataset.h"
+#include "tools/cli_common.h"
 #include "tools/commands.h"
+#include "tools/detect_common.h"
+
 namespace testbed {
-int RunEval(int, char**) { throw std::runtime_error("testbed eval: not built yet"); }
+namespace {
+
+std::string ReadText(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw std::runtime_error(p.string() + ": cannot open for reading");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace
+
+int RunEval(int argc, char** argv) {
+  CLI::App app{
+      "Score BOP pose results (and BOP 2D detections, when given or found beside the CSV as "
+      "R.json) against a BOP dataset. Writes SCORES.json: bop19_average_recall (+ _vsd, _mssd, "
+      "_mspd), recall / precision / auc (pose correct if ADD(-S) < 0.1 diameter), "
+      "recognition_rate (7.5 deg / 5 mm), success_rate and guess_score (one guess per image, "
+      "3 cm / 20 deg), detection_rate and fppi (2D boxes, IoU >= 0.5 vs bbox_visib; only "
+      "with 2D results), time_per_image_s (median), images, pr_curve, breakdowns by object, "
+      "visibility, distance and scene_stats.json knobs. A measure that does not apply is "
+      "absent. An empty results file (0 bytes) counts as no estimates.\n\n"
+      "Regression gate: with --baseline B.json, every score present in both files is "
+      "compared: quality scores (bop19_*, recall, precision, auc, detection_rate, "
+      "recognition_rate, success_rate, guess_score) fail when below baseline - tolerance, "
+      "fppi when above baseline + tolerance; times and counts are not gated. Exit codes: 0 "
+      "ok, 2 bad input (one line naming file:line), 3 a score dropped (each printed).",
+      "testbed eval"};
+  std::string dataset_dir, results_file, out_file, baseline_file, boxes_file, split = "test";
+  double tolerance = 0.02;
+  bool no_vsd = false;
+  int threads = 0;
+  app.add_option("--dataset", dataset_dir, "BOP dataset folder")->required();
+  app.add_option("--results", results_file, "BOP pose results CSV")->required();
+  app.add_option("--out", out_file, "SCORES.json to write")->required();
+  app.add_option("--detections-2d", boxes_file, "BOP 2D detections JSON (default: R.json if present)");
+  app.add_option("--baseline", baseline_file, "SCORES.json of a baseline run (gate)");
+  app.add_option("--tolerance", tolerance, "allowed drop below the baseline")->check(CLI::Range(0.0, 1e9));
+  app.add_flag("--no-vsd", no_vsd, "skip VSD (faster; AR = mean of MSSD and MSPD)");
+  app.add_option("--split", split, "split folder to score");
+  AddThreadsFlag(app, threads);
+  if (int rc = ParseFlags(app, argc, argv); rc >= 0) return rc;
+
+  BopReader reader(dataset_dir);
+  std::vector<PoseEstimate> estimates;
+  {
+    const std::string text = ReadText(results_file);
+    if (text.find_first_not_of(" \t\r\n") != std::string::npos)
+      estimates = ParsePoseResults(text, results_file);
+  }
+  std::vector<Detection2d> boxes;
+  bool have_boxes = false;
+  std::filesystem::path bpath = boxes_file.empty() ? Detections2dPathFor(results_file)
+                                                   : std::filesystem::path(boxes_file);
+  if (!boxes_file.empty() || std::filesystem::exists(bpath)) {
+    boxes = ReadDetections2d(bpath);
+    have_boxes = true;
+  }
+  std::string baseline_text;
+  if (!baseline_file.empty()) baseline_text = ReadText(baseline_file);  // fail before scoring
+
+  Bop19Options bopt;
+  bopt.compute_vsd = !no_vsd;
+  bopt.threads = threads;
+  const Bop19Scores bop = ScoreBop19(reader, split, estimates, bopt);
+  const MeasureScores m = ComputeMeasures(reader, split, estimates, have_boxes ? &boxes : nullptr);
+  const std::string scores_text = FormatScoresJson(bop, m);
+  nlohmann::json scores = nlohmann::json::parse(scores_text);
+  scores["results"] = results_file;
+  scores["dataset"] = std::filesystem::absolute(dataset_dir).string();
+  WriteJsonAtomic(out_file, scores);
+
+  std::printf("%s\n", bop.BriefReport().c_str());
+  std::printf("recall %.4f precision %.4f auc %.4f recognition %.4f success %.4f guess %.4f",
+              m.recall, m.precision, m.auc, m.recognition_rate, m.success_rate, m.guess_score);
+  if (m.detection_rate) std::printf(" detection_rate %.4f fppi %.4f", *m.detection_rate, *m.fppi);
+  if (m.time_per_image_s) std::printf(" time/image %.4f s", *m.time_per_image_s);
+  std::printf(" | %d images -> %s\n", m.images, out_file.c_str());
+
+  if (!baseline_file.empty()) {
+    const std::vector<std::string> drops =
+        RegressionsAgainstBaseline(scores.dump(), baseline_text, tolerance, baseline_file);
+    if (!drops.empty()) {
+      for (const std::string& d : drops) std::fprintf(stderr, "regression: %s\n", d.c_str());
+      std::fprintf(stderr, "testbed eval: %zu score(s) below baseline %s (tolerance %g)\n",
+                   drops.size(), baseline_file.c_str(), tolerance);
+      return 3;
+    }
+    std::printf("baseline %s: no score dropped by more than %g\n", baseline_file.c_str(), tolerance);
+  }
+  return 0;
+}
+
 }  // namespace testbed

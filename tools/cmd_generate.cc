@@ -2,8 +2,17 @@
 // scenes. Scene i uses SceneSeed(K, i), so any shard (--shard i/n takes the scenes with
 // index % n == i) is produced alone. Finished scenes are skipped on a rerun; a scene
 // interrupted half-way stays in a *.partial folder that readers ignore and is redone.
+//
+// Statistics: every scene folder gets scene_stats.json (objects, knob values drawn for the
+// scene, per image: clutter as paper 000 measures it, camera distance / elevation, each
+// target's visib_fract and distance; with the preset's "visib_fract", the occlusion
+// targeting attempts). ROOT/stats.json aggregates every complete scene on disk (so a
+// resumed, sharded or merged run writes the same file): counts, histograms of objects per
+// scene and of visib_fract, clutter, distances, and the preset's knobs.
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <set>
 
@@ -12,7 +21,10 @@
 #include "scenes/generators.h"
 #include "scenes/scene_io.h"
 #include "sim/bop_dataset.h"
+#include "sim/occlusion_targeting.h"
 #include "sim/renderer.h"
+#include "sim/sensor.h"
+#include "sim/scene_stats.h"
 #include "tools/cli_common.h"
 #include "tools/commands.h"
 #include "tools/progress.h"
@@ -51,8 +63,180 @@ std::uintmax_t FolderBytes(const std::filesystem::path& dir) {
   return bytes;
 }
 
+nlohmann::json RangeJson(const Range& r) { return {{"min", r.min}, {"max", r.max}}; }
+nlohmann::json RangeJson(const IntRange& r) { return {{"min", r.min}, {"max", r.max}}; }
+
+// The generator knobs of a preset, for stats.json.
+nlohmann::json KnobsJson(const ScenePreset& p) {
+  nlohmann::json k = {
+      {"preset", p.name},
+      {"generator", p.generator},
+      {"objects", p.objects},
+      {"num_objects", RangeJson(p.num_objects)},
+      {"distractors", p.distractors},
+      {"num_distractors", RangeJson(p.num_distractors)},
+      {"placement", p.drop ? "drop" : "upright"},
+      {"bin", p.physics.bin},
+      {"support_texture", p.support.texture},
+      {"support_textures", p.support_textures},
+      {"placement_area", {p.placement_size_x, p.placement_size_y}},
+      {"ambient", RangeJson(p.ambient)},
+      {"random_lights", p.random_lights},
+      {"rig", p.rig.name},
+      {"camera_distance", RangeJson(p.camera.view.distance)},
+      {"camera_elevation_deg", RangeJson(p.camera.view.elevation_deg)},
+      {"sensor", p.camera.sensor},
+      {"frames_per_scene", p.frames_per_scene}};
+  if (p.random_lights) {
+    k["lights"] = {{"count", RangeJson(p.light_randomization.count)},
+                   {"elevation_deg", RangeJson(p.light_randomization.elevation_deg)},
+                   {"intensity", RangeJson(p.light_randomization.intensity)}};
+  } else {
+    k["lights"] = {{"count", p.lights.size()}};
+  }
+  if (p.target_visib) k["visib_fract"] = RangeJson(p.visib_fract);
+  return k;
+}
+
+// scene_stats.json of one scene.
+nlohmann::json SceneStatsJson(int scene_id, std::uint64_t scene_seed, const Scene& scene,
+                              const std::vector<FrameStats>& frames,
+                              const OcclusionTargetingResult* targeting) {
+  int targets = 0;
+  for (const ObjectInstance& inst : scene.instances) targets += inst.is_target;
+  nlohmann::json lights = nlohmann::json::array();
+  for (const Light& l : scene.lights) {
+    lights.push_back({{"type", l.type == Light::Type::kPoint ? "point" : "directional"},
+                      {"direction", {l.direction.x(), l.direction.y(), l.direction.z()}},
+                      {"intensity", l.intensity}});
+  }
+  nlohmann::json j = {
+      {"scene_id", scene_id},
+      {"scene_seed", scene_seed},
+      {"objects", scene.instances.size()},
+      {"targets", targets},
+      {"distractors", static_cast<int>(scene.instances.size()) - targets},
+      {"knobs", {{"support_texture", scene.support.texture},
+                 {"background", {scene.background.x(), scene.background.y(), scene.background.z()}},
+                 {"ambient", scene.ambient},
+                 {"lights", lights}}}};
+  if (targeting) {
+    j["occlusion_targeting"] = {{"attempts", targeting->attempts},
+                                {"chosen", targeting->chosen},
+                                {"in_range", targeting->in_range},
+                                {"fraction_in_range", targeting->fraction_in_range}};
+  }
+  nlohmann::json fr = nlohmann::json::array();
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const FrameStats& f = frames[k];
+    nlohmann::json t = nlohmann::json::array();
+    for (const TargetStats& ts : f.target_stats) {
+      t.push_back({{"gt_id", ts.gt_id}, {"obj_id", ts.obj_id}, {"visib_fract", ts.visib_fract},
+                   {"distance", ts.distance}, {"in_view", ts.in_view}});
+    }
+    nlohmann::json fj = {{"im_id", k},
+                         {"camera_distance", f.camera_distance},
+                         {"camera_elevation_deg", f.camera_elevation_deg},
+                         {"targets", t}};
+    if (f.has_clutter) {
+      fj["clutter"] = f.clutter.fraction;
+      fj["edge_pixels"] = f.clutter.edge_pixels;
+    }
+    fr.push_back(fj);
+  }
+  j["frames"] = fr;
+  return j;
+}
+
+struct Summary {
+  double n = 0, sum = 0, min = 0, max = 0;
+  std::vector<double> values;
+  void Add(double v) {
+    min = n == 0 ? v : std::min(min, v);
+    max = n == 0 ? v : std::max(max, v);
+    ++n;
+    sum += v;
+    values.push_back(v);
+  }
+  nlohmann::json Json() const {
+    if (n == 0) return nullptr;
+    std::vector<double> v = values;
+    std::sort(v.begin(), v.end());
+    return {{"count", values.size()}, {"mean", sum / n}, {"min", min}, {"max", max},
+            {"median", v[v.size() / 2]}};
+  }
+};
+
+}  // namespace
+
+// ROOT/stats.json over every complete scene on disk (declared again in cmd_merge.cc).
+void WriteDatasetStats(const std::filesystem::path& root, const std::string& split,
+                       const nlohmann::json& knobs) {
+  BopReader reader(root);
+  int scenes = 0, images = 0, without_stats = 0;
+  std::map<int, int> objects_hist;
+  std::vector<int> visib_hist(10, 0);
+  Summary clutter, target_distance, camera_distance, camera_elevation, visib, targets_per_image;
+  int out_of_view = 0, targeting_in_range = 0, targeting_scenes = 0;
+  for (int scene_id : reader.Scenes(split)) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d", scene_id);
+    const std::filesystem::path file = root / split / name / "scene_stats.json";
+    if (!std::filesystem::exists(file)) {
+      ++without_stats;
+      continue;
+    }
+    std::ifstream in(file);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    ++scenes;
+    ++objects_hist[j.at("objects").get<int>()];
+    if (j.contains("occlusion_targeting")) {
+      ++targeting_scenes;
+      targeting_in_range += j["occlusion_targeting"].at("in_range").get<bool>();
+    }
+    for (const auto& f : j.at("frames")) {
+      ++images;
+      if (f.contains("clutter")) clutter.Add(f["clutter"].get<double>());
+      camera_distance.Add(f.at("camera_distance").get<double>());
+      camera_elevation.Add(f.at("camera_elevation_deg").get<double>());
+      targets_per_image.Add(static_cast<double>(f.at("targets").size()));
+      for (const auto& t : f.at("targets")) {
+        if (!t.at("in_view").get<bool>()) {
+          ++out_of_view;
+          continue;
+        }
+        const double v = t.at("visib_fract").get<double>();
+        visib.Add(v);
+        ++visib_hist[std::min(9, static_cast<int>(v * 10))];
+        target_distance.Add(t.at("distance").get<double>());
+      }
+    }
+  }
+  nlohmann::json hist = nlohmann::json::object();
+  for (const auto& [n, c] : objects_hist) hist[std::to_string(n)] = c;
+  nlohmann::json j = {
+      {"scenes", scenes},
+      {"images", images},
+      {"scenes_without_stats", without_stats},
+      {"objects_per_scene_histogram", hist},
+      {"targets_per_image", targets_per_image.Json()},
+      {"targets_out_of_view", out_of_view},
+      {"visib_fract", visib.Json()},
+      {"visib_fract_histogram", {{"bins", {0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0}},
+                                 {"counts", visib_hist}}},
+      {"clutter", clutter.Json()},
+      {"target_distance", target_distance.Json()},
+      {"camera_distance", camera_distance.Json()},
+      {"camera_elevation_deg", camera_elevation.Json()},
+      {"knobs", knobs}};
+  if (targeting_scenes > 0) {
+    j["occlusion_targeting"] = {{"scenes", targeting_scenes}, {"scenes_in_range", targeting_in_range}};
+  }
+  WriteJsonAtomic(root / "stats.json", j);
+}
+
 // test_targets_bop19.json over every complete scene on disk (instances with
-// visib_fract >= 0.1, per image and object).
+// visib_fract >= 0.1, per image and object). Declared again in cmd_merge.cc.
 void WriteAllTargets(const BopWriter& writer, const std::string& split) {
   BopReader reader(writer.Root());
   std::vector<BopTarget> targets;
@@ -67,8 +251,6 @@ void WriteAllTargets(const BopWriter& writer, const std::string& split) {
   }
   writer.WriteTargets(targets);
 }
-
-}  // namespace
 
 int RunGenerate(int argc, char** argv) {
   CLI::App app{"Write a BOP dataset of generated scenes (split test): rgb, depth, masks, "
@@ -100,7 +282,14 @@ int RunGenerate(int argc, char** argv) {
   wopt.dataset_name = preset.name;
   BopWriter writer(out_dir, wopt);
   const std::string split = "test";
-  writer.WriteCamera(preset.camera.intrinsics, wopt.depth_scale);
+  CameraSpec cam0;  // camera.json: as the sensor preset renders it
+  cam0.sensor = preset.camera.sensor;
+  cam0.intrinsics = preset.camera.intrinsics;
+  cam0.min_depth = preset.camera.min_depth;
+  cam0.max_depth = preset.camera.max_depth;
+  if (!sensor.empty()) cam0.sensor = sensor;
+  writer.WriteCamera(ApplyPresetToCamera(cam0, LoadSensorPreset(cam0.sensor)).intrinsics,
+                     wopt.depth_scale);
   std::set<int> ids(preset.objects.begin(), preset.objects.end());
   ids.insert(preset.distractors.begin(), preset.distractors.end());
   writer.WriteModels(lib, std::vector<int>(ids.begin(), ids.end()));
@@ -125,23 +314,45 @@ int RunGenerate(int argc, char** argv) {
   const double t_start = NowMs();
   for (int i : todo) {
     double t0 = NowMs();
-    Scene scene = GenerateScene(preset, lib, SceneSeed(seed, static_cast<std::uint64_t>(i)), &warnings);
+    const std::uint64_t scene_seed = SceneSeed(seed, static_cast<std::uint64_t>(i));
+    Scene scene;
+    OcclusionTargetingResult targeting;
+    if (preset.target_visib) {
+      OcclusionTargetingOptions topt;
+      topt.visib_fract = preset.visib_fract;
+      topt.attempts = preset.visib_attempts;
+      topt.threads = threads;
+      targeting = GenerateWithOcclusion(preset, lib, renderer, scene_seed, topt, &warnings);
+      scene = targeting.scene;
+    } else {
+      scene = GenerateScene(preset, lib, scene_seed, &warnings);
+    }
     ApplySensor(sensor, scene.cameras);
     renderer.SetScene(scene);
     double t1 = NowMs();
     t_gen += t1 - t0;
     SceneWriter sw = writer.BeginScene(split, i);
+    std::vector<FrameStats> frame_stats;
     for (std::size_t k = 0; k < scene.cameras.size(); ++k) {
       t0 = NowMs();
-      const Frame frame = renderer.Render(scene.cameras[k], ropt);
+      // Sensor model of the camera's preset; noise keyed by the scene seed and camera k.
+      const SensorFrame sframe =
+          SensorSimulator(renderer, LoadSensorPreset(scene.cameras[k].sensor))
+              .Capture(scene.cameras[k], ropt, HashKey({scene_seed, 0x5E45ull}),
+                       static_cast<int>(k));
+      const Frame& frame = sframe.frame;
       t1 = NowMs();
-      sw.AddFrame(static_cast<int>(k), frame, scene);
+      frame_stats.push_back(ComputeFrameStats(frame, scene, ClutterOptions{}));
+      sw.AddSensorFrame(static_cast<int>(k), sframe, scene);
       t_render += t1 - t0;
       t_write += NowMs() - t1;
       ++frames;
     }
     t0 = NowMs();
     SaveScene(scene, sw.PartialDir() / "scene.json");
+    WriteJsonAtomic(sw.PartialDir() / "scene_stats.json",
+                    SceneStatsJson(i, scene_seed, scene, frame_stats,
+                                   preset.target_visib ? &targeting : nullptr));
     sw.Finish();
     t_write += NowMs() - t0;
     bytes += FolderBytes(sw.FinalDir());
@@ -150,6 +361,7 @@ int RunGenerate(int argc, char** argv) {
   bar.Done();
   const double wall_s = (NowMs() - t_start) / 1000.0;
   WriteAllTargets(writer, split);
+  WriteDatasetStats(writer.Root(), split, KnobsJson(preset));
 
   for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   const double fps = wall_s > 0 ? frames / wall_s : 0;

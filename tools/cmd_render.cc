@@ -4,10 +4,13 @@
 #include <iostream>
 #include <set>
 
+#include <opencv2/core.hpp>
+
 #include "models/model_library.h"
 #include "scenes/scene_io.h"
 #include "sim/bop_dataset.h"
 #include "sim/renderer.h"
+#include "sim/sensor.h"
 #include "tools/cli_common.h"
 #include "tools/commands.h"
 #include "tools/previews.h"
@@ -51,34 +54,45 @@ int RunRender(int argc, char** argv) {
   std::set<int> used;
   for (const auto& inst : scene.instances) used.insert(inst.obj_id);
   writer.WriteModels(lib, std::vector<int>(used.begin(), used.end()));
-  writer.WriteCamera(scene.cameras.front().intrinsics, writer.Options().depth_scale);
+  // One simulator per camera, from its sensor preset (validated before any rendering).
+  std::vector<SensorSimulator> sims;
+  for (const CameraSpec& cam : scene.cameras) sims.emplace_back(renderer, LoadSensorPreset(cam.sensor));
+  writer.WriteCamera(sims.front().EffectiveCamera(scene.cameras.front()).intrinsics,
+                     writer.Options().depth_scale);
 
   nlohmann::json cams = nlohmann::json::array();
   Progress bar("render", static_cast<long>(scene.cameras.size()) * repeat);
-  for (const CameraSpec& cam : scene.cameras) {
+  for (std::size_t ci = 0; ci < scene.cameras.size(); ++ci) {
+    const CameraSpec& cam = scene.cameras[ci];
     std::vector<double> ms;
-    Frame frame;
+    SensorFrame sframe;
     for (int r = 0; r < repeat; ++r) {
       const double t0 = NowMs();
-      frame = renderer.Render(cam, opt);
+      sframe = sims[ci].Capture(cam, opt, /*seed=*/0, /*frame_index=*/0);
       ms.push_back(NowMs() - t0);
       bar.Tick();
     }
     const TimingSummary t = Summarize(ms);
     const std::string split = scene.cameras.size() == 1 ? "test" : "test_" + cam.name;
     SceneWriter sw = writer.BeginScene(split, 0);
-    sw.AddFrame(0, frame, scene);
+    const Frame& frame = sframe.frame;
+    sw.AddSensorFrame(0, sframe, scene);
     sw.Finish();
     WritePreviews(frame, out / "preview", cam.name);
     nlohmann::json gts = nlohmann::json::array();
     for (const InstanceGt& g : frame.gt.instances)
       gts.push_back({{"gt_id", g.gt_id}, {"obj_id", g.obj_id}, {"px_count_all", g.px_count_all},
                      {"px_count_visib", g.px_count_visib}, {"visib_fract", g.visib_fract}});
+    nlohmann::json invalid = nlohmann::json::object();
+    for (int k = 0; k < kNumDepthInvalid; ++k)
+      invalid[DepthInvalidName(static_cast<DepthInvalid>(k))] =
+          cv::countNonZero(sframe.invalid_reason == k);
     cams.push_back({{"name", cam.name},
                     {"sensor", cam.sensor},
+                    {"depth_invalid", invalid},
                     {"split", split},
-                    {"width", cam.intrinsics.width},
-                    {"height", cam.intrinsics.height},
+                    {"width", frame.image.intrinsics.width},
+                    {"height", frame.image.intrinsics.height},
                     {"timing_ms", {{"repeat", t.count}, {"median", t.median_ms},
                                    {"min", t.min_ms}, {"max", t.max_ms}}},
                     {"instances", gts}});

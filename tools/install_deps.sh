@@ -10,6 +10,7 @@ PKGS=(
   libtinygltf-dev libstb-dev          # glTF 2.0 loading/export (models)
   libosmesa6-dev                      # offscreen GL rasteriser (sim cross-check)
   libeigen3-dev nlohmann-json3-dev libcli11-dev libsqlite3-dev
+  libbullet-dev                       # physics settling (scenes)
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 SUDO=""
@@ -20,10 +21,39 @@ for p in "${PKGS[@]}"; do
 done
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install_deps: all ${#PKGS[@]} packages present"
-  exit 0
+else
+  echo "install_deps: installing ${#missing[@]} packages: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  echo "install_deps: done"
 fi
-echo "install_deps: installing ${#missing[@]} packages: ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
-echo "install_deps: done"
+
+# ------------------------------------------------------------------ report tooling
+# HTML reports (eval/report.cc) inline Vega / Vega-Lite / vega-embed from npm, and
+# tests/tools/report_chromium_test.cc renders them in headless Chromium. Node.js and npm
+# come from Debian unless already present (e.g. a NodeSource nodejs, which bundles npm);
+# the npm packages are pinned to the versions the report was tested with and go to
+# third_party/npm (git-ignored). Re-running is a no-op once the stamp matches.
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+web_missing=()
+command -v node >/dev/null 2>&1 || web_missing+=(nodejs)
+command -v npm >/dev/null 2>&1 || web_missing+=(npm)
+command -v chromium >/dev/null 2>&1 || web_missing+=(chromium)
+if [ ${#web_missing[@]} -gt 0 ]; then
+  echo "install_deps: installing ${web_missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${web_missing[@]}" >/dev/null
+fi
+VEGA_PKGS=(vega@5.33.1 vega-lite@5.23.0 vega-embed@6.29.0)
+npm_dir="$root/third_party/npm"
+if [ "$(cat "$npm_dir/.testbed_stamp" 2>/dev/null)" = "${VEGA_PKGS[*]}" ] &&
+   [ -f "$npm_dir/node_modules/vega-embed/build/vega-embed.min.js" ]; then
+  echo "install_deps: ${VEGA_PKGS[*]} present in $npm_dir"
+else
+  echo "install_deps: npm install ${VEGA_PKGS[*]} into $npm_dir"
+  mkdir -p "$npm_dir"
+  npm install --no-audit --no-fund --prefix "$npm_dir" "${VEGA_PKGS[@]}" >/dev/null
+  echo "${VEGA_PKGS[*]}" > "$npm_dir/.testbed_stamp"
+fi

@@ -1,27 +1,26 @@
 #pragma once
-// Resolves the --sensor flag of render / generate. The sensor models of SENSORS.md
-// plug in here; until then the only model is "ideal" (exact depth, clean colour).
+// Resolves the --sensor flag of render / generate: a preset name (assets/sensors/NAME.json,
+// "ideal" built in) or a path to a preset JSON file (sim/sensor.h).
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "scenes/scene.h"
+#include "sim/sensor.h"
 
 namespace testbed {
 
-inline std::vector<std::string> AvailableSensors() { return {"ideal"}; }
+inline std::vector<std::string> AvailableSensors() { return ListSensorPresets(); }
 
-// Replaces the sensor model of every camera; throws naming the valid choices.
+// Replaces the sensor model of every camera. Loads (and so fully validates) the preset
+// first: an unknown name throws naming the valid choices, a bad file names the field.
 inline void ApplySensor(const std::string& sensor, std::vector<CameraSpec>& cameras) {
   if (sensor.empty()) return;
-  bool known = false;
-  std::string list;
-  for (const auto& s : AvailableSensors()) {
-    known |= s == sensor;
-    list += (list.empty() ? "" : ", ") + s;
+  try {
+    LoadSensorPreset(sensor);
+  } catch (const std::runtime_error& e) {
+    throw std::invalid_argument(std::string("--sensor: ") + e.what());
   }
-  if (!known) throw std::invalid_argument("--sensor: unknown sensor preset '" + sensor +
-                                          "' (available: " + list + ")");
   for (auto& c : cameras) c.sensor = sensor;
 }
 

@@ -1,0 +1,810 @@
+// The experiment database over SQLite (see experiment_db.h).
+#include "eval/experiment_db.h"
+
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <type_traits>
+
+#include "eval/results_io.h"
+#include "sim/bop_dataset.h"
+
+namespace testbed {
+namespace {
+
+using json = nlohmann::json;
+
+std::uint32_t Rotl(std::uint32_t x, int n) { return (x << n) | (x >> (32 - n)); }
+
+std::string UtcNow() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+// --------------------------------------------------------------------------- SQLite
+
+class Stmt {
+ public:
+  Stmt(sqlite3* db, const std::string& sql, const std::string& db_name) : db_(db), name_(db_name) {
+    if (sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt_, nullptr) != SQLITE_OK) {
+      throw ExperimentDbError(name_ + ": SQL prepare failed: " + sqlite3_errmsg(db) + " in: " + sql);
+    }
+  }
+  ~Stmt() { sqlite3_finalize(stmt_); }
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+
+  Stmt& Bind(int i, std::int64_t v) { return Check(sqlite3_bind_int64(stmt_, i, v)); }
+  Stmt& Bind(int i, int v) { return Check(sqlite3_bind_int64(stmt_, i, v)); }
+  Stmt& Bind(int i, double v) { return Check(sqlite3_bind_double(stmt_, i, v)); }
+  Stmt& Bind(int i, const std::string& v) {
+    return Check(sqlite3_bind_text(stmt_, i, v.c_str(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+  }
+  Stmt& BindNull(int i) { return Check(sqlite3_bind_null(stmt_, i)); }
+  template <typename T>
+  Stmt& Bind(int i, const std::optional<T>& v) {
+    return v ? Bind(i, *v) : BindNull(i);
+  }
+  // Text bound as NULL when empty.
+  Stmt& BindText(int i, const std::string& v) { return v.empty() ? BindNull(i) : Bind(i, v); }
+
+  // true while a row is available.
+  bool Step() {
+    const int rc = sqlite3_step(stmt_);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    throw ExperimentDbError(name_ + ": " + sqlite3_errmsg(db_));
+  }
+  // Steps to the end and resets, so the statement can be bound and run again.
+  void Run() {
+    while (Step()) {
+    }
+    Reset();
+  }
+  void Reset() { sqlite3_reset(stmt_); }
+  bool IsNull(int c) const { return sqlite3_column_type(stmt_, c) == SQLITE_NULL; }
+  std::int64_t Int(int c) const { return sqlite3_column_int64(stmt_, c); }
+  double Double(int c) const { return sqlite3_column_double(stmt_, c); }
+  std::string Text(int c) const {
+    const unsigned char* p = sqlite3_column_text(stmt_, c);
+    return p ? std::string(reinterpret_cast<const char*>(p), sqlite3_column_bytes(stmt_, c)) : std::string();
+  }
+  std::optional<std::int64_t> OptInt(int c) const {
+    return IsNull(c) ? std::nullopt : std::optional<std::int64_t>(Int(c));
+  }
+
+ private:
+  Stmt& Check(int rc) {
+    if (rc != SQLITE_OK) throw ExperimentDbError(name_ + ": SQL bind failed: " + sqlite3_errmsg(db_));
+    return *this;
+  }
+  sqlite3* db_;
+  sqlite3_stmt* stmt_ = nullptr;
+  std::string name_;
+};
+
+// Schema migrations: kMigrations[i] takes a database from version i to i + 1.
+const char* const kMigrations[] = {
+    R"sql(
+CREATE TABLE param_sets (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  detector TEXT NOT NULL,
+  params_json TEXT NOT NULL,
+  hash TEXT NOT NULL,
+  status TEXT NOT NULL DEFAULT 'queued' CHECK (status IN ('queued','running','done','invalid')),
+  note TEXT,
+  run_id INTEGER,
+  created_utc TEXT NOT NULL,
+  updated_utc TEXT NOT NULL,
+  UNIQUE (detector, hash)
+);
+CREATE INDEX param_sets_status ON param_sets(status, id);
+CREATE TABLE runs (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  created_utc TEXT NOT NULL,
+  kind TEXT NOT NULL CHECK (kind IN ('bench','eval','sweep')),
+  preset TEXT,
+  detector TEXT,
+  seed INTEGER,
+  scenes INTEGER,
+  images INTEGER,
+  params_id INTEGER REFERENCES param_sets(id),
+  run_dir TEXT,
+  git TEXT,
+  note TEXT,
+  scores_json TEXT NOT NULL,
+  bench_json TEXT
+);
+CREATE INDEX runs_detector ON runs(detector);
+CREATE INDEX runs_preset ON runs(preset);
+CREATE TABLE scores (
+  run_id INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+  key TEXT NOT NULL,
+  value REAL,
+  PRIMARY KEY (run_id, key)
+);
+CREATE INDEX scores_key ON scores(key, value);
+CREATE TABLE image_results (
+  run_id INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+  scene_id INTEGER NOT NULL,
+  im_id INTEGER NOT NULL,
+  time_s REAL,
+  n_estimates INTEGER NOT NULL,
+  max_score REAL,
+  mean_score REAL,
+  PRIMARY KEY (run_id, scene_id, im_id)
+);
+)sql",
+};
+constexpr int kNumMigrations = sizeof(kMigrations) / sizeof(kMigrations[0]);
+static_assert(kNumMigrations == kExperimentDbSchemaVersion, "one migration per schema version");
+
+// Numbers of a SCORES.json, flattened with dotted keys. Booleans count as 0 / 1; strings,
+// nulls and arrays (curves) are left out.
+void Flatten(const json& j, const std::string& prefix, std::map<std::string, double>* out) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      Flatten(it.value(), prefix.empty() ? it.key() : prefix + "." + it.key(), out);
+    }
+  } else if (j.is_number()) {
+    const double v = j.get<double>();
+    if (std::isfinite(v)) (*out)[prefix] = v;
+  } else if (j.is_boolean()) {
+    (*out)[prefix] = j.get<bool>() ? 1.0 : 0.0;
+  }
+}
+
+ParamSet ReadParamSet(const Stmt& s) {
+  // Column order of kParamColumns.
+  ParamSet p;
+  p.id = s.Int(0);
+  p.detector = s.Text(1);
+  p.params_json = s.Text(2);
+  p.hash = s.Text(3);
+  p.status = ParseParamStatus(s.Text(4));
+  p.note = s.Text(5);
+  p.run_id = s.OptInt(6);
+  p.created_utc = s.Text(7);
+  p.updated_utc = s.Text(8);
+  return p;
+}
+const char* const kParamColumns =
+    "id, detector, params_json, hash, status, note, run_id, created_utc, updated_utc";
+
+const char* const kRunColumns =
+    "r.id, r.created_utc, r.kind, r.preset, r.detector, r.seed, r.scenes, r.images, r.params_id, "
+    "p.params_json, r.run_dir, r.git, r.note, r.scores_json, r.bench_json";
+
+RunRow ReadRun(const Stmt& s) {
+  RunRow r;
+  r.id = s.Int(0);
+  r.created_utc = s.Text(1);
+  r.kind = ParseRunKind(s.Text(2));
+  r.preset = s.Text(3);
+  r.detector = s.Text(4);
+  r.seed = s.OptInt(5);
+  if (!s.IsNull(6)) r.scenes = static_cast<int>(s.Int(6));
+  if (!s.IsNull(7)) r.images = static_cast<int>(s.Int(7));
+  r.params_id = s.OptInt(8);
+  r.params_json = s.Text(9);
+  r.run_dir = s.Text(10);
+  r.git = s.Text(11);
+  r.note = s.Text(12);
+  r.scores_json = s.Text(13);
+  r.bench_json = s.Text(14);
+  return r;
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------ public helpers
+
+const char* RunKindName(RunKind kind) {
+  switch (kind) {
+    case RunKind::kBench: return "bench";
+    case RunKind::kEval: return "eval";
+    case RunKind::kSweep: return "sweep";
+  }
+  return "bench";
+}
+
+RunKind ParseRunKind(const std::string& name) {
+  if (name == "bench") return RunKind::kBench;
+  if (name == "eval") return RunKind::kEval;
+  if (name == "sweep") return RunKind::kSweep;
+  throw std::invalid_argument("run kind '" + name + "' is not one of bench, eval, sweep");
+}
+
+const char* ParamStatusName(ParamStatus status) {
+  switch (status) {
+    case ParamStatus::kQueued: return "queued";
+    case ParamStatus::kRunning: return "running";
+    case ParamStatus::kDone: return "done";
+    case ParamStatus::kInvalid: return "invalid";
+  }
+  return "queued";
+}
+
+ParamStatus ParseParamStatus(const std::string& name) {
+  if (name == "queued") return ParamStatus::kQueued;
+  if (name == "running") return ParamStatus::kRunning;
+  if (name == "done") return ParamStatus::kDone;
+  if (name == "invalid") return ParamStatus::kInvalid;
+  throw std::invalid_argument("parameter-set status '" + name +
+                              "' is not one of queued, running, done, invalid");
+}
+
+std::string CanonicalJson(const std::string& json_text, const std::string& what) {
+  try {
+    return json::parse(json_text).dump();  // nlohmann objects keep keys sorted
+  } catch (const json::exception& e) {
+    throw std::invalid_argument(what + ": not valid JSON: " + e.what());
+  }
+}
+
+std::string Sha1Hex(const std::string& data) {
+  std::uint32_t h[5] = {0x67452301u, 0xEFCDAB89u, 0x98BADCFEu, 0x10325476u, 0xC3D2E1F0u};
+  std::string msg = data;
+  const std::uint64_t bit_len = static_cast<std::uint64_t>(data.size()) * 8;
+  msg.push_back(static_cast<char>(0x80));
+  while (msg.size() % 64 != 56) msg.push_back('\0');
+  for (int i = 7; i >= 0; --i) msg.push_back(static_cast<char>((bit_len >> (8 * i)) & 0xff));
+  for (std::size_t off = 0; off < msg.size(); off += 64) {
+    std::uint32_t w[80];
+    for (int i = 0; i < 16; ++i) {
+      w[i] = (static_cast<std::uint32_t>(static_cast<unsigned char>(msg[off + 4 * i])) << 24) |
+             (static_cast<std::uint32_t>(static_cast<unsigned char>(msg[off + 4 * i + 1])) << 16) |
+             (static_cast<std::uint32_t>(static_cast<unsigned char>(msg[off + 4 * i + 2])) << 8) |
+             static_cast<std::uint32_t>(static_cast<unsigned char>(msg[off + 4 * i + 3]));
+    }
+    for (int i = 16; i < 80; ++i) w[i] = Rotl(w[i - 3] ^ w[i - 8] ^ w[i - 14] ^ w[i - 16], 1);
+    std::uint32_t a = h[0], b = h[1], c = h[2], d = h[3], e = h[4];
+    for (int i = 0; i < 80; ++i) {
+      std::uint32_t f, k;
+      if (i < 20) {
+        f = (b & c) | (~b & d);
+        k = 0x5A827999u;
+      } else if (i < 40) {
+        f = b ^ c ^ d;
+        k = 0x6ED9EBA1u;
+      } else if (i < 60) {
+        f = (b & c) | (b & d) | (c & d);
+        k = 0x8F1BBCDCu;
+      } else {
+        f = b ^ c ^ d;
+        k = 0xCA62C1D6u;
+      }
+      const std::uint32_t t = Rotl(a, 5) + f + e + k + w[i];
+      e = d;
+      d = c;
+      c = Rotl(b, 30);
+      b = a;
+      a = t;
+    }
+    h[0] += a;
+    h[1] += b;
+    h[2] += c;
+    h[3] += d;
+    h[4] += e;
+  }
+  char out[41];
+  for (int i = 0; i < 5; ++i) std::snprintf(out + 8 * i, 9, "%08x", h[i]);
+  return std::string(out, 40);
+}
+
+std::filesystem::path DefaultExperimentDbPath() {
+  const char* env = std::getenv("TESTBED_DB");
+  if (env && *env) return env;
+  return "experiments.sqlite";
+}
+
+// ------------------------------------------------------------------------ ExperimentDb
+
+struct ExperimentDb::Impl {
+  std::filesystem::path path;
+  std::string name;  // path as a string, for messages
+  sqlite3* db = nullptr;
+  int schema_version = 0;
+
+  ~Impl() {
+    if (db) sqlite3_close_v2(db);
+  }
+  void Exec(const std::string& sql) {
+    char* err = nullptr;
+    if (sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
+      const std::string msg = err ? err : sqlite3_errmsg(db);
+      sqlite3_free(err);
+      throw ExperimentDbError(name + ": " + msg);
+    }
+  }
+  Stmt Prepare(const std::string& sql) { return Stmt(db, sql, name); }
+
+  // BEGIN IMMEDIATE ... COMMIT, rolled back on an exception.
+  template <typename F>
+  auto Transaction(F&& f) -> decltype(f()) {
+    Exec("BEGIN IMMEDIATE");
+    try {
+      if constexpr (std::is_void_v<decltype(f())>) {
+        f();
+        Exec("COMMIT");
+      } else {
+        auto r = f();
+        Exec("COMMIT");
+        return r;
+      }
+    } catch (...) {
+      sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
+      throw;
+    }
+  }
+
+  // Id of the (detector, params) row, inserting with `status` when new.
+  std::int64_t ParamSetId(const std::string& detector, const std::string& params_json,
+                          ParamStatus status_if_new) {
+    const std::string canonical = CanonicalJson(params_json, name + ": params of detector '" + detector + "'");
+    if (!json::parse(canonical).is_object()) {
+      throw ExperimentDbError(name + ": params of detector '" + detector + "' must be a JSON object");
+    }
+    const std::string hash = Sha1Hex(canonical);
+    const std::string now = UtcNow();
+    Prepare("INSERT OR IGNORE INTO param_sets (detector, params_json, hash, status, created_utc, "
+            "updated_utc) VALUES (?, ?, ?, ?, ?, ?)")
+        .Bind(1, detector)
+        .Bind(2, canonical)
+        .Bind(3, hash)
+        .Bind(4, std::string(ParamStatusName(status_if_new)))
+        .Bind(5, now)
+        .Bind(6, now)
+        .Run();
+    Stmt s = Prepare("SELECT id FROM param_sets WHERE detector = ? AND hash = ?");
+    s.Bind(1, detector).Bind(2, hash);
+    if (!s.Step()) throw ExperimentDbError(name + ": parameter set vanished after insert");
+    return s.Int(0);
+  }
+
+  void SetStatus(std::int64_t id, ParamStatus status, const std::string* note,
+                 std::optional<std::int64_t> run_id) {
+    Transaction([&] {
+      Stmt s = Prepare("UPDATE param_sets SET status = ?, note = COALESCE(?, note), "
+                       "run_id = COALESCE(?, run_id), updated_utc = ? WHERE id = ?");
+      s.Bind(1, std::string(ParamStatusName(status)));
+      if (note) {
+        s.Bind(2, *note);
+      } else {
+        s.BindNull(2);
+      }
+      s.Bind(3, run_id).Bind(4, UtcNow()).Bind(5, id).Run();
+      if (sqlite3_changes(db) == 0) {
+        throw ExperimentDbError(name + ": parameter set " + std::to_string(id) + " does not exist");
+      }
+    });
+  }
+};
+
+ExperimentDb::ExperimentDb(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+ExperimentDb::ExperimentDb(ExperimentDb&&) noexcept = default;
+ExperimentDb& ExperimentDb::operator=(ExperimentDb&&) noexcept = default;
+ExperimentDb::~ExperimentDb() = default;
+
+const std::filesystem::path& ExperimentDb::Path() const { return impl_->path; }
+int ExperimentDb::SchemaVersion() const { return impl_->schema_version; }
+
+ExperimentDb ExperimentDb::Open(const std::filesystem::path& path, const ExperimentDbOptions& options) {
+  auto impl = std::make_unique<Impl>();
+  impl->path = path;
+  impl->name = path.string();
+  const bool exists = std::filesystem::exists(path);
+  if (!exists && !options.create) {
+    throw ExperimentDbError(impl->name + ": no such experiment database (pass --db, or set TESTBED_DB)");
+  }
+  if (exists && std::filesystem::is_directory(path)) {
+    throw ExperimentDbError(impl->name + ": is a directory, not an experiment database");
+  }
+  if (!exists && path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  const int flags = SQLITE_OPEN_READWRITE | (options.create ? SQLITE_OPEN_CREATE : 0) | SQLITE_OPEN_NOMUTEX;
+  if (sqlite3_open_v2(impl->name.c_str(), &impl->db, flags, nullptr) != SQLITE_OK) {
+    const std::string msg = impl->db ? sqlite3_errmsg(impl->db) : "out of memory";
+    throw ExperimentDbError(impl->name + ": cannot open: " + msg);
+  }
+  sqlite3_busy_timeout(impl->db, options.busy_timeout_ms);
+  try {
+    // journal_mode=WAL needs a lock itself; the busy handler covers it.
+    impl->Exec("PRAGMA journal_mode=WAL");
+    impl->Exec("PRAGMA foreign_keys=ON");
+    impl->Exec("PRAGMA synchronous=NORMAL");
+  } catch (const ExperimentDbError& e) {
+    throw ExperimentDbError(std::string(e.what()) + " (not an SQLite database?)");
+  }
+  impl->Transaction([&] {
+    impl->Exec("CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL)");
+    int version = 0;
+    {
+      Stmt s = impl->Prepare("SELECT MAX(version) FROM schema_version");
+      if (s.Step() && !s.IsNull(0)) version = static_cast<int>(s.Int(0));
+    }
+    if (version > kExperimentDbSchemaVersion) {
+      throw ExperimentDbError(impl->name + ": schema version " + std::to_string(version) +
+                              " is newer than this build's " +
+                              std::to_string(kExperimentDbSchemaVersion) + " (update the testbed)");
+    }
+    for (int v = version; v < kExperimentDbSchemaVersion; ++v) {
+      impl->Exec(kMigrations[v]);
+      impl->Prepare("INSERT INTO schema_version (version) VALUES (?)").Bind(1, v + 1).Run();
+    }
+    impl->schema_version = kExperimentDbSchemaVersion;
+  });
+  return ExperimentDb(std::move(impl));
+}
+
+std::int64_t ExperimentDb::AddRun(const RunRecord& run) {
+  json scores;
+  try {
+    scores = json::parse(run.scores_json);
+  } catch (const json::exception& e) {
+    throw ExperimentDbError(impl_->name + ": scores of the run are not valid JSON: " + e.what());
+  }
+  if (!scores.is_object()) throw ExperimentDbError(impl_->name + ": scores of the run must be a JSON object");
+  std::map<std::string, double> flat;
+  Flatten(scores, "", &flat);
+
+  return impl_->Transaction([&] {
+    std::optional<std::int64_t> params_id;
+    if (!run.params_json.empty()) {
+      params_id = impl_->ParamSetId(run.detector, run.params_json, ParamStatus::kDone);
+    }
+    Stmt ins = impl_->Prepare(
+        "INSERT INTO runs (created_utc, kind, preset, detector, seed, scenes, images, params_id, "
+        "run_dir, git, note, scores_json, bench_json) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?)");
+    ins.Bind(1, run.created_utc.empty() ? UtcNow() : run.created_utc)
+        .Bind(2, std::string(RunKindName(run.kind)))
+        .BindText(3, run.preset)
+        .BindText(4, run.detector)
+        .Bind(5, run.seed)
+        .Bind(6, run.scenes)
+        .Bind(7, run.images)
+        .Bind(8, params_id)
+        .BindText(9, run.run_dir)
+        .BindText(10, run.git)
+        .BindText(11, run.note)
+        .Bind(12, scores.dump())
+        .BindText(13, run.bench_json);
+    ins.Run();
+    const std::int64_t id = sqlite3_last_insert_rowid(impl_->db);
+    {
+      Stmt s = impl_->Prepare("INSERT INTO scores (run_id, key, value) VALUES (?, ?, ?)");
+      for (const auto& [key, value] : flat) {
+        s.Bind(1, id).Bind(2, key).Bind(3, value).Run();
+      }
+    }
+    {
+      Stmt s = impl_->Prepare(
+          "INSERT OR REPLACE INTO image_results (run_id, scene_id, im_id, time_s, n_estimates, "
+          "max_score, mean_score) VALUES (?,?,?,?,?,?,?)");
+      for (const ImageResultRow& r : run.images_results) {
+        s.Bind(1, id).Bind(2, r.scene_id).Bind(3, r.im_id);
+        if (r.time_s >= 0) {
+          s.Bind(4, r.time_s);
+        } else {
+          s.BindNull(4);
+        }
+        s.Bind(5, r.n_estimates).Bind(6, r.max_score).Bind(7, r.mean_score).Run();
+      }
+    }
+    return id;
+  });
+}
+
+std::vector<RunRow> ExperimentDb::ListRuns(const RunFilter& filter) const {
+  std::string sql = std::string("SELECT ") + kRunColumns +
+                    " FROM runs r LEFT JOIN param_sets p ON p.id = r.params_id WHERE 1";
+  if (!filter.detector.empty()) sql += " AND r.detector = ?1";
+  if (!filter.preset.empty()) sql += " AND r.preset = ?2";
+  if (filter.kind) sql += " AND r.kind = ?3";
+  sql += " ORDER BY r.id DESC";
+  if (filter.limit > 0) sql += " LIMIT " + std::to_string(filter.limit);
+  Stmt s = impl_->Prepare(sql);
+  if (!filter.detector.empty()) s.Bind(1, filter.detector);
+  if (!filter.preset.empty()) s.Bind(2, filter.preset);
+  if (filter.kind) s.Bind(3, std::string(RunKindName(*filter.kind)));
+  std::vector<RunRow> out;
+  while (s.Step()) out.push_back(ReadRun(s));
+  std::reverse(out.begin(), out.end());
+  Stmt sc = impl_->Prepare("SELECT key, value FROM scores WHERE run_id = ?");
+  for (RunRow& r : out) {
+    sc.Bind(1, r.id);
+    while (sc.Step()) r.scores[sc.Text(0)] = sc.Double(1);
+    sc.Reset();
+  }
+  return out;
+}
+
+std::optional<RunRow> ExperimentDb::FindRun(std::int64_t id) const {
+  Stmt s = impl_->Prepare(std::string("SELECT ") + kRunColumns +
+                          " FROM runs r LEFT JOIN param_sets p ON p.id = r.params_id WHERE r.id = ?");
+  s.Bind(1, id);
+  if (!s.Step()) return std::nullopt;
+  RunRow r = ReadRun(s);
+  Stmt sc = impl_->Prepare("SELECT key, value FROM scores WHERE run_id = ?");
+  sc.Bind(1, id);
+  while (sc.Step()) r.scores[sc.Text(0)] = sc.Double(1);
+  return r;
+}
+
+RunRow ExperimentDb::GetRun(std::int64_t id) const {
+  std::optional<RunRow> r = FindRun(id);
+  if (!r) throw ExperimentDbError("run " + std::to_string(id) + " is not in " + impl_->name);
+  return *r;
+}
+
+std::vector<ImageResultRow> ExperimentDb::ImageResults(std::int64_t run_id) const {
+  Stmt s = impl_->Prepare(
+      "SELECT scene_id, im_id, time_s, n_estimates, max_score, mean_score FROM image_results "
+      "WHERE run_id = ? ORDER BY scene_id, im_id");
+  s.Bind(1, run_id);
+  std::vector<ImageResultRow> out;
+  while (s.Step()) {
+    ImageResultRow r;
+    r.scene_id = static_cast<int>(s.Int(0));
+    r.im_id = static_cast<int>(s.Int(1));
+    r.time_s = s.IsNull(2) ? -1 : s.Double(2);
+    r.n_estimates = static_cast<int>(s.Int(3));
+    r.max_score = s.Double(4);
+    r.mean_score = s.Double(5);
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::int64_t ExperimentDb::Enqueue(const std::string& detector, const std::string& params_json) {
+  if (detector.empty()) throw ExperimentDbError(impl_->name + ": Enqueue needs a detector name");
+  return impl_->Transaction([&] { return impl_->ParamSetId(detector, params_json, ParamStatus::kQueued); });
+}
+
+std::optional<ParamSet> ExperimentDb::ClaimNext(const std::string& detector) {
+  return impl_->Transaction([&]() -> std::optional<ParamSet> {
+    std::string sql = std::string("SELECT ") + kParamColumns +
+                      " FROM param_sets WHERE status = 'queued'";
+    if (!detector.empty()) sql += " AND detector = ?1";
+    sql += " ORDER BY id LIMIT 1";
+    Stmt s = impl_->Prepare(sql);
+    if (!detector.empty()) s.Bind(1, detector);
+    if (!s.Step()) return std::nullopt;
+    ParamSet p = ReadParamSet(s);
+    p.status = ParamStatus::kRunning;
+    p.updated_utc = UtcNow();
+    impl_->Prepare("UPDATE param_sets SET status = 'running', updated_utc = ? WHERE id = ?")
+        .Bind(1, p.updated_utc)
+        .Bind(2, p.id)
+        .Run();
+    return p;
+  });
+}
+
+void ExperimentDb::MarkDone(std::int64_t param_id, std::optional<std::int64_t> run_id) {
+  impl_->SetStatus(param_id, ParamStatus::kDone, nullptr, run_id);
+}
+
+void ExperimentDb::MarkInvalid(std::int64_t param_id, const std::string& reason) {
+  impl_->SetStatus(param_id, ParamStatus::kInvalid, &reason, std::nullopt);
+}
+
+ParamSet ExperimentDb::GetParamSet(std::int64_t param_id) const {
+  Stmt s = impl_->Prepare(std::string("SELECT ") + kParamColumns + " FROM param_sets WHERE id = ?");
+  s.Bind(1, param_id);
+  if (!s.Step()) {
+    throw ExperimentDbError("parameter set " + std::to_string(param_id) + " is not in " + impl_->name);
+  }
+  return ReadParamSet(s);
+}
+
+std::vector<ParamSet> ExperimentDb::ListParamSets(const std::string& detector,
+                                                  std::optional<ParamStatus> status) const {
+  std::string sql = std::string("SELECT ") + kParamColumns + " FROM param_sets WHERE 1";
+  if (!detector.empty()) sql += " AND detector = ?1";
+  if (status) sql += " AND status = ?2";
+  sql += " ORDER BY id";
+  Stmt s = impl_->Prepare(sql);
+  if (!detector.empty()) s.Bind(1, detector);
+  if (status) s.Bind(2, std::string(ParamStatusName(*status)));
+  std::vector<ParamSet> out;
+  while (s.Step()) out.push_back(ReadParamSet(s));
+  return out;
+}
+
+// ------------------------------------------------------------------------ RecordRun
+
+namespace {
+
+std::string ReadText(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw ExperimentDbError(file.string() + ": cannot read");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+json ParseJsonFile(const std::filesystem::path& file) {
+  const std::string text = ReadText(file);
+  try {
+    json j = json::parse(text);
+    if (!j.is_object()) throw ExperimentDbError(file.string() + ": expected a JSON object at the top");
+    return j;
+  } catch (const json::parse_error& e) {
+    throw ExperimentDbError(file.string() + ": not valid JSON: " + e.what());
+  }
+}
+
+std::string Shown(const json& v) {
+  std::string s = v.dump();
+  if (s.size() > 40) s = s.substr(0, 37) + "...";
+  return s;
+}
+
+std::string FieldError(const std::filesystem::path& file, const std::string& field, const std::string& what,
+                       const json& v) {
+  return file.string() + ": field " + field + ": " + what + ", got " + Shown(v);
+}
+
+std::string OptString(const json& j, const std::filesystem::path& file, const std::string& field) {
+  auto it = j.find(field);
+  if (it == j.end() || it->is_null()) return "";
+  if (!it->is_string()) throw ExperimentDbError(FieldError(file, field, "expected a string", *it));
+  return it->get<std::string>();
+}
+
+std::optional<std::int64_t> OptInt(const json& j, const std::filesystem::path& file, const std::string& field) {
+  auto it = j.find(field);
+  if (it == j.end() || it->is_null()) return std::nullopt;
+  if (it->is_number_integer()) return it->get<std::int64_t>();
+  if (it->is_number_float()) {
+    const double d = it->get<double>();
+    if (std::floor(d) == d && std::abs(d) < 9e15) return static_cast<std::int64_t>(d);
+  }
+  throw ExperimentDbError(FieldError(file, field, "expected an integer", *it));
+}
+
+std::optional<int> OptCount(const json& j, const std::filesystem::path& file, const std::string& field) {
+  std::optional<std::int64_t> v = OptInt(j, file, field);
+  if (!v) return std::nullopt;
+  if (*v < 0 || *v > 2000000000) {
+    throw ExperimentDbError(FieldError(file, field, "expected a count >= 0", j.at(field)));
+  }
+  return static_cast<int>(*v);
+}
+
+}  // namespace
+
+std::int64_t RecordRun(const std::filesystem::path& db_path, const std::filesystem::path& run_dir) {
+  if (!std::filesystem::is_directory(run_dir)) {
+    throw ExperimentDbError(run_dir.string() + ": not a run folder (no such directory)");
+  }
+  const std::filesystem::path scores_file = run_dir / "SCORES.json";
+  if (!std::filesystem::exists(scores_file)) {
+    throw ExperimentDbError(scores_file.string() + ": missing (a run folder needs SCORES.json)");
+  }
+  const json scores = ParseJsonFile(scores_file);
+
+  RunRecord rec;
+  rec.kind = RunKind::kEval;
+  rec.run_dir = std::filesystem::absolute(run_dir).lexically_normal().string();
+  rec.scores_json = scores.dump();
+  std::filesystem::path dataset_dir = run_dir / "dataset";
+  std::vector<double> bench_times;
+
+  const std::filesystem::path bench_file = run_dir / "bench.json";
+  if (std::filesystem::exists(bench_file)) {
+    const json bench = ParseJsonFile(bench_file);
+    rec.bench_json = bench.dump();
+    rec.kind = RunKind::kBench;
+    const std::string kind = OptString(bench, bench_file, "kind");
+    if (!kind.empty()) {
+      try {
+        rec.kind = ParseRunKind(kind);
+      } catch (const std::invalid_argument&) {
+        throw ExperimentDbError(FieldError(bench_file, "kind", "expected bench, eval or sweep", bench.at("kind")));
+      }
+    }
+    rec.preset = OptString(bench, bench_file, "preset");
+    rec.detector = OptString(bench, bench_file, "detector");
+    rec.seed = OptInt(bench, bench_file, "seed");
+    rec.scenes = OptCount(bench, bench_file, "scenes");
+    rec.images = OptCount(bench, bench_file, "images");
+    rec.git = OptString(bench, bench_file, "git");
+    rec.note = OptString(bench, bench_file, "note");
+    if (auto it = bench.find("params"); it != bench.end() && !it->is_null()) {
+      if (!it->is_object()) throw ExperimentDbError(FieldError(bench_file, "params", "expected an object", *it));
+      rec.params_json = it->dump();
+    }
+    const std::string dataset = OptString(bench, bench_file, "dataset");
+    if (!dataset.empty()) {
+      const std::filesystem::path d(dataset);
+      dataset_dir = d.is_absolute() ? d : run_dir / d;
+    }
+    if (auto it = bench.find("time_per_image_s"); it != bench.end() && !it->is_null()) {
+      if (it->is_array()) {
+        for (std::size_t i = 0; i < it->size(); ++i) {
+          if (!(*it)[i].is_number()) {
+            throw ExperimentDbError(FieldError(bench_file, "time_per_image_s[" + std::to_string(i) + "]",
+                                               "expected a number (seconds)", (*it)[i]));
+          }
+          bench_times.push_back((*it)[i].get<double>());
+        }
+      } else if (!it->is_number()) {
+        throw ExperimentDbError(FieldError(bench_file, "time_per_image_s", "expected a list of seconds", *it));
+      }
+    }
+  }
+  if (!rec.images) rec.images = OptCount(scores, scores_file, "images");
+
+  // Per-image rows: the dataset's images (when readable), then the results' estimates.
+  std::map<std::pair<int, int>, ImageResultRow> rows;
+  if (std::filesystem::is_directory(dataset_dir)) {
+    try {
+      BopReader reader(dataset_dir);
+      std::vector<std::string> splits = reader.Splits();
+      const std::string split =
+          std::find(splits.begin(), splits.end(), "test") != splits.end() ? "test"
+                                                                          : (splits.empty() ? "" : splits[0]);
+      if (!split.empty()) {
+        for (int scene_id : reader.Scenes(split)) {
+          const BopScene s = reader.LoadScene(split, scene_id);
+          for (const auto& kv : s.images) rows[{scene_id, kv.first}] = {scene_id, kv.first, -1, 0, 0, 0};
+        }
+      }
+    } catch (const std::runtime_error& e) {
+      throw ExperimentDbError(std::string("dataset of run ") + run_dir.string() + ": " + e.what());
+    }
+    if (!rec.scenes) {
+      std::set<int> scene_ids;
+      for (const auto& kv : rows) scene_ids.insert(kv.first.first);
+      if (!scene_ids.empty()) rec.scenes = static_cast<int>(scene_ids.size());
+    }
+  }
+  const std::filesystem::path results_file = run_dir / "results.csv";
+  if (std::filesystem::exists(results_file)) {
+    std::vector<PoseEstimate> ests;
+    try {
+      ests = ReadPoseResults(results_file);
+    } catch (const std::exception& e) {
+      throw ExperimentDbError(e.what());
+    }
+    std::map<std::pair<int, int>, double> score_sum;
+    for (const PoseEstimate& e : ests) {
+      ImageResultRow& r = rows[{e.scene_id, e.im_id}];
+      r.scene_id = e.scene_id;
+      r.im_id = e.im_id;
+      if (r.n_estimates == 0 || e.score > r.max_score) r.max_score = e.score;
+      ++r.n_estimates;
+      score_sum[{e.scene_id, e.im_id}] += e.score;
+      if (e.time_s >= 0) r.time_s = e.time_s;
+    }
+    for (auto& [key, r] : rows) {
+      if (r.n_estimates > 0) r.mean_score = score_sum[key] / r.n_estimates;
+    }
+  }
+  // bench.json's list is in image order ((scene, im) ascending) when its length matches.
+  if (!bench_times.empty() && bench_times.size() == rows.size()) {
+    std::size_t i = 0;
+    for (auto& kv : rows) kv.second.time_s = bench_times[i++];
+  }
+  for (const auto& kv : rows) rec.images_results.push_back(kv.second);
+
+  ExperimentDb db = ExperimentDb::Open(db_path);
+  return db.AddRun(rec);
+}
+
+}  // namespace testbed

@@ -1,0 +1,186 @@
+#pragma once
+// The experiment database: one SQLite file that records every bench / eval / sweep run
+// (what ran, with which parameters, its scores and per-image results) and holds the
+// queue of parameter sets that a parameter-optimisation runner works through.
+//
+// Tables (schema version 1; `schema_version` records it and Open() migrates older files):
+//   runs          id, created_utc, kind (bench|eval|sweep), preset, detector, seed, scenes,
+//                 images, params_id -> param_sets, run_dir, git (free text, as the run
+//                 folder gives it; never computed here), note, scores_json, bench_json
+//   param_sets    id, detector, params_json (canonical: sorted keys, compact), hash
+//                 (SHA-1 of params_json), status queued|running|done|invalid, note,
+//                 run_id, created_utc, updated_utc; UNIQUE(detector, hash)
+//   scores        run_id, key, value: every number of SCORES.json, breakdowns flattened
+//                 with dots ("bop19_average_recall", "breakdowns.object.3.recall")
+//   image_results run_id, scene_id, im_id, time_s, n_estimates, max_score, mean_score
+//
+// Concurrency: WAL journal and a busy timeout (default 30 s), every write in one
+// BEGIN IMMEDIATE transaction, so several processes (bench shards, an optimiser's
+// workers) can write the same file; ClaimNext hands each queued set to exactly one.
+//
+//   ExperimentDb db = ExperimentDb::Open("experiments.sqlite");
+//   std::int64_t id = RecordRun("experiments.sqlite", "out/bench_ppf");  // from a run folder
+//   for (const RunRow& r : db.ListRuns({.detector = "ppf"})) ...
+//
+//   db.Enqueue("ppf", R"({"step": 0.05})");                 // optimiser: fill the queue
+//   while (std::optional<ParamSet> p = db.ClaimNext("ppf")) {
+//     ... run it; db.MarkDone(p->id, run_id) or db.MarkInvalid(p->id, "why") ...
+//   }
+//
+// Errors: ExperimentDbError naming the database file (and the run folder's file and
+// field in RecordRun). Not thread-safe: one ExperimentDb per thread (open it again).
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace testbed {
+
+class ExperimentDbError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+inline constexpr int kExperimentDbSchemaVersion = 1;
+
+enum class RunKind { kBench, kEval, kSweep };
+const char* RunKindName(RunKind kind);         // "bench", "eval", "sweep"
+RunKind ParseRunKind(const std::string& name);  // throws std::invalid_argument
+
+enum class ParamStatus { kQueued, kRunning, kDone, kInvalid };
+const char* ParamStatusName(ParamStatus status);  // "queued", "running", "done", "invalid"
+ParamStatus ParseParamStatus(const std::string& name);
+
+// Per image of a run: from the results CSV (and bench.json's time list).
+struct ImageResultRow {
+  int scene_id = 0;
+  int im_id = 0;
+  double time_s = -1;    // wall time of the detector on the image; < 0 unknown
+  int n_estimates = 0;   // estimates the detector gave for the image
+  double max_score = 0;  // of those estimates (0 when none)
+  double mean_score = 0;
+};
+
+// What AddRun inserts. Optional fields left empty are stored as NULL.
+struct RunRecord {
+  RunKind kind = RunKind::kBench;
+  std::string created_utc;  // ISO 8601 "2024-05-01T12:00:00Z"; empty: now
+  std::string preset;
+  std::string detector;
+  std::optional<std::int64_t> seed;
+  std::optional<int> scenes;
+  std::optional<int> images;
+  std::string params_json;  // a JSON object; empty: none. Linked to (detector, params).
+  std::string run_dir;
+  std::string git;
+  std::string note;
+  std::string scores_json = "{}";  // SCORES.json text (an object)
+  std::string bench_json;          // bench.json text; empty when absent
+  std::vector<ImageResultRow> images_results;
+};
+
+struct RunRow {
+  std::int64_t id = 0;
+  std::string created_utc;
+  RunKind kind = RunKind::kBench;
+  std::string preset, detector;
+  std::optional<std::int64_t> seed;
+  std::optional<int> scenes, images;
+  std::optional<std::int64_t> params_id;
+  std::string params_json;  // canonical; empty when none
+  std::string run_dir, git, note;
+  std::string scores_json, bench_json;
+  std::map<std::string, double> scores;  // the scores table of the run (flattened)
+};
+
+struct RunFilter {
+  std::string detector;  // empty: any
+  std::string preset;    // empty: any
+  std::optional<RunKind> kind;
+  int limit = 0;  // 0: all; otherwise the newest `limit` runs
+};
+
+struct ParamSet {
+  std::int64_t id = 0;
+  std::string detector;
+  std::string params_json;  // canonical
+  std::string hash;         // SHA-1 hex of params_json
+  ParamStatus status = ParamStatus::kQueued;
+  std::string note;  // MarkInvalid's reason
+  std::optional<std::int64_t> run_id;
+  std::string created_utc, updated_utc;
+};
+
+struct ExperimentDbOptions {
+  int busy_timeout_ms = 30000;  // how long a writer waits for another's lock
+  bool create = true;           // false: a missing file is an error
+};
+
+class ExperimentDb {
+ public:
+  // Opens (creating when allowed) and migrates the schema to kExperimentDbSchemaVersion.
+  // Throws ExperimentDbError "<path>: ..." (missing file with create = false, not a
+  // database, a schema newer than this build).
+  static ExperimentDb Open(const std::filesystem::path& path, const ExperimentDbOptions& options = {});
+
+  ExperimentDb(ExperimentDb&&) noexcept;
+  ExperimentDb& operator=(ExperimentDb&&) noexcept;
+  ~ExperimentDb();
+
+  const std::filesystem::path& Path() const;
+  int SchemaVersion() const;
+
+  // Inserts the run, its flattened scores and image results in one transaction; links
+  // params to param_sets (inserted as done when new). Throws ExperimentDbError on a
+  // malformed scores_json / params_json.
+  std::int64_t AddRun(const RunRecord& run);
+  std::vector<RunRow> ListRuns(const RunFilter& filter = {}) const;  // ascending id
+  std::optional<RunRow> FindRun(std::int64_t id) const;
+  RunRow GetRun(std::int64_t id) const;  // throws ExperimentDbError "run N is not in ..."
+  std::vector<ImageResultRow> ImageResults(std::int64_t run_id) const;  // (scene, im) order
+
+  // Parameter-set queue. Enqueue canonicalises params_json (throws on non-objects) and
+  // returns the id of the (detector, hash) row, inserting it as queued when new (an
+  // existing row keeps its status).
+  std::int64_t Enqueue(const std::string& detector, const std::string& params_json);
+  // The oldest queued set (of `detector`, or any when empty), atomically set running;
+  // nullopt when the queue is empty.
+  std::optional<ParamSet> ClaimNext(const std::string& detector = "");
+  void MarkDone(std::int64_t param_id, std::optional<std::int64_t> run_id = std::nullopt);
+  void MarkInvalid(std::int64_t param_id, const std::string& reason);
+  ParamSet GetParamSet(std::int64_t param_id) const;  // throws when absent
+  std::vector<ParamSet> ListParamSets(const std::string& detector = "",
+                                      std::optional<ParamStatus> status = std::nullopt) const;
+
+ private:
+  struct Impl;
+  explicit ExperimentDb(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// Where commands keep the database unless told: env TESTBED_DB, else
+// ./experiments.sqlite.
+std::filesystem::path DefaultExperimentDbPath();
+
+// Reads a run folder and adds it to the database at db_path (created if missing):
+//   run_dir/SCORES.json   required: the scores (an object)
+//   run_dir/bench.json    optional: kind (default bench; eval without bench.json),
+//                         preset, detector, params, seed, scenes, images,
+//                         time_per_image_s (list, image order), git, note, dataset
+//   run_dir/results.csv   optional: per-image estimate counts, scores and times
+//   run_dir/dataset/      optional (or bench.json "dataset"): the image list, so
+//                         images without estimates are recorded too
+// Returns the run id. Errors name the file and field, e.g.
+//   "out/run/bench.json: field seed: expected an integer, got \"x\"".
+std::int64_t RecordRun(const std::filesystem::path& db_path, const std::filesystem::path& run_dir);
+
+// JSON text -> canonical form (keys sorted, compact, numbers in shortest round-trip
+// form). Throws std::invalid_argument naming `what` on a parse error.
+std::string CanonicalJson(const std::string& json_text, const std::string& what = "JSON");
+std::string Sha1Hex(const std::string& data);
+
+}  // namespace testbed

@@ -1,0 +1,173 @@
+#pragma once
+// The papers' measures (EVAL.md section 5) beside BOP19 AR, in two layers:
+//   1. pure functions (box IoU, greedy matching, precision / recall curve and its area,
+//      the guess score of paper 003, success and recognition criteria, median, bins);
+//   2. ComputeMeasures: per image of a BOP split, errors of results to ground truth, the
+//      matching above, pooled into MeasureScores with breakdowns.
+// FormatScoresJson joins MeasureScores and Bop19Scores into SCORES.json text (DESIGN.md
+// names), and RegressionsAgainstBaseline is the `eval --baseline` gate.
+//
+// Definitions (ComputeMeasures):
+//   valid GT      as in BOP19: per target (image, object) the inst_count most visible GTs
+//                 (targets file, or computed with visib_fract >= 0.1); other GTs are
+//                 "ignored": an estimate that matches one is neither right nor wrong.
+//   pose correct  ADD < 0.1 x diameter, ADD-S for models with symmetries (strictly below).
+//   recall        correct valid GTs / valid GTs; estimates matched greedily by decreasing
+//                 score, each to the unmatched GT of its object with the lowest error.
+//   precision     correct estimates / (correct + unmatched estimates); 0 without estimates.
+//   auc           area under the precision-recall curve over the score ranking
+//                 (all-point interpolated average precision, PASCAL VOC 2010+).
+//   detection_rate, fppi   only with 2D boxes: a box is correct if IoU >= 0.5 with the GT
+//                 bbox_visib (as a pixel extent, w + 1) of the same object (PASCAL);
+//                 detection_rate = matched valid GTs / valid GTs, fppi = unmatched boxes /
+//                 images.
+//   recognition_rate  valid GTs matched by an estimate with rotation error <= 7.5 deg and
+//                 translation error <= 5 mm (min over symmetries), / valid GTs (paper 002).
+//   success_rate  per image one guess (the top-scored estimate): correct if its object has
+//                 a valid GT within 3 cm and 20 deg; / images (paper 003).
+//   guess_score   mean over images of u (paper 003): 1 if no valid GT and no guess; 0 if the
+//                 guessed object has no valid GT, or no guess in a non-empty image; else
+//                 1 - min(1, e_t^2 / (3 cm)^2 + e_a^2 / (pi/9)^2) (best GT and symmetry).
+//   time_per_image_s  median over images of the time (options.image_times, else the
+//                 results' time column); absent when unknown.
+#include <Eigen/Geometry>
+#include <array>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "eval/bop_scoring.h"
+#include "eval/results_io.h"
+#include "sim/bop_dataset.h"
+
+namespace testbed {
+
+// ------------------------------------------------------------------ pure functions
+
+// IoU of boxes [x, y, w, h] read as pixel extents [x, x + w) x [y, y + h); 0 when the
+// union is empty.
+double BoxIoU(const std::array<double, 4>& a, const std::array<double, 4>& b);
+// A BOP box (w = xmax - xmin, [-1, -1, -1, -1] = nothing visible) as a pixel extent
+// (w + 1, h + 1); nullopt when nothing is visible.
+std::optional<std::array<double, 4>> BopBoxExtent(const std::array<int, 4>& bop_box);
+
+// Greedy one-to-one matching (BOP / PASCAL): estimates in decreasing score (stable on
+// ties); each takes the unmatched GT with the lowest error that passes the threshold
+// (error < threshold, or <= with `inclusive`). errors[e][g]; returns per estimate the GT
+// index or -1.
+std::vector<int> GreedyMatch(const std::vector<double>& scores,
+                             const std::vector<std::vector<double>>& errors, double threshold,
+                             bool inclusive = false);
+
+struct PrPoint {
+  double score = 0;      // the estimate that adds this point
+  double recall = 0;
+  double precision = 0;
+};
+// Outcomes (score, correct) of every counted estimate; `positives` = number of GTs.
+// Sorted by decreasing score (stable); one point per estimate.
+std::vector<PrPoint> PrecisionRecallCurve(std::vector<std::pair<double, bool>> outcomes, int positives);
+// All-point interpolated average precision: sum over recall steps of the maximum
+// precision at that recall or beyond. 0 for an empty curve.
+double AreaUnderPr(const std::vector<PrPoint>& curve);
+
+// Paper 003's guess score u for one image.
+double GuessScore(bool image_has_objects, bool guessed, bool guessed_object_present,
+                  double e_t_m, double e_a_rad, double t_max_m = 0.03,
+                  double a_max_rad = 3.14159265358979323846 / 9);
+// Rotation (radians) and translation (metres) errors under the symmetry S (obj_from_obj)
+// that minimises (e_t / t_scale)^2 + (e_a / a_scale)^2.
+struct RtError {
+  double rot_rad = 0, trans_m = 0;
+};
+RtError MinSymmetryRtError(const Eigen::Isometry3d& est_cam_from_obj,
+                           const Eigen::Isometry3d& gt_cam_from_obj,
+                           const std::vector<Eigen::Isometry3d>& symmetries, double t_scale_m,
+                           double a_scale_rad);
+
+// Median; 0 for an empty list.
+double Median(std::vector<double> values);
+// Index i with edges[i] <= v < edges[i + 1]; -1 outside.
+int BinIndex(const std::vector<double>& edges, double v);
+
+// -------------------------------------------------------------------- orchestration
+
+struct MeasureOptions {
+  double add_threshold = 0.1;       // x diameter
+  double iou_threshold = 0.5;       // PASCAL
+  double recognition_rot_deg = 7.5, recognition_trans_m = 0.005;
+  double success_trans_m = 0.03, success_rot_deg = 20;
+  std::string targets_file = "test_targets_bop19.json";
+  double targets_visib_min = 0.1;   // when the targets file is absent
+  std::vector<double> visib_bin_edges = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0000001};
+  std::vector<double> distance_bin_edges = {0.0, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 3.0, 1e9};  // m
+  // Per (scene_id, im_id) seconds; when empty, times come from the results' time column.
+  std::map<std::pair<int, int>, double> image_times;
+};
+
+struct GroupRecall {
+  int gts = 0;       // valid GTs of the group
+  int correct = 0;   // recalled (pose correct)
+  double recall = 0;
+};
+struct BinRecall {
+  double min = 0, max = 0;  // [min, max)
+  GroupRecall recall;
+};
+struct KnobBreakdown {
+  std::string knob;                     // key of scene_stats.json
+  std::map<std::string, GroupRecall> by_value;  // value as text
+};
+
+struct MeasureScores {
+  int images = 0;     // images of the split
+  int valid_gts = 0;
+  int estimates = 0;  // estimates of images of the split
+  double recall = 0, precision = 0, auc = 0;
+  double recognition_rate = 0, success_rate = 0, guess_score = 0;
+  std::optional<double> detection_rate, fppi;  // with 2D boxes only
+  std::optional<double> time_per_image_s;
+  std::vector<PrPoint> pr_curve;
+  // Detection rate vs FPPI over the 2D boxes ranked by score (one point per box).
+  struct FppiPoint {
+    double score = 0, fppi = 0, detection_rate = 0;
+  };
+  std::vector<FppiPoint> fppi_curve;
+  std::map<int, GroupRecall> per_object;
+  std::vector<BinRecall> per_visib_bin, per_distance_bin;
+  // When the dataset has scene_stats.json ({"SCENE_ID": {"KNOB": number|string, ...}}):
+  // recall by the value of each knob. Empty otherwise.
+  std::vector<KnobBreakdown> per_knob;
+};
+
+// `boxes` null: no 2D results (detection_rate / fppi absent). Throws like ScoreBop19.
+MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
+                              const std::vector<PoseEstimate>& estimates,
+                              const std::vector<Detection2d>* boxes,
+                              const MeasureOptions& options = {});
+
+// SCORES.json text: BOP keys (bop19_average_recall, _vsd (absent with has_vsd false),
+// _mssd, _mspd), the measures above, `images`, `counts`, `pr_curve` [{recall, precision,
+// score}] and `fppi_curve` [{fppi, detection_rate, score}] (at most 200 points each),
+// `breakdowns` {object: {"ID": ...}, visibility: {"0.3-0.4": ...}, distance:
+// {"0.75-1.00 m": ...}, knobs: {KNOB: {VALUE: ...}}}, each group with gts, correct,
+// recall (and BOP ARs for object / visibility). Keys sorted, 2-space indent.
+std::string FormatScoresJson(const Bop19Scores& bop, const MeasureScores& m);
+
+// The regression gate. Quality scores (higher is better: every bop19_* key, recall,
+// precision, auc, detection_rate, recognition_rate, success_rate, guess_score,
+// segmentation_accuracy, classification_accuracy) fail when score < baseline - tolerance;
+// fppi (lower is better) fails when score > baseline + tolerance. Only top-level keys
+// present in both are compared; time and counts are not gated. Returns one line per
+// failure ("recall 0.7000 < baseline 0.9000 - 0.0200"). Throws std::invalid_argument on
+// malformed JSON naming `baseline_name`.
+std::vector<std::string> RegressionsAgainstBaseline(const std::string& scores_json,
+                                                    const std::string& baseline_json,
+                                                    double tolerance,
+                                                    const std::string& baseline_name = "baseline");
+
+}  // namespace testbed

@@ -1,0 +1,775 @@
+// HTML report of a run folder (see report.h).
+#include "eval/report.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "models/model_io.h"
+#include "models/model_library.h"
+#include "sim/bop_dataset.h"
+
+namespace testbed {
+namespace {
+
+using ojson = nlohmann::ordered_json;  // keeps the files' key order (breakdown bins)
+namespace fs = std::filesystem;
+
+// This file sits in CHECKOUT/eval/; the npm install goes to CHECKOUT/third_party/npm.
+fs::path CheckoutNpmDir() { return fs::path(__FILE__).parent_path().parent_path() / "third_party" / "npm"; }
+
+std::string ReadText(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw std::runtime_error(file.string() + ": cannot read");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void WriteText(const fs::path& file, const std::string& text) {
+  const fs::path tmp = file.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) throw std::runtime_error(file.string() + ": cannot open for writing");
+    out << text;
+    if (!out) throw std::runtime_error(file.string() + ": write failed");
+  }
+  fs::rename(tmp, file);
+}
+
+ojson ParseObjectFile(const fs::path& file) {
+  ojson j;
+  try {
+    j = ojson::parse(ReadText(file));
+  } catch (const ojson::parse_error& e) {
+    throw std::runtime_error(file.string() + ": not valid JSON: " + e.what());
+  }
+  if (!j.is_object()) throw std::runtime_error(file.string() + ": expected a JSON object at the top");
+  return j;
+}
+
+std::string Html(const std::string& s) {
+  std::string out;
+  out.reserve(s.size());
+  for (char c : s) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+// Script text safe inside <script>: "</script" and "<!--" (which could end or confuse the
+// element) get a backslash that JavaScript strings and regular expressions ignore.
+std::string ScriptSafeJs(const std::string& s) {
+  std::string out;
+  out.reserve(s.size() + 16);
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '<' && i + 1 < s.size()) {
+      if (s.compare(i, 4, "<!--") == 0) {
+        out += "<\\!";
+        ++i;
+        continue;
+      }
+      if (s[i + 1] == '/' && i + 8 <= s.size()) {
+        std::string tag = s.substr(i + 2, 6);
+        for (char& c : tag) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+        if (tag == "script") {
+          out += "<\\/";
+          ++i;
+          continue;
+        }
+      }
+    }
+    out += s[i];
+  }
+  return out;
+}
+
+// JSON text safe inside <script type="application/json">: every '<' (only possible
+// inside strings) as \u003c.
+std::string ScriptSafeJson(const std::string& s) {
+  std::string out;
+  out.reserve(s.size());
+  for (char c : s) {
+    if (c == '<') {
+      out += "\\u003c";
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+std::string Base64(const std::vector<unsigned char>& data) {
+  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((data.size() + 2) / 3 * 4);
+  std::size_t i = 0;
+  for (; i + 2 < data.size(); i += 3) {
+    const unsigned v = (data[i] << 16) | (data[i + 1] << 8) | data[i + 2];
+    out += k[(v >> 18) & 63];
+    out += k[(v >> 12) & 63];
+    out += k[(v >> 6) & 63];
+    out += k[v & 63];
+  }
+  if (i + 1 == data.size()) {
+    const unsigned v = data[i] << 16;
+    out += k[(v >> 18) & 63];
+    out += k[(v >> 12) & 63];
+    out += "==";
+  } else if (i + 2 == data.size()) {
+    const unsigned v = (data[i] << 16) | (data[i + 1] << 8);
+    out += k[(v >> 18) & 63];
+    out += k[(v >> 12) & 63];
+    out += k[(v >> 6) & 63];
+    out += '=';
+  }
+  return out;
+}
+
+std::string Num(double v, int digits = 3) {
+  if (!std::isfinite(v)) return v > 0 ? "inf" : (v < 0 ? "-inf" : "nan");
+  char buf[64];
+  if (v != 0 && std::fabs(v) < std::pow(10.0, -digits)) {
+    std::snprintf(buf, sizeof(buf), "%.*g", digits, v);
+  } else {
+    std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
+  }
+  return buf;
+}
+
+struct Measure {
+  const char* key;
+  const char* label;
+};
+// Headline order; also the order of columns in tables and measures in breakdown plots.
+const Measure kMeasures[] = {
+    {"bop19_average_recall", "BOP19 AR"},
+    {"bop19_average_recall_vsd", "AR VSD"},
+    {"bop19_average_recall_mssd", "AR MSSD"},
+    {"bop19_average_recall_mspd", "AR MSPD"},
+    {"success_rate", "success rate"},
+    {"guess_score", "guess score"},
+    {"recognition_rate", "recognition rate"},
+    {"detection_rate", "detection rate"},
+    {"precision", "precision"},
+    {"recall", "recall"},
+    {"fppi", "FPPI"},
+    {"auc", "AUC"},
+    {"segmentation_accuracy", "segmentation acc."},
+    {"classification_accuracy", "classification acc."},
+    {"time_per_image_s", "time / image (median)"},
+    {"images", "images"},
+};
+// Measures plotted over breakdown bins (rates in [0, 1]).
+const char* const kRateKeys[] = {"bop19_average_recall", "recall", "recognition_rate", "success_rate",
+                                 "detection_rate", "precision"};
+
+std::string LabelOf(const std::string& key) {
+  for (const Measure& m : kMeasures) {
+    if (key == m.key) return m.label;
+  }
+  return key;
+}
+
+std::string FormatMeasure(const std::string& key, double v) {
+  if (key == "images" || key == "targets" || key == "gts") return Num(v, 0);
+  if (key.find("time") != std::string::npos) {
+    return v < 1 ? Num(v * 1000, 1) + " ms" : Num(v, 2) + " s";
+  }
+  return Num(v, 3);
+}
+
+// Numeric keys of a breakdown's entries, in kMeasures order then first-seen order.
+std::vector<std::string> NumericKeys(const ojson& groups) {
+  std::vector<std::string> seen;
+  for (const auto& kv : groups.items()) {
+    if (!kv.value().is_object()) continue;
+    for (const auto& f : kv.value().items()) {
+      if (f.value().is_number() && std::find(seen.begin(), seen.end(), f.key()) == seen.end()) {
+        seen.push_back(f.key());
+      }
+    }
+  }
+  std::vector<std::string> out;
+  for (const Measure& m : kMeasures) {
+    if (std::find(seen.begin(), seen.end(), m.key) != seen.end()) out.push_back(m.key);
+  }
+  for (const std::string& k : seen) {
+    if (std::find(out.begin(), out.end(), k) == out.end()) out.push_back(k);
+  }
+  return out;
+}
+
+struct Chart {
+  std::string id;
+  std::string title;
+  ojson spec;
+};
+
+ojson BaseSpec(const std::string& title, const ojson& values) {
+  ojson spec;
+  spec["$schema"] = "https://vega.github.io/schema/vega-lite/v5.json";
+  spec["title"] = title;
+  spec["width"] = 420;
+  spec["height"] = 260;
+  spec["data"] = {{"values", values}};
+  return spec;
+}
+
+ojson Axis(const std::string& field, const std::string& type, const std::string& title) {
+  return ojson{{"field", field}, {"type", type}, {"title", title}};
+}
+
+// Line over breakdown bins: one line per rate measure.
+std::optional<Chart> BreakdownChart(const ojson& scores, const std::string& group, const std::string& id,
+                                    const std::string& title, const std::string& x_title) {
+  auto b = scores.find("breakdowns");
+  if (b == scores.end() || !b->is_object()) return std::nullopt;
+  auto g = b->find(group);
+  if (g == b->end() || !g->is_object() || g->empty()) return std::nullopt;
+  std::vector<std::string> keys;
+  const std::vector<std::string> numeric = NumericKeys(*g);
+  for (const char* k : kRateKeys) {
+    if (std::find(numeric.begin(), numeric.end(), k) != numeric.end()) keys.push_back(k);
+  }
+  if (keys.empty()) return std::nullopt;
+  ojson values = ojson::array();
+  ojson order = ojson::array();
+  for (const auto& kv : g->items()) {
+    order.push_back(kv.key());
+    if (!kv.value().is_object()) continue;
+    for (const std::string& k : keys) {
+      auto v = kv.value().find(k);
+      if (v == kv.value().end() || !v->is_number()) continue;
+      ojson row{{"bin", kv.key()}, {"measure", LabelOf(k)}, {"value", v->get<double>()}};
+      for (const char* n : {"targets", "images", "gts"}) {
+        auto c = kv.value().find(n);
+        if (c != kv.value().end() && c->is_number()) row[n] = c->get<double>();
+      }
+      values.push_back(row);
+    }
+  }
+  Chart c{id, title, BaseSpec(title, values)};
+  c.spec["mark"] = {{"type", "line"}, {"point", true}, {"tooltip", true}};
+  ojson x = Axis("bin", "ordinal", x_title);
+  x["sort"] = order;
+  x["axis"] = {{"labelAngle", 0}};
+  c.spec["encoding"] = {{"x", x},
+                        {"y", {{"field", "value"}, {"type", "quantitative"}, {"title", "rate"},
+                               {"scale", {{"domain", {0, 1}}}}}},
+                        {"color", Axis("measure", "nominal", "measure")}};
+  return c;
+}
+
+std::optional<Chart> CurveChart(const ojson& scores, const std::string& key, const std::string& x,
+                                const std::string& y, const std::string& id, const std::string& title,
+                                const std::string& x_title, const std::string& y_title, bool symlog_x) {
+  auto it = scores.find(key);
+  if (it == scores.end() || !it->is_array() || it->empty()) return std::nullopt;
+  ojson values = ojson::array();
+  for (const ojson& p : *it) {
+    if (!p.is_object()) continue;
+    auto px = p.find(x), py = p.find(y);
+    if (px == p.end() || py == p.end() || !px->is_number() || !py->is_number()) continue;
+    ojson row{{x, px->get<double>()}, {y, py->get<double>()}};
+    auto t = p.find("threshold");
+    if (t != p.end() && t->is_number()) row["threshold"] = t->get<double>();
+    values.push_back(row);
+  }
+  if (values.empty()) return std::nullopt;
+  Chart c{id, title, BaseSpec(title, values)};
+  c.spec["mark"] = {{"type", "line"}, {"point", true}, {"tooltip", true}, {"interpolate", "linear"}};
+  ojson xe = Axis(x, "quantitative", x_title);
+  if (symlog_x) xe["scale"] = {{"type", "symlog"}};
+  c.spec["encoding"] = {{"x", xe},
+                        {"y", {{"field", y}, {"type", "quantitative"}, {"title", y_title},
+                               {"scale", {{"domain", {0, 1}}}}}},
+                        {"order", {{"field", x}, {"type", "quantitative"}}}};
+  return c;
+}
+
+struct ImageTime {
+  int scene_id = -1, im_id = -1;  // -1 when only the order is known
+  double time_s = 0;
+};
+
+std::string RunTitle(const ojson& bench, const fs::path& run_dir) {
+  std::string det, preset;
+  if (auto it = bench.find("detector"); it != bench.end() && it->is_string()) det = it->get<std::string>();
+  if (auto it = bench.find("preset"); it != bench.end() && it->is_string()) preset = it->get<std::string>();
+  if (!det.empty() && !preset.empty()) return det + " on " + preset;
+  if (!det.empty()) return det;
+  return fs::absolute(run_dir).lexically_normal().filename().string();
+}
+
+std::string CellOf(const ojson& v) {
+  if (v.is_string()) return Html(v.get<std::string>());
+  if (v.is_number_float()) return Num(v.get<double>(), 4);
+  if (v.is_array() && !v.empty() && v[0].is_number()) {
+    return "list of " + std::to_string(v.size()) + " numbers";
+  }
+  if (v.is_object() || v.is_array()) return "<pre>" + Html(v.dump(2)) + "</pre>";
+  return Html(v.dump());
+}
+
+const char* const kCss = R"css(
+body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:24px auto;max-width:1100px;color:#222;padding:0 16px}
+h1{font-size:1.6em;margin-bottom:4px}h2{margin-top:32px;border-bottom:1px solid #ddd;padding-bottom:4px}
+.sub{color:#666;margin-top:0}
+.note{background:#fff6d6;border:1px solid #e8c65a;padding:8px 12px;border-radius:6px;margin:12px 0}
+.cards{display:flex;flex-wrap:wrap;gap:10px}
+.card{border:1px solid #ddd;border-radius:8px;padding:10px 14px;min-width:120px;background:#fafafa}
+.card .v{font-size:1.5em;font-weight:600}.card .k{color:#666;font-size:.85em}
+table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #ddd;padding:4px 8px;text-align:left;vertical-align:top}
+th{background:#f2f2f2}td.n{text-align:right;font-variant-numeric:tabular-nums}
+pre{margin:0;font-size:.85em}
+.charts{display:flex;flex-wrap:wrap;gap:16px}.chart{min-width:460px;min-height:300px}
+.chart.failed{color:#b00}
+figure{display:inline-block;margin:8px;vertical-align:top}figure img{max-width:520px;border:1px solid #ccc}
+figcaption{font-size:.85em;color:#555;max-width:520px}
+.legend span{display:inline-block;padding:0 6px;margin-right:8px;border-radius:3px;color:#fff}
+)css";
+
+const char* const kEmbedScript = R"js(
+(function () {
+  var charts = document.querySelectorAll('div.chart[data-spec]');
+  charts.forEach(function (div) {
+    var spec = JSON.parse(document.getElementById(div.getAttribute('data-spec')).textContent);
+    vegaEmbed(div, spec, {renderer: 'svg', actions: false}).catch(function (err) {
+      div.classList.add('failed');
+      div.textContent = 'plot failed: ' + err;
+    });
+  });
+})();
+)js";
+
+}  // namespace
+
+bool ReportOptions::Check(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (overlay_images < 0 || overlay_images > 100) {
+    return fail("ReportOptions.overlay_images = " + std::to_string(overlay_images) + ": must be in [0, 100]");
+  }
+  if (max_estimates_drawn < 0) {
+    return fail("ReportOptions.max_estimates_drawn = " + std::to_string(max_estimates_drawn) + ": must be >= 0");
+  }
+  if (split.empty()) return fail("ReportOptions.split is empty");
+  return true;
+}
+
+VegaScripts FindVegaScripts(const fs::path& npm_dir) {
+  fs::path root = npm_dir;
+  if (root.empty()) {
+    const char* env = std::getenv("TESTBED_NPM_DIR");
+    root = env && *env ? fs::path(env) : CheckoutNpmDir();
+  }
+  const fs::path modules = root.filename() == "node_modules" ? root : root / "node_modules";
+  VegaScripts s{modules / "vega" / "build" / "vega.min.js", modules / "vega-lite" / "build" / "vega-lite.min.js",
+                modules / "vega-embed" / "build" / "vega-embed.min.js"};
+  for (const fs::path& p : {s.vega, s.vega_lite, s.vega_embed}) {
+    if (!fs::is_regular_file(p)) {
+      throw std::runtime_error(p.string() + ": missing (the report inlines Vega-Lite; run tools/install_deps.sh, "
+                               "or set TESTBED_NPM_DIR to a node_modules folder holding vega, vega-lite, vega-embed)");
+    }
+  }
+  return s;
+}
+
+cv::Mat DrawPoseOverlay(const cv::Mat& bgr, const Eigen::Matrix3d& K, const std::vector<OverlayPose>& gts,
+                        const std::vector<OverlayPose>& estimates, ObjectDepthRenderer& renderer) {
+  CV_Assert(bgr.type() == CV_8UC3);
+  cv::Mat out = bgr.clone();
+  auto draw = [&](const std::vector<OverlayPose>& poses, const cv::Scalar& color, int thickness, bool label_below) {
+    for (const OverlayPose& p : poses) {
+      if (p.cam_from_obj.translation().z() <= 0) continue;  // behind the camera
+      DepthRenderRequest req;
+      req.obj_id = p.obj_id;
+      req.cam_from_obj = p.cam_from_obj;
+      req.K = K;
+      req.width = bgr.cols;
+      req.height = bgr.rows;
+      req.roi = cv::Rect(0, 0, bgr.cols, bgr.rows);
+      const cv::Mat depth = renderer.Render(req);
+      cv::Mat mask = depth > 0;
+      std::vector<std::vector<cv::Point>> contours;
+      cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+      if (contours.empty()) continue;
+      cv::drawContours(out, contours, -1, color, thickness, cv::LINE_AA);
+      if (!p.label.empty()) {
+        const cv::Rect box = cv::boundingRect(mask);
+        const cv::Point at(std::max(2, box.x), label_below ? std::min(out.rows - 4, box.y + box.height + 14)
+                                                           : std::max(12, box.y - 4));
+        cv::putText(out, p.label, at, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+        cv::putText(out, p.label, at, cv::FONT_HERSHEY_SIMPLEX, 0.45, color, 1, cv::LINE_AA);
+      }
+    }
+  };
+  draw(gts, cv::Scalar(60, 220, 60), 2, true);          // green
+  draw(estimates, cv::Scalar(0, 90, 255), 2, false);    // orange-red (BGR)
+  return out;
+}
+
+ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options) {
+  std::string err;
+  if (!options.Check(&err)) throw std::invalid_argument(err);
+  if (!fs::is_directory(run_dir)) throw std::runtime_error(run_dir.string() + ": not a run folder (no such directory)");
+  const fs::path scores_file = run_dir / "SCORES.json";
+  if (!fs::exists(scores_file)) {
+    throw std::runtime_error(scores_file.string() + ": missing (testbed bench or testbed eval --out writes it)");
+  }
+  const VegaScripts scripts = FindVegaScripts(options.npm_dir);
+  const ojson scores = ParseObjectFile(scores_file);
+  const fs::path bench_file = run_dir / "bench.json";
+  const ojson bench = fs::exists(bench_file) ? ParseObjectFile(bench_file) : ojson::object();
+
+  ReportSummary summary;
+  const fs::path out_dir = options.out_dir.empty() ? run_dir / "report" : options.out_dir;
+  fs::create_directories(out_dir);
+
+  // ---------------------------------------------------------------- inputs
+  fs::path dataset_dir = options.dataset_dir;
+  if (dataset_dir.empty()) {
+    dataset_dir = run_dir / "dataset";
+    if (auto it = bench.find("dataset"); it != bench.end()) {
+      if (!it->is_string()) {
+        throw std::runtime_error(bench_file.string() + ": field dataset: expected a string (path), got " + it->dump());
+      }
+      const fs::path d(it->get<std::string>());
+      dataset_dir = d.is_absolute() ? d : run_dir / d;
+    }
+  }
+  const fs::path results_file = options.results_file.empty() ? run_dir / "results.csv" : options.results_file;
+  std::vector<PoseEstimate> estimates;
+  const bool have_results = fs::exists(results_file);
+  if (have_results) {
+    estimates = ReadPoseResults(results_file);  // ResultsError names file and line
+  } else {
+    summary.notes.push_back("no results file (" + results_file.string() + "): no overlays");
+  }
+
+  // Per-image times: bench.json's list, else one time per image of the results.
+  std::vector<ImageTime> times;
+  if (auto it = bench.find("time_per_image_s"); it != bench.end() && it->is_array()) {
+    for (std::size_t i = 0; i < it->size(); ++i) {
+      const ojson& v = (*it)[i];
+      if (v.is_number()) {
+        times.push_back({-1, -1, v.get<double>()});
+      } else if (v.is_object() && v.contains("time_s") && v["time_s"].is_number()) {
+        ImageTime t;
+        t.time_s = v["time_s"].get<double>();
+        if (v.contains("scene_id") && v["scene_id"].is_number_integer()) t.scene_id = v["scene_id"].get<int>();
+        if (v.contains("im_id") && v["im_id"].is_number_integer()) t.im_id = v["im_id"].get<int>();
+        times.push_back(t);
+      } else {
+        throw std::runtime_error(bench_file.string() + ": field time_per_image_s[" + std::to_string(i) +
+                                 "]: expected a number (seconds), got " + v.dump());
+      }
+    }
+  }
+  if (times.empty() && !estimates.empty()) {
+    std::map<std::pair<int, int>, double> per_image;
+    for (const PoseEstimate& e : estimates) {
+      if (e.time_s >= 0) per_image[{e.scene_id, e.im_id}] = e.time_s;
+    }
+    for (const auto& [key, t] : per_image) times.push_back({key.first, key.second, t});
+  }
+
+  // ---------------------------------------------------------------- charts
+  std::vector<Chart> charts;
+  if (auto c = CurveChart(scores, "pr_curve", "recall", "precision", "pr", "Precision vs recall", "recall",
+                          "precision", false)) {
+    charts.push_back(*c);
+  }
+  if (auto c = CurveChart(scores, "fppi_curve", "fppi", "detection_rate", "fppi",
+                          "Detection rate vs false positives per image", "FPPI (symlog)", "detection rate", true)) {
+    charts.push_back(*c);
+  }
+  if (auto c = BreakdownChart(scores, "visibility", "visibility", "Recall vs visibility (occlusion)",
+                              "visible fraction of the object")) {
+    charts.push_back(*c);
+  }
+  if (auto c = BreakdownChart(scores, "clutter", "clutter", "Recall vs clutter", "clutter")) charts.push_back(*c);
+  if (auto c = BreakdownChart(scores, "distance", "distance", "Recall vs distance", "camera distance")) {
+    charts.push_back(*c);
+  }
+  if (auto c = BreakdownChart(scores, "object", "object", "Recall per object", "obj_id")) {
+    c->spec["mark"] = {{"type", "bar"}, {"tooltip", true}};
+    c->spec["encoding"]["xOffset"] = {{"field", "measure"}};
+    charts.push_back(*c);
+  }
+  if (!times.empty()) {
+    ojson values = ojson::array();
+    for (std::size_t i = 0; i < times.size(); ++i) {
+      ojson row{{"image", static_cast<int>(i)}, {"time_ms", times[i].time_s * 1000.0}};
+      if (times[i].scene_id >= 0) row["scene_id"] = times[i].scene_id;
+      if (times[i].im_id >= 0) row["im_id"] = times[i].im_id;
+      values.push_back(row);
+    }
+    Chart h{"time_hist", "Time per image (histogram)", BaseSpec("Time per image (histogram)", values)};
+    h.spec["mark"] = {{"type", "bar"}, {"tooltip", true}};
+    h.spec["encoding"] = {{"x", {{"field", "time_ms"}, {"type", "quantitative"}, {"bin", {{"maxbins", 30}}},
+                                 {"title", "time per image (ms)"}}},
+                          {"y", {{"aggregate", "count"}, {"type", "quantitative"}, {"title", "images"}}}};
+    charts.push_back(h);
+    Chart l{"time_line", "Time per image (in image order)", BaseSpec("Time per image (in image order)", values)};
+    l.spec["mark"] = {{"type", "line"}, {"point", times.size() <= 200}, {"tooltip", true}};
+    l.spec["encoding"] = {{"x", {{"field", "image"}, {"type", "quantitative"}, {"title", "image (order of the run)"},
+                                 {"axis", {{"tickCount", std::min<int>(10, std::max<int>(1, static_cast<int>(times.size()) - 1))},
+                                           {"format", "d"}}}}},
+                          {"y", Axis("time_ms", "quantitative", "time (ms)")}};
+    charts.push_back(l);
+  } else {
+    summary.notes.push_back("no per-image times (bench.json time_per_image_s or results.csv time)");
+  }
+  for (const Chart& c : charts) summary.plots.push_back(c.id);
+
+  // ---------------------------------------------------------------- overlays
+  struct OverlayFigure {
+    std::string file, caption, base64;
+  };
+  std::vector<OverlayFigure> figures;
+  if (options.overlay_images > 0 && have_results) {
+    if (!fs::is_directory(dataset_dir)) {
+      summary.notes.push_back("no dataset at " + dataset_dir.string() + ": no overlays");
+    } else {
+      const BopReader reader(dataset_dir);
+      const std::vector<std::string> splits = reader.Splits();
+      if (std::find(splits.begin(), splits.end(), options.split) == splits.end()) {
+        summary.notes.push_back("dataset " + dataset_dir.string() + " has no split '" + options.split +
+                                "': no overlays");
+      } else {
+        // Images with estimates, evenly spread over the run.
+        std::map<std::pair<int, int>, std::vector<const PoseEstimate*>> by_image;
+        for (const PoseEstimate& e : estimates) by_image[{e.scene_id, e.im_id}].push_back(&e);
+        const std::vector<int> scene_ids = reader.Scenes(options.split);
+        const std::set<int> scene_set(scene_ids.begin(), scene_ids.end());
+        std::vector<std::pair<int, int>> candidates;
+        for (const auto& kv : by_image) {
+          if (scene_set.count(kv.first.first)) candidates.push_back(kv.first);
+        }
+        std::vector<std::pair<int, int>> chosen;
+        const int n = std::min<int>(options.overlay_images, static_cast<int>(candidates.size()));
+        for (int i = 0; i < n; ++i) {
+          chosen.push_back(candidates[static_cast<std::size_t>(i) * candidates.size() / n]);
+        }
+        // Target objects per image (GTs of other objects, e.g. distractors, are not drawn).
+        std::map<std::pair<int, int>, std::set<int>> target_objs;
+        if (fs::exists(reader.Root() / "test_targets_bop19.json")) {
+          for (const BopTarget& t : reader.Targets()) target_objs[{t.scene_id, t.im_id}].insert(t.obj_id);
+        }
+        std::map<int, BopScene> scenes;
+        std::set<int> needed;
+        for (const auto& key : chosen) {
+          if (!scenes.count(key.first)) scenes.emplace(key.first, reader.LoadScene(options.split, key.first));
+          for (const PoseEstimate* e : by_image[key]) needed.insert(e->obj_id);
+          auto img = scenes.at(key.first).images.find(key.second);
+          if (img != scenes.at(key.first).images.end()) {
+            for (const BopGt& g : img->second.gts) needed.insert(g.obj_id);
+          }
+        }
+        const std::map<int, ModelInfo> info = needed.empty() ? std::map<int, ModelInfo>{} : reader.ModelsInfo();
+        ModelLibrary library;
+        std::set<int> missing;
+        for (int obj_id : needed) {
+          const fs::path mp = reader.ModelPath(obj_id);
+          auto it = info.find(obj_id);
+          if (it == info.end() || !fs::exists(mp)) {
+            missing.insert(obj_id);
+            continue;
+          }
+          Model m;
+          m.id = obj_id;
+          char name[32];
+          std::snprintf(name, sizeof(name), "obj_%06d", obj_id);
+          m.name = name;
+          m.category = "bop";
+          m.source = mp.string();
+          m.info = it->second;
+          m.mesh = LoadMesh(mp, 0.001);
+          library.Add(std::move(m));
+        }
+        for (int id : missing) {
+          summary.notes.push_back("object " + std::to_string(id) + " has no model in " + dataset_dir.string() +
+                                  "/models: not outlined");
+        }
+        ObjectDepthRenderer renderer(library);
+        if (!chosen.empty()) fs::create_directories(out_dir / "overlays");
+        for (const auto& key : chosen) {
+          const BopScene& scene = scenes.at(key.first);
+          auto img = scene.images.find(key.second);
+          if (img == scene.images.end()) {
+            summary.notes.push_back("scene " + std::to_string(key.first) + " has no image " +
+                                    std::to_string(key.second) + " (named by the results): skipped");
+            continue;
+          }
+          const cv::Mat rgb = reader.LoadRgb(scene, key.second);
+          const std::set<int>* targets = target_objs.count(key) ? &target_objs.at(key) : nullptr;
+          std::vector<OverlayPose> gts, ests;
+          for (const BopGt& g : img->second.gts) {
+            if (missing.count(g.obj_id) || (targets && !targets->count(g.obj_id))) continue;
+            gts.push_back({g.obj_id, g.cam_from_obj, std::to_string(g.obj_id)});
+          }
+          std::vector<const PoseEstimate*> es = by_image[key];
+          std::stable_sort(es.begin(), es.end(),
+                           [](const PoseEstimate* a, const PoseEstimate* b) { return a->score > b->score; });
+          if (static_cast<int>(es.size()) > options.max_estimates_drawn) es.resize(options.max_estimates_drawn);
+          for (const PoseEstimate* e : es) {
+            if (missing.count(e->obj_id)) continue;
+            ests.push_back({e->obj_id, e->cam_from_obj, std::to_string(e->obj_id) + " " + Num(e->score, 2)});
+          }
+          const cv::Mat overlay = DrawPoseOverlay(rgb, img->second.K, gts, ests, renderer);
+          char file[64];
+          std::snprintf(file, sizeof(file), "%06d_%06d.png", key.first, key.second);
+          std::vector<unsigned char> png;
+          if (!cv::imencode(".png", overlay, png, {cv::IMWRITE_PNG_COMPRESSION, 3})) {
+            throw std::runtime_error((out_dir / "overlays" / file).string() + ": PNG encoding failed");
+          }
+          const fs::path png_path = out_dir / "overlays" / file;
+          WriteText(png_path, std::string(png.begin(), png.end()));
+          summary.overlays.push_back(png_path);
+          figures.push_back({std::string("overlays/") + file,
+                             "scene " + std::to_string(key.first) + ", image " + std::to_string(key.second) + ": " +
+                                 std::to_string(gts.size()) + " GT, " + std::to_string(ests.size()) + " of " +
+                                 std::to_string(by_image[key].size()) + " estimates drawn",
+                             Base64(png)});
+        }
+      }
+    }
+  }
+
+  // ---------------------------------------------------------------- page
+  std::ostringstream h;
+  const std::string title = RunTitle(bench, run_dir);
+  h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+    << "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
+    << "<title>testbed report: " << Html(title) << "</title>\n<style>" << kCss << "</style>\n";
+  for (const fs::path& p : {scripts.vega, scripts.vega_lite, scripts.vega_embed}) {
+    h << "<script>/* " << Html(p.parent_path().parent_path().filename().string()) << " (inlined) */\n"
+      << ScriptSafeJs(ReadText(p)) << "\n</script>\n";
+  }
+  h << "</head>\n<body data-plots=\"" << charts.size() << "\" data-overlays=\"" << figures.size() << "\">\n";
+  h << "<h1>" << Html(title) << "</h1>\n<p class=\"sub\">"
+    << Html(fs::absolute(run_dir).lexically_normal().string()) << "</p>\n";
+
+  std::string detector;
+  if (auto it = bench.find("detector"); it != bench.end() && it->is_string()) detector = it->get<std::string>();
+  if (detector == "gt-perturbed") {
+    h << "<div class=\"note reference\" id=\"reference-note\"><b>gt-perturbed: reference detector, not a "
+         "pipeline.</b> Its estimates are the ground-truth poses with added noise; its scores check the "
+         "scoring and the noise model, not a detection method.</div>\n";
+  }
+
+  // Headline numbers.
+  h << "<h2>Headline</h2>\n<div class=\"cards\" id=\"headline\">\n";
+  int cards = 0;
+  for (const Measure& m : kMeasures) {
+    auto it = scores.find(m.key);
+    if (it == scores.end() || !it->is_number()) continue;
+    h << "<div class=\"card\" data-key=\"" << m.key << "\"><div class=\"v\">"
+      << FormatMeasure(m.key, it->get<double>()) << "</div><div class=\"k\">" << m.label << "</div></div>\n";
+    ++cards;
+  }
+  if (cards == 0) h << "<p>SCORES.json holds none of the headline measures.</p>\n";
+  h << "</div>\n";
+
+  // Run info.
+  h << "<h2>Run</h2>\n<table class=\"info\" id=\"run-info\">\n";
+  if (bench.empty()) {
+    h << "<tr><th>bench.json</th><td>absent (an eval output folder)</td></tr>\n";
+  } else {
+    for (const auto& kv : bench.items()) {
+      h << "<tr><th>" << Html(kv.key()) << "</th><td>" << CellOf(kv.value()) << "</td></tr>\n";
+    }
+  }
+  for (const auto& kv : scores.items()) {
+    if (kv.key() == "breakdowns" || kv.value().is_number() || kv.value().is_array()) continue;
+    h << "<tr><th>SCORES.json " << Html(kv.key()) << "</th><td>" << CellOf(kv.value()) << "</td></tr>\n";
+  }
+  std::time_t now = std::time(nullptr);
+  char when[32];
+  std::strftime(when, sizeof(when), "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&now));
+  h << "<tr><th>report written</th><td>" << when << "</td></tr>\n</table>\n";
+
+  // Plots.
+  h << "<h2>Plots</h2>\n";
+  if (charts.empty()) h << "<p>No curves, breakdowns or times in this run.</p>\n";
+  h << "<div class=\"charts\">\n";
+  for (const Chart& c : charts) {
+    h << "<div class=\"chart\" id=\"chart-" << c.id << "\" data-spec=\"spec-" << c.id << "\"></div>\n";
+  }
+  h << "</div>\n";
+  for (const Chart& c : charts) {
+    h << "<script type=\"application/json\" id=\"spec-" << c.id << "\">" << ScriptSafeJson(c.spec.dump()) << "</script>\n";
+  }
+
+  // Per-object table.
+  if (auto b = scores.find("breakdowns"); b != scores.end() && b->is_object()) {
+    if (auto g = b->find("object"); g != b->end() && g->is_object() && !g->empty()) {
+      const std::vector<std::string> keys = NumericKeys(*g);
+      h << "<h2>Per object</h2>\n<table id=\"per-object\">\n<tr><th>obj_id</th>";
+      for (const std::string& k : keys) h << "<th>" << Html(LabelOf(k)) << "</th>";
+      h << "</tr>\n";
+      for (const auto& kv : g->items()) {
+        h << "<tr><td>" << Html(kv.key()) << "</td>";
+        for (const std::string& k : keys) {
+          h << "<td class=\"n\">";
+          if (kv.value().is_object()) {
+            auto v = kv.value().find(k);
+            if (v != kv.value().end() && v->is_number()) h << FormatMeasure(k, v->get<double>());
+          }
+          h << "</td>";
+        }
+        h << "</tr>\n";
+      }
+      h << "</table>\n";
+    }
+  }
+
+  // Overlays.
+  h << "<h2>Detections against ground truth</h2>\n";
+  if (figures.empty()) {
+    h << "<p>No overlays.</p>\n";
+  } else {
+    h << "<p class=\"legend\"><span style=\"background:#3cdc3c\">ground truth</span>"
+         "<span style=\"background:#ff5a00\">estimates (obj_id score)</span></p>\n<div id=\"overlays\">\n";
+    for (const OverlayFigure& f : figures) {
+      h << "<figure><img alt=\"" << Html(f.caption) << "\" data-file=\"" << Html(f.file)
+        << "\" src=\"data:image/png;base64," << f.base64 << "\"><figcaption>" << Html(f.caption)
+        << "</figcaption></figure>\n";
+    }
+    h << "</div>\n";
+  }
+  if (!summary.notes.empty()) {
+    h << "<h2>Notes</h2>\n<ul id=\"notes\">\n";
+    for (const std::string& n : summary.notes) h << "<li>" << Html(n) << "</li>\n";
+    h << "</ul>\n";
+  }
+  h << "<script>" << kEmbedScript << "</script>\n</body>\n</html>\n";
+
+  summary.index_html = out_dir / "index.html";
+  WriteText(summary.index_html, h.str());
+  return summary;
+}
+
+}  // namespace testbed

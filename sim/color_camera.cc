@@ -1,0 +1,356 @@
+// Colour camera image formation (sim/color_camera.h, SENSORS.md section 4).
+#include "sim/color_camera.h"
+
+#include <algorithm>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <vector>
+
+#include "models/random.h"
+
+namespace testbed {
+namespace {
+
+using nlohmann::json;
+
+// Effect streams of this module (inside the caller's sensor id).
+constexpr std::uint64_t kStreamLevels = 0xC01;   // per-frame lambda_s / lambda_r
+constexpr std::uint64_t kStreamShot = 0xC02;     // Poisson
+constexpr std::uint64_t kStreamRead = 0xC03;     // Gaussian read noise
+constexpr std::uint64_t kStreamGaussian = 0xC04; // cheap mode
+
+[[noreturn]] void Fail(const std::string& where, const std::string& key, const std::string& what) {
+  throw std::runtime_error(where + "/" + key + ": " + what);
+}
+
+double Num(const json& v, const std::string& where, const std::string& key) {
+  if (!v.is_number()) Fail(where, key, "must be a number");
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) Fail(where, key, "must be finite");
+  return d;
+}
+
+template <std::size_t N>
+std::array<double, N> NumArray(const json& v, const std::string& where, const std::string& key) {
+  if (!v.is_array() || v.size() != N) Fail(where, key, "must be an array of " + std::to_string(N) + " numbers");
+  std::array<double, N> a{};
+  for (std::size_t i = 0; i < N; ++i) a[i] = Num(v[i], where, key + "/" + std::to_string(i));
+  return a;
+}
+
+// Poisson(mean) from one keyed uniform: CDF inversion below 64, normal approximation
+// (rounded, >= 0) above.
+double PoissonFromKey(double mean, std::uint64_t key) {
+  if (!(mean > 0)) return 0.0;
+  if (mean >= 64.0) {
+    const double n = std::round(mean + std::sqrt(mean) * NormalFromKey(key));
+    return std::max(0.0, n);
+  }
+  const double u = UniformFromKey(key);
+  double p = std::exp(-mean), cdf = p;
+  int k = 0;
+  while (u > cdf && k < 1000) {
+    ++k;
+    p *= mean / k;
+    cdf += p;
+  }
+  return static_cast<double>(k);
+}
+
+std::uint64_t FrameKey(std::uint64_t seed, int frame_index, std::uint64_t sensor_id,
+                       std::uint64_t stream) {
+  return HashKey({seed, static_cast<std::uint64_t>(frame_index), sensor_id, stream});
+}
+
+cv::Mat DiskKernel(int radius) {
+  cv::Mat k = cv::Mat::zeros(2 * radius + 1, 2 * radius + 1, CV_32F);
+  cv::circle(k, {radius, radius}, radius, cv::Scalar(1.0), cv::FILLED, cv::LINE_8);
+  k /= cv::sum(k)[0];
+  return k;
+}
+
+// Thin-lens defocus: circle-of-confusion diameter (px) per pixel, blur levels 0..kMax
+// and per-pixel linear blend between the two nearest levels (a gather: deterministic).
+cv::Mat Defocus(const cv::Mat& lin, const cv::Mat& depth, const ColorCameraParams& p) {
+  constexpr int kMaxRadius = 8;
+  const double f = p.focal_length_mm, zf = p.focus_distance_m * 1000.0;
+  const double aperture = f / p.f_number;
+  cv::Mat radius(lin.size(), CV_32F);
+  for (int y = 0; y < lin.rows; ++y) {
+    const float* d = depth.ptr<float>(y);
+    float* r = radius.ptr<float>(y);
+    for (int x = 0; x < lin.cols; ++x) {
+      const double z = d[x] > 0 ? d[x] * 1000.0 : 1e9;  // background: far
+      const double coc_mm = aperture * std::abs(z - zf) / z * f / std::max(1e-6, zf - f);
+      const double px = coc_mm * 1000.0 / p.pixel_pitch_um;
+      r[x] = static_cast<float>(std::min<double>(kMaxRadius, 0.5 * px));
+    }
+  }
+  double rmax = 0;
+  cv::minMaxLoc(radius, nullptr, &rmax);
+  const int levels = static_cast<int>(std::ceil(rmax));
+  if (levels == 0) return lin;
+  std::vector<cv::Mat> blurred(levels + 1);
+  blurred[0] = lin;
+  for (int l = 1; l <= levels; ++l) {
+    cv::filter2D(lin, blurred[l], -1, DiskKernel(l), {-1, -1}, 0, cv::BORDER_REFLECT);
+  }
+  cv::Mat out(lin.size(), lin.type());
+  for (int y = 0; y < lin.rows; ++y) {
+    const float* r = radius.ptr<float>(y);
+    auto* o = out.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < lin.cols; ++x) {
+      const int l0 = static_cast<int>(std::floor(r[x]));
+      const int l1 = std::min(levels, l0 + 1);
+      const float a = r[x] - static_cast<float>(l0);
+      o[x] = (1.f - a) * blurred[l0].at<cv::Vec3f>(y, x) + a * blurred[l1].at<cv::Vec3f>(y, x);
+    }
+  }
+  return out;
+}
+
+cv::Mat Simulate(const cv::Mat& clean_bgr, const cv::Mat* depth, const ColorCameraParams& p,
+                 std::uint64_t seed, int frame_index, std::uint64_t sensor_id) {
+  std::string err;
+  if (!p.IsValid(&err)) throw std::invalid_argument("SimulateColorCamera: " + err);
+  if (clean_bgr.empty()) return clean_bgr.clone();
+  if (clean_bgr.type() != CV_8UC3) {
+    throw std::invalid_argument("SimulateColorCamera: clean image must be CV_8UC3");
+  }
+  const int W = clean_bgr.cols, H = clean_bgr.rows;
+  if (p.mode == ColorCameraParams::Mode::kNone) return clean_bgr.clone();
+  if (p.mode == ColorCameraParams::Mode::kGaussian) {
+    const std::uint64_t key = FrameKey(seed, frame_index, sensor_id, kStreamGaussian);
+    cv::Mat out(H, W, CV_8UC3);
+    cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+      for (int y = rows.start; y < rows.end; ++y) {
+        const auto* in = clean_bgr.ptr<std::uint8_t>(y);
+        auto* o = out.ptr<std::uint8_t>(y);
+        for (int i = 0; i < 3 * W; ++i) {
+          const std::uint64_t idx = static_cast<std::uint64_t>(y) * 3 * W + i;
+          const double v = in[i] / 255.0 + p.gaussian_sigma * NormalFromKey(HashKey({key, idx}));
+          o[i] = cv::saturate_cast<std::uint8_t>(std::round(std::clamp(v, 0.0, 1.0) * 255.0));
+        }
+      }
+    });
+    return out;
+  }
+
+  // ---- Pipeline. Linear RGB float. ----
+  cv::Mat lin(H, W, CV_32FC3);
+  {
+    float lut[256];
+    for (int i = 0; i < 256; ++i) lut[i] = static_cast<float>(std::pow(i / 255.0, p.gamma));
+    for (int y = 0; y < H; ++y) {
+      const auto* in = clean_bgr.ptr<cv::Vec3b>(y);
+      auto* o = lin.ptr<cv::Vec3f>(y);
+      for (int x = 0; x < W; ++x) o[x] = {lut[in[x][2]], lut[in[x][1]], lut[in[x][0]]};  // RGB
+    }
+  }
+  if (p.vignetting > 0) {
+    const double f = p.vignetting_fx > 0 ? p.vignetting_fx : W;
+    const double cx = 0.5 * (W - 1), cy = 0.5 * (H - 1);
+    for (int y = 0; y < H; ++y) {
+      auto* o = lin.ptr<cv::Vec3f>(y);
+      for (int x = 0; x < W; ++x) {
+        const double r2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
+        const double c2 = f * f / (f * f + r2);
+        const double g = 1.0 - p.vignetting * (1.0 - c2 * c2);
+        o[x] *= static_cast<float>(g);
+      }
+    }
+  }
+  if (p.defocus && depth && !depth->empty()) {
+    if (depth->type() != CV_32F || depth->size() != lin.size()) {
+      throw std::invalid_argument("SimulateColorCamera: depth must be CV_32F of the image size");
+    }
+    lin = Defocus(lin, *depth, p);
+  }
+  // Unprocess (Brooks et al.): inverse colour matrix and inverse white balance, so that
+  // the forward ISP below gives back the clean colours when there is no noise.
+  const cv::Matx33d ccm(p.color_matrix.data());
+  const cv::Matx33d ccm_inv = ccm.inv();
+  // RGGB mosaic of the camera-raw values.
+  cv::Mat raw(H, W, CV_32F);
+  for (int y = 0; y < H; ++y) {
+    const auto* in = lin.ptr<cv::Vec3f>(y);
+    float* r = raw.ptr<float>(y);
+    for (int x = 0; x < W; ++x) {
+      const cv::Vec3d rgb(in[x][0], in[x][1], in[x][2]);
+      const cv::Vec3d cam = ccm_inv * rgb;
+      const int ch = (y & 1) == 0 ? ((x & 1) == 0 ? 0 : 1) : ((x & 1) == 0 ? 1 : 2);
+      r[x] = static_cast<float>(cam[ch] / p.wb_gains[ch]);
+    }
+  }
+  const NoiseLevels nl = DrawNoiseLevels(p, seed, frame_index, sensor_id);
+  raw = AddPoissonGaussianNoise(raw, nl.lambda_s, nl.lambda_r,
+                                FrameKey(seed, frame_index, sensor_id, kStreamShot));
+  // Clip and quantise to bit_depth, demosaic in 16 bit.
+  const double levels = std::ldexp(1.0, p.bit_depth) - 1.0;
+  cv::Mat raw16(H, W, CV_16U);
+  for (int y = 0; y < H; ++y) {
+    const float* r = raw.ptr<float>(y);
+    auto* q = raw16.ptr<std::uint16_t>(y);
+    for (int x = 0; x < W; ++x) {
+      q[x] = static_cast<std::uint16_t>(std::round(std::clamp<double>(r[x], 0.0, 1.0) * levels));
+    }
+  }
+  cv::Mat demosaiced;  // OpenCV names Bayer patterns from the second row / column: BG = RGGB
+  cv::cvtColor(raw16, demosaiced, cv::COLOR_BayerBG2RGB);
+  cv::Mat out(H, W, CV_8UC3);
+  float lut_gamma[4096];
+  for (int i = 0; i < 4096; ++i) lut_gamma[i] = static_cast<float>(std::pow(i / 4095.0, 1.0 / p.gamma));
+  for (int y = 0; y < H; ++y) {
+    const auto* d = demosaiced.ptr<cv::Vec<std::uint16_t, 3>>(y);
+    auto* o = out.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < W; ++x) {
+      cv::Vec3d cam(d[x][0] / levels * p.wb_gains[0], d[x][1] / levels * p.wb_gains[1],
+                    d[x][2] / levels * p.wb_gains[2]);
+      const cv::Vec3d rgb = ccm * cam;
+      std::uint8_t bgr[3];
+      for (int c = 0; c < 3; ++c) {
+        const double v = std::clamp(rgb[c], 0.0, 1.0);
+        // Gamma through a fine LUT with linear interpolation.
+        const double s = v * 4095.0;
+        const int i0 = std::min(4094, static_cast<int>(s));
+        const double a = s - i0;
+        const double g = (1 - a) * lut_gamma[i0] + a * lut_gamma[i0 + 1];
+        bgr[2 - c] = static_cast<std::uint8_t>(std::round(g * 255.0));
+      }
+      o[x] = {bgr[0], bgr[1], bgr[2]};
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+bool ColorCameraParams::IsValid(std::string* error) const {
+  const auto bad = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (!(gaussian_sigma >= 0)) return bad("sigma must be >= 0");
+  if (!(vignetting >= 0 && vignetting <= 1)) return bad("vignetting must be in [0, 1]");
+  if (!(vignetting_fx >= 0)) return bad("vignetting_fx must be >= 0");
+  if (!(focus_distance_m > 0)) return bad("focus_distance_m must be > 0");
+  if (!(focal_length_mm > 0) || !(focal_length_mm < focus_distance_m * 1000.0))
+    return bad("focal_length_mm must be > 0 and shorter than the focus distance");
+  if (!(f_number > 0)) return bad("f_number must be > 0");
+  if (!(pixel_pitch_um > 0)) return bad("pixel_pitch_um must be > 0");
+  if (!(lambda_s >= 0 && lambda_s < 1)) return bad("lambda_s must be in [0, 1)");
+  if (!(lambda_s_min > 0 && lambda_s_max >= lambda_s_min && lambda_s_max < 1))
+    return bad("need 0 < lambda_s_min <= lambda_s_max < 1");
+  if (!(lambda_r_jitter >= 0)) return bad("lambda_r_jitter must be >= 0");
+  if (bit_depth < 8 || bit_depth > 12) return bad("bit_depth must be in [8, 12]");
+  for (double g : wb_gains) if (!(g > 0)) return bad("wb_gains must be > 0");
+  const cv::Matx33d m(color_matrix.data());
+  if (!(std::abs(cv::determinant(m)) > 1e-9)) return bad("color_matrix must be invertible");
+  if (!(gamma > 0)) return bad("gamma must be > 0");
+  return true;
+}
+
+ColorCameraParams ParseColorCameraParams(const std::string& text, const std::string& where) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw std::runtime_error(where + ": malformed JSON: " + e.what());
+  }
+  if (!j.is_object()) throw std::runtime_error(where + ": must be a JSON object");
+  ColorCameraParams p;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string& k = it.key();
+    const json& v = *it;
+    if (k == "mode") {
+      if (!v.is_string()) Fail(where, k, "must be a string");
+      const std::string m = v.get<std::string>();
+      if (m == "none") p.mode = ColorCameraParams::Mode::kNone;
+      else if (m == "gaussian") p.mode = ColorCameraParams::Mode::kGaussian;
+      else if (m == "pipeline") p.mode = ColorCameraParams::Mode::kPipeline;
+      else Fail(where, k, "must be none, gaussian or pipeline (got '" + m + "')");
+    } else if (k == "sigma") p.gaussian_sigma = Num(v, where, k);
+    else if (k == "vignetting") p.vignetting = Num(v, where, k);
+    else if (k == "vignetting_fx") p.vignetting_fx = Num(v, where, k);
+    else if (k == "defocus") {
+      if (!v.is_boolean()) Fail(where, k, "must be true or false");
+      p.defocus = v.get<bool>();
+    } else if (k == "focus_distance_m") p.focus_distance_m = Num(v, where, k);
+    else if (k == "focal_length_mm") p.focal_length_mm = Num(v, where, k);
+    else if (k == "f_number") p.f_number = Num(v, where, k);
+    else if (k == "pixel_pitch_um") p.pixel_pitch_um = Num(v, where, k);
+    else if (k == "lambda_s") p.lambda_s = Num(v, where, k);
+    else if (k == "lambda_s_min") p.lambda_s_min = Num(v, where, k);
+    else if (k == "lambda_s_max") p.lambda_s_max = Num(v, where, k);
+    else if (k == "lambda_r_jitter") p.lambda_r_jitter = Num(v, where, k);
+    else if (k == "bit_depth") {
+      if (!v.is_number_integer()) Fail(where, k, "must be an integer");
+      p.bit_depth = v.get<int>();
+    } else if (k == "wb_gains") p.wb_gains = NumArray<3>(v, where, k);
+    else if (k == "color_matrix") p.color_matrix = NumArray<9>(v, where, k);
+    else if (k == "gamma") p.gamma = Num(v, where, k);
+    else Fail(where, k, "unknown key");
+  }
+  std::string err;
+  if (!p.IsValid(&err)) {
+    const std::string key = err.substr(0, err.find(' '));
+    throw std::runtime_error(where + "/" + key + ": " + err);
+  }
+  return p;
+}
+
+NoiseLevels DrawNoiseLevels(const ColorCameraParams& p, std::uint64_t seed, int frame_index,
+                            std::uint64_t sensor_id) {
+  NoiseLevels n;
+  const std::uint64_t key = FrameKey(seed, frame_index, sensor_id, kStreamLevels);
+  double jitter = 0;
+  if (p.lambda_s > 0) {
+    n.lambda_s = p.lambda_s;  // fixed: lambda_r from the fit, no jitter
+  } else {
+    const double lo = std::log(p.lambda_s_min), hi = std::log(p.lambda_s_max);
+    n.lambda_s = std::exp(lo + (hi - lo) * UniformFromKey(HashKey({key, 1})));
+    jitter = p.lambda_r_jitter * NormalFromKey(HashKey({key, 2}));
+  }
+  n.lambda_r = std::exp(2.18 * std::log(n.lambda_s) + 1.20 + jitter);
+  return n;
+}
+
+cv::Mat AddPoissonGaussianNoise(const cv::Mat& linear, double lambda_s, double lambda_r,
+                                std::uint64_t key) {
+  CV_Assert(linear.depth() == CV_32F);
+  cv::Mat out(linear.size(), linear.type());
+  const int cols = linear.cols * linear.channels();
+  const double sigma_r = std::sqrt(std::max(0.0, lambda_r));
+  const std::uint64_t shot_key = HashKey({key, kStreamShot});
+  const std::uint64_t read_key = HashKey({key, kStreamRead});
+  cv::parallel_for_(cv::Range(0, linear.rows), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      const float* in = linear.ptr<float>(y);
+      float* o = out.ptr<float>(y);
+      for (int i = 0; i < cols; ++i) {
+        const std::uint64_t idx = static_cast<std::uint64_t>(y) * cols + i;
+        double v = std::max(0.0, static_cast<double>(in[i]));
+        if (lambda_s > 0) v = lambda_s * PoissonFromKey(v / lambda_s, HashKey({shot_key, idx}));
+        if (sigma_r > 0) v += sigma_r * NormalFromKey(HashKey({read_key, idx}));
+        o[i] = static_cast<float>(v);
+      }
+    }
+  });
+  return out;
+}
+
+cv::Mat SimulateColorCamera(const cv::Mat& clean_bgr, const ColorCameraParams& params,
+                            std::uint64_t seed, int frame_index, std::uint64_t sensor_id) {
+  return Simulate(clean_bgr, nullptr, params, seed, frame_index, sensor_id);
+}
+
+cv::Mat SimulateColorCamera(const cv::Mat& clean_bgr, const cv::Mat& depth,
+                            const ColorCameraParams& params, std::uint64_t seed,
+                            int frame_index, std::uint64_t sensor_id) {
+  return Simulate(clean_bgr, &depth, params, seed, frame_index, sensor_id);
+}
+
+}  // namespace testbed

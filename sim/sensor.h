@@ -1,0 +1,207 @@
+#pragma once
+// Sensor models (SENSORS.md): turn an exact render into what a real depth sensor would
+// deliver, with a per-pixel reason for every invalid depth value.
+//
+//   SensorPreset p = LoadSensorPreset("kinect_v1");      // or a path to a JSON file
+//   SensorSimulator sim(renderer, p);                    // renderer has SetScene'd
+//   SensorFrame f = sim.Capture(scene.cameras[0], RenderOptions{}, seed, frame_index);
+//   f.frame.image.depth;   // measured depth (CV_32F metres, 0 = invalid)
+//   f.depth_exact;         // exact depth of the same pixels
+//   f.invalid_reason;      // CV_8U DepthInvalid per pixel
+//
+// Ground truth (ids, masks, poses, normals, object coordinates) always comes from the
+// exact render. Every random draw is keyed by (seed, frame, sensor, stream, pixel) with
+// one fixed stream per effect (SensorStream), so switching an effect off leaves the other
+// effects' noise unchanged, and the output is identical for any thread count.
+//
+// Preset files (assets/sensors/NAME.json): see assets/sensors/README.md for every key.
+// Parsing is strict: an unknown key, a wrong type or a value out of range throws
+// std::runtime_error "FILE: /json/path: constraint".
+#include <Eigen/Core>
+#include <cstdint>
+#include <opencv2/core/mat.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "scenes/scene.h"
+#include "sim/frame.h"
+#include "sim/renderer.h"
+
+namespace testbed {
+
+// Why a pixel has no depth (0 = it has). Stored as CV_8U codes.
+enum class DepthInvalid : std::uint8_t {
+  kValid = 0,
+  kNoSurface = 1,        // the ray hit nothing
+  kOutOfRange = 2,       // outside the sensor's [min, max] range
+  kProjectorShadow = 3,  // the emitter does not see the point (structured light)
+  kGrazingAngle = 4,     // surface too oblique to the viewing ray
+  kDarkOrSpecular = 5,   // too little return (dark albedo, low ToF amplitude, saturation)
+  kStereoMismatch = 6,   // stereo: occluded in the other view / matching failed
+  kEdgeFilter = 7,       // removed by a window / edge (flying pixel) filter
+};
+constexpr int kNumDepthInvalid = 8;
+const char* DepthInvalidName(DepthInvalid r);  // "valid", "no_surface", ...
+
+enum class SensorType { kIdeal, kStructuredLight, kTimeOfFlight, kStereo };
+const char* SensorTypeName(SensorType t);  // "ideal", "structured_light", "tof", "stereo"
+
+// Random streams, one per effect (the `stream` part of every key). Fixed numbers: do
+// not renumber, datasets depend on them.
+enum class SensorStream : std::uint64_t {
+  kLateralShift = 1,   // structured light: per-pixel (dx, dy) shift
+  kAxialNoise = 2,     // structured light: Nguyen axial noise on z
+  kGrazingDropout = 3,
+  kDarkDropout = 4,
+  kDisparityNoise = 5,  // structured light: SimKinect disparity noise before re-quantising
+  kTofTaps = 6,        // ToF: Poisson + read noise of the four taps
+  kStereoNoise = 7,    // cheap stereo: z noise
+  kColor = 8,          // handed to SimulateColorCamera as part of its sensor id
+};
+
+// Structured light (SENSORS.md section 1). Defaults: Kinect v1.
+struct StructuredLightParams {
+  double baseline_m = 0.075;      // emitter at camera origin + baseline along camera x
+  // The projector's image is the depth camera's widened by this many pixels on every
+  // side (real projectors cover more than the camera) [design]; points outside: shadow.
+  double projector_margin_px = 40;
+  double focal_px = 0;            // f of z = f b / d; 0 = the depth camera's fx
+  double disparity_step_px = 0.125;  // 1/8 px sub-pixel lattice
+  // Nguyen et al. 2012 axial noise sigma_z = a + b (z - c)^2 (+ angle term above 60 deg).
+  double axial_a = 0.0012, axial_b = 0.0019, axial_c = 0.4;
+  // Lateral noise sigma_L = lateral_a + lateral_b theta / (pi/2 - theta) px: the std of
+  // the SimKinect per-pixel shift (bilinear resampling of depth).
+  double lateral_a = 0.8, lateral_b = 0.035;
+  double grazing_start_deg = 70, grazing_end_deg = 85;  // dropout probability 0 -> 1
+  // Dark surfaces: invalid if albedo < dark_albedo_min + dark_albedo_slope (z - dark_ref_m).
+  double dark_albedo_min = 0.01, dark_albedo_slope = 0.02, dark_ref_m = 0.8;
+  // SimKinect 9x9 window filter over a fixed dot pattern.
+  int window_size = 9;                 // odd
+  double window_valid_ratio = 1.2;     // keep if valid dots > n / ratio
+  double window_inlier_px = 0.1;       // |d - mean| w < this, w = 1 / (1.44 r^2)
+  double window_fill_radius2 = 9;      // gather radius^2 (px^2)
+  double dot_density = 0.2;            // fraction of pixels that are dots
+  std::uint64_t dot_seed = 0xD075;     // the fixed dot pattern
+  double disparity_noise_px = 1.0 / 48.0;  // SimKinect N(0,1)/6 in 1/8-px units
+};
+
+// Time of flight (SENSORS.md section 2). Defaults: Azure Kinect NFOV unbinned.
+struct TofParams {
+  double modulation_hz = 10e6;
+  double contrast = 0.75;            // A / B of the signal
+  double power = 2.0e6;              // P of A = P rho cos(theta) / r^2 (electrons m^2)
+  double ambient_electrons = 200;    // background per tap
+  double read_noise_electrons = 30;  // std per tap
+  double full_well_electrons = 4.0e7;
+  double amplitude_threshold = 2000; // electrons; below: kDarkOrSpecular
+  int supersample = 3;               // N x N sub-rays per pixel (flying pixels)
+  // Edge (flying pixel) filter: invalid where the 3x3 depth spread exceeds
+  // edge_max_delta_m + edge_noise_sigmas * sigma, sigma = the pixel's noise estimated
+  // from its measured amplitude and offset (so noise alone does not trigger it).
+  bool edge_filter = true;
+  double edge_max_delta_m = 0.05;
+  double edge_noise_sigmas = 6;
+};
+
+// Stereo (SENSORS.md section 3), cheap mode parameters. Faithful mode uses
+// stereo_match_json (sim/stereo_matching.h).
+struct StereoParams {
+  double baseline_m = 0.12;          // right camera at camera origin + baseline along x
+  double sigma_disparity_px = 0.1;   // sigma_z = z^2 sigma_d / (f b)
+  double disparity_step_px = 0.125;
+  bool occlusion = true;  // points the right camera does not see -> kStereoMismatch
+};
+
+// Which effects run; an effect switched off costs nothing and leaves the others' noise
+// unchanged.
+struct SensorEffects {
+  bool axial_noise = true;       // SL: Nguyen axial; stereo: z noise
+  bool lateral_noise = true;     // SL: shift + bilinear resampling
+  bool quantization = true;      // disparity lattice
+  bool projector_shadow = true;  // SL
+  bool grazing_dropout = true;   // SL (and ToF, stereo if enabled there)
+  bool dark_dropout = true;      // SL
+  bool window_filter = true;     // SL: SimKinect window filter
+  bool disparity_noise = true;   // SL: SimKinect noise + re-quantisation
+  bool tof_noise = true;         // ToF tap noise
+  bool flying_pixels = true;     // ToF supersampling (off: 1 sub-ray)
+  bool color = true;             // colour camera model (if "color" is given)
+  bool distortion = true;        // lens distortion (if "distortion" is given)
+};
+
+struct SensorPreset {
+  std::string name = "ideal";
+  std::string source;  // file it was loaded from ("" = built in)
+  SensorType type = SensorType::kIdeal;
+  // Replaces the camera's intrinsics when set (the preset's native resolution).
+  std::optional<CameraIntrinsics> intrinsics;
+  // Sensor range (metres); intersected with the camera's own [min_depth, max_depth].
+  double min_depth_m = 0.0, max_depth_m = 1e9;
+  StructuredLightParams structured_light;
+  TofParams tof;
+  StereoParams stereo;
+  bool faithful = false;  // stereo: render a pair and match (sim/stereo_matching.h)
+  SensorEffects effects;
+  // Raw JSON object texts (empty = absent) for the colour camera, lens and stereo matcher
+  // parsers (sim/color_camera.h, sim/lens.h, sim/stereo_matching.h).
+  std::string color_json, distortion_json, stereo_match_json;
+
+  bool IsIdeal() const { return type == SensorType::kIdeal; }
+};
+
+// Bare name -> AssetsDir()/sensors/NAME.json ("ideal" is also built in); anything with a
+// '/' or ending in ".json" is a path. Throws std::runtime_error naming the file, the JSON
+// path and the constraint.
+SensorPreset LoadSensorPreset(const std::string& name_or_path);
+// Strict parse of a preset JSON text; `where` prefixes error messages.
+SensorPreset ParseSensorPreset(const std::string& json_text, const std::string& where);
+// Names of assets/sensors/*.json plus "ideal", sorted, unique.
+std::vector<std::string> ListSensorPresets();
+
+// Nguyen et al. axial sigma (metres) at depth z (m) and angle theta (rad).
+double AxialSigmaNguyen(const StructuredLightParams& p, double z, double theta);
+// Lateral sigma (px).
+double LateralSigmaNguyen(const StructuredLightParams& p, double theta);
+// Std (m) of the structured-light depth on a fronto-parallel plane at z, all effects on:
+// sqrt(axial^2 + (z^2 sigma_dn / (f b))^2 + dz^2 / 12), dz = z^2 step / (f b).
+double ExpectedStructuredLightSigma(const StructuredLightParams& p, double f_px, double z);
+// The fixed dot pattern (CV_8U 0/1) of `p` at the given size, built from p.dot_seed.
+cv::Mat DotPattern(const StructuredLightParams& p, int width, int height);
+
+struct SensorFrame {
+  Frame frame;            // frame.image.depth = measured, .color = simulated; gt = exact
+  cv::Mat depth_exact;    // CV_32F metres, exact z (0 = no surface / out of range)
+  cv::Mat invalid_reason; // CV_8U DepthInvalid, kValid where depth > 0
+  cv::Mat disparity_exact, disparity_measured;  // CV_32F px, stereo / SL; else empty
+  cv::Mat right_color;    // faithful stereo: the right image; else empty
+};
+
+// `camera` as `preset` sees it: the preset's intrinsics (if any) and the range
+// [max(min_depth, preset min), min(max_depth, preset max)].
+CameraSpec ApplyPresetToCamera(const CameraSpec& camera, const SensorPreset& preset);
+
+class SensorSimulator {
+ public:
+  // `renderer` must outlive the simulator; its current scene is what Capture sees.
+  SensorSimulator(const Renderer& renderer, SensorPreset preset);
+  const SensorPreset& preset() const { return preset_; }
+
+  // The camera as the preset sees it (intrinsics override, range intersected).
+  CameraSpec EffectiveCamera(const CameraSpec& camera) const;
+
+  // Renders `camera` (with the preset's intrinsics if it has any) and applies the sensor
+  // model. options.depth / color select the outputs as for Renderer::Render; normals are
+  // rendered internally when the model needs them and returned only when asked for.
+  SensorFrame Capture(const CameraSpec& camera, const RenderOptions& options,
+                      std::uint64_t seed, int frame_index) const;
+
+ private:
+  const Renderer& renderer_;
+  SensorPreset preset_;
+};
+
+// The per-camera `sensor` part of random keys (FNV-1a of the camera name).
+std::uint64_t SensorIdOf(const std::string& camera_name);
+
+}  // namespace testbed

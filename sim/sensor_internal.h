@@ -1,0 +1,74 @@
+#pragma once
+// Shared by the sensor model translation units (not a public header).
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <array>
+#include <cstdint>
+
+#include "models/random.h"
+#include "sim/sensor.h"
+
+namespace testbed {
+#if TESTBED_HAVE_LENS
+struct RayTable;
+#endif
+namespace sensor_internal {
+
+// Per-pixel ray directions (z = 1): the lens ray table when there is one, else pinhole.
+struct RayDirs {
+#if TESTBED_HAVE_LENS
+  const RayTable* table = nullptr;
+#endif
+  Eigen::Vector3f Dir(const CameraSpec& cam, int u, int v) const;
+};
+
+struct CaptureContext {
+  const Renderer* renderer = nullptr;
+  const SensorPreset* preset = nullptr;
+  CameraSpec cam;  // effective camera
+  RenderOptions options;
+  std::uint64_t seed = 0;
+  int frame_index = 0;
+  std::uint64_t sensor_id = 0;
+  RayDirs dirs;
+
+  // Key of one draw: (seed, frame, sensor, stream, pixel, sub); the first four parts are
+  // hashed once per stream (Prefix), so a draw costs one short HashKey.
+  std::uint64_t Prefix(SensorStream s) const {
+    return HashKey({seed, static_cast<std::uint64_t>(frame_index), sensor_id,
+                    static_cast<std::uint64_t>(s)});
+  }
+  static std::uint64_t Key(std::uint64_t prefix, std::uint64_t pixel, std::uint64_t sub = 0) {
+    return HashKey({prefix, pixel, sub});
+  }
+};
+
+Frame RenderWith(const Renderer& renderer, const CameraSpec& cam, const RenderOptions& o,
+                 const RayDirs& dirs);
+// depth_exact = f.image.depth; reason: kValid / kNoSurface (no hit) / kOutOfRange (hit
+// outside the range), from the normals layer (zero on a miss).
+void ExactReasons(const Frame& f, cv::Mat& depth_exact, cv::Mat& reason);
+// CV_32FC3 camera-frame points of depth (z) along each pixel's ray; 0 where no depth.
+cv::Mat PointsFromDepth(const CameraSpec& cam, const cv::Mat& depth, const RayDirs& dirs);
+// Linear-light luminance of an sRGB-ish BGR pixel (gamma 2.2).
+float LinearLuminance(const std::uint8_t* bgr);
+
+// Runs body(y) for every row in parallel inside an arena of `threads` (0 = all).
+template <typename Body>
+void ForRows(int threads, int rows, const Body& body) {
+  tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, rows), [&](const tbb::blocked_range<int>& r) {
+      for (int y = r.begin(); y != r.end(); ++y) body(y);
+    });
+  });
+}
+
+void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out);
+void ApplyTimeOfFlight(const CaptureContext& ctx, SensorFrame& out);
+void ApplyStereo(const CaptureContext& ctx, SensorFrame& out);
+
+}  // namespace sensor_internal
+}  // namespace testbed

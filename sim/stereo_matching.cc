@@ -1,0 +1,292 @@
+// Faithful stereo: IR pair + fixed dot pattern + OpenCV StereoSGBM (sim/stereo_matching.h).
+#include "sim/stereo_matching.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+#include "models/random.h"
+#include "sim/renderer.h"
+
+namespace testbed {
+namespace {
+
+using nlohmann::json;
+
+// DepthInvalid codes of sim/sensor.h (kept numerically identical).
+constexpr std::uint8_t kReasonValid = 0, kReasonNoSurface = 1, kReasonOutOfRange = 2,
+                       kReasonStereoMismatch = 6;
+constexpr std::uint64_t kStreamIrNoise = 0x57E0;
+
+[[noreturn]] void Fail(const std::string& where, const std::string& key, const std::string& what) {
+  throw std::runtime_error(where + "/" + key + ": " + what);
+}
+
+double Ms(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+// The emitter's fixed dot image (CV_32F in [0, 1], the left camera's intrinsics):
+// Gaussian dots of radius dot_radius_px at positions from RandomStream(pattern_seed).
+cv::Mat DotPattern(const CameraIntrinsics& in, const StereoMatchParams& p) {
+  cv::Mat pat = cv::Mat::zeros(in.height, in.width, CV_32F);
+  const double area = static_cast<double>(in.width) * in.height / (1280.0 * 720.0);
+  const int n = static_cast<int>(std::lround(p.dots_at_1280x720 * area));
+  RandomStream rng(p.pattern_seed);
+  const double s = std::max(0.3, p.dot_radius_px);
+  const int R = static_cast<int>(std::ceil(2.5 * s));
+  for (int i = 0; i < n; ++i) {
+    const double u = rng.Uniform(-0.5, in.width - 0.5), v = rng.Uniform(-0.5, in.height - 0.5);
+    const int u0 = static_cast<int>(std::floor(u)), v0 = static_cast<int>(std::floor(v));
+    for (int y = v0 - R; y <= v0 + R + 1; ++y) {
+      if (y < 0 || y >= in.height) continue;
+      float* row = pat.ptr<float>(y);
+      for (int x = u0 - R; x <= u0 + R + 1; ++x) {
+        if (x < 0 || x >= in.width) continue;
+        const double d2 = (x - u) * (x - u) + (y - v) * (y - v);
+        row[x] = std::max(row[x], static_cast<float>(std::exp(-0.5 * d2 / (s * s))));
+      }
+    }
+  }
+  return pat;
+}
+
+float Bilinear(const cv::Mat& m, double u, double v) {
+  const int x0 = static_cast<int>(std::floor(u)), y0 = static_cast<int>(std::floor(v));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= m.cols || y0 + 1 >= m.rows) return 0.f;
+  const float a = static_cast<float>(u - x0), b = static_cast<float>(v - y0);
+  const float* r0 = m.ptr<float>(y0);
+  const float* r1 = m.ptr<float>(y0 + 1);
+  return (1 - b) * ((1 - a) * r0[x0] + a * r0[x0 + 1]) + b * ((1 - a) * r1[x0] + a * r1[x0 + 1]);
+}
+
+// Greyscale IR image of one camera: render grey + dots where the emitter sees the point
+// (shadow map: the emitter's own depth) + keyed noise. emitter_x_in_cam: the emitter's
+// x offset in this camera's frame (same orientation).
+cv::Mat IrImage(const cv::Mat& color, const cv::Mat& depth, const CameraIntrinsics& in,
+                const cv::Mat* pattern, const cv::Mat* emitter_depth, double emitter_x_in_cam,
+                const StereoMatchParams& p, std::uint64_t noise_key) {
+  cv::Mat grey;
+  cv::cvtColor(color, grey, cv::COLOR_BGR2GRAY);
+  grey.convertTo(grey, CV_32F, 1.0 / 255.0);
+  cv::Mat out(grey.size(), CV_8U);
+  cv::parallel_for_(cv::Range(0, grey.rows), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      const float* g = grey.ptr<float>(y);
+      const float* z = depth.ptr<float>(y);
+      std::uint8_t* o = out.ptr<std::uint8_t>(y);
+      for (int x = 0; x < grey.cols; ++x) {
+        double v = g[x];
+        if (pattern && z[x] > 0) {
+          // Point in this camera, then in the emitter (translated by emitter_x_in_cam).
+          const double X = (x - in.cx) / in.fx * z[x] - emitter_x_in_cam;
+          const double Y = (y - in.cy) / in.fy * z[x];
+          const double Z = z[x];
+          const double ue = in.fx * X / Z + in.cx, ve = in.fy * Y / Z + in.cy;
+          const int ui = static_cast<int>(std::lround(ue)), vi = static_cast<int>(std::lround(ve));
+          if (ui >= 0 && vi >= 0 && ui < in.width && vi < in.height) {
+            const float ze = emitter_depth->at<float>(vi, ui);
+            // Lit if the emitter's first surface along that pixel is this point.
+            if (ze > 0 && Z <= ze * 1.01 + 0.005) v += p.dot_intensity * Bilinear(*pattern, ue, ve);
+          }
+        }
+        if (p.ir_noise_sigma > 0) {
+          const std::uint64_t idx = static_cast<std::uint64_t>(y) * grey.cols + x;
+          v += p.ir_noise_sigma * NormalFromKey(HashKey({noise_key, idx}));
+        }
+        o[x] = static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0, 1.0) * 255.0));
+      }
+    }
+  });
+  return out;
+}
+
+}  // namespace
+
+bool StereoMatchParams::IsValid(std::string* error) const {
+  const auto bad = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (num_disparities < 0 || num_disparities % 16 != 0)
+    return bad("num_disparities must be 0 (automatic) or a positive multiple of 16");
+  if (block_size < 1 || block_size % 2 == 0) return bad("block_size must be odd and >= 1");
+  if (p1 < 0 || p2 <= p1) return bad("p2 must be > p1 >= 0");
+  if (uniqueness_ratio < 0) return bad("uniqueness_ratio must be >= 0");
+  if (speckle_window_size < 0 || speckle_range < 0) return bad("speckle_* must be >= 0");
+  if (pre_filter_cap < 1) return bad("pre_filter_cap must be >= 1");
+  if (dots_at_1280x720 < 0) return bad("dots_at_1280x720 must be >= 0");
+  if (!(dot_radius_px > 0)) return bad("dot_radius_px must be > 0");
+  if (!(dot_intensity >= 0)) return bad("dot_intensity must be >= 0");
+  if (!(ir_noise_sigma >= 0)) return bad("ir_noise_sigma must be >= 0");
+  return true;
+}
+
+StereoMatchParams ParseStereoMatchParams(const std::string& text, const std::string& where) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw std::runtime_error(where + ": malformed JSON: " + e.what());
+  }
+  if (!j.is_object()) throw std::runtime_error(where + ": must be a JSON object");
+  StereoMatchParams p;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string& k = it.key();
+    const json& v = *it;
+    const auto integer = [&](int* f) {
+      if (!v.is_number_integer()) Fail(where, k, "must be an integer");
+      *f = v.get<int>();
+    };
+    const auto number = [&](double* f) {
+      if (!v.is_number()) Fail(where, k, "must be a number");
+      *f = v.get<double>();
+      if (!std::isfinite(*f)) Fail(where, k, "must be finite");
+    };
+    if (k == "min_disparity") integer(&p.min_disparity);
+    else if (k == "num_disparities") integer(&p.num_disparities);
+    else if (k == "block_size") integer(&p.block_size);
+    else if (k == "p1") integer(&p.p1);
+    else if (k == "p2") integer(&p.p2);
+    else if (k == "disp12_max_diff") integer(&p.disp12_max_diff);
+    else if (k == "uniqueness_ratio") integer(&p.uniqueness_ratio);
+    else if (k == "speckle_window_size") integer(&p.speckle_window_size);
+    else if (k == "speckle_range") integer(&p.speckle_range);
+    else if (k == "pre_filter_cap") integer(&p.pre_filter_cap);
+    else if (k == "dots_at_1280x720") integer(&p.dots_at_1280x720);
+    else if (k == "dot_radius_px") number(&p.dot_radius_px);
+    else if (k == "dot_intensity") number(&p.dot_intensity);
+    else if (k == "ir_noise_sigma") number(&p.ir_noise_sigma);
+    else if (k == "pattern_seed") {
+      if (!v.is_number_unsigned()) Fail(where, k, "must be a non-negative integer");
+      p.pattern_seed = v.get<std::uint64_t>();
+    } else if (k == "active") {
+      if (!v.is_boolean()) Fail(where, k, "must be true or false");
+      p.active = v.get<bool>();
+    } else if (k == "mode") {
+      if (!v.is_string()) Fail(where, k, "must be a string");
+      const std::string m = v.get<std::string>();
+      if (m == "sgbm") p.mode = StereoMatchParams::Mode::kSgbm;
+      else if (m == "hh") p.mode = StereoMatchParams::Mode::kHh;
+      else if (m == "sgbm_3way") p.mode = StereoMatchParams::Mode::kSgbm3Way;
+      else if (m == "hh4") p.mode = StereoMatchParams::Mode::kHh4;
+      else Fail(where, k, "must be sgbm, hh, sgbm_3way or hh4 (got '" + m + "')");
+    } else {
+      Fail(where, k, "unknown key");
+    }
+  }
+  std::string err;
+  if (!p.IsValid(&err)) {
+    throw std::runtime_error(where + "/" + err.substr(0, err.find(' ')) + ": " + err);
+  }
+  return p;
+}
+
+StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpec& left,
+                                       double baseline_m, const StereoMatchParams& params,
+                                       std::uint64_t seed, int frame_index) {
+  std::string err;
+  if (!params.IsValid(&err)) throw std::invalid_argument("RenderAndMatchStereo: " + err);
+  if (!(baseline_m > 0)) throw std::invalid_argument("RenderAndMatchStereo: baseline must be > 0");
+  const CameraIntrinsics& in = left.intrinsics;
+  const int W = in.width, H = in.height;
+  StereoMatchResult r;
+  const auto t0 = std::chrono::steady_clock::now();
+  CameraSpec right = left;
+  right.name = left.name + "_right";
+  right.world_from_cam = left.world_from_cam * Eigen::Translation3d(baseline_m, 0, 0);
+  RenderOptions opt;
+  opt.color = true;
+  opt.depth = true;
+  opt.ground_truth = false;
+  // The IR images see every surface: the range gate is applied to the measured depth.
+  CameraSpec left_all = left, right_all = right;
+  left_all.min_depth = right_all.min_depth = 1e-4;
+  left_all.max_depth = right_all.max_depth = 1e6;
+  const Frame fl = renderer.Render(left_all, opt);
+  const Frame fr = renderer.Render(right_all, opt);
+  cv::Mat pattern, emitter_depth;
+  if (params.active) {
+    pattern = DotPattern(in, params);
+    CameraSpec emitter = left_all;
+    emitter.world_from_cam = left.world_from_cam * Eigen::Translation3d(0.5 * baseline_m, 0, 0);
+    RenderOptions eo;
+    eo.color = false;
+    eo.ground_truth = false;
+    emitter_depth = renderer.Render(emitter, eo).image.depth;
+  }
+  const std::uint64_t key = HashKey({seed, static_cast<std::uint64_t>(frame_index), 0x57E5u, kStreamIrNoise});
+  r.left = IrImage(fl.image.color, fl.image.depth, in, params.active ? &pattern : nullptr,
+                   &emitter_depth, 0.5 * baseline_m, params, HashKey({key, 0}));
+  r.right = IrImage(fr.image.color, fr.image.depth, in, params.active ? &pattern : nullptr,
+                    &emitter_depth, -0.5 * baseline_m, params, HashKey({key, 1}));
+  const auto t1 = std::chrono::steady_clock::now();
+
+  const double fb = in.fx * baseline_m;
+  int num_disp = params.num_disparities;
+  if (num_disp == 0) {
+    const double dmax = fb / std::max(left.min_depth, 1e-3);
+    num_disp = static_cast<int>(std::ceil(dmax / 16.0)) * 16;
+    num_disp = std::max(16, std::min({num_disp, 256, (W / 2) / 16 * 16}));
+  }
+  int mode = cv::StereoSGBM::MODE_HH;
+  switch (params.mode) {
+    case StereoMatchParams::Mode::kSgbm: mode = cv::StereoSGBM::MODE_SGBM; break;
+    case StereoMatchParams::Mode::kHh: mode = cv::StereoSGBM::MODE_HH; break;
+    case StereoMatchParams::Mode::kSgbm3Way: mode = cv::StereoSGBM::MODE_SGBM_3WAY; break;
+    case StereoMatchParams::Mode::kHh4: mode = cv::StereoSGBM::MODE_HH4; break;
+  }
+  cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
+      params.min_disparity, num_disp, params.block_size, params.p1, params.p2,
+      params.disp12_max_diff, params.pre_filter_cap, params.uniqueness_ratio,
+      params.speckle_window_size, params.speckle_range, mode);
+  cv::Mat disp16;
+  sgbm->compute(r.left, r.right, disp16);
+  const auto t2 = std::chrono::steady_clock::now();
+
+  r.disparity_measured = cv::Mat::zeros(H, W, CV_32F);
+  r.depth_measured = cv::Mat::zeros(H, W, CV_32F);
+  r.disparity_exact = cv::Mat::zeros(H, W, CV_32F);
+  r.depth_exact = cv::Mat::zeros(H, W, CV_32F);
+  r.invalid_reason = cv::Mat::zeros(H, W, CV_8U);
+  const float zmin = static_cast<float>(left.min_depth), zmax = static_cast<float>(left.max_depth);
+  for (int y = 0; y < H; ++y) {
+    const std::int16_t* d = disp16.ptr<std::int16_t>(y);
+    const float* ze = fl.image.depth.ptr<float>(y);
+    float* dm = r.disparity_measured.ptr<float>(y);
+    float* zm = r.depth_measured.ptr<float>(y);
+    float* dx = r.disparity_exact.ptr<float>(y);
+    float* zx = r.depth_exact.ptr<float>(y);
+    std::uint8_t* reason = r.invalid_reason.ptr<std::uint8_t>(y);
+    for (int x = 0; x < W; ++x) {
+      const bool surface = ze[x] > 0;
+      if (surface && ze[x] >= zmin && ze[x] <= zmax) {
+        zx[x] = ze[x];
+        dx[x] = static_cast<float>(fb / ze[x]);
+      }
+      const float disp = d[x] / 16.0f;
+      if (d[x] > 0 && d[x] > (params.min_disparity - 1) * 16) {
+        const float z = static_cast<float>(fb / disp);
+        if (z >= zmin && z <= zmax) {
+          dm[x] = disp;
+          zm[x] = z;
+          reason[x] = kReasonValid;
+          continue;
+        }
+        reason[x] = surface ? kReasonOutOfRange : kReasonNoSurface;
+        continue;
+      }
+      reason[x] = surface ? kReasonStereoMismatch : kReasonNoSurface;
+    }
+  }
+  r.render_ms = Ms(t0, t1);
+  r.match_ms = Ms(t1, t2);
+  return r;
+}
+
+}  // namespace testbed

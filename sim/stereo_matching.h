@@ -1,0 +1,66 @@
+#pragma once
+// Faithful stereo (SENSORS.md section 3): render a left / right pair, optionally lit by
+// a fixed random IR dot pattern from an emitter between the cameras, and match it with
+// OpenCV StereoSGBM (BlenderProc's settings by default).
+//
+//   StereoMatchParams p = ParseStereoMatchParams(R"({"active": true})", "zed_2k");
+//   StereoMatchResult r = RenderAndMatchStereo(renderer, scene.cameras[0], 0.12, p, seed, 0);
+//   r.depth_measured;  // CV_32F metres in the LEFT camera frame, 0 = invalid
+//
+// The right camera is the left translated by +baseline along the left camera's x axis;
+// disparity d = x_left - x_right > 0, z = f b / d.
+#include <cstdint>
+#include <opencv2/core/mat.hpp>
+#include <string>
+
+#include "scenes/scene.h"
+
+namespace testbed {
+
+class Renderer;
+
+struct StereoMatchParams {
+  // OpenCV StereoSGBM (BlenderProc defaults).
+  int min_disparity = 0;
+  int num_disparities = 0;  // multiple of 16; 0 = enough for min_depth (f b / min_depth)
+  int block_size = 5;
+  int p1 = 8 * 3 * 7 * 7;
+  int p2 = 32 * 3 * 7 * 7;
+  int disp12_max_diff = -1;
+  int uniqueness_ratio = 15;
+  int speckle_window_size = 0;
+  int speckle_range = 2;
+  int pre_filter_cap = 63;
+  enum class Mode { kSgbm, kHh, kSgbm3Way, kHh4 };
+  Mode mode = Mode::kHh;
+  // Active stereo: fixed random dot pattern from an emitter at baseline / 2.
+  bool active = false;
+  int dots_at_1280x720 = 25600;  // scaled by image area
+  double dot_radius_px = 1.0;    // in the emitter image (emitter has the left intrinsics)
+  double dot_intensity = 0.6;    // added to the IR value [0,1] of a lit point
+  std::uint64_t pattern_seed = 0xD075u;  // fixed per preset: the pattern never changes
+  // IR image noise: N(0, ir_noise_sigma^2) on [0,1] grey values, per camera and pixel.
+  double ir_noise_sigma = 0.0;
+  bool IsValid(std::string* error) const;
+};
+
+// Strict parse; keys are the field names above (mode: "sgbm"|"hh"|"sgbm_3way"|"hh4").
+StereoMatchParams ParseStereoMatchParams(const std::string& json_object_text,
+                                         const std::string& where);
+
+struct StereoMatchResult {
+  cv::Mat left, right;          // CV_8U IR / grey images as matched
+  cv::Mat disparity_measured;   // CV_32F px, 0 = invalid
+  cv::Mat depth_measured;       // CV_32F metres (left camera z), 0 = invalid
+  cv::Mat disparity_exact;      // CV_32F px from the exact left depth, 0 = no surface
+  cv::Mat depth_exact;          // CV_32F metres, exact left depth
+  cv::Mat invalid_reason;       // CV_8U: 0 valid, 1 no surface, 6 stereo mismatch
+  double render_ms = 0, match_ms = 0;
+};
+
+// Renderer must have the scene set. left.intrinsics are used for both cameras.
+StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpec& left,
+                                       double baseline_m, const StereoMatchParams& params,
+                                       std::uint64_t seed, int frame_index);
+
+}  // namespace testbed

@@ -1,0 +1,207 @@
+// Faithful stereo (sim/stereo_matching.h): on textured planes the depth error grows with
+// z^2 (sigma_z = z^2 sigma_d / (f b)); a textureless plane gives stereo-mismatch reasons,
+// not wrong depth; the active dot pattern makes it measurable; exact disparity; parsing.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "models/model_library.h"
+#include "models/random.h"
+#include "scenes/scene.h"
+#include "sim/renderer.h"
+#include "sim/stereo_matching.h"
+
+namespace testbed {
+namespace {
+
+Mesh Quad(float sx, float sy) {
+  Mesh m;
+  m.positions = {{-sx / 2, -sy / 2, 0}, {sx / 2, -sy / 2, 0}, {sx / 2, sy / 2, 0}, {-sx / 2, sy / 2, 0}};
+  m.normals.assign(4, Eigen::Vector3f::UnitZ());
+  m.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  m.triangles = {{0, 1, 2}, {0, 2, 3}};
+  m.materials = {Material{}};
+  m.materials[0].base_color = {1, 1, 1};
+  return m;
+}
+
+std::shared_ptr<Texture> NoiseTexture(int n, std::uint64_t seed) {
+  auto tex = std::make_shared<Texture>();
+  tex->width = tex->height = n;
+  RandomStream rng(seed);
+  for (int i = 0; i < n * n; ++i) {
+    const auto v = static_cast<std::uint8_t>(rng.UniformInt(30, 230));
+    for (int c = 0; c < 3; ++c) tex->rgb.push_back(v);
+  }
+  return tex;
+}
+
+Model MakeModel(int id, Mesh mesh) {
+  Model m;
+  m.id = id;
+  m.name = "plane_" + std::to_string(id);
+  m.category = "test";
+  m.source = "builtin";
+  m.mesh = std::move(mesh);
+  return m;
+}
+
+Scene PlaneScene(int obj_id, double z, double slant_rad) {
+  Scene s;
+  s.support.enabled = false;
+  s.lights.clear();
+  s.ambient = 1.0;
+  s.background = {0, 0, 0};
+  ObjectInstance inst;
+  inst.obj_id = obj_id;
+  inst.world_from_obj.linear() = Eigen::AngleAxisd(slant_rad, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  inst.world_from_obj.translation() = Eigen::Vector3d(0, 0, z);
+  s.instances.push_back(inst);
+  return s;
+}
+
+CameraSpec StereoCam() {
+  CameraSpec cam;  // 640 x 480, f 525
+  cam.min_depth = 0.3;
+  cam.max_depth = 10;
+  return cam;
+}
+
+// Textured planes scaled with distance (the image looks alike at every z), slanted so
+// that the disparity's fractional part varies across the image.
+TEST(StereoMatching, DepthErrorGrowsWithZSquared) {
+  const double baseline = 0.12;
+  ModelLibrary lib;
+  std::vector<double> zs;
+  for (double z = 1.0; z <= 5.01; z += 0.5) zs.push_back(z);
+  for (std::size_t i = 0; i < zs.size(); ++i) {
+    Mesh q = Quad(static_cast<float>(2.0 * zs[i]), static_cast<float>(1.5 * zs[i]));
+    q.materials[0].texture = NoiseTexture(384, 17);
+    lib.Add(MakeModel(static_cast<int>(i) + 1, q));
+  }
+  Renderer r(lib);
+  StereoMatchParams p;
+  p.num_disparities = 80;
+  p.ir_noise_sigma = 0.04;  // noise-limited matching: sigma_d in px alike at every z
+  std::vector<double> lx, ly;
+  for (std::size_t i = 0; i < zs.size(); ++i) {
+    r.SetScene(PlaneScene(static_cast<int>(i) + 1, zs[i], 0.3));
+    const StereoMatchResult m = RenderAndMatchStereo(r, StereoCam(), baseline, p, 1, 0);
+    double sum2 = 0, zsum = 0;
+    int n = 0, surface = 0, outliers = 0;
+    for (int y = 20; y < 460; ++y) {
+      for (int x = 100; x < 620; ++x) {
+        const float ze = m.depth_exact.at<float>(y, x);
+        if (!(ze > 0)) continue;
+        ++surface;
+        const float zm = m.depth_measured.at<float>(y, x);
+        if (!(zm > 0)) continue;
+        const double dd = m.disparity_measured.at<float>(y, x) - m.disparity_exact.at<float>(y, x);
+        if (std::abs(dd) > 1.0) {
+          ++outliers;
+          continue;
+        }
+        sum2 += (zm - ze) * (zm - ze);
+        zsum += ze;
+        ++n;
+      }
+    }
+    ASSERT_GT(n, surface * 8 / 10) << "z " << zs[i];
+    EXPECT_LT(outliers, surface / 50) << "z " << zs[i];
+    const double rms = std::sqrt(sum2 / n);
+    lx.push_back(std::log(zsum / n));
+    ly.push_back(std::log(rms));
+    const double sigma_d = rms * 525 * baseline / std::pow(zsum / n, 2);
+    EXPECT_LT(sigma_d, 0.3) << "z " << zs[i] << ": disparity error (px)";
+    std::printf("z %.2f rms %.5f m sigma_d %.4f px valid %d / %d outliers %d\n", zsum / n, rms, sigma_d, n, surface, outliers);
+  }
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  const double n = static_cast<double>(lx.size());
+  for (std::size_t i = 0; i < lx.size(); ++i) {
+    sx += lx[i];
+    sy += ly[i];
+    sxx += lx[i] * lx[i];
+    sxy += lx[i] * ly[i];
+  }
+  const double exponent = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+  EXPECT_NEAR(exponent, 2.0, 0.3);
+}
+
+TEST(StereoMatching, TexturelessPlaneIsMismatchNotWrongDepth) {
+  ModelLibrary lib;
+  lib.Add(MakeModel(1, Quad(6.0f, 4.5f)));
+  Renderer r(lib);
+  Scene s = PlaneScene(1, 2.0, 0.0);
+  s.lights = {Light{}};
+  s.ambient = 0.3;
+  r.SetScene(s);
+  StereoMatchParams p;
+  p.num_disparities = 64;
+  const double baseline = 0.1;
+  for (bool active : {false, true}) {
+    p.active = active;
+    const StereoMatchResult m = RenderAndMatchStereo(r, StereoCam(), baseline, p, 1, 0);
+    int surface = 0, valid = 0, bad = 0, mismatch = 0;
+    for (int y = 0; y < 480; ++y) {
+      for (int x = 64; x < 640; ++x) {
+        const float ze = m.depth_exact.at<float>(y, x);
+        ASSERT_GT(ze, 0);
+        EXPECT_NEAR(m.disparity_exact.at<float>(y, x), 525 * baseline / ze, 1e-3);
+        ++surface;
+        const float zm = m.depth_measured.at<float>(y, x);
+        if (zm > 0) {
+          ++valid;
+          if (std::abs(zm - ze) > 0.05 * ze) ++bad;
+          EXPECT_EQ(m.invalid_reason.at<std::uint8_t>(y, x), 0);
+        } else if (m.invalid_reason.at<std::uint8_t>(y, x) == 6) {
+          ++mismatch;
+        }
+      }
+    }
+    EXPECT_LE(bad, valid / 50 + 1) << "active " << active;
+    if (!active) {
+      EXPECT_GT(mismatch, surface * 8 / 10);
+    } else {
+      EXPECT_GT(valid, surface * 7 / 10);
+    }
+  }
+}
+
+TEST(StereoMatching, DeterministicAndParsedStrictly) {
+  ModelLibrary lib;
+  Mesh q = Quad(3.0f, 2.0f);
+  q.materials[0].texture = NoiseTexture(128, 3);
+  lib.Add(MakeModel(1, q));
+  Renderer r(lib);
+  r.SetScene(PlaneScene(1, 1.5, 0.2));
+  const StereoMatchParams p =
+      ParseStereoMatchParams(R"({"active": true, "ir_noise_sigma": 0.02, "num_disparities": 64, "mode": "sgbm"})", "zed");
+  EXPECT_TRUE(p.active);
+  EXPECT_EQ(p.mode, StereoMatchParams::Mode::kSgbm);
+  const StereoMatchResult a = RenderAndMatchStereo(r, StereoCam(), 0.1, p, 7, 2);
+  const StereoMatchResult b = RenderAndMatchStereo(r, StereoCam(), 0.1, p, 7, 2);
+  const StereoMatchResult c = RenderAndMatchStereo(r, StereoCam(), 0.1, p, 8, 2);
+  EXPECT_EQ(cv::countNonZero(a.left != b.left), 0);
+  EXPECT_EQ(cv::countNonZero(a.depth_measured != b.depth_measured), 0);
+  EXPECT_GT(cv::countNonZero(a.left != c.left), 1000);
+  EXPECT_GE(a.render_ms, 0);
+  EXPECT_GT(a.match_ms, 0);
+  const auto message = [](const char* text) {
+    try {
+      ParseStereoMatchParams(text, "zed");
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message(R"({"blocksize": 5})").find("zed/blocksize"), std::string::npos);
+  EXPECT_NE(message(R"({"num_disparities": 20})").find("zed/num_disparities"), std::string::npos);
+  EXPECT_NE(message(R"({"mode": "bm"})").find("zed/mode"), std::string::npos);
+  EXPECT_NE(message(R"({"active": 1})").find("zed/active"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace testbed

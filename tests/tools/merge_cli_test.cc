@@ -1,0 +1,119 @@
+// `testbed merge`: shards of one generate run merged into one folder equal the
+// unsharded run byte for byte (except the generate_*.json timing summaries), and
+// mismatched inputs are refused with one clear line.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code = 0;
+  std::string out;
+};
+
+Result RunTestbed(const std::string& args) {
+  const std::string cmd = std::string(TESTBED_BIN_DIR) + "/testbed " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return {-1, "popen failed"};
+  std::array<char, 4096> buf;
+  while (fgets(buf.data(), buf.size(), p)) r.out += buf.data();
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+fs::path TempDir(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("testbed_merge_" + name + "_" + std::to_string(getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::map<std::string, std::string> Snapshot(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    const std::string rel = fs::relative(e.path(), dir).string();
+    if (rel.rfind("generate_", 0) == 0) continue;  // wall-clock timing differs
+    files[rel] = ReadFile(e.path());
+  }
+  return files;
+}
+
+void ExpectSame(const fs::path& a_dir, const fs::path& b_dir) {
+  const auto a = Snapshot(a_dir), b = Snapshot(b_dir);
+  ASSERT_GT(a.size(), 10u);
+  for (const auto& [name, bytes] : a) {
+    ASSERT_TRUE(b.count(name)) << name << " missing in " << b_dir;
+    EXPECT_TRUE(bytes == b.at(name)) << name << " differs";
+  }
+  for (const auto& [name, bytes] : b) EXPECT_TRUE(a.count(name)) << name << " extra in " << b_dir;
+}
+
+}  // namespace
+
+TEST(TestbedMerge, ShardsMergeIntoTheUnshardedRun) {
+  const fs::path d = TempDir("shards");
+  const std::string common = "generate --preset tabletop_basic --scenes 3 --seed 5 --out ";
+  ASSERT_EQ(RunTestbed(common + (d / "full").string()).code, 0);
+  ASSERT_EQ(RunTestbed(common + (d / "s0").string() + " --shard 0/2").code, 0);
+  ASSERT_EQ(RunTestbed(common + (d / "s1").string() + " --shard 1/2").code, 0);
+  const Result r = RunTestbed("merge " + (d / "s0").string() + " " + (d / "s1").string() + " --out " +
+                              (d / "merged").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  ExpectSame(d / "full", d / "merged");
+  // Hard links give the same bytes; merging again into the same folder is a no-op.
+  ASSERT_EQ(RunTestbed("merge " + (d / "s1").string() + " " + (d / "s0").string() + " --link --out " +
+                       (d / "linked").string()).code, 0);
+  ExpectSame(d / "full", d / "linked");
+  const Result again = RunTestbed("merge " + (d / "s0").string() + " " + (d / "s1").string() +
+                                  " --out " + (d / "merged").string());
+  ASSERT_EQ(again.code, 0) << again.out;
+  EXPECT_NE(again.out.find("0 scenes copied"), std::string::npos) << again.out;
+  ExpectSame(d / "full", d / "merged");
+  // stats.json counts every scene.
+  const nlohmann::json stats = nlohmann::json::parse(ReadFile(d / "merged" / "stats.json"));
+  EXPECT_EQ(stats.at("scenes").get<int>(), 3);
+  EXPECT_EQ(stats.at("images").get<int>(), 9);
+  fs::remove_all(d);
+}
+
+TEST(TestbedMerge, RefusesShardsOfDifferentRuns) {
+  const fs::path d = TempDir("mismatch");
+  ASSERT_EQ(RunTestbed("generate --preset tabletop_basic --scenes 2 --seed 1 --shard 0/2 --out " +
+                       (d / "a").string()).code, 0);
+  ASSERT_EQ(RunTestbed("generate --preset tabletop_basic --scenes 2 --seed 2 --shard 0/2 --out " +
+                       (d / "b").string()).code, 0);
+  // Same scene id 0 from two seeds: refused, naming the scene folder.
+  Result r = RunTestbed("merge " + (d / "a").string() + " " + (d / "b").string() + " --out " +
+                        (d / "m").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("000000"), std::string::npos) << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+  // Not a dataset.
+  fs::create_directories(d / "empty");
+  r = RunTestbed("merge " + (d / "empty").string() + " --out " + (d / "m2").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("camera.json"), std::string::npos) << r.out;
+  EXPECT_EQ(RunTestbed("merge --help").code, 0);
+  fs::remove_all(d);
+}
