@@ -326,6 +326,11 @@ std::string CellOf(const ojson& v) {
   if (v.is_array() && !v.empty() && v[0].is_number()) {
     return "list of " + std::to_string(v.size()) + " numbers";
   }
+  if (v.is_array() && v.size() > 6) {  // e.g. image ids: a count and the first few, compactly
+    std::string head;
+    for (std::size_t i = 0; i < 3; ++i) head += (i ? ", " : "") + v[i].dump();
+    return "list of " + std::to_string(v.size()) + ": " + Html(head) + ", ...";
+  }
   if (v.is_object() || v.is_array()) return "<pre>" + Html(v.dump(2)) + "</pre>";
   return Html(v.dump());
 }

@@ -3,6 +3,7 @@
 // function of the inputs (byte-identical poses twice in a row).
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstring>
 
 #include "models/model_library.h"
@@ -107,6 +108,8 @@ TEST(Physics, BoxesRestOnTableAndEachOtherWithoutOverlap) {
     EXPECT_TRUE(r.at_rest) << "seed " << seed << " steps " << r.steps;
     EXPECT_GE(r.min_contact_distance, -0.001) << "seed " << seed;
     CheckSettled(lib, s, true, "seed " + std::to_string(seed));
+    std::printf("boxes seed %d: %d steps, min contact distance %.3f mm\n", static_cast<int>(seed),
+                r.steps, r.min_contact_distance * 1000);
     // Some objects end up stacked (the drop area is small): the test covers both cases.
   }
 }
@@ -150,6 +153,9 @@ TEST(Physics, BuiltinModelsSettle) {
   EXPECT_TRUE(r.at_rest) << r.steps;
   EXPECT_GE(r.min_contact_distance, -0.001);
   CheckSettled(lib, s, false, "builtin");
+  std::printf("builtin: %zu objects settled in %d steps (%.2f s simulated), %d contacts, "
+              "min contact distance %.3f mm\n", s.instances.size(), r.steps, r.steps * opt.time_step,
+              r.contacts, r.min_contact_distance * 1000);
 }
 
 TEST(Physics, DeterministicBytewise) {
