@@ -418,17 +418,18 @@ void ExactReasons(const Frame& f, cv::Mat& depth_exact, cv::Mat& reason) {
   }
 }
 
-cv::Mat PointsFromDepth(const CameraSpec& cam, const cv::Mat& depth, const RayDirs& dirs) {
+cv::Mat PointsFromDepth(const CameraSpec& cam, const cv::Mat& depth, const RayDirs& dirs,
+                        int threads) {
   const int H = depth.rows, W = depth.cols;
   cv::Mat pts(H, W, CV_32FC3);
-  for (int y = 0; y < H; ++y) {
+  ForRows(threads, H, [&](int y) {
     const float* d = depth.ptr<float>(y);
     auto* p = pts.ptr<cv::Vec3f>(y);
     for (int x = 0; x < W; ++x) {
       const Eigen::Vector3f r = dirs.Dir(cam, x, y);
       p[x] = d[x] > 0 ? cv::Vec3f(r.x() * d[x], r.y() * d[x], d[x]) : cv::Vec3f(0, 0, 0);
     }
-  }
+  });
   return pts;
 }
 

@@ -6,6 +6,9 @@
 
 #include <array>
 #include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
 
 #include "models/random.h"
 #include "sim/sensor.h"
@@ -45,21 +48,54 @@ struct CaptureContext {
   }
 };
 
+// CaptureContext::Key(prefix, pixel, sub) with the pixel-independent part hashed once:
+// HashKey({a, b, c}) = M(M(M(h0 ^ M(a)) ^ M(b)) ^ M(c)), M = SplitMix64, so
+// Key(pixel, sub) == CaptureContext::Key(prefix, pixel, sub) bit for bit.
+class KeyStream {
+ public:
+  explicit KeyStream(std::uint64_t prefix)
+      : h1_(SplitMix64(0x6A09E667F3BCC909ull ^ SplitMix64(prefix))) {}
+  // The part shared by every sub-draw of one pixel.
+  std::uint64_t Pixel(std::uint64_t pixel) const { return SplitMix64(h1_ ^ SplitMix64(pixel)); }
+  static std::uint64_t Sub(std::uint64_t pixel_part, std::uint64_t sub) {
+    return SplitMix64(pixel_part ^ SplitMix64(sub));
+  }
+  std::uint64_t Key(std::uint64_t pixel, std::uint64_t sub = 0) const {
+    return Sub(Pixel(pixel), sub);
+  }
+
+ private:
+  std::uint64_t h1_;
+};
+
 Frame RenderWith(const Renderer& renderer, const CameraSpec& cam, const RenderOptions& o,
                  const RayDirs& dirs);
 // depth_exact = f.image.depth; reason: kValid / kNoSurface (no hit) / kOutOfRange (hit
 // outside the range), from the normals layer (zero on a miss).
 void ExactReasons(const Frame& f, cv::Mat& depth_exact, cv::Mat& reason);
 // CV_32FC3 camera-frame points of depth (z) along each pixel's ray; 0 where no depth.
-cv::Mat PointsFromDepth(const CameraSpec& cam, const cv::Mat& depth, const RayDirs& dirs);
+// Rows in parallel over `threads` (0 = all); the result does not depend on it.
+cv::Mat PointsFromDepth(const CameraSpec& cam, const cv::Mat& depth, const RayDirs& dirs,
+                        int threads = 1);
 // Linear-light luminance of an sRGB-ish BGR pixel (gamma 2.2).
 float LinearLuminance(const std::uint8_t* bgr);
 
 // Runs body(y) for every row in parallel inside an arena of `threads` (0 = all).
+// The arena of `threads` workers, created once per count and shared (task_arena::execute
+// is thread safe), so a capture does not pay an arena start-up per pass.
+inline tbb::task_arena& ArenaFor(int threads) {
+  const int n = threads > 0 ? threads : tbb::task_arena::automatic;
+  static std::mutex mu;
+  static std::map<int, std::unique_ptr<tbb::task_arena>> arenas;
+  std::lock_guard<std::mutex> lock(mu);
+  auto& a = arenas[n];
+  if (!a) a = std::make_unique<tbb::task_arena>(n);
+  return *a;
+}
+
 template <typename Body>
 void ForRows(int threads, int rows, const Body& body) {
-  tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
-  arena.execute([&] {
+  ArenaFor(threads).execute([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, rows), [&](const tbb::blocked_range<int>& r) {
       for (int y = r.begin(); y != r.end(); ++y) body(y);
     });

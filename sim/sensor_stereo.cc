@@ -61,7 +61,7 @@ void ApplyStereo(const CaptureContext& ctx, SensorFrame& out) {
   }
 
   if (sp.occlusion) {
-    const cv::Mat pts = PointsFromDepth(cam, z0, ctx.dirs);
+    const cv::Mat pts = PointsFromDepth(cam, z0, ctx.dirs, ctx.options.threads);
     const cv::Mat occ =
         ctx.renderer->Occluded(cam, pts, Eigen::Vector3d(sp.baseline_m, 0, 0), threads);
     ForRows(threads, H, [&](int y) {

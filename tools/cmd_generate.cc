@@ -235,17 +235,27 @@ void WriteDatasetStats(const std::filesystem::path& root, const std::string& spl
   WriteJsonAtomic(root / "stats.json", j);
 }
 
-// test_targets_bop19.json over every complete scene on disk (instances with
-// visib_fract >= 0.1, per image and object). Declared again in cmd_merge.cc.
+// test_targets_bop19.json over every complete scene on disk (target instances with
+// visib_fract >= 0.1, per image and object). Distractors are written to scene_gt.json
+// too (gt_id = scene instance index), so the scene's own scene.json says which
+// instances are targets; a scene folder without it counts every instance. Declared
+// again in cmd_merge.cc.
 void WriteAllTargets(const BopWriter& writer, const std::string& split) {
   BopReader reader(writer.Root());
   std::vector<BopTarget> targets;
   for (int scene_id : reader.Scenes(split)) {
     const BopScene s = reader.LoadScene(split, scene_id);
+    std::vector<bool> is_target;
+    if (std::filesystem::exists(s.dir / "scene.json")) {
+      const Scene scene = LoadScene(s.dir / "scene.json");
+      for (const ObjectInstance& inst : scene.instances) is_target.push_back(inst.is_target);
+    }
     for (const auto& [im_id, image] : s.images) {
       std::map<int, int> counts;
-      for (const BopGt& g : image.gts)
-        if (g.visib_fract >= 0.1) ++counts[g.obj_id];
+      for (const BopGt& g : image.gts) {
+        const bool target = g.gt_id >= static_cast<int>(is_target.size()) || is_target[g.gt_id];
+        if (target && g.visib_fract >= 0.1) ++counts[g.obj_id];
+      }
       for (const auto& [obj_id, n] : counts) targets.push_back({scene_id, im_id, obj_id, n});
     }
   }

@@ -31,7 +31,8 @@ class Progress {
 
  private:
   void Draw(bool final) {
-    if (total_ <= 0) return;
+    if (total_ <= 0 || (final && printed_ == done_)) return;
+    printed_ = done_;
     const int pct = static_cast<int>(100 * done_ / total_);
     if (!tty_ && !final && pct / 10 == last_decile_) return;
     last_decile_ = pct / 10;
@@ -47,6 +48,7 @@ class Progress {
   std::string label_;
   long total_;
   long done_ = 0;
+  long printed_ = -1;
   bool tty_;
   int last_decile_ = -1;
   std::chrono::steady_clock::time_point start_;

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Quick start, command 1: install the Debian packages, build, and run the main job.
-# For now the main job generates a small BOP dataset of the tabletop_basic preset and
-# prints where it went and what it holds (later: the closed-loop demo).
+# The main job generates a small BOP dataset of the tabletop_basic preset and says where
+# it went and what it holds, then runs the closed loop (generate, render, detect, score,
+# report) with the gt-perturbed reference detector (ground truth plus known noise: it
+# calibrates the scoring; the papers' pipelines join as they land).
 # Usage: bash tools/quickstart.sh [OUT_DIR]   (default out/quickstart)
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -17,4 +19,7 @@ for s in "$out"/test/*/; do
   n=$(ls "$s/rgb" | wc -l)
   echo "  $(basename "$(dirname "$s")")/$(basename "$s"): $n frames (rgb, depth, mask, mask_visib, scene_gt*.json)"
 done
-echo "  previews of one frame: $out/test/000000/rgb/000000.png"
+echo "  one frame: $out/test/000000/rgb/000000.png"
+echo
+"$tb" bench --preset tabletop_basic --detector gt-perturbed \
+  --params "$root/assets/detectors/gt_perturbed_noisy.json" --scenes 4 --seed 1 --out "$out/bench"

@@ -185,3 +185,20 @@ TEST(TestbedCli, RenderWritesReadableDatasetAndTiming) {
   EXPECT_NE(summary.find("\"repeat\": 3"), std::string::npos);
   fs::remove_all(d);
 }
+
+TEST(TestbedCli, DistractorsAreNotTargets) {
+  const fs::path d = TempDir("targets");
+  const Result r = RunTestbed("generate --preset tools_textureless --scenes 3 --seed 5 --out " +
+                              (d / "ds").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  testbed::BopReader reader(d / "ds");
+  const auto targets = reader.Targets();
+  ASSERT_FALSE(targets.empty());
+  int distractor_gts = 0;
+  for (int scene_id : reader.Scenes("test"))
+    for (const auto& [im_id, image] : reader.LoadScene("test", scene_id).images)
+      for (const auto& g : image.gts) distractor_gts += g.obj_id <= 6;  // the preset's distractors
+  EXPECT_GT(distractor_gts, 0) << "the preset should place distractors";
+  for (const auto& t : targets) EXPECT_GT(t.obj_id, 6) << "distractor listed as a target";
+  fs::remove_all(d);
+}
