@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "eval/pose_error.h"
 #include "models/model_io.h"
@@ -115,6 +116,138 @@ RtError MinSymmetryRtError(const Eigen::Isometry3d& est, const Eigen::Isometry3d
   return best;
 }
 
+SegmentationConfusion ConfusionFromCosts(const std::vector<std::vector<double>>& cost,
+                                         int num_segments, double max_cost,
+                                         std::vector<int>* gt_to_segment) {
+  struct Pair {
+    double c;
+    int g, s;
+  };
+  std::vector<Pair> pairs;
+  for (std::size_t g = 0; g < cost.size(); ++g)
+    for (int sg = 0; sg < num_segments && sg < static_cast<int>(cost[g].size()); ++sg)
+      if (cost[g][sg] <= max_cost) pairs.push_back({cost[g][sg], static_cast<int>(g), sg});
+  std::stable_sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
+    if (a.c != b.c) return a.c < b.c;
+    if (a.g != b.g) return a.g < b.g;
+    return a.s < b.s;
+  });
+  std::vector<int> g2s(cost.size(), -1);
+  std::vector<bool> seg_taken(std::max(0, num_segments), false);
+  SegmentationConfusion out;
+  for (const Pair& p : pairs) {
+    if (g2s[p.g] >= 0 || seg_taken[p.s]) continue;
+    g2s[p.g] = p.s;
+    seg_taken[p.s] = true;
+    ++out.tp;
+  }
+  out.fn = static_cast<int>(cost.size()) - out.tp;
+  out.fp = std::max(0, num_segments) - out.tp;
+  if (gt_to_segment) *gt_to_segment = g2s;
+  return out;
+}
+
+SegmentationConfusion SegmentationFromPositions(const std::vector<Eigen::Vector3d>& gt_items,
+                                                const std::vector<Eigen::Vector3d>& segments,
+                                                double max_distance_m,
+                                                std::vector<int>* gt_to_segment) {
+  std::vector<std::vector<double>> cost(gt_items.size());
+  for (std::size_t g = 0; g < gt_items.size(); ++g)
+    for (const Eigen::Vector3d& sp : segments) cost[g].push_back((gt_items[g] - sp).norm());
+  return ConfusionFromCosts(cost, static_cast<int>(segments.size()), max_distance_m, gt_to_segment);
+}
+
+double MaskIoU(const PixelMask& a, const PixelMask& b) {
+  if (a.size() != b.size())
+    throw std::invalid_argument("MaskIoU: masks of " + std::to_string(a.size()) + " and " +
+                                std::to_string(b.size()) + " pixels");
+  long inter = 0, uni = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const bool x = a[i] != 0, y = b[i] != 0;
+    inter += x && y;
+    uni += x || y;
+  }
+  return uni > 0 ? double(inter) / uni : 0.0;
+}
+
+SegmentationConfusion SegmentationFromMasks(const std::vector<PixelMask>& gt_items,
+                                            const std::vector<PixelMask>& segments, double min_iou,
+                                            std::vector<int>* gt_to_segment) {
+  std::vector<std::vector<double>> cost(gt_items.size());
+  for (std::size_t g = 0; g < gt_items.size(); ++g)
+    for (const PixelMask& m : segments) cost[g].push_back(1.0 - MaskIoU(gt_items[g], m));
+  // 1 - IoU <= 1 - min_iou, with a little slack for the subtraction's rounding.
+  return ConfusionFromCosts(cost, static_cast<int>(segments.size()), 1.0 - min_iou + 1e-12,
+                            gt_to_segment);
+}
+
+ClassificationScores ClassificationAccuracy(const std::vector<std::pair<int, int>>& tp) {
+  ClassificationScores out;
+  for (const auto& [t, p] : tp) {
+    ClassificationScores::PerClass& c = out.per_class[t];
+    ++c.samples;
+    ++out.samples;
+    if (t == p) {
+      ++c.correct;
+      ++out.correct;
+    }
+    ++out.confusion[t][p];
+  }
+  double sum = 0;
+  for (auto& [id, c] : out.per_class) {
+    c.accuracy = double(c.correct) / c.samples;
+    sum += c.accuracy;
+  }
+  out.mean_class_accuracy = out.per_class.empty() ? 0 : sum / out.per_class.size();
+  out.overall_accuracy = out.samples > 0 ? double(out.correct) / out.samples : 0;
+  return out;
+}
+
+std::vector<BudgetPoint> RecallPrecisionVsBudget(const std::vector<TimedImage>& images,
+                                                 const std::vector<double>& budgets_s) {
+  int positives = 0;
+  for (const TimedImage& im : images) positives += im.positives;
+  std::vector<BudgetPoint> out;
+  for (double b : budgets_s) {
+    BudgetPoint p;
+    p.budget_s = b;
+    for (const TimedImage& im : images)
+      for (const auto& [t, ok] : im.detections)
+        if (t <= b) {
+          ++p.detections;
+          p.correct += ok;
+        }
+    p.recall = positives > 0 ? double(p.correct) / positives : 0;
+    p.precision = p.detections > 0 ? double(p.correct) / p.detections : 0;
+    out.push_back(p);
+  }
+  return out;
+}
+
+FrameGapHistogram FramesBetweenCorrect(const std::vector<bool>& f) {
+  FrameGapHistogram out;
+  int last = -1;
+  long gap_sum = 0, gaps = 0;
+  for (int i = 0; i < static_cast<int>(f.size()); ++i) {
+    if (!f[i]) continue;
+    ++out.correct_frames;
+    if (last < 0) {
+      out.leading = i;
+    } else {
+      const int g = i - last - 1;
+      ++out.histogram[g];
+      out.max_gap = std::max(out.max_gap, g);
+      gap_sum += g;
+      ++gaps;
+    }
+    last = i;
+  }
+  if (last < 0) out.leading = static_cast<int>(f.size());
+  else out.trailing = static_cast<int>(f.size()) - 1 - last;
+  out.mean_gap = gaps > 0 ? double(gap_sum) / gaps : 0;
+  return out;
+}
+
 double Median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -150,6 +283,73 @@ std::string ValueText(const nlohmann::json& v) {
   return v.dump();
 }
 
+
+nlohmann::json ReadStatsJson(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  if (!in) throw std::runtime_error(p.string() + ": cannot open for reading");
+  try {
+    nlohmann::json j;
+    in >> j;
+    return j;
+  } catch (const std::exception& e) {
+    throw std::runtime_error(p.string() + ": invalid JSON: " + e.what());
+  }
+}
+
+// The knobs of one scene from its scene_stats.json (MeasureScores::per_knob).
+void SceneKnobsFromStats(const nlohmann::json& j, std::map<std::string, nlohmann::json>* out) {
+  if (!j.is_object()) return;
+  for (const char* k : {"objects", "targets", "distractors"})
+    if (j.contains(k) && j[k].is_number()) (*out)[k] = j[k];
+  if (!j.contains("knobs") || !j["knobs"].is_object()) return;
+  for (auto kv = j["knobs"].begin(); kv != j["knobs"].end(); ++kv) {
+    const nlohmann::json& v = kv.value();
+    if (v.is_number() || v.is_string() || v.is_boolean()) {
+      (*out)[kv.key()] = v;
+    } else if (v.is_array()) {
+      bool numbers = !v.empty();
+      double sum = 0;
+      for (const nlohmann::json& e : v) {
+        if (!e.is_number()) numbers = false;
+        else sum += e.get<double>();
+      }
+      if (numbers) (*out)[kv.key() + "_mean"] = sum / v.size();
+      else (*out)[kv.key() + "_count"] = static_cast<int>(v.size());
+    }
+  }
+}
+
+KnobBreakdown KnobFromObservations(const std::string& knob,
+                                   const std::vector<std::pair<nlohmann::json, bool>>& obs,
+                                   const MeasureOptions& opt) {
+  KnobBreakdown kb;
+  kb.knob = knob;
+  bool numeric = !obs.empty();
+  std::set<double> distinct;
+  for (const auto& o : obs) {
+    if (!o.first.is_number()) numeric = false;
+    else distinct.insert(o.first.get<double>());
+  }
+  if (numeric && static_cast<int>(distinct.size()) > opt.knob_max_distinct && opt.knob_bins > 0) {
+    const double lo = *distinct.begin(), hi = *distinct.rbegin();
+    const int n = opt.knob_bins;
+    const double w = (hi - lo) / n;
+    auto label = [&](int b) {
+      char buf[64];
+      std::snprintf(buf, sizeof(buf), "%.3g-%.3g", lo + b * w, b + 1 == n ? hi : lo + (b + 1) * w);
+      return std::string(buf);
+    };
+    for (const auto& o : obs) {
+      const double v = o.first.get<double>();
+      const int b = w > 0 ? std::min(n - 1, static_cast<int>((v - lo) / w)) : 0;
+      Count(kb.by_value[label(b)], o.second);
+    }
+  } else {
+    for (const auto& o : obs) Count(kb.by_value[ValueText(o.first)], o.second);
+  }
+  return kb;
+}
+
 }  // namespace
 
 MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
@@ -163,28 +363,27 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
     for (const BopTarget& t : reader.Targets(opt.targets_file))
       if (t.inst_count > 0) targets[{t.scene_id, t.im_id}][t.obj_id] = t.inst_count;
   }
-  // Knobs from scene_stats.json, when present.
-  std::map<int, nlohmann::json> scene_stats;
-  const auto stats_path = reader.Root() / "scene_stats.json";
-  if (std::filesystem::exists(stats_path)) {
-    std::ifstream in(stats_path);
-    nlohmann::json j;
-    try {
-      in >> j;
-    } catch (const std::exception& e) {
-      throw std::runtime_error(stats_path.string() + ": invalid JSON: " + e.what());
-    }
+  // Knobs from scene_stats.json: per-scene files (what `testbed generate` writes) and the
+  // legacy ROOT/scene_stats.json {"SCENE_ID": {"KNOB": value}}.
+  std::map<int, std::map<std::string, nlohmann::json>> scene_knobs;
+  const auto legacy_path = reader.Root() / "scene_stats.json";
+  if (std::filesystem::exists(legacy_path)) {
+    const nlohmann::json j = ReadStatsJson(legacy_path);
     if (j.is_object()) {
       for (auto it = j.begin(); it != j.end(); ++it) {
+        int id = 0;
         try {
-          if (it.value().is_object()) scene_stats[std::stoi(it.key())] = it.value();
+          id = std::stoi(it.key());
         } catch (const std::exception&) {
-          throw std::runtime_error(stats_path.string() + ": key '" + it.key() + "' is not a scene id");
+          throw std::runtime_error(legacy_path.string() + ": key '" + it.key() + "' is not a scene id");
         }
+        if (it.value().is_object())
+          for (auto kv = it.value().begin(); kv != it.value().end(); ++kv)
+            scene_knobs[id][kv.key()] = kv.value();
       }
     }
   }
-  std::map<std::string, KnobBreakdown> knobs;
+  std::map<std::string, std::vector<std::pair<nlohmann::json, bool>>> knob_obs;
 
   const std::map<int, ModelInfo> models_info = reader.ModelsInfo();
   std::map<int, ModelPoints> models;
@@ -195,6 +394,14 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
     if (mi == models_info.end()) return nullptr;
     Mesh mesh = LoadMesh(reader.ModelPath(obj_id), 0.001);
     return &models.emplace(obj_id, ModelPoints::FromMesh(mesh, mi->second, obj_id)).first->second;
+  };
+
+  auto scene_loaded_mask = [&](const BopScene& sc, int im_id, int gt_id) -> cv::Mat {
+    try {
+      return reader.LoadMaskVisib(sc, im_id, gt_id) != 0;
+    } catch (const std::exception&) {
+      return cv::Mat();  // no mask: the GT cannot be segmented
+    }
   };
 
   // Results grouped by image.
@@ -216,10 +423,42 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
   bool times_known = true;
   const double rec_rot = opt.recognition_rot_deg * M_PI / 180, suc_rot = opt.success_rot_deg * M_PI / 180;
 
+  for (std::size_t i = 0; i + 1 < opt.clutter_bin_edges.size(); ++i)
+    out.per_clutter_bin.push_back({opt.clutter_bin_edges[i], opt.clutter_bin_edges[i + 1], {}});
+  bool any_clutter = false;
+  bool any_segments = false;
+  if (boxes)
+    for (const Detection2d& d : *boxes) any_segments = any_segments || d.has_segmentation;
+  SegmentationConfusion seg_total;
+  std::vector<std::pair<int, int>> class_pairs;
+
   for (int scene_id : reader.Scenes(split)) {
     const BopScene scene = reader.LoadScene(split, scene_id);
+    std::map<std::string, nlohmann::json> knobs_of_scene;
+    if (auto it = scene_knobs.find(scene_id); it != scene_knobs.end()) knobs_of_scene = it->second;
+    std::map<int, const nlohmann::json*> frame_stats;
+    char scene_name[32];
+    std::snprintf(scene_name, sizeof(scene_name), "%06d", scene_id);
+    const auto stats_path = reader.Root() / split / scene_name / "scene_stats.json";
+    nlohmann::json stats;
+    if (std::filesystem::exists(stats_path)) {
+      stats = ReadStatsJson(stats_path);
+      SceneKnobsFromStats(stats, &knobs_of_scene);
+      if (stats.contains("frames") && stats["frames"].is_array())
+        for (const nlohmann::json& f : stats["frames"])
+          if (f.is_object() && f.contains("im_id") && f["im_id"].is_number_integer())
+            frame_stats[f["im_id"].get<int>()] = &f;
+    }
     for (const auto& [im_id, img] : scene.images) {
       ++out.images;
+      std::optional<double> clutter;
+      std::map<std::string, nlohmann::json> knobs_of_image = knobs_of_scene;
+      if (auto f = frame_stats.find(im_id); f != frame_stats.end()) {
+        const nlohmann::json& fj = *f->second;
+        if (fj.contains("clutter") && fj["clutter"].is_number()) clutter = fj["clutter"].get<double>();
+        if (fj.contains("camera_elevation_deg") && fj["camera_elevation_deg"].is_number())
+          knobs_of_image["camera_elevation_deg"] = fj["camera_elevation_deg"];
+      }
       const std::pair<int, int> key{scene_id, im_id};
       // Targets of this image (computed when there is no targets file).
       std::map<int, int> inst;
@@ -319,7 +558,6 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
       }
 
       // Breakdowns over valid GTs.
-      const auto stats_it = scene_stats.find(scene_id);
       for (int g = 0; g < n_gt; ++g) {
         if (!valid[g]) continue;
         const BopGt& gt = img.gts[g];
@@ -329,13 +567,15 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
         if (vb >= 0) Count(out.per_visib_bin[vb].recall, gt_correct[g]);
         const int db = BinIndex(opt.distance_bin_edges, gt.cam_from_obj.translation().norm());
         if (db >= 0) Count(out.per_distance_bin[db].recall, gt_correct[g]);
-        if (stats_it != scene_stats.end()) {
-          for (auto kv = stats_it->second.begin(); kv != stats_it->second.end(); ++kv) {
-            KnobBreakdown& kb = knobs[kv.key()];
-            kb.knob = kv.key();
-            Count(kb.by_value[ValueText(kv.value())], gt_correct[g]);
+        if (clutter) {
+          any_clutter = true;
+          const int cb = BinIndex(opt.clutter_bin_edges, *clutter);
+          if (cb >= 0) {
+            Count(out.per_clutter_bin[cb].recall, gt_correct[g]);
+            ++out.clutter_gts;
           }
         }
+        for (const auto& [k, v] : knobs_of_image) knob_obs[k].push_back({v, gt_correct[g]});
       }
 
       // One guess per image (paper 003).
@@ -396,6 +636,41 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
             box_outcomes.push_back({bs[i]->score, true});
           }
         }
+        // Segments (masks of the 2D detections) vs GT visible masks (paper 004).
+        if (any_segments) {
+          std::vector<const Detection2d*> segs;
+          for (const Detection2d* d : bs)
+            if (d->has_segmentation) segs.push_back(d);
+          std::vector<cv::Mat> seg_masks;
+          for (const Detection2d* d : segs) seg_masks.push_back(DecodeRle(d->segmentation) != 0);
+          std::vector<std::vector<double>> cost(n_gt);
+          for (int g = 0; g < n_gt; ++g) {
+            if (segs.empty()) break;
+            const cv::Mat gm = scene_loaded_mask(scene, im_id, img.gts[g].gt_id);
+            for (const cv::Mat& sm : seg_masks) {
+              double iou = 0;
+              if (!gm.empty() && gm.size() == sm.size()) {
+                const int inter = cv::countNonZero(gm & sm), uni = cv::countNonZero(gm | sm);
+                iou = uni > 0 ? double(inter) / uni : 0;
+              }
+              cost[g].push_back(1.0 - iou);
+            }
+          }
+          std::vector<int> g2s;
+          ConfusionFromCosts(cost, static_cast<int>(segs.size()), 1.0 - opt.segment_min_iou + 1e-12, &g2s);
+          std::vector<bool> seg_used(segs.size(), false);
+          for (int g = 0; g < n_gt; ++g) {
+            if (g2s[g] >= 0) seg_used[g2s[g]] = true;
+            if (!valid[g]) continue;
+            if (g2s[g] >= 0) {
+              ++seg_total.tp;
+              class_pairs.push_back({img.gts[g].obj_id, segs[g2s[g]]->category_id});
+            } else {
+              ++seg_total.fn;
+            }
+          }
+          for (bool u : seg_used) seg_total.fp += !u;
+        }
       }
     }
   }
@@ -420,7 +695,12 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
     }
   }
   if (times_known && !times.empty()) out.time_per_image_s = Median(times);
-  for (auto& kv : knobs) out.per_knob.push_back(std::move(kv.second));
+  if (!any_clutter) out.per_clutter_bin.clear();
+  if (any_segments) {
+    out.segmentation = seg_total;
+    out.classification = ClassificationAccuracy(class_pairs);
+  }
+  for (const auto& [k, obs] : knob_obs) out.per_knob.push_back(KnobFromObservations(k, obs, opt));
   return out;
 }
 
@@ -458,6 +738,21 @@ std::string FormatScoresJson(const Bop19Scores& bop, const MeasureScores& m) {
   if (m.detection_rate) j["detection_rate"] = *m.detection_rate;
   if (m.fppi) j["fppi"] = *m.fppi;
   if (m.time_per_image_s) j["time_per_image_s"] = *m.time_per_image_s;
+  if (m.segmentation) {
+    j["segmentation_accuracy"] = m.segmentation->Accuracy();
+    j["segmentation"] = {{"tp", m.segmentation->tp}, {"fn", m.segmentation->fn}, {"fp", m.segmentation->fp}};
+  }
+  if (m.classification) {
+    const ClassificationScores& c = *m.classification;
+    j["classification_accuracy"] = c.mean_class_accuracy;
+    nlohmann::json pc = nlohmann::json::object(), cm = nlohmann::json::object();
+    for (const auto& [id, k] : c.per_class)
+      pc[std::to_string(id)] = {{"samples", k.samples}, {"correct", k.correct}, {"accuracy", k.accuracy}};
+    for (const auto& [t, row] : c.confusion)
+      for (const auto& [p, n] : row) cm[std::to_string(t)][std::to_string(p)] = n;
+    j["classification"] = {{"overall_accuracy", c.overall_accuracy}, {"samples", c.samples},
+                           {"per_class", pc}, {"confusion", cm}};
+  }
   j["images"] = m.images;
   j["counts"] = {{"valid_gts", m.valid_gts},
                  {"estimates", m.estimates},
@@ -473,7 +768,9 @@ std::string FormatScoresJson(const Bop19Scores& bop, const MeasureScores& m) {
       {"guess_score", "mean per-image u of paper 003 (t_max 3 cm, a_max pi/9)"},
       {"detection_rate", "valid GTs with a 2D box of IoU >= 0.5 vs bbox_visib / valid GTs"},
       {"fppi", "2D boxes matching no GT / images"},
-      {"time_per_image_s", "median seconds per image"}};
+      {"time_per_image_s", "median seconds per image"},
+      {"segmentation_accuracy", "TP / (TP + FN + FP): 2D detection masks vs GT mask_visib, IoU >= 0.5 (only with masks)"},
+      {"classification_accuracy", "mean over GT classes of correct labels among segmented valid GTs (only with masks)"}};
   nlohmann::json by_obj = nlohmann::json::object();
   for (const auto& [id, g] : m.per_object) by_obj[std::to_string(id)] = GroupJson(g);
   for (const auto& [id, r] : bop.per_object) {
@@ -511,6 +808,23 @@ std::string FormatScoresJson(const Bop19Scores& bop, const MeasureScores& m) {
     dist[b.max > 1e8 ? std::string(open_end) : label(b.min, b.max, " m")] = o;
   }
   j["breakdowns"] = {{"object", by_obj}, {"visibility", vis}, {"distance", dist}};
+  if (!m.per_clutter_bin.empty()) {
+    nlohmann::json cl = nlohmann::json::object();
+    for (const BinRecall& b : m.per_clutter_bin) {
+      if (b.recall.gts == 0) continue;
+      nlohmann::json o = GroupJson(b.recall);
+      o["min"] = b.min;
+      char buf[48];
+      if (b.max > 1e8) {
+        std::snprintf(buf, sizeof(buf), ">%.0f %%", b.min * 100);
+      } else {
+        o["max"] = b.max;
+        std::snprintf(buf, sizeof(buf), "%.0f-%.0f %%", b.min * 100, b.max * 100);
+      }
+      cl[buf] = o;
+    }
+    j["breakdowns"]["clutter"] = cl;
+  }
   // Curves, thinned to at most 200 points (the last point always kept).
   auto thin = [](std::size_t n, std::size_t i) {
     return n <= 200 || i + 1 == n || i % ((n + 199) / 200) == 0;

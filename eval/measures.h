@@ -89,6 +89,87 @@ RtError MinSymmetryRtError(const Eigen::Isometry3d& est_cam_from_obj,
                            const std::vector<Eigen::Isometry3d>& symmetries, double t_scale_m,
                            double a_scale_rad);
 
+// Segmentation confusion (paper 004). Each GT item present in the image is matched to at
+// most one segment and vice versa: candidate pairs with cost <= max_cost (distance in
+// metres between world positions, or 1 - IoU of masks) are taken greedily in increasing
+// cost (ties: lower GT index, then lower segment index). TP = matched items ("present and
+// segmented"), FN = unmatched items ("present, not segmented"), FP = unmatched segments
+// ("segment with no item"); accuracy = TP / (TP + FN + FP), 1 when all three are 0 (no
+// item, no segment). Counts add over images (operator+=), accuracy then recomputed.
+struct SegmentationConfusion {
+  int tp = 0, fn = 0, fp = 0;
+  double Accuracy() const { return tp + fn + fp > 0 ? double(tp) / (tp + fn + fp) : 1.0; }
+  SegmentationConfusion& operator+=(const SegmentationConfusion& o) {
+    tp += o.tp, fn += o.fn, fp += o.fp;
+    return *this;
+  }
+};
+// cost[g][s]: GT item g vs segment s. Also returns per GT the segment index or -1.
+SegmentationConfusion ConfusionFromCosts(const std::vector<std::vector<double>>& cost,
+                                         int num_segments, double max_cost,
+                                         std::vector<int>* gt_to_segment = nullptr);
+// Segments given by world positions (e.g. centroids), matched to GT item positions (object
+// origins in the world) within max_distance_m (inclusive).
+SegmentationConfusion SegmentationFromPositions(const std::vector<Eigen::Vector3d>& gt_items,
+                                                const std::vector<Eigen::Vector3d>& segments,
+                                                double max_distance_m,
+                                                std::vector<int>* gt_to_segment = nullptr);
+// Masks as row-major 0 / non-zero pixel arrays of one image size; a pair matches when IoU
+// >= min_iou (default 0.5, PASCAL). Throws std::invalid_argument on differing sizes.
+using PixelMask = std::vector<unsigned char>;
+double MaskIoU(const PixelMask& a, const PixelMask& b);
+SegmentationConfusion SegmentationFromMasks(const std::vector<PixelMask>& gt_items,
+                                            const std::vector<PixelMask>& segments,
+                                            double min_iou = 0.5,
+                                            std::vector<int>* gt_to_segment = nullptr);
+
+// Classification accuracy (paper 004) over (true class, predicted class) pairs, e.g. of
+// the segments matched to an item (end to end: unmatched items are the segmentation's FN,
+// not counted here). Per class: correct / samples of that true class; mean = unweighted
+// mean over the classes that have samples; overall = correct / samples (0 without samples).
+// confusion[true][predicted] = count.
+struct ClassificationScores {
+  struct PerClass {
+    int samples = 0, correct = 0;
+    double accuracy = 0;
+  };
+  std::map<int, PerClass> per_class;
+  std::map<int, std::map<int, int>> confusion;
+  int samples = 0, correct = 0;
+  double mean_class_accuracy = 0, overall_accuracy = 0;
+};
+ClassificationScores ClassificationAccuracy(const std::vector<std::pair<int, int>>& true_predicted);
+
+// Recall / precision vs time budget (paper 000: an anytime detector stopped at 1 / fps).
+// Per image: the detections it reports, each with the time (seconds since the image's
+// processing started) at which it became available and whether it is correct, and the
+// number of positives (GT objects). At budget b the detections with time_s <= b count:
+// recall(b) = their correct ones / all positives, precision(b) = correct / counted (0 when
+// none counted). One point per budget, in the order given.
+struct TimedImage {
+  int positives = 0;
+  std::vector<std::pair<double, bool>> detections;  // (time_s, correct)
+};
+struct BudgetPoint {
+  double budget_s = 0;
+  int detections = 0, correct = 0;
+  double recall = 0, precision = 0;
+};
+std::vector<BudgetPoint> RecallPrecisionVsBudget(const std::vector<TimedImage>& images,
+                                                 const std::vector<double>& budgets_s);
+
+// Frames between correct detections over a video (paper 000): for consecutive frames i < j
+// with a correct detection, gap = j - i - 1 frames without one (0 = back to back).
+// histogram[gap] = count; frames before the first and after the last correct frame are
+// reported apart (leading / trailing), not as gaps. A video without a correct frame has no
+// gaps and leading = frames.
+struct FrameGapHistogram {
+  std::map<int, int> histogram;
+  int correct_frames = 0, leading = 0, trailing = 0, max_gap = 0;
+  double mean_gap = 0;  // 0 without gaps
+};
+FrameGapHistogram FramesBetweenCorrect(const std::vector<bool>& frame_correct);
+
 // Median; 0 for an empty list.
 double Median(std::vector<double> values);
 // Index i with edges[i] <= v < edges[i + 1]; -1 outside.
@@ -105,6 +186,16 @@ struct MeasureOptions {
   double targets_visib_min = 0.1;   // when the targets file is absent
   std::vector<double> visib_bin_edges = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0000001};
   std::vector<double> distance_bin_edges = {0.0, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 3.0, 1e9};  // m
+  // Paper 000's clutter of the GT's image (scene_stats.json frames[].clutter), [min, max):
+  // 0-10 %, ..., 60-70 %, >70 %.
+  std::vector<double> clutter_bin_edges = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 1e9};
+  // A numeric knob with more distinct values than this is binned into knob_bins
+  // equal-width bins over [min, max] of its values ("lo-hi"; the last bin closed).
+  int knob_max_distinct = 8;
+  // Segmentation / classification (paper 004), only when 2D detections carry masks: a
+  // detection's mask is a segment, matched to a GT's mask_visib when IoU >= this.
+  double segment_min_iou = 0.5;
+  int knob_bins = 5;
   // Per (scene_id, im_id) seconds; when empty, times come from the results' time column.
   std::map<std::pair<int, int>, double> image_times;
 };
@@ -131,6 +222,13 @@ struct MeasureScores {
   double recognition_rate = 0, success_rate = 0, guess_score = 0;
   std::optional<double> detection_rate, fppi;  // with 2D boxes only
   std::optional<double> time_per_image_s;
+  // Only when 2D detections carry segmentation masks (absent otherwise). Per image the
+  // masks are matched to the mask_visib of every GT (SegmentationFromMasks, IoU >=
+  // segment_min_iou); valid GTs matched = TP, valid GTs unmatched = FN, masks matched to
+  // nothing = FP, masks matched to an ignored GT are not counted. classification: (GT
+  // obj_id, detection category_id) of the TP pairs.
+  std::optional<SegmentationConfusion> segmentation;
+  std::optional<ClassificationScores> classification;
   std::vector<PrPoint> pr_curve;
   // Detection rate vs FPPI over the 2D boxes ranked by score (one point per box).
   struct FppiPoint {
@@ -139,8 +237,18 @@ struct MeasureScores {
   std::vector<FppiPoint> fppi_curve;
   std::map<int, GroupRecall> per_object;
   std::vector<BinRecall> per_visib_bin, per_distance_bin;
-  // When the dataset has scene_stats.json ({"SCENE_ID": {"KNOB": number|string, ...}}):
-  // recall by the value of each knob. Empty otherwise.
+  // From the per-scene SPLIT/{scene:06d}/scene_stats.json that `testbed generate` writes
+  // (sim/scene_stats.h, tools/cmd_generate.cc): per valid GT, the clutter of its image
+  // (frames[im].clutter) binned by clutter_bin_edges; empty when no image has a clutter
+  // value. clutter_gts = valid GTs whose image has one (= sum over the bins).
+  std::vector<BinRecall> per_clutter_bin;
+  int clutter_gts = 0;
+  // Recall by knob value. Knobs of a scene: its "objects", "targets", "distractors"
+  // counts; each entry of its "knobs" object (numbers, strings, booleans as is; an array of
+  // numbers as KEY_mean, e.g. background_mean; any other array as KEY_count, e.g.
+  // lights_count); and per image frames[im].camera_elevation_deg. Numeric knobs with many
+  // distinct values are binned (MeasureOptions::knob_max_distinct). Also read: a legacy
+  // ROOT/scene_stats.json of the form {"SCENE_ID": {"KNOB": value}}. Empty without stats.
   std::vector<KnobBreakdown> per_knob;
 };
 
@@ -154,7 +262,8 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
 // _mssd, _mspd), the measures above, `images`, `counts`, `pr_curve` [{recall, precision,
 // score}] and `fppi_curve` [{fppi, detection_rate, score}] (at most 200 points each),
 // `breakdowns` {object: {"ID": ...}, visibility: {"0.3-0.4": ...}, distance:
-// {"0.75-1.00 m": ...}, knobs: {KNOB: {VALUE: ...}}}, each group with gts, correct,
+// {"0.75-1.00 m": ...}, clutter: {"0-10 %": ..., ">70 %": ...} (non-empty bins; absent
+// without clutter data), knobs: {KNOB: {VALUE: ...}}}, each group with gts, correct,
 // recall (and BOP ARs for object / visibility). Keys sorted, 2-space indent.
 std::string FormatScoresJson(const Bop19Scores& bop, const MeasureScores& m);
 

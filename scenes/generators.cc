@@ -82,7 +82,7 @@ std::vector<int> ParseIds(const JsonCursor& c) {
 CameraPreset ParseCameraPreset(const JsonCursor& c) {
   CameraPreset cam;
   JsonObject o(c, {"sensor", "intrinsics", "distance", "elevation_deg", "azimuth_deg",
-                   "look_at_jitter", "min_depth", "max_depth"});
+                   "look_at_jitter", "min_depth", "max_depth", "rig_sensors"});
   if (auto v = o.Optional("sensor")) {
     cam.sensor = v->String();
     if (cam.sensor.empty()) v->Fail("must not be empty");
@@ -104,6 +104,44 @@ CameraPreset ParseCameraPreset(const JsonCursor& c) {
     }
   } else if (cam.max_depth <= cam.min_depth) {
     o.Required("min_depth").Fail("must be < max_depth (10 by default)");
+  }
+  if (auto v = o.Optional("rig_sensors")) {
+    if (o.Has("sensor")) {
+      o.Required("sensor").Fail("not allowed with \"rig_sensors\" (each rig sensor names its own)");
+    }
+    std::set<std::string> names;
+    for (std::size_t i = 0, n = v->ArraySize(); i < n; ++i) {
+      const JsonCursor e = v->At(i);
+      JsonObject so(e, {"name", "sensor", "intrinsics", "cam_from_rig", "min_depth", "max_depth"});
+      RigSensorPreset rs;
+      const JsonCursor nm = so.Required("name");
+      rs.name = nm.String();
+      if (rs.name.empty() || !std::all_of(rs.name.begin(), rs.name.end(), [](char ch) {
+            return (ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') || ch == '_';
+          })) {
+        nm.Fail("must be a non-empty name of [a-z0-9_] (it names the BOP split test_NAME), got \"" +
+                rs.name + "\"");
+      }
+      if (!names.insert(rs.name).second) nm.Fail("duplicate rig sensor name \"" + rs.name + "\"");
+      if (auto w = so.Optional("sensor")) {
+        rs.sensor = w->String();
+        if (rs.sensor.empty()) w->Fail("must not be empty");
+      }
+      rs.intrinsics = cam.intrinsics;
+      if (auto w = so.Optional("intrinsics")) rs.intrinsics = scenes_internal::ParseIntrinsics(*w);
+      if (auto w = so.Optional("cam_from_rig")) rs.cam_from_rig = scenes_internal::ParsePose(*w, false);
+      rs.min_depth = cam.min_depth;
+      rs.max_depth = cam.max_depth;
+      if (auto w = so.Optional("min_depth")) rs.min_depth = w->NonNegativeDouble();
+      if (auto w = so.Optional("max_depth")) rs.max_depth = w->PositiveDouble();
+      if (rs.max_depth <= rs.min_depth) {
+        (so.Has("max_depth") ? so.Required("max_depth") : e)
+            .Fail("max_depth (" + Num(rs.max_depth) + ") must be > min_depth (" +
+                  Num(rs.min_depth) + ")");
+      }
+      cam.rig_sensors.push_back(rs);
+    }
+    if (cam.rig_sensors.empty()) v->Fail("must list at least one sensor");
   }
   return cam;
 }
@@ -534,6 +572,34 @@ std::vector<Eigen::Isometry3d> SampleViewSphere(int n, double radius,
 
 // -------------------------------------------------------------------------- generator
 
+std::vector<CameraSpec> RigCameras(const CameraPreset& camera, int view_index,
+                                   const Eigen::Isometry3d& world_from_rig) {
+  std::vector<CameraSpec> cams;
+  const std::string view = "view" + std::to_string(view_index);
+  if (camera.rig_sensors.empty()) {
+    CameraSpec cam;
+    cam.name = view;
+    cam.sensor = camera.sensor;
+    cam.intrinsics = camera.intrinsics;
+    cam.min_depth = camera.min_depth;
+    cam.max_depth = camera.max_depth;
+    cam.world_from_cam = world_from_rig;
+    cams.push_back(cam);
+    return cams;
+  }
+  for (const RigSensorPreset& rs : camera.rig_sensors) {
+    CameraSpec cam;
+    cam.name = view + "_" + rs.name;
+    cam.sensor = rs.sensor;
+    cam.intrinsics = rs.intrinsics;
+    cam.min_depth = rs.min_depth;
+    cam.max_depth = rs.max_depth;
+    cam.world_from_cam = world_from_rig * rs.cam_from_rig.inverse();
+    cams.push_back(cam);
+  }
+  return cams;
+}
+
 Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
                     std::uint64_t scene_seed, std::vector<std::string>* warnings) {
   // Every id must exist whatever the seed draws, so errors do not depend on the seed.
@@ -700,32 +766,23 @@ Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
   }
   if (rig.type != RigPreset::Type::kLookAtRandom) {
     for (std::size_t k = 0; k < rig_poses.size(); ++k) {
-      CameraSpec cam;
-      cam.name = "view" + std::to_string(k);
-      cam.sensor = preset.camera.sensor;
-      cam.intrinsics = preset.camera.intrinsics;
-      cam.min_depth = preset.camera.min_depth;
-      cam.max_depth = preset.camera.max_depth;
-      cam.world_from_cam = rig_poses[k];
-      s.cameras.push_back(cam);
+      for (CameraSpec& cam : RigCameras(preset.camera, static_cast<int>(k), rig_poses[k])) {
+        s.cameras.push_back(std::move(cam));
+      }
     }
     return s;
   }
   for (int k = 0; k < preset.frames_per_scene; ++k) {
-    CameraSpec cam;
-    cam.name = "view" + std::to_string(k);
-    cam.sensor = preset.camera.sensor;
-    cam.intrinsics = preset.camera.intrinsics;
-    cam.min_depth = preset.camera.min_depth;
-    cam.max_depth = preset.camera.max_depth;
     const double j = preset.camera.look_at_jitter;
     Eigen::Vector3d target = Eigen::Vector3d::Zero();
     if (j > 0) {
       target.x() = camera_rng.Uniform(-j, j);
       target.y() = camera_rng.Uniform(-j, j);
     }
-    cam.world_from_cam = SampleLookAt(camera_rng, preset.camera.view, target);
-    s.cameras.push_back(cam);
+    const Eigen::Isometry3d world_from_rig = SampleLookAt(camera_rng, preset.camera.view, target);
+    for (CameraSpec& cam : RigCameras(preset.camera, k, world_from_rig)) {
+      s.cameras.push_back(std::move(cam));
+    }
   }
   return s;
 }

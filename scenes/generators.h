@@ -15,7 +15,9 @@
 // Frames of one layout: a BOP scene holds several images of the same layout. The
 // generator returns ONE Scene per layout whose cameras are the frames: `frames_per_scene`
 // cameras named view0..view{K-1}, each an independent SampleLookAt draw. Renderers treat
-// camera k as image k of the scene.
+// camera k as image k of the scene. With camera.rig_sensors (a multi-sensor rig) each view
+// gives one camera per sensor, view-major ("view{k}_{name}"); view k is image k of every
+// sensor's BOP split (test_{name}).
 //
 // Tabletop layout: each object stands upright (model z axis = world z) on the table z = 0
 // (its bounding-box bottom touches the table) with a random yaw. Its footprint is the
@@ -59,7 +61,17 @@
 //     "azimuth_deg": RANGE,                         optional, default 0..360 (from +x to +y)
 //     "look_at_jitter": 0.05,                       optional, metres: target = origin +
 //                                                   (U(-j, j), U(-j, j), 0)
-//     "min_depth": 0.05, "max_depth": 10.0},        optional
+//     "min_depth": 0.05, "max_depth": 10.0,         optional
+//     "rig_sensors": [                              optional multi-sensor rig (Kinect RGB +
+//       {"name": "depth",                           depth, stereo pair): the view pose is the
+//        "sensor": "kinect_v1",                     rig body; each sensor becomes one camera
+//        "intrinsics": {...},                       "view{k}_{name}" with world_from_cam =
+//        "cam_from_rig": POSE,                      world_from_rig * cam_from_rig^-1. name:
+//        "min_depth": m, "max_depth": m}, ...]},    [a-z0-9_]+, unique (BOP split
+//                                                   test_{name}); sensor default "ideal";
+//                                                   intrinsics / depth range default the
+//                                                   camera's; cam_from_rig a scene-file pose
+//                                                   (default identity). Excludes "sensor".
 //   "frames_per_scene": 1,                          optional, K >= 1 cameras per layout
 //                                                   (look_at_random rig only)
 //   "placement": "upright",                         optional, "upright" (footprints, as
@@ -131,13 +143,31 @@ struct ViewRange {
   Range azimuth_deg{0, 360};
 };
 
+// One sensor of a multi-sensor rig (CameraPreset::rig_sensors).
+struct RigSensorPreset {
+  std::string name;             // camera name suffix and BOP split suffix (test_{name})
+  std::string sensor = "ideal";
+  CameraIntrinsics intrinsics;  // default: the camera preset's
+  Eigen::Isometry3d cam_from_rig = Eigen::Isometry3d::Identity();
+  double min_depth = 0.05, max_depth = 10.0;  // default: the camera preset's
+};
+
 struct CameraPreset {
   std::string sensor = "ideal";
   CameraIntrinsics intrinsics;
   ViewRange view;
   double look_at_jitter = 0;  // metres
   double min_depth = 0.05, max_depth = 10.0;
+  // Empty: one camera per view (named view{k}). Else one camera per view and rig sensor,
+  // view-major: view0_{sensors[0].name}, view0_{sensors[1].name}, view1_..., each at
+  // world_from_rig * cam_from_rig^-1 (world_from_rig = the view pose).
+  std::vector<RigSensorPreset> rig_sensors;
 };
+
+// The cameras GenerateScene emits for one view pose (world_from_rig): one "view{k}"
+// camera, or one "view{k}_{name}" per rig sensor.
+std::vector<CameraSpec> RigCameras(const CameraPreset& camera, int view_index,
+                                   const Eigen::Isometry3d& world_from_rig);
 
 struct LightRandomization {
   IntRange count{1, 2};

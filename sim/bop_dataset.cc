@@ -16,8 +16,11 @@
 #include <tuple>
 #include <utility>
 
+#include <functional>
+
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <tbb/parallel_for.h>
 #include <opencv2/imgproc.hpp>
 
 #include "models/model_io.h"
@@ -402,6 +405,12 @@ struct SceneWriter::Impl {
   bool finished = false;
 
   std::vector<int> PngParams() const { return {cv::IMWRITE_PNG_COMPRESSION, options.png_compression}; }
+
+  // AddFrame / AddSensorFrame (sensor may be null): validates, encodes every image of the
+  // frame in parallel (one file per task, so the bytes do not depend on the schedule),
+  // then commits the annotations.
+  void Add(int im_id, const Frame& frame, const Scene& scene, const SensorFrame* sensor,
+           const std::string& where);
 };
 
 SceneWriter::SceneWriter(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -413,8 +422,12 @@ const fs::path& SceneWriter::PartialDir() const { return impl_->partial_dir; }
 const fs::path& SceneWriter::FinalDir() const { return impl_->final_dir; }
 
 void SceneWriter::AddFrame(int im_id, const Frame& frame, const Scene& scene) {
-  Impl& s = *impl_;
-  const std::string where = "SceneWriter::AddFrame(" + std::to_string(im_id) + "): ";
+  impl_->Add(im_id, frame, scene, nullptr, "SceneWriter::AddFrame(" + std::to_string(im_id) + "): ");
+}
+
+void SceneWriter::Impl::Add(int im_id, const Frame& frame, const Scene& scene,
+                            const SensorFrame* sensor, const std::string& where) {
+  Impl& s = *this;
   if (s.finished) throw std::logic_error(where + "scene already finished");
   if (im_id < 0) throw std::invalid_argument(where + "im_id must be >= 0");
   if (s.scene_camera.count(im_id)) throw std::invalid_argument(where + "duplicate im_id");
@@ -456,18 +469,25 @@ void SceneWriter::AddFrame(int im_id, const Frame& frame, const Scene& scene) {
   const std::string name = Im6(im_id);
   const std::string rgb_rel = "rgb/" + name + (s.options.rgb_jpg ? ".jpg" : ".png");
 
-  // Images.
+  // Images: collected as independent jobs (each encodes and writes one file), run in
+  // parallel below once the annotations are computed.
+  std::vector<std::function<void()>> jobs;
+  const std::vector<int> png = s.PngParams();
+  const double depth_scale = s.options.depth_scale;
   if (!frame.image.color.empty()) {
+    const fs::path p = s.partial_dir / rgb_rel;
+    const cv::Mat color = frame.image.color;
     if (s.options.rgb_jpg) {
-      WriteImage(s.partial_dir / rgb_rel, frame.image.color,
-                 {cv::IMWRITE_JPEG_QUALITY, s.options.jpg_quality});
+      const std::vector<int> jpg = {cv::IMWRITE_JPEG_QUALITY, s.options.jpg_quality};
+      jobs.push_back([p, color, jpg] { WriteImage(p, color, jpg); });
     } else {
-      WriteImage(s.partial_dir / rgb_rel, frame.image.color, s.PngParams());
+      jobs.push_back([p, color, png] { WriteImage(p, color, png); });
     }
   }
   if (!frame.image.depth.empty()) {
-    WriteImage(s.partial_dir / "depth" / (name + ".png"),
-               DepthToPng16(frame.image.depth, s.options.depth_scale), s.PngParams());
+    const fs::path p = s.partial_dir / "depth" / (name + ".png");
+    const cv::Mat depth = frame.image.depth;
+    jobs.push_back([p, depth, depth_scale, png] { WriteImage(p, DepthToPng16(depth, depth_scale), png); });
   }
 
   // scene_camera.json
@@ -511,9 +531,9 @@ void SceneWriter::AddFrame(int im_id, const Frame& frame, const Scene& scene) {
     cv::Mat full = g.mask.empty() ? visib : g.mask;
     if (s.options.write_masks) {
       const std::string mname = name + "_" + Im6(static_cast<int>(k)) + ".png";
-      cv::Mat full01 = full != 0, visib01 = visib != 0;  // 0/255
-      WriteImage(s.partial_dir / "mask" / mname, full01, s.PngParams());
-      WriteImage(s.partial_dir / "mask_visib" / mname, visib01, s.PngParams());
+      const fs::path pm = s.partial_dir / "mask" / mname, pv = s.partial_dir / "mask_visib" / mname;
+      jobs.push_back([pm, full, png] { WriteImage(pm, cv::Mat(full != 0), png); });  // 0/255
+      jobs.push_back([pv, visib, png] { WriteImage(pv, cv::Mat(visib != 0), png); });
     }
     // COCO annotation, as bop_toolkit's calc_gt_coco.py (amodal box from the mask).
     const int area = cv::countNonZero(visib);
@@ -535,7 +555,48 @@ void SceneWriter::AddFrame(int im_id, const Frame& frame, const Scene& scene) {
       ++targets[g.obj_id];
     }
   }
+  // Sensor layers (AddSensorFrame).
+  json invalid_counts;
+  if (sensor && !sensor->invalid_reason.empty()) {
+    std::error_code ec;
+    fs::create_directories(s.partial_dir / "depth_invalid", ec);
+    const fs::path p = s.partial_dir / "depth_invalid" / (name + ".png");
+    const cv::Mat reason = sensor->invalid_reason;
+    jobs.push_back([p, reason, png] { WriteImage(p, reason, png); });
+    std::array<long, kNumDepthInvalid> counts{};
+    for (int y = 0; y < h; ++y) {
+      const auto* r = reason.ptr<std::uint8_t>(y);
+      for (int x = 0; x < w; ++x) {
+        if (r[x] < kNumDepthInvalid) ++counts[r[x]];
+      }
+    }
+    invalid_counts = json::object();
+    for (int k = 0; k < kNumDepthInvalid; ++k) {
+      invalid_counts[DepthInvalidName(static_cast<DepthInvalid>(k))] = counts[k];
+    }
+  }
+  if (sensor && !sensor->depth_exact.empty() && !frame.image.depth.empty()) {
+    const cv::Mat& measured = frame.image.depth;
+    bool differs = false;
+    for (int y = 0; y < h && !differs; ++y) {
+      differs = std::memcmp(measured.ptr<float>(y), sensor->depth_exact.ptr<float>(y),
+                            sizeof(float) * static_cast<std::size_t>(w)) != 0;
+    }
+    if (differs) {
+      std::error_code ec;
+      fs::create_directories(s.partial_dir / "depth_exact", ec);
+      const fs::path p = s.partial_dir / "depth_exact" / (name + ".png");
+      const cv::Mat exact = sensor->depth_exact;
+      jobs.push_back([p, exact, depth_scale, png] { WriteImage(p, DepthToPng16(exact, depth_scale), png); });
+    }
+  }
+
+  // Encode and write every image of the frame in parallel (TBB rethrows the first
+  // failure, e.g. an I/O error, here; nothing is committed then).
+  tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t i) { jobs[i](); });
+
   // Commit.
+  if (!invalid_counts.is_null()) s.scene_depth_invalid_info[im_id] = invalid_counts;
   s.scene_camera[im_id] = camera_entry;
   s.scene_gt[im_id] = gt_list;
   s.scene_gt_info[im_id] = info_list;
@@ -547,7 +608,6 @@ void SceneWriter::AddFrame(int im_id, const Frame& frame, const Scene& scene) {
 }
 
 void SceneWriter::AddSensorFrame(int im_id, const SensorFrame& f, const Scene& scene) {
-  Impl& s = *impl_;
   const std::string where = "SceneWriter::AddSensorFrame(" + std::to_string(im_id) + "): ";
   const int w = f.frame.image.intrinsics.width, h = f.frame.image.intrinsics.height;
   const auto check = [&](const cv::Mat& m, const char* what, int type) {
@@ -558,39 +618,7 @@ void SceneWriter::AddSensorFrame(int im_id, const SensorFrame& f, const Scene& s
   };
   check(f.invalid_reason, "invalid_reason", CV_8U);
   check(f.depth_exact, "depth_exact", CV_32F);
-  AddFrame(im_id, f.frame, scene);
-  const std::string name = Im6(im_id);
-  std::error_code ec;
-  if (!f.invalid_reason.empty()) {
-    fs::create_directories(s.partial_dir / "depth_invalid", ec);
-    WriteImage(s.partial_dir / "depth_invalid" / (name + ".png"), f.invalid_reason,
-               s.PngParams());
-    std::array<long, kNumDepthInvalid> counts{};
-    for (int y = 0; y < h; ++y) {
-      const auto* r = f.invalid_reason.ptr<std::uint8_t>(y);
-      for (int x = 0; x < w; ++x) {
-        if (r[x] < kNumDepthInvalid) ++counts[r[x]];
-      }
-    }
-    json c = json::object();
-    for (int k = 0; k < kNumDepthInvalid; ++k) {
-      c[DepthInvalidName(static_cast<DepthInvalid>(k))] = counts[k];
-    }
-    s.scene_depth_invalid_info[im_id] = c;
-  }
-  const cv::Mat& measured = f.frame.image.depth;
-  if (!f.depth_exact.empty() && !measured.empty()) {
-    bool differs = false;
-    for (int y = 0; y < h && !differs; ++y) {
-      differs = std::memcmp(measured.ptr<float>(y), f.depth_exact.ptr<float>(y),
-                            sizeof(float) * static_cast<std::size_t>(w)) != 0;
-    }
-    if (differs) {
-      fs::create_directories(s.partial_dir / "depth_exact", ec);
-      WriteImage(s.partial_dir / "depth_exact" / (name + ".png"),
-                 DepthToPng16(f.depth_exact, s.options.depth_scale), s.PngParams());
-    }
-  }
+  impl_->Add(im_id, f.frame, scene, &f, "SceneWriter::AddFrame(" + std::to_string(im_id) + "): ");
 }
 
 std::vector<BopTarget> SceneWriter::Targets() const {
@@ -667,7 +695,8 @@ BopWriter::BopWriter(const fs::path& root, BopWriterOptions options)
   }
 }
 
-void BopWriter::WriteCamera(const CameraIntrinsics& intrinsics, double depth_scale) {
+void BopWriter::WriteCamera(const CameraIntrinsics& intrinsics, double depth_scale,
+                            const std::string& camera_type) {
   std::string error;
   if (!intrinsics.IsValid(&error)) throw std::invalid_argument("WriteCamera: " + error);
   if (!(depth_scale > 0)) throw std::invalid_argument("WriteCamera: depth_scale must be > 0");
@@ -676,7 +705,11 @@ void BopWriter::WriteCamera(const CameraIntrinsics& intrinsics, double depth_sca
       {"depth_scale", depth_scale},  {"fx", intrinsics.fx},
       {"fy", intrinsics.fy},         {"height", intrinsics.height},
       {"width", intrinsics.width}};
-  WriteTextAtomic(root_ / "camera.json", FormatTopDict(e));
+  if (camera_type.find('/') != std::string::npos || camera_type.find('.') != std::string::npos) {
+    throw std::invalid_argument("WriteCamera: bad camera type '" + camera_type + "'");
+  }
+  WriteTextAtomic(root_ / (camera_type.empty() ? "camera.json" : "camera_" + camera_type + ".json"),
+                  FormatTopDict(e));
 }
 
 void BopWriter::WriteModels(const ModelLibrary& library, const std::vector<int>& ids_in) {
@@ -776,10 +809,11 @@ BopReader::BopReader(const fs::path& root) : root_(root) {
   }
 }
 
-BopCamera BopReader::Camera() const {
-  const fs::path p = root_ / "camera.json";
+BopCamera BopReader::Camera(const std::string& camera_type) const {
+  const std::string file = camera_type.empty() ? "camera.json" : "camera_" + camera_type + ".json";
+  const fs::path p = root_ / file;
   const json j = LoadJson(p);
-  Node n{j, p, "camera.json"};
+  Node n{j, p, file};
   BopCamera c;
   c.intrinsics.fx = n.Field("fx").Number();
   c.intrinsics.fy = n.Field("fy").Number();
@@ -788,9 +822,9 @@ BopCamera BopReader::Camera() const {
   c.intrinsics.width = n.Field("width").Int();
   c.intrinsics.height = n.Field("height").Int();
   c.depth_scale = n.Has("depth_scale") ? n.Field("depth_scale").Number() : 1.0;
-  if (!(c.depth_scale > 0)) Fail(p, "camera.json.depth_scale", "must be > 0");
+  if (!(c.depth_scale > 0)) Fail(p, file + ".depth_scale", "must be > 0");
   std::string error;
-  if (!c.intrinsics.IsValid(&error)) Fail(p, "camera.json", error);
+  if (!c.intrinsics.IsValid(&error)) Fail(p, file, error);
   return c;
 }
 

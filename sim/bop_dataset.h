@@ -33,6 +33,10 @@
 //   BopScene s = reader.LoadScene("test", 0);
 //   cv::Mat depth_m = reader.LoadDepth(s, 0);
 //
+// Several sensors (a rig): one split per sensor, `test_{type}`, with camera_{type}.json at
+// the root and cam_R_w2c / cam_t_w2c (the rig extrinsics) per image; im_id k is view k in
+// every split. AddFrame / AddSensorFrame encode the images of one frame in parallel (TBB).
+//
 // Thread safety: SceneWriters of different scenes may run in parallel; one SceneWriter
 // is not thread-safe. BopReader methods are const and thread-safe.
 #include <Eigen/Core>
@@ -133,8 +137,11 @@ class BopWriter {
   const std::filesystem::path& Root() const { return root_; }
   const BopWriterOptions& Options() const { return options_; }
 
-  // camera.json: {cx, cy, depth_scale, fx, fy, height, width}.
-  void WriteCamera(const CameraIntrinsics& intrinsics, double depth_scale);
+  // camera.json: {cx, cy, depth_scale, fx, fy, height, width}. With a camera_type
+  // (several sensors, BOP's T-LESS / HB convention: split {split}_{type}) the file is
+  // camera_{type}.json instead.
+  void WriteCamera(const CameraIntrinsics& intrinsics, double depth_scale,
+                   const std::string& camera_type = "");
   // models/obj_{id:06d}.ply (mm, binary, with normals) and models/models_info.json.
   void WriteModels(const ModelLibrary& library, const std::vector<int>& ids);
   // Starts `{split}/{scene_id:06d}.partial/` (an old partial folder is removed).
@@ -195,7 +202,7 @@ class BopReader {
 
   // Every method below is strict: a missing or malformed file throws std::runtime_error
   // "<file>: <json path, e.g. scene_gt.json["3"][1].cam_t_m2c>: <constraint>".
-  BopCamera Camera() const;                    // camera.json
+  BopCamera Camera(const std::string& camera_type = "") const;  // camera[_{type}].json
   std::map<int, ModelInfo> ModelsInfo() const;  // models/models_info.json, metres
   std::filesystem::path ModelPath(int obj_id) const;
   std::vector<std::string> Splits() const;      // sorted; folders other than models/

@@ -87,6 +87,13 @@ nlohmann::json KnobsJson(const ScenePreset& p) {
       {"camera_elevation_deg", RangeJson(p.camera.view.elevation_deg)},
       {"sensor", p.camera.sensor},
       {"frames_per_scene", p.frames_per_scene}};
+  if (!p.camera.rig_sensors.empty()) {
+    nlohmann::json rs = nlohmann::json::array();
+    for (const RigSensorPreset& r : p.camera.rig_sensors) {
+      rs.push_back({{"name", r.name}, {"sensor", r.sensor}});
+    }
+    k["rig_sensors"] = rs;
+  }
   if (p.random_lights) {
     k["lights"] = {{"count", RangeJson(p.light_randomization.count)},
                    {"elevation_deg", RangeJson(p.light_randomization.elevation_deg)},
@@ -169,9 +176,9 @@ struct Summary {
 
 }  // namespace
 
-// ROOT/stats.json over every complete scene on disk (declared again in cmd_merge.cc).
-void WriteDatasetStats(const std::filesystem::path& root, const std::string& split,
-                       const nlohmann::json& knobs) {
+namespace {
+// The statistics of one split over every complete scene on disk (stats.json minus knobs).
+nlohmann::json SplitStats(const std::filesystem::path& root, const std::string& split) {
   BopReader reader(root);
   int scenes = 0, images = 0, without_stats = 0;
   std::map<int, int> objects_hist;
@@ -227,12 +234,37 @@ void WriteDatasetStats(const std::filesystem::path& root, const std::string& spl
       {"clutter", clutter.Json()},
       {"target_distance", target_distance.Json()},
       {"camera_distance", camera_distance.Json()},
-      {"camera_elevation_deg", camera_elevation.Json()},
-      {"knobs", knobs}};
+      {"camera_elevation_deg", camera_elevation.Json()}};
   if (targeting_scenes > 0) {
     j["occlusion_targeting"] = {{"scenes", targeting_scenes}, {"scenes_in_range", targeting_in_range}};
   }
+  return j;
+}
+}  // namespace
+
+// ROOT/stats.json over every complete scene on disk (declared again in cmd_merge.cc). One
+// split: its statistics and the knobs at the top level; several (a multi-sensor rig):
+// {"knobs": ..., "splits": {split: statistics}}.
+void WriteDatasetStats(const std::filesystem::path& root, const std::vector<std::string>& splits,
+                       const nlohmann::json& knobs) {
+  nlohmann::json j;
+  if (splits.size() == 1) {
+    j = SplitStats(root, splits[0]);
+  } else {
+    j["splits"] = nlohmann::json::object();
+    for (const std::string& split : splits) j["splits"][split] = SplitStats(root, split);
+  }
+  j["knobs"] = knobs;
   WriteJsonAtomic(root / "stats.json", j);
+}
+
+// test_targets_bop19.json for split "test" (and any split not named test_*); for a
+// sensor's split test_{type}: test_targets_bop19_{type}.json.
+std::string TargetsFileName(const std::string& split) {
+  if (split.rfind("test_", 0) == 0 && split.size() > 5) {
+    return "test_targets_bop19_" + split.substr(5) + ".json";
+  }
+  return "test_targets_bop19.json";
 }
 
 // test_targets_bop19.json over every complete scene on disk (target instances with
@@ -259,7 +291,7 @@ void WriteAllTargets(const BopWriter& writer, const std::string& split) {
       for (const auto& [obj_id, n] : counts) targets.push_back({scene_id, im_id, obj_id, n});
     }
   }
-  writer.WriteTargets(targets);
+  writer.WriteTargets(targets, TargetsFileName(split));
 }
 
 int RunGenerate(int argc, char** argv) {
@@ -283,6 +315,12 @@ int RunGenerate(int argc, char** argv) {
   const Shard shard = ParseShard(shard_arg);
 
   const ScenePreset preset = FindPreset(preset_name);
+  const std::vector<RigSensorPreset>& rig_sensors = preset.camera.rig_sensors;
+  if (!rig_sensors.empty() && !sensor.empty()) {
+    throw std::invalid_argument("--sensor: preset " + preset.name +
+                                " has a multi-sensor rig (camera.rig_sensors); each rig "
+                                "sensor names its own sensor model");
+  }
   std::vector<CameraSpec> probe(1);
   ApplySensor(sensor, probe);  // validates the name before any work
   ModelLibrary lib = ModelLibrary::Default();
@@ -291,15 +329,36 @@ int RunGenerate(int argc, char** argv) {
   wopt.png_compression = png_level;
   wopt.dataset_name = preset.name;
   BopWriter writer(out_dir, wopt);
-  const std::string split = "test";
-  CameraSpec cam0;  // camera.json: as the sensor preset renders it
-  cam0.sensor = preset.camera.sensor;
-  cam0.intrinsics = preset.camera.intrinsics;
-  cam0.min_depth = preset.camera.min_depth;
-  cam0.max_depth = preset.camera.max_depth;
-  if (!sensor.empty()) cam0.sensor = sensor;
-  writer.WriteCamera(ApplyPresetToCamera(cam0, LoadSensorPreset(cam0.sensor)).intrinsics,
-                     wopt.depth_scale);
+  // One output slot per sensor: split "test" and camera.json for a single camera; for a
+  // rig, split test_{name} and camera_{name}.json per sensor (camera k of a generated
+  // scene belongs to slot k % slots, image k / slots).
+  struct Slot {
+    std::string split, camera_type;
+    CameraSpec cam0;  // camera file: as the sensor preset renders it
+  };
+  std::vector<Slot> slots;
+  {
+    const std::vector<CameraSpec> cams = RigCameras(preset.camera, 0, Eigen::Isometry3d::Identity());
+    for (std::size_t k = 0; k < cams.size(); ++k) {
+      Slot slot;
+      slot.cam0 = cams[k];
+      if (rig_sensors.empty()) {
+        slot.split = "test";
+        if (!sensor.empty()) slot.cam0.sensor = sensor;
+      } else {
+        slot.camera_type = rig_sensors[k].name;
+        slot.split = "test_" + slot.camera_type;
+      }
+      slots.push_back(slot);
+    }
+  }
+  std::vector<std::string> splits;
+  for (const Slot& slot : slots) {
+    writer.WriteCamera(
+        ApplyPresetToCamera(slot.cam0, LoadSensorPreset(slot.cam0.sensor)).intrinsics,
+        wopt.depth_scale, slot.camera_type);
+    splits.push_back(slot.split);
+  }
   std::set<int> ids(preset.objects.begin(), preset.objects.end());
   ids.insert(preset.distractors.begin(), preset.distractors.end());
   writer.WriteModels(lib, std::vector<int>(ids.begin(), ids.end()));
@@ -309,7 +368,13 @@ int RunGenerate(int argc, char** argv) {
   for (int i = shard.index; i < scenes; i += shard.count) {
     char name[32];
     std::snprintf(name, sizeof(name), "%06d", i);
-    if (std::filesystem::exists(writer.Root() / split / name / "scene_gt.json")) ++skipped;
+    // Complete only when every sensor's split has it (else all are redone; the output is
+    // a pure function of the seed, so the rewritten splits come out identical).
+    bool complete = true;
+    for (const std::string& split : splits) {
+      complete = complete && std::filesystem::exists(writer.Root() / split / name / "scene_gt.json");
+    }
+    if (complete) ++skipped;
     else todo.push_back(i);
   }
 
@@ -341,37 +406,43 @@ int RunGenerate(int argc, char** argv) {
     renderer.SetScene(scene);
     double t1 = NowMs();
     t_gen += t1 - t0;
-    SceneWriter sw = writer.BeginScene(split, i);
-    std::vector<FrameStats> frame_stats;
+    std::vector<SceneWriter> sws;
+    for (const Slot& slot : slots) sws.push_back(writer.BeginScene(slot.split, i));
+    std::vector<std::vector<FrameStats>> frame_stats(slots.size());
     for (std::size_t k = 0; k < scene.cameras.size(); ++k) {
+      const std::size_t slot = k % slots.size();
+      const int im_id = static_cast<int>(k / slots.size());
       t0 = NowMs();
-      // Sensor model of the camera's preset; noise keyed by the scene seed and camera k.
+      // Sensor model of the camera's preset; noise keyed by the scene seed, the view and
+      // (through the camera name) the sensor.
       const SensorFrame sframe =
           SensorSimulator(renderer, LoadSensorPreset(scene.cameras[k].sensor))
-              .Capture(scene.cameras[k], ropt, HashKey({scene_seed, 0x5E45ull}),
-                       static_cast<int>(k));
+              .Capture(scene.cameras[k], ropt, HashKey({scene_seed, 0x5E45ull}), im_id);
       const Frame& frame = sframe.frame;
       t1 = NowMs();
-      frame_stats.push_back(ComputeFrameStats(frame, scene, ClutterOptions{}));
-      sw.AddSensorFrame(static_cast<int>(k), sframe, scene);
+      frame_stats[slot].push_back(ComputeFrameStats(frame, scene, ClutterOptions{}));
+      sws[slot].AddSensorFrame(im_id, sframe, scene);
       t_render += t1 - t0;
       t_write += NowMs() - t1;
       ++frames;
     }
     t0 = NowMs();
-    SaveScene(scene, sw.PartialDir() / "scene.json");
-    WriteJsonAtomic(sw.PartialDir() / "scene_stats.json",
-                    SceneStatsJson(i, scene_seed, scene, frame_stats,
-                                   preset.target_visib ? &targeting : nullptr));
-    sw.Finish();
+    for (std::size_t slot = 0; slot < slots.size(); ++slot) {
+      SceneWriter& sw = sws[slot];
+      SaveScene(scene, sw.PartialDir() / "scene.json");
+      WriteJsonAtomic(sw.PartialDir() / "scene_stats.json",
+                      SceneStatsJson(i, scene_seed, scene, frame_stats[slot],
+                                     preset.target_visib ? &targeting : nullptr));
+      sw.Finish();
+    }
     t_write += NowMs() - t0;
-    bytes += FolderBytes(sw.FinalDir());
+    for (const SceneWriter& sw : sws) bytes += FolderBytes(sw.FinalDir());
     bar.Tick();
   }
   bar.Done();
   const double wall_s = (NowMs() - t_start) / 1000.0;
-  WriteAllTargets(writer, split);
-  WriteDatasetStats(writer.Root(), split, KnobsJson(preset));
+  for (const std::string& split : splits) WriteAllTargets(writer, split);
+  WriteDatasetStats(writer.Root(), splits, KnobsJson(preset));
 
   for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   const double fps = wall_s > 0 ? frames / wall_s : 0;

@@ -25,7 +25,7 @@ namespace testbed {
 
 // Defined in cmd_generate.cc.
 void WriteAllTargets(const BopWriter& writer, const std::string& split);
-void WriteDatasetStats(const std::filesystem::path& root, const std::string& split,
+void WriteDatasetStats(const std::filesystem::path& root, const std::vector<std::string>& splits,
                        const nlohmann::json& knobs);
 
 namespace {
@@ -50,7 +50,10 @@ std::map<std::string, std::string> Files(const fs::path& dir) {
 }
 
 bool IsDerivedRootFile(const std::string& name) {
-  return name == "test_targets_bop19.json" || name == "stats.json" ||
+  // test_targets_bop19.json and, per sensor of a rig, test_targets_bop19_{type}.json.
+  const bool targets = name.rfind("test_targets_bop19", 0) == 0 && name.size() > 5 &&
+                       name.compare(name.size() - 5, 5, ".json") == 0;
+  return targets || name == "stats.json" ||
          (name.rfind("generate_", 0) == 0 && name.size() > 5 &&
           name.compare(name.size() - 5, 5, ".json") == 0);
 }
@@ -90,7 +93,13 @@ int RunMerge(int argc, char** argv) {
   std::error_code ec;
   for (const std::string& in : inputs) {
     if (!fs::is_directory(in, ec)) throw std::invalid_argument(in + ": not a directory");
-    if (!fs::is_regular_file(fs::path(in) / "camera.json", ec))
+    bool has_camera = fs::is_regular_file(fs::path(in) / "camera.json", ec);
+    for (const auto& e : fs::directory_iterator(in)) {  // a rig: camera_{type}.json
+      const std::string n = e.path().filename().string();
+      has_camera = has_camera || (e.is_regular_file() && n.rfind("camera_", 0) == 0 &&
+                                  n.size() > 5 && n.compare(n.size() - 5, 5, ".json") == 0);
+    }
+    if (!has_camera)
       throw std::invalid_argument(in + ": not a dataset of `testbed generate` (no camera.json)");
     if (fs::exists(out, ec) && fs::equivalent(in, out, ec))
       throw std::invalid_argument(in + ": --out must differ from the inputs");
@@ -193,9 +202,9 @@ int RunMerge(int argc, char** argv) {
   }
 
   BopWriter writer(out);
-  for (const std::string& split : splits) {
-    WriteAllTargets(writer, split);
-    if (have_knobs) WriteDatasetStats(out, split, knobs);
+  for (const std::string& split : splits) WriteAllTargets(writer, split);
+  if (have_knobs && !splits.empty()) {
+    WriteDatasetStats(out, std::vector<std::string>(splits.begin(), splits.end()), knobs);
   }
   if (splits.empty()) WriteAllTargets(writer, "test");
 

@@ -3,7 +3,7 @@
 # Usage: sudo tools/install_deps.sh   (idempotent; safe to re-run)
 set -euo pipefail
 PKGS=(
-  build-essential cmake pkg-config ccache git
+  build-essential cmake pkg-config ccache git time
   libembree-dev libtbb-dev            # ray casting (sim)
   libopencv-dev libopencv-contrib-dev # images, features (sim, detectors)
   libassimp-dev                       # OBJ/PLY/STL/FBX/DAE loading (models)
@@ -11,6 +11,7 @@ PKGS=(
   libosmesa6-dev                      # offscreen GL rasteriser (sim cross-check)
   libeigen3-dev nlohmann-json3-dev libcli11-dev libsqlite3-dev
   libbullet-dev                       # physics settling (scenes)
+  libpcl-dev libssl-dev               # point clouds (detectors/tod learning), SHA-1 cache keys
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 SUDO=""

@@ -67,15 +67,28 @@ TEST(TestbedPresets, EveryPresetGeneratesOneSceneAndMergesBack) {
     const fs::path out = d / name;
     const Result r = RunTestbed("generate --preset " + name + " --scenes 1 --seed 4 --out " + out.string());
     ASSERT_EQ(r.code, 0) << r.out;
-    EXPECT_TRUE(fs::exists(out / "test" / "000000" / "scene_gt.json"));
-    EXPECT_TRUE(fs::exists(out / "test" / "000000" / "scene_stats.json"));
-    const nlohmann::json stats = nlohmann::json::parse(ReadFile(out / "stats.json"));
-    EXPECT_EQ(stats.at("scenes").get<int>(), 1);
-    EXPECT_GE(stats.at("images").get<int>(), 1);
-    EXPECT_EQ(stats.at("knobs").at("preset").get<std::string>(), name);
-    const double clutter = stats.at("clutter").at("mean").get<double>();
-    EXPECT_GE(clutter, 0.0);
-    EXPECT_LE(clutter, 1.0);
+    // Split "test", or with a multi-sensor rig one split test_{sensor} per sensor (then
+    // stats.json has {"knobs", "splits": {split: statistics}}).
+    const nlohmann::json all = nlohmann::json::parse(ReadFile(out / "stats.json"));
+    EXPECT_EQ(all.at("knobs").at("preset").get<std::string>(), name);
+    const bool rig = all.contains("splits");
+    std::map<std::string, nlohmann::json> split_stats;
+    if (rig) {
+      for (const auto& [split, st] : all.at("splits").items()) split_stats[split] = st;
+    } else {
+      split_stats["test"] = all;
+    }
+    EXPECT_EQ(rig, !fs::exists(out / "test"));
+    for (const auto& [split, stats] : split_stats) {
+      SCOPED_TRACE(split);
+      EXPECT_TRUE(fs::exists(out / split / "000000" / "scene_gt.json"));
+      EXPECT_TRUE(fs::exists(out / split / "000000" / "scene_stats.json"));
+      EXPECT_EQ(stats.at("scenes").get<int>(), 1);
+      EXPECT_GE(stats.at("images").get<int>(), 1);
+      const double clutter = stats.at("clutter").at("mean").get<double>();
+      EXPECT_GE(clutter, 0.0);
+      EXPECT_LE(clutter, 1.0);
+    }
     const Result m = RunTestbed("merge " + out.string() + " --out " + (d / (name + "_merged")).string());
     ASSERT_EQ(m.code, 0) << m.out;
     EXPECT_TRUE(Snapshot(out) == Snapshot(d / (name + "_merged")));
