@@ -432,8 +432,16 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
   SegmentationConfusion seg_total;
   std::vector<std::pair<int, int>> class_pairs;
 
+  std::vector<TimedImage> timed_images;
+  std::vector<double> timed_image_times;
+  FrameGapHistogram gaps_total;
+  bool any_video = false;
+  double gap_sum = 0;
+  int gap_count = 0;
+
   for (int scene_id : reader.Scenes(split)) {
     const BopScene scene = reader.LoadScene(split, scene_id);
+    std::vector<bool> frame_correct;  // im_id order (scene.images is a sorted map)
     std::map<std::string, nlohmann::json> knobs_of_scene;
     if (auto it = scene_knobs.find(scene_id); it != scene_knobs.end()) knobs_of_scene = it->second;
     std::map<int, const nlohmann::json*> frame_stats;
@@ -497,14 +505,18 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
       out.estimates += static_cast<int>(ests.size());
 
       // Time of the image.
+      std::optional<double> image_time;
       if (!opt.image_times.empty()) {
         auto t = opt.image_times.find(key);
-        if (t != opt.image_times.end()) times.push_back(t->second);
+        if (t != opt.image_times.end()) image_time = t->second;
         else times_known = false;
       } else if (!ests.empty()) {
         if (ests.front()->time_s < 0) times_known = false;
-        else times.push_back(ests.front()->time_s);
+        else image_time = ests.front()->time_s;
       }
+      if (image_time) times.push_back(*image_time);
+      TimedImage timed;
+      timed.positives = n_valid;
 
       // Pose matching per object: ADD(-S) < threshold x diameter; and 7.5 deg / 5 mm.
       std::vector<bool> gt_correct(n_gt, false), gt_recognised(n_gt, false);
@@ -546,16 +558,26 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
           if (match[i] < 0) {
             ++fp;
             outcomes.push_back({oe[i]->score, false});
+            timed.detections.push_back({image_time.value_or(0), false});
           } else if (valid[og[match[i]]]) {
             ++tp;
             gt_correct[og[match[i]]] = true;
             outcomes.push_back({oe[i]->score, true});
+            timed.detections.push_back({image_time.value_or(0), true});
           }  // matched an ignored GT: not counted
         }
         const std::vector<int> rmatch = GreedyMatch(scores, rec, 1.0, /*inclusive=*/true);
         for (std::size_t i = 0; i < oe.size(); ++i)
           if (rmatch[i] >= 0 && valid[og[rmatch[i]]]) gt_recognised[og[rmatch[i]]] = true;
       }
+
+      // An image without estimates has no time in the results (no row) and no detections
+      // to time: it adds only its positives. Budgets come from the known times.
+      if (image_time) timed_image_times.push_back(*image_time);
+      timed_images.push_back(std::move(timed));
+      bool frame_ok = false;
+      for (int g = 0; g < n_gt; ++g) frame_ok = frame_ok || (valid[g] && gt_correct[g]);
+      frame_correct.push_back(frame_ok);
 
       // Breakdowns over valid GTs.
       for (int g = 0; g < n_gt; ++g) {
@@ -673,6 +695,34 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
         }
       }
     }
+    if (frame_correct.size() >= 2) {
+      any_video = true;
+      const FrameGapHistogram h = FramesBetweenCorrect(frame_correct);
+      for (const auto& [gap, n] : h.histogram) {
+        gaps_total.histogram[gap] += n;
+        gap_sum += double(gap) * n;
+        gap_count += n;
+      }
+      gaps_total.correct_frames += h.correct_frames;
+      gaps_total.leading += h.leading;
+      gaps_total.trailing += h.trailing;
+      gaps_total.max_gap = std::max(gaps_total.max_gap, h.max_gap);
+    }
+  }
+
+  if (times_known && !timed_image_times.empty()) {
+    std::vector<double> sorted = timed_image_times;
+    std::sort(sorted.begin(), sorted.end());
+    std::vector<double> budgets;
+    for (int k = 1; k <= 20; ++k) {
+      const std::size_t idx = std::min(sorted.size() - 1, (sorted.size() * k + 19) / 20 - 1);
+      if (budgets.empty() || sorted[idx] > budgets.back()) budgets.push_back(sorted[idx]);
+    }
+    out.recall_vs_budget = RecallPrecisionVsBudget(timed_images, budgets);
+  }
+  if (any_video) {
+    gaps_total.mean_gap = gap_count > 0 ? gap_sum / gap_count : 0;
+    out.frame_gaps = gaps_total;
   }
 
   out.recall = out.valid_gts > 0 ? double(tp) / out.valid_gts : 0;
@@ -753,6 +803,21 @@ std::string FormatScoresJson(const Bop19Scores& bop, const MeasureScores& m) {
     j["classification"] = {{"overall_accuracy", c.overall_accuracy}, {"samples", c.samples},
                            {"per_class", pc}, {"confusion", cm}};
   }
+  if (!m.recall_vs_budget.empty()) {
+    nlohmann::json curve = nlohmann::json::array();
+    for (const BudgetPoint& b : m.recall_vs_budget)
+      curve.push_back({{"budget_s", b.budget_s}, {"detections", b.detections}, {"correct", b.correct},
+                       {"recall", b.recall}, {"precision", b.precision}});
+    j["recall_vs_time_budget"] = curve;
+  }
+  if (m.frame_gaps) {
+    const FrameGapHistogram& g = *m.frame_gaps;
+    nlohmann::json hist = nlohmann::json::object();
+    for (const auto& [gap, n] : g.histogram) hist[std::to_string(gap)] = n;
+    j["frames_between_detections"] = {{"histogram", hist}, {"correct_frames", g.correct_frames},
+                                      {"leading", g.leading}, {"trailing", g.trailing},
+                                      {"max_gap", g.max_gap}, {"mean_gap", g.mean_gap}};
+  }
   j["images"] = m.images;
   j["counts"] = {{"valid_gts", m.valid_gts},
                  {"estimates", m.estimates},
@@ -769,6 +834,8 @@ std::string FormatScoresJson(const Bop19Scores& bop, const MeasureScores& m) {
       {"detection_rate", "valid GTs with a 2D box of IoU >= 0.5 vs bbox_visib / valid GTs"},
       {"fppi", "2D boxes matching no GT / images"},
       {"time_per_image_s", "median seconds per image"},
+      {"recall_vs_time_budget", "recall / precision counting only images finished within each budget (budgets: image-time quantiles k/20)"},
+      {"frames_between_detections", "over each scene's images in im_id order: histogram of runs of frames without a recalled valid GT between frames with one"},
       {"segmentation_accuracy", "TP / (TP + FN + FP): 2D detection masks vs GT mask_visib, IoU >= 0.5 (only with masks)"},
       {"classification_accuracy", "mean over GT classes of correct labels among segmented valid GTs (only with masks)"}};
   nlohmann::json by_obj = nlohmann::json::object();

@@ -250,6 +250,16 @@ struct MeasureScores {
   // distinct values are binned (MeasureOptions::knob_max_distinct). Also read: a legacy
   // ROOT/scene_stats.json of the form {"SCENE_ID": {"KNOB": value}}. Empty without stats.
   std::vector<KnobBreakdown> per_knob;
+  // Recall / precision vs time budget (paper 000), only when every image's time is known.
+  // BOP results carry one time per image, so an image's estimates all become available at
+  // its time: at budget b an image counts only when it finished within b. Budgets: the
+  // distinct image-time quantiles k / 20, k = 1..20 (the last one is the slowest image).
+  std::vector<BudgetPoint> recall_vs_budget;
+  // Frames between correct detections (paper 000) over every scene with at least two
+  // images, in im_id order (a video, or a rig's consecutive views): a frame is correct when
+  // one of its valid GTs is recalled. Histograms of the scenes are summed; absent when no
+  // scene has two images.
+  std::optional<FrameGapHistogram> frame_gaps;
 };
 
 // `boxes` null: no 2D results (detection_rate / fppi absent). Throws like ScoreBop19.
