@@ -6,6 +6,7 @@
 
 #include "detectors/external.h"
 #include "detectors/gt_perturbed.h"
+#include "detectors/tod/tod_detector.h"
 
 namespace testbed {
 namespace {
@@ -51,6 +52,12 @@ const std::vector<Entry>& Registry() {
     e.push_back({{"null", "detects nothing (the floor of every score)",
                   DetectorInfo::Kind::kPipeline, {}},
                  [](DetectorParams p) { return std::make_unique<NullDetector>(std::move(p)); },
+                 nullptr});
+    e.push_back({{"tod",
+                  "paper 003 TOD / CLUTSEG: ORB features, LSH matching, iterated RANSAC-PnP per "
+                  "object, guess refinement and rejection",
+                  DetectorInfo::Kind::kPipeline, TodParamSpecs()},
+                 [](DetectorParams p) { return std::make_unique<TodDetector>(std::move(p)); },
                  nullptr});
     std::sort(e.begin(), e.end(),
               [](const Entry& a, const Entry& b) { return a.info.name < b.info.name; });

@@ -7,6 +7,7 @@ add_library(testbed_eval
   measures.cc
   experiment_db.cc
   report.cc
+  sweep.cc
 )
 target_include_directories(testbed_eval PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(testbed_eval

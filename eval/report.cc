@@ -435,10 +435,276 @@ cv::Mat DrawPoseOverlay(const cv::Mat& bgr, const Eigen::Matrix3d& K, const std:
   return out;
 }
 
+namespace {
+
+// Page head shared by the run and sweep pages: doctype, title, CSS and the inlined scripts.
+std::string PageHead(const std::string& title, const VegaScripts& scripts) {
+  std::ostringstream h;
+  h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+    << "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
+    << "<title>testbed report: " << Html(title) << "</title>\n<style>" << kCss << "</style>\n";
+  for (const fs::path& p : {scripts.vega, scripts.vega_lite, scripts.vega_embed}) {
+    h << "<script>/* " << Html(p.parent_path().parent_path().filename().string()) << " (inlined) */\n"
+      << ScriptSafeJs(ReadText(p)) << "\n</script>\n";
+  }
+  return h.str();
+}
+
+double NumberOr(const ojson& j, const std::string& key, double def) {
+  auto it = j.find(key);
+  return it != j.end() && it->is_number() ? it->get<double>() : def;
+}
+
+// The sweep page (RUN/sweep.json, written by `testbed sweep`).
+ReportSummary WriteSweepReport(const fs::path& run_dir, const ReportOptions& options) {
+  const fs::path sweep_file = run_dir / "sweep.json";
+  const VegaScripts scripts = FindVegaScripts(options.npm_dir);
+  const ojson sweep = ParseObjectFile(sweep_file);
+  auto need_array = [&](const char* key) -> const ojson& {
+    auto it = sweep.find(key);
+    if (it == sweep.end() || !it->is_array()) {
+      throw std::runtime_error(sweep_file.string() + ": field " + key + ": expected a list");
+    }
+    return *it;
+  };
+  const ojson& axes = need_array("axes");
+  const ojson& points = need_array("points");
+  const ojson& breaks = need_array("breaking_points");
+  if (axes.empty()) throw std::runtime_error(sweep_file.string() + ": field axes: empty");
+  const ojson brk = sweep.value("break", ojson::object());
+  const std::string break_axis = brk.value("axis", axes[0].value("key", std::string()));
+  const std::string score = brk.value("score", std::string("recall"));
+  const double level = NumberOr(brk, "level", 0.5);
+  const std::string rule = brk.value("rule", score);
+
+  ReportSummary summary;
+  const fs::path out_dir = options.out_dir.empty() ? run_dir / "report" : options.out_dir;
+  fs::create_directories(out_dir);
+
+  // Rows: one per (point, measure) for the curves; "series" = the other axes' values.
+  auto series_of = [&](const ojson& knobs) {
+    std::string s;
+    for (const ojson& a : axes) {
+      const std::string k = a.value("key", std::string());
+      if (k == break_axis) continue;
+      auto v = knobs.find(k);
+      s += (s.empty() ? "" : ", ") + k + "=" + (v != knobs.end() && v->is_number() ? Num(v->get<double>(), 4) : "?");
+    }
+    return s.empty() ? std::string("all") : s;
+  };
+  ojson break_rows = ojson::array(), score_rows = ojson::array(), time_rows = ojson::array(),
+        measured_rows = ojson::array();
+  std::vector<std::string> rate_keys;
+  for (const ojson& p : points) {
+    const ojson knobs = p.value("knobs", ojson::object());
+    const ojson scores = p.value("scores", ojson::object());
+    if (!knobs.contains(break_axis) || !knobs[break_axis].is_number()) {
+      throw std::runtime_error(sweep_file.string() + ": point " + p.value("dir", std::string("?")) +
+                               ": knobs has no number for " + break_axis);
+    }
+    const double x = knobs[break_axis].get<double>();
+    const std::string series = series_of(knobs);
+    if (scores.contains(score) && scores[score].is_number()) {
+      ojson r{{"knob", x}, {"value", scores[score].get<double>()}, {"series", series}, {"point", p.value("dir", "")}};
+      if (score == "recall" && p.contains("ci") && p["ci"].contains("recall")) {
+        r["lo"] = NumberOr(p["ci"]["recall"], "lo", 0);
+        r["hi"] = NumberOr(p["ci"]["recall"], "hi", 0);
+      }
+      break_rows.push_back(r);
+    }
+    for (const char* k : kRateKeys) {
+      if (!scores.contains(k) || !scores[k].is_number()) continue;
+      if (std::find(rate_keys.begin(), rate_keys.end(), k) == rate_keys.end()) rate_keys.push_back(k);
+      score_rows.push_back({{"knob", x}, {"value", scores[k].get<double>()}, {"measure", LabelOf(k)},
+                            {"series", series}});
+    }
+    if (scores.contains("time_per_image_s") && scores["time_per_image_s"].is_number()) {
+      time_rows.push_back({{"knob", x}, {"time_ms", scores["time_per_image_s"].get<double>() * 1000},
+                           {"series", series}});
+    }
+    if (auto mk = p.find("measured_knobs"); mk != p.end() && mk->is_object()) {
+      for (const auto& kv : mk->items()) {
+        if (!knobs.contains(kv.key()) || !knobs[kv.key()].is_number()) continue;
+        measured_rows.push_back({{"requested", knobs[kv.key()].get<double>()},
+                                 {"measured", NumberOr(kv.value(), "value", 0)},
+                                 {"knob", kv.key() + " (" + kv.value().value("stat", std::string()) + ")"}});
+      }
+    }
+  }
+  ojson break_marks = ojson::array();
+  for (const ojson& b : breaks) {
+    if (!b.value("found", false) || !b.contains("knob")) continue;
+    const std::string series = series_of(b.value("at", ojson::object()));
+    break_marks.push_back({{"knob", b["knob"].get<double>()}, {"series", series},
+                           {"label", "breaks at " + Num(b["knob"].get<double>(), 4)}});
+  }
+
+  std::vector<Chart> charts;
+  const ojson x_enc = Axis("knob", "quantitative", break_axis);
+  const ojson color = Axis("series", "nominal", "other knobs");
+  if (!break_rows.empty()) {
+    const std::string title = LabelOf(score) + " vs " + break_axis +
+                              (score == "recall" ? " (95 % CI, per-scene bootstrap)" : "");
+    Chart c{"sweep_break", title, BaseSpec(title, break_rows)};
+    ojson layers = ojson::array();
+    if (score == "recall") {
+      layers.push_back({{"mark", {{"type", "area"}, {"opacity", 0.25}}},
+                        {"encoding", {{"x", x_enc}, {"y", {{"field", "lo"}, {"type", "quantitative"}}},
+                                      {"y2", {{"field", "hi"}}}, {"color", color}}}});
+    }
+    ojson y{{"field", "value"}, {"type", "quantitative"}, {"title", LabelOf(score)}};
+    if (score != "time_per_image_s" && score != "fppi") y["scale"] = {{"domain", {0, 1}}};
+    layers.push_back({{"mark", {{"type", "line"}, {"point", true}, {"tooltip", true}}},
+                      {"encoding", {{"x", x_enc}, {"y", y}, {"color", color}}}});
+    layers.push_back({{"data", {{"values", ojson::array({ojson{{"level", level}, {"rule", rule}}})}}},
+                      {"mark", {{"type", "rule"}, {"strokeDash", {4, 4}}, {"color", "gray"}}},
+                      {"encoding", {{"y", {{"field", "level"}, {"type", "quantitative"}}}}}});
+    if (!break_marks.empty()) {
+      layers.push_back({{"data", {{"values", break_marks}}},
+                        {"mark", {{"type", "rule"}, {"color", "#d62728"}, {"strokeWidth", 2}}},
+                        {"encoding", {{"x", {{"field", "knob"}, {"type", "quantitative"}}}}}});
+      layers.push_back({{"data", {{"values", break_marks}}},
+                        {"mark", {{"type", "text"}, {"align", "left"}, {"dx", 4}, {"color", "#d62728"}}},
+                        {"encoding", {{"x", {{"field", "knob"}, {"type", "quantitative"}}},
+                                      {"y", {{"value", 12}}}, {"text", {{"field", "label"}}}}}});
+    }
+    c.spec["layer"] = layers;
+    charts.push_back(c);
+  }
+  if (!score_rows.empty()) {
+    Chart c{"sweep_scores", "Scores vs " + break_axis, BaseSpec("Scores vs " + break_axis, score_rows)};
+    c.spec["mark"] = {{"type", "line"}, {"point", true}, {"tooltip", true}};
+    c.spec["encoding"] = {{"x", x_enc},
+                          {"y", {{"field", "value"}, {"type", "quantitative"}, {"title", "rate"},
+                                 {"scale", {{"domain", {0, 1}}}}}},
+                          {"color", Axis("measure", "nominal", "measure")},
+                          {"strokeDash", color}};
+    charts.push_back(c);
+  }
+  if (!time_rows.empty()) {
+    Chart c{"sweep_time", "Time per image (median) vs " + break_axis,
+            BaseSpec("Time per image (median) vs " + break_axis, time_rows)};
+    c.spec["mark"] = {{"type", "line"}, {"point", true}, {"tooltip", true}};
+    c.spec["encoding"] = {{"x", x_enc}, {"y", Axis("time_ms", "quantitative", "time per image (ms)")},
+                          {"color", color}};
+    charts.push_back(c);
+  } else {
+    summary.notes.push_back("no per-image times in the points' scores");
+  }
+  if (!measured_rows.empty()) {
+    Chart c{"sweep_measured", "Measured vs requested knob", BaseSpec("Measured vs requested knob", measured_rows)};
+    c.spec["mark"] = {{"type", "line"}, {"point", true}, {"tooltip", true}};
+    c.spec["encoding"] = {{"x", Axis("requested", "quantitative", "requested value")},
+                          {"y", Axis("measured", "quantitative", "measured (scene statistics)")},
+                          {"color", Axis("knob", "nominal", "knob")}};
+    charts.push_back(c);
+  }
+  for (const Chart& c : charts) summary.plots.push_back(c.id);
+
+  std::ostringstream h;
+  const std::string detector = sweep.value("detector", std::string());
+  std::string title = "sweep: " + detector + " on " + sweep.value("preset", std::string());
+  h << PageHead(title, scripts);
+  h << "</head>\n<body data-plots=\"" << charts.size() << "\" data-overlays=\"0\" data-kind=\"sweep\">\n";
+  h << "<h1>" << Html(title) << "</h1>\n<p class=\"sub\">" << Html(fs::absolute(run_dir).lexically_normal().string())
+    << "</p>\n";
+  if (detector == "gt-perturbed") {
+    h << "<div class=\"note reference\" id=\"reference-note\"><b>gt-perturbed: reference detector, not a "
+         "pipeline.</b> Its estimates are the ground-truth poses with added noise; its curves check the "
+         "scoring and the noise model, not a detection method.</div>\n";
+  }
+  if (!sweep.value("complete", true)) {
+    h << "<div class=\"note\" id=\"incomplete-note\">Incomplete sweep: " << sweep.value("points_done", 0) << " of "
+      << sweep.value("points_total", 0) << " grid points finished (rerun the same command to go on).</div>\n";
+  }
+  h << "<h2>Breaking point</h2>\n<div class=\"cards\" id=\"headline\">\n";
+  for (const ojson& b : breaks) {
+    std::string at;
+    const ojson at_knobs = b.value("at", ojson::object());
+    for (const auto& kv : at_knobs.items()) {
+      at += " " + kv.key() + "=" + (kv.value().is_number() ? Num(kv.value().get<double>(), 4) : kv.value().dump());
+    }
+    h << "<div class=\"card\" data-key=\"breaking_point\"><div class=\"v\">"
+      << (b.value("found", false) ? Num(b["knob"].get<double>(), 4) : std::string("not reached"))
+      << "</div><div class=\"k\">" << Html(b.value("axis", std::string())) << " where " << Html(rule) << Html(at)
+      << (b.value("at_first_point", false) ? " (already at the first point)" : "") << "</div></div>\n";
+  }
+  h << "</div>\n<p>" << Html(brk.value("semantics", std::string())) << "</p>\n";
+
+  h << "<h2>Sweep</h2>\n<table class=\"info\" id=\"run-info\">\n";
+  for (const char* k : {"preset", "detector", "detector_description", "params", "sensor", "seed", "scenes", "axes",
+                        "points_total", "points_done", "timing", "note"}) {
+    auto it = sweep.find(k);
+    if (it == sweep.end()) continue;
+    h << "<tr><th>" << k << "</th><td>" << CellOf(*it) << "</td></tr>\n";
+  }
+  h << "</table>\n";
+
+  h << "<h2>Plots</h2>\n<div class=\"charts\">\n";
+  for (const Chart& c : charts) {
+    h << "<div class=\"chart\" id=\"chart-" << c.id << "\" data-spec=\"spec-" << c.id << "\"></div>\n";
+  }
+  h << "</div>\n";
+  for (const Chart& c : charts) {
+    h << "<script type=\"application/json\" id=\"spec-" << c.id << "\">" << ScriptSafeJson(c.spec.dump())
+      << "</script>\n";
+  }
+
+  // Points table.
+  h << "<h2>Grid points</h2>\n<table id=\"points\">\n<tr><th>point</th>";
+  for (const ojson& a : axes) h << "<th>" << Html(a.value("key", std::string())) << "</th>";
+  h << "<th>measured</th>";
+  for (const std::string& k : rate_keys) h << "<th>" << Html(LabelOf(k)) << "</th>";
+  h << "<th>recall 95 % CI</th><th>time / image</th></tr>\n";
+  for (const ojson& p : points) {
+    const ojson knobs = p.value("knobs", ojson::object());
+    const ojson scores = p.value("scores", ojson::object());
+    h << "<tr><td>" << Html(p.value("dir", std::string())) << "</td>";
+    for (const ojson& a : axes) {
+      const std::string k = a.value("key", std::string());
+      h << "<td class=\"n\">" << (knobs.contains(k) && knobs[k].is_number() ? Num(knobs[k].get<double>(), 4) : "")
+        << "</td>";
+    }
+    std::string measured;
+    const ojson measured_knobs = p.value("measured_knobs", ojson::object());
+    for (const auto& kv : measured_knobs.items()) {
+      measured += kv.value().value("stat", std::string()) + " " + Num(NumberOr(kv.value(), "value", 0), 3) + " ";
+    }
+    h << "<td>" << Html(measured) << "</td>";
+    for (const std::string& k : rate_keys) {
+      h << "<td class=\"n\">" << (scores.contains(k) ? FormatMeasure(k, scores[k].get<double>()) : "") << "</td>";
+    }
+    std::string ci;
+    if (p.contains("ci") && p["ci"].contains("recall")) {
+      ci = "[" + Num(NumberOr(p["ci"]["recall"], "lo", 0)) + ", " + Num(NumberOr(p["ci"]["recall"], "hi", 0)) + "]";
+    }
+    h << "<td class=\"n\">" << ci << "</td><td class=\"n\">"
+      << (scores.contains("time_per_image_s") ? FormatMeasure("time_per_image_s", scores["time_per_image_s"].get<double>())
+                                              : "")
+      << "</td></tr>\n";
+  }
+  h << "</table>\n<p>Each point is a bench run folder: <code>testbed report DIR/points/PPPP</code> gives its "
+       "full report (breakdowns, overlays).</p>\n";
+  if (!summary.notes.empty()) {
+    h << "<h2>Notes</h2>\n<ul id=\"notes\">\n";
+    for (const std::string& n : summary.notes) h << "<li>" << Html(n) << "</li>\n";
+    h << "</ul>\n";
+  }
+  h << "<script>" << kEmbedScript << "</script>\n</body>\n</html>\n";
+  summary.index_html = out_dir / "index.html";
+  WriteText(summary.index_html, h.str());
+  return summary;
+}
+
+}  // namespace
+
 ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options) {
   std::string err;
   if (!options.Check(&err)) throw std::invalid_argument(err);
   if (!fs::is_directory(run_dir)) throw std::runtime_error(run_dir.string() + ": not a run folder (no such directory)");
+  if (fs::exists(run_dir / "sweep.json") && !fs::exists(run_dir / "SCORES.json")) {
+    return WriteSweepReport(run_dir, options);
+  }
   const fs::path scores_file = run_dir / "SCORES.json";
   if (!fs::exists(scores_file)) {
     throw std::runtime_error(scores_file.string() + ": missing (testbed bench or testbed eval --out writes it)");

@@ -16,6 +16,12 @@
 // the RGB (each model rendered alone at its cam_from_obj by the sim ray caster, contours
 // of its mask), written to report/overlays/*.png and embedded as base64.
 //
+// A sweep folder (`testbed sweep --out`: RUN/sweep.json, no RUN/SCORES.json) gets the
+// sweep page instead: the breaking point(s), the break score vs the break knob with the
+// per-scene bootstrap CI band (recall), its level and the breaking point marked, every
+// rate score vs the knob, time per image vs the knob, measured vs requested knob values,
+// and the table of grid points.
+//
 // Vega (5), Vega-Lite (5) and vega-embed (6) are inlined from the npm install of
 // tools/install_deps.sh: third_party/npm/node_modules of this checkout, or env
 // TESTBED_NPM_DIR (a node_modules folder, or the folder holding one).

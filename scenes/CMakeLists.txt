@@ -8,6 +8,8 @@ add_library(testbed_scenes
   generators.cc
   physics.cc
   rigs.cc
+  props.cc
+  places.cc
 )
 target_include_directories(testbed_scenes PUBLIC ${CMAKE_SOURCE_DIR})
 target_include_directories(testbed_scenes SYSTEM PRIVATE ${BULLET_INCLUDE_DIRS})

@@ -1,6 +1,7 @@
 #include "scenes/generators.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -8,6 +9,7 @@
 #include <system_error>
 
 #include "scenes/json_reader_internal.h"
+#include "scenes/props.h"
 
 namespace testbed {
 
@@ -234,8 +236,14 @@ RigPreset ParseRig(const JsonCursor& c) {
     if (auto v = o.Optional("target_jitter")) tr.target_jitter = v->NonNegativeDouble();
   } else if (r.name == "shopfloor") {
     r.type = RigPreset::Type::kShopFloor;
-    JsonObject o(c, {"type", "cameras", "size_x", "size_y", "mount_height", "table_height"});
+    JsonObject o(c, {"type", "cameras", "size_x", "size_y", "mount_height", "table_height", "frames"});
     ShopFloorOptions& sf = r.shopfloor;
+    if (auto v = o.Optional("frames")) {
+      r.shopfloor_frames = v->Int();
+      if (r.shopfloor_frames < 1 || r.shopfloor_frames > 10000) {
+        v->Fail("must be in [1, 10000], got " + std::to_string(r.shopfloor_frames));
+      }
+    }
     if (auto v = o.Optional("cameras")) {
       sf.cameras = v->Int();
       if (sf.cameras < 1) v->Fail("must be >= 1, got " + std::to_string(sf.cameras));
@@ -292,6 +300,41 @@ std::vector<int> Choose(std::vector<int> ids, int n, RandomStream& rng) {
   return ids;
 }
 
+// Paper 004's person: a straight walk along x past the table (on the side drawn), at
+// `speed`, one key per time step; the gait phase model follows the distance walked.
+ObjectInstance WalkingPerson(const ScenePreset& preset, int frames, RandomStream& rng) {
+  const PersonOptions& o = preset.person;
+  const ShopFloorOptions& sf = preset.rig.shopfloor;
+  const double feet_z = preset.floor.enabled ? preset.floor.z : -sf.table_height;
+  const double half_x = 0.5 * sf.size_x - 0.4, half_y = 0.5 * sf.size_y - 0.4;
+  const double side = rng.Uniform(0, 1) < 0.5 ? -1.0 : 1.0;
+  const double y_min = std::min(half_y, 0.5 * preset.support.size_y + o.clearance + 0.25);
+  const double y = side * rng.Uniform(y_min, std::max(y_min, half_y));
+  const double dir = rng.Uniform(0, 1) < 0.5 ? -1.0 : 1.0;
+  const double walk = o.speed * o.frame_interval_s * (frames - 1);
+  // Start so that the whole walk stays on the floor when it fits.
+  const double span = std::max(0.0, 2 * half_x - walk);
+  const double x0 = -dir * half_x + dir * rng.Uniform(0, span);
+  const double phase0 = rng.Uniform(0, 1);
+  ObjectInstance person;
+  person.is_target = false;
+  for (int f = 0; f < frames; ++f) {
+    const double dist = o.speed * o.frame_interval_s * f;
+    InstanceKey key;
+    const double phase = phase0 + dist / o.stride;
+    key.obj_id = kFirstPersonPropId +
+                 static_cast<int>(std::floor((phase - std::floor(phase)) * kPersonPhases)) % kPersonPhases;
+    key.world_from_obj.linear() =
+        Eigen::AngleAxisd(dir > 0 ? 0.0 : M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    key.world_from_obj.translation() = Eigen::Vector3d(std::clamp(x0 + dir * dist, -half_x, half_x), y, feet_z);
+    person.track.push_back(key);
+  }
+  person.obj_id = person.track[0].obj_id;
+  person.world_from_obj = person.track[0].world_from_obj;
+  if (frames == 1) person.track.clear();  // a single step: a static instance
+  return person;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------- presets
@@ -304,7 +347,7 @@ ScenePreset ParsePreset(const std::string& json_text, const std::string& source_
                       "min_gap", "yaw_deg", "max_tries", "background", "lights", "ambient",
                       "shadows", "camera", "frames_per_scene", "placement", "bin",
                       "physics", "support_textures", "visib_fract", "visib_attempts",
-                      "rig"});
+                      "rig", "person", "floor", "places"});
   ScenePreset p;
   p.source = source_name;
   {
@@ -316,7 +359,9 @@ ScenePreset ParsePreset(const std::string& json_text, const std::string& source_
   {
     const JsonCursor g = o.Required("generator");
     p.generator = g.String();
-    if (p.generator != "tabletop") g.Fail("unknown generator \"" + p.generator + "\" (known: tabletop)");
+    if (p.generator != "tabletop" && p.generator != "places") {
+      g.Fail("unknown generator \"" + p.generator + "\" (known: tabletop, places)");
+    }
   }
   const JsonCursor objects = o.Required("objects");
   p.objects = ParseIds(objects);
@@ -421,8 +466,10 @@ ScenePreset ParsePreset(const std::string& json_text, const std::string& source_
   }
   if (auto v = o.Optional("bin")) {
     if (!p.drop) v->Fail("needs \"placement\": \"drop\"");
-    JsonObject b(*v, {"size_x", "size_y", "height", "wall_thickness"});
+    JsonObject b(*v, {"size_x", "size_y", "height", "wall_thickness", "visible", "color"});
     p.physics.bin = true;
+    if (auto w = b.Optional("visible")) p.bin_visible = w->Bool();
+    if (auto w = b.Optional("color")) p.bin_color = w->Color();
     p.physics.bin_size_x = b.Required("size_x").PositiveDouble();
     p.physics.bin_size_y = b.Required("size_y").PositiveDouble();
     p.physics.bin_height = b.Required("height").PositiveDouble();
@@ -472,12 +519,111 @@ ScenePreset ParsePreset(const std::string& json_text, const std::string& source_
     p.visib_attempts = v->Int();
     if (p.visib_attempts < 1) v->Fail("must be >= 1, got " + std::to_string(p.visib_attempts));
   }
+  if (auto v = o.Optional("person")) {
+    JsonObject po(*v, {"height", "speed", "frame_interval_s", "stride", "clearance"});
+    PersonOptions& pe = p.person;
+    pe.enabled = true;
+    if (auto w = po.Optional("height")) {
+      pe.height = w->PositiveDouble();
+      if (pe.height > 2.5) w->Fail("must be <= 2.5 m, got " + Num(pe.height));
+    }
+    if (auto w = po.Optional("speed")) pe.speed = w->NonNegativeDouble();
+    if (auto w = po.Optional("frame_interval_s")) pe.frame_interval_s = w->PositiveDouble();
+    if (auto w = po.Optional("stride")) pe.stride = w->PositiveDouble();
+    if (auto w = po.Optional("clearance")) pe.clearance = w->NonNegativeDouble();
+  }
+  if (auto v = o.Optional("floor")) {
+    JsonObject fo(*v, {"z", "size_x", "size_y", "color"});
+    FloorOptions& f = p.floor;
+    f.enabled = true;
+    if (auto w = fo.Optional("z")) {
+      f.z = w->Double();
+      if (!(f.z < 0)) w->Fail("must be < 0 (below the table top), got " + Num(f.z));
+    }
+    if (auto w = fo.Optional("size_x")) f.size_x = w->PositiveDouble();
+    if (auto w = fo.Optional("size_y")) f.size_y = w->PositiveDouble();
+    if (auto w = fo.Optional("color")) f.color = w->Color();
+  }
+  if (auto v = o.Optional("places")) {
+    if (p.generator != "places") v->Fail("only with \"generator\": \"places\"");
+    JsonObject po(*v, {"length", "width", "height", "places", "views_per_place", "distance",
+                       "angle_deg", "offset", "poster_width", "poster_height", "poster_centre_z",
+                       "doors", "cabinets", "layout_seed", "wall_color"});
+    PlacesOptions& pl = p.places;
+    if (auto w = po.Optional("length")) pl.length = w->PositiveDouble();
+    if (auto w = po.Optional("width")) {
+      pl.width = w->PositiveDouble();
+      if (pl.width < 1.0) w->Fail("must be >= 1 m (room for the camera), got " + Num(pl.width));
+    }
+    if (auto w = po.Optional("height")) {
+      pl.height = w->PositiveDouble();
+      if (pl.height < 2.2) w->Fail("must be >= 2.2 m (doors are 2.15 m), got " + Num(pl.height));
+    }
+    if (auto w = po.Optional("places")) {
+      pl.places = w->Int();
+      if (pl.places < 1 || pl.places > kMaxPlaces) {
+        w->Fail("must be in [1, " + std::to_string(kMaxPlaces) + "], got " + std::to_string(pl.places));
+      }
+    }
+    if (auto w = po.Optional("views_per_place")) {
+      pl.views_per_place = w->Int();
+      if (pl.views_per_place < 1) w->Fail("must be >= 1, got " + std::to_string(pl.views_per_place));
+    }
+    if (auto w = po.Optional("distance")) {
+      pl.distance = ParseRange(*w);
+      CheckRange(*w, pl.distance, 0.0, 10.0, true, " metres");
+    }
+    if (auto w = po.Optional("angle_deg")) {
+      pl.angle_deg = ParseRange(*w);
+      CheckRange(*w, pl.angle_deg, -80.0, 80.0, false, " degrees");
+    }
+    if (auto w = po.Optional("offset")) pl.offset = w->NonNegativeDouble();
+    if (auto w = po.Optional("poster_width")) pl.poster_width = w->PositiveDouble();
+    if (auto w = po.Optional("poster_height")) pl.poster_height = w->PositiveDouble();
+    if (auto w = po.Optional("poster_centre_z")) pl.poster_centre_z = w->PositiveDouble();
+    if (auto w = po.Optional("doors")) {
+      pl.doors = w->Int();
+      if (pl.doors < 0 || pl.doors > 20) w->Fail("must be in [0, 20], got " + std::to_string(pl.doors));
+    }
+    if (auto w = po.Optional("cabinets")) {
+      pl.cabinets = w->Int();
+      if (pl.cabinets < 0 || pl.cabinets > 20) w->Fail("must be in [0, 20], got " + std::to_string(pl.cabinets));
+    }
+    if (auto w = po.Optional("layout_seed")) {
+      const int seed = w->Int();
+      if (seed < 0) w->Fail("must be >= 0, got " + std::to_string(seed));
+      pl.layout_seed = static_cast<std::uint64_t>(seed);
+    }
+    if (auto w = po.Optional("wall_color")) pl.wall_color = w->Color();
+    if (pl.poster_centre_z + 0.5 * pl.poster_height > pl.height) {
+      v->Fail("the posters (centre z + height / 2) must be below the ceiling (" + Num(pl.height) + " m)");
+    }
+  }
+  if (p.generator == "places") {
+    if (!o.Has("places")) root.Fail("generator \"places\" needs \"places\"");
+    if (!p.support.enabled || p.support.size_x != p.places.length || p.support.size_y != p.places.width) {
+      (o.Has("support") ? o.Required("support") : root)
+          .Fail("generator \"places\": the support is the corridor floor; it must be enabled and "
+                "places.length x places.width (" + Num(p.places.length) + " x " + Num(p.places.width) + " m)");
+    }
+    if (p.num_objects.max > p.places.cabinets) {
+      o.Required("num_objects").Fail("must be <= places.cabinets (" + std::to_string(p.places.cabinets) +
+                                     "): objects stand on the cabinets");
+    }
+    for (const char* key : {"placement", "bin", "physics", "visib_fract", "rig", "frames_per_scene",
+                            "distractors", "person"}) {
+      if (o.Has(key)) o.Required(key).Fail("not used by generator \"places\"");
+    }
+  }
   if (auto v = o.Optional("rig")) {
     p.rig = ParseRig(*v);
     if (p.rig.type != RigPreset::Type::kLookAtRandom && o.Has("frames_per_scene")) {
       o.Required("frames_per_scene").Fail("only with the look_at_random rig (rig \"" + p.rig.name +
                                           "\" decides the views)");
     }
+  }
+  if (p.person.enabled && p.rig.type != RigPreset::Type::kShopFloor) {
+    o.Required("person").Fail("needs the shopfloor rig (its \"frames\" are the person's time steps)");
   }
   return p;
 }
@@ -601,7 +747,8 @@ std::vector<CameraSpec> RigCameras(const CameraPreset& camera, int view_index,
 }
 
 Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
-                    std::uint64_t scene_seed, std::vector<std::string>* warnings) {
+                    std::uint64_t scene_seed, std::vector<std::string>* warnings,
+                    GenerateTiming* timing) {
   // Every id must exist whatever the seed draws, so errors do not depend on the seed.
   auto check_ids = [&](const std::vector<int>& ids, const char* key) {
     for (std::size_t i = 0; i < ids.size(); ++i) {
@@ -614,6 +761,14 @@ Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
   };
   check_ids(preset.objects, "objects");
   check_ids(preset.distractors, "distractors");
+  for (int id : PropIds(preset)) {
+    if (!library.Contains(id)) {
+      throw SceneError(preset.source.empty() ? preset.name : preset.source, "",
+                       "the model library lacks prop model " + std::to_string(id) +
+                           " of this preset (add them with AddPropModels, scenes/props.h)");
+    }
+  }
+  if (preset.generator == "places") return GeneratePlacesScene(preset, library, scene_seed, warnings);
 
   // Independent streams so that, e.g., the cameras do not change when a model's size
   // changes the number of placement tries.
@@ -700,7 +855,12 @@ Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
     }
     SettleOptions so = preset.physics;
     so.seed = HashKey({scene_seed, 4});
+    const auto t0 = std::chrono::steady_clock::now();
     const SettleReport report = SettleScene(s, library, so);
+    if (timing) {
+      timing->physics_s +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
     if (!report.at_rest && warnings) {
       warnings->push_back(s.name + ": physics did not come to rest in " +
                           std::to_string(report.steps) + " steps (max speed " +
@@ -736,6 +896,20 @@ Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
     }
   }
 
+  // Props after the objects (gt_id order: objects, then props).
+  if (preset.drop && preset.physics.bin && preset.bin_visible) {
+    ObjectInstance bin;
+    bin.obj_id = kBinPropId;
+    bin.is_target = false;
+    s.instances.push_back(bin);
+  }
+  if (preset.floor.enabled) {
+    ObjectInstance floor;
+    floor.obj_id = kFloorPropId;
+    floor.is_target = false;
+    s.instances.push_back(floor);
+  }
+
   std::vector<Eigen::Isometry3d> rig_poses;
   const RigPreset& rig = preset.rig;
   switch (rig.type) {
@@ -760,9 +934,26 @@ Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
     case RigPreset::Type::kTrajectory:
       rig_poses = SmoothTrajectory(camera_rng, rig.trajectory);
       break;
-    case RigPreset::Type::kShopFloor:
-      rig_poses = ShopFloorRig(rig.shopfloor);
+    case RigPreset::Type::kShopFloor: {
+      // Time steps: the fixed cameras again at every step (camera k = step * C + c).
+      const std::vector<Eigen::Isometry3d> fixed = ShopFloorRig(rig.shopfloor);
+      for (int f = 0; f < rig.shopfloor_frames; ++f) rig_poses.insert(rig_poses.end(), fixed.begin(), fixed.end());
+      if (preset.person.enabled) {
+        RandomStream person_rng(HashKey({scene_seed, 6}));
+        s.instances.push_back(WalkingPerson(preset, rig.shopfloor_frames, person_rng));
+      }
       break;
+    }
+  }
+  if (rig.type == RigPreset::Type::kShopFloor) {
+    const int per_step = static_cast<int>(rig_poses.size()) / rig.shopfloor_frames;
+    for (std::size_t k = 0; k < rig_poses.size(); ++k) {
+      for (CameraSpec& cam : RigCameras(preset.camera, static_cast<int>(k), rig_poses[k])) {
+        cam.frame = static_cast<int>(k) / per_step;
+        s.cameras.push_back(std::move(cam));
+      }
+    }
+    return s;
   }
   if (rig.type != RigPreset::Type::kLookAtRandom) {
     for (std::size_t k = 0; k < rig_poses.size(); ++k) {

@@ -35,7 +35,8 @@
 // {
 //   "name": "tabletop_basic",                       required
 //   "description": "...",                           optional, free text
-//   "generator": "tabletop",                        required (only "tabletop" so far)
+//   "generator": "tabletop",                        required: "tabletop" or "places"
+//                                                   (paper 001's corridor, "places" below)
 //   "objects": [1, 2, 3],                           required, model ids (targets), distinct
 //   "num_objects": INT_RANGE,                       required, 0 <= min <= max <= #objects;
 //                                                   drawn without replacement
@@ -81,9 +82,27 @@
 //                                                   object with a random orientation
 //   "bin": {"size_x": m, "size_y": m, "height": m, "wall_thickness": 0.01},
 //                                                   optional, "drop" only: static walls;
-//                                                   the drop area is the bin's inside
-//                                                   (physics only: the walls are not
-//                                                   rendered, scenes have no static props)
+//                                                   the drop area is the bin's inside;
+//   "bin": {..., "visible": true, "color": [3]}     the walls are rendered as prop 900
+//                                                   (props.h), a non-target instance
+//                                                   appended after the objects
+//   "person": {"height": 1.75, "speed": 1.2,        optional: paper 004's walking person,
+//              "frame_interval_s": 0.5,             a non-target instance moving along a
+//              "stride": 1.4, "clearance": 0.4}     straight line past the table over the
+//                                                   shopfloor rig's "frames" (props 910+)
+//   "floor": {"z": -0.75, "size_x": 8, "size_y": 5, "color": [3]}
+//                                                   optional: floor + table legs (prop 902)
+//   "places": {"length": 14, "width": 2.2, "height": 2.6, "places": 6,
+//              "views_per_place": 3, "distance": RANGE, "angle_deg": RANGE,
+//              "offset": 0.33, "poster_width": 0.6, "poster_height": 0.45,
+//              "poster_centre_z": 1.45, "doors": 3, "cabinets": 4, "layout_seed": 1,
+//              "wall_color": [3]}                   generator "places" only (PlacesOptions);
+//                                                   the support is the corridor floor
+//                                                   (its size must be length x width);
+//                                                   "objects" stand on cabinet tops; the
+//                                                   camera keys and "rig" are ignored
+//                                                   there (except intrinsics / sensor /
+//                                                   depth range)
 //   "physics": {"steps", "time_step", "max_time_s", "friction", "restitution",
 //               "drop_gap"},                        optional, "drop" only (SettleOptions)
 //   "support_textures": ["wood", "checker", ...],   optional: one drawn per scene
@@ -104,7 +123,9 @@
 //      "elevation_deg": RANGE, "azimuth_sweep_deg": 180, "target_jitter": 0.05}
 //                                                   (keys drawn per scene)
 //     {"type": "shopfloor", "cameras": 4, "size_x": 8, "size_y": 5,
-//      "mount_height": 1.8}
+//      "mount_height": 1.8, "frames": 1}            frames: time steps; camera k is
+//                                                   camera k % cameras at step k / cameras
+//                                                   (CameraSpec::frame)
 //   With a rig other than look_at_random the camera's "distance" / "elevation_deg" are
 //   still required (they document the nominal view) but the rig decides the poses.
 // }
@@ -189,6 +210,46 @@ struct RigPreset {
   Range start_azimuth_deg{0, 0};        // turntable, per scene
   TrajectoryOptions trajectory;
   ShopFloorOptions shopfloor;
+  int shopfloor_frames = 1;  // shopfloor: time steps (camera k = step * cameras + camera)
+};
+
+// Paper 001's indoor places (generator "places"): a corridor with textured posters on its
+// walls (one per place), doors and cabinets; every scene is one visit of all places,
+// `views_per_place` times over (camera k = pass * places + place, so each place is
+// revisited). Each view looks at its place's poster from `distance` at `angle_deg`
+// about the vertical to the wall normal, displaced by up to +-offset along the wall and
+// in height (the paper: 1 m, -60..60 deg, 33 cm).
+struct PlacesOptions {
+  double length = 14.0, width = 2.2, height = 2.6;  // corridor, metres
+  int places = 6;                                    // posters, alternating walls
+  int views_per_place = 3;
+  Range distance{0.8, 1.3};     // metres, camera to poster
+  Range angle_deg{-60, 60};     // viewing direction vs the wall normal, about z
+  double offset = 0.33;         // metres, station displacement along the wall / in height
+  double poster_width = 0.6, poster_height = 0.45, poster_centre_z = 1.45;  // metres
+  int doors = 3;                // per wall
+  int cabinets = 4;             // along the walls; objects stand on them
+  std::uint64_t layout_seed = 1;  // corridor layout (shared by every scene of a run)
+  Eigen::Vector3f wall_color{0.82f, 0.80f, 0.74f};
+};
+
+// Paper 004's walking person (a non-target distractor, props.h): walks a straight line
+// past the table, `speed` m/s, one shop-floor time step every `frame_interval_s`.
+struct PersonOptions {
+  bool enabled = false;
+  double height = 1.75;           // metres
+  double speed = 1.2;             // m/s
+  double frame_interval_s = 0.5;  // seconds between time steps
+  double stride = 1.4;            // metres per gait cycle
+  double clearance = 0.4;         // metres between the table edge and the path
+};
+
+// A floor below the table with four table legs (props.h id 902).
+struct FloorOptions {
+  bool enabled = false;
+  double z = -0.75;                 // metres (the table top is z = 0)
+  double size_x = 8.0, size_y = 5.0;
+  Eigen::Vector3f color{0.45f, 0.45f, 0.47f};
 };
 
 struct ScenePreset {
@@ -222,6 +283,12 @@ struct ScenePreset {
   Range visib_fract{0, 1};
   int visib_attempts = 20;
   RigPreset rig;
+  // Props (props.h).
+  bool bin_visible = true;  // "bin": {"visible"}: render the bin walls (prop 900)
+  Eigen::Vector3f bin_color{0.20f, 0.35f, 0.60f};
+  PersonOptions person;     // "person"
+  FloorOptions floor;       // "floor"
+  PlacesOptions places;     // generator "places": "places"
 };
 
 // Strict reading (see the schema above); throw SceneError.
@@ -235,8 +302,13 @@ ScenePreset FindPreset(const std::string& name_or_path);
 // A random scene of the preset's generator. `warnings` (optional) receives one line per
 // object that did not fit. Throws SceneError (naming preset.source and the JSON path) if
 // an id is not in `library`.
+// `timing` (optional) receives the wall-clock seconds spent in physics settling.
+struct GenerateTiming {
+  double physics_s = 0;
+};
 Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
-                    std::uint64_t scene_seed, std::vector<std::string>* warnings = nullptr);
+                    std::uint64_t scene_seed, std::vector<std::string>* warnings = nullptr,
+                    GenerateTiming* timing = nullptr);
 
 // n deterministic, nearly uniform viewpoints on a Fibonacci sphere of `radius` around
 // `center` (upper half, z >= center.z, if `hemisphere`); each a world_from_cam LookAt

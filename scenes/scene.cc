@@ -1,5 +1,6 @@
 #include "scenes/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <sstream>
@@ -84,6 +85,16 @@ bool Scene::IsValid(std::string* error) const {
       os << "world_from_obj: " << what;
       return Fail(error, os.str());
     }
+    for (std::size_t f = 0; f < inst.track.size(); ++f) {
+      if (inst.track[f].obj_id <= 0) {
+        os << "track[" << f << "].obj_id: must be > 0, got " << inst.track[f].obj_id;
+        return Fail(error, os.str());
+      }
+      if (!IsRigid(inst.track[f].world_from_obj, kRotationTolerance, &what)) {
+        os << "track[" << f << "].world_from_obj: " << what;
+        return Fail(error, os.str());
+      }
+    }
   }
   {
     std::ostringstream os;
@@ -153,8 +164,32 @@ bool Scene::IsValid(std::string* error) const {
       os << "max_depth: must be > min_depth (" << c.min_depth << "), got " << c.max_depth;
       return Fail(error, os.str());
     }
+    if (c.frame < 0) {
+      os << "frame: must be >= 0, got " << c.frame;
+      return Fail(error, os.str());
+    }
   }
   return true;
+}
+
+Scene SceneAtFrame(const Scene& scene, int frame) {
+  Scene s = scene;
+  for (ObjectInstance& inst : s.instances) {
+    if (inst.track.empty()) continue;
+    const InstanceKey& key =
+        inst.track[std::min<std::size_t>(static_cast<std::size_t>(std::max(0, frame)), inst.track.size() - 1)];
+    inst.obj_id = key.obj_id;
+    inst.world_from_obj = key.world_from_obj;
+    inst.track.clear();
+  }
+  return s;
+}
+
+bool HasMotion(const Scene& scene) {
+  for (const ObjectInstance& inst : scene.instances) {
+    if (!inst.track.empty()) return true;
+  }
+  return false;
 }
 
 Eigen::Isometry3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
@@ -187,12 +222,16 @@ bool operator==(const CameraIntrinsics& a, const CameraIntrinsics& b) {
 bool operator==(const CameraSpec& a, const CameraSpec& b) {
   return a.name == b.name && a.sensor == b.sensor && a.intrinsics == b.intrinsics &&
          a.world_from_cam.matrix() == b.world_from_cam.matrix() &&
-         a.min_depth == b.min_depth && a.max_depth == b.max_depth;
+         a.min_depth == b.min_depth && a.max_depth == b.max_depth && a.frame == b.frame;
+}
+
+bool operator==(const InstanceKey& a, const InstanceKey& b) {
+  return a.obj_id == b.obj_id && a.world_from_obj.matrix() == b.world_from_obj.matrix();
 }
 
 bool operator==(const ObjectInstance& a, const ObjectInstance& b) {
   return a.obj_id == b.obj_id && a.world_from_obj.matrix() == b.world_from_obj.matrix() &&
-         a.is_target == b.is_target;
+         a.is_target == b.is_target && a.track == b.track;
 }
 
 bool operator==(const SupportPlane& a, const SupportPlane& b) {

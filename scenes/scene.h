@@ -34,12 +34,25 @@ struct CameraSpec {
   Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
   double min_depth = 0.05;  // metres; nearer surfaces are invalid
   double max_depth = 10.0;  // metres; farther surfaces are invalid
+  // Time step of a moving scene (ObjectInstance::track): the camera sees SceneAtFrame(
+  // scene, frame). 0 for static scenes; scene files omit it when 0.
+  int frame = 0;
+};
+
+// One time step of a moving instance: its model (e.g. a walking person's gait phase)
+// and pose.
+struct InstanceKey {
+  int obj_id = 0;
+  Eigen::Isometry3d world_from_obj = Eigen::Isometry3d::Identity();
 };
 
 struct ObjectInstance {
   int obj_id = 0;  // model library id
   Eigen::Isometry3d world_from_obj = Eigen::Isometry3d::Identity();
   bool is_target = true;  // false: a distractor (rendered, but not a detection target)
+  // Empty: static. Else the instance moves: at time step f it is track[min(f, size-1)]
+  // (obj_id and world_from_obj above are the step-0 key, kept equal to track[0]).
+  std::vector<InstanceKey> track;
 };
 
 // A rectangle in the plane z = 0 centred on the world origin, drawn with a texture.
@@ -73,6 +86,12 @@ struct Scene {
   bool IsValid(std::string* error) const;
 };
 
+// The static scene a camera of time step `frame` sees: every moving instance replaced by
+// its key of that step (tracks dropped), cameras kept. Instance order (gt_id) unchanged.
+Scene SceneAtFrame(const Scene& scene, int frame);
+// True if some instance has a track.
+bool HasMotion(const Scene& scene);
+
 // Builds a world_from_cam looking from `eye` at `target` with world `up` (z by default);
 // the camera y axis points down in the image as OpenCV wants.
 Eigen::Isometry3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
@@ -83,6 +102,7 @@ Eigen::Isometry3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& targ
 // (direction and position) whatever their type.
 bool operator==(const CameraIntrinsics& a, const CameraIntrinsics& b);
 bool operator==(const CameraSpec& a, const CameraSpec& b);
+bool operator==(const InstanceKey& a, const InstanceKey& b);
 bool operator==(const ObjectInstance& a, const ObjectInstance& b);
 bool operator==(const SupportPlane& a, const SupportPlane& b);
 bool operator==(const Light& a, const Light& b);

@@ -48,7 +48,7 @@ std::string ReadFileText(const std::filesystem::path& path) {
 
 ObjectInstance ParseInstance(const JsonCursor& c, const ModelLibrary* lib) {
   ObjectInstance inst;
-  JsonObject o(c, {"obj_id", "model", "world_from_obj", "target"});
+  JsonObject o(c, {"obj_id", "model", "world_from_obj", "target", "track"});
   auto id = o.Optional("obj_id");
   auto model = o.Optional("model");
   if (id && model) c.Fail("give one of \"obj_id\" or \"model\", not both");
@@ -70,13 +70,31 @@ ObjectInstance ParseInstance(const JsonCursor& c, const ModelLibrary* lib) {
   }
   inst.world_from_obj = scenes_internal::ParsePose(o.Required("world_from_obj"), false);
   if (auto t = o.Optional("target")) inst.is_target = t->Bool();
+  if (auto t = o.Optional("track")) {
+    for (std::size_t f = 0, n = t->ArraySize(); f < n; ++f) {
+      const JsonCursor e = t->At(f);
+      JsonObject k(e, {"obj_id", "world_from_obj"});
+      InstanceKey key;
+      const JsonCursor kid = k.Required("obj_id");
+      key.obj_id = kid.Int();
+      if (key.obj_id <= 0) kid.Fail("must be > 0, got " + std::to_string(key.obj_id));
+      if (lib && !lib->Contains(key.obj_id)) kid.Fail("unknown model id " + std::to_string(key.obj_id));
+      key.world_from_obj = scenes_internal::ParsePose(k.Required("world_from_obj"), false);
+      inst.track.push_back(key);
+    }
+    if (inst.track.empty()) t->Fail("must list at least one key (omit it for a static instance)");
+    if (!(inst.track[0] == InstanceKey{inst.obj_id, inst.world_from_obj})) {
+      t->At(0).Fail("must equal the instance's obj_id and world_from_obj (the step-0 key)");
+    }
+  }
   return inst;
 }
 
 CameraSpec ParseCamera(const JsonCursor& c, std::size_t index) {
   CameraSpec cam;
   cam.name = "cam" + std::to_string(index);
-  JsonObject o(c, {"name", "sensor", "intrinsics", "world_from_cam", "min_depth", "max_depth"});
+  JsonObject o(c, {"name", "sensor", "intrinsics", "world_from_cam", "min_depth", "max_depth",
+                   "frame"});
   if (auto v = o.Optional("name")) {
     cam.name = v->String();
     if (cam.name.empty()) v->Fail("must not be empty");
@@ -98,6 +116,10 @@ CameraSpec ParseCamera(const JsonCursor& c, std::size_t index) {
     }
   } else if (cam.max_depth <= cam.min_depth) {
     o.Required("min_depth").Fail("must be < max_depth (10 by default)");
+  }
+  if (auto v = o.Optional("frame")) {
+    cam.frame = v->Int();
+    if (cam.frame < 0) v->Fail("must be >= 0, got " + std::to_string(cam.frame));
   }
   return cam;
 }
@@ -163,9 +185,17 @@ std::string SceneToJson(const Scene& s) {
   j["name"] = s.name;
   j["instances"] = Json::array();
   for (const ObjectInstance& inst : s.instances) {
-    j["instances"].push_back(Json{{"obj_id", inst.obj_id},
-                                  {"world_from_obj", scenes_internal::PoseToJson(inst.world_from_obj)},
-                                  {"target", inst.is_target}});
+    Json ij{{"obj_id", inst.obj_id},
+            {"world_from_obj", scenes_internal::PoseToJson(inst.world_from_obj)},
+            {"target", inst.is_target}};
+    if (!inst.track.empty()) {
+      ij["track"] = Json::array();
+      for (const InstanceKey& k : inst.track) {
+        ij["track"].push_back(Json{{"obj_id", k.obj_id},
+                                   {"world_from_obj", scenes_internal::PoseToJson(k.world_from_obj)}});
+      }
+    }
+    j["instances"].push_back(ij);
   }
   j["support"] = scenes_internal::SupportToJson(s.support);
   j["background"] = Json::array({scenes_internal::ReadableFloat(s.background.x()),
@@ -183,6 +213,7 @@ std::string SceneToJson(const Scene& s) {
                                 {"world_from_cam", scenes_internal::PoseToJson(c.world_from_cam)},
                                 {"min_depth", c.min_depth},
                                 {"max_depth", c.max_depth}});
+    if (c.frame != 0) j["cameras"].back()["frame"] = c.frame;
   }
   return scenes_internal::PrettyDump(j) + "\n";
 }

@@ -10,17 +10,31 @@
 #include <vector>
 
 #include "models/random.h"
+#include "sim/sensor_random.h"
 
 namespace testbed {
 namespace {
 
 using nlohmann::json;
+using sensor_internal::KeyStream;
+using sensor_internal::KeyUniform;
+using sensor_internal::ZigguratNormal;
+
+// body(y) for every row, rows in parallel blocks (OpenCV's pool); every row is written by
+// one call, so the result does not depend on the thread count.
+template <typename Body>
+void ParallelRows(int rows, const Body& body) {
+  cv::parallel_for_(cv::Range(0, rows), [&](const cv::Range& r) {
+    for (int y = r.start; y < r.end; ++y) body(y);
+  });
+}
 
 // Effect streams of this module (inside the caller's sensor id).
 constexpr std::uint64_t kStreamLevels = 0xC01;   // per-frame lambda_s / lambda_r
 constexpr std::uint64_t kStreamShot = 0xC02;     // Poisson
 constexpr std::uint64_t kStreamRead = 0xC03;     // Gaussian read noise
 constexpr std::uint64_t kStreamGaussian = 0xC04; // cheap mode
+constexpr std::uint64_t kStreamMotion = 0xC05;   // per-frame offset of the sub-frame times
 
 [[noreturn]] void Fail(const std::string& where, const std::string& key, const std::string& what) {
   throw std::runtime_error(where + "/" + key + ": " + what);
@@ -46,10 +60,10 @@ std::array<double, N> NumArray(const json& v, const std::string& where, const st
 double PoissonFromKey(double mean, std::uint64_t key) {
   if (!(mean > 0)) return 0.0;
   if (mean >= 64.0) {
-    const double n = std::round(mean + std::sqrt(mean) * NormalFromKey(key));
+    const double n = std::round(mean + std::sqrt(mean) * ZigguratNormal(key));
     return std::max(0.0, n);
   }
-  const double u = UniformFromKey(key);
+  const double u = KeyUniform(key);
   double p = std::exp(-mean), cdf = p;
   int k = 0;
   while (u > cdf && k < 1000) {
@@ -79,7 +93,7 @@ cv::Mat Defocus(const cv::Mat& lin, const cv::Mat& depth, const ColorCameraParam
   const double f = p.focal_length_mm, zf = p.focus_distance_m * 1000.0;
   const double aperture = f / p.f_number;
   cv::Mat radius(lin.size(), CV_32F);
-  for (int y = 0; y < lin.rows; ++y) {
+  ParallelRows(lin.rows, [&](int y) {
     const float* d = depth.ptr<float>(y);
     float* r = radius.ptr<float>(y);
     for (int x = 0; x < lin.cols; ++x) {
@@ -88,7 +102,7 @@ cv::Mat Defocus(const cv::Mat& lin, const cv::Mat& depth, const ColorCameraParam
       const double px = coc_mm * 1000.0 / p.pixel_pitch_um;
       r[x] = static_cast<float>(std::min<double>(kMaxRadius, 0.5 * px));
     }
-  }
+  });
   double rmax = 0;
   cv::minMaxLoc(radius, nullptr, &rmax);
   const int levels = static_cast<int>(std::ceil(rmax));
@@ -99,7 +113,7 @@ cv::Mat Defocus(const cv::Mat& lin, const cv::Mat& depth, const ColorCameraParam
     cv::filter2D(lin, blurred[l], -1, DiskKernel(l), {-1, -1}, 0, cv::BORDER_REFLECT);
   }
   cv::Mat out(lin.size(), lin.type());
-  for (int y = 0; y < lin.rows; ++y) {
+  ParallelRows(lin.rows, [&](int y) {
     const float* r = radius.ptr<float>(y);
     auto* o = out.ptr<cv::Vec3f>(y);
     for (int x = 0; x < lin.cols; ++x) {
@@ -108,12 +122,15 @@ cv::Mat Defocus(const cv::Mat& lin, const cv::Mat& depth, const ColorCameraParam
       const float a = r[x] - static_cast<float>(l0);
       o[x] = (1.f - a) * blurred[l0].at<cv::Vec3f>(y, x) + a * blurred[l1].at<cv::Vec3f>(y, x);
     }
-  }
+  });
   return out;
 }
 
+// `dst` (optional) may be clean_bgr itself: modes that work pixel by pixel then write
+// into it (no allocation) and return it.
 cv::Mat Simulate(const cv::Mat& clean_bgr, const cv::Mat* depth, const ColorCameraParams& p,
-                 std::uint64_t seed, int frame_index, std::uint64_t sensor_id) {
+                 std::uint64_t seed, int frame_index, std::uint64_t sensor_id,
+                 cv::Mat* dst = nullptr) {
   std::string err;
   if (!p.IsValid(&err)) throw std::invalid_argument("SimulateColorCamera: " + err);
   if (clean_bgr.empty()) return clean_bgr.clone();
@@ -121,19 +138,28 @@ cv::Mat Simulate(const cv::Mat& clean_bgr, const cv::Mat* depth, const ColorCame
     throw std::invalid_argument("SimulateColorCamera: clean image must be CV_8UC3");
   }
   const int W = clean_bgr.cols, H = clean_bgr.rows;
-  if (p.mode == ColorCameraParams::Mode::kNone) return clean_bgr.clone();
+  if (p.mode == ColorCameraParams::Mode::kNone) {
+    return dst && dst->data == clean_bgr.data ? clean_bgr : clean_bgr.clone();
+  }
   if (p.mode == ColorCameraParams::Mode::kGaussian) {
-    const std::uint64_t key = FrameKey(seed, frame_index, sensor_id, kStreamGaussian);
-    cv::Mat out(H, W, CV_8UC3);
-    cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
-      for (int y = rows.start; y < rows.end; ++y) {
-        const auto* in = clean_bgr.ptr<std::uint8_t>(y);
-        auto* o = out.ptr<std::uint8_t>(y);
-        for (int i = 0; i < 3 * W; ++i) {
-          const std::uint64_t idx = static_cast<std::uint64_t>(y) * 3 * W + i;
-          const double v = in[i] / 255.0 + p.gaussian_sigma * NormalFromKey(HashKey({key, idx}));
-          o[i] = cv::saturate_cast<std::uint8_t>(std::round(std::clamp(v, 0.0, 1.0) * 255.0));
-        }
+    // Draw (pixel, channel) idx = y 3W + 3x + c: key HashKey({stream key, idx}) (a
+    // KeyStream), normal by the ziggurat (sim/sensor_random.h).
+    const KeyStream ks(FrameKey(seed, frame_index, sensor_id, kStreamGaussian));
+    const double s255 = 255.0 * p.gaussian_sigma;
+    cv::Mat out;
+    if (dst) {
+      dst->create(H, W, CV_8UC3);  // no-op when dst is clean_bgr
+      out = *dst;
+    } else {
+      out.create(H, W, CV_8UC3);
+    }
+    ParallelRows(H, [&](int y) {
+      const auto* in = clean_bgr.ptr<std::uint8_t>(y);
+      auto* o = out.ptr<std::uint8_t>(y);
+      const std::uint64_t base = static_cast<std::uint64_t>(y) * 3 * W;
+      for (int i = 0; i < 3 * W; ++i) {
+        const double v = in[i] + s255 * ZigguratNormal(ks.Pixel(base + i));
+        o[i] = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0) + 0.5);  // round, v >= 0
       }
     });
     return out;
@@ -144,16 +170,16 @@ cv::Mat Simulate(const cv::Mat& clean_bgr, const cv::Mat* depth, const ColorCame
   {
     float lut[256];
     for (int i = 0; i < 256; ++i) lut[i] = static_cast<float>(std::pow(i / 255.0, p.gamma));
-    for (int y = 0; y < H; ++y) {
+    ParallelRows(H, [&](int y) {
       const auto* in = clean_bgr.ptr<cv::Vec3b>(y);
       auto* o = lin.ptr<cv::Vec3f>(y);
       for (int x = 0; x < W; ++x) o[x] = {lut[in[x][2]], lut[in[x][1]], lut[in[x][0]]};  // RGB
-    }
+    });
   }
   if (p.vignetting > 0) {
     const double f = p.vignetting_fx > 0 ? p.vignetting_fx : W;
     const double cx = 0.5 * (W - 1), cy = 0.5 * (H - 1);
-    for (int y = 0; y < H; ++y) {
+    ParallelRows(H, [&](int y) {
       auto* o = lin.ptr<cv::Vec3f>(y);
       for (int x = 0; x < W; ++x) {
         const double r2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
@@ -161,7 +187,7 @@ cv::Mat Simulate(const cv::Mat& clean_bgr, const cv::Mat* depth, const ColorCame
         const double g = 1.0 - p.vignetting * (1.0 - c2 * c2);
         o[x] *= static_cast<float>(g);
       }
-    }
+    });
   }
   if (p.defocus && depth && !depth->empty()) {
     if (depth->type() != CV_32F || depth->size() != lin.size()) {
@@ -175,7 +201,7 @@ cv::Mat Simulate(const cv::Mat& clean_bgr, const cv::Mat* depth, const ColorCame
   const cv::Matx33d ccm_inv = ccm.inv();
   // RGGB mosaic of the camera-raw values.
   cv::Mat raw(H, W, CV_32F);
-  for (int y = 0; y < H; ++y) {
+  ParallelRows(H, [&](int y) {
     const auto* in = lin.ptr<cv::Vec3f>(y);
     float* r = raw.ptr<float>(y);
     for (int x = 0; x < W; ++x) {
@@ -184,26 +210,26 @@ cv::Mat Simulate(const cv::Mat& clean_bgr, const cv::Mat* depth, const ColorCame
       const int ch = (y & 1) == 0 ? ((x & 1) == 0 ? 0 : 1) : ((x & 1) == 0 ? 1 : 2);
       r[x] = static_cast<float>(cam[ch] / p.wb_gains[ch]);
     }
-  }
+  });
   const NoiseLevels nl = DrawNoiseLevels(p, seed, frame_index, sensor_id);
   raw = AddPoissonGaussianNoise(raw, nl.lambda_s, nl.lambda_r,
                                 FrameKey(seed, frame_index, sensor_id, kStreamShot));
   // Clip and quantise to bit_depth, demosaic in 16 bit.
   const double levels = std::ldexp(1.0, p.bit_depth) - 1.0;
   cv::Mat raw16(H, W, CV_16U);
-  for (int y = 0; y < H; ++y) {
+  ParallelRows(H, [&](int y) {
     const float* r = raw.ptr<float>(y);
     auto* q = raw16.ptr<std::uint16_t>(y);
     for (int x = 0; x < W; ++x) {
       q[x] = static_cast<std::uint16_t>(std::round(std::clamp<double>(r[x], 0.0, 1.0) * levels));
     }
-  }
+  });
   cv::Mat demosaiced;  // OpenCV names Bayer patterns from the second row / column: BG = RGGB
   cv::cvtColor(raw16, demosaiced, cv::COLOR_BayerBG2RGB);
   cv::Mat out(H, W, CV_8UC3);
   float lut_gamma[4096];
   for (int i = 0; i < 4096; ++i) lut_gamma[i] = static_cast<float>(std::pow(i / 4095.0, 1.0 / p.gamma));
-  for (int y = 0; y < H; ++y) {
+  ParallelRows(H, [&](int y) {
     const auto* d = demosaiced.ptr<cv::Vec<std::uint16_t, 3>>(y);
     auto* o = out.ptr<cv::Vec3b>(y);
     for (int x = 0; x < W; ++x) {
@@ -222,7 +248,7 @@ cv::Mat Simulate(const cv::Mat& clean_bgr, const cv::Mat* depth, const ColorCame
       }
       o[x] = {bgr[0], bgr[1], bgr[2]};
     }
-  }
+  });
   return out;
 }
 
@@ -250,6 +276,9 @@ bool ColorCameraParams::IsValid(std::string* error) const {
   const cv::Matx33d m(color_matrix.data());
   if (!(std::abs(cv::determinant(m)) > 1e-9)) return bad("color_matrix must be invertible");
   if (!(gamma > 0)) return bad("gamma must be > 0");
+  if (!(exposure_s >= 0 && exposure_s <= 10)) return bad("exposure_s must be in [0, 10]");
+  if (motion_blur_subframes < 1 || motion_blur_subframes > 256)
+    return bad("motion_blur_subframes must be in [1, 256]");
   return true;
 }
 
@@ -292,6 +321,14 @@ ColorCameraParams ParseColorCameraParams(const std::string& text, const std::str
     } else if (k == "wb_gains") p.wb_gains = NumArray<3>(v, where, k);
     else if (k == "color_matrix") p.color_matrix = NumArray<9>(v, where, k);
     else if (k == "gamma") p.gamma = Num(v, where, k);
+    else if (k == "motion_blur" || k == "motion_blur_jitter") {
+      if (!v.is_boolean()) Fail(where, k, "must be true or false");
+      (k == "motion_blur" ? p.motion_blur : p.motion_blur_jitter) = v.get<bool>();
+    } else if (k == "exposure_s") p.exposure_s = Num(v, where, k);
+    else if (k == "motion_blur_subframes") {
+      if (!v.is_number_integer()) Fail(where, k, "must be an integer");
+      p.motion_blur_subframes = v.get<int>();
+    }
     else Fail(where, k, "unknown key");
   }
   std::string err;
@@ -324,19 +361,18 @@ cv::Mat AddPoissonGaussianNoise(const cv::Mat& linear, double lambda_s, double l
   cv::Mat out(linear.size(), linear.type());
   const int cols = linear.cols * linear.channels();
   const double sigma_r = std::sqrt(std::max(0.0, lambda_r));
-  const std::uint64_t shot_key = HashKey({key, kStreamShot});
-  const std::uint64_t read_key = HashKey({key, kStreamRead});
-  cv::parallel_for_(cv::Range(0, linear.rows), [&](const cv::Range& rows) {
-    for (int y = rows.start; y < rows.end; ++y) {
-      const float* in = linear.ptr<float>(y);
-      float* o = out.ptr<float>(y);
-      for (int i = 0; i < cols; ++i) {
-        const std::uint64_t idx = static_cast<std::uint64_t>(y) * cols + i;
-        double v = std::max(0.0, static_cast<double>(in[i]));
-        if (lambda_s > 0) v = lambda_s * PoissonFromKey(v / lambda_s, HashKey({shot_key, idx}));
-        if (sigma_r > 0) v += sigma_r * NormalFromKey(HashKey({read_key, idx}));
-        o[i] = static_cast<float>(v);
-      }
+  // Keys HashKey({stream key, idx}), idx = y cols + i (KeyStream::Pixel).
+  const KeyStream shot(HashKey({key, kStreamShot}));
+  const KeyStream read(HashKey({key, kStreamRead}));
+  ParallelRows(linear.rows, [&](int y) {
+    const float* in = linear.ptr<float>(y);
+    float* o = out.ptr<float>(y);
+    for (int i = 0; i < cols; ++i) {
+      const std::uint64_t idx = static_cast<std::uint64_t>(y) * cols + i;
+      double v = std::max(0.0, static_cast<double>(in[i]));
+      if (lambda_s > 0) v = lambda_s * PoissonFromKey(v / lambda_s, shot.Pixel(idx));
+      if (sigma_r > 0) v += sigma_r * ZigguratNormal(read.Pixel(idx));
+      o[i] = static_cast<float>(v);
     }
   });
   return out;
@@ -351,6 +387,55 @@ cv::Mat SimulateColorCamera(const cv::Mat& clean_bgr, const cv::Mat& depth,
                             const ColorCameraParams& params, std::uint64_t seed,
                             int frame_index, std::uint64_t sensor_id) {
   return Simulate(clean_bgr, &depth, params, seed, frame_index, sensor_id);
+}
+
+std::vector<double> MotionBlurTimes(const ColorCameraParams& p, std::uint64_t seed,
+                                    int frame_index, std::uint64_t sensor_id) {
+  if (!p.motion_blur || p.motion_blur_subframes <= 1 || !(p.exposure_s > 0)) return {0.0};
+  const int n = p.motion_blur_subframes;
+  const double o =
+      p.motion_blur_jitter ? KeyUniform(HashKey({FrameKey(seed, frame_index, sensor_id, kStreamMotion), 0}))
+                           : 0.5;
+  std::vector<double> t(n);
+  for (int k = 0; k < n; ++k) t[k] = ((k + o) / n - 0.5) * p.exposure_s;
+  return t;
+}
+
+cv::Mat AverageExposure(const std::vector<cv::Mat>& subframes, double gamma) {
+  if (subframes.empty()) throw std::invalid_argument("AverageExposure: no sub-frames");
+  if (subframes.size() == 1) return subframes[0];
+  const cv::Mat& first = subframes[0];
+  for (const cv::Mat& m : subframes) {
+    if (m.type() != CV_8UC3 || m.size() != first.size()) {
+      throw std::invalid_argument("AverageExposure: sub-frames must be CV_8UC3 of one size");
+    }
+  }
+  float lut[256];
+  for (int i = 0; i < 256; ++i) lut[i] = static_cast<float>(std::pow(i / 255.0, gamma));
+  const double inv_n = 1.0 / static_cast<double>(subframes.size());
+  const double inv_gamma = 1.0 / gamma;
+  const int n = first.cols * 3;
+  cv::Mat out(first.size(), CV_8UC3);
+  ParallelRows(first.rows, [&](int y) {
+    std::vector<double> acc(n, 0.0);
+    for (const cv::Mat& m : subframes) {  // fixed order: identical for any thread count
+      const std::uint8_t* in = m.ptr<std::uint8_t>(y);
+      for (int i = 0; i < n; ++i) acc[i] += lut[in[i]];
+    }
+    std::uint8_t* o = out.ptr<std::uint8_t>(y);
+    for (int i = 0; i < n; ++i) {
+      const double v = std::pow(std::clamp(acc[i] * inv_n, 0.0, 1.0), inv_gamma) * 255.0;
+      o[i] = static_cast<std::uint8_t>(v + 0.5);
+    }
+  });
+  return out;
+}
+
+void SimulateColorCameraInPlace(cv::Mat& bgr, const cv::Mat& depth,
+                                const ColorCameraParams& params, std::uint64_t seed,
+                                int frame_index, std::uint64_t sensor_id) {
+  cv::Mat out = Simulate(bgr, &depth, params, seed, frame_index, sensor_id, &bgr);
+  if (out.data != bgr.data) bgr = out;
 }
 
 }  // namespace testbed

@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <opencv2/core/mat.hpp>
 #include <string>
+#include <vector>
 
 namespace testbed {
 
@@ -40,13 +41,29 @@ struct ColorCameraParams {
   std::array<double, 3> wb_gains{1.0, 1.0, 1.0};  // R, G, B multipliers (after demosaic)
   std::array<double, 9> color_matrix{1, 0, 0, 0, 1, 0, 0, 0, 1};  // RGB row major
   double gamma = 2.2;
+  // Motion blur (SENSORS.md 4, "temporal sub-samples"; applies to every mode): the clean
+  // image is the average, in linear light (gamma above), of motion_blur_subframes renders
+  // at the camera poses of times spread over the exposure, which is centred on the
+  // capture time (so depth and ground truth, rendered at that time, sit at the centre of
+  // the blur). SensorSimulator::Capture renders them when it is given a moving camera
+  // (CameraMotion); a static camera (or subframes = 1) leaves the image unchanged.
+  // Sub-frame k is at t_k = ((k + o) / n - 1/2) exposure_s: o = 1/2 without jitter, else
+  // one uniform per frame (its own stream), which makes the average an unbiased estimate
+  // of the continuous exposure. Averaging before the vignetting and defocus stages
+  // (SENSORS.md puts blur after them) is exact for vignetting (a fixed per-pixel gain)
+  // and close for defocus. [design] defaults: 10 ms, 8 sub-frames.
+  bool motion_blur = false;
+  double exposure_s = 0.01;
+  int motion_blur_subframes = 8;  // 1..256
+  bool motion_blur_jitter = true;
   bool IsValid(std::string* error) const;
 };
 
 // Strict parse; keys: mode ("none"|"gaussian"|"pipeline"), sigma, vignetting,
 // vignetting_fx, defocus, focus_distance_m, focal_length_mm, f_number, pixel_pitch_um,
 // lambda_s, lambda_s_min, lambda_s_max, lambda_r_jitter, bit_depth, wb_gains [3],
-// color_matrix [9], gamma. Errors: std::runtime_error "WHERE/key: constraint".
+// color_matrix [9], gamma, motion_blur, exposure_s, motion_blur_subframes,
+// motion_blur_jitter. Errors: std::runtime_error "WHERE/key: constraint".
 ColorCameraParams ParseColorCameraParams(const std::string& json_object_text,
                                          const std::string& where);
 
@@ -58,11 +75,25 @@ cv::Mat SimulateColorCamera(const cv::Mat& clean_bgr, const cv::Mat& depth,
                             const ColorCameraParams& params, std::uint64_t seed,
                             int frame_index, std::uint64_t sensor_id);
 
+// Same result written over `bgr` (CV_8UC3, the clean image on entry), without a new
+// image where the mode allows (saves an allocation and its page faults per frame).
+void SimulateColorCameraInPlace(cv::Mat& bgr, const cv::Mat& depth,
+                                const ColorCameraParams& params, std::uint64_t seed,
+                                int frame_index, std::uint64_t sensor_id);
+
 // The noise stage alone, in linear [0,1] (CV_32F, any channels), before clipping:
 // y = lambda_s Poisson(x / lambda_s) + N(0, lambda_r). Poisson drawn by inversion for
 // small means and by a normal approximation above 64 (keyed per pixel and channel).
 cv::Mat AddPoissonGaussianNoise(const cv::Mat& linear, double lambda_s, double lambda_r,
                                 std::uint64_t key);
+
+// Motion blur sub-frame times (seconds from the capture time, ascending), see
+// ColorCameraParams::motion_blur; one entry {0} when motion blur is off.
+std::vector<double> MotionBlurTimes(const ColorCameraParams& params, std::uint64_t seed,
+                                    int frame_index, std::uint64_t sensor_id);
+// Average of sub-frames (CV_8UC3 BGR, all the same size) in linear light (x^gamma),
+// back to CV_8UC3 (rounded). One sub-frame: returned as is.
+cv::Mat AverageExposure(const std::vector<cv::Mat>& subframes_bgr, double gamma);
 
 // lambda_s, lambda_r (variance) used for a frame.
 struct NoiseLevels { double lambda_s = 0, lambda_r = 0; };

@@ -40,6 +40,7 @@ const char* DepthInvalidName(DepthInvalid r) {
     case DepthInvalid::kDarkOrSpecular: return "dark_or_specular";
     case DepthInvalid::kStereoMismatch: return "stereo_mismatch";
     case DepthInvalid::kEdgeFilter: return "edge_filter";
+    case DepthInvalid::kMultipath: return "multipath";
   }
   return "unknown";
 }
@@ -253,6 +254,10 @@ SensorPreset ParseSensorPreset(const std::string& text, const std::string& where
     o.Bool("edge_filter", t.edge_filter);
     o.Number("edge_max_delta_m", t.edge_max_delta_m, 0, 100, true);
     o.Number("edge_noise_sigmas", t.edge_noise_sigmas, 0, 100);
+    o.Bool("multipath", t.multipath);
+    o.Int("multipath_grid", t.multipath_grid, 1, 64);
+    o.Number("multipath_ambiguous_ratio", t.multipath_ambiguous_ratio, 0, 1e6, true);
+    o.Bool("multipath_visibility", t.multipath_visibility);
     o.Finish();
   }
   if (const json* v = r.Get("stereo")) {
@@ -420,8 +425,15 @@ void ExactReasons(const Frame& f, cv::Mat& depth_exact, cv::Mat& reason) {
 
 cv::Mat PointsFromDepth(const CameraSpec& cam, const cv::Mat& depth, const RayDirs& dirs,
                         int threads) {
+  cv::Mat pts;
+  PointsFromDepth(cam, depth, dirs, threads, pts);
+  return pts;
+}
+
+void PointsFromDepth(const CameraSpec& cam, const cv::Mat& depth, const RayDirs& dirs,
+                     int threads, cv::Mat& pts) {
   const int H = depth.rows, W = depth.cols;
-  cv::Mat pts(H, W, CV_32FC3);
+  pts.create(H, W, CV_32FC3);
   ForRows(threads, H, [&](int y) {
     const float* d = depth.ptr<float>(y);
     auto* p = pts.ptr<cv::Vec3f>(y);
@@ -430,7 +442,6 @@ cv::Mat PointsFromDepth(const CameraSpec& cam, const cv::Mat& depth, const RayDi
       p[x] = d[x] > 0 ? cv::Vec3f(r.x() * d[x], r.y() * d[x], d[x]) : cv::Vec3f(0, 0, 0);
     }
   });
-  return pts;
 }
 
 }  // namespace sensor_internal
@@ -477,8 +488,25 @@ Frame RenderWith(const Renderer& renderer, const CameraSpec& cam, const RenderOp
 
 }  // namespace sensor_internal
 
+Eigen::Isometry3d CameraMotion::PoseAt(const Eigen::Isometry3d& world_from_cam, double t) const {
+  Eigen::Isometry3d p = world_from_cam;
+  const double angle = angular_radps_in_world.norm() * t;
+  if (angle != 0) {
+    const Eigen::AngleAxisd r(angle, angular_radps_in_world.normalized());
+    p.linear() = r.toRotationMatrix() * world_from_cam.linear();
+  }
+  p.translation() = world_from_cam.translation() + linear_mps_in_world * t;
+  return p;
+}
+
 SensorFrame SensorSimulator::Capture(const CameraSpec& camera, const RenderOptions& options,
                                      std::uint64_t seed, int frame_index) const {
+  return Capture(camera, options, seed, frame_index, CameraMotion{});
+}
+
+SensorFrame SensorSimulator::Capture(const CameraSpec& camera, const RenderOptions& options,
+                                     std::uint64_t seed, int frame_index,
+                                     const CameraMotion& motion) const {
   const CameraSpec cam = EffectiveCamera(camera);
   CaptureContext ctx;
   ctx.renderer = &renderer_;
@@ -527,10 +555,32 @@ SensorFrame SensorSimulator::Capture(const CameraSpec& camera, const RenderOptio
       !out.frame.image.color.empty()) {
     const ColorCameraParams cp =
         ParseColorCameraParams(preset_.color_json, preset_.name + ": /color");
-    out.frame.image.color =
-        SimulateColorCamera(out.frame.image.color, out.depth_exact, cp, seed, frame_index,
-                            HashKey({ctx.sensor_id, static_cast<std::uint64_t>(
-                                                        SensorStream::kColor)}));
+    const std::uint64_t color_id =
+        HashKey({ctx.sensor_id, static_cast<std::uint64_t>(SensorStream::kColor)});
+    if (cp.motion_blur && !motion.IsStatic()) {
+      // Sub-frame renders (colour only) at the poses of the exposure's sample times.
+      const std::vector<double> times = MotionBlurTimes(cp, seed, frame_index, color_id);
+      if (times.size() > 1) {
+        RenderOptions so;
+        so.color = true;
+        so.depth = false;
+        so.ground_truth = false;
+        so.normals = false;
+        so.object_coords = false;
+        so.shadows = options.shadows;
+        so.threads = options.threads;
+        std::vector<cv::Mat> subs;
+        subs.reserve(times.size());
+        for (double t : times) {
+          CameraSpec ct = cam;
+          ct.world_from_cam = motion.PoseAt(cam.world_from_cam, t);
+          subs.push_back(RenderWith(renderer_, ct, so, ctx.dirs).image.color);
+        }
+        out.frame.image.color = AverageExposure(subs, cp.gamma);
+      }
+    }
+    SimulateColorCameraInPlace(out.frame.image.color, out.depth_exact, cp, seed, frame_index,
+                               color_id);
   }
 #endif
   if (!options.color) out.frame.image.color.release();

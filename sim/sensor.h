@@ -18,6 +18,7 @@
 // Parsing is strict: an unknown key, a wrong type or a value out of range throws
 // std::runtime_error "FILE: /json/path: constraint".
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <opencv2/core/mat.hpp>
 #include <optional>
@@ -40,8 +41,9 @@ enum class DepthInvalid : std::uint8_t {
   kDarkOrSpecular = 5,   // too little return (dark albedo, low ToF amplitude, saturation)
   kStereoMismatch = 6,   // stereo: occluded in the other view / matching failed
   kEdgeFilter = 7,       // removed by a window / edge (flying pixel) filter
+  kMultipath = 8,        // ToF: ambiguous depth, indirect / direct amplitude too high
 };
-constexpr int kNumDepthInvalid = 8;
+constexpr int kNumDepthInvalid = 9;
 const char* DepthInvalidName(DepthInvalid r);  // "valid", "no_surface", ...
 
 enum class SensorType { kIdeal, kStructuredLight, kTimeOfFlight, kStereo };
@@ -58,6 +60,7 @@ enum class SensorStream : std::uint64_t {
   kTofTaps = 6,        // ToF: Poisson + read noise of the four taps
   kStereoNoise = 7,    // cheap stereo: z noise
   kColor = 8,          // handed to SimulateColorCamera as part of its sensor id
+  kTofMultipath = 9,   // ToF: jitter of the multipath virtual point lights in their cells
 };
 
 // Structured light (SENSORS.md section 1). Defaults: Kinect v1.
@@ -102,6 +105,17 @@ struct TofParams {
   bool edge_filter = true;
   double edge_max_delta_m = 0.05;
   double edge_noise_sigmas = 6;
+  // One-bounce multipath (SENSORS.md 2, [design]): the emitter (at the camera centre)
+  // lights what the camera sees; multipath_grid^2 virtual point lights (VPLs), one at a
+  // jittered pixel of each cell of a grid over the image, re-emit that light diffusely
+  // (Keller 1997, "Instant radiosity"), and every pixel's taps get each VPL's return at
+  // its phase of the path r_vpl + |x - vpl| + r_x. A pixel whose indirect / direct
+  // amplitude exceeds multipath_ambiguous_ratio is invalid (kMultipath: Azure Kinect's
+  // "ambiguous depth"). Costs multipath_grid^2 shadow-ray passes; off by default.
+  bool multipath = false;
+  int multipath_grid = 8;                 // 8 x 8 = 64 VPLs
+  double multipath_ambiguous_ratio = 0.3;
+  bool multipath_visibility = true;       // shadow ray pixel -> VPL (off: all visible)
 };
 
 // Stereo (SENSORS.md section 3), cheap mode parameters. Faithful mode uses
@@ -177,6 +191,17 @@ struct SensorFrame {
   cv::Mat right_color;    // faithful stereo: the right image; else empty
 };
 
+// Motion of the camera during the colour exposure (for the colour camera's motion blur,
+// ColorCameraParams::motion_blur), constant over it: velocity of the camera centre and
+// angular velocity (unit axis x rad/s), both in the world frame, at the capture time.
+struct CameraMotion {
+  Eigen::Vector3d linear_mps_in_world = Eigen::Vector3d::Zero();
+  Eigen::Vector3d angular_radps_in_world = Eigen::Vector3d::Zero();
+  bool IsStatic() const { return linear_mps_in_world.isZero(0) && angular_radps_in_world.isZero(0); }
+  // world_from_cam t seconds after the capture: centre c + v t, rotation exp([w t]) R.
+  Eigen::Isometry3d PoseAt(const Eigen::Isometry3d& world_from_cam, double t) const;
+};
+
 // `camera` as `preset` sees it: the preset's intrinsics (if any) and the range
 // [max(min_depth, preset min), min(max_depth, preset max)].
 CameraSpec ApplyPresetToCamera(const CameraSpec& camera, const SensorPreset& preset);
@@ -195,6 +220,12 @@ class SensorSimulator {
   // rendered internally when the model needs them and returned only when asked for.
   SensorFrame Capture(const CameraSpec& camera, const RenderOptions& options,
                       std::uint64_t seed, int frame_index) const;
+  // Same with the camera moving during the exposure: with the preset's colour motion
+  // blur on, the colour image averages sub-frame renders over the exposure (depth and
+  // ground truth stay those of the capture time). A static `motion` gives exactly the
+  // capture above.
+  SensorFrame Capture(const CameraSpec& camera, const RenderOptions& options,
+                      std::uint64_t seed, int frame_index, const CameraMotion& motion) const;
 
  private:
   const Renderer& renderer_;

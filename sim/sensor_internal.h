@@ -11,6 +11,7 @@
 #include <mutex>
 
 #include "models/random.h"
+#include "sim/sensor_random.h"
 #include "sim/sensor.h"
 
 namespace testbed {
@@ -48,25 +49,7 @@ struct CaptureContext {
   }
 };
 
-// CaptureContext::Key(prefix, pixel, sub) with the pixel-independent part hashed once:
-// HashKey({a, b, c}) = M(M(M(h0 ^ M(a)) ^ M(b)) ^ M(c)), M = SplitMix64, so
-// Key(pixel, sub) == CaptureContext::Key(prefix, pixel, sub) bit for bit.
-class KeyStream {
- public:
-  explicit KeyStream(std::uint64_t prefix)
-      : h1_(SplitMix64(0x6A09E667F3BCC909ull ^ SplitMix64(prefix))) {}
-  // The part shared by every sub-draw of one pixel.
-  std::uint64_t Pixel(std::uint64_t pixel) const { return SplitMix64(h1_ ^ SplitMix64(pixel)); }
-  static std::uint64_t Sub(std::uint64_t pixel_part, std::uint64_t sub) {
-    return SplitMix64(pixel_part ^ SplitMix64(sub));
-  }
-  std::uint64_t Key(std::uint64_t pixel, std::uint64_t sub = 0) const {
-    return Sub(Pixel(pixel), sub);
-  }
-
- private:
-  std::uint64_t h1_;
-};
+// KeyStream (the per-pixel key of a stream) and ZigguratNormal: sim/sensor_random.h.
 
 Frame RenderWith(const Renderer& renderer, const CameraSpec& cam, const RenderOptions& o,
                  const RayDirs& dirs);
@@ -77,6 +60,10 @@ void ExactReasons(const Frame& f, cv::Mat& depth_exact, cv::Mat& reason);
 // Rows in parallel over `threads` (0 = all); the result does not depend on it.
 cv::Mat PointsFromDepth(const CameraSpec& cam, const cv::Mat& depth, const RayDirs& dirs,
                         int threads = 1);
+// Same into `pts` (reallocated only when its size or type differs, so a scratch image
+// is reused across frames).
+void PointsFromDepth(const CameraSpec& cam, const cv::Mat& depth, const RayDirs& dirs,
+                     int threads, cv::Mat& pts);
 // Linear-light luminance of an sRGB-ish BGR pixel (gamma 2.2).
 float LinearLuminance(const std::uint8_t* bgr);
 

@@ -82,7 +82,7 @@ struct Scratch {
   std::vector<std::int32_t> edges, dots, vdots, vpix, acc;
   std::vector<std::int64_t> sum, counts;
   std::vector<std::uint8_t> pacc;
-  cv::Mat theta, state, dc, dq, src_x, src_y, accepted;  // per-frame working images
+  cv::Mat pts, theta, state, dc, dq, src_x, src_y, accepted;  // per-frame working images
 };
 Scratch& ThreadScratch() {
   thread_local Scratch s;
@@ -122,7 +122,8 @@ void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out) {
   };
   // 1. Projector shadow.
   if (fx.projector_shadow) {
-    const cv::Mat pts = PointsFromDepth(cam, z0, ctx.dirs, threads);
+    cv::Mat& pts = scratch.pts;
+    PointsFromDepth(cam, z0, ctx.dirs, threads, pts);
     const cv::Mat occ =
         ctx.renderer->Occluded(cam, pts, Eigen::Vector3d(sl.baseline_m, 0, 0), threads);
     const CameraIntrinsics& in = cam.intrinsics;
@@ -171,14 +172,14 @@ void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out) {
   const auto R = [&](int yy, int xx) { return reason0[yy * rstep + xx]; };
   const auto Z0 = [&](int yy, int xx) { return z0.ptr<float>(yy)[xx]; };
   // Shortcut, exact: an invalid pixel takes the reason of the pixel its shift lands on.
-  // Its shift is s0 * n per axis with s0 = sigma_L(0) and |n| <= sqrt(-2 ln 2^-53) < 8.58
-  // (NormalFromKey's u1 >= 2^-53, |cos| <= 1), so it lands within `reach` pixels
+  // Its shift is s0 * n per axis with s0 = sigma_L(0) and |n| <= kZigguratMaxAbs < 13.8
+  // (sim/sensor_random.h), so it lands within `reach` pixels
   // (clamped to the image); when every pixel there has its own reason, the result is that
   // reason whatever the draws, and they are skipped. `edges` counts pixels that differ
   // from their right or lower neighbour: a box without any is uniform.
   const double s0 = LateralSigmaNguyen(sl, 0.0);
-  const int reach = std::isfinite(s0) && s0 * 8.6 < std::max(W, H)
-                        ? static_cast<int>(std::ceil(s0 * 8.6)) + 1
+  const int reach = std::isfinite(s0) && s0 * kZigguratMaxAbs < std::max(W, H)
+                        ? static_cast<int>(std::ceil(s0 * kZigguratMaxAbs)) + 1
                         : std::max(W, H);
   std::vector<std::int32_t>& edges = scratch.edges;
   if (fx.lateral_noise) {
@@ -208,8 +209,8 @@ void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out) {
         const double th = ry[x] == kValidCode ? ty[x] : 0.0;
         const double s = LateralSigmaNguyen(sl, th);
         const std::uint64_t kp = k_shift.Pixel(pix);
-        const double fxs = x + s * NormalFromKey(KeyStream::Sub(kp, 0));
-        const double fys = y + s * NormalFromKey(KeyStream::Sub(kp, 1));
+        const double fxs = x + s * ZigguratNormal(KeyStream::Sub(kp, 0));
+        const double fys = y + s * ZigguratNormal(KeyStream::Sub(kp, 1));
         const double cxs = std::min<double>(W - 1, std::max(0.0, fxs));
         const double cys = std::min<double>(H - 1, std::max(0.0, fys));
         sx = static_cast<int>(std::lround(cxs));
@@ -240,7 +241,7 @@ void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out) {
       }
       const double th = theta.ptr<float>(sy)[sx];
       if (fx.axial_noise) {
-        z += AxialSigmaNguyen(sl, z, th) * NormalFromKey(k_axial.Key(pix));
+        z += AxialSigmaNguyen(sl, z, th) * ZigguratNormal(k_axial.Key(pix));
       }
       if (fx.grazing_dropout && th > g0) {
         const double prob = std::min(1.0, (th - g0) / (g1 - g0));
@@ -493,7 +494,7 @@ void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out) {
       double d;
       if (fx.disparity_noise) {
         const std::uint64_t pix = static_cast<std::uint64_t>(y) * W + x;
-        d = dc.ptr<float>(cy)[cx] + sl.disparity_noise_px * NormalFromKey(k_dn.Key(pix));
+        d = dc.ptr<float>(cy)[cx] + sl.disparity_noise_px * ZigguratNormal(k_dn.Key(pix));
         if (fx.quantization) d = std::round(d / step) * step;
       } else {
         d = dq.ptr<float>(cy)[cx];

@@ -12,15 +12,129 @@
 // two: flying pixels. Invalid: no sub-ray hit (kNoSurface), amplitude below threshold or
 // a saturated tap (kDarkOrSpecular), outside the range (kOutOfRange), and with the edge
 // filter a 3x3 depth spread above edge_max_delta_m + 6 sigma (sigma from
-// the pixel's amplitude; kEdgeFilter).
-// Multipath is not modelled [skipped].
+// the pixel's amplitude; kEdgeFilter), and with multipath on an ambiguous pixel (kMultipath).
+//
+// Multipath (optional, TofParams::multipath; SENSORS.md 2 "[design]: one bounce through K
+// virtual point lights"), after instant radiosity (Keller 1997): the emitter sits at the
+// camera centre, so the surfaces it lights directly are the ones the camera sees. The
+// image is cut into G x G cells; each holds one VPL at a jittered pixel (stream
+// kTofMultipath) standing for the cell's surface patch: its pixel-centre point p_j,
+// normal n_j, albedo rho_j. With the direct model A = P rho cos / r^2 (camera gain
+// included in P), the patch receives P Omega_cell (Omega_cell = cell pixels / (fx fy
+// |dir_j|^3), the cell's solid angle) and, as a Lambertian reflector, delivers to the
+// point x_i of pixel i the amplitude
+//   A_ij = P rho_i rho_j Omega_cell cos_i cos_j / (pi max(d^2, area_j)) * V_ij
+// at the phase of the path r_j + d + r_i (d = |x_i - p_j|, cos_i / cos_j the angles at
+// either end, V_ij a shadow ray, area_j the patch area: the usual VPL clamp of the 1/d^2
+// singularity). The indirect phasor sum_j A_ij e^(i phi_ij) adds to the taps and sum_j A_ij
+// / contrast to their offset, before the tap noise. A pixel whose indirect phasor
+// amplitude exceeds multipath_ambiguous_ratio x its direct amplitude is invalid
+// (kMultipath, Azure Kinect's "ambiguous depth" [design threshold 0.3]). Indirect light is
+// computed per pixel (its centre sub-ray), not per sub-ray: it varies slowly. Light that
+// leaves the image (surfaces outside the field of view) is not counted [limitation].
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "sim/sensor_internal.h"
 
 namespace testbed {
 namespace sensor_internal {
+namespace {
+
+// Per output pixel: the indirect phasor (re, im) and amplitude sum (CV_64FC3) of the
+// one-bounce multipath model above. `hi` / `hf`: the N x N sub-ray camera and render.
+cv::Mat IndirectReturns(const CaptureContext& ctx, const CameraSpec& hi, const Frame& hf,
+                        int N, double k_r) {
+  const TofParams& tp = ctx.preset->tof;
+  const CameraIntrinsics& in = ctx.cam.intrinsics;
+  const int W = in.width, H = in.height;
+  const int threads = ctx.options.threads;
+  const cv::Mat& hz = hf.image.depth;
+  const cv::Mat& hn = hf.gt.normals;
+  const cv::Mat& hc = hf.image.color;
+  const CameraIntrinsics& hin = hi.intrinsics;
+  // Pixel-centre sample of every output pixel: point (camera frame), normal turned
+  // towards the camera, albedo proxy.
+  cv::Mat pts(H, W, CV_32FC3), nrm(H, W, CV_32FC3), rho(H, W, CV_32F);
+  ForRows(threads, H, [&](int y) {
+    const int sy = y * N + N / 2;
+    for (int x = 0; x < W; ++x) {
+      const int sx = x * N + N / 2;
+      const float z = hz.ptr<float>(sy)[sx];
+      const Eigen::Vector3f d((static_cast<float>(sx) - static_cast<float>(hin.cx)) /
+                                  static_cast<float>(hin.fx),
+                              (static_cast<float>(sy) - static_cast<float>(hin.cy)) /
+                                  static_cast<float>(hin.fy),
+                              1.0f);
+      cv::Vec3f n = hn.ptr<cv::Vec3f>(sy)[sx];
+      if (n[0] * d.x() + n[1] * d.y() + n[2] * d.z() > 0) n = -n;
+      pts.ptr<cv::Vec3f>(y)[x] = z > 0 ? cv::Vec3f(z * d.x(), z * d.y(), z) : cv::Vec3f(0, 0, 0);
+      nrm.ptr<cv::Vec3f>(y)[x] = n;
+      rho.ptr<float>(y)[x] = z > 0 ? LinearLuminance(hc.ptr<std::uint8_t>(sy) + 3 * sx) : 0.f;
+    }
+  });
+  struct Vpl {
+    Eigen::Vector3d p, n;
+    double r = 0, weight = 0, area = 0;  // weight = rho_j Omega_cell / pi
+  };
+  const int G = tp.multipath_grid;
+  const double cell_pixels = static_cast<double>(W) * H / (static_cast<double>(G) * G);
+  const KeyStream ks(ctx.Prefix(SensorStream::kTofMultipath));
+  std::vector<Vpl> vpls;
+  for (int gy = 0; gy < G; ++gy) {
+    for (int gx = 0; gx < G; ++gx) {
+      const std::uint64_t cell = static_cast<std::uint64_t>(gy) * G + gx;
+      const int u = std::min(W - 1, static_cast<int>((gx + KeyUniform(ks.Key(cell, 0))) * W / G));
+      const int v = std::min(H - 1, static_cast<int>((gy + KeyUniform(ks.Key(cell, 1))) * H / G));
+      const cv::Vec3f p = pts.at<cv::Vec3f>(v, u);
+      if (!(p[2] > 0)) continue;
+      Vpl l;
+      l.p = Eigen::Vector3d(p[0], p[1], p[2]);
+      const cv::Vec3f n = nrm.at<cv::Vec3f>(v, u);
+      l.n = Eigen::Vector3d(n[0], n[1], n[2]);
+      l.r = l.p.norm();
+      const double dir_norm = l.r / p[2];  // |(x, y, 1)| of the pixel's ray
+      const double omega = cell_pixels / (in.fx * in.fy * dir_norm * dir_norm * dir_norm);
+      l.weight = rho.at<float>(v, u) * omega / M_PI;
+      const double cos_view = std::max(0.1, std::fabs(l.n.dot(l.p)) / l.r);
+      l.area = omega * l.r * l.r / cos_view;
+      vpls.push_back(l);
+    }
+  }
+  cv::Mat acc(H, W, CV_64FC3, cv::Scalar(0, 0, 0));
+  const double inv_2kr = 1.0 / (2.0 * k_r);  // phase per metre of path: 2 pi f / c
+  for (const Vpl& l : vpls) {  // VPLs in a fixed order: sums independent of threads
+    cv::Mat occ;
+    if (tp.multipath_visibility) occ = ctx.renderer->Occluded(ctx.cam, pts, l.p, threads);
+    ForRows(threads, H, [&](int y) {
+      const auto* pr = pts.ptr<cv::Vec3f>(y);
+      const auto* nr = nrm.ptr<cv::Vec3f>(y);
+      const float* rr = rho.ptr<float>(y);
+      const std::uint8_t* o = occ.empty() ? nullptr : occ.ptr<std::uint8_t>(y);
+      auto* a = acc.ptr<cv::Vec3d>(y);
+      for (int x = 0; x < W; ++x) {
+        if (!(pr[x][2] > 0) || (o && o[x])) continue;
+        const Eigen::Vector3d xi(pr[x][0], pr[x][1], pr[x][2]);
+        const Eigen::Vector3d d = l.p - xi;
+        const double d2 = d.squaredNorm();
+        if (!(d2 > 1e-12)) continue;
+        const double dist = std::sqrt(d2);
+        const double ci = (nr[x][0] * d.x() + nr[x][1] * d.y() + nr[x][2] * d.z()) / dist;
+        const double cj = -l.n.dot(d) / dist;
+        if (!(ci > 0 && cj > 0)) continue;
+        const double amp = tp.power * rr[x] * l.weight * ci * cj / std::max(d2, l.area);
+        const double phase = (l.r + dist + xi.norm()) * inv_2kr;
+        a[x][0] += amp * std::cos(phase);
+        a[x][1] += amp * std::sin(phase);
+        a[x][2] += amp;
+      }
+    });
+  }
+  return acc;
+}
+
+}  // namespace
 
 void ApplyTimeOfFlight(const CaptureContext& ctx, SensorFrame& out) {
   const TofParams& tp = ctx.preset->tof;
@@ -61,6 +175,10 @@ void ApplyTimeOfFlight(const CaptureContext& ctx, SensorFrame& out) {
   const double k_r = c_light / (4 * M_PI * tp.modulation_hz);  // metres per radian
   const double inv_n2 = 1.0 / (N * N);
   const std::uint64_t k_taps = ctx.Prefix(SensorStream::kTofTaps);
+
+  // Multipath: per-pixel indirect phasor (re, im) and amplitude sum, CV_64FC3.
+  cv::Mat indirect;
+  if (tp.multipath) indirect = IndirectReturns(ctx, hi, hf, N, k_r);
 
   cv::Mat depth(H, W, CV_32F, cv::Scalar(0));
   cv::Mat sigma(H, W, CV_32F, cv::Scalar(0));  // per-pixel noise estimate (m)
@@ -103,6 +221,18 @@ void ApplyTimeOfFlight(const CaptureContext& ctx, SensorFrame& out) {
         rr[x] = static_cast<std::uint8_t>(DepthInvalid::kNoSurface);
         continue;
       }
+      const double direct_amp = std::hypot(signal[0], signal[3]);
+      double indirect_amp = 0;
+      if (!indirect.empty()) {
+        const cv::Vec3d& ind = indirect.at<cv::Vec3d>(y, x);
+        // sum A cos(phi + k pi / 2) = Re, -Im, -Re, Im of the phasor.
+        signal[0] += ind[0];
+        signal[1] -= ind[1];
+        signal[2] -= ind[0];
+        signal[3] += ind[1];
+        amp_sum += ind[2];
+        indirect_amp = std::hypot(ind[0], ind[1]);
+      }
       const double B = tp.ambient_electrons + amp_sum / tp.contrast;
       double q[4];
       bool saturated = false;
@@ -124,6 +254,10 @@ void ApplyTimeOfFlight(const CaptureContext& ctx, SensorFrame& out) {
       const double amp = 0.5 * std::sqrt(I * I + Q * Q);
       if (saturated || amp < tp.amplitude_threshold) {
         rr[x] = static_cast<std::uint8_t>(DepthInvalid::kDarkOrSpecular);
+        continue;
+      }
+      if (!indirect.empty() && indirect_amp > tp.multipath_ambiguous_ratio * direct_amp) {
+        rr[x] = static_cast<std::uint8_t>(DepthInvalid::kMultipath);
         continue;
       }
       double phi = std::atan2(Q, I);

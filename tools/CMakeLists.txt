@@ -8,6 +8,8 @@ add_executable(testbed
   cmd_detect.cc
   cmd_eval.cc
   cmd_bench.cc
+  cmd_sweep.cc
+  closed_loop.cc
   cmd_report.cc
   cmd_runs.cc
   previews.cc

@@ -9,6 +9,10 @@
 //   BM_RenderDepth/2     Render with depth only (color = ground_truth = false)
 //   BM_RenderFull/2      depth + ids + normals + textured colour + GT masks
 //   BM_BuildBvh/10, /100 a fresh Renderer + SetScene with N instances of the 10 models
+//   BM_SensorKinectV1/2, /1  kinect_v1 Capture (depth + RGB + GT) against the ideal
+//                        Capture, interleaved: ratio_vs_ideal (target <= 1.6),
+//                        ratio_median, cpu_ratio (process CPU time, all threads)
+//     build/bin/bench_render --benchmark_filter=BM_SensorKinectV1 --benchmark_min_time=3
 // Render cases also time RawDepth on the same frame right after their loop and report
 // counters ms, raw_ms, ratio_vs_raw (= ms / raw_ms) and fps.
 #include <benchmark/benchmark.h>
@@ -16,6 +20,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <ctime>
+#include <algorithm>
 #include <memory>
 #include <vector>
 
@@ -325,7 +331,23 @@ BENCHMARK(BM_BuildBvh)->Arg(10)->Arg(100)->UseRealTime()->Unit(benchmark::kMilli
 
 // 640x480 kinect_v1 frame (depth + RGB + GT through SensorSimulator::Capture) against the
 // ideal frame (the same Capture with the "ideal" preset, same camera) in the same run;
-// counter ratio_vs_ideal is the sensor model's overhead (target <= 1.6).
+// counter ratio_vs_ideal is the sensor model's overhead (target <= 1.6). Each iteration
+// captures one kinect_v1 frame and one ideal frame back to back, so both see the same
+// machine load; ms / ideal_ms are medians over the iterations, ratio_vs_ideal is their
+// quotient and ratio_median the median of the per-iteration ratios.
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// CPU time (ms) of this process, all threads.
+double ProcessCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
 void BM_SensorKinectV1(benchmark::State& state) {
   const testbed::Renderer& r = Prepared();
   testbed::CameraSpec cam = World().scene.cameras[0];
@@ -336,28 +358,35 @@ void BM_SensorKinectV1(benchmark::State& state) {
   opt.threads = static_cast<int>(state.range(0));
   benchmark::DoNotOptimize(kinect.Capture(cam, opt, 1, 0));  // warm-up
   benchmark::DoNotOptimize(ideal.Capture(cam, opt, 1, 0));
-  double total = 0;
+  std::vector<double> k_ms, i_ms, ratios, k_cpu, i_cpu;
   int iters = 0;
   for (auto _ : state) {
-    const auto t0 = std::chrono::steady_clock::now();
+    auto t0 = std::chrono::steady_clock::now();
+    double c0 = ProcessCpuMs();
     benchmark::DoNotOptimize(kinect.Capture(cam, opt, 1, iters));
-    total += MsSince(t0);
+    k_ms.push_back(MsSince(t0));
+    k_cpu.push_back(ProcessCpuMs() - c0);
+    t0 = std::chrono::steady_clock::now();
+    c0 = ProcessCpuMs();
+    benchmark::DoNotOptimize(ideal.Capture(cam, opt, 1, iters));
+    i_ms.push_back(MsSince(t0));
+    i_cpu.push_back(ProcessCpuMs() - c0);
+    ratios.push_back(i_ms.back() > 0 ? k_ms.back() / i_ms.back() : 0);
     ++iters;
   }
-  double ideal_ms = 0;
-  const int n = std::max(5, iters);
-  for (int i = 0; i < n; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    benchmark::DoNotOptimize(ideal.Capture(cam, opt, 1, i));
-    ideal_ms += MsSince(t0);
-  }
-  ideal_ms /= n;
-  const double ms = total / std::max(1, iters);
+  const double ms = Median(k_ms), ideal_ms = Median(i_ms);
   state.counters["ms"] = ms;
   state.counters["ideal_ms"] = ideal_ms;
   state.counters["ratio_vs_ideal"] = ideal_ms > 0 ? ms / ideal_ms : 0;
+  state.counters["ratio_median"] = Median(ratios);
+  // CPU time of the whole process (all threads) per frame: less sensitive to other
+  // processes on the machine than wall time (but it counts TBB workers' spinning).
+  const double kc = Median(k_cpu), ic = Median(i_cpu);
+  state.counters["cpu_ms"] = kc;
+  state.counters["ideal_cpu_ms"] = ic;
+  state.counters["cpu_ratio"] = ic > 0 ? kc / ic : 0;
 }
-BENCHMARK(BM_SensorKinectV1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SensorKinectV1)->Arg(2)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // ---- Faithful stereo (sim/stereo_matching.h) and OpenCV's StereoSGBM for reference. ----
 namespace {

@@ -47,4 +47,27 @@ inline void WriteJsonAtomic(const std::filesystem::path& path, const nlohmann::j
   std::filesystem::rename(tmp, path);
 }
 
+// --shard i/n of generate and sweep ("" = 0/1). Throws std::invalid_argument naming
+// the flag on a malformed value or i outside [0, n).
+struct Shard {
+  int index = 0, count = 1;
+};
+inline Shard ParseShard(const std::string& s) {
+  Shard sh;
+  if (s.empty()) return sh;
+  const auto slash = s.find('/');
+  try {
+    if (slash == std::string::npos) throw std::invalid_argument("");
+    std::size_t a = 0, b = 0;
+    sh.index = std::stoi(s.substr(0, slash), &a);
+    sh.count = std::stoi(s.substr(slash + 1), &b);
+    if (a != slash || b != s.size() - slash - 1) throw std::invalid_argument("");
+  } catch (const std::exception&) {
+    throw std::invalid_argument("--shard: expected i/n, got '" + s + "'");
+  }
+  if (sh.count < 1 || sh.index < 0 || sh.index >= sh.count)
+    throw std::invalid_argument("--shard: need 0 <= i < n, got '" + s + "'");
+  return sh;
+}
+
 }  // namespace testbed

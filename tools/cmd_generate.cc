@@ -19,6 +19,7 @@
 #include "models/model_library.h"
 #include "models/random.h"
 #include "scenes/generators.h"
+#include "scenes/props.h"
 #include "scenes/scene_io.h"
 #include "sim/bop_dataset.h"
 #include "sim/occlusion_targeting.h"
@@ -27,34 +28,13 @@
 #include "sim/scene_stats.h"
 #include "tools/cli_common.h"
 #include "tools/commands.h"
+#include "tools/dataset_common.h"
 #include "tools/progress.h"
 #include "tools/sensor_choice.h"
 #include "tools/timing.h"
 
 namespace testbed {
 namespace {
-
-struct Shard {
-  int index = 0, count = 1;
-};
-
-Shard ParseShard(const std::string& s) {
-  Shard sh;
-  if (s.empty()) return sh;
-  const auto slash = s.find('/');
-  try {
-    if (slash == std::string::npos) throw std::invalid_argument("");
-    std::size_t a = 0, b = 0;
-    sh.index = std::stoi(s.substr(0, slash), &a);
-    sh.count = std::stoi(s.substr(slash + 1), &b);
-    if (a != slash || b != s.size() - slash - 1) throw std::invalid_argument("");
-  } catch (const std::exception&) {
-    throw std::invalid_argument("--shard: expected i/n, got '" + s + "'");
-  }
-  if (sh.count < 1 || sh.index < 0 || sh.index >= sh.count)
-    throw std::invalid_argument("--shard: need 0 <= i < n, got '" + s + "'");
-  return sh;
-}
 
 std::uintmax_t FolderBytes(const std::filesystem::path& dir) {
   std::uintmax_t bytes = 0;
@@ -105,7 +85,8 @@ nlohmann::json KnobsJson(const ScenePreset& p) {
   return k;
 }
 
-// scene_stats.json of one scene.
+}  // namespace
+
 nlohmann::json SceneStatsJson(int scene_id, std::uint64_t scene_seed, const Scene& scene,
                               const std::vector<FrameStats>& frames,
                               const OcclusionTargetingResult* targeting) {
@@ -154,6 +135,8 @@ nlohmann::json SceneStatsJson(int scene_id, std::uint64_t scene_seed, const Scen
   j["frames"] = fr;
   return j;
 }
+
+namespace {
 
 struct Summary {
   double n = 0, sum = 0, min = 0, max = 0;
@@ -267,11 +250,8 @@ std::string TargetsFileName(const std::string& split) {
   return "test_targets_bop19.json";
 }
 
-// test_targets_bop19.json over every complete scene on disk (target instances with
-// visib_fract >= 0.1, per image and object). Distractors are written to scene_gt.json
-// too (gt_id = scene instance index), so the scene's own scene.json says which
-// instances are targets; a scene folder without it counts every instance. Declared
-// again in cmd_merge.cc.
+// Distractors are written to scene_gt.json too (gt_id = scene instance index), so the
+// scene's own scene.json says which instances are targets (tools/dataset_common.h).
 void WriteAllTargets(const BopWriter& writer, const std::string& split) {
   BopReader reader(writer.Root());
   std::vector<BopTarget> targets;
@@ -324,6 +304,7 @@ int RunGenerate(int argc, char** argv) {
   std::vector<CameraSpec> probe(1);
   ApplySensor(sensor, probe);  // validates the name before any work
   ModelLibrary lib = ModelLibrary::Default();
+  AddPropModels(preset, &lib);  // bin walls, person, corridor, ... (non-target props)
 
   BopWriterOptions wopt;
   wopt.png_compression = png_level;
@@ -361,6 +342,7 @@ int RunGenerate(int argc, char** argv) {
   }
   std::set<int> ids(preset.objects.begin(), preset.objects.end());
   ids.insert(preset.distractors.begin(), preset.distractors.end());
+  for (int id : PropIds(preset)) ids.insert(id);
   writer.WriteModels(lib, std::vector<int>(ids.begin(), ids.end()));
 
   std::vector<int> todo;
@@ -381,7 +363,12 @@ int RunGenerate(int argc, char** argv) {
   Renderer renderer(lib);
   RenderOptions ropt;
   ropt.threads = threads;
-  double t_gen = 0, t_render = 0, t_write = 0;
+  // Timing (ms): layout = generation without physics (incl. occlusion-targeting retries),
+  // capture = render + sensor model, split by one exact re-render of each scene's first
+  // camera (the probe; its own time is left out of the wall clock), stats = scene
+  // statistics, write = PNG encoding + files.
+  double t_gen = 0, t_physics = 0, t_capture = 0, t_render_est = 0, t_stats = 0, t_write = 0,
+         t_probe = 0;
   long frames = 0;
   std::uintmax_t bytes = 0;
   std::vector<std::string> warnings;
@@ -392,6 +379,7 @@ int RunGenerate(int argc, char** argv) {
     const std::uint64_t scene_seed = SceneSeed(seed, static_cast<std::uint64_t>(i));
     Scene scene;
     OcclusionTargetingResult targeting;
+    GenerateTiming gtiming;
     if (preset.target_visib) {
       OcclusionTargetingOptions topt;
       topt.visib_fract = preset.visib_fract;
@@ -400,30 +388,56 @@ int RunGenerate(int argc, char** argv) {
       targeting = GenerateWithOcclusion(preset, lib, renderer, scene_seed, topt, &warnings);
       scene = targeting.scene;
     } else {
-      scene = GenerateScene(preset, lib, scene_seed, &warnings);
+      scene = GenerateScene(preset, lib, scene_seed, &warnings, &gtiming);
     }
     ApplySensor(sensor, scene.cameras);
-    renderer.SetScene(scene);
+    // A moving scene (a walking person) is rendered per time step.
+    const bool moving = HasMotion(scene);
+    int current_frame = 0;
+    Scene frame_scene = moving ? SceneAtFrame(scene, 0) : Scene{};
+    renderer.SetScene(moving ? frame_scene : scene);
     double t1 = NowMs();
-    t_gen += t1 - t0;
+    t_gen += t1 - t0 - gtiming.physics_s * 1000;
+    t_physics += gtiming.physics_s * 1000;
     std::vector<SceneWriter> sws;
     for (const Slot& slot : slots) sws.push_back(writer.BeginScene(slot.split, i));
     std::vector<std::vector<FrameStats>> frame_stats(slots.size());
+    double render_fraction = 1;  // of the capture time, from this scene's probe
     for (std::size_t k = 0; k < scene.cameras.size(); ++k) {
       const std::size_t slot = k % slots.size();
       const int im_id = static_cast<int>(k / slots.size());
+      if (moving && scene.cameras[k].frame != current_frame) {
+        t0 = NowMs();
+        current_frame = scene.cameras[k].frame;
+        frame_scene = SceneAtFrame(scene, current_frame);
+        renderer.SetScene(frame_scene);
+        t_gen += NowMs() - t0;
+      }
+      const Scene& seen = moving ? frame_scene : scene;
       t0 = NowMs();
       // Sensor model of the camera's preset; noise keyed by the scene seed, the view and
       // (through the camera name) the sensor.
+      const SensorSimulator simulator(renderer, LoadSensorPreset(scene.cameras[k].sensor));
       const SensorFrame sframe =
-          SensorSimulator(renderer, LoadSensorPreset(scene.cameras[k].sensor))
-              .Capture(scene.cameras[k], ropt, HashKey({scene_seed, 0x5E45ull}), im_id);
+          simulator.Capture(scene.cameras[k], ropt, HashKey({scene_seed, 0x5E45ull}), im_id);
       const Frame& frame = sframe.frame;
       t1 = NowMs();
-      frame_stats[slot].push_back(ComputeFrameStats(frame, scene, ClutterOptions{}));
-      sws[slot].AddSensorFrame(im_id, sframe, scene);
-      t_render += t1 - t0;
-      t_write += NowMs() - t1;
+      const double capture_ms = t1 - t0;
+      if (k == 0) {
+        const double p0 = NowMs();
+        renderer.Render(simulator.EffectiveCamera(scene.cameras[k]), ropt);
+        const double probe = NowMs() - p0;
+        t_probe += probe;
+        render_fraction = capture_ms > 0 ? std::min(1.0, probe / capture_ms) : 1.0;
+        t1 = NowMs();
+      }
+      t_capture += capture_ms;
+      t_render_est += capture_ms * render_fraction;
+      frame_stats[slot].push_back(ComputeFrameStats(frame, seen, ClutterOptions{}));
+      const double t2 = NowMs();
+      t_stats += t2 - t1;
+      sws[slot].AddSensorFrame(im_id, sframe, seen);
+      t_write += NowMs() - t2;
       ++frames;
     }
     t0 = NowMs();
@@ -440,13 +454,33 @@ int RunGenerate(int argc, char** argv) {
     bar.Tick();
   }
   bar.Done();
-  const double wall_s = (NowMs() - t_start) / 1000.0;
+  const double wall_s = (NowMs() - t_start - t_probe) / 1000.0;
   for (const std::string& split : splits) WriteAllTargets(writer, split);
   WriteDatasetStats(writer.Root(), splits, KnobsJson(preset));
 
   for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   const double fps = wall_s > 0 ? frames / wall_s : 0;
   const double mbps = wall_s > 0 ? bytes / 1e6 / wall_s : 0;
+  // Shares of the wall clock (probe excluded); "other" = progress, folder sizes, ...
+  const double wall_ms = wall_s * 1000;
+  const double t_sensor = t_capture - t_render_est;
+  auto share = [&](double ms) { return wall_ms > 0 ? ms / wall_ms : 0.0; };
+  const double t_other = std::max(0.0, wall_ms - (t_gen + t_physics + t_render_est + t_sensor + t_stats + t_write));
+  const nlohmann::json timing = {
+      {"preset", preset.name},
+      {"frames", frames},
+      {"wall_s", wall_s},
+      {"frames_per_s", fps},
+      {"mb_per_s", mbps},
+      {"png_level", png_level},
+      {"threads", threads},
+      {"time_s", {{"layout", t_gen / 1000}, {"physics", t_physics / 1000}, {"render", t_render_est / 1000},
+                  {"sensor", t_sensor / 1000}, {"stats", t_stats / 1000}, {"write", t_write / 1000},
+                  {"other", t_other / 1000}}},
+      {"share", {{"layout", share(t_gen)}, {"physics", share(t_physics)}, {"render", share(t_render_est)},
+                 {"sensor", share(t_sensor)}, {"stats", share(t_stats)}, {"write", share(t_write)},
+                 {"other", share(t_other)}}},
+      {"probe_s", t_probe / 1000}};
   nlohmann::json summary = {
       {"dataset", writer.Root().string()},
       {"preset", preset.name},
@@ -460,16 +494,21 @@ int RunGenerate(int argc, char** argv) {
       {"wall_s", wall_s},
       {"frames_per_s", fps},
       {"mb_per_s", mbps},
-      {"time_s", {{"generate_and_bvh", t_gen / 1000}, {"render", t_render / 1000},
-                  {"write", t_write / 1000}}},
+      {"time_s", timing["time_s"]},
+      {"share", timing["share"]},
       {"warnings", warnings}};
   WriteJsonAtomic(writer.Root() / ("generate_" + std::to_string(shard.index) + "_of_" +
                                    std::to_string(shard.count) + ".json"),
                   summary);
   std::printf("%s: %zu scenes written, %d already complete, %ld frames in %.1f s "
-              "(%.1f frames/s, %.1f MB/s; render %.1f s, write %.1f s, layout %.1f s)\n",
+              "(%.2f frames/s, %.1f MB/s)\n"
+              "time: layout %.0f %%, physics %.0f %%, render %.0f %%, sensor model %.0f %%, "
+              "stats %.0f %%, writing %.0f %%, other %.0f %% (render / sensor split by one "
+              "exact re-render per scene)\n",
               writer.Root().c_str(), todo.size(), skipped, frames, wall_s, fps, mbps,
-              t_render / 1000, t_write / 1000, t_gen / 1000);
+              100 * share(t_gen), 100 * share(t_physics), 100 * share(t_render_est),
+              100 * share(t_sensor), 100 * share(t_stats), 100 * share(t_write), 100 * share(t_other));
+  std::printf("%s\n", nlohmann::json{{"generate_timing", timing}}.dump().c_str());
   return 0;
 }
 

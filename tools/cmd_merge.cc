@@ -19,12 +19,12 @@
 
 #include "sim/bop_dataset.h"
 #include "tools/cli_common.h"
+#include "tools/dataset_common.h"
 #include "tools/commands.h"
 
 namespace testbed {
 
-// Defined in cmd_generate.cc.
-void WriteAllTargets(const BopWriter& writer, const std::string& split);
+// tools/cmd_generate.cc.
 void WriteDatasetStats(const std::filesystem::path& root, const std::vector<std::string>& splits,
                        const nlohmann::json& knobs);
 

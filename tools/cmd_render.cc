@@ -7,6 +7,8 @@
 #include <opencv2/core.hpp>
 
 #include "models/model_library.h"
+#include "scenes/generators.h"
+#include "scenes/props.h"
 #include "scenes/scene_io.h"
 #include "sim/bop_dataset.h"
 #include "sim/renderer.h"
@@ -25,12 +27,15 @@ int RunRender(int argc, char** argv) {
                "dataset (split test, or test_CAMERA for rigs of several cameras), preview "
                "PNGs and render.json with ground truth counts and timing.",
                "testbed render"};
-  std::string scene_path, out_dir, sensor;
+  std::string scene_path, out_dir, sensor, preset_name;
   int repeat = 1, threads = 0;
   bool normals = false;
   app.add_option("--scene", scene_path, "scene JSON file")->required();
   app.add_option("--out", out_dir, "output folder")->required();
   app.add_option("--sensor", sensor, "sensor model for every camera (name or file)");
+  app.add_option("--preset", preset_name,
+                 "preset (name or file) that generated the scene: adds its prop models (bin "
+                 "walls, floor, person, corridor; ids 900-999)");
   app.add_option("--repeat", repeat, "render each frame N times and report timing")
       ->check(CLI::Range(1, 100000000));
   app.add_flag("--normals", normals, "also render normals and object coordinates (timing)");
@@ -41,8 +46,17 @@ int RunRender(int argc, char** argv) {
   ApplySensor(sensor, scene.cameras);
   if (scene.cameras.empty()) throw std::invalid_argument(scene_path + ": /cameras: no camera to render");
   ModelLibrary lib = ModelLibrary::Default();
+  if (!preset_name.empty()) AddPropModels(FindPreset(preset_name), &lib);
+  for (const ObjectInstance& inst : scene.instances) {
+    if (IsPropId(inst.obj_id) && !lib.Contains(inst.obj_id))
+      throw std::invalid_argument(scene_path + ": /instances: prop model " +
+                                  std::to_string(inst.obj_id) +
+                                  " needs --preset (the preset that generated this scene)");
+  }
+  const bool moving = HasMotion(scene);
+  Scene seen = moving ? SceneAtFrame(scene, scene.cameras.front().frame) : scene;
   Renderer renderer(lib);
-  renderer.SetScene(scene);
+  renderer.SetScene(seen);
   const BuildStats stats = renderer.Stats();
 
   RenderOptions opt;
@@ -64,6 +78,10 @@ int RunRender(int argc, char** argv) {
   Progress bar("render", static_cast<long>(scene.cameras.size()) * repeat);
   for (std::size_t ci = 0; ci < scene.cameras.size(); ++ci) {
     const CameraSpec& cam = scene.cameras[ci];
+    if (moving && ci > 0 && cam.frame != scene.cameras[ci - 1].frame) {
+      seen = SceneAtFrame(scene, cam.frame);  // the time step this camera sees
+      renderer.SetScene(seen);
+    }
     std::vector<double> ms;
     SensorFrame sframe;
     for (int r = 0; r < repeat; ++r) {
@@ -76,7 +94,7 @@ int RunRender(int argc, char** argv) {
     const std::string split = scene.cameras.size() == 1 ? "test" : "test_" + cam.name;
     SceneWriter sw = writer.BeginScene(split, 0);
     const Frame& frame = sframe.frame;
-    sw.AddSensorFrame(0, sframe, scene);
+    sw.AddSensorFrame(0, sframe, seen);
     sw.Finish();
     WritePreviews(frame, out / "preview", cam.name);
     nlohmann::json gts = nlohmann::json::array();

@@ -1,4 +1,4 @@
-// testbed report DIR: the HTML report of a bench / eval output folder (eval/report.h).
+// testbed report DIR: the HTML report of a bench / sweep / eval output folder (eval/report.h).
 //
 //   testbed report out/bench_ppf                  -> out/bench_ppf/report/index.html
 //   testbed report out/eval1 --dataset data/tabletop --results out/eval1/r.csv
@@ -15,7 +15,8 @@ namespace testbed {
 int RunReport(int argc, char** argv) {
   CLI::App app{"HTML report (plots, tables, overlays of detections on ground truth) of a run folder "
                "holding SCORES.json (and bench.json, results.csv, dataset/ when there). Self-contained: "
-               "open DIR/report/index.html from disk, offline.",
+               "open DIR/report/index.html from disk, offline. A `testbed sweep` folder (sweep.json) gets the sweep page: "
+               "score and time vs knob with bootstrap CIs and the breaking point.",
                "testbed report"};
   std::string run_dir, out_dir, dataset, results, npm_dir;
   ReportOptions options;

@@ -11,6 +11,7 @@ int RunMerge(int argc, char** argv);     // testbed merge DIR... --out DIR
 int RunDetect(int argc, char** argv);    // testbed detect --detector D --dataset DIR --out R.csv
 int RunEval(int argc, char** argv);      // testbed eval --dataset DIR --results R.csv --out S.json
 int RunBench(int argc, char** argv);     // testbed bench --preset P --detector D ...
+int RunSweep(int argc, char** argv);     // testbed sweep --preset P --detector D --vary K=a:b:s ...
 int RunReport(int argc, char** argv);    // testbed report DIR
 int RunRuns(int argc, char** argv);      // testbed runs list|show|compare
 

@@ -22,7 +22,8 @@ const Command kCommands[] = {
     {"detect", testbed::RunDetect, "run a detector over a BOP dataset, write BOP results"},
     {"eval", testbed::RunEval, "score results against a dataset's ground truth"},
     {"bench", testbed::RunBench, "closed loop in memory: generate, detect, evaluate, report"},
-    {"report", testbed::RunReport, "HTML report from a bench / eval output folder"},
+    {"sweep", testbed::RunSweep, "stress test: bench over a grid of knobs, curves, breaking point"},
+    {"report", testbed::RunReport, "HTML report from a bench / sweep / eval output folder"},
     {"runs", testbed::RunRuns, "the experiment database: list, show, compare runs"},
 };
 

@@ -44,6 +44,15 @@ struct LearnOptions {
   bool dithered_fallback = true;  // retry chessboard detection on a dithered binary image
   std::uint64_t seed = 1;
   int threads = 0;                // 0 = all cores; results do not depend on it
+  // Added by the learning implementation (defaults reproduce the thesis set-up):
+  double light_scale = 1.0;       // scales every light and the ambient term (< 1: dim room)
+  double color_noise_sigma = -1;  // colour noise on [0,1]; < 0: the kinect_v1 preset's
+  double depth_baseline_m = 0.025;  // colour camera to depth camera, along camera x
+  double roi_margin_m = 0.01;     // pass-through box = object's box on the board + margin
+  double roi_above_board_m = 0.008;  // box floor above the board plane (drops the board)
+  double roi_radius_m = 0.02;     // radius outlier removal: >= roi_min_neighbors within it
+  int roi_min_neighbors = 20;     // thesis: 20 neighbours within 2 cm
+  int mask_close_px = 15;         // closing of the projected points (colour px), then hole fill
 };
 
 // One training view of one object, in the colour camera's frame.

@@ -9,6 +9,7 @@
 #include "models/model_library.h"
 #include "scenes/generators.h"
 #include "scenes/physics.h"
+#include "scenes/props.h"
 #include "tests/scenes/test_library.h"
 
 namespace testbed {
@@ -189,7 +190,7 @@ TEST(Physics, BadOptionsNameTheField) {
 }
 
 TEST(Physics, DropPresetParsesAndGenerates) {
-  const ModelLibrary lib = ModelLibrary::Builtin();
+  ModelLibrary lib = ModelLibrary::Builtin();
   const std::string json = R"({"name": "drop_test", "generator": "tabletop",
     "objects": [1, 2, 5, 7, 8, 15], "num_objects": 6, "placement": "drop",
     "bin": {"size_x": 0.4, "size_y": 0.3, "height": 0.12},
@@ -199,9 +200,13 @@ TEST(Physics, DropPresetParsesAndGenerates) {
   const ScenePreset p = ParsePreset(json, "drop.json");
   EXPECT_TRUE(p.drop);
   EXPECT_TRUE(p.physics.bin);
-  const Scene a = GenerateScene(p, lib, 77), b = GenerateScene(p, lib, 77);
+  AddPropModels(p, &lib);  // the rendered bin walls (props_test.cc checks them)
+  Scene a = GenerateScene(p, lib, 77);
+  const Scene b = GenerateScene(p, lib, 77);
   EXPECT_TRUE(a == b);
-  ASSERT_EQ(a.instances.size(), 6u);
+  ASSERT_EQ(a.instances.size(), 7u);
+  EXPECT_EQ(a.instances.back().obj_id, kBinPropId);
+  a.instances.pop_back();  // the settled objects only
   CheckSettled(lib, a, false, "preset");
   // Not all upright: the drop randomises orientations.
   int tilted = 0;

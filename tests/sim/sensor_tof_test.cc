@@ -1,9 +1,11 @@
 // Time of flight (azure_kinect_nfov): random error at 1-3 m within the 17 mm spec,
-// flying (mixed) pixels only at depth edges, edge filter, determinism.
+// flying (mixed) pixels only at depth edges, edge filter, determinism; one-bounce multipath
+// biases depth in a concave corner and not on a lone plane.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "sim/sensor.h"
 #include "tests/sim/sensor_test_util.h"
@@ -105,6 +107,149 @@ TEST(SensorTof, DarkSurfaceBelowAmplitudeThreshold) {
   EXPECT_EQ(f.invalid_reason.at<std::uint8_t>(288, 320),
             static_cast<std::uint8_t>(DepthInvalid::kDarkOrSpecular));
   EXPECT_EQ(f.frame.image.depth.at<float>(288, 320), 0.0f);
+}
+
+// Two 2 x 2 m grey walls meeting at a right angle along the world z axis (x = 0 and
+// y = 0, both for x, y >= 0): a concave corner. Normals face the inside.
+ModelLibrary CornerLibrary() {
+  Mesh m;
+  const auto quad = [&](const Eigen::Vector3f& a, const Eigen::Vector3f& b,
+                        const Eigen::Vector3f& c, const Eigen::Vector3f& d,
+                        const Eigen::Vector3f& n) {
+    const int base = static_cast<int>(m.positions.size());
+    for (const auto& p : {a, b, c, d}) {
+      m.positions.push_back(p);
+      m.normals.push_back(n);
+    }
+    m.triangles.emplace_back(base, base + 1, base + 2);
+    m.triangles.emplace_back(base, base + 2, base + 3);
+  };
+  quad({0, 0, 0}, {0, 2, 0}, {0, 2, 2}, {0, 0, 2}, {1, 0, 0});
+  quad({0, 0, 0}, {0, 0, 2}, {2, 0, 2}, {2, 0, 0}, {0, 1, 0});
+  Material mat;
+  mat.base_color = {0.8f, 0.8f, 0.8f};
+  m.materials = {mat};
+  ModelLibrary lib;
+  Model model;
+  model.id = 1;
+  model.name = "corner";
+  model.category = "test";
+  model.source = "builtin";
+  model.mesh = std::move(m);
+  lib.Add(std::move(model));
+  return lib;
+}
+
+// Multipath on minus off, tap noise off (so the difference is the indirect light alone),
+// over pixels valid in both: mean, share of positive differences, max |difference|, and
+// how many pixels the ambiguity test removed.
+struct MultipathDiff {
+  double mean = 0, positive = 0, max_abs = 0;
+  int n = 0, ambiguous = 0;
+};
+MultipathDiff MultipathEffect(const Renderer& r, const CameraSpec& cam, SensorPreset p) {
+  p.effects.tof_noise = false;
+  p.tof.edge_filter = false;
+  p.tof.multipath = false;
+  const SensorFrame off = SensorSimulator(r, p).Capture(cam, RenderOptions{}, 3, 0);
+  p.tof.multipath = true;
+  const SensorFrame on = SensorSimulator(r, p).Capture(cam, RenderOptions{}, 3, 0);
+  MultipathDiff d;
+  double sum = 0;
+  int pos = 0;
+  for (int y = 0; y < on.frame.image.depth.rows; ++y)
+    for (int x = 0; x < on.frame.image.depth.cols; ++x) {
+      d.ambiguous += on.invalid_reason.at<std::uint8_t>(y, x) ==
+                     static_cast<std::uint8_t>(DepthInvalid::kMultipath);
+      const float a = on.frame.image.depth.at<float>(y, x), b = off.frame.image.depth.at<float>(y, x);
+      if (!(a > 0 && b > 0)) continue;
+      sum += a - b;
+      pos += a > b;
+      d.max_abs = std::max(d.max_abs, static_cast<double>(std::fabs(a - b)));
+      ++d.n;
+    }
+  d.mean = d.n ? sum / d.n : 0;
+  d.positive = d.n ? static_cast<double>(pos) / d.n : 0;
+  return d;
+}
+
+TEST(SensorTof, MultipathBiasesConcaveCornerNotLonePlane) {
+  const SensorPreset p = LoadSensorPreset("azure_kinect_nfov");
+  EXPECT_FALSE(p.tof.multipath);  // off in the preset (SENSORS.md: [design])
+  // The corner, seen from 1.7 m along its bisector.
+  ModelLibrary lib = CornerLibrary();
+  Renderer r(lib);
+  Scene s;
+  s.support.enabled = false;
+  s.lights.clear();
+  s.ambient = 1.0;
+  ObjectInstance inst;
+  inst.obj_id = 1;
+  s.instances = {inst};
+  CameraSpec cam;
+  cam.world_from_cam = LookAt({1.2, 1.2, 1.0}, {0, 0, 1.0}, Eigen::Vector3d::UnitZ());
+  cam.max_depth = 20;
+  r.SetScene(s);
+  const MultipathDiff c = MultipathEffect(r, cam, p);
+  std::printf("corner: mean bias %.2f mm, %.1f %% positive, max %.2f mm, %d px, ambiguous %d\n",
+              c.mean * 1e3, 100 * c.positive, c.max_abs * 1e3, c.n, c.ambiguous);
+  EXPECT_GT(c.n, 100000);
+  EXPECT_GT(c.mean, 0.003);       // longer indirect paths: farther
+  EXPECT_GT(c.positive, 0.95);
+  EXPECT_LT(c.mean, 0.10);
+  // A lone plane seen head-on: no surface lights another (cos = 0 within the plane).
+  ModelLibrary none;
+  Renderer rp(none);
+  const Scene plane = PlaneScene(2.0, 0.8f);
+  rp.SetScene(plane);
+  const MultipathDiff f = MultipathEffect(rp, plane.cameras[0], p);
+  std::printf("plane: mean bias %.4f mm, max %.4f mm, %d px, ambiguous %d\n", f.mean * 1e3,
+              f.max_abs * 1e3, f.n, f.ambiguous);
+  EXPECT_GT(f.n, 300000);
+  EXPECT_LT(f.max_abs, 1e-4);
+  EXPECT_EQ(f.ambiguous, 0);
+}
+
+TEST(SensorTof, MultipathAmbiguityAndStreams) {
+  // A tight threshold marks the corner pixels ambiguous; with the default one the
+  // corner keeps most of its pixels. Switching multipath on leaves the tap noise stream
+  // as it was: on a lone plane (no indirect light) the noisy depths are identical.
+  ModelLibrary lib = CornerLibrary();
+  Renderer r(lib);
+  Scene s;
+  s.support.enabled = false;
+  s.lights.clear();
+  s.ambient = 1.0;
+  ObjectInstance inst;
+  inst.obj_id = 1;
+  s.instances = {inst};
+  CameraSpec cam;
+  cam.world_from_cam = LookAt({1.2, 1.2, 1.0}, {0, 0, 1.0}, Eigen::Vector3d::UnitZ());
+  r.SetScene(s);
+  SensorPreset p = LoadSensorPreset("azure_kinect_nfov");
+  p.tof.multipath = true;
+  p.tof.multipath_grid = 4;
+  const SensorFrame def = SensorSimulator(r, p).Capture(cam, RenderOptions{}, 1, 0);
+  p.tof.multipath_ambiguous_ratio = 0.02;
+  const SensorFrame tight = SensorSimulator(r, p).Capture(cam, RenderOptions{}, 1, 0);
+  const int amb_def = cv::countNonZero(def.invalid_reason == static_cast<int>(DepthInvalid::kMultipath));
+  const int amb_tight = cv::countNonZero(tight.invalid_reason == static_cast<int>(DepthInvalid::kMultipath));
+  std::printf("ambiguous pixels: %d (ratio 0.3), %d (ratio 0.02)\n", amb_def, amb_tight);
+  EXPECT_GT(amb_tight, amb_def + 10000);
+  EXPECT_LT(amb_def, 640 * 576 / 4);
+  EXPECT_EQ(std::string(DepthInvalidName(DepthInvalid::kMultipath)), "multipath");
+
+  ModelLibrary none;
+  Renderer rp(none);
+  const Scene plane = PlaneScene(1.5, 0.8f);
+  rp.SetScene(plane);
+  SensorPreset q = LoadSensorPreset("azure_kinect_nfov");
+  const SensorFrame a = SensorSimulator(rp, q).Capture(plane.cameras[0], RenderOptions{}, 8, 0);
+  q.tof.multipath = true;
+  q.tof.multipath_grid = 2;
+  const SensorFrame b = SensorSimulator(rp, q).Capture(plane.cameras[0], RenderOptions{}, 8, 0);
+  EXPECT_LT(cv::norm(a.frame.image.depth, b.frame.image.depth, cv::NORM_INF), 1e-4);
+  EXPECT_GT(cv::countNonZero(a.frame.image.depth > 0), 300000);
 }
 
 }  // namespace

@@ -96,7 +96,7 @@ run_shard() {
   eval "args=($PG_GEN_ARGS)"
   if "$PG_TESTBED" generate "${args[@]}" --shard "${i}/${PG_SHARDS}" \
        --out "$PG_SHARD_DIR/$name" >"$PG_SHARD_DIR/$name.log" 2>&1; then
-    echo "parallel_generate: shard ${i}/${PG_SHARDS} done: $(tail -n 1 "$PG_SHARD_DIR/$name.log")"
+    echo "parallel_generate: shard ${i}/${PG_SHARDS} done: $(grep -m 1 "scenes written" "$PG_SHARD_DIR/$name.log" || tail -n 1 "$PG_SHARD_DIR/$name.log")"
   else
     local rc=$?
     echo "parallel_generate: shard ${i}/${PG_SHARDS} FAILED (exit $rc), log: $PG_SHARD_DIR/$name.log" >&2

@@ -1,0 +1,432 @@
+#include "detectors/tod/tod_detector.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include <opencv2/core.hpp>
+
+#include "detectors/tod/learning.h"
+#include "detectors/tod/modelbase.h"
+#include "detectors/tod/recognition.h"
+#include "models/model_library.h"
+#include "models/random.h"
+
+namespace testbed {
+
+const std::vector<ParamSpec>& TodParamSpecs() {
+  static const std::vector<ParamSpec> specs = {
+      // Feature extraction (thesis table 4.1; the same for modelbase and query).
+      ParamSpec::Int("n_features", 5000, "ORB: desired number of features per image", 1, 1000000),
+      ParamSpec::Int("octaves", 3, "ORB: pyramid levels", 1, 16),
+      ParamSpec::Number("scale_factor", 1.2, "ORB: scale between pyramid levels", 1.01, 4),
+      // Matching and pose estimation (thesis table 4.2).
+      ParamSpec::String("matcher", "lsh", "nearest-neighbour search: lsh (FLANN multi-probe LSH) | bf (brute force)"),
+      ParamSpec::Int("lsh_table_number", 12, "LSH: hash tables", 1, 64),
+      ParamSpec::Int("lsh_key_size", 20, "LSH: bits per hash key", 4, 32),
+      ParamSpec::Int("lsh_multi_probe_level", 1,
+                     "LSH: multi-probe level (1: the buckets one bit away; 2 was 5-10x slower on the "
+                     "groceries' ORB descriptors and no more accurate)", 0, 4),
+      ParamSpec::Int("detect_knn", 3, "detection: neighbours per query feature", 1, 50),
+      ParamSpec::Bool("detect_do_ratio_test", false, "detection: ratio test on the neighbours"),
+      ParamSpec::Number("detect_ratio_threshold", 0.8, "detection: ratio-test threshold", 0, 1),
+      ParamSpec::Int("detect_ransac_iterations_count", 1000, "detection: RANSAC iterations (upper bound)", 1, 10000000),
+      ParamSpec::Number("detect_max_projection_error", 7, "detection: inlier reprojection error, pixels", 0.01, 1000),
+      ParamSpec::Int("detect_min_inliers_count", 8, "detection: inliers for a guess", 4, 1000000),
+      ParamSpec::Int("refine_knn", 3, "refinement: neighbours per query feature", 1, 50),
+      ParamSpec::Int("refine_ransac_iterations_count", 1000, "refinement: RANSAC iterations (upper bound)", 1, 10000000),
+      ParamSpec::Number("refine_max_projection_error", 5, "refinement: inlier reprojection error, pixels", 0.01, 1000),
+      ParamSpec::Int("refine_min_inliers_count", 17, "refinement: inliers for a refined guess", 4, 1000000),
+      ParamSpec::Int("projection_error_reference_width", 1280,
+                     "image width the projection errors are given for (thesis: 1280x1024 Kinect colour); they "
+                     "scale with query width / this; 0 = use as given", 0, 100000),
+      ParamSpec::Bool("depth_correction", true,
+                      "not in the thesis: scale the returned pose's translation by the median measured / "
+                      "predicted depth at its inliers (the capture's depth image)"),
+      ParamSpec::Number("accept_threshold", 10, "reject refined guesses with fewer inliers", 0, 1e9),
+      ParamSpec::Bool("all_guesses", false, "return every accepted refined guess, not only the scene's one"),
+      ParamSpec::Number("max_distance_m", 4.0,
+                        "a-priori range of the object origin from the camera, metres (thesis 4.4.2)", 0.1, 1000),
+      ParamSpec::Int("max_guesses_per_object", 3,
+                   "guesses per object and stage (the thesis iterates until RANSAC fails; at 640x480 the "
+                   "objects are small and the later calls yield only chance consensus sets)", 1, 10000),
+      ParamSpec::Int("seed", 0, "RANSAC seed (combined with scene and image ids)", 0, 9.0e15),
+      // Learning.
+      ParamSpec::String("poses", "fiducials",
+                        "training-view poses: fiducials (board + chessboards, thesis) | gt (same views, exact "
+                        "poses) | renderer (TrainingRenderer turntable, no board; fast tests)"),
+      ParamSpec::Int("views", 64, "training views per object (thesis 60-70)", 1, 10000),
+      ParamSpec::Int("learn_seed", 1, "seed of the training views' rendering and noise", 0, 9.0e15),
+      ParamSpec::Number("learn_elevation_deg", 35, "training camera elevation above the board, degrees", 0, 89),
+      ParamSpec::Number("learn_distance_m", 1.0, "training camera to object distance, metres", 0.2, 5),
+      ParamSpec::Bool("match_query_scale", true,
+                      "resize training images to the query camera's focal length (the thesis' views and queries "
+                      "came from one camera; here training colour is 1280x1024 and queries 640x480)"),
+      ParamSpec::Bool("cache", true, "load / store the modelbase under CacheRoot()/tod/SHA-1"),
+      ParamSpec::String("stats_file", "", "append per-capture recognition statistics (JSON lines) to this file"),
+  };
+  return specs;
+}
+
+namespace {
+
+void Require(bool ok, const std::string& key, const std::string& constraint, const std::string& got) {
+  if (!ok) {
+    throw std::invalid_argument("detector 'tod': parameter '" + key + "': " + constraint + " (got " + got + ")");
+  }
+}
+
+}  // namespace
+
+struct TodDetector::Impl {
+  tod::OrbOptions orb;
+  tod::RecognitionOptions rec_options;
+  std::unique_ptr<tod::Recognizer> recognizer;
+  std::map<int, Eigen::AlignedBox3d> boxes;  // obj id -> model bounding box
+  TodModelbaseStats mb_stats;
+  std::uint64_t seed = 0;
+  int reference_width = 1280;
+  bool depth_correction = true;
+  std::string stats_file;
+  mutable std::mutex mutex;
+  mutable std::map<std::pair<int, int>, TodRecognitionStats> runs;
+};
+
+TodDetector::TodDetector(DetectorParams params) : params_(std::move(params)), impl_(std::make_unique<Impl>()) {
+  const DetectorParams& p = params_;
+  const std::string matcher = p.String("matcher");
+  Require(matcher == "lsh" || matcher == "bf", "matcher", "must be lsh or bf", "'" + matcher + "'");
+  const std::string poses = p.String("poses");
+  Require(poses == "fiducials" || poses == "gt" || poses == "renderer", "poses", "must be fiducials, gt or renderer",
+          "'" + poses + "'");
+  Impl& m = *impl_;
+  m.orb.n_features = static_cast<int>(p.Int("n_features"));
+  m.orb.octaves = static_cast<int>(p.Int("octaves"));
+  m.orb.scale_factor = p.Number("scale_factor");
+  tod::MatchOptions mo;
+  mo.matcher = matcher;
+  mo.lsh_tables = static_cast<int>(p.Int("lsh_table_number"));
+  mo.lsh_key_bits = static_cast<int>(p.Int("lsh_key_size"));
+  mo.lsh_multi_probe = static_cast<int>(p.Int("lsh_multi_probe_level"));
+  m.rec_options.detect_match = mo;
+  m.rec_options.detect_match.knn = static_cast<int>(p.Int("detect_knn"));
+  m.rec_options.detect_match.ratio_test = p.Bool("detect_do_ratio_test");
+  m.rec_options.detect_match.ratio_threshold = p.Number("detect_ratio_threshold");
+  m.rec_options.refine_match = mo;
+  m.rec_options.refine_match.knn = static_cast<int>(p.Int("refine_knn"));
+  m.rec_options.refine_match.ratio_test = false;
+  auto pose = [&](const std::string& stage) {
+    tod::PoseOptions po;
+    po.ransac_iterations = static_cast<int>(p.Int(stage + "_ransac_iterations_count"));
+    po.max_projection_error_px = p.Number(stage + "_max_projection_error");
+    po.min_inliers = static_cast<int>(p.Int(stage + "_min_inliers_count"));
+    po.max_distance_m = p.Number("max_distance_m");
+    po.max_guesses_per_object = static_cast<int>(p.Int("max_guesses_per_object"));
+    return po;
+  };
+  m.reference_width = static_cast<int>(p.Int("projection_error_reference_width"));
+  m.depth_correction = p.Bool("depth_correction");
+  m.rec_options.detect_pose = pose("detect");
+  m.rec_options.refine_pose = pose("refine");
+  m.rec_options.accept_threshold = p.Number("accept_threshold");
+  m.rec_options.all_guesses = p.Bool("all_guesses");
+  m.seed = static_cast<std::uint64_t>(p.Int("seed"));
+  m.stats_file = p.String("stats_file");
+}
+
+TodDetector::~TodDetector() = default;
+
+std::string TodDetector::Description() const {
+  return "paper 003 TOD / CLUTSEG: ORB features, LSH matching, iterated RANSAC-PnP per object, refinement";
+}
+
+void TodDetector::Train(const ModelLibrary& library, const TrainingRenderer& renderer) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const DetectorParams& p = params_;
+  Impl& m = *impl_;
+  const std::string poses = p.String("poses");
+  const int views = static_cast<int>(p.Int("views"));
+  const bool match_scale = p.Bool("match_query_scale");
+  const CameraIntrinsics& query_k = renderer.Options().intrinsics;
+  LearnOptions lo;
+  lo.poses = poses == "gt" ? LearnPoses::kGroundTruth : LearnPoses::kFiducials;
+  lo.views = views;
+  lo.seed = static_cast<std::uint64_t>(p.Int("learn_seed"));
+  lo.threads = renderer.Options().threads;
+  lo.elevation_deg = p.Number("learn_elevation_deg");
+  lo.distance_m = p.Number("learn_distance_m");
+
+  // Cache key: what the modelbase depends on (not the matching / pose parameters).
+  const std::vector<int> ids = library.Ids();
+  std::ostringstream key;
+  key.precision(17);
+  key << "tod-modelbase v1\norb " << m.orb.n_features << " " << m.orb.octaves << " " << m.orb.scale_factor << " "
+      << m.orb.edge_threshold << " " << m.orb.fast_threshold << "\nposes " << poses << " views " << views
+      << " learn_seed " << lo.seed << " elevation " << lo.elevation_deg << " distance " << lo.distance_m
+      << " colour " << lo.color_width << "x" << lo.color_height << " depth " << lo.depth_width << "x"
+      << lo.depth_height << " fallback " << lo.dithered_fallback << "\nmatch_query_scale " << match_scale;
+  if (match_scale || poses == "renderer") {
+    key << " query_k " << query_k.width << "x" << query_k.height << " " << query_k.fx << " " << query_k.fy << " "
+        << query_k.cx << " " << query_k.cy;
+  }
+  if (poses == "renderer") {
+    const TrainingRenderOptions& ro = renderer.Options();
+    key << "\nrenderer bg " << ro.background.transpose() << " ambient " << ro.ambient;
+  }
+  key << "\n";
+  std::string key_bytes = key.str();
+  for (int id : ids) key_bytes += tod::ModelFingerprint(library, id);
+  m.mb_stats = TodModelbaseStats();
+  m.mb_stats.key = tod::Sha1Hex(key_bytes);
+  const std::filesystem::path dir = renderer.CacheRoot() / "tod" / m.mb_stats.key;
+  const std::filesystem::path file = dir / "modelbase.bin";
+  m.mb_stats.cache_file = file.string();
+
+  tod::Modelbase mb;
+  const bool use_cache = p.Bool("cache");
+  if (use_cache && tod::LoadModelbase(file, &mb)) {
+    m.mb_stats.loaded_from_cache = true;
+  } else {
+    mb = tod::Modelbase();
+    for (int id : ids) {
+      const auto ts = std::chrono::steady_clock::now();
+      std::vector<LearnedView> lv;
+      LearnStats st;
+      if (poses == "renderer") {
+        lv = tod::LearnedViewsFromTraining(renderer.Turntable(id, views, lo.elevation_deg, lo.distance_m));
+        st.views_rendered = st.views_posed = static_cast<int>(lv.size());
+      } else {
+        lv = LearnViews(library, id, lo, &st);
+      }
+      double scale = 1.0;
+      if (match_scale && !lv.empty() && lv[0].intrinsics.fx > 0) {
+        scale = std::min(1.0, query_k.fx / lv[0].intrinsics.fx);
+      }
+      tod::ObjectModel om = tod::BuildObjectModel(id, lv, m.orb, scale);
+      om.views_rendered = st.views_rendered;
+      om.views_posed = st.views_posed;
+      om.views_fallback = st.views_fallback;
+      om.views_failed = st.views_failed;
+      om.median_translation_error_m = st.median_translation_error_m;
+      om.median_rotation_error_deg = st.median_rotation_error_deg;
+      om.learn_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
+      mb.objects.push_back(std::move(om));
+    }
+    if (use_cache) {
+      std::filesystem::create_directories(dir);
+      tod::SaveModelbase(mb, file);
+    }
+  }
+  m.boxes.clear();
+  for (int id : ids) {
+    const auto model = library.Get(id);
+    m.boxes[id] = Eigen::AlignedBox3d(model->info.min, model->info.min + model->info.size);
+  }
+  m.mb_stats.features = mb.NumFeatures();
+  for (const tod::ObjectModel& o : mb.objects) {
+    TodObjectStats s;
+    s.obj_id = o.obj_id;
+    s.views = static_cast<int>(o.features_per_view.size());
+    s.views_failed = o.views_failed;
+    s.views_fallback = o.views_fallback;
+    s.features = o.NumFeatures();
+    if (!o.features_per_view.empty()) {
+      s.min_features_per_view = *std::min_element(o.features_per_view.begin(), o.features_per_view.end());
+      s.max_features_per_view = *std::max_element(o.features_per_view.begin(), o.features_per_view.end());
+      s.mean_features_per_view = static_cast<double>(s.features) / o.features_per_view.size();
+    }
+    s.median_translation_error_m = o.median_translation_error_m;
+    s.median_rotation_error_deg = o.median_rotation_error_deg;
+    m.mb_stats.objects.push_back(s);
+  }
+  m.recognizer = std::make_unique<tod::Recognizer>(std::move(mb), m.rec_options, HashKey({m.seed, 0x70D}));
+  {
+    std::lock_guard<std::mutex> lock(m.mutex);
+    m.runs.clear();
+  }
+  m.mb_stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+Detections TodDetector::Detect(const Capture& capture) const { return DetectWithStats(capture, nullptr); }
+
+Detections TodDetector::DetectWithStats(const Capture& capture, TodRecognitionStats* stats_out) const {
+  const Impl& m = *impl_;
+  if (!m.recognizer) throw std::logic_error("detector 'tod': Detect before Train");
+  const SensorImage& im = capture.Image(0);
+  const std::uint64_t seed =
+      HashKey({m.seed, static_cast<std::uint64_t>(capture.SceneId()), static_cast<std::uint64_t>(capture.ImId())});
+  Detections out;
+  tod::RecognitionResult r;
+  const double px_scale =
+      m.reference_width > 0 ? static_cast<double>(im.color.cols) / m.reference_width : 1.0;
+  if (!im.color.empty()) r = m.recognizer->Recognize(im.color, im.intrinsics, m.orb, seed, px_scale);
+  for (tod::Guess& g : r.accepted) {
+    // Depth correction (Kinect mode has depth): at 640x480 a flat face's PnP depth is
+    // weakly constrained; scale the translation by the median ratio of measured to
+    // predicted depth at the inliers (projections are unchanged by that scaling).
+    if (m.depth_correction && !im.depth.empty() && im.depth.size() == im.color.size()) {
+      const auto& corr = r.refine_correspondences[static_cast<size_t>(&g - r.accepted.data())];
+      const tod::ObjectModel& om = m.recognizer->Models().objects[static_cast<size_t>(g.object)];
+      std::vector<double> ratio;
+      for (int i : g.inliers) {
+        const tod::Correspondence& c = corr[static_cast<size_t>(i)];
+        const cv::Point2f q = r.query.keypoints[static_cast<size_t>(c.query)].pt;
+        const int u = static_cast<int>(std::lround(q.x)), v = static_cast<int>(std::lround(q.y));
+        if (u < 0 || v < 0 || u >= im.depth.cols || v >= im.depth.rows) continue;
+        const float zm = im.depth.at<float>(v, u);
+        const cv::Point3f& P = om.points[static_cast<size_t>(c.model)];
+        const double zp = (g.cam_from_obj * Eigen::Vector3d(P.x, P.y, P.z)).z();
+        if (zm > 0 && zp > 0) ratio.push_back(zm / zp);
+      }
+      if (ratio.size() >= 8) {
+        std::nth_element(ratio.begin(), ratio.begin() + ratio.size() / 2, ratio.end());
+        const double k = ratio[ratio.size() / 2];
+        if (k > 0.5 && k < 2.0) g.cam_from_obj.translation() *= k;
+      }
+    }
+    Detection d;
+    d.obj_id = g.obj_id;
+    d.score = g.NumInliers();
+    d.cam_from_obj = g.cam_from_obj;
+    d.sensor = im.camera;
+    d.world_position = im.world_from_cam * g.cam_from_obj.translation();
+    auto it = m.boxes.find(g.obj_id);
+    if (it != m.boxes.end()) {
+      double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+      bool ok = true;
+      for (int c = 0; c < 8; ++c) {
+        const Eigen::Vector3d corner = it->second.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c));
+        const Eigen::Vector3d x = g.cam_from_obj * corner;
+        if (x.z() <= 1e-6) {
+          ok = false;
+          break;
+        }
+        const double u = im.intrinsics.fx * x.x() / x.z() + im.intrinsics.cx;
+        const double v = im.intrinsics.fy * x.y() / x.z() + im.intrinsics.cy;
+        x0 = std::min(x0, u);
+        y0 = std::min(y0, v);
+        x1 = std::max(x1, u);
+        y1 = std::max(y1, v);
+      }
+      if (ok) d.box = std::array<double, 4>{x0, y0, x1 - x0, y1 - y0};
+    }
+    d.time_s = r.stats.time_total_s;
+    out.detections.push_back(std::move(d));
+  }
+  TodRecognitionStats s;
+  s.scene_id = capture.SceneId();
+  s.im_id = capture.ImId();
+  s.query_features = r.stats.query_features;
+  s.detect_correspondences = r.stats.detect_correspondences;
+  s.initial_guesses = r.stats.initial_guesses;
+  s.initial_guess_inliers = r.stats.initial_guess_inliers;
+  s.refinements = r.stats.refinements;
+  s.refine_correspondences = r.stats.refine_correspondences;
+  s.refine_inliers = r.stats.refine_inliers;
+  s.accepted = r.stats.accepted;
+  s.obj_id = r.accepted.empty() ? 0 : r.accepted[0].obj_id;
+  s.time_features_s = r.stats.time_features_s;
+  s.time_detect_match_s = r.stats.time_detect_match_s;
+  s.time_detect_pose_s = r.stats.time_detect_pose_s;
+  s.time_refine_s = r.stats.time_refine_s;
+  s.time_total_s = r.stats.time_total_s;
+  {
+    std::lock_guard<std::mutex> lock(m.mutex);
+    m.runs[{s.scene_id, s.im_id}] = s;
+    if (!m.stats_file.empty()) {
+      std::ofstream f(m.stats_file, std::ios::app);
+      if (f) f << s.Json() << "\n";
+    }
+  }
+  if (stats_out) *stats_out = s;
+  return out;
+}
+
+const TodModelbaseStats& TodDetector::ModelbaseStats() const { return impl_->mb_stats; }
+
+std::vector<TodRecognitionStats> TodDetector::RecognitionStats() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  std::vector<TodRecognitionStats> out;
+  for (const auto& [k, s] : impl_->runs) out.push_back(s);
+  return out;
+}
+
+std::string TodDetector::RecognitionSummaryJson() const {
+  const std::vector<TodRecognitionStats> runs = RecognitionStats();
+  nlohmann::json j;
+  j["captures"] = runs.size();
+  if (!runs.empty()) {
+    double qf = 0, dc = 0, ig = 0, rc = 0, ri = 0, acc = 0, init_top = 0;
+    std::vector<double> times;
+    for (const auto& s : runs) {
+      qf += s.query_features;
+      dc += s.detect_correspondences;
+      ig += s.initial_guesses;
+      rc += s.refine_correspondences;
+      ri += s.refine_inliers;
+      acc += s.accepted > 0;
+      init_top += s.initial_guess_inliers.empty() ? 0 : s.initial_guess_inliers[0];
+      times.push_back(s.time_total_s);
+    }
+    const double n = static_cast<double>(runs.size());
+    std::sort(times.begin(), times.end());
+    j["mean_query_features"] = qf / n;
+    j["mean_detect_correspondences"] = dc / n;
+    j["mean_initial_guesses"] = ig / n;
+    j["mean_top_initial_guess_inliers"] = init_top / n;
+    j["mean_refine_correspondences"] = rc / n;
+    j["mean_refine_inliers"] = ri / n;
+    j["fraction_with_guess"] = acc / n;
+    j["median_time_s"] = times[times.size() / 2];
+  }
+  return j.dump();
+}
+
+std::string TodRecognitionStats::Json() const {
+  nlohmann::json j = {{"scene_id", scene_id},
+                      {"im_id", im_id},
+                      {"query_features", query_features},
+                      {"detect_correspondences", detect_correspondences},
+                      {"initial_guesses", initial_guesses},
+                      {"initial_guess_inliers", initial_guess_inliers},
+                      {"refinements", refinements},
+                      {"refine_correspondences", refine_correspondences},
+                      {"refine_inliers", refine_inliers},
+                      {"accepted", accepted},
+                      {"obj_id", obj_id},
+                      {"time_s",
+                       {{"features", time_features_s},
+                        {"detect_match", time_detect_match_s},
+                        {"detect_pose", time_detect_pose_s},
+                        {"refine", time_refine_s},
+                        {"total", time_total_s}}}};
+  return j.dump();
+}
+
+std::string TodModelbaseStats::Json() const {
+  nlohmann::json objs = nlohmann::json::array();
+  for (const TodObjectStats& o : objects) {
+    objs.push_back({{"obj_id", o.obj_id},
+                    {"views", o.views},
+                    {"views_failed", o.views_failed},
+                    {"views_fallback", o.views_fallback},
+                    {"features", o.features},
+                    {"features_per_view", {{"min", o.min_features_per_view},
+                                           {"mean", o.mean_features_per_view},
+                                           {"max", o.max_features_per_view}}},
+                    {"median_translation_error_m", o.median_translation_error_m},
+                    {"median_rotation_error_deg", o.median_rotation_error_deg}});
+  }
+  nlohmann::json j = {{"cache_file", cache_file}, {"key", key},         {"loaded_from_cache", loaded_from_cache},
+                      {"seconds", seconds},       {"features", features}, {"objects", objs}};
+  return j.dump();
+}
+
+}  // namespace testbed

@@ -1,0 +1,63 @@
+// `testbed bench --preset textured_groceries --detector tod`: the closed loop writes
+// scores (with the paper's success rate), a row in the experiment database and a report.
+// Few training views ("gt" poses through LearnViews) keep it short.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code = 0;
+  std::string out;
+};
+
+Result RunTestbed(const std::string& args) {
+  const std::string cmd = std::string(TESTBED_BIN_DIR) + "/testbed " + args + " 2>&1";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return {-1, "popen failed"};
+  std::array<char, 4096> buf;
+  while (fgets(buf.data(), buf.size(), p)) r.out += buf.data();
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+TEST(TodBenchCli, ProducesScoresDatabaseRowAndReport) {
+  const fs::path root = fs::temp_directory_path() / ("tod_bench_cli_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  fs::create_directories(root);
+  const fs::path params = root / "tod.json";
+  std::ofstream(params) << R"({"poses": "gt", "views": 8})";
+  const fs::path run = root / "runs" / "tod";
+  const Result r = RunTestbed("bench --preset textured_groceries --detector tod --scenes 1 --seed 5 --threads 2 --no-vsd --out " +
+                              run.string() + " --params " + params.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_TRUE(fs::exists(run / "SCORES.json")) << r.out;
+  std::ifstream in(run / "SCORES.json");
+  const nlohmann::json s = nlohmann::json::parse(in);
+  EXPECT_EQ(s.at("detector"), "tod");
+  ASSERT_TRUE(s.contains("success_rate")) << s.dump();
+  EXPECT_GE(s.at("success_rate").get<double>(), 0.0);
+  EXPECT_LE(s.at("success_rate").get<double>(), 1.0);
+  EXPECT_TRUE(s.contains("bop19_average_recall"));
+  EXPECT_TRUE(fs::exists(run / "results.csv"));
+  EXPECT_TRUE(fs::exists(run / "bench.json"));
+  EXPECT_TRUE(fs::exists(root / "runs" / "experiments.sqlite"));
+  EXPECT_NE(r.out.find("experiment database"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(run / "report" / "index.html"));
+  fs::remove_all(root);
+}
+
+}  // namespace

@@ -1,0 +1,226 @@
+// TOD recognition (paper 003): known-pose recovery, empty scenes, disjoint inlier sets of
+// one object's guesses, determinism. Training views come from the TrainingRenderer
+// ("renderer" poses, few views) so the suite stays fast.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+#include <unistd.h>
+
+#include "detectors/detector.h"
+#include "detectors/run_detector.h"
+#include "detectors/tod/modelbase.h"
+#include "detectors/tod/recognition.h"
+#include "detectors/tod/tod_detector.h"
+#include "models/model_library.h"
+#include "models/random.h"
+#include "sim/renderer.h"
+
+namespace testbed {
+namespace {
+
+std::filesystem::path TestCacheRoot() {
+  return std::filesystem::temp_directory_path() / ("tod_recognition_test_cache_" + std::to_string(::getpid()));
+}
+
+ModelLibrary Groceries() {
+  const ModelLibrary full = ModelLibrary::Builtin();
+  ModelLibrary lib;
+  for (int id : {1, 2, 3, 4}) lib.Add(*full.Get(id));
+  return lib;
+}
+
+// A table scene with the given instances, camera at `distance` / `elevation_deg` /
+// `azimuth_deg` looking at `target`.
+Scene TableScene(const std::vector<ObjectInstance>& instances, double distance, double elevation_deg,
+                 double azimuth_deg, const Eigen::Vector3d& target) {
+  Scene s;
+  s.name = "tod_test";
+  s.instances = instances;
+  s.support.enabled = true;
+  s.support.texture = "wood";
+  s.ambient = 0.35;
+  Light l;
+  l.direction = Eigen::Vector3d(0.3, 0.2, -1.0).normalized();
+  l.intensity = 0.6;
+  s.lights = {l};
+  CameraSpec cam;
+  cam.name = "cam0";
+  const double el = elevation_deg * M_PI / 180, az = azimuth_deg * M_PI / 180;
+  const Eigen::Vector3d eye =
+      target + distance * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+  cam.world_from_cam = LookAt(eye, target);
+  s.cameras = {cam};
+  return s;
+}
+
+ObjectInstance Upright(int obj_id, double x, double y, double yaw_deg) {
+  ObjectInstance in;
+  in.obj_id = obj_id;
+  in.world_from_obj = Eigen::Isometry3d::Identity();
+  in.world_from_obj.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  in.world_from_obj.translation() = Eigen::Vector3d(x, y, 0);
+  return in;
+}
+
+double RotationErrorDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  const double c = std::clamp(((a.transpose() * b).trace() - 1) / 2, -1.0, 1.0);
+  return std::acos(c) * 180 / M_PI;
+}
+
+class TodRecognition : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    lib_ = new ModelLibrary(Groceries());
+    TrainingRenderOptions o;
+    o.cache_root = TestCacheRoot();
+    trainer_ = new TrainingRenderer(*lib_, o);
+    detector_ = MakeDetector("tod", R"({"poses": "renderer", "views": 24})").release();
+    detector_->Train(*lib_, *trainer_);
+    // Same modelbase (cache hit: all_guesses does not shape it), every accepted guess.
+    all_ = MakeDetector("tod", R"({"poses": "renderer", "views": 24, "all_guesses": true})").release();
+    all_->Train(*lib_, *trainer_);
+    renderer_ = new Renderer(*lib_);
+  }
+  static void TearDownTestSuite() {
+    delete renderer_;
+    delete detector_;
+    delete all_;
+    delete trainer_;
+    delete lib_;
+    std::filesystem::remove_all(TestCacheRoot());
+  }
+  static Capture Render(const Scene& s, int scene_id) {
+    renderer_->SetScene(s);
+    RenderOptions ro;
+    const Frame f = renderer_->Render(s.cameras[0], ro);
+    return Capture::FromSensorImage(scene_id, 0, f.image);
+  }
+  static Eigen::Isometry3d CamFromObj(const Scene& s, int k) {
+    return s.cameras[0].world_from_cam.inverse() * s.instances[static_cast<size_t>(k)].world_from_obj;
+  }
+
+  static ModelLibrary* lib_;
+  static TrainingRenderer* trainer_;
+  static Detector* detector_;
+  static Detector* all_;
+  static Renderer* renderer_;
+};
+ModelLibrary* TodRecognition::lib_ = nullptr;
+TrainingRenderer* TodRecognition::trainer_ = nullptr;
+Detector* TodRecognition::detector_ = nullptr;
+Detector* TodRecognition::all_ = nullptr;
+Renderer* TodRecognition::renderer_ = nullptr;
+
+TEST_F(TodRecognition, ModelbaseHasFeaturesOnTheModels) {
+  const auto& tod = static_cast<const TodDetector&>(*detector_);
+  const TodModelbaseStats& mb = tod.ModelbaseStats();
+  ASSERT_EQ(mb.objects.size(), 4u);
+  for (const TodObjectStats& o : mb.objects) {
+    EXPECT_EQ(o.views, 24);
+    EXPECT_GT(o.mean_features_per_view, 50) << "obj " << o.obj_id;
+  }
+}
+
+// Property over random poses: one object on a table at a known pose (0.9-1.1 m, the
+// presets' range) is found within 1 cm and 5 degrees, as the scene's one guess.
+TEST_F(TodRecognition, OneObjectAtKnownPose) {
+  RandomStream rng(20261215);
+  int trials = 0;
+  for (int obj_id : {1, 2, 3, 4}) {
+    const double yaw = rng.Uniform(0, 360), x = rng.Uniform(-0.05, 0.05), y = rng.Uniform(-0.05, 0.05);
+    const double dist = rng.Uniform(0.9, 1.1), el = rng.Uniform(28, 45);
+    const auto model = lib_->Get(obj_id);
+    const Eigen::Vector3d target(x, y, 0.5 * model->info.size.z());
+    const Scene s = TableScene({Upright(obj_id, x, y, yaw)}, dist, el, 0, target);
+    const Capture c = Render(s, 100 + obj_id);
+    const Detections d = detector_->Detect(c);
+    ASSERT_FALSE(d.detections.empty()) << "obj " << obj_id;
+    const Detection& best = d.detections[0];
+    EXPECT_EQ(best.obj_id, obj_id);
+    ASSERT_TRUE(best.cam_from_obj.has_value());
+    const Eigen::Isometry3d gt = CamFromObj(s, 0);
+    const double et = (best.cam_from_obj->translation() - gt.translation()).norm();
+    const double er = RotationErrorDeg(best.cam_from_obj->linear(), gt.linear());
+    EXPECT_LT(et, 0.01) << "obj " << obj_id << " yaw " << yaw;
+    EXPECT_LT(er, 5.0) << "obj " << obj_id << " yaw " << yaw;
+    EXPECT_GE(best.score, 10);
+    ++trials;
+  }
+  EXPECT_EQ(trials, 4);
+}
+
+TEST_F(TodRecognition, EmptySceneHasNoGuessAboveAcceptThreshold) {
+  for (int k = 0; k < 2; ++k) {
+    const Scene s = TableScene({}, 1.0, 30 + 10 * k, 40.0 * k, Eigen::Vector3d(0, 0, 0));
+    const Capture c = Render(s, 200 + k);
+    EXPECT_TRUE(static_cast<const TodDetector&>(*all_).ModelbaseStats().loaded_from_cache);
+    const Detections d = all_->Detect(c);  // every accepted guess
+    for (const Detection& x : d.detections) {
+      EXPECT_LT(x.score, 10) << "guess of obj " << x.obj_id << " on an empty table";
+    }
+    EXPECT_TRUE(d.detections.empty());
+  }
+}
+
+// Two instances of one object: the RANSAC calls of that object yield guesses whose
+// inlier sets never share a correspondence (detection and refinement stage).
+TEST_F(TodRecognition, GuessesOfOneObjectHaveDisjointInlierSets) {
+  TrainingRenderOptions o;
+  TrainingRenderer tr(*lib_, o);
+  tod::OrbOptions orb;
+  tod::Modelbase mb;
+  mb.objects.push_back(tod::BuildObjectModel(3, tod::LearnedViewsFromTraining(tr.Turntable(3, 24, 35, 1.0)), orb, 1.0));
+  tod::RecognitionOptions ro;  // thesis values; projection errors for 1280 px, scaled below
+  ro.all_guesses = true;
+  ro.detect_match.lsh_multi_probe = ro.refine_match.lsh_multi_probe = 1;
+  tod::Recognizer rec(std::move(mb), ro);
+  const Scene s = TableScene({Upright(3, -0.09, 0, 10), Upright(3, 0.09, 0.02, -20)}, 1.0, 35, 0,
+                             Eigen::Vector3d(0, 0, 0.1));
+  const Capture c = Render(s, 300);
+  const tod::RecognitionResult r = rec.Recognize(c.Image().color, c.Image().intrinsics, orb, 7, 640.0 / 1280.0);
+  ASSERT_GE(r.initial_guesses.size(), 2u) << "two instances, expected two guesses";
+  std::set<int> used;
+  for (const tod::Guess& g : r.initial_guesses) {
+    EXPECT_GE(g.NumInliers(), ro.detect_pose.min_inliers);
+    for (int i : g.inliers) EXPECT_TRUE(used.insert(i).second) << "correspondence " << i << " in two guesses";
+  }
+  ASSERT_GE(r.accepted.size(), 1u);
+  std::set<int> used_refined;
+  for (const tod::Guess& g : r.accepted) {
+    for (int i : g.inliers) EXPECT_TRUE(used_refined.insert(i).second) << "refined correspondence " << i;
+  }
+  // The scene's guess is one of the two instances, within 3 cm. (With duplicates the
+  // injective mapping splits the correspondences between them, thesis 4.3.2; the second
+  // instance is not always localised.)
+  double best = 1e9;
+  for (int k = 0; k < 2; ++k)
+    best = std::min(best, (r.accepted[0].cam_from_obj.translation() - CamFromObj(s, k).translation()).norm());
+  EXPECT_LT(best, 0.03);
+  // Injective mapping: no model feature appears twice among the correspondences.
+  std::set<std::pair<int, int>> model_used;
+  for (const tod::Correspondence& x : r.detect_correspondences)
+    EXPECT_TRUE(model_used.insert({x.object, x.model}).second);
+}
+
+TEST_F(TodRecognition, DeterministicAndThreadIndependent) {
+  const Scene s = TableScene({Upright(1, -0.12, 0, 30), Upright(2, 0.0, 0.03, 100), Upright(4, 0.12, 0, 200)}, 1.0,
+                             35, 20, Eigen::Vector3d(0, 0, 0.1));
+  const Capture c = Render(s, 400);
+  const Detections a = detector_->Detect(c);
+  std::vector<Capture> many(4, c);
+  const std::vector<TimedDetections> b = DetectAll(*detector_, many, 2);
+  ASSERT_FALSE(a.detections.empty());
+  for (const TimedDetections& x : b) {
+    ASSERT_EQ(x.detections.detections.size(), a.detections.size());
+    for (size_t i = 0; i < a.detections.size(); ++i) {
+      EXPECT_EQ(x.detections.detections[i].obj_id, a.detections[i].obj_id);
+      EXPECT_EQ(x.detections.detections[i].score, a.detections[i].score);
+      EXPECT_TRUE(x.detections.detections[i].cam_from_obj->isApprox(*a.detections[i].cam_from_obj, 0));
+    }
+  }
+}
+
+}  // namespace
+}  // namespace testbed

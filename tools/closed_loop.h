@@ -1,0 +1,79 @@
+#pragma once
+// The closed loop of `testbed bench`, shared with `testbed sweep`: generate N scenes of a
+// preset (scene i from SceneSeed(seed, i)), render each frame once, write it to
+// RUN/dataset (BOP), hand the detector captures without ground truth, score its results,
+// and write RUN/results.csv (+ results.json with 2D boxes), RUN/SCORES.json and
+// RUN/bench.json. Recording in the experiment database and the report are the caller's.
+//
+//   ClosedLoopOptions o;
+//   o.preset = FindPreset("tabletop_basic");
+//   o.detector = "gt-perturbed";
+//   o.scenes = 10;
+//   ClosedLoopResult r = RunClosedLoop(o, "out/run");
+//
+// It does what `generate` does, so a bench or sweep dataset equals a generate dataset of
+// the same preset, seed and sensor: frames go through SensorSimulator (each camera's
+// sensor model, or `sensor` for all), the preset's visib_fract is honoured
+// (sim/occlusion_targeting.h), the preset's props (scenes/props.h) are in the scenes and
+// in models/ but never trained on, a moving scene is rendered at each camera's time step,
+// every scene folder gets scene.json and scene_stats.json (plus the knob "scene" =
+// "%06d" so the scores break down per scene), and the targets file counts target
+// instances only (not distractors).
+// The detector's parameters must have been validated (ParseDetectorParams) by the caller.
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "eval/bop_scoring.h"
+#include "eval/experiment_db.h"
+#include "eval/measures.h"
+#include "models/model_library.h"
+#include "scenes/generators.h"
+#include "sim/sensor.h"
+#include "tools/progress.h"
+
+namespace testbed {
+
+struct ClosedLoopOptions {
+  ScenePreset preset;
+  std::string detector;           // registry name
+  std::string params_text = "{}";  // JSON object text of the detector's parameters
+  int scenes = 1;
+  std::uint64_t seed = 0;
+  int threads = 0;
+  bool compute_vsd = true;
+  std::optional<SensorPreset> sensor;  // replaces every camera's sensor model when given
+  std::string kind = "bench";      // bench.json "kind"
+  nlohmann::json bench_extra = nlohmann::json::object();  // merged into bench.json
+  Progress* progress = nullptr;    // ticked once per scene; null: an own "bench" bar
+  // The model library to take the preset's models from; null: ModelLibrary::Default()
+  // (loaded per call: a sweep passes one it loaded once).
+  const ModelLibrary* library = nullptr;
+};
+
+struct ClosedLoopResult {
+  Bop19Scores bop;
+  MeasureScores measures;
+  nlohmann::json scores;  // as written to SCORES.json
+  nlohmann::json bench;   // as written to bench.json
+  bool reference = false;
+  // Milliseconds.
+  // t_setup: the model library, the dataset's camera and models files, detector and
+  // renderers made (before the loop; training is t_train). t_write_results: results.csv
+  // and results.json (not in bench.json's write, which bench never counted).
+  double t_setup = 0, t_gen = 0, t_render = 0, t_write = 0, t_stats = 0, t_train = 0, t_detect = 0, t_score = 0;
+  double t_write_results = 0;
+  double wall_s = 0;
+  std::vector<std::string> warnings;
+  // Per image in (scene, im) order, as RecordRun would read them back from the folder.
+  std::vector<ImageResultRow> image_results;
+};
+
+// Throws what the generator, renderer, detector and scoring throw.
+ClosedLoopResult RunClosedLoop(const ClosedLoopOptions& options, const std::filesystem::path& run_dir);
+
+}  // namespace testbed
