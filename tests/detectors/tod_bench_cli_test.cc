@@ -39,9 +39,11 @@ TEST(TodBenchCli, ProducesScoresDatabaseRowAndReport) {
   fs::remove_all(root);
   fs::create_directories(root);
   const fs::path params = root / "tod.json";
-  std::ofstream(params) << R"({"poses": "gt", "views": 8})";
+  std::ofstream(params) << R"({"poses": "gt", "views": 24})";
   const fs::path run = root / "runs" / "tod";
-  const Result r = RunTestbed("bench --preset textured_groceries --detector tod --scenes 1 --seed 5 --threads 2 --no-vsd --out " +
+  // The closed loop on paper 003's validation set-up, small: 6 scenes, 24 training views
+  // (the thesis uses 64 and reaches ~90 % here; 24 views gave 50-67 % on two seeds).
+  const Result r = RunTestbed("bench --preset tod_validation --detector tod --scenes 6 --seed 5 --threads 2 --no-vsd --out " +
                               run.string() + " --params " + params.string());
   ASSERT_EQ(r.code, 0) << r.out;
   ASSERT_TRUE(fs::exists(run / "SCORES.json")) << r.out;
@@ -49,8 +51,9 @@ TEST(TodBenchCli, ProducesScoresDatabaseRowAndReport) {
   const nlohmann::json s = nlohmann::json::parse(in);
   EXPECT_EQ(s.at("detector"), "tod");
   ASSERT_TRUE(s.contains("success_rate")) << s.dump();
-  EXPECT_GE(s.at("success_rate").get<double>(), 0.0);
-  EXPECT_LE(s.at("success_rate").get<double>(), 1.0);
+  // A broken pipeline (wrong poses, wrong objects, nothing found) scores 0 here.
+  EXPECT_GE(s.at("success_rate").get<double>(), 0.3) << s.dump();
+  EXPECT_GE(s.at("precision").get<double>(), 0.5) << s.dump();
   EXPECT_TRUE(s.contains("bop19_average_recall"));
   EXPECT_TRUE(fs::exists(run / "results.csv"));
   EXPECT_TRUE(fs::exists(run / "bench.json"));
