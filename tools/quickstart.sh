@@ -23,3 +23,8 @@ echo "  one frame: $out/test/000000/rgb/000000.png"
 echo
 "$tb" bench --preset tabletop_basic --detector gt-perturbed \
   --params "$root/assets/detectors/gt_perturbed_noisy.json" --scenes 4 --seed 1 --out "$out/bench"
+echo
+# A real pipeline in the same loop: paper 003's TOD learns the four grocery boxes from
+# fiducial-posed Kinect views (about a minute on 2 cores the first time; the modelbase is
+# cached), then detects them on its validation set-up.
+"$tb" bench --preset tod_validation --detector tod --scenes 6 --seed 1 --out "$out/bench_tod"
