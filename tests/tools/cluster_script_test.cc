@@ -10,26 +10,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include "tests/cli_test_util.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code = 0;
-  std::string out;
-};
-
-Result Shell(const std::string& cmd) {
-  Result r;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return {-1, "popen failed"};
-  std::array<char, 4096> buf;
-  while (fgets(buf.data(), buf.size(), p)) r.out += buf.data();
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using cli_test::Result;
+using cli_test::Shell;
 
 bool HaveBash() { return Shell("command -v bash").code == 0; }
 bool HaveParallel() { return Shell("command -v parallel").code == 0; }

@@ -12,27 +12,14 @@
 #include <string>
 
 #include <nlohmann/json.hpp>
+#include "tests/cli_test_util.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code = 0;
-  std::string out;
-};
-
-Result RunTestbed(const std::string& args) {
-  const std::string cmd = std::string(TESTBED_BIN_DIR) + "/testbed " + args + " 2>&1";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return {-1, "popen failed"};
-  std::array<char, 4096> buf;
-  while (fgets(buf.data(), buf.size(), p)) r.out += buf.data();
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using cli_test::Result;
+using cli_test::RunTestbed;
 
 std::string ReadFile(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
