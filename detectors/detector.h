@@ -49,6 +49,12 @@ class Detector {
   virtual void Train(const ModelLibrary& library, const TrainingRenderer& renderer) = 0;
   // Thread-safe after Train. "Nothing found" is an empty list.
   virtual Detections Detect(const Capture& capture) const = 0;
+  // What the pipeline measured about itself over the Train and Detect calls so far (e.g.
+  // paper 003's features per view, correspondences, inliers, stage times): a JSON object
+  // of numbers (nested objects allowed), or "" when the detector records nothing. The
+  // closed loop writes it into SCORES.json as "detector_stats", so the experiment
+  // database keeps it per run (scores "detector_stats.KEY").
+  virtual std::string StatisticsJson() const { return ""; }
 };
 
 struct DetectorInfo {

@@ -215,6 +215,10 @@ ClosedLoopResult RunClosedLoop(const ClosedLoopOptions& o, const std::filesystem
   nlohmann::json scores = nlohmann::json::parse(FormatScoresJson(res.bop, m));
   scores["detector"] = o.detector;
   if (reference) scores["note"] = std::string("detector gt-perturbed is a ") + kReferenceNote;
+  if (detector) {
+    const std::string stats = detector->StatisticsJson();
+    if (!stats.empty()) scores["detector_stats"] = nlohmann::json::parse(stats);
+  }
   WriteJsonAtomic(run / "SCORES.json", scores);
   res.scores = scores;
 

@@ -389,6 +389,40 @@ std::string TodDetector::RecognitionSummaryJson() const {
   return j.dump();
 }
 
+std::string TodDetector::StatisticsJson() const {
+  const TodModelbaseStats& mb = ModelbaseStats();
+  nlohmann::json learning = {{"seconds", mb.seconds},
+                             {"loaded_from_cache", mb.loaded_from_cache ? 1 : 0},
+                             {"features", mb.features}};
+  int views = 0, failed = 0, fallback = 0, fmin = 0, fmax = 0;
+  double fsum = 0;
+  nlohmann::json objects = nlohmann::json::object();
+  for (const TodObjectStats& o : mb.objects) {
+    views += o.views;
+    failed += o.views_failed;
+    fallback += o.views_fallback;
+    fsum += o.mean_features_per_view * o.views;
+    if (o.views > 0) {
+      fmin = (fmin == 0 || o.min_features_per_view < fmin) ? o.min_features_per_view : fmin;
+      fmax = std::max(fmax, o.max_features_per_view);
+    }
+    objects[std::to_string(o.obj_id)] = {{"views", o.views},
+                                         {"views_failed", o.views_failed},
+                                         {"views_fallback", o.views_fallback},
+                                         {"features", o.features},
+                                         {"mean_features_per_view", o.mean_features_per_view},
+                                         {"median_translation_error_m", o.median_translation_error_m},
+                                         {"median_rotation_error_deg", o.median_rotation_error_deg}};
+  }
+  learning["views"] = views;
+  learning["views_failed"] = failed;
+  learning["views_fallback"] = fallback;
+  learning["features_per_view"] = {{"min", fmin}, {"mean", views > 0 ? fsum / views : 0.0}, {"max", fmax}};
+  learning["objects"] = objects;
+  nlohmann::json j = {{"learning", learning}, {"recognition", nlohmann::json::parse(RecognitionSummaryJson())}};
+  return j.dump();
+}
+
 std::string TodRecognitionStats::Json() const {
   nlohmann::json j = {{"scene_id", scene_id},
                       {"im_id", im_id},

@@ -88,6 +88,9 @@ class TodDetector : public Detector {
   // param `stats_file` when it is set.
   std::vector<TodRecognitionStats> RecognitionStats() const;
   std::string RecognitionSummaryJson() const;
+  // {"learning": modelbase totals, features per view, per object {"ID": ...};
+  //  "recognition": RecognitionSummaryJson()} (numbers only, for the experiment DB).
+  std::string StatisticsJson() const override;
 
   struct Impl;
 
