@@ -7,6 +7,8 @@ add_library(testbed_eval
   measures.cc
   experiment_db.cc
   report.cc
+  report_optimize.cc
+  report_html.cc
   sweep.cc
 )
 target_include_directories(testbed_eval PUBLIC ${CMAKE_SOURCE_DIR})

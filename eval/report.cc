@@ -1,6 +1,8 @@
 // HTML report of a run folder (see report.h).
 #include "eval/report.h"
 
+#include "eval/report_html.h"
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -26,28 +28,12 @@ namespace {
 
 using ojson = nlohmann::ordered_json;  // keeps the files' key order (breakdown bins)
 namespace fs = std::filesystem;
+using namespace report_html;  // NOLINT: the page pieces shared with the other report pages
 
 // This file sits in CHECKOUT/eval/; the npm install goes to CHECKOUT/third_party/npm.
 fs::path CheckoutNpmDir() { return fs::path(__FILE__).parent_path().parent_path() / "third_party" / "npm"; }
 
-std::string ReadText(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw std::runtime_error(file.string() + ": cannot read");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
-void WriteText(const fs::path& file, const std::string& text) {
-  const fs::path tmp = file.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw std::runtime_error(file.string() + ": cannot open for writing");
-    out << text;
-    if (!out) throw std::runtime_error(file.string() + ": write failed");
-  }
-  fs::rename(tmp, file);
-}
 
 ojson ParseObjectFile(const fs::path& file) {
   ojson j;
@@ -60,62 +46,8 @@ ojson ParseObjectFile(const fs::path& file) {
   return j;
 }
 
-std::string Html(const std::string& s) {
-  std::string out;
-  out.reserve(s.size());
-  for (char c : s) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
 
-// Script text safe inside <script>: "</script" and "<!--" (which could end or confuse the
-// element) get a backslash that JavaScript strings and regular expressions ignore.
-std::string ScriptSafeJs(const std::string& s) {
-  std::string out;
-  out.reserve(s.size() + 16);
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    if (s[i] == '<' && i + 1 < s.size()) {
-      if (s.compare(i, 4, "<!--") == 0) {
-        out += "<\\!";
-        ++i;
-        continue;
-      }
-      if (s[i + 1] == '/' && i + 8 <= s.size()) {
-        std::string tag = s.substr(i + 2, 6);
-        for (char& c : tag) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-        if (tag == "script") {
-          out += "<\\/";
-          ++i;
-          continue;
-        }
-      }
-    }
-    out += s[i];
-  }
-  return out;
-}
 
-// JSON text safe inside <script type="application/json">: every '<' (only possible
-// inside strings) as \u003c.
-std::string ScriptSafeJson(const std::string& s) {
-  std::string out;
-  out.reserve(s.size());
-  for (char c : s) {
-    if (c == '<') {
-      out += "\\u003c";
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
 
 std::string Base64(const std::vector<unsigned char>& data) {
   static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -144,16 +76,6 @@ std::string Base64(const std::vector<unsigned char>& data) {
   return out;
 }
 
-std::string Num(double v, int digits = 3) {
-  if (!std::isfinite(v)) return v > 0 ? "inf" : (v < 0 ? "-inf" : "nan");
-  char buf[64];
-  if (v != 0 && std::fabs(v) < std::pow(10.0, -digits)) {
-    std::snprintf(buf, sizeof(buf), "%.*g", digits, v);
-  } else {
-    std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
-  }
-  return buf;
-}
 
 struct Measure {
   const char* key;
@@ -218,25 +140,8 @@ std::vector<std::string> NumericKeys(const ojson& groups) {
   return out;
 }
 
-struct Chart {
-  std::string id;
-  std::string title;
-  ojson spec;
-};
 
-ojson BaseSpec(const std::string& title, const ojson& values) {
-  ojson spec;
-  spec["$schema"] = "https://vega.github.io/schema/vega-lite/v5.json";
-  spec["title"] = title;
-  spec["width"] = 420;
-  spec["height"] = 260;
-  spec["data"] = {{"values", values}};
-  return spec;
-}
 
-ojson Axis(const std::string& field, const std::string& type, const std::string& title) {
-  return ojson{{"field", field}, {"type", type}, {"title", title}};
-}
 
 // Line over breakdown bins: one line per rate measure.
 std::optional<Chart> BreakdownChart(const ojson& scores, const std::string& group, const std::string& id,
@@ -335,36 +240,7 @@ std::string CellOf(const ojson& v) {
   return Html(v.dump());
 }
 
-const char* const kCss = R"css(
-body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:24px auto;max-width:1100px;color:#222;padding:0 16px}
-h1{font-size:1.6em;margin-bottom:4px}h2{margin-top:32px;border-bottom:1px solid #ddd;padding-bottom:4px}
-.sub{color:#666;margin-top:0}
-.note{background:#fff6d6;border:1px solid #e8c65a;padding:8px 12px;border-radius:6px;margin:12px 0}
-.cards{display:flex;flex-wrap:wrap;gap:10px}
-.card{border:1px solid #ddd;border-radius:8px;padding:10px 14px;min-width:120px;background:#fafafa}
-.card .v{font-size:1.5em;font-weight:600}.card .k{color:#666;font-size:.85em}
-table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #ddd;padding:4px 8px;text-align:left;vertical-align:top}
-th{background:#f2f2f2}td.n{text-align:right;font-variant-numeric:tabular-nums}
-pre{margin:0;font-size:.85em}
-.charts{display:flex;flex-wrap:wrap;gap:16px}.chart{min-width:460px;min-height:300px}
-.chart.failed{color:#b00}
-figure{display:inline-block;margin:8px;vertical-align:top}figure img{max-width:520px;border:1px solid #ccc}
-figcaption{font-size:.85em;color:#555;max-width:520px}
-.legend span{display:inline-block;padding:0 6px;margin-right:8px;border-radius:3px;color:#fff}
-)css";
 
-const char* const kEmbedScript = R"js(
-(function () {
-  var charts = document.querySelectorAll('div.chart[data-spec]');
-  charts.forEach(function (div) {
-    var spec = JSON.parse(document.getElementById(div.getAttribute('data-spec')).textContent);
-    vegaEmbed(div, spec, {renderer: 'svg', actions: false}).catch(function (err) {
-      div.classList.add('failed');
-      div.textContent = 'plot failed: ' + err;
-    });
-  });
-})();
-)js";
 
 }  // namespace
 
@@ -437,18 +313,6 @@ cv::Mat DrawPoseOverlay(const cv::Mat& bgr, const Eigen::Matrix3d& K, const std:
 
 namespace {
 
-// Page head shared by the run and sweep pages: doctype, title, CSS and the inlined scripts.
-std::string PageHead(const std::string& title, const VegaScripts& scripts) {
-  std::ostringstream h;
-  h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-    << "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
-    << "<title>testbed report: " << Html(title) << "</title>\n<style>" << kCss << "</style>\n";
-  for (const fs::path& p : {scripts.vega, scripts.vega_lite, scripts.vega_embed}) {
-    h << "<script>/* " << Html(p.parent_path().parent_path().filename().string()) << " (inlined) */\n"
-      << ScriptSafeJs(ReadText(p)) << "\n</script>\n";
-  }
-  return h.str();
-}
 
 double NumberOr(const ojson& j, const std::string& key, double def) {
   auto it = j.find(key);
@@ -640,15 +504,7 @@ ReportSummary WriteSweepReport(const fs::path& run_dir, const ReportOptions& opt
   }
   h << "</table>\n";
 
-  h << "<h2>Plots</h2>\n<div class=\"charts\">\n";
-  for (const Chart& c : charts) {
-    h << "<div class=\"chart\" id=\"chart-" << c.id << "\" data-spec=\"spec-" << c.id << "\"></div>\n";
-  }
-  h << "</div>\n";
-  for (const Chart& c : charts) {
-    h << "<script type=\"application/json\" id=\"spec-" << c.id << "\">" << ScriptSafeJson(c.spec.dump())
-      << "</script>\n";
-  }
+  h << "<h2>Plots</h2>\n" << ChartsHtml(charts);
 
   // Points table.
   h << "<h2>Grid points</h2>\n<table id=\"points\">\n<tr><th>point</th>";
@@ -690,7 +546,7 @@ ReportSummary WriteSweepReport(const fs::path& run_dir, const ReportOptions& opt
     for (const std::string& n : summary.notes) h << "<li>" << Html(n) << "</li>\n";
     h << "</ul>\n";
   }
-  h << "<script>" << kEmbedScript << "</script>\n</body>\n</html>\n";
+  h << "<script>" << EmbedScript() << "</script>\n</body>\n</html>\n";
   summary.index_html = out_dir / "index.html";
   WriteText(summary.index_html, h.str());
   return summary;
@@ -932,13 +788,7 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
   // ---------------------------------------------------------------- page
   std::ostringstream h;
   const std::string title = RunTitle(bench, run_dir);
-  h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-    << "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
-    << "<title>testbed report: " << Html(title) << "</title>\n<style>" << kCss << "</style>\n";
-  for (const fs::path& p : {scripts.vega, scripts.vega_lite, scripts.vega_embed}) {
-    h << "<script>/* " << Html(p.parent_path().parent_path().filename().string()) << " (inlined) */\n"
-      << ScriptSafeJs(ReadText(p)) << "\n</script>\n";
-  }
+  h << PageHead(title, scripts);
   h << "</head>\n<body data-plots=\"" << charts.size() << "\" data-overlays=\"" << figures.size() << "\">\n";
   h << "<h1>" << Html(title) << "</h1>\n<p class=\"sub\">"
     << Html(fs::absolute(run_dir).lexically_normal().string()) << "</p>\n";
@@ -985,14 +835,7 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
   // Plots.
   h << "<h2>Plots</h2>\n";
   if (charts.empty()) h << "<p>No curves, breakdowns or times in this run.</p>\n";
-  h << "<div class=\"charts\">\n";
-  for (const Chart& c : charts) {
-    h << "<div class=\"chart\" id=\"chart-" << c.id << "\" data-spec=\"spec-" << c.id << "\"></div>\n";
-  }
-  h << "</div>\n";
-  for (const Chart& c : charts) {
-    h << "<script type=\"application/json\" id=\"spec-" << c.id << "\">" << ScriptSafeJson(c.spec.dump()) << "</script>\n";
-  }
+  h << ChartsHtml(charts);
 
   // Per-object table.
   if (auto b = scores.find("breakdowns"); b != scores.end() && b->is_object()) {
@@ -1036,7 +879,7 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
     for (const std::string& n : summary.notes) h << "<li>" << Html(n) << "</li>\n";
     h << "</ul>\n";
   }
-  h << "<script>" << kEmbedScript << "</script>\n</body>\n</html>\n";
+  h << "<script>" << EmbedScript() << "</script>\n</body>\n</html>\n";
 
   summary.index_html = out_dir / "index.html";
   WriteText(summary.index_html, h.str());

@@ -34,7 +34,6 @@ ClosedLoopResult RunClosedLoop(const ClosedLoopOptions& o, const std::filesystem
   const bool external = info.kind == DetectorInfo::Kind::kExternal;
   res.reference = reference;
   const int threads = o.threads;
-  const int scenes = o.scenes;
 
   // The preset's models only (training, FP draws and the dataset's models/).
   const double t_setup0 = NowMs();
@@ -43,8 +42,8 @@ ClosedLoopResult RunClosedLoop(const ClosedLoopOptions& o, const std::filesystem
   const ModelLibrary& full = o.library ? *o.library : *own_full;
   std::set<int> ids(preset.objects.begin(), preset.objects.end());
   ids.insert(preset.distractors.begin(), preset.distractors.end());
-  ModelLibrary lib;  // what detectors train on: targets and distractors
-  for (int id : ids) lib.Add(*full.Get(id));
+  ModelLibrary lib;  // what detectors train on: the targets only (distractors are unknown)
+  for (int id : std::set<int>(preset.objects.begin(), preset.objects.end())) lib.Add(*full.Get(id));
   // What the scenes are built and rendered from: plus the preset's props (bin walls,
   // floor, person, corridor; never targets, never trained on).
   ModelLibrary scene_lib;
@@ -61,22 +60,55 @@ ClosedLoopResult RunClosedLoop(const ClosedLoopOptions& o, const std::filesystem
     if (it == sensors.end()) it = sensors.emplace(name, LoadSensorPreset(name)).first;
     return it->second;
   };
+  const bool reuse = !o.reuse_dataset.empty();
+  const std::string split = "test";
+  std::unique_ptr<BopReader> reused;  // the reused dataset (reuse only)
+  std::vector<int> reused_scenes;
+  int scenes = o.scenes;
+  if (reuse) {
+    if (o.sensor) throw std::invalid_argument("a reused dataset is already sensed: no sensor override");
+    const std::string where = o.reuse_dataset.string();
+    if (!std::filesystem::is_directory(o.reuse_dataset / split)) {
+      throw std::runtime_error(where + ": not a BOP dataset (no " + split + "/ folder)");
+    }
+    reused = std::make_unique<BopReader>(o.reuse_dataset);
+    reused_scenes = reused->Scenes(split);
+    if (reused_scenes.empty()) throw std::runtime_error(where + ": split '" + split + "' has no complete scene");
+    if (scenes == 0) scenes = static_cast<int>(reused_scenes.size());
+    if (scenes > static_cast<int>(reused_scenes.size())) {
+      throw std::runtime_error(where + ": " + std::to_string(scenes) + " scenes asked, the dataset has " +
+                               std::to_string(reused_scenes.size()));
+    }
+    reused_scenes.resize(static_cast<std::size_t>(scenes));
+    const std::map<int, ModelInfo> models = reused->ModelsInfo();
+    for (int id : preset.objects) {
+      if (!models.count(id)) {
+        throw std::runtime_error(where + "/models/models_info.json: no model " + std::to_string(id) +
+                                 " of preset " + preset.name + " (a dataset of another preset?)");
+      }
+    }
+  }
   CameraIntrinsics intrinsics = preset.camera.intrinsics;
-  {
+  if (reuse) {
+    intrinsics = reused->Camera().intrinsics;
+  } else {
     const std::vector<CameraSpec> cams = RigCameras(preset.camera, 0, Eigen::Isometry3d::Identity());
     if (!cams.empty()) intrinsics = ApplyPresetToCamera(cams[0], sensor_of(cams[0].sensor)).intrinsics;
   }
 
-  const std::filesystem::path dataset = run / "dataset";
+  const std::filesystem::path dataset = reuse ? o.reuse_dataset : run / "dataset";
   std::filesystem::create_directories(run);
   BopWriterOptions wopt;
   wopt.dataset_name = preset.name;
-  BopWriter writer(dataset, wopt);
-  const std::string split = "test";
-  writer.WriteCamera(intrinsics, wopt.depth_scale);
-  writer.WriteModels(scene_lib, std::vector<int>(dataset_ids.begin(), dataset_ids.end()));
+  std::unique_ptr<BopWriter> writer;
+  if (!reuse) {
+    writer = std::make_unique<BopWriter>(dataset, wopt);
+    writer->WriteCamera(intrinsics, wopt.depth_scale);
+    writer->WriteModels(scene_lib, std::vector<int>(dataset_ids.begin(), dataset_ids.end()));
+  }
 
-  auto oracle = std::make_shared<GroundTruthOracle>();
+  auto oracle = reuse ? std::make_shared<GroundTruthOracle>(GroundTruthOracle::FromBop(*reused, split))
+                     : std::make_shared<GroundTruthOracle>();
   std::unique_ptr<Detector> detector;
   if (!external) {
     detector = reference ? MakeReferenceDetector(o.detector, o.params_text, oracle)
@@ -108,7 +140,30 @@ ClosedLoopResult RunClosedLoop(const ClosedLoopOptions& o, const std::filesystem
     bar = own_bar.get();
   }
   const double t_start = NowMs();
-  for (int i = 0; i < scenes; ++i) {
+  // Detect on the captures of one scene and collect the results.
+  auto detect_scene = [&](const std::vector<Capture>& captures) {
+    const double t0 = NowMs();
+    const std::vector<TimedDetections> dets = DetectAll(*detector, captures, threads);
+    res.t_detect += NowMs() - t0;
+    for (std::size_t k = 0; k < captures.size(); ++k) {
+      AppendPoseEstimates(captures[k], dets[k].detections, dets[k].time_s, estimates);
+      AppendDetections2d(captures[k], dets[k].detections, dets[k].time_s, boxes);
+      image_times.push_back(dets[k].time_s);
+      image_ids.push_back({captures[k].SceneId(), captures[k].ImId()});
+      time_of[{captures[k].SceneId(), captures[k].ImId()}] = dets[k].time_s;
+      stopped_at_budget |= dets[k].detections.stopped_at_budget;
+    }
+  };
+  for (int i = 0; reuse && i < scenes; ++i) {
+    const double t0 = NowMs();
+    const BopScene bop_scene = reused->LoadScene(split, reused_scenes[static_cast<std::size_t>(i)]);
+    std::vector<Capture> captures;
+    for (int im_id : bop_scene.ImIds()) captures.push_back(Capture::FromBop(*reused, bop_scene, im_id));
+    res.t_render += NowMs() - t0;  // reading the sensed images stands in for rendering them
+    if (!external) detect_scene(captures);
+    bar->Tick();
+  }
+  for (int i = 0; !reuse && i < scenes; ++i) {
     double t0 = NowMs();
     const std::uint64_t scene_seed = SceneSeed(o.seed, static_cast<std::uint64_t>(i));
     Scene scene;
@@ -130,7 +185,7 @@ ClosedLoopResult RunClosedLoop(const ClosedLoopOptions& o, const std::filesystem
     int current_frame = -1;
     Scene frame_scene;  // SceneAtFrame(scene, current_frame) of a moving scene
     res.t_gen += NowMs() - t0;
-    SceneWriter sw = writer.BeginScene(split, i);
+    SceneWriter sw = writer->BeginScene(split, i);
     std::vector<Capture> captures;
     std::vector<FrameStats> frame_stats;
     for (std::size_t k = 0; k < scene.cameras.size(); ++k) {
@@ -166,25 +221,13 @@ ClosedLoopResult RunClosedLoop(const ClosedLoopOptions& o, const std::filesystem
     WriteJsonAtomic(sw.PartialDir() / "scene_stats.json", stats);
     sw.Finish();
     res.t_write += NowMs() - t0;
-    if (!external) {
-      t0 = NowMs();
-      const std::vector<TimedDetections> dets = DetectAll(*detector, captures, threads);
-      res.t_detect += NowMs() - t0;
-      for (std::size_t k = 0; k < captures.size(); ++k) {
-        AppendPoseEstimates(captures[k], dets[k].detections, dets[k].time_s, estimates);
-        AppendDetections2d(captures[k], dets[k].detections, dets[k].time_s, boxes);
-        image_times.push_back(dets[k].time_s);
-        image_ids.push_back({i, static_cast<int>(k)});
-        time_of[{i, static_cast<int>(k)}] = dets[k].time_s;
-        stopped_at_budget |= dets[k].detections.stopped_at_budget;
-      }
-    }
+    if (!external) detect_scene(captures);
     bar->Tick();
   }
   if (own_bar) own_bar->Done();
-  {
+  if (writer) {
     const double t0 = NowMs();
-    WriteAllTargets(writer, split);
+    WriteAllTargets(*writer, split);
     res.t_write += NowMs() - t0;
   }
   const double t_results0 = NowMs();
@@ -234,6 +277,7 @@ ClosedLoopResult RunClosedLoop(const ClosedLoopOptions& o, const std::filesystem
       {"scenes", scenes},
       {"images", m.images},
       {"dataset", std::filesystem::absolute(dataset).string()},
+      {"reused_dataset", reuse},
       {"time_per_image_s", image_times},
       {"image_ids", image_ids},
       {"stopped_at_budget", stopped_at_budget},

@@ -19,6 +19,8 @@
 // every scene folder gets scene.json and scene_stats.json (plus the knob "scene" =
 // "%06d" so the scores break down per scene), and the targets file counts target
 // instances only (not distractors).
+// Detectors are trained on the preset's "objects" only: its "distractors" are objects the
+// detector does not know (and props are never trained on).
 // The detector's parameters must have been validated (ParseDetectorParams) by the caller.
 #include <cstdint>
 #include <filesystem>
@@ -53,6 +55,14 @@ struct ClosedLoopOptions {
   // The model library to take the preset's models from; null: ModelLibrary::Default()
   // (loaded per call: a sweep passes one it loaded once).
   const ModelLibrary* library = nullptr;
+  // A BOP dataset written before (by `generate`, or the dataset/ of an earlier bench run
+  // of the same preset): when set, nothing is generated or rendered; the detector runs
+  // on every image of its split "test" and is scored against it, RUN/dataset is not
+  // written and bench.json "dataset" names this folder. `scenes` must not exceed the
+  // dataset's complete scenes (0: all of them); `sensor` must be unset (the images are
+  // already sensed). A fixed validation set evaluated under many parameter sets
+  // (`testbed optimize`, `testbed experiment`) is generated once this way.
+  std::filesystem::path reuse_dataset;
 };
 
 struct ClosedLoopResult {

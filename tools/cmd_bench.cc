@@ -33,7 +33,7 @@ int RunBench(int argc, char** argv) {
       "detector is a reference, not a pipeline: it alone is handed the renderer's ground "
       "truth, and every output says so.",
       "testbed bench"};
-  std::string preset_name, detector_name, out_dir, params_file, db_file, sensor_name;
+  std::string preset_name, detector_name, out_dir, params_file, db_file, sensor_name, dataset_dir;
   int scenes = 1, threads = 0;
   std::uint64_t seed = 0;
   bool no_report = false, no_vsd = false;
@@ -45,6 +45,10 @@ int RunBench(int argc, char** argv) {
   app.add_option("--params", params_file, "JSON file with the detector's parameters");
   app.add_option("--sensor", sensor_name,
                  "sensor model for every camera (name or file; default: each camera's own)");
+  app.add_option("--dataset", dataset_dir,
+                 "detect on and score this BOP dataset of the preset (from `testbed generate` or an "
+                 "earlier bench's DIR/dataset) instead of generating one; --scenes then caps the "
+                 "scenes used (default: all), --seed and --sensor do not apply");
   app.add_option("--db", db_file, "experiment database (default DIR/../experiments.sqlite)");
   app.add_flag("--no-report", no_report, "skip the HTML report");
   app.add_flag("--no-vsd", no_vsd, "skip VSD in the scores");
@@ -75,6 +79,11 @@ int RunBench(int argc, char** argv) {
   loop.params_text = params_text;
   loop.scenes = scenes;
   loop.seed = seed;
+  if (!dataset_dir.empty()) {
+    if (!sensor_name.empty()) throw std::invalid_argument("--sensor does not apply with --dataset (its images are sensed)");
+    loop.reuse_dataset = dataset_dir;
+    if (app.count("--scenes") == 0) loop.scenes = 0;
+  }
   loop.threads = threads;
   loop.compute_vsd = !no_vsd;
   const std::filesystem::path run = out_dir;
@@ -85,7 +94,7 @@ int RunBench(int argc, char** argv) {
 
   std::printf("%s%s: %s on %s, %d scenes, %d images: %s\n", run.c_str(),
               reference ? " [reference, not a pipeline]" : "", detector_name.c_str(),
-              preset.name.c_str(), scenes, m.images, bop.BriefReport().c_str());
+              preset.name.c_str(), res.bench.value("scenes", scenes), m.images, bop.BriefReport().c_str());
   std::printf("recall %.4f precision %.4f recognition %.4f success %.4f guess %.4f%s | time: "
               "render %.2f s, detect %.2f s, score %.2f s, wall %.1f s\n",
               m.recall, m.precision, m.recognition_rate, m.success_rate, m.guess_score,
