@@ -9,6 +9,7 @@ add_library(testbed_eval
   report.cc
   report_optimize.cc
   report_html.cc
+  report_experiment.cc
   sweep.cc
 )
 target_include_directories(testbed_eval PUBLIC ${CMAKE_SOURCE_DIR})

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -149,6 +150,71 @@ CREATE TABLE image_results (
   PRIMARY KEY (run_id, scene_id, im_id)
 );
 )sql",
+    // 1 -> 2: studies; param_sets gain study and objective (UNIQUE(study, detector,
+    // hash)); runs accept kinds optimize and experiment. SQLite cannot change a UNIQUE
+    // or CHECK constraint in place: both tables are rebuilt (create new, copy, drop old,
+    // rename new: references from other tables stay valid). Open() runs this with
+    // foreign keys off, so dropping the old tables cascades nothing.
+    R"sql(
+CREATE TABLE studies (
+  name TEXT PRIMARY KEY,
+  detector TEXT NOT NULL,
+  validation_json TEXT NOT NULL,
+  objective TEXT NOT NULL,
+  goal TEXT NOT NULL DEFAULT 'max' CHECK (goal IN ('max','min')),
+  dataset_dir TEXT NOT NULL,
+  dir TEXT,
+  created_utc TEXT NOT NULL
+);
+CREATE TABLE param_sets_v2 (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  study TEXT NOT NULL DEFAULT '',
+  detector TEXT NOT NULL,
+  params_json TEXT NOT NULL,
+  hash TEXT NOT NULL,
+  status TEXT NOT NULL DEFAULT 'queued' CHECK (status IN ('queued','running','done','invalid')),
+  note TEXT,
+  run_id INTEGER,
+  objective REAL,
+  created_utc TEXT NOT NULL,
+  updated_utc TEXT NOT NULL,
+  UNIQUE (study, detector, hash)
+);
+INSERT INTO param_sets_v2 (id, study, detector, params_json, hash, status, note, run_id, objective,
+                           created_utc, updated_utc)
+  SELECT id, '', detector, params_json, hash, status, note, run_id, NULL, created_utc, updated_utc
+  FROM param_sets;
+DROP TABLE param_sets;
+ALTER TABLE param_sets_v2 RENAME TO param_sets;
+CREATE INDEX param_sets_status ON param_sets(status, id);
+CREATE INDEX param_sets_study ON param_sets(study, status, id);
+CREATE TABLE runs_v2 (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  created_utc TEXT NOT NULL,
+  kind TEXT NOT NULL CHECK (kind IN ('bench','eval','sweep','optimize','experiment')),
+  preset TEXT,
+  detector TEXT,
+  seed INTEGER,
+  scenes INTEGER,
+  images INTEGER,
+  params_id INTEGER REFERENCES param_sets(id),
+  run_dir TEXT,
+  git TEXT,
+  note TEXT,
+  scores_json TEXT NOT NULL,
+  bench_json TEXT
+);
+INSERT INTO runs_v2 (id, created_utc, kind, preset, detector, seed, scenes, images, params_id, run_dir, git,
+                     note, scores_json, bench_json)
+  SELECT id, created_utc, kind, preset, detector, seed, scenes, images, params_id, run_dir, git, note,
+         scores_json, bench_json
+  FROM runs;
+DROP TABLE runs;
+ALTER TABLE runs_v2 RENAME TO runs;
+CREATE INDEX runs_detector ON runs(detector);
+CREATE INDEX runs_preset ON runs(preset);
+CREATE INDEX runs_params ON runs(params_id);
+)sql",
 };
 constexpr int kNumMigrations = sizeof(kMigrations) / sizeof(kMigrations[0]);
 static_assert(kNumMigrations == kExperimentDbSchemaVersion, "one migration per schema version");
@@ -180,14 +246,18 @@ ParamSet ReadParamSet(const Stmt& s) {
   p.run_id = s.OptInt(6);
   p.created_utc = s.Text(7);
   p.updated_utc = s.Text(8);
+  p.study = s.Text(9);
+  if (!s.IsNull(10)) p.objective = s.Double(10);
   return p;
 }
 const char* const kParamColumns =
-    "id, detector, params_json, hash, status, note, run_id, created_utc, updated_utc";
+    "id, detector, params_json, hash, status, note, run_id, created_utc, updated_utc, study, objective";
+
+const char* const kStudyColumns = "name, detector, validation_json, objective, goal, dataset_dir, dir, created_utc";
 
 const char* const kRunColumns =
     "r.id, r.created_utc, r.kind, r.preset, r.detector, r.seed, r.scenes, r.images, r.params_id, "
-    "p.params_json, r.run_dir, r.git, r.note, r.scores_json, r.bench_json";
+    "p.params_json, r.run_dir, r.git, r.note, r.scores_json, r.bench_json, p.study";
 
 RunRow ReadRun(const Stmt& s) {
   RunRow r;
@@ -206,6 +276,7 @@ RunRow ReadRun(const Stmt& s) {
   r.note = s.Text(12);
   r.scores_json = s.Text(13);
   r.bench_json = s.Text(14);
+  r.study = s.Text(15);
   return r;
 }
 
@@ -218,6 +289,8 @@ const char* RunKindName(RunKind kind) {
     case RunKind::kBench: return "bench";
     case RunKind::kEval: return "eval";
     case RunKind::kSweep: return "sweep";
+    case RunKind::kOptimize: return "optimize";
+    case RunKind::kExperiment: return "experiment";
   }
   return "bench";
 }
@@ -226,7 +299,9 @@ RunKind ParseRunKind(const std::string& name) {
   if (name == "bench") return RunKind::kBench;
   if (name == "eval") return RunKind::kEval;
   if (name == "sweep") return RunKind::kSweep;
-  throw std::invalid_argument("run kind '" + name + "' is not one of bench, eval, sweep");
+  if (name == "optimize") return RunKind::kOptimize;
+  if (name == "experiment") return RunKind::kExperiment;
+  throw std::invalid_argument("run kind '" + name + "' is not one of bench, eval, sweep, optimize, experiment");
 }
 
 const char* ParamStatusName(ParamStatus status) {
@@ -352,42 +427,61 @@ struct ExperimentDb::Impl {
     }
   }
 
-  // Id of the (detector, params) row, inserting with `status` when new.
+  // Id of the (study, detector, params) row, inserting with `status` when new.
   std::int64_t ParamSetId(const std::string& detector, const std::string& params_json,
-                          ParamStatus status_if_new) {
+                          ParamStatus status_if_new, const std::string& study = "",
+                          bool* inserted = nullptr) {
     const std::string canonical = CanonicalJson(params_json, name + ": params of detector '" + detector + "'");
     if (!json::parse(canonical).is_object()) {
       throw ExperimentDbError(name + ": params of detector '" + detector + "' must be a JSON object");
     }
     const std::string hash = Sha1Hex(canonical);
+    {
+      // Present already: no insert attempt (which would use up an AUTOINCREMENT id).
+      Stmt s = Prepare("SELECT id FROM param_sets WHERE study = ? AND detector = ? AND hash = ?");
+      s.Bind(1, study).Bind(2, detector).Bind(3, hash);
+      if (s.Step()) {
+        if (inserted) *inserted = false;
+        return s.Int(0);
+      }
+    }
     const std::string now = UtcNow();
     Prepare("INSERT OR IGNORE INTO param_sets (detector, params_json, hash, status, created_utc, "
-            "updated_utc) VALUES (?, ?, ?, ?, ?, ?)")
+            "updated_utc, study) VALUES (?, ?, ?, ?, ?, ?, ?)")
         .Bind(1, detector)
         .Bind(2, canonical)
         .Bind(3, hash)
         .Bind(4, std::string(ParamStatusName(status_if_new)))
         .Bind(5, now)
         .Bind(6, now)
+        .Bind(7, study)
         .Run();
-    Stmt s = Prepare("SELECT id FROM param_sets WHERE detector = ? AND hash = ?");
-    s.Bind(1, detector).Bind(2, hash);
+    if (inserted) *inserted = sqlite3_changes(db) > 0;
+    Stmt s = Prepare("SELECT id FROM param_sets WHERE study = ? AND detector = ? AND hash = ?");
+    s.Bind(1, study).Bind(2, detector).Bind(3, hash);
     if (!s.Step()) throw ExperimentDbError(name + ": parameter set vanished after insert");
     return s.Int(0);
   }
 
   void SetStatus(std::int64_t id, ParamStatus status, const std::string* note,
-                 std::optional<std::int64_t> run_id) {
+                 std::optional<std::int64_t> run_id, std::optional<double> objective = std::nullopt) {
     Transaction([&] {
       Stmt s = Prepare("UPDATE param_sets SET status = ?, note = COALESCE(?, note), "
-                       "run_id = COALESCE(?, run_id), updated_utc = ? WHERE id = ?");
+                       "run_id = COALESCE(?, run_id), updated_utc = ?, objective = COALESCE(?, objective) "
+                       "WHERE id = ?");
       s.Bind(1, std::string(ParamStatusName(status)));
       if (note) {
         s.Bind(2, *note);
       } else {
         s.BindNull(2);
       }
-      s.Bind(3, run_id).Bind(4, UtcNow()).Bind(5, id).Run();
+      s.Bind(3, run_id).Bind(4, UtcNow());
+      if (objective && std::isfinite(*objective)) {
+        s.Bind(5, *objective);
+      } else {
+        s.BindNull(5);
+      }
+      s.Bind(6, id).Run();
       if (sqlite3_changes(db) == 0) {
         throw ExperimentDbError(name + ": parameter set " + std::to_string(id) + " does not exist");
       }
@@ -424,7 +518,9 @@ ExperimentDb ExperimentDb::Open(const std::filesystem::path& path, const Experim
   try {
     // journal_mode=WAL needs a lock itself; the busy handler covers it.
     impl->Exec("PRAGMA journal_mode=WAL");
-    impl->Exec("PRAGMA foreign_keys=ON");
+    // Foreign keys stay off through the migrations (version 2 rebuilds tables: dropping
+    // the old runs table must not cascade to scores); on afterwards.
+    impl->Exec("PRAGMA foreign_keys=OFF");
     impl->Exec("PRAGMA synchronous=NORMAL");
   } catch (const ExperimentDbError& e) {
     throw ExperimentDbError(std::string(e.what()) + " (not an SQLite database?)");
@@ -447,6 +543,7 @@ ExperimentDb ExperimentDb::Open(const std::filesystem::path& path, const Experim
     }
     impl->schema_version = kExperimentDbSchemaVersion;
   });
+  impl->Exec("PRAGMA foreign_keys=ON");
   return ExperimentDb(std::move(impl));
 }
 
@@ -462,8 +559,14 @@ std::int64_t ExperimentDb::AddRun(const RunRecord& run) {
   Flatten(scores, "", &flat);
 
   return impl_->Transaction([&] {
-    std::optional<std::int64_t> params_id;
-    if (!run.params_json.empty()) {
+    std::optional<std::int64_t> params_id = run.params_id;
+    if (params_id) {
+      Stmt s = impl_->Prepare("SELECT id FROM param_sets WHERE id = ?");
+      s.Bind(1, *params_id);
+      if (!s.Step()) {
+        throw ExperimentDbError(impl_->name + ": parameter set " + std::to_string(*params_id) + " does not exist");
+      }
+    } else if (!run.params_json.empty()) {
       params_id = impl_->ParamSetId(run.detector, run.params_json, ParamStatus::kDone);
     }
     Stmt ins = impl_->Prepare(
@@ -569,19 +672,33 @@ std::vector<ImageResultRow> ExperimentDb::ImageResults(std::int64_t run_id) cons
   return out;
 }
 
-std::int64_t ExperimentDb::Enqueue(const std::string& detector, const std::string& params_json) {
+std::int64_t ExperimentDb::Enqueue(const std::string& detector, const std::string& params_json,
+                                   const std::string& study, bool* inserted) {
   if (detector.empty()) throw ExperimentDbError(impl_->name + ": Enqueue needs a detector name");
-  return impl_->Transaction([&] { return impl_->ParamSetId(detector, params_json, ParamStatus::kQueued); });
+  return impl_->Transaction([&] {
+    if (!study.empty()) {
+      Stmt s = impl_->Prepare("SELECT detector FROM studies WHERE name = ?");
+      s.Bind(1, study);
+      if (!s.Step()) throw ExperimentDbError(impl_->name + ": study '" + study + "' does not exist");
+      if (s.Text(0) != detector) {
+        throw ExperimentDbError(impl_->name + ": study '" + study + "' is of detector '" + s.Text(0) + "', not '" +
+                                detector + "'");
+      }
+    }
+    return impl_->ParamSetId(detector, params_json, ParamStatus::kQueued, study, inserted);
+  });
 }
 
-std::optional<ParamSet> ExperimentDb::ClaimNext(const std::string& detector) {
+std::optional<ParamSet> ExperimentDb::ClaimNext(const std::string& detector, const std::string& study) {
   return impl_->Transaction([&]() -> std::optional<ParamSet> {
     std::string sql = std::string("SELECT ") + kParamColumns +
                       " FROM param_sets WHERE status = 'queued'";
     if (!detector.empty()) sql += " AND detector = ?1";
+    if (!study.empty()) sql += " AND study = ?2";
     sql += " ORDER BY id LIMIT 1";
     Stmt s = impl_->Prepare(sql);
     if (!detector.empty()) s.Bind(1, detector);
+    if (!study.empty()) s.Bind(2, study);
     if (!s.Step()) return std::nullopt;
     ParamSet p = ReadParamSet(s);
     p.status = ParamStatus::kRunning;
@@ -594,8 +711,13 @@ std::optional<ParamSet> ExperimentDb::ClaimNext(const std::string& detector) {
   });
 }
 
-void ExperimentDb::MarkDone(std::int64_t param_id, std::optional<std::int64_t> run_id) {
-  impl_->SetStatus(param_id, ParamStatus::kDone, nullptr, run_id);
+void ExperimentDb::MarkDone(std::int64_t param_id, std::optional<std::int64_t> run_id,
+                            std::optional<double> objective) {
+  impl_->SetStatus(param_id, ParamStatus::kDone, nullptr, run_id, objective);
+}
+
+void ExperimentDb::Requeue(std::int64_t param_id) {
+  impl_->SetStatus(param_id, ParamStatus::kQueued, nullptr, std::nullopt);
 }
 
 void ExperimentDb::MarkInvalid(std::int64_t param_id, const std::string& reason) {
@@ -613,15 +735,169 @@ ParamSet ExperimentDb::GetParamSet(std::int64_t param_id) const {
 
 std::vector<ParamSet> ExperimentDb::ListParamSets(const std::string& detector,
                                                   std::optional<ParamStatus> status) const {
+  ParamSetFilter f;
+  f.detector = detector;
+  f.status = status;
+  return ListParamSets(f);
+}
+
+std::vector<ParamSet> ExperimentDb::ListParamSets(const ParamSetFilter& filter) const {
   std::string sql = std::string("SELECT ") + kParamColumns + " FROM param_sets WHERE 1";
-  if (!detector.empty()) sql += " AND detector = ?1";
-  if (status) sql += " AND status = ?2";
+  if (!filter.detector.empty()) sql += " AND detector = ?1";
+  if (filter.status) sql += " AND status = ?2";
+  if (!filter.study.empty()) sql += " AND study = ?3";
   sql += " ORDER BY id";
   Stmt s = impl_->Prepare(sql);
-  if (!detector.empty()) s.Bind(1, detector);
-  if (status) s.Bind(2, std::string(ParamStatusName(*status)));
+  if (!filter.detector.empty()) s.Bind(1, filter.detector);
+  if (filter.status) s.Bind(2, std::string(ParamStatusName(*filter.status)));
+  if (!filter.study.empty()) s.Bind(3, filter.study);
   std::vector<ParamSet> out;
   while (s.Step()) out.push_back(ReadParamSet(s));
+  return out;
+}
+
+std::vector<ParamSet> ExperimentDb::RankedParamSets(const std::string& study_name) const {
+  const Study study = GetStudy(study_name);
+  ParamSetFilter f;
+  f.study = study_name;
+  std::vector<ParamSet> sets = ListParamSets(f);
+  auto group = [](const ParamSet& p) {
+    switch (p.status) {
+      case ParamStatus::kDone: return p.objective ? 0 : 1;
+      case ParamStatus::kRunning: return 2;
+      case ParamStatus::kQueued: return 3;
+      case ParamStatus::kInvalid: return 4;
+    }
+    return 5;
+  };
+  std::stable_sort(sets.begin(), sets.end(), [&](const ParamSet& a, const ParamSet& b) {
+    const int ga = group(a), gb = group(b);
+    if (ga != gb) return ga < gb;
+    if (ga == 0 && *a.objective != *b.objective) {
+      return study.minimize ? *a.objective < *b.objective : *a.objective > *b.objective;
+    }
+    return a.id < b.id;
+  });
+  return sets;
+}
+
+std::optional<ParamSet> ExperimentDb::BestParamSet(const std::string& study) const {
+  const std::vector<ParamSet> ranked = RankedParamSets(study);
+  if (ranked.empty() || ranked[0].status != ParamStatus::kDone || !ranked[0].objective) return std::nullopt;
+  return ranked[0];
+}
+
+// ------------------------------------------------------------------------ studies
+
+std::string Study::ValidationJson() const {
+  json j = {{"preset", preset}, {"scenes", scenes}, {"seed", seed},
+            {"sensor", sensor.empty() ? json(nullptr) : json(sensor)}};
+  return j.dump();
+}
+
+namespace {
+
+Study ReadStudy(const Stmt& s, const std::string& db_name) {
+  // Column order of kStudyColumns.
+  Study st;
+  st.name = s.Text(0);
+  st.detector = s.Text(1);
+  const std::string v = s.Text(2);
+  try {
+    const json j = json::parse(v);
+    st.preset = j.value("preset", "");
+    st.scenes = j.value("scenes", 0);
+    st.seed = j.value("seed", std::int64_t{0});
+    if (j.contains("sensor") && j["sensor"].is_string()) st.sensor = j["sensor"].get<std::string>();
+  } catch (const json::exception& e) {
+    throw ExperimentDbError(db_name + ": study '" + st.name + "': validation_json is malformed: " + e.what());
+  }
+  st.objective = s.Text(3);
+  st.minimize = s.Text(4) == "min";
+  st.dataset_dir = s.Text(5);
+  st.dir = s.Text(6);
+  st.created_utc = s.Text(7);
+  return st;
+}
+
+bool ValidStudyName(const std::string& n) {
+  if (n.empty() || n.size() > 200) return false;
+  for (char c : n) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.')) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+Study ExperimentDb::CreateStudy(const Study& study) {
+  if (!ValidStudyName(study.name)) {
+    throw ExperimentDbError(impl_->name + ": study name '" + study.name +
+                            "': use letters, digits, '_', '-', '.' (1-200 characters)");
+  }
+  if (study.detector.empty()) throw ExperimentDbError(impl_->name + ": study '" + study.name + "' needs a detector");
+  if (study.objective.empty()) throw ExperimentDbError(impl_->name + ": study '" + study.name + "' needs an objective");
+  return impl_->Transaction([&] {
+    {
+      Stmt s = impl_->Prepare(std::string("SELECT ") + kStudyColumns + " FROM studies WHERE name = ?");
+      s.Bind(1, study.name);
+      if (s.Step()) {
+        const Study old = ReadStudy(s, impl_->name);
+        std::string diff;
+        auto cmp = [&](const char* what, const std::string& a, const std::string& b) {
+          if (a != b) diff += std::string(diff.empty() ? "" : ", ") + what + " '" + a + "' vs '" + b + "'";
+        };
+        cmp("detector", old.detector, study.detector);
+        cmp("validation set", old.ValidationJson(), study.ValidationJson());
+        cmp("objective", old.objective, study.objective);
+        cmp("goal", old.minimize ? "min" : "max", study.minimize ? "min" : "max");
+        if (!diff.empty()) {
+          throw ExperimentDbError(impl_->name + ": study '" + study.name + "' exists with another spec (" + diff +
+                                  "); pick another --study name");
+        }
+        return old;
+      }
+    }
+    Study st = study;
+    if (st.created_utc.empty()) st.created_utc = UtcNow();
+    impl_->Prepare("INSERT INTO studies (name, detector, validation_json, objective, goal, dataset_dir, dir, "
+                   "created_utc) VALUES (?,?,?,?,?,?,?,?)")
+        .Bind(1, st.name)
+        .Bind(2, st.detector)
+        .Bind(3, st.ValidationJson())
+        .Bind(4, st.objective)
+        .Bind(5, std::string(st.minimize ? "min" : "max"))
+        .Bind(6, st.dataset_dir)
+        .BindText(7, st.dir)
+        .Bind(8, st.created_utc)
+        .Run();
+    return st;
+  });
+}
+
+std::optional<Study> ExperimentDb::FindStudy(const std::string& name) const {
+  Stmt s = impl_->Prepare(std::string("SELECT ") + kStudyColumns + " FROM studies WHERE name = ?");
+  s.Bind(1, name);
+  if (!s.Step()) return std::nullopt;
+  return ReadStudy(s, impl_->name);
+}
+
+Study ExperimentDb::GetStudy(const std::string& name) const {
+  std::optional<Study> s = FindStudy(name);
+  if (!s) {
+    std::string names;
+    for (const Study& st : ListStudies()) names += (names.empty() ? "" : ", ") + st.name;
+    throw ExperimentDbError("study '" + name + "' is not in " + impl_->name +
+                            (names.empty() ? std::string(" (it has no studies; testbed optimize init makes one)")
+                                           : " (studies: " + names + ")"));
+  }
+  return *s;
+}
+
+std::vector<Study> ExperimentDb::ListStudies() const {
+  Stmt s = impl_->Prepare(std::string("SELECT ") + kStudyColumns + " FROM studies ORDER BY name");
+  std::vector<Study> out;
+  while (s.Step()) out.push_back(ReadStudy(s, impl_->name));
   return out;
 }
 
@@ -715,7 +991,8 @@ std::int64_t RecordRun(const std::filesystem::path& db_path, const std::filesyst
       try {
         rec.kind = ParseRunKind(kind);
       } catch (const std::invalid_argument&) {
-        throw ExperimentDbError(FieldError(bench_file, "kind", "expected bench, eval or sweep", bench.at("kind")));
+        throw ExperimentDbError(FieldError(bench_file, "kind", "expected bench, eval, sweep, optimize or experiment",
+                                           bench.at("kind")));
       }
     }
     rec.preset = OptString(bench, bench_file, "preset");
@@ -725,6 +1002,10 @@ std::int64_t RecordRun(const std::filesystem::path& db_path, const std::filesyst
     rec.images = OptCount(bench, bench_file, "images");
     rec.git = OptString(bench, bench_file, "git");
     rec.note = OptString(bench, bench_file, "note");
+    // An optimiser's run names its parameter set (bench.json "optimize": {"param_set": ID}).
+    if (auto it = bench.find("optimize"); it != bench.end() && it->is_object() && it->contains("param_set")) {
+      rec.params_id = OptInt(*it, bench_file, "param_set");
+    }
     if (auto it = bench.find("params"); it != bench.end() && !it->is_null()) {
       if (!it->is_object()) throw ExperimentDbError(FieldError(bench_file, "params", "expected an object", *it));
       rec.params_json = it->dump();

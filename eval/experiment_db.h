@@ -1,18 +1,31 @@
 #pragma once
-// The experiment database: one SQLite file that records every bench / eval / sweep run
-// (what ran, with which parameters, its scores and per-image results) and holds the
-// queue of parameter sets that a parameter-optimisation runner works through.
+// The experiment database: one SQLite file that records every bench / eval / sweep /
+// optimize / experiment run (what ran, with which parameters, its scores and per-image
+// results), the parameter-optimisation studies and the queue of parameter sets that
+// their workers (`testbed optimize work`) go through.
 //
-// Tables (schema version 1; `schema_version` records it and Open() migrates older files):
-//   runs          id, created_utc, kind (bench|eval|sweep), preset, detector, seed, scenes,
-//                 images, params_id -> param_sets, run_dir, git (free text, as the run
-//                 folder gives it; never computed here), note, scores_json, bench_json
-//   param_sets    id, detector, params_json (canonical: sorted keys, compact), hash
-//                 (SHA-1 of params_json), status queued|running|done|invalid, note,
-//                 run_id, created_utc, updated_utc; UNIQUE(detector, hash)
+// Tables (schema version 2; `schema_version` records it and Open() migrates older files):
+//   runs          id, created_utc, kind (bench|eval|sweep|optimize|experiment), preset,
+//                 detector, seed, scenes, images, params_id -> param_sets, run_dir, git
+//                 (free text, as the run folder gives it; never computed here), note,
+//                 scores_json, bench_json
+//   studies       name (primary key), detector, validation_json (the fixed validation
+//                 set: {"preset", "scenes", "seed", "sensor"}), objective (a flattened
+//                 score key, e.g. success_rate), goal max|min, dataset_dir (the
+//                 validation dataset, generated once), dir (the study folder),
+//                 created_utc
+//   param_sets    id, study ('' outside a study), detector, params_json (canonical:
+//                 sorted keys, compact), hash (SHA-1 of params_json), status
+//                 queued|running|done|invalid, note, run_id, objective (the study's
+//                 objective once done; NULL when the score is absent), created_utc,
+//                 updated_utc; UNIQUE(study, detector, hash): a set is queued, done or
+//                 invalid once per study
 //   scores        run_id, key, value: every number of SCORES.json, breakdowns flattened
-//                 with dots ("bop19_average_recall", "breakdowns.object.3.recall")
+//                 with dots ("bop19_average_recall", "breakdowns.object.3.recall",
+//                 "detector_stats.inliers_refine_mean")
 //   image_results run_id, scene_id, im_id, time_s, n_estimates, max_score, mean_score
+// Version 1 files (no studies, no study / objective columns, kinds bench|eval|sweep)
+// are migrated in place: every row is kept, old sets get study ''.
 //
 // Concurrency: WAL journal and a busy timeout (default 30 s), every write in one
 // BEGIN IMMEDIATE transaction, so several processes (bench shards, an optimiser's
@@ -22,9 +35,9 @@
 //   std::int64_t id = RecordRun("experiments.sqlite", "out/bench_ppf");  // from a run folder
 //   for (const RunRow& r : db.ListRuns({.detector = "ppf"})) ...
 //
-//   db.Enqueue("ppf", R"({"step": 0.05})");                 // optimiser: fill the queue
-//   while (std::optional<ParamSet> p = db.ClaimNext("ppf")) {
-//     ... run it; db.MarkDone(p->id, run_id) or db.MarkInvalid(p->id, "why") ...
+//   db.Enqueue("ppf", R"({"step": 0.05})", "ppf_study");     // optimiser: fill the queue
+//   while (std::optional<ParamSet> p = db.ClaimNext("ppf", "ppf_study")) {
+//     ... run it; db.MarkDone(p->id, run_id, objective) or db.MarkInvalid(p->id, "why") ...
 //   }
 //
 // Errors: ExperimentDbError naming the database file (and the run folder's file and
@@ -45,10 +58,12 @@ class ExperimentDbError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-inline constexpr int kExperimentDbSchemaVersion = 1;
+inline constexpr int kExperimentDbSchemaVersion = 2;
 
-enum class RunKind { kBench, kEval, kSweep };
-const char* RunKindName(RunKind kind);         // "bench", "eval", "sweep"
+enum class RunKind { kBench, kEval, kSweep, kOptimize, kExperiment };
+// "bench", "eval", "sweep", "optimize" (a parameter set of a study on its validation
+// set), "experiment" (`testbed experiment`)
+const char* RunKindName(RunKind kind);
 RunKind ParseRunKind(const std::string& name);  // throws std::invalid_argument
 
 enum class ParamStatus { kQueued, kRunning, kDone, kInvalid };
@@ -75,6 +90,9 @@ struct RunRecord {
   std::optional<int> scenes;
   std::optional<int> images;
   std::string params_json;  // a JSON object; empty: none. Linked to (detector, params).
+  // Links the run to this existing parameter set instead (an optimiser's claimed set, of
+  // its study); params_json is then kept in bench_json only.
+  std::optional<std::int64_t> params_id;
   std::string run_dir;
   std::string git;
   std::string note;
@@ -92,6 +110,7 @@ struct RunRow {
   std::optional<int> scenes, images;
   std::optional<std::int64_t> params_id;
   std::string params_json;  // canonical; empty when none
+  std::string study;        // of the linked parameter set; empty when none
   std::string run_dir, git, note;
   std::string scores_json, bench_json;
   std::map<std::string, double> scores;  // the scores table of the run (flattened)
@@ -106,13 +125,39 @@ struct RunFilter {
 
 struct ParamSet {
   std::int64_t id = 0;
+  std::string study;  // empty: not in a study
   std::string detector;
   std::string params_json;  // canonical
   std::string hash;         // SHA-1 hex of params_json
   ParamStatus status = ParamStatus::kQueued;
   std::string note;  // MarkInvalid's reason
   std::optional<std::int64_t> run_id;
+  std::optional<double> objective;  // the study's objective once done
   std::string created_utc, updated_utc;
+};
+
+struct ParamSetFilter {
+  std::string study;     // empty: any
+  std::string detector;  // empty: any
+  std::optional<ParamStatus> status;
+};
+
+// A parameter-optimisation study: one detector, one fixed validation set (generated
+// once into dataset_dir), one objective.
+struct Study {
+  std::string name;      // [A-Za-z0-9_.-]+
+  std::string detector;
+  std::string preset;    // the validation set: preset name (or file), scenes, seed, sensor
+  int scenes = 0;
+  std::int64_t seed = 0;
+  std::string sensor;    // empty: each camera's own
+  std::string objective = "success_rate";  // flattened score key of SCORES.json
+  bool minimize = false;                   // goal: true for fppi, times
+  std::string dataset_dir;                 // the validation dataset (absolute)
+  std::string dir;                         // the study folder (absolute)
+  std::string created_utc;
+  // {"preset", "scenes", "seed", "sensor"} canonical, as stored.
+  std::string ValidationJson() const;
 };
 
 struct ExperimentDbOptions {
@@ -143,18 +188,39 @@ class ExperimentDb {
   RunRow GetRun(std::int64_t id) const;  // throws ExperimentDbError "run N is not in ..."
   std::vector<ImageResultRow> ImageResults(std::int64_t run_id) const;  // (scene, im) order
 
+  // Studies. CreateStudy inserts the study, or returns the stored one when a study of
+  // that name exists with the same detector, validation set and objective (so `init`
+  // can be rerun); otherwise throws ExperimentDbError naming what differs. created_utc
+  // empty: now.
+  Study CreateStudy(const Study& study);
+  std::optional<Study> FindStudy(const std::string& name) const;
+  Study GetStudy(const std::string& name) const;  // throws "study 'X' is not in FILE (...)"
+  std::vector<Study> ListStudies() const;         // by name
+
   // Parameter-set queue. Enqueue canonicalises params_json (throws on non-objects) and
-  // returns the id of the (detector, hash) row, inserting it as queued when new (an
-  // existing row keeps its status).
-  std::int64_t Enqueue(const std::string& detector, const std::string& params_json);
-  // The oldest queued set (of `detector`, or any when empty), atomically set running;
-  // nullopt when the queue is empty.
-  std::optional<ParamSet> ClaimNext(const std::string& detector = "");
-  void MarkDone(std::int64_t param_id, std::optional<std::int64_t> run_id = std::nullopt);
+  // returns the id of the (study, detector, hash) row, inserting it as queued when new
+  // (an existing row keeps its status); *inserted says which. A non-empty study must
+  // exist and be of `detector`.
+  std::int64_t Enqueue(const std::string& detector, const std::string& params_json,
+                       const std::string& study = "", bool* inserted = nullptr);
+  // The oldest queued set (of `detector` / `study`, or any when empty), atomically set
+  // running: of several processes claiming at once each gets another set. nullopt when
+  // the queue is empty.
+  std::optional<ParamSet> ClaimNext(const std::string& detector = "", const std::string& study = "");
+  void MarkDone(std::int64_t param_id, std::optional<std::int64_t> run_id = std::nullopt,
+                std::optional<double> objective = std::nullopt);
   void MarkInvalid(std::int64_t param_id, const std::string& reason);
+  // A running set back to queued (a worker that gave up on it).
+  void Requeue(std::int64_t param_id);
   ParamSet GetParamSet(std::int64_t param_id) const;  // throws when absent
   std::vector<ParamSet> ListParamSets(const std::string& detector = "",
                                       std::optional<ParamStatus> status = std::nullopt) const;
+  std::vector<ParamSet> ListParamSets(const ParamSetFilter& filter) const;  // ascending id
+  // The study's sets best first: done ones by objective (the study's goal; ties: lower
+  // id first), done without an objective, running, queued, invalid (each by id).
+  std::vector<ParamSet> RankedParamSets(const std::string& study) const;
+  // The best done set with an objective; nullopt when there is none.
+  std::optional<ParamSet> BestParamSet(const std::string& study) const;
 
  private:
   struct Impl;
@@ -170,7 +236,8 @@ std::filesystem::path DefaultExperimentDbPath();
 //   run_dir/SCORES.json   required: the scores (an object)
 //   run_dir/bench.json    optional: kind (default bench; eval without bench.json),
 //                         preset, detector, params, seed, scenes, images,
-//                         time_per_image_s (list, image order), git, note, dataset
+//                         time_per_image_s (list, image order), git, note, dataset,
+//                         optimize.param_set (an optimiser's run: linked to that set)
 //   run_dir/results.csv   optional: per-image estimate counts, scores and times
 //   run_dir/dataset/      optional (or bench.json "dataset"): the image list, so
 //                         images without estimates are recorded too

@@ -419,6 +419,7 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
   std::vector<std::pair<double, bool>> outcomes, box_outcomes;
   int tp = 0, fp = 0, recognised = 0, successes = 0, box_tp = 0, box_fp = 0;
   double guess_sum = 0;
+  double guess_err_sum[4] = {0, 0, 0, 0};  // success e_t, e_a (deg); failure e_t, e_a
   std::vector<double> times;
   bool times_known = true;
   const double rec_rot = opt.recognition_rot_deg * M_PI / 180, suc_rot = opt.success_rot_deg * M_PI / 180;
@@ -606,8 +607,8 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
         for (const PoseEstimate* e : ests)
           if (!guess || e->score > guess->score) guess = e;
         bool present = false, success = false;
-        double best_cost = kInf;
-        RtError best{};
+        double best_cost = kInf, best_success_cost = kInf;
+        RtError best{}, best_success{};
         if (guess) {
           const ModelPoints* m = nullptr;
           for (int g = 0; g < n_gt; ++g) {
@@ -624,12 +625,42 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
               best_cost = c;
               best = r;
             }
-            if (r.trans_m <= opt.success_trans_m && r.rot_rad <= suc_rot) success = true;
+            if (r.trans_m <= opt.success_trans_m && r.rot_rad <= suc_rot) {
+              success = true;
+              if (c < best_success_cost) {
+                best_success_cost = c;
+                best_success = r;
+              }
+            }
           }
         }
         successes += success;
         guess_sum += GuessScore(n_valid > 0, guess != nullptr, present, best.trans_m, best.rot_rad,
                                 opt.success_trans_m, M_PI / 9);
+        // Guess statistics: exactly one class per image.
+        GuessStats& gs = out.guess_stats;
+        ++gs.images;
+        if (!guess) {
+          ++gs.no_guess;
+          if (n_valid > 0) ++gs.no_guess_with_objects;
+        } else {
+          ++gs.guesses_by_object[guess->obj_id];
+          if (success) {
+            ++gs.successes;
+            guess_err_sum[0] += best_success.trans_m;
+            guess_err_sum[1] += best_success.rot_rad * 180 / M_PI;
+          } else if (present) {
+            ++gs.failures;
+            guess_err_sum[2] += best.trans_m;
+            guess_err_sum[3] += best.rot_rad * 180 / M_PI;
+          } else if (std::any_of(img.gts.begin(), img.gts.end(),
+                                 [&](const BopGt& g) { return g.obj_id == guess->obj_id; })) {
+            ++gs.ignored_only;
+          } else {
+            ++gs.confusions;
+            ++gs.confusions_by_object[guess->obj_id];
+          }
+        }
       }
 
       // 2D boxes (PASCAL overlap).
@@ -732,6 +763,17 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
   out.recognition_rate = out.valid_gts > 0 ? double(recognised) / out.valid_gts : 0;
   out.success_rate = out.images > 0 ? double(successes) / out.images : 0;
   out.guess_score = out.images > 0 ? guess_sum / out.images : 0;
+  {
+    GuessStats& gs = out.guess_stats;
+    if (gs.successes > 0) {
+      gs.success_mean_trans_m = guess_err_sum[0] / gs.successes;
+      gs.success_mean_rot_deg = guess_err_sum[1] / gs.successes;
+    }
+    if (gs.failures > 0) {
+      gs.failure_mean_trans_m = guess_err_sum[2] / gs.failures;
+      gs.failure_mean_rot_deg = guess_err_sum[3] / gs.failures;
+    }
+  }
   if (boxes) {
     out.detection_rate = out.valid_gts > 0 ? double(box_tp) / out.valid_gts : 0;
     out.fppi = out.images > 0 ? double(box_fp) / out.images : 0;
@@ -818,6 +860,26 @@ std::string FormatScoresJson(const Bop19Scores& bop, const MeasureScores& m) {
                                       {"leading", g.leading}, {"trailing", g.trailing},
                                       {"max_gap", g.max_gap}, {"mean_gap", g.mean_gap}};
   }
+  {
+    const GuessStats& g = m.guess_stats;
+    nlohmann::json gj = {{"images", g.images},
+                         {"no_guess", g.no_guess},
+                         {"no_guess_with_objects", g.no_guess_with_objects},
+                         {"successes", g.successes},
+                         {"failures", g.failures},
+                         {"ignored_only", g.ignored_only},
+                         {"confusions", g.confusions}};
+    if (g.success_mean_trans_m) gj["success_mean_trans_error_m"] = *g.success_mean_trans_m;
+    if (g.success_mean_rot_deg) gj["success_mean_rot_error_deg"] = *g.success_mean_rot_deg;
+    if (g.failure_mean_trans_m) gj["failure_mean_trans_error_m"] = *g.failure_mean_trans_m;
+    if (g.failure_mean_rot_deg) gj["failure_mean_rot_error_deg"] = *g.failure_mean_rot_deg;
+    nlohmann::json by = nlohmann::json::object(), conf = nlohmann::json::object();
+    for (const auto& [id, n] : g.guesses_by_object) by[std::to_string(id)] = n;
+    for (const auto& [id, n] : g.confusions_by_object) conf[std::to_string(id)] = n;
+    gj["guesses_by_object"] = by;
+    gj["confusions_by_object"] = conf;
+    j["guess_stats"] = gj;
+  }
   j["images"] = m.images;
   j["counts"] = {{"valid_gts", m.valid_gts},
                  {"estimates", m.estimates},
@@ -831,6 +893,7 @@ std::string FormatScoresJson(const Bop19Scores& bop, const MeasureScores& m) {
       {"recognition_rate", "valid GTs matched within 7.5 deg and 5 mm / valid GTs"},
       {"success_rate", "images whose top guess is within 3 cm and 20 deg of a valid GT / images"},
       {"guess_score", "mean per-image u of paper 003 (t_max 3 cm, a_max pi/9)"},
+      {"guess_stats", "paper 003's top guess per image, one class each: no_guess, successes (as success_rate), failures (object has a valid GT, none within bounds), ignored_only (its GTs all below the visibility minimum), confusions (object has no GT in the image); mean e_t (m) and e_a (deg) of successes and of failures (best instance and symmetry); per guessed obj_id guesses and confusions"},
       {"detection_rate", "valid GTs with a 2D box of IoU >= 0.5 vs bbox_visib / valid GTs"},
       {"fppi", "2D boxes matching no GT / images"},
       {"time_per_image_s", "median seconds per image"},

@@ -28,6 +28,21 @@
 //   guess_score   mean over images of u (paper 003): 1 if no valid GT and no guess; 0 if the
 //                 guessed object has no valid GT, or no guess in a non-empty image; else
 //                 1 - min(1, e_t^2 / (3 cm)^2 + e_a^2 / (pi/9)^2) (best GT and symmetry).
+//   guess_stats   paper 003's statistics of the one guess per image (the top-scored
+//                 estimate, as success_rate; thesis 3.4.2 and 4.3.1). Every image falls in
+//                 exactly one class: no guess; success (as success_rate: the guessed
+//                 object has a valid GT within 3 cm and 20 deg, any instance); failure (the
+//                 guessed object has a valid GT, none within the bounds); ignored_only (the
+//                 guessed object has GTs in the image, all ignored, i.e. visib_fract below
+//                 the targets' minimum); confusion (the guessed object has no GT in the
+//                 image at all: "objects were confused"). Errors of a guess: e_t = |t_est -
+//                 t_gt| (metres), e_a = rotation angle of R_est^T R_gt (degrees), under the
+//                 symmetry and GT instance that minimise (e_t / 3 cm)^2 + (e_a / 20 deg)^2,
+//                 for a success among the instances it succeeds on; means over the
+//                 successes and over the failures (thesis: 1.2 cm / 4 deg and 6.9 cm /
+//                 2 deg), absent when there are none. no_guess_with_objects = images without
+//                 a guess that have a valid GT (false negatives). Per guessed obj_id: guesses
+//                 and confusions.
 //   time_per_image_s  median over images of the time (options.image_times, else the
 //                 results' time column); absent when unknown.
 #include <Eigen/Geometry>
@@ -214,12 +229,25 @@ struct KnobBreakdown {
   std::map<std::string, GroupRecall> by_value;  // value as text
 };
 
+// Paper 003's one-guess-per-image statistics (guess_stats in the definitions above).
+// images = no_guess + successes + failures + ignored_only + confusions.
+struct GuessStats {
+  int images = 0;
+  int no_guess = 0, no_guess_with_objects = 0;
+  int successes = 0, failures = 0, ignored_only = 0, confusions = 0;
+  std::optional<double> success_mean_trans_m, success_mean_rot_deg;  // absent: no success
+  std::optional<double> failure_mean_trans_m, failure_mean_rot_deg;  // absent: no failure
+  std::map<int, int> guesses_by_object;     // guessed obj_id -> images
+  std::map<int, int> confusions_by_object;  // guessed obj_id -> images without a GT of it
+};
+
 struct MeasureScores {
   int images = 0;     // images of the split
   int valid_gts = 0;
   int estimates = 0;  // estimates of images of the split
   double recall = 0, precision = 0, auc = 0;
   double recognition_rate = 0, success_rate = 0, guess_score = 0;
+  GuessStats guess_stats;  // paper 003's one guess per image
   std::optional<double> detection_rate, fppi;  // with 2D boxes only
   std::optional<double> time_per_image_s;
   // Only when 2D detections carry segmentation masks (absent otherwise). Per image the
@@ -271,6 +299,10 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
 // SCORES.json text: BOP keys (bop19_average_recall, _vsd (absent with has_vsd false),
 // _mssd, _mspd), the measures above, `images`, `counts`, `pr_curve` [{recall, precision,
 // score}] and `fppi_curve` [{fppi, detection_rate, score}] (at most 200 points each),
+// `guess_stats` {images, no_guess, no_guess_with_objects, successes, failures,
+// ignored_only, confusions, success_mean_trans_error_m, success_mean_rot_error_deg,
+// failure_mean_trans_error_m, failure_mean_rot_error_deg (the four means absent when
+// their class is empty), guesses_by_object {"ID": n}, confusions_by_object {"ID": n}},
 // `breakdowns` {object: {"ID": ...}, visibility: {"0.3-0.4": ...}, distance:
 // {"0.75-1.00 m": ...}, clutter: {"0-10 %": ..., ">70 %": ...} (non-empty bins; absent
 // without clutter data), knobs: {KNOB: {VALUE: ...}}}, each group with gts, correct,

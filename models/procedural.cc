@@ -331,7 +331,58 @@ struct BoxRecipe {
   std::uint64_t seed;
 };
 
-Model GroceryBox(const BoxRecipe& r) {
+// A flavour variant of a grocery box (the thesis' peach vs wild-berries ice tea, paper 003
+// Fig. 4.7): the same recipe and label, overprinted with a flavour band of its own colour,
+// text and fruit pattern across the front and back faces and a small flavour badge on the
+// two side faces. Everything else of the label is pixel-identical to the original.
+struct FlavourVariant {
+  const char* flavour;     // band text
+  cv::Scalar band;         // band colour (RGB)
+  cv::Scalar ink;          // text / outline colour
+  cv::Scalar fruit;        // fruit pattern colour
+  std::uint64_t seed;      // jitter of the pattern
+};
+
+// The band across `r` of `img` at height fraction [y0, y0 + h) of the face: colour field,
+// edge lines, the flavour word on the left, a row of fruits (disc, highlight, leaf) right.
+void DrawFlavourBand(cv::Mat& img, cv::Rect r, RandomStream& rng, const FlavourVariant& v,
+                     double y0, double h) {
+  cv::Mat roi = img(r);
+  const int W = r.width, H = r.height;
+  const int by = static_cast<int>(std::lround(y0 * H)), bh = std::max(8, static_cast<int>(std::lround(h * H)));
+  const cv::Rect band(0, by, W, bh);
+  cv::rectangle(roi, band, v.band, cv::FILLED);
+  const int line = std::max(2, bh / 18);
+  cv::rectangle(roi, cv::Rect(0, by, W, line), v.ink, cv::FILLED);
+  cv::rectangle(roi, cv::Rect(0, by + bh - line, W, line), v.ink, cv::FILLED);
+  FitText(roi, v.flavour, cv::Point(W / 20, by + bh / 6), W * 9 / 20, bh / 26.0,
+          cv::FONT_HERSHEY_DUPLEX, v.ink, std::max(2, bh / 20), true, cv::Scalar(250, 250, 245));
+  const int fr = std::max(3, bh * 3 / 10);
+  const cv::Scalar leaf(40, 150, 50), shine(255, 235, 215);
+  for (int x = W / 2 + fr; x + fr < W; x += 5 * fr / 2) {
+    const cv::Point c(x + rng.UniformInt(-fr / 6, fr / 6), by + bh / 2 + rng.UniformInt(-fr / 6, fr / 6));
+    cv::circle(roi, c, fr, v.fruit, cv::FILLED, cv::LINE_AA);
+    cv::circle(roi, c, fr, v.ink, std::max(1, fr / 10), cv::LINE_AA);
+    cv::circle(roi, c + cv::Point(-fr / 3, -fr / 3), std::max(1, fr / 4), shine, cv::FILLED, cv::LINE_AA);
+    cv::ellipse(roi, c + cv::Point(fr / 2, -fr), cv::Size(std::max(2, fr / 2), std::max(1, fr / 5)),
+                rng.Uniform(-40.0, -10.0), 0, 360, leaf, cv::FILLED, cv::LINE_AA);
+  }
+}
+
+// A round flavour badge centred at (cx, cy) (fractions of the face), radius in face widths.
+void DrawFlavourBadge(cv::Mat& img, cv::Rect r, const FlavourVariant& v, double cx, double cy,
+                      double radius) {
+  cv::Mat roi = img(r);
+  const cv::Point c(static_cast<int>(cx * r.width), static_cast<int>(cy * r.height));
+  const int rad = std::max(6, static_cast<int>(radius * r.width));
+  cv::circle(roi, c, rad, v.band, cv::FILLED, cv::LINE_AA);
+  cv::circle(roi, c, rad, v.ink, std::max(2, rad / 12), cv::LINE_AA);
+  cv::circle(roi, c + cv::Point(0, rad / 3), rad / 3, v.fruit, cv::FILLED, cv::LINE_AA);
+  FitText(roi, v.flavour, cv::Point(c.x - rad * 3 / 4, c.y - rad * 3 / 5), rad * 3 / 2, rad / 40.0,
+          cv::FONT_HERSHEY_DUPLEX, v.ink, std::max(1, rad / 25), false, cv::Scalar());
+}
+
+Model GroceryBox(const BoxRecipe& r, const FlavourVariant* variant = nullptr) {
   RandomStream rng(HashKey({0x6B0Full, r.seed}));
   const float density = 1024.f / std::max({r.w, r.d, r.h});  // px per metre
   auto px = [&](float m) { return std::max(8, static_cast<int>(std::lround(m * density))); };
@@ -351,6 +402,13 @@ Model GroceryBox(const BoxRecipe& r) {
   DrawPanel(atlas, left, rng, r.brand, false, true, false, base2);
   DrawPanel(atlas, top, rng, r.brand, false, false, false, base);
   DrawPanel(atlas, bottom, rng, r.brand, false, true, false, base2);
+  if (variant) {
+    RandomStream vrng(HashKey({0xF1A7ull, variant->seed}));
+    DrawFlavourBand(atlas, front, vrng, *variant, 0.58, 0.15);
+    DrawFlavourBand(atlas, back, vrng, *variant, 0.745, 0.09);
+    DrawFlavourBadge(atlas, right, *variant, 0.5, 0.22, 0.3);
+    DrawFlavourBadge(atlas, left, *variant, 0.5, 0.22, 0.3);
+  }
   const float aw = static_cast<float>(atlas.cols), ah = static_cast<float>(atlas.rows);
   auto uv = [&](const cv::Rect& q) {
     const float in = 0.5f;  // half-texel inset against bleeding
@@ -987,6 +1045,14 @@ std::vector<Model> BuiltinModels() {
   models.push_back(WoodenPlank());
   models.push_back(DiscWithHoles());
   models.push_back(Bracket());
+  // 17: the peach-flavoured look-alike of the tea box (3): same recipe, own flavour band.
+  {
+    const BoxRecipe tea = boxes[2];
+    const BoxRecipe peach = {17, "tea_box_peach", tea.brand, tea.w, tea.d, tea.h, tea.seed};
+    const FlavourVariant flavour = {"PEACH", cv::Scalar(255, 196, 128), cv::Scalar(120, 20, 30),
+                                    cv::Scalar(240, 105, 55), 1717};
+    models.push_back(GroceryBox(peach, &flavour));
+  }
   for (Model& m : models) {
     std::vector<Eigen::Isometry3d> sd = std::move(m.info.symmetries_discrete);
     std::vector<ContinuousSymmetry> sc = std::move(m.info.symmetries_continuous);

@@ -1,5 +1,5 @@
 #pragma once
-// Built-in procedural objects (ids 1..16) and procedural textures.
+// Built-in procedural objects (ids 1..17) and procedural textures.
 //
 // Every built-in model is a pure function of its recipe: no time seeds, only
 // testbed::RandomStream with fixed seeds, so two calls give byte-identical meshes and
@@ -10,6 +10,9 @@
 //   ids 7-14  texture-minimal tools (screwdriver, e_driver, pliers, wrench, stapler,
 //             block, box, wooden_plank), plain colours
 //   ids 15-16 industrial parts (disc_with_holes, bracket)
+//   id  17    tea_box_peach: a look-alike of the tea box (3), same geometry and label
+//             but a peach flavour band (front, back) and badges (sides) (paper 003's
+//             wild-berries vs peach ice tea, Fig. 4.7)
 //
 //   std::vector<Model> models = BuiltinModels();
 //   Texture wood = ProceduralTexture("wood", 512, 7);

@@ -347,7 +347,8 @@ ScenePreset ParsePreset(const std::string& json_text, const std::string& source_
                       "min_gap", "yaw_deg", "max_tries", "background", "lights", "ambient",
                       "shadows", "camera", "frames_per_scene", "placement", "bin",
                       "physics", "support_textures", "visib_fract", "visib_attempts",
-                      "rig", "person", "floor", "places"});
+                      "rig", "person", "floor", "places", "always_objects", "absent_objects",
+                      "duplicates"});
   ScenePreset p;
   p.source = source_name;
   {
@@ -366,11 +367,41 @@ ScenePreset ParsePreset(const std::string& json_text, const std::string& source_
   const JsonCursor objects = o.Required("objects");
   p.objects = ParseIds(objects);
   if (p.objects.empty()) objects.Fail("must list at least one model id");
+  // Subsets of "objects": each id listed there, the two lists disjoint.
+  auto parse_subset = [&](const char* key, const std::vector<int>& other, const char* other_key) {
+    std::vector<int> ids;
+    if (auto v = o.Optional(key)) {
+      ids = ParseIds(*v);
+      for (std::size_t i = 0; i < ids.size(); ++i) {
+        if (!std::count(p.objects.begin(), p.objects.end(), ids[i])) {
+          v->At(i).Fail("model id " + std::to_string(ids[i]) + " is not listed in /objects");
+        }
+        if (std::count(other.begin(), other.end(), ids[i])) {
+          v->At(i).Fail("model id " + std::to_string(ids[i]) + " is also listed in /" + other_key);
+        }
+      }
+    }
+    return ids;
+  };
+  p.always_objects = parse_subset("always_objects", {}, "");
+  p.absent_objects = parse_subset("absent_objects", p.always_objects, "always_objects");
   {
     const JsonCursor n = o.Required("num_objects");
     p.num_objects = ParseIntRange(n);
-    CheckRange(n, p.num_objects, 0, static_cast<int>(p.objects.size()), false,
-               " (the number of listed objects)");
+    const int placeable = static_cast<int>(p.objects.size() - p.absent_objects.size());
+    CheckRange(n, p.num_objects, 0, placeable,
+               false, p.absent_objects.empty() ? " (the number of listed objects)"
+                                               : " (the number of listed objects not in /absent_objects)");
+    const int always = static_cast<int>(p.always_objects.size());
+    if (p.num_objects.min < always) {
+      (n.IsObject() ? n.Key("min") : n)
+          .Fail("must be >= " + std::to_string(always) + " (the number of /always_objects), got " +
+                std::to_string(p.num_objects.min));
+    }
+  }
+  if (auto v = o.Optional("duplicates")) {
+    p.duplicates = ParseIntRange(*v);
+    CheckRange(*v, p.duplicates, 0, 64, false, "");
   }
   if (auto v = o.Optional("distractors")) {
     p.distractors = ParseIds(*v);
@@ -611,7 +642,8 @@ ScenePreset ParsePreset(const std::string& json_text, const std::string& source_
                                      "): objects stand on the cabinets");
     }
     for (const char* key : {"placement", "bin", "physics", "visib_fract", "rig", "frames_per_scene",
-                            "distractors", "person"}) {
+                            "distractors", "person", "always_objects", "absent_objects",
+                            "duplicates"}) {
       if (o.Has(key)) o.Required(key).Fail("not used by generator \"places\"");
     }
   }
@@ -814,7 +846,28 @@ Scene GenerateScene(const ScenePreset& preset, const ModelLibrary& library,
   };
   std::vector<Item> items;
   const int n_targets = preset.num_objects.Sample(layout_rng);
-  for (int id : Choose(preset.objects, n_targets, layout_rng)) items.push_back({id, true});
+  if (preset.always_objects.empty() && preset.absent_objects.empty()) {
+    for (int id : Choose(preset.objects, n_targets, layout_rng)) items.push_back({id, true});
+  } else {
+    // The always-present ones, then the rest drawn from the others (never the absent ones).
+    for (int id : preset.always_objects) items.push_back({id, true});
+    std::vector<int> others;
+    for (int id : preset.objects) {
+      if (!std::count(preset.always_objects.begin(), preset.always_objects.end(), id) &&
+          !std::count(preset.absent_objects.begin(), preset.absent_objects.end(), id)) {
+        others.push_back(id);
+      }
+    }
+    const int n_rest = std::max(0, n_targets - static_cast<int>(preset.always_objects.size()));
+    for (int id : Choose(others, n_rest, layout_rng)) items.push_back({id, true});
+  }
+  // Duplicates: copies of chosen targets, from their own stream.
+  if (!items.empty() && preset.duplicates.max > 0) {
+    RandomStream dup_rng(HashKey({scene_seed, 7}));
+    const int chosen = static_cast<int>(items.size());
+    const int n_dup = preset.duplicates.Sample(dup_rng);
+    for (int k = 0; k < n_dup; ++k) items.push_back({items[dup_rng.UniformInt(0, chosen - 1)].id, true});
+  }
   const int n_distractors = preset.num_distractors.Sample(layout_rng);
   for (int id : Choose(preset.distractors, n_distractors, layout_rng)) {
     items.push_back({id, false});

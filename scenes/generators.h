@@ -24,7 +24,8 @@
 // model bounding box's xy rectangle, rotated by the yaw and grown by min_gap / 2 on every
 // side; footprints must lie inside the placement area (centred on the origin) and must
 // not overlap (separating-axis test on the rectangles). Objects are placed largest
-// footprint first (so instances come in that order, targets and distractors mixed);
+// footprint first (so instances come in that order, targets, their duplicates and
+// distractors mixed);
 // each gets `max_tries`
 // random positions; an object that does not fit is dropped with a warning (fail softly:
 // place as many as fit).
@@ -40,6 +41,23 @@
 //   "objects": [1, 2, 3],                           required, model ids (targets), distinct
 //   "num_objects": INT_RANGE,                       required, 0 <= min <= max <= #objects;
 //                                                   drawn without replacement
+//   "always_objects": [ids],                        optional, default []: ids of "objects"
+//                                                   that are among the targets of every
+//                                                   scene (the rest of the num_objects
+//                                                   drawn from the others); needs
+//                                                   num_objects.min >= #always_objects
+//   "absent_objects": [ids],                        optional, default []: ids of "objects"
+//                                                   never placed (in the object list, so
+//                                                   in a detector's modelbase, but never in
+//                                                   a scene); num_objects.max <= #objects -
+//                                                   #absent_objects; disjoint from always
+//   "duplicates": INT_RANGE,                        optional, default 0: extra target
+//                                                   instances, each a copy of a uniformly
+//                                                   drawn already-chosen target (none when
+//                                                   no target was drawn); own random
+//                                                   stream, so the choice of targets and
+//                                                   distractors does not depend on it;
+//                                                   0 <= min <= max <= 64
 //   "distractors": [ids],                           optional, default [] (is_target false)
 //   "num_distractors": INT_RANGE,                   optional, default 0, max <= #distractors
 //   "support": {... as in a scene file ...},        optional
@@ -259,6 +277,9 @@ struct ScenePreset {
   std::string generator = "tabletop";
   std::vector<int> objects;      // target model ids
   IntRange num_objects{1, 1};
+  std::vector<int> always_objects;  // of `objects`: a target of every scene
+  std::vector<int> absent_objects;  // of `objects`: never placed (modelbase only)
+  IntRange duplicates{0, 0};        // extra copies of chosen targets
   std::vector<int> distractors;  // distractor model ids
   IntRange num_distractors{0, 0};
   SupportPlane support;

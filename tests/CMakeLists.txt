@@ -23,7 +23,7 @@ testbed_add_tests(detectors "testbed_detectors;testbed_eval;opencv_core;nlohmann
 # The tests that run the testbed binary (or datasets it writes) build it first.
 foreach(t testbed_cli_test bench_cli_test merge_cli_test merge_presets_test cluster_script_test
           generate_memory_test rig_cli_test breakdown_scene_stats_test sweep_cli_test
-          tod_bench_cli_test)
+          tod_bench_cli_test experiment_cli_test optimize_cli_test)
   if(TARGET ${t})
     add_dependencies(${t} testbed)
   endif()

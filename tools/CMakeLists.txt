@@ -9,9 +9,12 @@ add_executable(testbed
   cmd_eval.cc
   cmd_bench.cc
   cmd_sweep.cc
+  cmd_experiment.cc
   closed_loop.cc
   cmd_report.cc
   cmd_runs.cc
+  cmd_optimize.cc
+  optimizer.cc
   previews.cc
 )
 target_include_directories(testbed PRIVATE ${CMAKE_SOURCE_DIR})

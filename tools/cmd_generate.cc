@@ -53,6 +53,7 @@ nlohmann::json KnobsJson(const ScenePreset& p) {
       {"generator", p.generator},
       {"objects", p.objects},
       {"num_objects", RangeJson(p.num_objects)},
+      {"duplicates", RangeJson(p.duplicates)},
       {"distractors", p.distractors},
       {"num_distractors", RangeJson(p.num_distractors)},
       {"placement", p.drop ? "drop" : "upright"},
@@ -90,8 +91,12 @@ nlohmann::json KnobsJson(const ScenePreset& p) {
 nlohmann::json SceneStatsJson(int scene_id, std::uint64_t scene_seed, const Scene& scene,
                               const std::vector<FrameStats>& frames,
                               const OcclusionTargetingResult* targeting) {
-  int targets = 0;
-  for (const ObjectInstance& inst : scene.instances) targets += inst.is_target;
+  int targets = 0, duplicates = 0;  // duplicates: target instances of an id seen before
+  std::set<int> target_ids;
+  for (const ObjectInstance& inst : scene.instances) {
+    targets += inst.is_target;
+    if (inst.is_target && !target_ids.insert(inst.obj_id).second) ++duplicates;
+  }
   nlohmann::json lights = nlohmann::json::array();
   for (const Light& l : scene.lights) {
     lights.push_back({{"type", l.type == Light::Type::kPoint ? "point" : "directional"},
@@ -107,6 +112,7 @@ nlohmann::json SceneStatsJson(int scene_id, std::uint64_t scene_seed, const Scen
       {"knobs", {{"support_texture", scene.support.texture},
                  {"background", {scene.background.x(), scene.background.y(), scene.background.z()}},
                  {"ambient", scene.ambient},
+                 {"duplicates", duplicates},
                  {"lights", lights}}}};
   if (targeting) {
     j["occlusion_targeting"] = {{"attempts", targeting->attempts},

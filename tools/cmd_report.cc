@@ -2,11 +2,14 @@
 //
 //   testbed report out/bench_ppf                  -> out/bench_ppf/report/index.html
 //   testbed report out/eval1 --dataset data/tabletop --results out/eval1/r.csv
+//   testbed report out/study                      (a `testbed optimize` study folder)
 //
 // Prints where the page went, what was left out, and a JSON summary line.
 #include <iostream>
 
 #include "eval/report.h"
+#include "eval/report_experiment.h"
+#include "eval/report_optimize.h"
 #include "tools/cli_common.h"
 #include "tools/commands.h"
 
@@ -16,7 +19,10 @@ int RunReport(int argc, char** argv) {
   CLI::App app{"HTML report (plots, tables, overlays of detections on ground truth) of a run folder "
                "holding SCORES.json (and bench.json, results.csv, dataset/ when there). Self-contained: "
                "open DIR/report/index.html from disk, offline. A `testbed sweep` folder (sweep.json) gets the sweep page: "
-               "score and time vs knob with bootstrap CIs and the breaking point.",
+               "score and time vs knob with bootstrap CIs and the breaking point. A `testbed optimize` study folder "
+               "(study.json) gets the study page: the objective of every experiment with the running best, its "
+               "histogram, and the best sets with their detector statistics. A `testbed experiment` folder "
+               "(experiment.json) gets the experiment page: arms x columns over the runs, ratios, the paper's figures.",
                "testbed report"};
   std::string run_dir, out_dir, dataset, results, npm_dir;
   ReportOptions options;
@@ -41,7 +47,12 @@ int RunReport(int argc, char** argv) {
   options.results_file = results;
   options.npm_dir = npm_dir;
 
-  const ReportSummary s = WriteReport(run_dir, options);
+  ReportSummary s;
+  if (IsExperimentDir(run_dir)) {
+    s.index_html = WriteExperimentReport(run_dir, options);
+  } else {
+    s = IsOptimizeStudyDir(run_dir) ? WriteOptimizeReport(run_dir, options) : WriteReport(run_dir, options);
+  }
   nlohmann::json j{{"index_html", s.index_html.string()}, {"plots", s.plots}, {"notes", s.notes}};
   j["overlays"] = nlohmann::json::array();
   for (const auto& p : s.overlays) j["overlays"].push_back(p.string());

@@ -1,8 +1,10 @@
-// testbed runs list|show|compare: the experiment database (eval/experiment_db.h).
+// testbed runs list|show|compare|params: the experiment database (eval/experiment_db.h).
 //
 //   testbed runs list [--db F] [--detector D] [--preset P] [--kind K] [--limit N] [--json]
 //   testbed runs show ID [--db F] [--all] [--json]
 //   testbed runs compare ID ID... [--db F] [--all] [--json]
+//   testbed runs params [--db F] [--study S] [--detector D] [--status S] [--json]
+//                                             (parameter sets; a study's best first)
 //   testbed runs record DIR [--db F]          (what `testbed bench` does at its end)
 //
 // The database is --db, else env TESTBED_DB, else ./experiments.sqlite; list / show /
@@ -19,6 +21,7 @@
 #include "eval/experiment_db.h"
 #include "tools/cli_common.h"
 #include "tools/commands.h"
+#include "tools/optimizer.h"
 
 namespace testbed {
 namespace {
@@ -75,6 +78,7 @@ json RunJson(const RunRow& r, bool all) {
   j["images"] = r.images ? json(*r.images) : json();
   j["params_id"] = r.params_id ? json(*r.params_id) : json();
   j["params"] = r.params_json.empty() ? json() : json::parse(r.params_json);
+  if (!r.study.empty()) j["study"] = r.study;
   j["run_dir"] = r.run_dir;
   if (!r.git.empty()) j["git"] = r.git;
   if (!r.note.empty()) j["note"] = r.note;
@@ -186,6 +190,7 @@ int Show(const std::string& db_path, const std::string& id_arg, bool all, bool a
   rows.push_back({"scenes", OptStr(r.scenes)});
   rows.push_back({"images", OptStr(r.images)});
   rows.push_back({"params", r.params_json.empty() ? "-" : r.params_json + " (set " + OptStr(r.params_id) + ")"});
+  if (!r.study.empty()) rows.push_back({"study", r.study});
   rows.push_back({"run_dir", r.run_dir});
   if (!r.git.empty()) rows.push_back({"git", r.git});
   if (!r.note.empty()) rows.push_back({"note", r.note});
@@ -271,10 +276,40 @@ int Compare(const std::string& db_path, const std::vector<std::string>& id_args,
   return 0;
 }
 
+int Params(const std::string& db_path, const ParamSetFilter& filter, bool as_json) {
+  ExperimentDb db = OpenExisting(db_path);
+  std::vector<ParamSet> sets;
+  std::string objective;
+  if (!filter.study.empty()) {
+    const Study st = db.GetStudy(filter.study);
+    objective = st.objective;
+    for (const ParamSet& p : db.RankedParamSets(st.name)) {
+      if (!filter.detector.empty() && p.detector != filter.detector) continue;
+      if (filter.status && p.status != *filter.status) continue;
+      sets.push_back(p);
+    }
+  } else {
+    sets = db.ListParamSets(filter);
+  }
+  if (as_json) {
+    std::cout << ParamSetsJson(sets).dump(2) << "\n";
+    return 0;
+  }
+  if (sets.empty()) {
+    std::cout << "no parameter sets in " << db.Path().string()
+              << (filter.study.empty() && filter.detector.empty() && !filter.status ? "" : " matching the filter")
+              << "\n";
+    return 0;
+  }
+  PrintParamSetTable(sets, objective, filter.study.empty(), std::cout);
+  return 0;
+}
+
 }  // namespace
 
 int RunRuns(int argc, char** argv) {
-  CLI::App app{"The experiment database: runs recorded by `testbed bench` (and `testbed runs record`). "
+  CLI::App app{"The experiment database: runs recorded by `testbed bench`, `sweep`, `optimize` (and `testbed runs "
+               "record`), and the parameter sets of optimisation studies (`runs params`). "
                "The database is --db, else env TESTBED_DB, else ./experiments.sqlite.",
                "testbed runs"};
   app.require_subcommand(1);
@@ -287,7 +322,8 @@ int RunRuns(int argc, char** argv) {
   list->add_option("--db", db, "experiment database file");
   list->add_option("--detector", filter.detector, "only runs of this detector");
   list->add_option("--preset", filter.preset, "only runs on this scene preset");
-  list->add_option("--kind", kind, "only runs of this kind")->check(CLI::IsMember({"bench", "eval", "sweep"}));
+  list->add_option("--kind", kind, "only runs of this kind")
+      ->check(CLI::IsMember({"bench", "eval", "sweep", "optimize", "experiment"}));
   list->add_option("--limit", filter.limit, "only the newest N runs")->check(CLI::NonNegativeNumber);
   list->add_flag("--json", as_json, "print JSON instead of a table");
 
@@ -305,6 +341,18 @@ int RunRuns(int argc, char** argv) {
   compare->add_flag("--all", all, "also the flattened breakdowns");
   compare->add_flag("--json", as_json, "print JSON");
 
+  ParamSetFilter pfilter;
+  std::string pstatus;
+  CLI::App* params = app.add_subcommand(
+      "params", "parameter sets (of `testbed optimize` studies and of recorded runs): id, status, objective, "
+                "params differing from the detector's defaults, run id, invalid reason; a study's best first");
+  params->add_option("--db", db, "experiment database file");
+  params->add_option("--study", pfilter.study, "only the sets of this study (ranked by its objective)");
+  params->add_option("--detector", pfilter.detector, "only sets of this detector");
+  params->add_option("--status", pstatus, "only sets with this status")
+      ->check(CLI::IsMember({"queued", "running", "done", "invalid"}));
+  params->add_flag("--json", as_json, "print JSON instead of a table");
+
   std::string record_dir;
   CLI::App* record = app.add_subcommand("record", "add a run folder (SCORES.json, bench.json, results.csv)");
   record->add_option("dir", record_dir, "run folder")->required();
@@ -316,6 +364,10 @@ int RunRuns(int argc, char** argv) {
   if (list->parsed()) return List(db, filter, as_json);
   if (show->parsed()) return Show(db, show_id, all, as_json);
   if (compare->parsed()) return Compare(db, compare_ids, all, as_json);
+  if (params->parsed()) {
+    if (!pstatus.empty()) pfilter.status = ParseParamStatus(pstatus);
+    return Params(db, pfilter, as_json);
+  }
   if (record->parsed()) {
     const std::filesystem::path path = db.empty() ? DefaultExperimentDbPath() : std::filesystem::path(db);
     const std::int64_t id = RecordRun(path, record_dir);

@@ -21,6 +21,9 @@
 //   detector.KEY    a number / integer parameter of the detector (its ParamSpecs).
 // A bad KEY is rejected before any work with the list of valid keys (--list-keys prints
 // it), and every grid point's documents are parsed before the first point runs.
+// --params-from-study NAME takes the base parameters from the best set of a `testbed
+// optimize` study (sweep.json "params_from_study" says which), so a sweep explores one
+// knob around the optimum.
 //
 // Grid point p runs in DIR/points/PPPP/ exactly as `bench` would (dataset/, results.csv,
 // SCORES.json, bench.json with kind "sweep" and the point's knobs), from the same per-scene
@@ -358,7 +361,7 @@ int RunSweep(int argc, char** argv) {
       "preset JSON; plus sensor.noise_scale, sensor.resolution_scale), detector.KEY (parameters); "
       "--list-keys prints the valid ones.",
       "testbed sweep"};
-  std::string preset_name, detector_name, out_dir, params_file, db_file, sensor_name, shard_arg;
+  std::string preset_name, detector_name, out_dir, params_file, db_file, sensor_name, shard_arg, from_study;
   std::string break_arg = "recall<0.5", break_axis;
   std::vector<std::string> vary;
   int scenes = 1, threads = 0, max_points = 0, resamples = 1000;
@@ -371,6 +374,9 @@ int RunSweep(int argc, char** argv) {
   app.add_option("--seed", seed, "run seed; scene i uses SceneSeed(seed, i) at every point");
   app.add_option("--out", out_dir, "sweep folder");
   app.add_option("--params", params_file, "JSON file with the detector's base parameters");
+  app.add_option("--params-from-study", from_study,
+                 "base parameters: the best set of this `testbed optimize` study (its database: --db, else "
+                 "DIR/../experiments.sqlite, else env TESTBED_DB / ./experiments.sqlite)");
   app.add_option("--sensor", sensor_name, "sensor model for every camera (name or file); the base of sensor.* knobs");
   app.add_option("--break", break_arg, "breaking point rule SCORE<LEVEL (or <=, >, >=)")->capture_default_str();
   app.add_option("--break-axis", break_axis, "knob along which the breaking point is sought (default: first --vary)");
@@ -390,13 +396,65 @@ int RunSweep(int argc, char** argv) {
 
   // ------------------------------------------------------------ validate before any work
   const DetectorInfo& info = FindDetector(detector_name);
-  const std::string params_text = ReadParamsFile(params_file);
+  std::string params_text = ReadParamsFile(params_file);
+  json params_origin;  // sweep.json "params_from_study" when the base is a study's best set
+  if (!from_study.empty()) {
+    // The study's best set as the base: the sweep explores knobs around the optimum.
+    if (!params_file.empty()) throw std::invalid_argument("--params-from-study: give it or --params, not both");
+    std::vector<fs::path> candidates;
+    if (!db_file.empty()) {
+      candidates.push_back(db_file);
+    } else {
+      if (!out_dir.empty()) {
+        fs::path d = fs::absolute(out_dir).lexically_normal();
+        if (!d.has_filename()) d = d.parent_path();
+        candidates.push_back(d.parent_path() / "experiments.sqlite");
+      }
+      candidates.push_back(DefaultExperimentDbPath());
+    }
+    std::optional<Study> study;
+    fs::path study_db;
+    for (const fs::path& c : candidates) {
+      if (!fs::is_regular_file(c)) continue;
+      ExperimentDbOptions o;
+      o.create = false;
+      if ((study = ExperimentDb::Open(c, o).FindStudy(from_study))) {
+        study_db = c;
+        break;
+      }
+    }
+    if (!study) {
+      std::string where;
+      for (const fs::path& c : candidates) where += (where.empty() ? "" : ", ") + c.string();
+      throw std::invalid_argument("--params-from-study " + from_study + ": no such study in " + where +
+                                  " (pass --db)");
+    }
+    if (study->detector != detector_name) {
+      throw std::invalid_argument("--params-from-study " + from_study + ": the study is of detector '" +
+                                  study->detector + "', not --detector " + detector_name);
+    }
+    ExperimentDbOptions o;
+    o.create = false;
+    const std::optional<ParamSet> best = ExperimentDb::Open(study_db, o).BestParamSet(from_study);
+    if (!best) {
+      throw std::invalid_argument("--params-from-study " + from_study + ": no set of the study is done yet (" +
+                                  study_db.string() + ")");
+    }
+    params_text = best->params_json;
+    params_origin = {{"study", from_study}, {"db", study_db.string()}, {"param_set", best->id},
+                     {"objective", study->objective}, {"value", *best->objective}};
+    std::fprintf(stderr, "base parameters: study %s, best set %lld (%s %.4f): %s\n", from_study.c_str(),
+                 static_cast<long long>(best->id), study->objective.c_str(), *best->objective,
+                 best->params_json.c_str());
+  }
   ParseDetectorParams(detector_name, params_text);
   const ScenePreset base_preset = FindPreset(preset_name);
   Documents base;
   base.preset_source = base_preset.source;
   base.preset = ParseJsonText(ReadText(base_preset.source), base_preset.source);
-  base.params = ParseJsonText(params_text.empty() ? "{}" : params_text, params_file.empty() ? "--params" : params_file);
+  base.params = ParseJsonText(params_text.empty() ? "{}" : params_text,
+                              !from_study.empty() ? "--params-from-study " + from_study
+                                                  : (params_file.empty() ? "--params" : params_file));
   base.specs = info.params;
   const bool rig = !base_preset.camera.rig_sensors.empty();
   if (rig && !sensor_name.empty()) {
@@ -680,6 +738,7 @@ int RunSweep(int argc, char** argv) {
                 {"complete", complete},
                 {"points", points}};
   if (info.kind == DetectorInfo::Kind::kReference) sweep["note"] = std::string("gt-perturbed: ") + kReferenceNote;
+  if (!params_origin.is_null()) sweep["params_from_study"] = params_origin;
 
   // Timing of this invocation: overhead = wall - (generate + train + detect + score).
   const double t_table = NowMs() - t_table0;

@@ -12,7 +12,9 @@ int RunDetect(int argc, char** argv);    // testbed detect --detector D --datase
 int RunEval(int argc, char** argv);      // testbed eval --dataset DIR --results R.csv --out S.json
 int RunBench(int argc, char** argv);     // testbed bench --preset P --detector D ...
 int RunSweep(int argc, char** argv);     // testbed sweep --preset P --detector D --vary K=a:b:s ...
+int RunExperiment(int argc, char** argv);  // testbed experiment NAME --out DIR
 int RunReport(int argc, char** argv);    // testbed report DIR
 int RunRuns(int argc, char** argv);      // testbed runs list|show|compare
+int RunOptimize(int argc, char** argv);  // testbed optimize init|enqueue|work|status
 
 }  // namespace testbed

@@ -23,8 +23,10 @@ const Command kCommands[] = {
     {"eval", testbed::RunEval, "score results against a dataset's ground truth"},
     {"bench", testbed::RunBench, "closed loop in memory: generate, detect, evaluate, report"},
     {"sweep", testbed::RunSweep, "stress test: bench over a grid of knobs, curves, breaking point"},
+    {"experiment", testbed::RunExperiment, "regenerate a paper experiment: arms x runs, pooled table, report"},
     {"report", testbed::RunReport, "HTML report from a bench / sweep / eval output folder"},
     {"runs", testbed::RunRuns, "the experiment database: list, show, compare runs"},
+    {"optimize", testbed::RunOptimize, "parameter optimisation on a fixed validation set (studies, workers)"},
 };
 
 void PrintUsage() {

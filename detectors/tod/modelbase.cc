@@ -14,20 +14,39 @@
 
 namespace testbed::tod {
 
+cv::Mat EmptyDescriptors(const OrbOptions& o) {
+  return o.extractor == "sift" ? cv::Mat(0, 128, CV_32F) : cv::Mat(0, 32, CV_8U);
+}
+
 Features ExtractFeatures(const cv::Mat& image, const OrbOptions& o, const cv::Mat& mask) {
   Features f;
   if (image.empty()) return f;
+  if (o.extractor != "orb" && o.extractor != "sift")
+    throw std::invalid_argument("tod: unknown feature extractor '" + o.extractor + "'");
   cv::Mat gray;
   if (image.channels() == 3) {
     cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
   } else {
     gray = image;
   }
+  if (o.extractor == "sift") {
+    // OpenCV defaults otherwise (3 layers per octave, contrast 0.04, edge 10, sigma 1.6).
+    cv::Ptr<cv::SIFT> sift = cv::SIFT::create(o.n_features);
+    sift->detectAndCompute(gray, mask, f.keypoints, f.descriptors);
+    if (f.descriptors.empty()) {
+      f.keypoints.clear();
+      f.descriptors = EmptyDescriptors(o);
+    }
+    return f;
+  }
   cv::Ptr<cv::ORB> orb = cv::ORB::create(o.n_features, static_cast<float>(o.scale_factor), o.octaves,
                                          o.edge_threshold, 0, 2, cv::ORB::HARRIS_SCORE,
                                          o.edge_threshold, o.fast_threshold);
   orb->detectAndCompute(gray, mask, f.keypoints, f.descriptors);
-  if (f.descriptors.empty()) f.keypoints.clear();
+  if (f.descriptors.empty()) {
+    f.keypoints.clear();
+    f.descriptors = EmptyDescriptors(o);
+  }
   return f;
 }
 
@@ -99,7 +118,7 @@ ObjectModel BuildObjectModel(int obj_id, const std::vector<LearnedView>& views, 
   if (!descs.empty()) {
     cv::vconcat(descs, m.descriptors);
   } else {
-    m.descriptors = cv::Mat(0, 32, CV_8U);
+    m.descriptors = EmptyDescriptors(options);
   }
   return m;
 }
@@ -171,7 +190,9 @@ std::string ModelFingerprint(const ModelLibrary& library, int obj_id) {
 }
 
 namespace {
-constexpr char kMagic[8] = {'T', 'O', 'D', 'M', 'B', '0', '0', '1'};
+constexpr char kMagicV1[8] = {'T', 'O', 'D', 'M', 'B', '0', '0', '1'};  // ORB only
+// v2: per object the descriptor type (CV_8U or CV_32F) and width before the bytes.
+constexpr char kMagic[8] = {'T', 'O', 'D', 'M', 'B', '0', '0', '2'};
 
 template <typename T>
 void Put(std::ofstream& f, const T& v) {
@@ -200,14 +221,23 @@ void SaveModelbase(const Modelbase& mb, const std::filesystem::path& file) {
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     if (!f) throw std::runtime_error("tod: cannot write modelbase cache " + tmp.string());
-    f.write(kMagic, sizeof(kMagic));
+    // ORB-only modelbases keep the v1 layout (readable by earlier builds sharing the cache).
+    bool v1 = true;
+    for (const ObjectModel& o : mb.objects)
+      v1 = v1 && (o.descriptors.cols == 0 || (o.descriptors.type() == CV_8U && o.descriptors.cols == 32));
+    const char* magic = v1 ? kMagicV1 : kMagic;
+    f.write(magic, sizeof(kMagic));
     Put<std::uint64_t>(f, mb.objects.size());
     for (const ObjectModel& o : mb.objects) {
       Put<std::int32_t>(f, o.obj_id);
       PutVec(f, o.points);
       PutVec(f, o.view_of);
       PutVec(f, o.features_per_view);
-      std::vector<std::uint8_t> d(o.descriptors.total());
+      if (!v1) {  // (an object without any descriptor matrix is stored as 0 x 32 binary)
+        Put<std::int32_t>(f, o.descriptors.cols == 0 ? CV_8U : o.descriptors.type());
+        Put<std::int32_t>(f, o.descriptors.cols == 0 ? 32 : o.descriptors.cols);
+      }
+      std::vector<std::uint8_t> d(o.descriptors.total() * o.descriptors.elemSize());
       if (!d.empty()) {
         cv::Mat c = o.descriptors.isContinuous() ? o.descriptors : o.descriptors.clone();
         std::copy(c.data, c.data + d.size(), d.begin());
@@ -218,7 +248,7 @@ void SaveModelbase(const Modelbase& mb, const std::filesystem::path& file) {
       const double dbl[3] = {o.median_translation_error_m, o.median_rotation_error_deg, o.learn_seconds};
       f.write(reinterpret_cast<const char*>(dbl), sizeof(dbl));
     }
-    f.write(kMagic, sizeof(kMagic));  // trailer: detects truncation
+    f.write(magic, sizeof(kMagic));  // trailer: detects truncation
     if (!f) throw std::runtime_error("tod: cannot write modelbase cache " + tmp.string());
   }
   std::filesystem::rename(tmp, file);
@@ -228,7 +258,9 @@ bool LoadModelbase(const std::filesystem::path& file, Modelbase* mb) {
   std::ifstream f(file, std::ios::binary);
   if (!f) return false;
   char magic[8];
-  if (!f.read(magic, 8) || !std::equal(magic, magic + 8, kMagic)) return false;
+  if (!f.read(magic, 8)) return false;
+  const bool v1 = std::equal(magic, magic + 8, kMagicV1);
+  if (!v1 && !std::equal(magic, magic + 8, kMagic)) return false;
   std::uint64_t n = 0;
   if (!Get(f, &n) || n > 100000) return false;
   Modelbase out;
@@ -238,10 +270,15 @@ bool LoadModelbase(const std::filesystem::path& file, Modelbase* mb) {
     if (!Get(f, &id)) return false;
     o.obj_id = id;
     std::vector<std::uint8_t> d;
-    if (!GetVec(f, &o.points) || !GetVec(f, &o.view_of) || !GetVec(f, &o.features_per_view) || !GetVec(f, &d))
+    if (!GetVec(f, &o.points) || !GetVec(f, &o.view_of) || !GetVec(f, &o.features_per_view)) return false;
+    std::int32_t type = CV_8U, cols = 32;
+    if (!v1 && (!Get(f, &type) || !Get(f, &cols))) return false;
+    if ((type != CV_8U && type != CV_32F) || cols <= 0 || cols > 4096) return false;
+    if (!GetVec(f, &d)) return false;
+    const std::size_t elem = type == CV_32F ? 4 : 1;
+    if (d.size() != o.points.size() * static_cast<std::size_t>(cols) * elem || o.view_of.size() != o.points.size())
       return false;
-    if (d.size() != o.points.size() * 32 || o.view_of.size() != o.points.size()) return false;
-    o.descriptors = cv::Mat(static_cast<int>(o.points.size()), 32, CV_8U);
+    o.descriptors = cv::Mat(static_cast<int>(o.points.size()), cols, type);
     if (!d.empty()) std::copy(d.begin(), d.end(), o.descriptors.data);
     std::int32_t ints[4];
     double dbl[3];
@@ -256,7 +293,7 @@ bool LoadModelbase(const std::filesystem::path& file, Modelbase* mb) {
     o.learn_seconds = dbl[2];
     out.objects.push_back(std::move(o));
   }
-  if (!f.read(magic, 8) || !std::equal(magic, magic + 8, kMagic)) return false;
+  if (!f.read(magic, 8) || !std::equal(magic, magic + 8, v1 ? kMagicV1 : kMagic)) return false;
   *mb = std::move(out);
   return true;
 }

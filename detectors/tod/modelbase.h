@@ -23,8 +23,12 @@
 
 namespace testbed::tod {
 
-// ORB feature extraction (thesis table 4.1: n_features 5000, octaves 3, scale 1.2).
+// Feature extraction. ORB (thesis table 4.1: n_features 5000, octaves 3, scale 1.2;
+// binary CV_8U x 32 descriptors) or SIFT (the thesis' comparison; cv::SIFT, float CV_32F x
+// 128 descriptors; n_features applies, octaves / scale_factor / edge / fast thresholds are
+// ORB-only).
 struct OrbOptions {
+  std::string extractor = "orb";  // "orb" | "sift"
   int n_features = 5000;
   int octaves = 3;
   double scale_factor = 1.2;
@@ -32,19 +36,24 @@ struct OrbOptions {
   int fast_threshold = 20;  // OpenCV default
 };
 
+using FeatureOptions = OrbOptions;
+
 struct Features {
   std::vector<cv::KeyPoint> keypoints;  // pixel coordinates of the (full-size) image
-  cv::Mat descriptors;                  // CV_8U, keypoints.size() x 32
+  cv::Mat descriptors;                  // ORB: CV_8U, n x 32; SIFT: CV_32F, n x 128
 };
 
-// ORB on the greyscale of `image` (CV_8UC3 BGR or CV_8U); keypoints only where `mask`
+// Descriptor matrix type / width of an extractor (an empty matrix of the right shape).
+cv::Mat EmptyDescriptors(const OrbOptions& options);
+
+// ORB (or SIFT) on the greyscale of `image` (CV_8UC3 BGR or CV_8U); keypoints only where `mask`
 // (CV_8U, same size, or empty) is non-zero. Deterministic.
 Features ExtractFeatures(const cv::Mat& image, const OrbOptions& options, const cv::Mat& mask = {});
 
 // The model of one object.
 struct ObjectModel {
   int obj_id = 0;
-  cv::Mat descriptors;              // CV_8U, n x 32
+  cv::Mat descriptors;              // n rows: CV_8U x 32 (ORB) or CV_32F x 128 (SIFT)
   std::vector<cv::Point3f> points;  // n, object frame, metres
   std::vector<int> view_of;         // n, index of the training view the feature came from
   std::vector<int> features_per_view;  // keypoints with a valid 3D point, per view
@@ -82,7 +91,7 @@ std::string Sha1Hex(const std::string& bytes);
 // colours and texture pixels.
 std::string ModelFingerprint(const ModelLibrary& library, int obj_id);
 
-// Binary cache file. Save writes atomically (temp file + rename). Load returns false on a
+// Binary cache file (either descriptor type; files of the ORB-only v1 format still load). Save writes atomically (temp file + rename). Load returns false on a
 // missing, truncated or foreign file (the caller then rebuilds).
 void SaveModelbase(const Modelbase& modelbase, const std::filesystem::path& file);
 bool LoadModelbase(const std::filesystem::path& file, Modelbase* modelbase);

@@ -24,16 +24,23 @@ namespace testbed {
 const std::vector<ParamSpec>& TodParamSpecs() {
   static const std::vector<ParamSpec> specs = {
       // Feature extraction (thesis table 4.1; the same for modelbase and query).
-      ParamSpec::Int("n_features", 5000, "ORB: desired number of features per image", 1, 1000000),
+      ParamSpec::String("features", "orb",
+                        "feature extractor: orb (binary descriptors; matcher lsh or bf) | sift (cv::SIFT, float "
+                        "descriptors; matcher kdtree or bf)"),
+      ParamSpec::Int("n_features", 5000, "ORB / SIFT: desired number of features per image", 1, 1000000),
       ParamSpec::Int("octaves", 3, "ORB: pyramid levels", 1, 16),
       ParamSpec::Number("scale_factor", 1.2, "ORB: scale between pyramid levels", 1.01, 4),
       // Matching and pose estimation (thesis table 4.2).
-      ParamSpec::String("matcher", "lsh", "nearest-neighbour search: lsh (FLANN multi-probe LSH) | bf (brute force)"),
+      ParamSpec::String("matcher", "lsh",
+                        "nearest-neighbour search: lsh (multi-probe LSH, ORB) | kdtree (FLANN randomised KD-trees, "
+                        "SIFT) | bf (brute force, either)"),
       ParamSpec::Int("lsh_table_number", 12, "LSH: hash tables", 1, 64),
       ParamSpec::Int("lsh_key_size", 20, "LSH: bits per hash key", 4, 32),
       ParamSpec::Int("lsh_multi_probe_level", 1,
                      "LSH: multi-probe level (1: the buckets one bit away; 2 was 5-10x slower on the "
                      "groceries' ORB descriptors and no more accurate)", 0, 4),
+      ParamSpec::Int("kdtree_trees", 4, "KD-tree: randomised trees (FLANN default)", 1, 64),
+      ParamSpec::Int("kdtree_checks", 32, "KD-tree: leaves checked per query (FLANN default)", 1, 1000000),
       ParamSpec::Int("detect_knn", 3, "detection: neighbours per query feature", 1, 50),
       ParamSpec::Bool("detect_do_ratio_test", false, "detection: ratio test on the neighbours"),
       ParamSpec::Number("detect_ratio_threshold", 0.8, "detection: ratio-test threshold", 0, 1),
@@ -58,6 +65,9 @@ const std::vector<ParamSpec>& TodParamSpecs() {
                    "guesses per object and stage (the thesis iterates until RANSAC fails; at 640x480 the "
                    "objects are small and the later calls yield only chance consensus sets)", 1, 10000),
       ParamSpec::Int("seed", 0, "RANSAC seed (combined with scene and image ids)", 0, 9.0e15),
+      ParamSpec::Int("threads", 0,
+                     "threads inside one Detect call (per-object RANSAC, matching chunks; 0 = all cores); "
+                     "results do not depend on it", 0, 1024),
       // Learning.
       ParamSpec::String("poses", "fiducials",
                         "training-view poses: fiducials (board + chessboards, thesis) | gt (same views, exact "
@@ -83,6 +93,13 @@ void Require(bool ok, const std::string& key, const std::string& constraint, con
   }
 }
 
+// A constraint between several keys; `keys` is the comma-separated list.
+void RequireKeys(bool ok, const std::string& keys, const std::string& constraint, const std::string& got) {
+  if (!ok) {
+    throw std::invalid_argument("detector 'tod': parameters '" + keys + "': " + constraint + " (got " + got + ")");
+  }
+}
+
 }  // namespace
 
 struct TodDetector::Impl {
@@ -101,12 +118,30 @@ struct TodDetector::Impl {
 
 TodDetector::TodDetector(DetectorParams params) : params_(std::move(params)), impl_(std::make_unique<Impl>()) {
   const DetectorParams& p = params_;
+  const std::string features = p.String("features");
+  Require(features == "orb" || features == "sift", "features", "must be orb or sift", "'" + features + "'");
   const std::string matcher = p.String("matcher");
-  Require(matcher == "lsh" || matcher == "bf", "matcher", "must be lsh or bf", "'" + matcher + "'");
+  Require(matcher == "lsh" || matcher == "kdtree" || matcher == "bf", "matcher", "must be lsh, kdtree or bf",
+          "'" + matcher + "'");
+  // Cross-key consistency (a parameter optimiser uses construction as its validity test).
+  RequireKeys(!(features == "sift" && matcher == "lsh"), "features, matcher",
+              "lsh needs binary descriptors (orb); use kdtree or bf with sift", features + " + " + matcher);
+  RequireKeys(!(features == "orb" && matcher == "kdtree"), "features, matcher",
+              "kdtree needs float descriptors (sift); use lsh or bf with orb", features + " + " + matcher);
+  RequireKeys(!p.Bool("detect_do_ratio_test") || p.Int("detect_knn") >= 2, "detect_do_ratio_test, detect_knn",
+              "the ratio test needs detect_knn >= 2", "knn " + std::to_string(p.Int("detect_knn")));
+  RequireKeys(p.Int("detect_min_inliers_count") >= 4 && p.Int("refine_min_inliers_count") >= 4,
+              "detect_min_inliers_count, refine_min_inliers_count", "a PnP pose needs >= 4 inliers",
+              std::to_string(p.Int("detect_min_inliers_count")) + ", " +
+                  std::to_string(p.Int("refine_min_inliers_count")));
+  RequireKeys(p.Int("lsh_multi_probe_level") <= p.Int("lsh_key_size"), "lsh_multi_probe_level, lsh_key_size",
+              "cannot flip more bits than the key has",
+              std::to_string(p.Int("lsh_multi_probe_level")) + " > " + std::to_string(p.Int("lsh_key_size")));
   const std::string poses = p.String("poses");
   Require(poses == "fiducials" || poses == "gt" || poses == "renderer", "poses", "must be fiducials, gt or renderer",
           "'" + poses + "'");
   Impl& m = *impl_;
+  m.orb.extractor = features;
   m.orb.n_features = static_cast<int>(p.Int("n_features"));
   m.orb.octaves = static_cast<int>(p.Int("octaves"));
   m.orb.scale_factor = p.Number("scale_factor");
@@ -115,6 +150,8 @@ TodDetector::TodDetector(DetectorParams params) : params_(std::move(params)), im
   mo.lsh_tables = static_cast<int>(p.Int("lsh_table_number"));
   mo.lsh_key_bits = static_cast<int>(p.Int("lsh_key_size"));
   mo.lsh_multi_probe = static_cast<int>(p.Int("lsh_multi_probe_level"));
+  mo.kdtree_trees = static_cast<int>(p.Int("kdtree_trees"));
+  mo.kdtree_checks = static_cast<int>(p.Int("kdtree_checks"));
   m.rec_options.detect_match = mo;
   m.rec_options.detect_match.knn = static_cast<int>(p.Int("detect_knn"));
   m.rec_options.detect_match.ratio_test = p.Bool("detect_do_ratio_test");
@@ -137,6 +174,7 @@ TodDetector::TodDetector(DetectorParams params) : params_(std::move(params)), im
   m.rec_options.refine_pose = pose("refine");
   m.rec_options.accept_threshold = p.Number("accept_threshold");
   m.rec_options.all_guesses = p.Bool("all_guesses");
+  m.rec_options.threads = static_cast<int>(p.Int("threads"));
   m.seed = static_cast<std::uint64_t>(p.Int("seed"));
   m.stats_file = p.String("stats_file");
 }
@@ -144,7 +182,8 @@ TodDetector::TodDetector(DetectorParams params) : params_(std::move(params)), im
 TodDetector::~TodDetector() = default;
 
 std::string TodDetector::Description() const {
-  return "paper 003 TOD / CLUTSEG: ORB features, LSH matching, iterated RANSAC-PnP per object, refinement";
+  return "paper 003 TOD / CLUTSEG: ORB (or SIFT) features, LSH (or KD-tree) matching, iterated RANSAC-PnP per "
+         "object, refinement";
 }
 
 void TodDetector::Train(const ModelLibrary& library, const TrainingRenderer& renderer) {
@@ -167,8 +206,16 @@ void TodDetector::Train(const ModelLibrary& library, const TrainingRenderer& ren
   const std::vector<int> ids = library.Ids();
   std::ostringstream key;
   key.precision(17);
-  key << "tod-modelbase v1\norb " << m.orb.n_features << " " << m.orb.octaves << " " << m.orb.scale_factor << " "
-      << m.orb.edge_threshold << " " << m.orb.fast_threshold << "\nposes " << poses << " views " << views
+  // The feature line names the extractor (ORB keys are those of the ORB-only versions, so
+  // their caches stay valid).
+  key << "tod-modelbase v1\n";
+  if (m.orb.extractor == "orb") {
+    key << "orb " << m.orb.n_features << " " << m.orb.octaves << " " << m.orb.scale_factor << " "
+        << m.orb.edge_threshold << " " << m.orb.fast_threshold;
+  } else {
+    key << "features " << m.orb.extractor << " " << m.orb.n_features << " opencv-defaults";
+  }
+  key << "\nposes " << poses << " views " << views
       << " learn_seed " << lo.seed << " elevation " << lo.elevation_deg << " distance " << lo.distance_m
       << " colour " << lo.color_width << "x" << lo.color_height << " depth " << lo.depth_width << "x"
       << lo.depth_height << " fallback " << lo.dithered_fallback << "\nmatch_query_scale " << match_scale;
@@ -337,6 +384,8 @@ Detections TodDetector::DetectWithStats(const Capture& capture, TodRecognitionSt
   s.time_detect_pose_s = r.stats.time_detect_pose_s;
   s.time_refine_s = r.stats.time_refine_s;
   s.time_total_s = r.stats.time_total_s;
+  s.cpu_total_s = r.stats.cpu_total_s;
+  s.ransac_iterations = r.stats.ransac_iterations;
   {
     std::lock_guard<std::mutex> lock(m.mutex);
     m.runs[{s.scene_id, s.im_id}] = s;
@@ -362,9 +411,11 @@ std::string TodDetector::RecognitionSummaryJson() const {
   const std::vector<TodRecognitionStats> runs = RecognitionStats();
   nlohmann::json j;
   j["captures"] = runs.size();
+  j["feature_type"] = impl_->orb.extractor == "sift" ? 1 : 0;  // numbers only: 0 = orb, 1 = sift
   if (!runs.empty()) {
-    double qf = 0, dc = 0, ig = 0, rc = 0, ri = 0, acc = 0, init_top = 0;
-    std::vector<double> times;
+    double qf = 0, dc = 0, ig = 0, rc = 0, ri = 0, acc = 0, init_top = 0, tf = 0, tdm = 0, tdp = 0, tr = 0,
+           it = 0;
+    std::vector<double> times, cpu;
     for (const auto& s : runs) {
       qf += s.query_features;
       dc += s.detect_correspondences;
@@ -374,10 +425,23 @@ std::string TodDetector::RecognitionSummaryJson() const {
       acc += s.accepted > 0;
       init_top += s.initial_guess_inliers.empty() ? 0 : s.initial_guess_inliers[0];
       times.push_back(s.time_total_s);
+      cpu.push_back(s.cpu_total_s);
+      tf += s.time_features_s;
+      tdm += s.time_detect_match_s;
+      tdp += s.time_detect_pose_s;
+      tr += s.time_refine_s;
+      it += s.ransac_iterations;
     }
     const double n = static_cast<double>(runs.size());
     std::sort(times.begin(), times.end());
-    j["mean_query_features"] = qf / n;
+    std::sort(cpu.begin(), cpu.end());
+    j["mean_query_features"] = qf / n;  // query keypoints per image
+    j["mean_time_features_s"] = tf / n;  // feature extraction per image
+    j["mean_time_detect_match_s"] = tdm / n;
+    j["mean_time_detect_pose_s"] = tdp / n;
+    j["mean_time_refine_s"] = tr / n;
+    j["mean_ransac_iterations"] = it / n;
+    j["median_cpu_s"] = cpu[cpu.size() / 2];
     j["mean_detect_correspondences"] = dc / n;
     j["mean_initial_guesses"] = ig / n;
     j["mean_top_initial_guess_inliers"] = init_top / n;
@@ -435,6 +499,8 @@ std::string TodRecognitionStats::Json() const {
                       {"refine_inliers", refine_inliers},
                       {"accepted", accepted},
                       {"obj_id", obj_id},
+                      {"ransac_iterations", ransac_iterations},
+                      {"cpu_s", cpu_total_s},
                       {"time_s",
                        {{"features", time_features_s},
                         {"detect_match", time_detect_match_s},

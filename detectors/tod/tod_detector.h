@@ -14,7 +14,10 @@
 // the refined guess.
 //
 // Thread-safe and deterministic after Train: RANSAC draws are seeded from (seed,
-// scene id, image id). OpenCV stays inside detectors/tod/*.cc.
+// scene id, image id, object). One Detect call runs its per-object RANSAC and its
+// matching chunks on up to param `threads` threads; results do not depend on it.
+// Param `features` = "sift" swaps ORB for cv::SIFT (matcher kdtree or bf); inconsistent
+// parameter sets make the constructor throw std::invalid_argument naming the keys. OpenCV stays inside detectors/tod/*.cc.
 //
 //   auto d = MakeDetector("tod", R"({"views": 16, "poses": "gt"})");
 //   d->Train(library, renderer);
@@ -65,8 +68,11 @@ struct TodRecognitionStats {
   int refine_inliers = 0;   // of the returned (first accepted) guess; 0 if none
   int accepted = 0;
   int obj_id = 0;           // of the returned guess; 0 if none
+  int ransac_iterations = 0;  // P3P samples drawn, detection + refinement
+  // Wall times per stage (time_features_s: query feature extraction), and the process
+  // CPU time of the call (all threads; compare with time_total_s on a loaded machine).
   double time_features_s = 0, time_detect_match_s = 0, time_detect_pose_s = 0, time_refine_s = 0,
-         time_total_s = 0;
+         time_total_s = 0, cpu_total_s = 0;
   std::string Json() const;  // one line
 };
 
@@ -84,7 +90,8 @@ class TodDetector : public Detector {
 
   const TodModelbaseStats& ModelbaseStats() const;
   // Every Detect call so far, in (scene, image) order; and their summary as JSON
-  // (means of the counts, median time). Also appended as JSON lines to the file of
+  // (means of the counts incl. query keypoints, mean stage times incl. feature
+  // extraction, median wall and CPU time). Also appended as JSON lines to the file of
   // param `stats_file` when it is set.
   std::vector<TodRecognitionStats> RecognitionStats() const;
   std::string RecognitionSummaryJson() const;

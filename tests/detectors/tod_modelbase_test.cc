@@ -145,5 +145,36 @@ TEST(TodModelbase, BadParamsNameTheKey) {
   EXPECT_EQ(p.String("poses"), "fiducials");
 }
 
+// The cache file stores either descriptor type (ORB CV_8U x 32, SIFT CV_32F x 128).
+TEST(TodModelbase, SaveLoadKeepsBinaryAndFloatDescriptors) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("tod_mb_io_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  tod::Modelbase mb;
+  for (int type : {CV_8U, CV_32F}) {
+    tod::ObjectModel o;
+    o.obj_id = type == CV_8U ? 1 : 2;
+    const int cols = type == CV_8U ? 32 : 128;
+    o.descriptors = cv::Mat(3, cols, type);
+    cv::randu(o.descriptors, 0, 200);
+    o.points = {{0, 0, 0}, {0.1f, 0, 0}, {0, 0.1f, 0}};
+    o.view_of = {0, 0, 1};
+    o.features_per_view = {2, 1};
+    mb.objects.push_back(o);
+  }
+  SaveModelbase(mb, dir / "mb.bin");
+  tod::Modelbase back;
+  ASSERT_TRUE(LoadModelbase(dir / "mb.bin", &back));
+  ASSERT_EQ(back.objects.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    const cv::Mat& a = mb.objects[i].descriptors;
+    const cv::Mat& b = back.objects[i].descriptors;
+    ASSERT_EQ(b.type(), a.type());
+    ASSERT_EQ(b.size(), a.size());
+    EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0);
+  }
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace testbed

@@ -212,6 +212,19 @@ TEST_F(TodRecognition, DeterministicAndThreadIndependent) {
   std::vector<Capture> many(4, c);
   const std::vector<TimedDetections> b = DetectAll(*detector_, many, 2);
   ASSERT_FALSE(a.detections.empty());
+  // Threads inside one Detect call (per-object RANSAC, matching chunks) do not change it.
+  for (const char* params : {R"({"poses": "renderer", "views": 24, "threads": 1})",
+                             R"({"poses": "renderer", "views": 24, "threads": 3})"}) {
+    auto other = MakeDetector("tod", params);
+    other->Train(*lib_, *trainer_);
+    const Detections x = other->Detect(c);
+    ASSERT_EQ(x.detections.size(), a.detections.size()) << params;
+    for (size_t i = 0; i < a.detections.size(); ++i) {
+      EXPECT_EQ(x.detections[i].obj_id, a.detections[i].obj_id) << params;
+      EXPECT_EQ(x.detections[i].score, a.detections[i].score) << params;
+      EXPECT_TRUE(x.detections[i].cam_from_obj->isApprox(*a.detections[i].cam_from_obj, 0)) << params;
+    }
+  }
   for (const TimedDetections& x : b) {
     ASSERT_EQ(x.detections.detections.size(), a.detections.size());
     for (size_t i = 0; i < a.detections.size(); ++i) {
@@ -219,6 +232,100 @@ TEST_F(TodRecognition, DeterministicAndThreadIndependent) {
       EXPECT_EQ(x.detections.detections[i].score, a.detections[i].score);
       EXPECT_TRUE(x.detections.detections[i].cam_from_obj->isApprox(*a.detections[i].cam_from_obj, 0));
     }
+  }
+}
+
+}  // namespace
+}  // namespace testbed
+
+namespace testbed {
+namespace {
+
+// Paper 003 compares feature extractors: the same pipeline on SIFT (float descriptors,
+// FLANN KD-tree matching) recovers one object at a known pose within 1 cm / 5 deg.
+TEST(TodSift, OneObjectAtKnownPose) {
+  const std::filesystem::path cache =
+      std::filesystem::temp_directory_path() / ("tod_sift_test_cache_" + std::to_string(::getpid()));
+  const ModelLibrary lib = Groceries();
+  TrainingRenderOptions o;
+  o.cache_root = cache;
+  TrainingRenderer trainer(lib, o);
+  auto det = MakeDetector("tod", R"({"poses": "renderer", "views": 24, "features": "sift", "matcher": "kdtree"})");
+  det->Train(lib, trainer);
+  const auto& tod = static_cast<const TodDetector&>(*det);
+  ASSERT_EQ(tod.ModelbaseStats().objects.size(), 4u);
+  EXPECT_FALSE(tod.ModelbaseStats().loaded_from_cache);
+  // The ORB modelbase of the same views has another cache key (the key names the extractor).
+  auto orb = MakeDetector("tod", R"({"poses": "renderer", "views": 24})");
+  orb->Train(lib, trainer);
+  EXPECT_NE(static_cast<const TodDetector&>(*orb).ModelbaseStats().key, tod.ModelbaseStats().key);
+  // A second SIFT detector loads the cached float modelbase.
+  auto again = MakeDetector("tod", R"({"poses": "renderer", "views": 24, "features": "sift", "matcher": "bf"})");
+  again->Train(lib, trainer);
+  EXPECT_TRUE(static_cast<const TodDetector&>(*again).ModelbaseStats().loaded_from_cache);
+  EXPECT_EQ(static_cast<const TodDetector&>(*again).ModelbaseStats().features, tod.ModelbaseStats().features);
+
+  Renderer renderer(lib);
+  RandomStream rng(20261216);
+  for (int obj_id : {1, 2, 3, 4}) {
+    const double yaw = rng.Uniform(0, 360), x = rng.Uniform(-0.05, 0.05), y = rng.Uniform(-0.05, 0.05);
+    const double dist = rng.Uniform(0.9, 1.1), el = rng.Uniform(28, 45);
+    const auto model = lib.Get(obj_id);
+    const Eigen::Vector3d target(x, y, 0.5 * model->info.size.z());
+    const Scene s = TableScene({Upright(obj_id, x, y, yaw)}, dist, el, 0, target);
+    renderer.SetScene(s);
+    const Frame f = renderer.Render(s.cameras[0], RenderOptions());
+    const Capture c = Capture::FromSensorImage(500 + obj_id, 0, f.image);
+    TodRecognitionStats st;
+    const Detections d = static_cast<const TodDetector&>(*det).DetectWithStats(c, &st);
+    EXPECT_GT(st.query_features, 50);
+    EXPECT_GT(st.time_features_s, 0);
+    ASSERT_FALSE(d.detections.empty()) << "obj " << obj_id;
+    const Detection& best = d.detections[0];
+    EXPECT_EQ(best.obj_id, obj_id);
+    ASSERT_TRUE(best.cam_from_obj.has_value());
+    const Eigen::Isometry3d gt = s.cameras[0].world_from_cam.inverse() * s.instances[0].world_from_obj;
+    EXPECT_LT((best.cam_from_obj->translation() - gt.translation()).norm(), 0.01) << "obj " << obj_id;
+    EXPECT_LT(RotationErrorDeg(best.cam_from_obj->linear(), gt.linear()), 5.0) << "obj " << obj_id;
+    EXPECT_GE(best.score, 10);
+  }
+  const std::string summary = tod.RecognitionSummaryJson();
+  EXPECT_NE(summary.find("mean_query_features"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("mean_time_features_s"), std::string::npos) << summary;
+  EXPECT_NE(tod.StatisticsJson().find("mean_time_features_s"), std::string::npos);
+  std::filesystem::remove_all(cache);
+}
+
+// Construction is the validity test of a parameter set: inconsistent combinations throw
+// std::invalid_argument with a one-line message naming the keys.
+TEST(TodParams, InconsistentCombinationsThrow) {
+  struct Case {
+    const char* params;
+    std::vector<std::string> keys;
+  };
+  const std::vector<Case> bad = {
+      {R"({"features": "sift", "matcher": "lsh"})", {"features", "matcher"}},
+      {R"({"features": "sift"})", {"features", "matcher"}},  // default matcher lsh
+      {R"({"features": "orb", "matcher": "kdtree"})", {"features", "matcher"}},
+      {R"({"features": "surf"})", {"features"}},
+      {R"({"matcher": "annoy"})", {"matcher"}},
+      {R"({"refine_min_inliers_count": 3})", {"refine_min_inliers_count"}},
+      {R"({"detect_min_inliers_count": 2})", {"detect_min_inliers_count"}},
+      {R"({"detect_do_ratio_test": true, "detect_knn": 1})", {"detect_do_ratio_test", "detect_knn"}},
+  };
+  for (const Case& c : bad) {
+    try {
+      MakeDetector("tod", c.params);
+      ADD_FAILURE() << "no exception for " << c.params;
+    } catch (const std::invalid_argument& e) {
+      const std::string msg = e.what();
+      EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+      for (const std::string& k : c.keys) EXPECT_NE(msg.find(k), std::string::npos) << c.params << ": " << msg;
+    }
+  }
+  for (const char* ok : {R"({"features": "sift", "matcher": "kdtree"})", R"({"features": "sift", "matcher": "bf"})",
+                         R"({"features": "orb", "matcher": "bf"})", R"({})"}) {
+    EXPECT_NO_THROW(MakeDetector("tod", ok)) << ok;
   }
 }
 

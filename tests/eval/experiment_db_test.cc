@@ -94,7 +94,7 @@ TEST(ExperimentDb, CreatesSchemaAndReopens) {
     EXPECT_EQ(db.SchemaVersion(), kExperimentDbSchemaVersion);
   }
   const std::set<std::string> tables = Tables(db_path);
-  for (const char* t : {"runs", "param_sets", "scores", "image_results", "schema_version"}) {
+  for (const char* t : {"runs", "param_sets", "scores", "image_results", "schema_version", "studies"}) {
     EXPECT_TRUE(tables.count(t)) << t;
   }
   {
@@ -107,7 +107,7 @@ TEST(ExperimentDb, CreatesSchemaAndReopens) {
   sqlite3_stmt* s = nullptr;
   sqlite3_prepare_v2(h, "SELECT COUNT(*) FROM schema_version", -1, &s, nullptr);
   ASSERT_EQ(sqlite3_step(s), SQLITE_ROW);
-  EXPECT_EQ(sqlite3_column_int(s, 0), 1);
+  EXPECT_EQ(sqlite3_column_int(s, 0), kExperimentDbSchemaVersion);  // one row per migration, once
   sqlite3_finalize(s);
   sqlite3_prepare_v2(h, "PRAGMA journal_mode", -1, &s, nullptr);
   ASSERT_EQ(sqlite3_step(s), SQLITE_ROW);

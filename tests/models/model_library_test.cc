@@ -80,12 +80,13 @@ TEST(ModelInfo, BoundingBox) {
   EXPECT_TRUE(info.size.isApprox(Eigen::Vector3d(5, 7, 13)));
 }
 
-TEST(ModelLibrary, BuiltinHasSixteenModelsAndLooksUpByName) {
+TEST(ModelLibrary, BuiltinHasSeventeenModelsAndLooksUpByName) {
   const ModelLibrary lib = ModelLibrary::Builtin();
   const std::vector<int> ids = lib.Ids();
-  ASSERT_EQ(ids.size(), 16u);
+  ASSERT_EQ(ids.size(), 17u);
   EXPECT_EQ(ids.front(), 1);
-  EXPECT_EQ(ids.back(), 16);
+  EXPECT_EQ(ids.back(), 17);
+  EXPECT_EQ(lib.IdOf("tea_box_peach"), 17);
   EXPECT_EQ(lib.IdOf("wrench"), lib.Get(lib.IdOf("wrench"))->id);
   EXPECT_THROW(lib.IdOf("nope"), std::out_of_range);
   try {
@@ -226,7 +227,7 @@ TEST_F(ManifestTest, InvalidJsonAndDuplicatesNameTheManifest) {
 TEST(ModelLibrary, DefaultHasBuiltinsAndRealModelsWhenPresent) {
   const ModelLibrary lib = ModelLibrary::Default();
   EXPECT_TRUE(lib.Contains(1));
-  EXPECT_TRUE(lib.Contains(16));
+  EXPECT_TRUE(lib.Contains(17));
   if (fs::exists(SharedDir() / "assets" / "real")) {
     EXPECT_TRUE(lib.Contains(101));
     EXPECT_TRUE(lib.Contains(302));

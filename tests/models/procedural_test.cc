@@ -20,9 +20,9 @@ const std::vector<Model>& Models() {
   return models;
 }
 
-TEST(Procedural, IdsOneToSixteenUniqueNamesValidMeshes) {
+TEST(Procedural, IdsOneToSeventeenUniqueNamesValidMeshes) {
   const auto& models = Models();
-  ASSERT_EQ(models.size(), 16u);
+  ASSERT_EQ(models.size(), 17u);
   std::set<std::string> names;
   for (std::size_t i = 0; i < models.size(); ++i) {
     const Model& m = models[i];
@@ -35,7 +35,7 @@ TEST(Procedural, IdsOneToSixteenUniqueNamesValidMeshes) {
     EXPECT_EQ(m.source, "builtin");
   }
   for (const char* n : {"screwdriver", "e_driver", "pliers", "wrench", "stapler", "block", "box",
-                        "wooden_plank", "disc_with_holes", "bracket"}) {
+                        "wooden_plank", "disc_with_holes", "bracket", "tea_box_peach"}) {
     EXPECT_TRUE(names.count(n)) << n;
   }
 }
@@ -67,6 +67,52 @@ TEST(Procedural, RestOnGroundCentredWithSensibleSizes) {
     EXPECT_NEAR(models[i].info.symmetries_continuous[0].axis.z(), 1.0, 1e-12);
   }
   for (int i = 6; i < 16; ++i) EXPECT_FALSE(models[i].textured) << models[i].name;
+  EXPECT_TRUE(models[16].textured);  // the look-alike box
+}
+
+// 17 is the tea box (3) with a flavour band: same geometry, UVs and atlas size; most of
+// the label identical, a small but real part different; the difference a band across the
+// front face.
+TEST(Procedural, LookAlikeSharesMostOfTheTeaBoxLabel) {
+  const Model& tea = Models()[2];
+  const Model& peach = Models()[16];
+  EXPECT_EQ(tea.name, "tea_box");
+  EXPECT_EQ(peach.name, "tea_box_peach");
+  EXPECT_EQ(peach.category, "box");
+  EXPECT_EQ(0, std::memcmp(tea.mesh.positions.data(), peach.mesh.positions.data(),
+                           tea.mesh.positions.size() * sizeof(Eigen::Vector3f)));
+  ASSERT_EQ(tea.mesh.uvs.size(), peach.mesh.uvs.size());
+  EXPECT_EQ(0, std::memcmp(tea.mesh.uvs.data(), peach.mesh.uvs.data(),
+                           tea.mesh.uvs.size() * sizeof(Eigen::Vector2f)));
+  EXPECT_EQ(tea.info.diameter, peach.info.diameter);
+  EXPECT_TRUE(peach.info.symmetries_discrete.empty());
+  const Texture& a = *tea.mesh.materials[0].texture;
+  const Texture& b = *peach.mesh.materials[0].texture;
+  ASSERT_EQ(a.width, b.width);
+  ASSERT_EQ(a.height, b.height);
+  std::size_t differ = 0;
+  std::vector<int> rows(a.height, 0);
+  for (int y = 0; y < a.height; ++y) {
+    for (int x = 0; x < a.width; ++x) {
+      const std::size_t i = (static_cast<std::size_t>(y) * a.width + x) * 3;
+      if (a.rgb[i] != b.rgb[i] || a.rgb[i + 1] != b.rgb[i + 1] || a.rgb[i + 2] != b.rgb[i + 2]) {
+        ++differ;
+        if (x < 1024) ++rows[y];  // front face columns
+      }
+    }
+  }
+  const double fraction = double(differ) / (double(a.width) * a.height);
+  std::cout << "tea_box_peach: " << 100 * fraction << " % of the label atlas differs from tea_box\n";
+  EXPECT_GT(fraction, 0.03);
+  EXPECT_LT(fraction, 0.2);
+  // The front face is the atlas' first W x H block (W = 1024 for the tea box): its band
+  // rows (58-73 % of H) differ across most of the face width, its top rows do not.
+  const int face_h = static_cast<int>(std::lround(1024.0 * 0.13 / 0.17));
+  const int band_row = static_cast<int>(0.65 * face_h);
+  EXPECT_GT(rows[band_row], 1024 * 6 / 10);
+  int top_rows_differing = 0;
+  for (int y = 0; y < static_cast<int>(0.1 * face_h); ++y) top_rows_differing += rows[y] > 0;
+  EXPECT_EQ(top_rows_differing, 0);
 }
 
 TEST(Procedural, OutwardNormalsAndWinding) {

@@ -4,6 +4,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
 #include <sstream>
 
 #include "models/model_library.h"
@@ -88,6 +90,67 @@ TEST(Presets, PaperProtocols) {
     const double d = c.world_from_cam.translation().norm();
     EXPECT_GT(d, 0.4);
     EXPECT_LT(d, 1.6);
+  }
+}
+
+// Paper 003's live-test presets (Figs. 4.6-4.8) share tod_validation's camera and table and
+// hold what their figures show.
+TEST(Presets, TodLiveTestPresets) {
+  const ModelLibrary lib = ModelLibrary::Default();
+  const ScenePreset val = FindPreset("tod_validation");
+  std::map<std::string, ScenePreset> p;
+  for (const char* name : {"tod_duplicates", "tod_distractors", "tod_lookalike_absent", "tod_lookalike_both"}) {
+    p[name] = FindPreset(name);
+    const ScenePreset& q = p[name];
+    SCOPED_TRACE(name);
+    EXPECT_NE(q.description.find("Fig. 4."), std::string::npos);
+    EXPECT_EQ(q.camera.sensor, "kinect_v1");
+    EXPECT_EQ(q.camera.intrinsics.fx, val.camera.intrinsics.fx);
+    EXPECT_EQ(q.camera.intrinsics.width, val.camera.intrinsics.width);
+    EXPECT_EQ(q.camera.view.distance.min, val.camera.view.distance.min);
+    EXPECT_EQ(q.camera.view.distance.max, val.camera.view.distance.max);
+    EXPECT_EQ(q.support.size_x, val.support.size_x);
+    EXPECT_EQ(q.objects, (std::vector<int>{1, 2, 3, 4}));  // the modelbase
+  }
+  if (!lib.Contains(101)) GTEST_SKIP() << "real models not available";
+  for (std::uint64_t seed = 0; seed < 10; ++seed) {
+    auto content = [&](const char* name, std::map<int, int>* targets, std::set<int>* distractors) {
+      std::vector<std::string> warnings;
+      const Scene s = GenerateScene(p[name], lib, SceneSeed(2, seed), &warnings);
+      for (const std::string& w : warnings) ADD_FAILURE() << name << ": " << w;
+      for (const ObjectInstance& i : s.instances) {
+        if (i.is_target) ++(*targets)[i.obj_id];
+        else distractors->insert(i.obj_id);
+      }
+    };
+    std::map<int, int> t;
+    std::set<int> d;
+    content("tod_duplicates", &t, &d);  // 3 boxes + 2-4 copies (Fig. 4.6)
+    int instances = 0;
+    for (const auto& [id, n] : t) instances += n;
+    EXPECT_EQ(t.size(), 3u);
+    EXPECT_GE(instances, 5);
+    EXPECT_LE(instances, 7);
+    EXPECT_TRUE(d.empty());
+    t.clear();
+    content("tod_distractors", &t, &d);  // 3 boxes among 6-8 untrained textured objects
+    EXPECT_EQ(t.size(), 3u);
+    EXPECT_GE(d.size(), 6u);
+    EXPECT_LE(d.size(), 8u);
+    for (int id : d) EXPECT_TRUE(id == 5 || id == 6 || (id >= 101 && id <= 110)) << id;
+    t.clear();
+    d.clear();
+    content("tod_lookalike_absent", &t, &d);  // the look-alike without its original
+    EXPECT_EQ(d, (std::set<int>{17}));
+    EXPECT_EQ(t.count(3), 0u);
+    EXPECT_EQ(t.size(), 2u);
+    t.clear();
+    d.clear();
+    content("tod_lookalike_both", &t, &d);  // and with it
+    EXPECT_EQ(d, (std::set<int>{17}));
+    EXPECT_EQ(t.count(3), 1u);
+    EXPECT_EQ(t.size(), 3u);
+    d.clear();
   }
 }
 

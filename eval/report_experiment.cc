@@ -1,0 +1,176 @@
+// The experiment page (see report_experiment.h).
+#include "eval/report_experiment.h"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "eval/report_html.h"
+
+namespace testbed {
+namespace {
+
+using ojson = nlohmann::ordered_json;
+namespace fs = std::filesystem;
+using namespace report_html;  // NOLINT
+
+std::string Cell(const std::string& format, double v) {
+  char buf[64];
+  if (format == "percent") {
+    std::snprintf(buf, sizeof(buf), "%.1f %%", 100 * v);
+  } else if (format == "seconds") {
+    std::snprintf(buf, sizeof(buf), v < 1 ? "%.3g ms" : "%.2f s", v < 1 ? v * 1000 : v);
+  } else if (format == "count") {
+    std::snprintf(buf, sizeof(buf), "%.0f", v);
+  } else {
+    return Num(v, 3);
+  }
+  return buf;
+}
+
+const ojson& Need(const ojson& j, const std::string& key, const fs::path& file, const char* type) {
+  auto it = j.find(key);
+  if (it == j.end()) throw std::runtime_error(file.string() + ": field " + key + ": missing");
+  const bool ok = std::string(type) == "array" ? it->is_array() : (std::string(type) == "object" ? it->is_object() : true);
+  if (!ok) throw std::runtime_error(file.string() + ": field " + key + ": expected " + type);
+  return *it;
+}
+
+}  // namespace
+
+bool IsExperimentDir(const fs::path& dir) { return fs::is_regular_file(dir / "experiment.json"); }
+
+fs::path WriteExperimentReport(const fs::path& dir, const ReportOptions& options) {
+  const fs::path file = dir / "experiment.json";
+  ojson x;
+  try {
+    x = ojson::parse(ReadText(file));
+  } catch (const ojson::parse_error& e) {
+    throw std::runtime_error(file.string() + ": not valid JSON: " + e.what());
+  }
+  if (!x.is_object()) throw std::runtime_error(file.string() + ": expected a JSON object at the top");
+  const ojson& columns = Need(x, "columns", file, "array");
+  const ojson& arms = Need(x, "arms", file, "array");
+  const VegaScripts scripts = FindVegaScripts(options.npm_dir);
+  const fs::path out_dir = options.out_dir.empty() ? dir / "report" : options.out_dir;
+  fs::create_directories(out_dir);
+  const fs::path rel = fs::relative(dir, out_dir);
+
+  const std::string title = x.value("title", x.value("name", std::string("experiment")));
+  std::ostringstream h;
+  h << PageHead(title, scripts) << "</head>\n<body>\n";
+  h << "<h1>" << Html(title) << "</h1>\n<p class=\"sub\">experiment <code>" << Html(x.value("name", std::string()))
+    << "</code>";
+  if (!x.value("paper", std::string()).empty()) {
+    h << ", paper " << Html(x.value("paper", std::string())) << " section " << Html(x.value("section", std::string()));
+  }
+  h << "; detector <code>" << Html(x.value("detector", std::string())) << "</code>, " << x.value("runs", 0)
+    << " run(s) per arm (" << Html(x.value("repeat", std::string())) << "), seed " << x.value("seed", 0ull) << ", "
+    << Num(x.value("wall_s", 0.0), 1) << " s</p>\n";
+  if (!x.value("description", std::string()).empty()) {
+    h << "<p id=\"description\">" << Html(x.value("description", std::string())) << "</p>\n";
+  }
+  if (!x.value("claim", std::string()).empty()) {
+    h << "<p class=\"note\" id=\"claim\"><b>The paper reports:</b> " << Html(x.value("claim", std::string()))
+      << "</p>\n";
+  }
+
+  // Table: arms x columns.
+  h << "<h2>Results</h2>\n<table id=\"arms\">\n<tr><th>arm</th><th>preset</th><th>scenes</th>";
+  for (const ojson& c : columns) h << "<th>" << Html(c.value("label", c.value("key", std::string()))) << "</th>";
+  h << "<th>runs</th></tr>\n";
+  std::vector<Chart> charts;
+  for (const ojson& a : arms) {
+    h << "<tr><td>" << Html(a.value("label", a.value("id", std::string()))) << "</td><td>"
+      << Html(a.value("preset", std::string())) << "</td><td class=\"n\">" << a.value("scenes", 0) << "</td>";
+    const ojson stats = a.value("stats", ojson::object());
+    for (const ojson& c : columns) {
+      const std::string key = c.value("key", std::string()), format = c.value("format", std::string("number"));
+      const ojson s = stats.value(key, ojson::object());
+      h << "<td class=\"n\">";
+      if (s.value("n", 0) > 0) {
+        h << Cell(format, s.value("mean", 0.0));
+        if (s.value("n", 0) > 1) {
+          h << " &plusmn; " << Cell(format, s.value("std", 0.0)) << "<br><small>[" << Cell(format, s.value("min", 0.0))
+            << ", " << Cell(format, s.value("max", 0.0)) << "]</small>";
+        }
+      } else {
+        h << "n/a";
+      }
+      h << "</td>";
+    }
+    h << "<td>";
+    for (const ojson& r : a.value("runs", ojson::array())) {
+      const std::string d = r.value("dir", std::string());
+      h << "<a href=\"" << Html((rel / d / "report" / "index.html").generic_string()) << "\">" << r.value("run", 0)
+        << "</a> ";
+    }
+    h << "</td></tr>\n";
+  }
+  h << "</table>\n<p>Mean &plusmn; sample standard deviation over the runs, [min, max] below; each run is a bench "
+       "folder (<code>testbed report DIR/ARM/run_KK</code>).</p>\n";
+
+  const ojson ratios = x.value("ratios", ojson::array());
+  if (!ratios.empty()) {
+    h << "<h2>Ratios</h2>\n<table id=\"ratios\">\n<tr><th>ratio</th><th>value</th></tr>\n";
+    for (const ojson& r : ratios) {
+      h << "<tr><td>" << Html(r.value("label", std::string())) << "</td><td class=\"n\">"
+        << (r.contains("value") ? Num(r["value"].get<double>(), 2) : std::string("n/a")) << "</td></tr>\n";
+    }
+    h << "</table>\n";
+  }
+
+  // One chart per column: mean bar, min-max rule, a dot per run.
+  int ci = 0;
+  for (const ojson& c : columns) {
+    const std::string key = c.value("key", std::string()), label = c.value("label", key);
+    const bool percent = c.value("format", std::string()) == "percent";
+    ojson values = ojson::array();
+    for (const ojson& a : arms) {
+      const std::string arm = a.value("label", a.value("id", std::string()));
+      const ojson s = a.value("stats", ojson::object()).value(key, ojson::object());
+      if (s.value("n", 0) == 0) continue;
+      for (const ojson& r : a.value("runs", ojson::array())) {
+        const ojson v = r.value("values", ojson::object());
+        if (!v.contains(key)) continue;
+        values.push_back({{"arm", arm}, {"run", r.value("run", 0)}, {"value", v[key]},
+                          {"mean", s.value("mean", 0.0)}, {"min", s.value("min", 0.0)}, {"max", s.value("max", 0.0)}});
+      }
+    }
+    if (values.empty()) continue;
+    ojson spec = BaseSpec(label, values);
+    const ojson y_title = label;
+    ojson y = {{"type", "quantitative"}, {"title", y_title}};
+    if (percent) y["axis"] = {{"format", ".0%"}};
+    ojson x_enc = {{"field", "arm"}, {"type", "nominal"}, {"title", nullptr}, {"sort", nullptr},
+                   {"axis", {{"labelAngle", 0}}}};
+    ojson bar = {{"mark", {{"type", "bar"}, {"opacity", 0.55}}},
+                 {"encoding", {{"x", x_enc}, {"y", y}}}};
+    bar["encoding"]["y"]["field"] = "mean";
+    bar["encoding"]["y"]["aggregate"] = "max";
+    ojson rule = {{"mark", {{"type", "rule"}, {"strokeWidth", 2}}},
+                  {"encoding", {{"x", x_enc}, {"y", {{"field", "min"}, {"type", "quantitative"}, {"aggregate", "min"}}},
+                                {"y2", {{"field", "max"}, {"aggregate", "max"}}}}}};
+    ojson dots = {{"mark", {{"type", "point"}, {"filled", true}, {"size", 40}, {"color", "#222"}}},
+                  {"encoding", {{"x", x_enc}, {"y", {{"field", "value"}, {"type", "quantitative"}}},
+                                {"tooltip", ojson::array({{{"field", "arm"}}, {{"field", "run"}}, {{"field", "value"}}})}}}};
+    spec["layer"] = ojson::array({bar, rule, dots});
+    charts.push_back({"col" + std::to_string(ci++), label, spec});
+  }
+  if (!charts.empty()) h << "<h2>Plots</h2>\n" << ChartsHtml(charts);
+  const ojson warnings = x.value("warnings", ojson::array());
+  if (!warnings.empty()) {
+    h << "<h2>Warnings</h2>\n<ul>\n";
+    for (const ojson& w : warnings) h << "<li>" << Html(w.is_string() ? w.get<std::string>() : w.dump()) << "</li>\n";
+    h << "</ul>\n";
+  }
+  h << "<script>" << EmbedScript() << "</script>\n</body>\n</html>\n";
+  const fs::path index = out_dir / "index.html";
+  WriteText(index, h.str());
+  return index;
+}
+
+}  // namespace testbed

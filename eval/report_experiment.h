@@ -1,0 +1,21 @@
+#pragma once
+// The report page of a `testbed experiment` folder (DIR/experiment.json, written by
+// tools/cmd_experiment.cc): one self-contained DIR/report/index.html with the experiment's
+// title, paper section, description and the paper's own figures (claim), the table of arms
+// x columns (mean +- std over the runs, [min, max], runs), the ratios, and per column a
+// Vega-Lite chart of the arms' means with min-max bars and one dot per run; each run folder
+// is a bench folder with its own `testbed report`.
+//
+//   if (IsExperimentDir(dir)) WriteExperimentReport(dir);
+#include <filesystem>
+
+#include "eval/report.h"
+
+namespace testbed {
+
+bool IsExperimentDir(const std::filesystem::path& dir);  // DIR/experiment.json exists
+// Returns the page's path. Throws std::runtime_error naming experiment.json and the field
+// on a malformed file, or the missing Vega scripts (report.h FindVegaScripts).
+std::filesystem::path WriteExperimentReport(const std::filesystem::path& dir, const ReportOptions& options = {});
+
+}  // namespace testbed
