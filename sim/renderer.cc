@@ -20,9 +20,11 @@
 //     distorted image of the projected box's boundary.
 //
 // Ground truth choices (BOP's scene_gt_info semantics, computed exactly):
-//   - px_count_visib / mask_visib: pixels whose first hit is the instance AND whose
-//     depth is valid (inside [min_depth, max_depth]); BOP's visibility is defined on the
-//     depth image, so a pixel without valid depth does not count as visible;
+//   - px_count_visib / mask_visib: pixels whose first hit is the instance, whether or
+//     not the depth there is valid (inside [min_depth, max_depth]): BOP19's visibility
+//     (bop_toolkit visib_mode "bop19" counts pixels with missing depth as visible), so
+//     an object nearer than a sensor's minimum range is still visible in the colour
+//     image and in the ground truth (px_count_valid says how much of it has depth);
 //   - mask / px_count_all: the amodal silhouette = rays cast against that instance alone
 //     (any forward hit, no depth range) over the projected box of its model, on the
 //     3W x 3H canvas [-W, 2W) x [-H, 2H) centred on the image; px_count_all counts the
@@ -1142,17 +1144,17 @@ Frame Renderer::Impl::RenderRays(const CameraSpec& camera, const RenderOptions& 
         }
       }
       g.bbox_obj = box.Bop();
-      // Visible pixels (first hit with valid depth) lie inside the amodal rectangle.
+      // Visible pixels (first hit, BOP19: with or without valid depth) lie inside the
+      // amodal rectangle.
       Box vbox;
       const int vx0 = std::max(0, r.x0), vx1 = std::min(W, r.x1);
       const int vy0 = std::max(0, r.y0), vy1 = std::min(H, r.y1);
       const std::uint16_t id = static_cast<std::uint16_t>(k + 1);
       for (int y = vy0; y < vy1; ++y) {
         const auto* id_row = ids.ptr<std::uint16_t>(y);
-        const float* drow = depth.ptr<float>(y);
         std::uint8_t* vrow = g.mask_visib.ptr<std::uint8_t>(y);
         for (int x = vx0; x < vx1; ++x) {
-          if (id_row[x] != id || !(drow[x] > 0.0f)) continue;
+          if (id_row[x] != id) continue;
           vrow[x] = 255;
           ++g.px_count_visib;
           vbox.Add(x, y);

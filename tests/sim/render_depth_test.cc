@@ -306,7 +306,8 @@ TEST(RenderDepth, DepthRangeInvalidates) {
   Frame f = r.Render(cam, RenderOptions{});
   EXPECT_EQ(cv::countNonZero(f.image.depth), 0);
   ASSERT_EQ(f.gt.instances.size(), 1u);
-  EXPECT_EQ(f.gt.instances[0].px_count_visib, 0);  // visible needs valid depth
+  // BOP19: a pixel without valid depth still shows the object (in colour): visible.
+  EXPECT_EQ(f.gt.instances[0].px_count_visib, 640 * 480);
   EXPECT_EQ(f.gt.instances[0].px_count_valid, 0);
   EXPECT_EQ(f.gt.instances[0].px_count_all, 1050 * 1050);  // 2 m at 1 m, f = 525
   cam.max_depth = 1.1;
