@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -31,6 +32,15 @@ inline int ParseFlags(CLI::App& app, int argc, char** argv) {
 inline void AddThreadsFlag(CLI::App& app, int& threads) {
   app.add_option("--threads", threads, "worker threads (0 = all cores)")
       ->check(CLI::Range(0, 4096));
+}
+
+// The whole file as bytes. Throws std::runtime_error "<file>: cannot read".
+inline std::string ReadTextFile(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw std::runtime_error(file.string() + ": cannot read");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
 }
 
 // Writes `j` to `path` through a temporary file and a rename, so a reader never sees

@@ -18,13 +18,6 @@
 namespace testbed {
 namespace {
 
-std::string ReadText(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  if (!in) throw std::runtime_error(p.string() + ": cannot open for reading");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 }  // namespace
 
@@ -64,7 +57,7 @@ int RunEval(int argc, char** argv) {
   BopReader reader(dataset_dir);
   std::vector<PoseEstimate> estimates;
   {
-    const std::string text = ReadText(results_file);
+    const std::string text = ReadTextFile(results_file);
     if (text.find_first_not_of(" \t\r\n") != std::string::npos)
       estimates = ParsePoseResults(text, results_file);
   }
@@ -77,7 +70,7 @@ int RunEval(int argc, char** argv) {
     have_boxes = true;
   }
   std::string baseline_text;
-  if (!baseline_file.empty()) baseline_text = ReadText(baseline_file);  // fail before scoring
+  if (!baseline_file.empty()) baseline_text = ReadTextFile(baseline_file);  // fail before scoring
 
   Bop19Options bopt;
   bopt.compute_vsd = !no_vsd;

@@ -68,13 +68,6 @@ namespace {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-std::string ReadText(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw std::runtime_error(file.string() + ": cannot read");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 struct Column {
   std::string key, label, format;
@@ -187,7 +180,7 @@ json PresetJson(const std::string& name, std::string* source) {
   const ScenePreset p = FindPreset(name);
   *source = p.source;
   try {
-    return json::parse(ReadText(p.source));
+    return json::parse(ReadTextFile(p.source));
   } catch (const json::exception& e) {
     throw std::runtime_error(p.source + ": not valid JSON: " + e.what());
   }
@@ -198,7 +191,7 @@ Experiment ParseExperiment(const fs::path& file) {
   x.file = file;
   json j;
   try {
-    j = json::parse(ReadText(file));
+    j = json::parse(ReadTextFile(file));
   } catch (const json::exception& e) {
     throw std::invalid_argument(file.string() + ": not valid JSON: " + e.what());
   }
@@ -415,9 +408,9 @@ int RunExperiment(int argc, char** argv) {
       bool done = false;
       if (fs::is_regular_file(run / "SCORES.json") && fs::is_regular_file(run / "bench.json")) {
         try {
-          const json bench = json::parse(ReadText(run / "bench.json"));
+          const json bench = json::parse(ReadTextFile(run / "bench.json"));
           if (bench.value("experiment_run_key", std::string()) == run_key) {
-            scores = json::parse(ReadText(run / "SCORES.json"));
+            scores = json::parse(ReadTextFile(run / "SCORES.json"));
             done = true;
             if (!bench.value("reused_dataset", false)) dataset_of.emplace(images_key, run / "dataset");
             bar.Tick(a.scenes);

@@ -6,7 +6,7 @@
 // would in a preset / sensor / params file, naming the field):
 //   scene.PATH      a number in the scene preset JSON (scenes/generators.h), dotted, e.g.
 //                   scene.min_gap, scene.camera.look_at_jitter, scene.lights.0.intensity.
-//                   RANGE fields (num_objects, num_distractors, visib_fract, yaw_deg, ambient,
+//                   RANGE fields (num_objects, num_distractors, duplicates, visib_fract, yaw_deg, ambient,
 //                   camera.distance, camera.elevation_deg, camera.azimuth_deg, lights.*) take
 //                   scene.K = v (fixed: min = max = v), scene.K.min = v or scene.K.max = v
 //                   (one end; the other stays as the preset has it, or its default).
@@ -65,13 +65,6 @@ namespace {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-std::string ReadText(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw std::runtime_error(file.string() + ": cannot read");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 json ParseJsonText(const std::string& text, const std::string& where) {
   try {
@@ -88,6 +81,7 @@ struct RangeField {
 };
 const RangeField kRangeFields[] = {
     {"num_objects", NAN, NAN},          {"num_distractors", 0, 0},
+    {"duplicates", 0, 0},
     {"visib_fract", 0, 1},              {"yaw_deg", 0, 360},
     {"ambient", 0.3, 0.3},              {"camera.distance", NAN, NAN},
     {"camera.elevation_deg", NAN, NAN}, {"camera.azimuth_deg", 0, 360},
@@ -279,7 +273,7 @@ json MeasuredStats(const fs::path& dataset) {
   }
   std::sort(dirs.begin(), dirs.end());
   for (const fs::path& dir : dirs) {
-    const json j = ParseJsonText(ReadText(dir / "scene_stats.json"), (dir / "scene_stats.json").string());
+    const json j = ParseJsonText(ReadTextFile(dir / "scene_stats.json"), (dir / "scene_stats.json").string());
     ++scenes;
     objects += j.value("objects", 0);
     targets += j.value("targets", 0);
@@ -451,7 +445,7 @@ int RunSweep(int argc, char** argv) {
   const ScenePreset base_preset = FindPreset(preset_name);
   Documents base;
   base.preset_source = base_preset.source;
-  base.preset = ParseJsonText(ReadText(base_preset.source), base_preset.source);
+  base.preset = ParseJsonText(ReadTextFile(base_preset.source), base_preset.source);
   base.params = ParseJsonText(params_text.empty() ? "{}" : params_text,
                               !from_study.empty() ? "--params-from-study " + from_study
                                                   : (params_file.empty() ? "--params" : params_file));
@@ -471,7 +465,7 @@ int RunSweep(int argc, char** argv) {
                                   e.what());
     }
     base.sensor = sp.source.empty() ? json{{"name", sp.name}, {"type", "ideal"}}
-                                    : ParseJsonText(ReadText(sp.source), sp.source);
+                                    : ParseJsonText(ReadTextFile(sp.source), sp.source);
   }
   const std::vector<std::string> keys = ValidKeys(base);
   if (list_keys) {
@@ -551,7 +545,7 @@ int RunSweep(int argc, char** argv) {
   for (const SweepAxis& a : axes) config["axes"].push_back({{"key", a.key}, {"values", a.values}});
   const fs::path config_file = dir / "sweep_config.json";
   if (fs::exists(config_file)) {
-    const json old = ParseJsonText(ReadText(config_file), config_file.string());
+    const json old = ParseJsonText(ReadTextFile(config_file), config_file.string());
     if (old != config) {
       throw std::invalid_argument(config_file.string() +
                                   ": this folder holds a different sweep (preset, detector, params, sensor, seed, "
@@ -674,7 +668,7 @@ int RunSweep(int argc, char** argv) {
   json points = json::array();
   for (const PointSetup& s : setups) {
     const fs::path f = dir / "points" / PointName(s.point.index) / "point.json";
-    if (fs::exists(f)) points.push_back(ParseJsonText(ReadText(f), f.string()));
+    if (fs::exists(f)) points.push_back(ParseJsonText(ReadTextFile(f), f.string()));
   }
   const bool complete = points.size() == setups.size();
   // Breaking points: one curve along the break axis per combination of the other axes.

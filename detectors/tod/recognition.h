@@ -1,7 +1,7 @@
 #pragma once
 // TOD / CLUTSEG recognition (paper 003, sections 3.2.2 and 3.3): query features ->
-// k-NN matching against the modelbase (multi-probe LSH for ORB, FLANN KD-trees for SIFT,
-// or brute force for comparison), optional ratio test, injective model-feature mapping -> per object
+// k-NN matching against the modelbase (multi-probe LSH for ORB, own or OpenCV FLANN's;
+// FLANN KD-trees for SIFT; or brute force for comparison), optional ratio test, injective model-feature mapping -> per object
 // RANSAC-PnP called repeatedly on the correspondences not yet used (each accepted pose a
 // guess with a disjoint inlier set) -> ranking by inlier count -> refinement (matching
 // against that object's model only) -> rejection below accept_threshold.
@@ -30,6 +30,9 @@ struct MatchOptions {
   // "lsh": multi-probe LSH over binary (ORB) descriptors: FLANN's LshIndex algorithm
   // (tables of lsh_key_bits random descriptor bits, probing the buckets up to
   // lsh_multi_probe bits away, exact Hamming ranking of the candidates) on flat tables;
+  // "flann_lsh": the same algorithm and lsh_* parameters, but OpenCV's cvflann::LshIndex
+  // itself (for comparison; binary descriptors only; its key bits differ from "lsh"'s, both
+  // are seeded, so results differ but each is deterministic);
   // "kdtree": FLANN randomised KD-trees over float (SIFT) descriptors, L2;
   // "bf": brute force (Hamming for binary, L2 for float descriptors).
   std::string matcher = "lsh";
@@ -148,7 +151,7 @@ struct RecognitionResult {
 
 class Recognizer {
  public:
-  // Builds the LSH (or BF) indices: one over all objects, one per object.
+  // Builds the LSH (FLANN LSH, KD-tree or BF) indices: one over all objects, one per object.
   Recognizer(Modelbase modelbase, RecognitionOptions options, std::uint64_t index_seed = 1);
   ~Recognizer();
   const Modelbase& Models() const { return modelbase_; }

@@ -25,15 +25,16 @@ const std::vector<ParamSpec>& TodParamSpecs() {
   static const std::vector<ParamSpec> specs = {
       // Feature extraction (thesis table 4.1; the same for modelbase and query).
       ParamSpec::String("features", "orb",
-                        "feature extractor: orb (binary descriptors; matcher lsh or bf) | sift (cv::SIFT, float "
+                        "feature extractor: orb (binary descriptors; matcher lsh, flann_lsh or bf) | sift (cv::SIFT, float "
                         "descriptors; matcher kdtree or bf)"),
       ParamSpec::Int("n_features", 5000, "ORB / SIFT: desired number of features per image", 1, 1000000),
       ParamSpec::Int("octaves", 3, "ORB: pyramid levels", 1, 16),
       ParamSpec::Number("scale_factor", 1.2, "ORB: scale between pyramid levels", 1.01, 4),
       // Matching and pose estimation (thesis table 4.2).
       ParamSpec::String("matcher", "lsh",
-                        "nearest-neighbour search: lsh (multi-probe LSH, ORB) | kdtree (FLANN randomised KD-trees, "
-                        "SIFT) | bf (brute force, either)"),
+                        "nearest-neighbour search: lsh (multi-probe LSH, own flat-table implementation of FLANN's "
+                        "LshIndex, ORB) | flann_lsh (OpenCV's FLANN multi-probe LshIndex, same lsh_* params, ORB) | "
+                        "kdtree (FLANN randomised KD-trees, SIFT) | bf (brute force, either)"),
       ParamSpec::Int("lsh_table_number", 12, "LSH: hash tables", 1, 64),
       ParamSpec::Int("lsh_key_size", 20, "LSH: bits per hash key", 4, 32),
       ParamSpec::Int("lsh_multi_probe_level", 1,
@@ -121,13 +122,19 @@ TodDetector::TodDetector(DetectorParams params) : params_(std::move(params)), im
   const std::string features = p.String("features");
   Require(features == "orb" || features == "sift", "features", "must be orb or sift", "'" + features + "'");
   const std::string matcher = p.String("matcher");
-  Require(matcher == "lsh" || matcher == "kdtree" || matcher == "bf", "matcher", "must be lsh, kdtree or bf",
-          "'" + matcher + "'");
+  Require(matcher == "lsh" || matcher == "flann_lsh" || matcher == "kdtree" || matcher == "bf", "matcher",
+          "must be lsh, flann_lsh, kdtree or bf", "'" + matcher + "'");
   // Cross-key consistency (a parameter optimiser uses construction as its validity test).
   RequireKeys(!(features == "sift" && matcher == "lsh"), "features, matcher",
               "lsh needs binary descriptors (orb); use kdtree or bf with sift", features + " + " + matcher);
+  RequireKeys(!(features == "sift" && matcher == "flann_lsh"), "features, matcher",
+              "flann_lsh needs binary descriptors (orb); use kdtree or bf with sift", features + " + " + matcher);
+  // FLANN's LshIndex allocates 2^lsh_key_size bits per table (512 MB at 32 bits).
+  RequireKeys(!(matcher == "flann_lsh" && p.Int("lsh_key_size") > 24), "matcher, lsh_key_size",
+              "flann_lsh allocates 2^lsh_key_size bits per table: at most 24 bits",
+              std::to_string(p.Int("lsh_key_size")));
   RequireKeys(!(features == "orb" && matcher == "kdtree"), "features, matcher",
-              "kdtree needs float descriptors (sift); use lsh or bf with orb", features + " + " + matcher);
+              "kdtree needs float descriptors (sift); use lsh, flann_lsh or bf with orb", features + " + " + matcher);
   RequireKeys(!p.Bool("detect_do_ratio_test") || p.Int("detect_knn") >= 2, "detect_do_ratio_test, detect_knn",
               "the ratio test needs detect_knn >= 2", "knn " + std::to_string(p.Int("detect_knn")));
   RequireKeys(p.Int("detect_min_inliers_count") >= 4 && p.Int("refine_min_inliers_count") >= 4,

@@ -7,8 +7,9 @@
 // "renderer"); ORB model features inside each view's mask tied to their 3D points in
 // object coordinates; the modelbase is cached under
 // TrainingRenderer::CacheRoot() / "tod" / SHA-1(feature params, learning params, models).
-// Detect: ORB query features on the colour image of sensor 0, LSH (or brute-force)
-// matching, iterated RANSAC-PnP per object, ranking by inliers, refinement against the
+// Detect: ORB query features on the colour image of sensor 0, LSH matching (param
+// `matcher`: "lsh", own multi-probe LSH, default; "flann_lsh", OpenCV's FLANN LshIndex;
+// or "bf"), iterated RANSAC-PnP per object, ranking by inliers, refinement against the
 // guessed object's model, rejection below accept_threshold; one guess per capture as the
 // thesis (or all accepted guesses with `all_guesses`). Detection score = inlier count of
 // the refined guess.

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <set>
 #include <unistd.h>
 
@@ -125,22 +126,24 @@ TEST_F(TodRecognition, ModelbaseHasFeaturesOnTheModels) {
 
 // Property over random poses: one object on a table at a known pose (0.9-1.1 m, the
 // presets' range) is found within 1 cm and 5 degrees, as the scene's one guess.
-TEST_F(TodRecognition, OneObjectAtKnownPose) {
+void ExpectKnownPoses(const Detector& detector, const ModelLibrary& lib,
+                      const std::function<Capture(const Scene&, int)>& render, const std::string& label) {
+  SCOPED_TRACE(label);
   RandomStream rng(20261215);
   int trials = 0;
   for (int obj_id : {1, 2, 3, 4}) {
     const double yaw = rng.Uniform(0, 360), x = rng.Uniform(-0.05, 0.05), y = rng.Uniform(-0.05, 0.05);
     const double dist = rng.Uniform(0.9, 1.1), el = rng.Uniform(28, 45);
-    const auto model = lib_->Get(obj_id);
+    const auto model = lib.Get(obj_id);
     const Eigen::Vector3d target(x, y, 0.5 * model->info.size.z());
     const Scene s = TableScene({Upright(obj_id, x, y, yaw)}, dist, el, 0, target);
-    const Capture c = Render(s, 100 + obj_id);
-    const Detections d = detector_->Detect(c);
+    const Capture c = render(s, 100 + obj_id);
+    const Detections d = detector.Detect(c);
     ASSERT_FALSE(d.detections.empty()) << "obj " << obj_id;
     const Detection& best = d.detections[0];
     EXPECT_EQ(best.obj_id, obj_id);
     ASSERT_TRUE(best.cam_from_obj.has_value());
-    const Eigen::Isometry3d gt = CamFromObj(s, 0);
+    const Eigen::Isometry3d gt = s.cameras[0].world_from_cam.inverse() * s.instances[0].world_from_obj;
     const double et = (best.cam_from_obj->translation() - gt.translation()).norm();
     const double er = RotationErrorDeg(best.cam_from_obj->linear(), gt.linear());
     EXPECT_LT(et, 0.01) << "obj " << obj_id << " yaw " << yaw;
@@ -149,6 +152,47 @@ TEST_F(TodRecognition, OneObjectAtKnownPose) {
     ++trials;
   }
   EXPECT_EQ(trials, 4);
+}
+
+TEST_F(TodRecognition, OneObjectAtKnownPose) { ExpectKnownPoses(*detector_, *lib_, Render, "lsh"); }
+
+// The same with OpenCV's FLANN multi-probe LSH (matcher flann_lsh, same lsh_* params).
+TEST_F(TodRecognition, OneObjectAtKnownPoseFlannLsh) {
+  auto flann = MakeDetector("tod", R"({"poses": "renderer", "views": 24, "matcher": "flann_lsh"})");
+  flann->Train(*lib_, *trainer_);
+  EXPECT_TRUE(static_cast<const TodDetector&>(*flann).ModelbaseStats().loaded_from_cache);
+  ExpectKnownPoses(*flann, *lib_, Render, "flann_lsh");
+}
+
+// flann_lsh: one Detect call gives the same result on 1 and 2 threads (matching chunks,
+// per-object RANSAC), and the FLANN index build is seeded (a second detector agrees).
+TEST_F(TodRecognition, FlannLshThreadIndependent) {
+  const Scene s = TableScene({Upright(1, -0.12, 0, 30), Upright(2, 0.0, 0.03, 100), Upright(4, 0.12, 0, 200)}, 1.0,
+                             35, 20, Eigen::Vector3d(0, 0, 0.1));
+  const Capture c = Render(s, 410);
+  std::vector<Detections> runs;
+  std::vector<TodRecognitionStats> stats;
+  for (const char* params : {R"({"poses": "renderer", "views": 24, "matcher": "flann_lsh", "threads": 1})",
+                             R"({"poses": "renderer", "views": 24, "matcher": "flann_lsh", "threads": 2})",
+                             R"({"poses": "renderer", "views": 24, "matcher": "flann_lsh", "threads": 2})"}) {
+    auto det = MakeDetector("tod", params);
+    det->Train(*lib_, *trainer_);
+    TodRecognitionStats st;
+    runs.push_back(static_cast<const TodDetector&>(*det).DetectWithStats(c, &st));
+    stats.push_back(st);
+  }
+  ASSERT_FALSE(runs[0].detections.empty());
+  EXPECT_GT(stats[0].detect_correspondences, 0);
+  for (size_t r = 1; r < runs.size(); ++r) {
+    EXPECT_EQ(stats[r].detect_correspondences, stats[0].detect_correspondences) << "run " << r;
+    EXPECT_EQ(stats[r].refine_correspondences, stats[0].refine_correspondences) << "run " << r;
+    ASSERT_EQ(runs[r].detections.size(), runs[0].detections.size()) << "run " << r;
+    for (size_t i = 0; i < runs[0].detections.size(); ++i) {
+      EXPECT_EQ(runs[r].detections[i].obj_id, runs[0].detections[i].obj_id) << "run " << r;
+      EXPECT_EQ(runs[r].detections[i].score, runs[0].detections[i].score) << "run " << r;
+      EXPECT_TRUE(runs[r].detections[i].cam_from_obj->isApprox(*runs[0].detections[i].cam_from_obj, 0)) << "run " << r;
+    }
+  }
 }
 
 TEST_F(TodRecognition, EmptySceneHasNoGuessAboveAcceptThreshold) {
@@ -296,6 +340,47 @@ TEST(TodSift, OneObjectAtKnownPose) {
   std::filesystem::remove_all(cache);
 }
 
+// FeatureIndex "flann_lsh" (cvflann::LshIndex) on random binary descriptors: the k-NN
+// lists over several query chunks are identical for 1 and 2 threads and for a second
+// index of the same seed; a query equal to a train row finds it at distance 0; float
+// descriptors are refused.
+TEST(TodFeatureIndex, FlannLshDeterministicAndThreadIndependent) {
+  RandomStream rng(77);
+  cv::Mat train(3000, 32, CV_8U), query(700, 32, CV_8U);  // 700 rows: three 256-row chunks
+  for (int r = 0; r < train.rows; ++r)
+    for (int c = 0; c < 32; ++c) train.at<unsigned char>(r, c) = static_cast<unsigned char>(rng.UniformInt(0, 255));
+  for (int r = 0; r < query.rows; ++r) {
+    train.row((r * 7) % train.rows).copyTo(query.row(r));
+    if (r % 2) query.at<unsigned char>(r, r % 32) ^= static_cast<unsigned char>(1u << (r % 8));  // one bit off
+  }
+  tod::MatchOptions o;
+  o.matcher = "flann_lsh";
+  o.lsh_multi_probe = 1;
+  o.threads = 1;
+  const tod::FeatureIndex one(train, o, 5);
+  o.threads = 2;
+  const tod::FeatureIndex two(train, o, 5), again(train, o, 5);
+  const auto a = one.Knn(query, 3), b = two.Knn(query, 3), c = again.Knn(query, 3);
+  ASSERT_EQ(a.size(), static_cast<size_t>(query.rows));
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(a, c);
+  int exact = 0;
+  for (int r = 0; r < query.rows; ++r) {
+    ASSERT_FALSE(a[static_cast<size_t>(r)].empty()) << r;
+    for (size_t j = 1; j < a[static_cast<size_t>(r)].size(); ++j)
+      EXPECT_LE(a[static_cast<size_t>(r)][j - 1].second, a[static_cast<size_t>(r)][j].second);
+    if (r % 2 == 0) {
+      EXPECT_EQ(a[static_cast<size_t>(r)][0], std::make_pair((r * 7) % train.rows, 0.0f)) << r;
+      ++exact;
+    } else {
+      EXPECT_LE(a[static_cast<size_t>(r)][0].second, 1.0f) << r;  // the one-bit neighbour (multi-probe 1)
+    }
+  }
+  EXPECT_EQ(exact, 350);
+  cv::Mat sift(10, 128, CV_32F, cv::Scalar(0.5));
+  EXPECT_THROW(tod::FeatureIndex(sift, o, 5), std::invalid_argument);
+}
+
 // Construction is the validity test of a parameter set: inconsistent combinations throw
 // std::invalid_argument with a one-line message naming the keys.
 TEST(TodParams, InconsistentCombinationsThrow) {
@@ -307,6 +392,7 @@ TEST(TodParams, InconsistentCombinationsThrow) {
       {R"({"features": "sift", "matcher": "lsh"})", {"features", "matcher"}},
       {R"({"features": "sift"})", {"features", "matcher"}},  // default matcher lsh
       {R"({"features": "orb", "matcher": "kdtree"})", {"features", "matcher"}},
+      {R"({"features": "sift", "matcher": "flann_lsh"})", {"features", "matcher"}},
       {R"({"features": "surf"})", {"features"}},
       {R"({"matcher": "annoy"})", {"matcher"}},
       {R"({"refine_min_inliers_count": 3})", {"refine_min_inliers_count"}},
@@ -324,7 +410,8 @@ TEST(TodParams, InconsistentCombinationsThrow) {
     }
   }
   for (const char* ok : {R"({"features": "sift", "matcher": "kdtree"})", R"({"features": "sift", "matcher": "bf"})",
-                         R"({"features": "orb", "matcher": "bf"})", R"({})"}) {
+                         R"({"features": "orb", "matcher": "bf"})", R"({"features": "orb", "matcher": "flann_lsh"})",
+                         R"({})"}) {
     EXPECT_NO_THROW(MakeDetector("tod", ok)) << ok;
   }
 }
