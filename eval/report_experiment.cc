@@ -17,20 +17,6 @@ using ojson = nlohmann::ordered_json;
 namespace fs = std::filesystem;
 using namespace report_html;  // NOLINT
 
-std::string Cell(const std::string& format, double v) {
-  char buf[64];
-  if (format == "percent") {
-    std::snprintf(buf, sizeof(buf), "%.1f %%", 100 * v);
-  } else if (format == "seconds") {
-    std::snprintf(buf, sizeof(buf), v < 1 ? "%.3g ms" : "%.2f s", v < 1 ? v * 1000 : v);
-  } else if (format == "count") {
-    std::snprintf(buf, sizeof(buf), "%.0f", v);
-  } else {
-    return Num(v, 3);
-  }
-  return buf;
-}
-
 const ojson& Need(const ojson& j, const std::string& key, const fs::path& file, const char* type) {
   auto it = j.find(key);
   if (it == j.end()) throw std::runtime_error(file.string() + ": field " + key + ": missing");
@@ -42,6 +28,26 @@ const ojson& Need(const ojson& j, const std::string& key, const fs::path& file, 
 }  // namespace
 
 bool IsExperimentDir(const fs::path& dir) { return fs::is_regular_file(dir / "experiment.json"); }
+
+bool IsExperimentFormat(const std::string& f) {
+  return f == "percent" || f == "seconds" || f == "millimetres" || f == "count" || f == "number";
+}
+
+std::string FormatExperimentValue(const std::string& format, double v) {
+  char buf[64];
+  if (format == "percent") {
+    std::snprintf(buf, sizeof(buf), "%.1f %%", 100 * v);
+  } else if (format == "seconds") {
+    std::snprintf(buf, sizeof(buf), v < 1 ? "%.3g ms" : "%.2f s", v < 1 ? v * 1000 : v);
+  } else if (format == "millimetres") {
+    std::snprintf(buf, sizeof(buf), "%.3g mm", v * 1000);
+  } else if (format == "count") {
+    std::snprintf(buf, sizeof(buf), v == std::floor(v) ? "%.0f" : "%.1f", v);
+  } else {
+    return Num(v, 3);
+  }
+  return buf;
+}
 
 fs::path WriteExperimentReport(const fs::path& dir, const ReportOptions& options) {
   const fs::path file = dir / "experiment.json";
@@ -69,7 +75,7 @@ fs::path WriteExperimentReport(const fs::path& dir, const ReportOptions& options
   }
   h << "; detector <code>" << Html(x.value("detector", std::string())) << "</code>, " << x.value("runs", 0)
     << " run(s) per arm (" << Html(x.value("repeat", std::string())) << "), seed " << x.value("seed", 0ull) << ", "
-    << Num(x.value("wall_s", 0.0), 1) << " s</p>\n";
+    << Num(x.value("runs_wall_s", x.value("wall_s", 0.0)), 1) << " s of closed-loop runs</p>\n";
   if (!x.value("description", std::string()).empty()) {
     h << "<p id=\"description\">" << Html(x.value("description", std::string())) << "</p>\n";
   }
@@ -78,40 +84,45 @@ fs::path WriteExperimentReport(const fs::path& dir, const ReportOptions& options
       << "</p>\n";
   }
 
-  // Table: arms x columns.
-  h << "<h2>Results</h2>\n<table id=\"arms\">\n<tr><th>arm</th><th>preset</th><th>scenes</th>";
-  for (const ojson& c : columns) h << "<th>" << Html(c.value("label", c.value("key", std::string()))) << "</th>";
-  h << "<th>runs</th></tr>\n";
-  std::vector<Chart> charts;
+  // Table: one row per measure, one column per arm (experiments have more measures than arms).
+  h << "<h2>Results</h2>\n<table id=\"arms\">\n<tr><th>measure</th>";
   for (const ojson& a : arms) {
-    h << "<tr><td>" << Html(a.value("label", a.value("id", std::string()))) << "</td><td>"
-      << Html(a.value("preset", std::string())) << "</td><td class=\"n\">" << a.value("scenes", 0) << "</td>";
-    const ojson stats = a.value("stats", ojson::object());
-    for (const ojson& c : columns) {
-      const std::string key = c.value("key", std::string()), format = c.value("format", std::string("number"));
-      const ojson s = stats.value(key, ojson::object());
+    h << "<th>" << Html(a.value("label", a.value("id", std::string()))) << "<br><small>" << Html(a.value("preset", std::string()))
+      << ", " << a.value("scenes", 0) << " scenes</small></th>";
+  }
+  h << "</tr>\n";
+  for (const ojson& c : columns) {
+    const std::string key = c.value("key", std::string()), format = c.value("format", std::string("number"));
+    h << "<tr><td>" << Html(c.value("label", key)) << "<br><small><code>" << Html(key) << "</code></small></td>";
+    for (const ojson& a : arms) {
+      const ojson s = a.value("stats", ojson::object()).value(key, ojson::object());
       h << "<td class=\"n\">";
       if (s.value("n", 0) > 0) {
-        h << Cell(format, s.value("mean", 0.0));
+        h << FormatExperimentValue(format, s.value("mean", 0.0));
         if (s.value("n", 0) > 1) {
-          h << " &plusmn; " << Cell(format, s.value("std", 0.0)) << "<br><small>[" << Cell(format, s.value("min", 0.0))
-            << ", " << Cell(format, s.value("max", 0.0)) << "]</small>";
+          h << " &plusmn; " << FormatExperimentValue(format, s.value("std", 0.0)) << "<br><small>["
+            << FormatExperimentValue(format, s.value("min", 0.0)) << ", " << FormatExperimentValue(format, s.value("max", 0.0))
+            << "]</small>";
         }
       } else {
         h << "n/a";
       }
       h << "</td>";
     }
+    h << "</tr>\n";
+  }
+  h << "<tr><td>run folders</td>";
+  for (const ojson& a : arms) {
     h << "<td>";
     for (const ojson& r : a.value("runs", ojson::array())) {
       const std::string d = r.value("dir", std::string());
       h << "<a href=\"" << Html((rel / d / "report" / "index.html").generic_string()) << "\">" << r.value("run", 0)
         << "</a> ";
     }
-    h << "</td></tr>\n";
+    h << "</td>";
   }
-  h << "</table>\n<p>Mean &plusmn; sample standard deviation over the runs, [min, max] below; each run is a bench "
-       "folder (<code>testbed report DIR/ARM/run_KK</code>).</p>\n";
+  h << "</tr>\n</table>\n<p>Mean &plusmn; sample standard deviation over the runs, [min, max] below; each run is a bench "
+       "folder with its own report (<code>testbed report DIR/ARM/run_KK</code>).</p>\n";
 
   const ojson ratios = x.value("ratios", ojson::array());
   if (!ratios.empty()) {
@@ -124,6 +135,7 @@ fs::path WriteExperimentReport(const fs::path& dir, const ReportOptions& options
   }
 
   // One chart per column: mean bar, min-max rule, a dot per run.
+  std::vector<Chart> charts;
   int ci = 0;
   for (const ojson& c : columns) {
     const std::string key = c.value("key", std::string()), label = c.value("label", key);

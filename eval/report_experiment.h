@@ -8,12 +8,19 @@
 //
 //   if (IsExperimentDir(dir)) WriteExperimentReport(dir);
 #include <filesystem>
+#include <string>
 
 #include "eval/report.h"
 
 namespace testbed {
 
 bool IsExperimentDir(const std::filesystem::path& dir);  // DIR/experiment.json exists
+// A column value as text by its experiment-file format: percent (0.967 -> "96.7 %"),
+// seconds ("174 ms", "2.31 s"), millimetres (metres shown in mm: 0.00165 -> "1.65 mm"),
+// count (integers as is, means with one decimal), number (3 decimals or 3 digits).
+std::string FormatExperimentValue(const std::string& format, double v);
+// The formats above, for validating experiment files.
+bool IsExperimentFormat(const std::string& format);
 // Returns the page's path. Throws std::runtime_error naming experiment.json and the field
 // on a malformed file, or the missing Vega scripts (report.h FindVegaScripts).
 std::filesystem::path WriteExperimentReport(const std::filesystem::path& dir, const ReportOptions& options = {});

@@ -17,10 +17,13 @@
 //                                      the thesis' "20 runs of a randomised system on one
 //                                      validation set"
 //   vsd                                compute VSD (default false: it dominates scoring)
-//   columns  [{key, label, format}]    dotted paths into SCORES.json ("success_rate",
+//   columns  [{key, label, format, missing}]   dotted paths into SCORES.json ("success_rate",
 //                                      "guess_stats.success_mean_trans_m",
 //                                      "detector_stats.recognition.mean_query_features");
-//                                      format: percent | number | seconds | count
+//                                      format: percent | number | seconds | millimetres |
+//                                      count (report_experiment.h FormatExperimentValue);
+//                                      missing: the value of a run whose SCORES.json lacks
+//                                      the key (e.g. 0 for guess_stats.confusions_by_object.ID)
 //   arms     [{id, label, preset, scene, params, sensor, scenes}]
 //                                      id: [a-z0-9_-]+; scene: a JSON merge patch (RFC 7386)
 //                                      applied to the preset's JSON before its strict parser
@@ -43,6 +46,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -71,6 +75,7 @@ namespace fs = std::filesystem;
 
 struct Column {
   std::string key, label, format;
+  std::optional<double> missing;  // the value when SCORES.json lacks the key (e.g. 0 for counts by id)
 };
 struct Arm {
   std::string id, label;
@@ -224,13 +229,17 @@ Experiment ParseExperiment(const fs::path& file) {
   if (cols.empty()) top.Fail("columns", "needs at least one column");
   for (std::size_t i = 0; i < cols.size(); ++i) {
     const Fields f(file, cols[i], "columns." + std::to_string(i));
-    f.OnlyKeys({"key", "label", "format"});
+    f.OnlyKeys({"key", "label", "format", "missing"});
     Column c;
     c.key = f.String("key", "", true);
     c.label = f.String("label", c.key);
     c.format = f.String("format", "number");
-    if (c.format != "percent" && c.format != "number" && c.format != "seconds" && c.format != "count") {
-      f.Fail("format", "\"" + c.format + "\": expected percent, number, seconds or count");
+    if (f.Has("missing")) {
+      if (!cols[i]["missing"].is_number()) f.Fail("missing", "expected a number, got " + cols[i]["missing"].dump());
+      c.missing = cols[i]["missing"].get<double>();
+    }
+    if (!IsExperimentFormat(c.format)) {
+      f.Fail("format", "\"" + c.format + "\": expected percent, number, seconds, millimetres or count");
     }
     x.columns.push_back(c);
   }
@@ -319,19 +328,7 @@ json Stats(const std::vector<double>& v) {
               {"max", *std::max_element(v.begin(), v.end())}};
 }
 
-std::string Format(const Column& c, double v) {
-  char buf[64];
-  if (c.format == "percent") {
-    std::snprintf(buf, sizeof(buf), "%.1f %%", 100 * v);
-  } else if (c.format == "seconds") {
-    std::snprintf(buf, sizeof(buf), v < 1 ? "%.3g ms" : "%.2f s", v < 1 ? v * 1000 : v);
-  } else if (c.format == "count") {
-    std::snprintf(buf, sizeof(buf), "%.0f", v);
-  } else {
-    std::snprintf(buf, sizeof(buf), std::fabs(v) < 0.01 && v != 0 ? "%.3g" : "%.3f", v);
-  }
-  return buf;
-}
+std::string Format(const Column& c, double v) { return FormatExperimentValue(c.format, v); }
 
 }  // namespace
 
@@ -391,6 +388,7 @@ int RunExperiment(int argc, char** argv) {
   json arms_out = json::array();
   std::map<std::string, std::vector<json>> scores_of;  // arm id -> per-run SCORES.json
   std::vector<std::string> warnings;
+  double runs_wall_s = 0;  // the closed-loop runs' own wall times (also of kept runs)
   for (int k = 0; k < x.runs; ++k) {
     for (const Arm& a : x.arms) {
       const std::uint64_t run_seed = x.repeat == "scenes" ? x.seed + static_cast<std::uint64_t>(k) : x.seed;
@@ -412,6 +410,9 @@ int RunExperiment(int argc, char** argv) {
           if (bench.value("experiment_run_key", std::string()) == run_key) {
             scores = json::parse(ReadTextFile(run / "SCORES.json"));
             done = true;
+            if (bench.contains("time_s") && bench["time_s"].contains("wall")) {
+              runs_wall_s += bench["time_s"]["wall"].get<double>();
+            }
             if (!bench.value("reused_dataset", false)) dataset_of.emplace(images_key, run / "dataset");
             bar.Tick(a.scenes);
           }
@@ -445,6 +446,7 @@ int RunExperiment(int argc, char** argv) {
         const ClosedLoopResult r = RunClosedLoop(o, run);
         for (const std::string& w : r.warnings) warnings.push_back(w);
         scores = r.scores;
+        runs_wall_s += r.wall_s;
         if (o.reuse_dataset.empty()) dataset_of.emplace(images_key, run / "dataset");
         RecordRun(db, run);
         if (!no_report) WriteReport(run);
@@ -464,7 +466,11 @@ int RunExperiment(int argc, char** argv) {
     for (int k = 0; k < x.runs; ++k) {
       json values = json::object();
       for (const Column& c : x.columns) {
-        if (auto v = ValueAt(all[static_cast<std::size_t>(k)], c.key)) values[c.key] = *v;
+        if (auto v = ValueAt(all[static_cast<std::size_t>(k)], c.key)) {
+          values[c.key] = *v;
+        } else if (c.missing) {
+          values[c.key] = *c.missing;
+        }
       }
       char run_name[32];
       std::snprintf(run_name, sizeof(run_name), "run_%02d", k);
@@ -512,7 +518,8 @@ int RunExperiment(int argc, char** argv) {
                     {"arms", arms_out},
                     {"ratios", ratios_out},
                     {"warnings", warnings},
-                    {"wall_s", wall_s}};
+                    {"wall_s", wall_s},
+                    {"runs_wall_s", runs_wall_s}};
   WriteJsonAtomic(dir / "experiment.json", out);
 
   // Table.
@@ -542,7 +549,8 @@ int RunExperiment(int argc, char** argv) {
     }
   }
   if (!x.claim.empty()) std::printf("paper: %s\n", x.claim.c_str());
-  std::printf("%s, %.1f s; experiment database %s\n", (dir / "experiment.json").c_str(), wall_s, db.c_str());
+  std::printf("%s, %.1f s (closed-loop runs %.1f s); experiment database %s\n", (dir / "experiment.json").c_str(),
+              wall_s, runs_wall_s, db.c_str());
   if (!no_report) {
     const fs::path html = WriteExperimentReport(dir);
     std::printf("report: %s\n", html.c_str());

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <ctime>
 #include <filesystem>
 
 #include "models/model_io.h"
@@ -85,10 +86,12 @@ TEST(RealModels, EachLoadsWithExpectedTrianglesAndSize) {
 TEST(RealModels, YcbLoadsWellUnderOneSecond) {
   const auto file = RealDir() / "ycb" / "003_cracker_box" / "textured.obj";
   if (!std::filesystem::exists(file)) GTEST_SKIP() << "no " << file;
-  const auto t0 = std::chrono::steady_clock::now();
+  // Process CPU time, not wall time: a loaded machine (CI neighbours, ctest -j) must not
+  // fail a check of this code's own cost.
+  const std::clock_t c0 = std::clock();
   Mesh m = LoadMesh(file);
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_LT(s, 1.0);
+  const double s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+  EXPECT_LT(s, 1.0) << "CPU seconds to load " << file;
   ASSERT_FALSE(m.materials.empty());
   ASSERT_TRUE(m.materials[0].texture);
   EXPECT_EQ(m.materials[0].texture->width, 4096);
