@@ -58,15 +58,6 @@ std::string Compact(const json& j) {
   return s == "{}" ? "(defaults)" : s;
 }
 
-json Diff(const json& params, const json& defaults) {
-  json d = json::object();
-  if (!params.is_object()) return d;
-  for (auto it = params.begin(); it != params.end(); ++it) {
-    auto def = defaults.find(it.key());
-    if (def == defaults.end() || *def != it.value()) d[it.key()] = it.value();
-  }
-  return d;
-}
 
 struct Experiment {
   ParamSet set;
@@ -126,7 +117,7 @@ ReportSummary WriteOptimizeReport(const fs::path& study_dir, const ReportOptions
     } catch (const json::exception&) {
       e.params = json::object();
     }
-    e.diff = Diff(e.params, defaults);
+    e.diff = ParamsDiff(e.params, defaults);
     exps.push_back(std::move(e));
   }
   std::vector<const Experiment*> by_time;
@@ -285,7 +276,7 @@ ReportSummary WriteOptimizeReport(const fs::path& study_dir, const ReportOptions
     } catch (const json::exception&) {
       bp = json::object();
     }
-    info_row("best set", "set " + std::to_string(best_set->id) + ": " + Compact(Diff(bp, defaults)));
+    info_row("best set", "set " + std::to_string(best_set->id) + ": " + Compact(ParamsDiff(bp, defaults)));
   }
   h << "</table>\n";
 
@@ -324,7 +315,7 @@ ReportSummary WriteOptimizeReport(const fs::path& study_dir, const ReportOptions
       } catch (const json::exception&) {
         params = json::object();
       }
-      h << "<tr><td class=\"n\">" << p.id << "</td><td><code>" << Html(Compact(Diff(params, defaults)))
+      h << "<tr><td class=\"n\">" << p.id << "</td><td><code>" << Html(Compact(ParamsDiff(params, defaults)))
         << "</code></td><td>" << Html(p.note) << "</td></tr>\n";
     }
     h << "</table>\n";
@@ -338,6 +329,16 @@ ReportSummary WriteOptimizeReport(const fs::path& study_dir, const ReportOptions
   summary.index_html = out_dir / "index.html";
   report_html::WriteText(summary.index_html, h.str());
   return summary;
+}
+
+nlohmann::json ParamsDiff(const nlohmann::json& params, const nlohmann::json& defaults) {
+  nlohmann::json d = nlohmann::json::object();
+  if (!params.is_object()) return d;
+  for (auto it = params.begin(); it != params.end(); ++it) {
+    auto def = defaults.find(it.key());
+    if (def == defaults.end() || *def != it.value()) d[it.key()] = it.value();
+  }
+  return d;
 }
 
 }  // namespace testbed

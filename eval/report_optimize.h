@@ -17,6 +17,8 @@
 //   if (IsOptimizeStudyDir("out/study")) WriteOptimizeReport("out/study");
 #include <filesystem>
 
+#include <nlohmann/json.hpp>
+
 #include "eval/report.h"
 
 namespace testbed {
@@ -29,5 +31,9 @@ bool IsOptimizeStudyDir(const std::filesystem::path& dir);
 // std::invalid_argument on bad options. options.dataset_dir, results_file, split and
 // overlays do not apply (a study page has no overlays).
 ReportSummary WriteOptimizeReport(const std::filesystem::path& study_dir, const ReportOptions& options = {});
+
+// The keys of a parameter set `params` whose value differs from `defaults` (or that
+// `defaults` lacks): how the page, `optimize status` and `runs params` show a set.
+nlohmann::json ParamsDiff(const nlohmann::json& params, const nlohmann::json& defaults);
 
 }  // namespace testbed

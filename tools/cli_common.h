@@ -2,6 +2,9 @@
 // Shared pieces of the `testbed` commands: flag parsing with one-line errors, the
 // --threads flag, atomic JSON output files.
 #include <CLI/CLI.hpp>
+#include <ostream>
+#include <vector>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -41,6 +44,31 @@ inline std::string ReadTextFile(const std::filesystem::path& file) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+// Rows as an aligned text table (first row = header, a rule of dashes under it; trailing
+// blanks trimmed), e.g. `testbed runs list` and `testbed optimize status`.
+inline void PrintTextTable(const std::vector<std::vector<std::string>>& rows, std::ostream& out = std::cout) {
+  std::vector<std::size_t> w;
+  for (const auto& row : rows) {
+    if (w.size() < row.size()) w.resize(row.size(), 0);
+    for (std::size_t i = 0; i < row.size(); ++i) w[i] = std::max(w[i], row[i].size());
+  }
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    std::string line;
+    for (std::size_t i = 0; i < rows[r].size(); ++i) {
+      std::string cell = rows[r][i];
+      if (i + 1 < rows[r].size()) cell.resize(w[i], ' ');
+      line += (i ? "  " : "") + cell;
+    }
+    while (!line.empty() && line.back() == ' ') line.pop_back();
+    out << line << "\n";
+    if (r == 0) {
+      std::string sep;
+      for (std::size_t i = 0; i < w.size(); ++i) sep += (i ? "  " : "") + std::string(w[i], '-');
+      out << sep << "\n";
+    }
+  }
 }
 
 // Writes `j` to `path` through a temporary file and a rename, so a reader never sees

@@ -90,29 +90,6 @@ json RunJson(const RunRow& r, bool all) {
   return j;
 }
 
-// Prints rows as an aligned table (first row = header).
-void PrintTable(const std::vector<std::vector<std::string>>& rows) {
-  std::vector<std::size_t> w;
-  for (const auto& row : rows) {
-    if (w.size() < row.size()) w.resize(row.size(), 0);
-    for (std::size_t i = 0; i < row.size(); ++i) w[i] = std::max(w[i], row[i].size());
-  }
-  for (std::size_t r = 0; r < rows.size(); ++r) {
-    std::string line;
-    for (std::size_t i = 0; i < rows[r].size(); ++i) {
-      std::string cell = rows[r][i];
-      if (i + 1 < rows[r].size()) cell.resize(w[i], ' ');
-      line += (i ? "  " : "") + cell;
-    }
-    std::cout << line << "\n";
-    if (r == 0) {
-      std::string sep;
-      for (std::size_t i = 0; i < w.size(); ++i) sep += (i ? "  " : "") + std::string(w[i], '-');
-      std::cout << sep << "\n";
-    }
-  }
-}
-
 ExperimentDb OpenExisting(const std::string& db) {
   ExperimentDbOptions o;
   o.create = false;
@@ -152,7 +129,7 @@ int List(const std::string& db_path, const RunFilter& filter, bool as_json) {
                     OptStr(r.seed), OptStr(r.images), Score(r, "bop19_average_recall"), Score(r, "recall"),
                     Score(r, "time_per_image_s"), r.run_dir});
   }
-  PrintTable(rows);
+  PrintTextTable(rows);
   return 0;
 }
 
@@ -201,7 +178,7 @@ int Show(const std::string& db_path, const std::string& id_arg, bool all, bool a
     if (Shown(kv.first, all)) keys.insert(kv.first);
   }
   for (const std::string& k : OrderedKeys(keys)) rows.push_back({k, Fmt(r.scores.at(k))});
-  PrintTable(rows);
+  PrintTextTable(rows);
   return 0;
 }
 
@@ -271,7 +248,7 @@ int Compare(const std::string& db_path, const std::vector<std::string>& id_args,
     }
     rows.push_back(row);
   }
-  PrintTable(rows);
+  PrintTextTable(rows);
   std::cout << "(delta: against run " << runs.front().id << "; '-': the score does not apply to that run)\n";
   return 0;
 }

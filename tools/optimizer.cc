@@ -10,7 +10,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "eval/report_optimize.h"
 #include "eval/sweep.h"
+#include "tools/cli_common.h"
 
 namespace testbed {
 namespace {
@@ -144,16 +146,6 @@ std::string ValidityProblem(const std::string& detector, const std::string& para
     }
     return m.empty() ? "rejected by the detector" : m;
   }
-}
-
-json ParamsDiff(const json& params, const json& defaults) {
-  json d = json::object();
-  if (!params.is_object()) return d;
-  for (auto it = params.begin(); it != params.end(); ++it) {
-    auto def = defaults.find(it.key());
-    if (def == defaults.end() || *def != it.value()) d[it.key()] = it.value();
-  }
-  return d;
 }
 
 std::string ReadParamsArg(const std::string& arg) {
@@ -372,25 +364,7 @@ void PrintParamSetTable(const std::vector<ParamSet>& sets, const std::string& ob
     row.push_back(r["note"].is_null() ? "" : r["note"].get<std::string>());
     rows.push_back(row);
   }
-  std::vector<std::size_t> w(header.size(), 0);
-  for (const auto& row : rows) {
-    for (std::size_t i = 0; i < row.size(); ++i) w[i] = std::max(w[i], row[i].size());
-  }
-  for (std::size_t r = 0; r < rows.size(); ++r) {
-    std::string line;
-    for (std::size_t i = 0; i < rows[r].size(); ++i) {
-      std::string cell = rows[r][i];
-      if (i + 1 < rows[r].size()) cell.resize(w[i], ' ');
-      line += (i ? "  " : "") + cell;
-    }
-    while (!line.empty() && line.back() == ' ') line.pop_back();
-    out << line << "\n";
-    if (r == 0) {
-      std::string sep;
-      for (std::size_t i = 0; i < w.size(); ++i) sep += (i ? "  " : "") + std::string(w[i], '-');
-      out << sep << "\n";
-    }
-  }
+  PrintTextTable(rows, out);
 }
 
 }  // namespace testbed

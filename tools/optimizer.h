@@ -28,6 +28,7 @@
 
 #include "detectors/detector.h"
 #include "eval/experiment_db.h"
+#include "eval/report_optimize.h"
 
 namespace testbed {
 
@@ -48,8 +49,7 @@ std::string CanonicalQueuedParams(const std::string& detector, const std::string
 // throw std::invalid_argument on bad combinations). "" when valid, else the reason.
 std::string ValidityProblem(const std::string& detector, const std::string& params_json);
 
-// The keys of `params` whose value differs from `defaults` (or that `defaults` lacks).
-nlohmann::json ParamsDiff(const nlohmann::json& params, const nlohmann::json& defaults);
+// ParamsDiff (the keys of a set that differ from the defaults): eval/report_optimize.h.
 
 // "--params" value: JSON object text when it starts with '{', else a file holding one.
 // Throws std::invalid_argument naming the file (or the flag) on errors.
