@@ -1,11 +1,17 @@
 #pragma once
 // Running the `testbed` binary (or any shell command) from the CLI tests: exit code and
-// stdout + stderr.
+// stdout + stderr; a per-process temp folder and JSON file reading.
 #include <sys/wait.h>
+
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 namespace cli_test {
 
@@ -29,6 +35,19 @@ inline Result Shell(const std::string& cmd) {
 // `testbed ARGS` from the build's bin folder; `prefix` goes before it (e.g. "timeout 5 ").
 inline Result RunTestbed(const std::string& args, const std::string& prefix = "") {
   return Shell(prefix + std::string(TESTBED_BIN_DIR) + "/testbed " + args);
+}
+
+// A fresh folder TMP/PREFIX_PID for one test binary (emptied when first made).
+inline std::filesystem::path MakeTempRoot(const std::string& prefix) {
+  std::filesystem::path d = std::filesystem::temp_directory_path() / (prefix + "_" + std::to_string(getpid()));
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+inline nlohmann::json ReadJson(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return nlohmann::json::parse(in);
 }
 
 }  // namespace cli_test

@@ -20,20 +20,12 @@ namespace fs = std::filesystem;
 namespace {
 
 using cli_test::Result;
+using cli_test::ReadJson;
 using cli_test::RunTestbed;
 
-nlohmann::json ReadJson(const fs::path& p) {
-  std::ifstream in(p);
-  return nlohmann::json::parse(in);
-}
 
 const fs::path& Root() {
-  static const fs::path root = [] {
-    fs::path d = fs::temp_directory_path() / ("testbed_experiment_" + std::to_string(getpid()));
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-  }();
+  static const fs::path root = cli_test::MakeTempRoot("testbed_experiment");
   return root;
 }
 

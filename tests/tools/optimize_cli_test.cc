@@ -24,25 +24,17 @@ using nlohmann::json;
 namespace {
 
 using cli_test::Result;
+using cli_test::ReadJson;
 using cli_test::RunTestbed;
 using cli_test::Shell;
 
 const fs::path& Root() {
-  static const fs::path root = [] {
-    fs::path d = fs::temp_directory_path() / ("testbed_optimize_" + std::to_string(getpid()));
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-  }();
+  static const fs::path root = cli_test::MakeTempRoot("testbed_optimize");
   return root;
 }
 
 std::string Db(const std::string& name) { return (Root() / (name + ".sqlite")).string(); }
 
-json ReadJson(const fs::path& p) {
-  std::ifstream in(p);
-  return json::parse(in);
-}
 
 // The last line of `out` that is a JSON object (commands print one after their summary).
 json LastJson(const std::string& out) {
