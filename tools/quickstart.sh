@@ -28,3 +28,6 @@ echo
 # fiducial-posed Kinect views (about a minute on 2 cores the first time; the modelbase is
 # cached), then detects them on its validation set-up.
 "$tb" bench --preset tod_validation --detector tod --scenes 6 --seed 1 --out "$out/bench_tod"
+echo
+# One of the thesis' experiments, shrunk for a first look (the full one: 21 scenes, 20 runs).
+"$tb" experiment tod_validation --runs 3 --scenes 6 --out "$out/experiment_tod"
