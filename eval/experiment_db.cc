@@ -964,6 +964,23 @@ std::optional<int> OptCount(const json& j, const std::filesystem::path& file, co
 
 }  // namespace
 
+void AddEstimatesToImageResults(const std::vector<PoseEstimate>& estimates,
+                                std::map<std::pair<int, int>, ImageResultRow>* rows) {
+  std::map<std::pair<int, int>, double> score_sum;
+  for (const PoseEstimate& e : estimates) {
+    ImageResultRow& r = (*rows)[{e.scene_id, e.im_id}];
+    r.scene_id = e.scene_id;
+    r.im_id = e.im_id;
+    if (r.n_estimates == 0 || e.score > r.max_score) r.max_score = e.score;
+    ++r.n_estimates;
+    score_sum[{e.scene_id, e.im_id}] += e.score;
+    if (e.time_s >= 0) r.time_s = e.time_s;
+  }
+  for (auto& [key, r] : *rows) {
+    if (r.n_estimates > 0) r.mean_score = score_sum[key] / r.n_estimates;
+  }
+}
+
 std::int64_t RecordRun(const std::filesystem::path& db_path, const std::filesystem::path& run_dir) {
   if (!std::filesystem::is_directory(run_dir)) {
     throw ExperimentDbError(run_dir.string() + ": not a run folder (no such directory)");
@@ -1063,19 +1080,7 @@ std::int64_t RecordRun(const std::filesystem::path& db_path, const std::filesyst
     } catch (const std::exception& e) {
       throw ExperimentDbError(e.what());
     }
-    std::map<std::pair<int, int>, double> score_sum;
-    for (const PoseEstimate& e : ests) {
-      ImageResultRow& r = rows[{e.scene_id, e.im_id}];
-      r.scene_id = e.scene_id;
-      r.im_id = e.im_id;
-      if (r.n_estimates == 0 || e.score > r.max_score) r.max_score = e.score;
-      ++r.n_estimates;
-      score_sum[{e.scene_id, e.im_id}] += e.score;
-      if (e.time_s >= 0) r.time_s = e.time_s;
-    }
-    for (auto& [key, r] : rows) {
-      if (r.n_estimates > 0) r.mean_score = score_sum[key] / r.n_estimates;
-    }
+    AddEstimatesToImageResults(ests, &rows);
   }
   // bench.json's list is in image order ((scene, im) ascending) when its length matches.
   if (!bench_times.empty() && bench_times.size() == rows.size()) {

@@ -49,7 +49,10 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "eval/results_io.h"
 
 namespace testbed {
 
@@ -231,6 +234,12 @@ class ExperimentDb {
 // Where commands keep the database unless told: env TESTBED_DB, else
 // ./experiments.sqlite.
 std::filesystem::path DefaultExperimentDbPath();
+
+// Adds pose estimates to per-image rows keyed by (scene_id, im_id) (a row is made for an
+// image that has none): n_estimates, max_score, mean_score, and time_s from the
+// estimates' time column when it is known (>= 0). Shared by RecordRun and the closed loop.
+void AddEstimatesToImageResults(const std::vector<PoseEstimate>& estimates,
+                                std::map<std::pair<int, int>, ImageResultRow>* rows);
 
 // Reads a run folder and adds it to the database at db_path (created if missing):
 //   run_dir/SCORES.json   required: the scores (an object)

@@ -293,20 +293,8 @@ ClosedLoopResult RunClosedLoop(const ClosedLoopOptions& o, const std::filesystem
   res.bench = bench;
   std::map<std::pair<int, int>, ImageResultRow> rows;
   for (const auto& [key, t] : time_of) rows[key] = {key.first, key.second, t, 0, 0, 0};
-  std::map<std::pair<int, int>, double> score_sum;
-  for (const PoseEstimate& e : estimates) {
-    ImageResultRow& r = rows[{e.scene_id, e.im_id}];
-    r.scene_id = e.scene_id;
-    r.im_id = e.im_id;
-    if (r.n_estimates == 0 || e.score > r.max_score) r.max_score = e.score;
-    ++r.n_estimates;
-    score_sum[{e.scene_id, e.im_id}] += e.score;
-    if (e.time_s >= 0) r.time_s = e.time_s;
-  }
-  for (auto& [key, r] : rows) {
-    if (r.n_estimates > 0) r.mean_score = score_sum[key] / r.n_estimates;
-    res.image_results.push_back(r);
-  }
+  AddEstimatesToImageResults(estimates, &rows);
+  for (const auto& [key, r] : rows) res.image_results.push_back(r);
   return res;
 }
 

@@ -3,6 +3,7 @@
 #include <time.h>
 
 #include <algorithm>
+#include <optional>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -477,6 +478,29 @@ Eigen::Matrix3d RodriguesToMatrix(const cv::Mat& rvec) {
   return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
 }
 
+// cv::solvePnP (iterative, from `start`) on the 3D-2D pairs; nullopt when OpenCV fails or
+// throws. Finite / range checks are the caller's.
+std::optional<PoseHyp> IterativePnP(const std::vector<cv::Point3d>& op, const std::vector<cv::Point2d>& ip,
+                                    const cv::Matx33d& Kcv, const PoseHyp& start) {
+  cv::Mat R(3, 3, CV_64F), rvec, tvec(3, 1, CV_64F);
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) R.at<double>(r, c) = start.R(r, c);
+    tvec.at<double>(r) = start.t(r);
+  }
+  cv::Rodrigues(R, rvec);
+  bool solved = false;
+  try {
+    solved = cv::solvePnP(op, ip, Kcv, cv::noArray(), rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
+  } catch (const cv::Exception&) {
+    solved = false;
+  }
+  if (!solved) return std::nullopt;
+  PoseHyp h;
+  h.R = RodriguesToMatrix(rvec);
+  for (int r = 0; r < 3; ++r) h.t(r) = tvec.at<double>(r);
+  return h;
+}
+
 // Grunert's P3P in the formulation of Haralick et al. (1994, "Review and analysis of
 // solutions of the three point perspective pose estimation problem"): unit bearing
 // vectors j and object points p give a quartic in the depth ratio s3 / s1 (solved via
@@ -662,22 +686,9 @@ std::vector<Guess> EstimateGuesses(const std::vector<Correspondence>& corr, cons
         op.emplace_back(p[static_cast<size_t>(i)].x(), p[static_cast<size_t>(i)].y(), p[static_cast<size_t>(i)].z());
         ip.emplace_back(q[static_cast<size_t>(i)].x(), q[static_cast<size_t>(i)].y());
       }
-      cv::Mat R(3, 3, CV_64F), rvec, tvec(3, 1, CV_64F);
-      for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 3; ++c) R.at<double>(r, c) = best.R(r, c);
-        tvec.at<double>(r) = best.t(r);
-      }
-      cv::Rodrigues(R, rvec);
-      bool solved = false;
-      try {
-        solved = cv::solvePnP(op, ip, Kcv, cv::noArray(), rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
-      } catch (const cv::Exception&) {
-        solved = false;
-      }
+      const std::optional<PoseHyp> solved = IterativePnP(op, ip, Kcv, best);
       if (!solved) break;
-      PoseHyp h;
-      h.R = RodriguesToMatrix(rvec);
-      for (int r = 0; r < 3; ++r) h.t(r) = tvec.at<double>(r);
+      const PoseHyp& h = *solved;
       if (!h.R.allFinite() || !h.t.allFinite() || !InRange(h, o)) break;
       std::vector<int> inl2;
       count(h, pool, &inl2);
@@ -701,24 +712,9 @@ std::vector<Guess> EstimateGuesses(const std::vector<Correspondence>& corr, cons
         ip.emplace_back(q[static_cast<size_t>(i)].x(), q[static_cast<size_t>(i)].y());
       }
       if (op.size() >= 6) {
-        cv::Mat R(3, 3, CV_64F), rvec, tvec(3, 1, CV_64F);
-        for (int r = 0; r < 3; ++r) {
-          for (int c = 0; c < 3; ++c) R.at<double>(r, c) = best.R(r, c);
-          tvec.at<double>(r) = best.t(r);
-        }
-        cv::Rodrigues(R, rvec);
-        bool solved = false;
-        try {
-          solved = cv::solvePnP(op, ip, Kcv, cv::noArray(), rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
-        } catch (const cv::Exception&) {
-          solved = false;
-        }
-        PoseHyp h;
-        if (solved) {
-          h.R = RodriguesToMatrix(rvec);
-          for (int r = 0; r < 3; ++r) h.t(r) = tvec.at<double>(r);
-        }
-        if (solved && h.R.allFinite() && h.t.allFinite() && InRange(h, o)) {
+        const std::optional<PoseHyp> solved = IterativePnP(op, ip, Kcv, best);
+        if (solved && solved->R.allFinite() && solved->t.allFinite() && InRange(*solved, o)) {
+          const PoseHyp& h = *solved;
           std::vector<int> inl2;
           count(h, pool, &inl2);
           if (static_cast<int>(inl2.size()) >= o.min_inliers && inl2.size() * 10 >= inl.size() * 9) {
