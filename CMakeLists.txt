@@ -2,7 +2,7 @@ cmake_minimum_required(VERSION 3.20)
 project(testbed LANGUAGES C CXX)
 
 # Simulation-backed synthetic testbed for 3D object detection.
-# Layering (arrows = may link): models -> scenes -> sim -> detectors -> eval -> tools.
+# Layering (arrows = may link): core -> models -> scenes -> sim -> detectors -> eval -> tools.
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -42,11 +42,11 @@ find_package(Threads REQUIRED)
 find_package(PCL 1.10 REQUIRED COMPONENTS common filters kdtree search)
 find_package(OpenSSL REQUIRED)
 
-# Where the shipped assets and the shared real models live (overridable at run time
-# with TESTBED_ASSETS / TESTBED_SHARED).
+# Where the shipped assets live, real models included (overridable at run time with
+# TESTBED_ASSETS).
 set(TESTBED_ASSETS_DIR ${CMAKE_SOURCE_DIR}/assets)
-set(TESTBED_SHARED_DIR ${CMAKE_SOURCE_DIR}/../shared)
 
+add_subdirectory(core)
 add_subdirectory(models)
 add_subdirectory(scenes)
 add_subdirectory(sim)

@@ -19,4 +19,4 @@ target_include_directories(testbed_detectors PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(testbed_detectors
   PUBLIC testbed_sim testbed_scenes testbed_models
   PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_features2d
-          opencv_flann opencv_calib3d ${PCL_LIBRARIES} OpenSSL::Crypto Threads::Threads)
+          opencv_flann opencv_calib3d ${PCL_LIBRARIES} Threads::Threads)

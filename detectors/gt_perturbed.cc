@@ -4,7 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "models/random.h"
+#include "core/random.h"
 
 namespace testbed {
 

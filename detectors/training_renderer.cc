@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 
-#include "models/random.h"
+#include "core/random.h"
 #include "scenes/generators.h"
 #include "sim/renderer.h"
 

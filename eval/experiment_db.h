@@ -53,6 +53,7 @@
 #include <vector>
 
 #include "eval/results_io.h"
+#include "core/sha1.h"
 
 namespace testbed {
 
@@ -257,6 +258,5 @@ std::int64_t RecordRun(const std::filesystem::path& db_path, const std::filesyst
 // JSON text -> canonical form (keys sorted, compact, numbers in shortest round-trip
 // form). Throws std::invalid_argument naming `what` on a parse error.
 std::string CanonicalJson(const std::string& json_text, const std::string& what = "JSON");
-std::string Sha1Hex(const std::string& data);
 
 }  // namespace testbed

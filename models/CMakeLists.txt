@@ -12,8 +12,6 @@ if(STB_INCLUDE_DIR)
   target_include_directories(testbed_models SYSTEM PRIVATE ${STB_INCLUDE_DIR})
 endif()
 target_link_libraries(testbed_models
-  PUBLIC Eigen3::Eigen
+  PUBLIC testbed_core Eigen3::Eigen
   PRIVATE TinyGLTF::TinyGLTF assimp::assimp nlohmann_json::nlohmann_json
           opencv_core opencv_imgproc opencv_imgcodecs)
-target_compile_definitions(testbed_models PRIVATE
-  TESTBED_ASSETS_DIR="${TESTBED_ASSETS_DIR}" TESTBED_SHARED_DIR="${TESTBED_SHARED_DIR}")

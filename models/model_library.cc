@@ -1,5 +1,7 @@
 #include "models/model_library.h"
 
+#include "core/asset_paths.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -351,12 +353,6 @@ Manifest ParseManifest(const std::filesystem::path& manifest) {
   return out;
 }
 
-std::filesystem::path EnvOr(const char* env, const char* fallback) {
-  const char* v = std::getenv(env);
-  if (v && *v) return std::filesystem::path(v);
-  return std::filesystem::path(fallback);
-}
-
 const std::vector<Model>& CachedBuiltins() {
   static const std::vector<Model> models = BuiltinModels();
   return models;
@@ -399,7 +395,7 @@ ModelLibrary ModelLibrary::Builtin() {
 ModelLibrary ModelLibrary::Default() {
   ModelLibrary lib = Builtin();
   const std::filesystem::path folder = AssetsDir() / "models";
-  if (std::filesystem::is_directory(folder)) lib.AddFolder(folder, /*skip_missing_files=*/true);
+  if (std::filesystem::is_directory(folder)) lib.AddFolder(folder);
   return lib;
 }
 
@@ -445,10 +441,6 @@ void ModelLibrary::Add(Model model) {
 }
 
 void ModelLibrary::AddFolder(const std::filesystem::path& folder) {
-  AddFolder(folder, /*skip_missing_files=*/false);
-}
-
-void ModelLibrary::AddFolder(const std::filesystem::path& folder, bool skip_missing_files) {
   if (!std::filesystem::is_directory(folder)) {
     throw std::runtime_error(folder.string() + ": model folder does not exist");
   }
@@ -459,10 +451,6 @@ void ModelLibrary::AddFolder(const std::filesystem::path& folder, bool skip_miss
   }
   std::sort(manifests.begin(), manifests.end());
   for (const auto& m : manifests) {
-    if (skip_missing_files) {
-      const Manifest parsed = ParseManifest(m);
-      if (!std::filesystem::exists(parsed.file)) continue;
-    }
     AddManifest(m);
   }
 }
@@ -543,8 +531,5 @@ int ModelLibrary::IdOf(const std::string& name) const {
   }
   throw std::out_of_range("unknown model name '" + name + "'");
 }
-
-std::filesystem::path AssetsDir() { return EnvOr("TESTBED_ASSETS", TESTBED_ASSETS_DIR); }
-std::filesystem::path SharedDir() { return EnvOr("TESTBED_SHARED", TESTBED_SHARED_DIR); }
 
 }  // namespace testbed

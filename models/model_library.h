@@ -79,9 +79,6 @@ class ModelLibrary {
   // Adds every *.json manifest found (recursively) under `folder`; throws
   // std::runtime_error naming the manifest and field on bad input.
   void AddFolder(const std::filesystem::path& folder);
-  // As above; with `skip_missing_files`, manifests whose mesh file does not exist are
-  // skipped instead of throwing (Default() uses this so a checkout without ../shared works).
-  void AddFolder(const std::filesystem::path& folder, bool skip_missing_files);
   void AddManifest(const std::filesystem::path& manifest);
 
   bool Contains(int id) const;
@@ -100,9 +97,5 @@ class ModelLibrary {
   std::map<int, Slot> slots_;
   mutable std::unique_ptr<std::mutex> mutex_ = std::make_unique<std::mutex>();
 };
-
-// assets/ of this checkout (env TESTBED_ASSETS overrides) and ../shared (TESTBED_SHARED).
-std::filesystem::path AssetsDir();
-std::filesystem::path SharedDir();
 
 }  // namespace testbed

@@ -7,7 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
-#include "models/random.h"
+#include "core/random.h"
 
 namespace testbed {
 namespace {

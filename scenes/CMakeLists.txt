@@ -4,7 +4,7 @@ find_package(Bullet REQUIRED)
 add_library(testbed_scenes
   scene.cc
   scene_io.cc
-  json_reader_internal.cc
+  scene_json.cc
   generators.cc
   physics.cc
   rigs.cc

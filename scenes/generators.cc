@@ -8,8 +8,9 @@
 #include <sstream>
 #include <system_error>
 
-#include "scenes/json_reader_internal.h"
+#include "scenes/scene_json.h"
 #include "scenes/props.h"
+#include "core/asset_paths.h"
 
 namespace testbed {
 

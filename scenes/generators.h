@@ -155,11 +155,12 @@
 #include <vector>
 
 #include "models/model_library.h"
-#include "models/random.h"
+#include "core/random.h"
 #include "scenes/physics.h"
 #include "scenes/rigs.h"
 #include "scenes/scene.h"
 #include "scenes/scene_io.h"
+#include "core/asset_paths.h"
 
 namespace testbed {
 

@@ -33,7 +33,7 @@
 #include <Eigen/Core>
 
 #include "models/model_library.h"
-#include "models/random.h"
+#include "core/random.h"
 #include "scenes/scene.h"
 
 namespace testbed {

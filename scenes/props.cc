@@ -7,7 +7,7 @@
 #include <string>
 
 #include "models/procedural.h"
-#include "models/random.h"
+#include "core/random.h"
 
 namespace testbed {
 namespace {

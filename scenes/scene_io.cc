@@ -5,28 +5,13 @@
 #include <sstream>
 #include <system_error>
 
-#include "scenes/json_reader_internal.h"
+#include "scenes/scene_json.h"
 
 namespace testbed {
 
 using scenes_internal::Json;
 using scenes_internal::JsonCursor;
 using scenes_internal::JsonObject;
-
-SceneError::SceneError(const std::string& source, const std::string& json_path,
-                       const std::string& constraint)
-    : std::runtime_error(source + ": " + (json_path.empty() ? "" : json_path + ": ") +
-                         constraint),
-      source_(source),
-      json_path_(json_path) {}
-
-SceneError::SceneError(const std::string& source, int line, int column,
-                       const std::string& constraint)
-    : std::runtime_error(source + ":" + std::to_string(line) + ":" + std::to_string(column) +
-                         ": malformed JSON: " + constraint),
-      source_(source),
-      line_(line),
-      column_(column) {}
 
 namespace {
 

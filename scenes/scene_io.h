@@ -55,29 +55,14 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/json_error.h"
 #include "models/model_library.h"
 #include "scenes/scene.h"
 
 namespace testbed {
 
-// Bad scene / preset input. what() is the full one-line message; the parts are kept.
-class SceneError : public std::runtime_error {
- public:
-  // message = "SOURCE: JSON_PATH: constraint" ("SOURCE: constraint" when path empty).
-  SceneError(const std::string& source, const std::string& json_path,
-             const std::string& constraint);
-  // Malformed JSON: "SOURCE:LINE:COL: malformed JSON: constraint".
-  SceneError(const std::string& source, int line, int column, const std::string& constraint);
-
-  const std::string& source() const { return source_; }
-  const std::string& json_path() const { return json_path_; }
-  int line() const { return line_; }      // 0 unless malformed JSON
-  int column() const { return column_; }  // 0 unless malformed JSON
-
- private:
-  std::string source_, json_path_;
-  int line_ = 0, column_ = 0;
-};
+// Bad scene / preset input: the core reader's error ("FILE: /json/path: constraint").
+using SceneError = JsonError;
 
 // Reads and validates a scene file; the file path as given names the source in errors.
 Scene LoadScene(const std::filesystem::path& path);

@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "models/random.h"
+#include "core/random.h"
 #include "sim/sensor_random.h"
 
 namespace testbed {

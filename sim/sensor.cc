@@ -24,6 +24,7 @@
 #endif
 #if TESTBED_HAVE_STEREO_MATCHING
 #include "sim/stereo_matching.h"
+#include "core/asset_paths.h"
 #endif
 
 namespace testbed {

@@ -28,6 +28,7 @@
 #include "scenes/scene.h"
 #include "sim/frame.h"
 #include "sim/renderer.h"
+#include "core/asset_paths.h"
 
 namespace testbed {
 

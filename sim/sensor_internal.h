@@ -10,7 +10,7 @@
 #include <memory>
 #include <mutex>
 
-#include "models/random.h"
+#include "core/random.h"
 #include "sim/sensor_random.h"
 #include "sim/sensor.h"
 

@@ -18,7 +18,7 @@
 #include <cmath>
 #include <cstdint>
 
-#include "models/random.h"
+#include "core/random.h"
 
 namespace testbed {
 namespace sensor_internal {

@@ -10,7 +10,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
-#include "models/random.h"
+#include "core/random.h"
 #include "sim/renderer.h"
 
 namespace testbed {

@@ -1,17 +1,22 @@
+# The checkout and binary paths, in one object file (tests/test_paths.h).
+add_library(testbed_test_paths STATIC test_paths.cc)
+target_include_directories(testbed_test_paths PUBLIC ${CMAKE_SOURCE_DIR})
+target_compile_definitions(testbed_test_paths PRIVATE
+  TESTBED_SOURCE_DIR_VALUE="${CMAKE_SOURCE_DIR}" TESTBED_BIN_DIR_VALUE="${CMAKE_BINARY_DIR}/bin")
+
 # One GoogleTest executable per *_test.cc file; each module folder links its library.
 function(testbed_add_tests folder libs)
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cc)
   foreach(src ${srcs})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE ${libs} GTest::gtest GTest::gtest_main)
-    target_compile_definitions(${name} PRIVATE
-      TESTBED_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TESTBED_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+    target_link_libraries(${name} PRIVATE ${libs} testbed_test_paths GTest::gtest GTest::gtest_main)
     set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
   endforeach()
 endfunction()
 
+testbed_add_tests(core "testbed_core")
 testbed_add_tests(models "testbed_models;opencv_core;opencv_imgcodecs;opencv_imgproc;opencv_features2d")
 testbed_add_tests(scenes "testbed_scenes;nlohmann_json::nlohmann_json")
 testbed_add_tests(sim "testbed_sim;opencv_core;opencv_imgcodecs;opencv_imgproc;opencv_calib3d;nlohmann_json::nlohmann_json")

@@ -12,6 +12,7 @@
 #include <string>
 
 #include <nlohmann/json.hpp>
+#include "tests/test_paths.h"
 
 namespace cli_test {
 

@@ -11,7 +11,7 @@
 #include "detectors/run_detector.h"
 #include "eval/results_io.h"
 #include "models/model_library.h"
-#include "models/random.h"
+#include "core/random.h"
 #include "scenes/props.h"
 #include "scenes/scene_io.h"
 #include "sim/bop_dataset.h"

@@ -65,6 +65,7 @@
 #include "tools/optimizer.h"
 #include "tools/progress.h"
 #include "tools/timing.h"
+#include "core/asset_paths.h"
 
 namespace testbed {
 namespace {

@@ -17,7 +17,7 @@
 #include <set>
 
 #include "models/model_library.h"
-#include "models/random.h"
+#include "core/random.h"
 #include "scenes/generators.h"
 #include "scenes/props.h"
 #include "scenes/scene_io.h"

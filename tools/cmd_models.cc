@@ -55,7 +55,7 @@ std::vector<int> ResolveIds(const ModelLibrary& lib, const std::vector<std::stri
 
 int RunModels(int argc, char** argv) {
   CLI::App app{"The model library: built-in procedural objects, real models in "
-               "assets/models (and ../shared/assets/real), and any folder of manifests.",
+               "assets/models (real models included), and any folder of manifests.",
                "testbed models"};
   std::vector<std::string> folders;
   app.add_option("--library", folders, "extra folder(s) of model manifests (*.json)");

@@ -21,11 +21,12 @@
 #include "detectors/tod/learning_fiducials.h"
 #include "detectors/tod/learning_roi.h"
 #include "models/model_library.h"
-#include "models/random.h"
+#include "core/random.h"
 #include "scenes/generators.h"
 #include "sim/color_camera.h"
 #include "sim/renderer.h"
 #include "sim/sensor.h"
+#include "core/parallel.h"
 
 namespace testbed {
 namespace {
@@ -350,33 +351,12 @@ std::unique_ptr<Setup> MakeSetup(const ModelLibrary& library, int obj_id,
 std::vector<LearnedView> RunViews(const Setup& s, LearnStats* stats) {
   const auto t0 = std::chrono::steady_clock::now();
   const int n = s.options.views;
-  int threads = s.options.threads > 0 ? s.options.threads
-                                      : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::clamp(threads, 1, n);
   std::vector<ViewResult> results(static_cast<std::size_t>(n));
-  std::atomic<int> next{0};
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  auto work = [&]() {
-    try {
-      ViewWorker w(s);
-      for (int i = next++; i < n; i = next++) {
-        results[static_cast<std::size_t>(i)] = w.Run(i);
-      }
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(error_mutex);
-      if (!error) error = std::current_exception();
-      next = n;
-    }
-  };
-  if (threads == 1) {
-    work();
-  } else {
-    std::vector<std::thread> pool;
-    for (int k = 0; k < threads; ++k) pool.emplace_back(work);
-    for (auto& t : pool) t.join();
-  }
-  if (error) std::rethrow_exception(error);
+  std::vector<std::unique_ptr<ViewWorker>> workers(ParallelWorkers(n, s.options.threads));
+  ParallelForWorkers(n, s.options.threads, [&](std::size_t w, std::size_t i) {
+    if (!workers[w]) workers[w] = std::make_unique<ViewWorker>(s);
+    results[i] = workers[w]->Run(static_cast<int>(i));
+  });
 
   std::vector<LearnedView> out;
   LearnStats st;

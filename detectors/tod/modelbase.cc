@@ -1,6 +1,5 @@
 #include "detectors/tod/modelbase.h"
 
-#include <openssl/evp.h>
 
 #include <algorithm>
 #include <cstdint>
@@ -140,25 +139,6 @@ std::vector<LearnedView> LearnedViewsFromTraining(const std::vector<TrainingView
   std::vector<LearnedView> out;
   out.reserve(views.size());
   for (std::size_t i = 0; i < views.size(); ++i) out.push_back(LearnedViewFromTraining(views[i], static_cast<int>(i)));
-  return out;
-}
-
-std::string Sha1Hex(const std::string& bytes) {
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  EVP_MD_CTX* ctx = EVP_MD_CTX_new();
-  if (!ctx) throw std::runtime_error("tod: EVP_MD_CTX_new failed");
-  const bool ok = EVP_DigestInit_ex(ctx, EVP_sha1(), nullptr) == 1 &&
-                  EVP_DigestUpdate(ctx, bytes.data(), bytes.size()) == 1 &&
-                  EVP_DigestFinal_ex(ctx, md, &len) == 1;
-  EVP_MD_CTX_free(ctx);
-  if (!ok) throw std::runtime_error("tod: SHA-1 digest failed");
-  static const char* hex = "0123456789abcdef";
-  std::string out;
-  for (unsigned int i = 0; i < len; ++i) {
-    out += hex[md[i] >> 4];
-    out += hex[md[i] & 15];
-  }
   return out;
 }
 

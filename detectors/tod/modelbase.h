@@ -85,8 +85,6 @@ ObjectModel BuildObjectModel(int obj_id, const std::vector<LearnedView>& views,
 LearnedView LearnedViewFromTraining(const TrainingView& view, int view_index);
 std::vector<LearnedView> LearnedViewsFromTraining(const std::vector<TrainingView>& views);
 
-// 40 lowercase hex digits: SHA-1 (OpenSSL EVP) of `bytes`.
-std::string Sha1Hex(const std::string& bytes);
 // Bytes describing a model for cache keys: id, vertices, uvs, triangles, material
 // colours and texture pixels.
 std::string ModelFingerprint(const ModelLibrary& library, int obj_id);

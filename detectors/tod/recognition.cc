@@ -26,40 +26,10 @@
 #include <opencv2/flann/kdtree_index.h>
 #include <opencv2/flann/lsh_index.h>
 
-#include "models/random.h"
+#include "core/random.h"
+#include "core/parallel.h"
 
 namespace testbed::tod {
-
-// ---------------------------------------------------------------------------------------
-// Parallel tasks
-
-void ParallelTasks(int n, int threads, const std::function<void(int)>& task) {
-  if (n <= 0) return;
-  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::min(threads, n);
-  if (threads <= 1) {
-    for (int i = 0; i < n; ++i) task(i);
-    return;
-  }
-  std::atomic<int> next{0};
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  auto work = [&] {
-    for (int i = next++; i < n; i = next++) {
-      try {
-        task(i);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (!error) error = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (std::thread& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
-}
 
 // ---------------------------------------------------------------------------------------
 // FeatureIndex
@@ -349,7 +319,8 @@ std::vector<std::vector<std::pair<int, float>>> FeatureIndex::Knn(const cv::Mat&
       return a.second != b.second ? a.second < b.second : a.first < b.first;
     });
   };
-  ParallelTasks(chunks, o.threads, [&](int c) {
+  ParallelFor(static_cast<std::size_t>(chunks), o.threads, [&](std::size_t ci) {
+    const int c = static_cast<int>(ci);
     const int begin = c * kQueryChunk, end = std::min(query.rows, begin + kQueryChunk);
     if (impl_->lsh) {
       impl_->lsh->Search(query, begin, end, k, &out);
@@ -780,7 +751,8 @@ Recognizer::Recognizer(Modelbase modelbase, RecognitionOptions options, std::uin
   }
   // The indices are independent: build them in parallel (each is seeded on its own).
   const int n = static_cast<int>(modelbase_.objects.size());
-  ParallelTasks(n + 1, options_.threads, [&](int t) {
+  ParallelFor(static_cast<std::size_t>(n + 1), options_.threads, [&](std::size_t ti) {
+    const int t = static_cast<int>(ti);
     if (t == n) {
       cv::Mat all_desc = empty;
       if (!all.empty()) cv::vconcat(all, all_desc);
@@ -827,7 +799,7 @@ RecognitionResult Recognizer::Recognize(const cv::Mat& image, const CameraIntrin
   // One RANSAC run per object, in parallel; each seeded by (seed, object) only.
   std::vector<std::vector<Guess>> per_object(by_object.size());
   std::vector<long long> samples(by_object.size(), 0);
-  ParallelTasks(static_cast<int>(by_object.size()), options_.threads, [&](int oi) {
+  ParallelFor(by_object.size(), options_.threads, [&](std::size_t oi) {
     const size_t o = static_cast<size_t>(oi);
     per_object[o] = EstimateGuesses(r.detect_correspondences, by_object[o], r.query.keypoints, modelbase_, K,
                                     detect_pose, HashKey({seed, 1, o}), nullptr, &samples[o]);

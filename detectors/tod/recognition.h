@@ -121,9 +121,7 @@ std::vector<Guess> EstimateGuesses(const std::vector<Correspondence>& corr, cons
                                    std::uint64_t seed, const std::vector<Eigen::Isometry3d>* initial = nullptr,
                                    long long* samples = nullptr);
 
-// Runs task(0) .. task(n - 1) on up to `threads` threads (0: all cores), the calling
-// thread included. Tasks must be independent; which thread runs which is unspecified.
-void ParallelTasks(int n, int threads, const std::function<void(int)>& task);
+
 
 struct RecognitionStats {
   int query_features = 0;

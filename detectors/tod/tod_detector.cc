@@ -17,7 +17,8 @@
 #include "detectors/tod/modelbase.h"
 #include "detectors/tod/recognition.h"
 #include "models/model_library.h"
-#include "models/random.h"
+#include "core/random.h"
+#include "core/sha1.h"
 
 namespace testbed {
 
@@ -238,7 +239,7 @@ void TodDetector::Train(const ModelLibrary& library, const TrainingRenderer& ren
   std::string key_bytes = key.str();
   for (int id : ids) key_bytes += tod::ModelFingerprint(library, id);
   m.mb_stats = TodModelbaseStats();
-  m.mb_stats.key = tod::Sha1Hex(key_bytes);
+  m.mb_stats.key = Sha1Hex(key_bytes);
   const std::filesystem::path dir = renderer.CacheRoot() / "tod" / m.mb_stats.key;
   const std::filesystem::path file = dir / "modelbase.bin";
   m.mb_stats.cache_file = file.string();

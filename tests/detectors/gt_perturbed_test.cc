@@ -11,7 +11,7 @@
 #include "detectors/run_detector.h"
 #include "eval/bop_scoring.h"
 #include "eval/measures.h"
-#include "models/random.h"
+#include "core/random.h"
 #include "scenes/generators.h"
 #include "sim/bop_dataset.h"
 #include "sim/renderer.h"

@@ -11,6 +11,7 @@
 #include "detectors/tod/modelbase.h"
 #include "detectors/tod/tod_detector.h"
 #include "models/model_library.h"
+#include "core/sha1.h"
 
 namespace testbed {
 namespace {
@@ -36,8 +37,8 @@ TodModelbaseStats TrainWith(const ModelLibrary& lib, const std::filesystem::path
 }
 
 TEST(TodModelbase, Sha1KnownAnswer) {
-  EXPECT_EQ(tod::Sha1Hex("abc"), "a9993e364706816aba3e25717850c26c9cd0d89d");
-  EXPECT_EQ(tod::Sha1Hex(""), "da39a3ee5e6b4b0d3255bfef95601890afd80709");
+  EXPECT_EQ(Sha1Hex("abc"), "a9993e364706816aba3e25717850c26c9cd0d89d");
+  EXPECT_EQ(Sha1Hex(""), "da39a3ee5e6b4b0d3255bfef95601890afd80709");
 }
 
 // Every model feature's 3D point lies on (within 5 mm of) the model's bounding box

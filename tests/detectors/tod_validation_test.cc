@@ -14,7 +14,7 @@
 #include "detectors/detector.h"
 #include "detectors/tod/tod_detector.h"
 #include "models/model_library.h"
-#include "models/random.h"
+#include "core/random.h"
 #include "sim/renderer.h"
 
 namespace testbed {

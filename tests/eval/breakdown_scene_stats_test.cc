@@ -13,6 +13,7 @@
 #include <string>
 
 #include <nlohmann/json.hpp>
+#include "tests/test_paths.h"
 
 namespace {
 

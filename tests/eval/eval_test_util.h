@@ -8,7 +8,7 @@
 
 #include "eval/results_io.h"
 #include "models/model_library.h"
-#include "models/random.h"
+#include "core/random.h"
 #include "scenes/generators.h"
 #include "sim/bop_dataset.h"
 #include "sim/renderer.h"

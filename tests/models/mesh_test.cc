@@ -3,7 +3,7 @@
 
 #include "models/mesh.h"
 #include "models/procedural.h"
-#include "models/random.h"
+#include "core/random.h"
 
 namespace testbed {
 namespace {

@@ -10,7 +10,8 @@
 #include "models/model_io.h"
 #include "models/model_library.h"
 #include "models/procedural.h"
-#include "models/random.h"
+#include "core/random.h"
+#include "core/asset_paths.h"
 
 namespace testbed {
 namespace {
@@ -224,14 +225,20 @@ TEST_F(ManifestTest, InvalidJsonAndDuplicatesNameTheManifest) {
   }
 }
 
-TEST(ModelLibrary, DefaultHasBuiltinsAndRealModelsWhenPresent) {
+TEST(ModelLibrary, DefaultHasBuiltinsAndTheShippedRealModels) {
   const ModelLibrary lib = ModelLibrary::Default();
   EXPECT_TRUE(lib.Contains(1));
   EXPECT_TRUE(lib.Contains(17));
-  if (fs::exists(SharedDir() / "assets" / "real")) {
-    EXPECT_TRUE(lib.Contains(101));
-    EXPECT_TRUE(lib.Contains(302));
-    EXPECT_EQ(lib.IdOf("stanford_bunny"), 302);
+  EXPECT_TRUE(lib.Contains(101));
+  EXPECT_TRUE(lib.Contains(302));
+  EXPECT_EQ(lib.IdOf("stanford_bunny"), 302);
+  // Every manifest's mesh is inside the checkout (nothing beside it is needed).
+  const fs::path assets = fs::weakly_canonical(AssetsDir());
+  for (const fs::directory_entry& e : fs::recursive_directory_iterator(assets / "models")) {
+    if (e.path().extension() != ".json") continue;
+    std::ifstream in(e.path());
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(text.find("../"), std::string::npos) << e.path() << " points outside assets/models";
   }
 }
 
@@ -240,9 +247,6 @@ TEST(ModelLibrary, AssetsDirHonoursEnvironment) {
   ::setenv("TESTBED_ASSETS", "/tmp/some_assets", 1);
   EXPECT_EQ(AssetsDir(), fs::path("/tmp/some_assets"));
   ::unsetenv("TESTBED_ASSETS");
-  ::setenv("TESTBED_SHARED", "/tmp/shared_x", 1);
-  EXPECT_EQ(SharedDir(), fs::path("/tmp/shared_x"));
-  ::unsetenv("TESTBED_SHARED");
 }
 
 }  // namespace

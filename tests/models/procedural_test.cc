@@ -9,7 +9,7 @@
 
 #include "models/model_library.h"
 #include "models/procedural.h"
-#include "models/random.h"
+#include "core/random.h"
 #include <map>
 
 namespace testbed {

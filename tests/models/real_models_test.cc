@@ -1,4 +1,4 @@
-// The real models of ../shared/assets/real load through their manifests with the
+// The real models shipped in assets/models/real load through their manifests with the
 // triangle counts and bounding-box sizes stated in SOURCES.md.
 #include <gtest/gtest.h>
 
@@ -8,6 +8,7 @@
 
 #include "models/model_io.h"
 #include "models/model_library.h"
+#include "tests/test_paths.h"
 
 namespace testbed {
 namespace {
@@ -20,7 +21,7 @@ struct Expected {
   bool textured;
 };
 
-// From ../shared/assets/real/SOURCES.md (sizes converted to metres).
+// From assets/models/real/SOURCES.md (sizes converted to metres).
 const Expected kExpected[] = {
     {101, "ycb_cracker_box", 16384, 0.072, 0.164, 0.213, true},
     {102, "ycb_sugar_box", 16384, 0.050, 0.094, 0.176, true},
@@ -46,11 +47,11 @@ const Expected kExpected[] = {
 };
 
 std::filesystem::path RealDir() {
-  return std::filesystem::path(TESTBED_SOURCE_DIR) / ".." / "shared" / "assets" / "real";
+  return std::filesystem::path(TESTBED_SOURCE_DIR) / "assets" / "models" / "real";
 }
 
 TEST(RealModels, EachLoadsWithExpectedTrianglesAndSize) {
-  if (!std::filesystem::exists(RealDir())) GTEST_SKIP() << "no " << RealDir();
+  ASSERT_TRUE(std::filesystem::is_directory(RealDir())) << RealDir();
   ModelLibrary lib;
   lib.AddFolder(std::filesystem::path(TESTBED_SOURCE_DIR) / "assets" / "models" / "real");
   EXPECT_EQ(lib.Ids().size(), std::size(kExpected));
@@ -85,7 +86,7 @@ TEST(RealModels, EachLoadsWithExpectedTrianglesAndSize) {
 
 TEST(RealModels, YcbLoadsWellUnderOneSecond) {
   const auto file = RealDir() / "ycb" / "003_cracker_box" / "textured.obj";
-  if (!std::filesystem::exists(file)) GTEST_SKIP() << "no " << file;
+  ASSERT_TRUE(std::filesystem::exists(file)) << file;
   // Process CPU time, not wall time: a loaded machine (CI neighbours, ctest -j) must not
   // fail a check of this code's own cost.
   const std::clock_t c0 = std::clock();
@@ -105,7 +106,7 @@ TEST(RealModels, YcbLoadsWellUnderOneSecond) {
 
 TEST(RealModels, AvocadoNodeRotationIsApplied) {
   const auto file = RealDir() / "khronos-gltf" / "Avocado" / "Avocado.gltf";
-  if (!std::filesystem::exists(file)) GTEST_SKIP() << "no " << file;
+  ASSERT_TRUE(std::filesystem::exists(file)) << file;
   Mesh m = LoadMesh(file);
   // The node rotates 180 deg about Y. The raw POSITION accessor's vertex mean is
   // (-0.00111, 0.03199, -0.00417); after the rotation x and z change sign.

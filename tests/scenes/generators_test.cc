@@ -10,6 +10,7 @@
 
 #include "scenes/scene_io.h"
 #include "test_library.h"
+#include "tests/test_paths.h"
 
 namespace testbed {
 namespace {
@@ -330,7 +331,6 @@ TEST(Generator, ShippedPresetWithBoxModels) { CheckShippedPreset(scenes_test::Bo
 
 TEST(Generator, ShippedPresetWithBuiltinModels) {
   const ModelLibrary lib = ModelLibrary::Builtin();
-  if (lib.Ids().empty()) GTEST_SKIP() << "built-in models not available yet";
   CheckShippedPreset(lib);
 }
 
@@ -434,7 +434,6 @@ namespace {
 
 TEST(ExampleScene, ObjectsRestOnTheTableWithoutOverlap) {
   const ModelLibrary lib = ModelLibrary::Builtin();
-  if (lib.Ids().empty()) GTEST_SKIP() << "built-in models not available yet";
   const Scene s = LoadScene(
       std::filesystem::path(TESTBED_SOURCE_DIR) / "assets" / "scenes" / "example_scene.json", lib);
   std::vector<Footprint> fps;

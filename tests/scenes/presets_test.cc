@@ -11,6 +11,7 @@
 #include "models/model_library.h"
 #include "scenes/generators.h"
 #include "scenes/props.h"
+#include "tests/test_paths.h"
 
 namespace testbed {
 namespace {
@@ -29,6 +30,26 @@ std::vector<fs::path> PresetFiles() {
   }
   std::sort(files.begin(), files.end());
   return files;
+}
+
+// A preset that names a model the library cannot load (a manifest missing from the
+// checkout, a mesh file left outside it) fails here, not in a user's first generate.
+TEST(Presets, EveryModelIdAPresetNamesLoads) {
+  const ModelLibrary lib = ModelLibrary::Default();
+  for (const fs::path& f : PresetFiles()) {
+    SCOPED_TRACE(f.string());
+    const ScenePreset p = LoadPreset(f);
+    std::vector<int> ids = p.objects;
+    ids.insert(ids.end(), p.distractors.begin(), p.distractors.end());
+    EXPECT_FALSE(ids.empty());
+    for (int id : ids) {
+      ASSERT_TRUE(lib.Contains(id)) << f.filename().string() << " names model id " << id
+                                    << ", which the default library does not have";
+      std::shared_ptr<const Model> m;
+      EXPECT_NO_THROW(m = lib.Get(id)) << "model id " << id;
+      if (m) EXPECT_FALSE(m->mesh.triangles.empty()) << "model id " << id;
+    }
+  }
 }
 
 TEST(Presets, EveryPresetLoadsAndGenerates) {
@@ -112,7 +133,7 @@ TEST(Presets, TodLiveTestPresets) {
     EXPECT_EQ(q.support.size_x, val.support.size_x);
     EXPECT_EQ(q.objects, (std::vector<int>{1, 2, 3, 4}));  // the modelbase
   }
-  if (!lib.Contains(101)) GTEST_SKIP() << "real models not available";
+  ASSERT_TRUE(lib.Contains(101)) << "the real models ship in assets/models/real";
   for (std::uint64_t seed = 0; seed < 10; ++seed) {
     auto content = [&](const char* name, std::map<int, int>* targets, std::set<int>* distractors) {
       std::vector<std::string> warnings;

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "test_library.h"
+#include "tests/test_paths.h"
 
 namespace testbed {
 namespace {

@@ -3,7 +3,7 @@
 
 #include <gtest/gtest.h>
 
-#include "models/random.h"
+#include "core/random.h"
 #include "test_library.h"
 
 namespace testbed {

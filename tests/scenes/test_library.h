@@ -5,7 +5,7 @@
 #include <string>
 
 #include "models/model_library.h"
-#include "models/random.h"
+#include "core/random.h"
 #include "scenes/scene.h"
 
 namespace testbed {

@@ -13,7 +13,7 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
-#include "models/random.h"
+#include "core/random.h"
 #include "sim/renderer.h"
 
 namespace testbed {

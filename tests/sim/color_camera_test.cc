@@ -8,7 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
-#include "models/random.h"
+#include "core/random.h"
 #include "sim/color_camera.h"
 
 namespace testbed {

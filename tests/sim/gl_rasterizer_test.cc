@@ -9,7 +9,7 @@
 #include <opencv2/imgproc.hpp>
 #include <thread>
 
-#include "models/random.h"
+#include "core/random.h"
 #include "sim/renderer.h"
 
 namespace testbed {

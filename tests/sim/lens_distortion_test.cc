@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "models/model_library.h"
-#include "models/random.h"
+#include "core/random.h"
 #include "scenes/scene.h"
 #include "sim/lens.h"
 #include "sim/renderer.h"

@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "models/random.h"
+#include "core/random.h"
 #include "sim/sensor_random.h"
 
 namespace testbed {

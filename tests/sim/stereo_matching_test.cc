@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "models/model_library.h"
-#include "models/random.h"
+#include "core/random.h"
 #include "scenes/scene.h"
 #include "sim/renderer.h"
 #include "sim/stereo_matching.h"

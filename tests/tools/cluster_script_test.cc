@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <string>
 #include "tests/cli_test_util.h"
+#include "tests/test_paths.h"
 
 namespace fs = std::filesystem;
 

@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 #include "tests/cli_test_util.h"
+#include "tests/test_paths.h"
 
 namespace fs = std::filesystem;
 

@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 #include "tests/cli_test_util.h"
+#include "tests/test_paths.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;

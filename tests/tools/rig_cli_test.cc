@@ -17,6 +17,7 @@
 #include "scenes/generators.h"
 #include "sim/bop_dataset.h"
 #include "tests/cli_test_util.h"
+#include "tests/test_paths.h"
 
 namespace fs = std::filesystem;
 

@@ -14,6 +14,7 @@
 
 #include "sim/bop_dataset.h"
 #include "tests/cli_test_util.h"
+#include "tests/test_paths.h"
 
 namespace fs = std::filesystem;
 

@@ -1,9 +1,11 @@
 #pragma once
-// PRIVATE to scenes/*.cc: strict JSON reading helpers shared by scene_io.cc and
-// generators.cc. Never include this from a public header (it pulls in nlohmann/json,
-// which public headers of this module keep out).
+// The one strict JSON reader of the testbed: every file format (scenes, presets, sensors,
+// experiments, BOP files, manifests, the experiment database's documents) reads through
+// it, so every bad value is reported the same way. Include it from .cc files only: it
+// pulls in nlohmann/json, which public headers of the other modules keep out.
 //
-// Every failure throws SceneError "SOURCE: /json/pointer: constraint".
+// Every failure throws JsonError "SOURCE: /json/pointer: constraint" (malformed text:
+// "SOURCE:LINE:COL: malformed JSON: ...").
 //
 //   nlohmann::json j = ParseJsonText(text, "tabletop.json");   // line:col on bad syntax
 //   JsonObject root(JsonCursor{&j, "tabletop.json", ""}, {"name", "instances"});
@@ -17,16 +19,21 @@
 #include <string>
 #include <vector>
 
-#include "scenes/scene_io.h"
+#include "core/json_error.h"
 
 namespace testbed {
-namespace scenes_internal {
+
 
 using Json = nlohmann::ordered_json;  // keeps key order when writing
 
-// Parses text; throws SceneError "SOURCE:LINE:COL: malformed JSON: ..." on bad syntax
+// Parses text; throws JsonError "SOURCE:LINE:COL: malformed JSON: ..." on bad syntax
 // and "SOURCE: /path/key: duplicate key" on a key given twice in one object.
 Json ParseJsonText(const std::string& text, const std::string& source);
+
+// Shortest round-trip text of a number ("0.5", "3") and "an integer" / "a string" / ...
+// for messages.
+std::string JsonNumberText(double v);
+std::string JsonTypeName(const Json& j);
 
 // JSON pointer escaping of one reference token ("~" -> "~0", "/" -> "~1").
 std::string EscapePointerToken(const std::string& key);
@@ -78,17 +85,4 @@ class JsonObject {
   JsonCursor cursor_;
 };
 
-// Pose forms (see scene_io.h): {"R"|"rpy_deg"|"quat_wxyz", "t"}, a 16-number row-major
-// matrix, and (allow_look_at) {"look_at": {"eye", "target", "up"}}.
-Eigen::Isometry3d ParsePose(const JsonCursor& c, bool allow_look_at);
-Json PoseToJson(const Eigen::Isometry3d& pose);
-
-SupportPlane ParseSupport(const JsonCursor& c);
-Json SupportToJson(const SupportPlane& s);
-Light ParseLight(const JsonCursor& c);
-Json LightToJson(const Light& l);
-CameraIntrinsics ParseIntrinsics(const JsonCursor& c);
-Json IntrinsicsToJson(const CameraIntrinsics& k);
-
-}  // namespace scenes_internal
 }  // namespace testbed
