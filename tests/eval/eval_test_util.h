@@ -12,15 +12,13 @@
 #include "scenes/generators.h"
 #include "sim/bop_dataset.h"
 #include "sim/renderer.h"
+#include "tests/test_util.h"
 
 namespace testbed {
 namespace eval_test {
 
 inline std::filesystem::path TempDir(const std::string& name) {
-  const std::filesystem::path p = std::filesystem::temp_directory_path() /
-                                  ("eval_test_" + std::to_string(::getpid()) + "_" + name);
-  std::filesystem::remove_all(p);
-  return p;
+  return testbed::test::TempDir(name, /*create=*/false);
 }
 
 // Writes `num_scenes` tabletop_basic scenes (3 frames each, 8 objects) into `root`.

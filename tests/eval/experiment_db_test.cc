@@ -11,19 +11,15 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <thread>
+#include "tests/test_util.h"
 
 namespace testbed {
 namespace {
 
 namespace fs = std::filesystem;
+using testbed::test::ReadFile;
+using testbed::test::TempDir;
 using nlohmann::json;
-
-fs::path TempDir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("experiment_db_test_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
 
 void Write(const fs::path& file, const std::string& text) {
   fs::create_directories(file.parent_path());

@@ -8,19 +8,15 @@
 #include <nlohmann/json.hpp>
 
 #include "eval/experiment_db.h"
+#include "tests/test_util.h"
 
 namespace testbed {
 namespace {
 
 namespace fs = std::filesystem;
+using testbed::test::ReadFile;
+using testbed::test::TempDir;
 using nlohmann::json;
-
-fs::path TempDir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("experiment_db_v2_test_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
 
 // The version-1 schema exactly as version-1 builds created it.
 const char* const kV1Schema = R"sql(

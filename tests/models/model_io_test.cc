@@ -7,17 +7,13 @@
 #include "models/model_io.h"
 #include "models/model_library.h"
 #include "models/procedural.h"
+#include "tests/test_util.h"
 
 namespace testbed {
 namespace {
 namespace fs = std::filesystem;
-
-fs::path TempDir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("testbed_models_io_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+using testbed::test::ReadFile;
+using testbed::test::TempDir;
 
 const std::vector<Model>& Models() {
   static const std::vector<Model> models = BuiltinModels();

@@ -15,22 +15,13 @@
 
 #include "core/random.h"
 #include "sim/renderer.h"
+#include "tests/test_util.h"
 
 namespace testbed {
 namespace {
 namespace fs = std::filesystem;
-
-fs::path TempDir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("bop_dataset_test_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(p);
-  return p;
-}
-
-std::string ReadFile(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
+using testbed::test::ReadFile;
+fs::path TempDir(const std::string& name) { return testbed::test::TempDir(name, /*create=*/false); }
 
 void WriteFile(const fs::path& p, const std::string& s) {
   std::ofstream f(p, std::ios::binary | std::ios::trunc);

@@ -12,8 +12,11 @@
 #include <string>
 #include "tests/cli_test_util.h"
 #include "tests/test_paths.h"
+#include "tests/test_util.h"
 
 namespace fs = std::filesystem;
+using testbed::test::ReadFile;
+using testbed::test::TempDir;
 
 namespace {
 
@@ -26,13 +29,6 @@ bool HaveParallel() { return Shell("command -v parallel").code == 0; }
 const std::string kTestbed = std::string(TESTBED_BIN_DIR) + "/testbed";
 const std::string kCluster = std::string(TESTBED_SOURCE_DIR) + "/tools/cluster/";
 const std::string kRun = "--preset tiny_test --scenes 5 --seed 11";
-
-fs::path TempDir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("testbed_cluster_" + name + "_" + std::to_string(getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
 
 // The unsharded reference run.
 void Reference(const fs::path& out) {

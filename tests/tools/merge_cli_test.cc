@@ -13,27 +13,16 @@
 
 #include <nlohmann/json.hpp>
 #include "tests/cli_test_util.h"
+#include "tests/test_util.h"
 
 namespace fs = std::filesystem;
+using testbed::test::ReadFile;
+using testbed::test::TempDir;
 
 namespace {
 
 using cli_test::Result;
 using cli_test::RunTestbed;
-
-fs::path TempDir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("testbed_merge_" + name + "_" + std::to_string(getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
-std::string ReadFile(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 std::map<std::string, std::string> Snapshot(const fs::path& dir) {
   std::map<std::string, std::string> files;
