@@ -2,6 +2,7 @@
 # SHA-1 (OpenSSL), counter-based random streams, asset paths. Below models.
 add_library(testbed_core
   asset_paths.cc
+  camera.cc
   json_reader.cc
   parallel.cc
   sha1.cc

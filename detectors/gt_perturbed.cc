@@ -117,8 +117,7 @@ Detections GtPerturbedDetector::Detect(const Capture& capture) const {
       const double z = 0.5 + u(1);
       const double px = u(2) * im.intrinsics.width, py = u(3) * im.intrinsics.height;
       Eigen::Isometry3d est = Eigen::Isometry3d::Identity();
-      est.translation() = Eigen::Vector3d((px - im.intrinsics.cx) / im.intrinsics.fx * z,
-                                          (py - im.intrinsics.cy) / im.intrinsics.fy * z, z);
+      est.translation() = im.intrinsics.Unproject(Eigen::Vector2d(px, py), z);
       Eigen::Vector3d axis(u(4) - 0.5, u(5) - 0.5, u(6) - 0.5);
       if (axis.norm() < 1e-9) axis = Eigen::Vector3d::UnitZ();
       est.linear() = Eigen::AngleAxisd(2 * M_PI * u(7), axis.normalized()).toRotationMatrix();

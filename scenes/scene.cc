@@ -45,32 +45,6 @@ constexpr double kRotationTolerance = 1e-6;
 
 }  // namespace
 
-Eigen::Matrix3d CameraIntrinsics::K() const {
-  Eigen::Matrix3d k;
-  k << fx, 0, cx, 0, fy, cy, 0, 0, 1;
-  return k;
-}
-
-bool CameraIntrinsics::IsValid(std::string* error) const {
-  std::ostringstream os;
-  if (width <= 0) {
-    os << "width: must be > 0, got " << width;
-  } else if (height <= 0) {
-    os << "height: must be > 0, got " << height;
-  } else if (!Finite(fx) || fx <= 0) {
-    os << "fx: must be finite and > 0, got " << fx;
-  } else if (!Finite(fy) || fy <= 0) {
-    os << "fy: must be finite and > 0, got " << fy;
-  } else if (!Finite(cx)) {
-    os << "cx: must be finite, got " << cx;
-  } else if (!Finite(cy)) {
-    os << "cy: must be finite, got " << cy;
-  } else {
-    return true;
-  }
-  return Fail(error, os.str());
-}
-
 bool Scene::IsValid(std::string* error) const {
   std::string what;
   for (std::size_t i = 0; i < instances.size(); ++i) {
@@ -212,11 +186,6 @@ Eigen::Isometry3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& targ
   world_from_cam.linear().col(2) = z;
   world_from_cam.translation() = eye;
   return world_from_cam;
-}
-
-bool operator==(const CameraIntrinsics& a, const CameraIntrinsics& b) {
-  return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy &&
-         a.cx == b.cx && a.cy == b.cy;
 }
 
 bool operator==(const CameraSpec& a, const CameraSpec& b) {

@@ -13,19 +13,9 @@
 #include <string>
 #include <vector>
 
-namespace testbed {
+#include "core/camera.h"
 
-// Pinhole intrinsics of an image of width x height pixels. Pixel (u, v) has its
-// centre at image coordinates (u, v) (OpenCV convention), so the ray of pixel (u, v)
-// is ((u - cx) / fx, (v - cy) / fy, 1) in the camera frame.
-struct CameraIntrinsics {
-  int width = 640;
-  int height = 480;
-  double fx = 525, fy = 525;  // pixels
-  double cx = 319.5, cy = 239.5;
-  Eigen::Matrix3d K() const;
-  bool IsValid(std::string* error) const;
-};
+namespace testbed {
 
 struct CameraSpec {
   std::string name = "cam0";      // unique in the rig; names the BOP split suffix later
@@ -100,7 +90,6 @@ Eigen::Isometry3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& targ
 // Exact (bitwise on every double / float) equality, e.g. for JSON round trips and for
 // checking that a sharded run equals the unsharded one. Lights compare every field
 // (direction and position) whatever their type.
-bool operator==(const CameraIntrinsics& a, const CameraIntrinsics& b);
 bool operator==(const CameraSpec& a, const CameraSpec& b);
 bool operator==(const InstanceKey& a, const InstanceKey& b);
 bool operator==(const ObjectInstance& a, const ObjectInstance& b);

@@ -3,6 +3,7 @@ add_library(testbed_sim
   renderer.cc            # Embree renderer + ground truth
   gl_rasterizer.cc       # OSMesa cross-check / preview rasteriser
   bop_dataset.cc         # BOP writer and reader
+  depth_cloud.cc         # depth image to organised point cloud with normals
   occlusion_targeting.cc # layouts with targets' visib_fract in a range
   scene_stats.cc         # per-frame statistics: visibility, clutter (Canny), distances
   lens.cc                # Brown-Conrady distortion, ray tables

@@ -24,6 +24,7 @@
 #include "core/random.h"
 #include "scenes/generators.h"
 #include "sim/color_camera.h"
+#include "sim/depth_cloud.h"
 #include "sim/renderer.h"
 #include "sim/sensor.h"
 #include "core/parallel.h"
@@ -160,8 +161,9 @@ Registered Register(const cv::Mat& depth, const CameraIntrinsics& kd, const Came
                     const Eigen::Isometry3d& rgb_from_depth) {
   Registered out;
   out.depth = cv::Mat::zeros(kc.height, kc.width, CV_32F);
-  const Eigen::Matrix3f R = rgb_from_depth.linear().cast<float>();
-  const Eigen::Vector3f t = rgb_from_depth.translation().cast<float>();
+  DepthCloudOptions co;
+  co.normals = false;
+  const OrganizedCloud cloud = DepthToCloud(depth, kd, rgb_from_depth, co);
   out.points_in_rgb.reserve(static_cast<std::size_t>(depth.rows) * depth.cols / 2);
   const double ratio = 0.5 * std::max(kc.fx / kd.fx, kc.fy / kd.fy);
   for (int v = 0; v < depth.rows; ++v) {
@@ -169,13 +171,11 @@ Registered Register(const cv::Mat& depth, const CameraIntrinsics& kd, const Came
     for (int u = 0; u < depth.cols; ++u) {
       const float z = row[u];
       if (!(z > 0)) continue;
-      const Eigen::Vector3f pd(static_cast<float>((u - kd.cx) / kd.fx) * z,
-                               static_cast<float>((v - kd.cy) / kd.fy) * z, z);
-      const Eigen::Vector3f pc = R * pd + t;
+      const Eigen::Vector3f& pc = cloud.Point(u, v);
       if (!(pc.z() > 0)) continue;
       out.points_in_rgb.push_back(pc);
-      const double uc = kc.fx * pc.x() / pc.z() + kc.cx;
-      const double vc = kc.fy * pc.y() / pc.z() + kc.cy;
+      const Eigen::Vector2d pixel_c = kc.Project(pc.cast<double>());
+      const double uc = pixel_c.x(), vc = pixel_c.y();
       const double r = ratio * z / pc.z() + 0.05;  // half footprint in colour pixels
       const int u0 = std::max(0, static_cast<int>(std::ceil(uc - r)));
       const int u1 = std::min(kc.width - 1, static_cast<int>(std::floor(uc + r)));

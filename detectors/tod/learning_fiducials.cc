@@ -14,7 +14,9 @@ namespace testbed::tod_learning {
 namespace {
 
 cv::Mat CameraMatrix(const CameraIntrinsics& k) {
-  return (cv::Mat_<double>(3, 3) << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
+  cv::Mat K;
+  cv::eigen2cv(k.K(), K);
+  return K;
 }
 
 Eigen::Isometry3d ToIsometry(const cv::Mat& rvec, const cv::Mat& tvec) {

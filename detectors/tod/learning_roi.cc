@@ -49,8 +49,9 @@ cv::Mat RegionOfInterestMask(const std::vector<Eigen::Vector3f>& points_in_cam,
   for (const pcl::PointXYZ& p : kept) {
     const Eigen::Vector3f c = cam_from_board_f * Eigen::Vector3f(p.x, p.y, p.z);
     if (!(c.z() > 0)) continue;
-    const int u = static_cast<int>(std::lround(k.fx * c.x() / c.z() + k.cx));
-    const int v = static_cast<int>(std::lround(k.fy * c.y() / c.z() + k.cy));
+    const Eigen::Vector2d px = k.Project(c.cast<double>());
+    const int u = static_cast<int>(std::lround(px.x()));
+    const int v = static_cast<int>(std::lround(px.y()));
     if (u >= 0 && v >= 0 && u < k.width && v < k.height) mask.at<std::uint8_t>(v, u) = 255;
   }
   if (o.close_px > 1) {

@@ -105,7 +105,7 @@ ObjectModel BuildObjectModel(int obj_id, const std::vector<LearnedView>& views, 
       if (mask.at<std::uint8_t>(w, u) == 0) continue;
       const float z = RobustDepth(depth, mask, u, w);
       if (z <= 0) continue;
-      const Eigen::Vector3d p_cam((pt.x - K.cx) / K.fx * z, (pt.y - K.cy) / K.fy * z, z);
+      const Eigen::Vector3d p_cam = K.Unproject(Eigen::Vector2d(pt.x, pt.y), static_cast<double>(z));
       const Eigen::Vector3d p = obj_from_cam * p_cam;
       m.points.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
       m.view_of.push_back(static_cast<int>(vi));

@@ -1,7 +1,8 @@
 #pragma once
 // TOD / CLUTSEG recognition (paper 003, sections 3.2.2 and 3.3): query features ->
-// k-NN matching against the modelbase (multi-probe LSH for ORB, own or OpenCV FLANN's;
-// FLANN KD-trees for SIFT; or brute force for comparison), optional ratio test, injective model-feature mapping -> per object
+// k-NN matching against the modelbase (feature_index.h: multi-probe LSH for ORB, own or
+// OpenCV FLANN's; FLANN KD-trees for SIFT; or brute force for comparison), optional ratio
+// test, injective model-feature mapping -> per object (pnp.h)
 // RANSAC-PnP called repeatedly on the correspondences not yet used (each accepted pose a
 // guess with a disjoint inlier set) -> ranking by inlier count -> refinement (matching
 // against that object's model only) -> rejection below accept_threshold.
@@ -16,47 +17,18 @@
 //   RecognitionResult r = rec.Recognize(gray, intrinsics, HashKey({seed, scene, im}));
 //   if (!r.accepted.empty()) use(r.accepted[0]);
 #include <Eigen/Geometry>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "detectors/tod/feature_index.h"
 #include "detectors/tod/modelbase.h"
+#include "detectors/tod/pnp.h"
 
 namespace testbed::tod {
-
-struct MatchOptions {
-  // "lsh": multi-probe LSH over binary (ORB) descriptors: FLANN's LshIndex algorithm
-  // (tables of lsh_key_bits random descriptor bits, probing the buckets up to
-  // lsh_multi_probe bits away, exact Hamming ranking of the candidates) on flat tables;
-  // "flann_lsh": the same algorithm and lsh_* parameters, but OpenCV's cvflann::LshIndex
-  // itself (for comparison; binary descriptors only; its key bits differ from "lsh"'s, both
-  // are seeded, so results differ but each is deterministic);
-  // "kdtree": FLANN randomised KD-trees over float (SIFT) descriptors, L2;
-  // "bf": brute force (Hamming for binary, L2 for float descriptors).
-  std::string matcher = "lsh";
-  int knn = 3;
-  bool ratio_test = false;
-  double ratio_threshold = 0.8;  // keep neighbour j if d_j < ratio * d_(last neighbour)
-  int lsh_tables = 12, lsh_key_bits = 20, lsh_multi_probe = 2;  // FLANN defaults
-  int kdtree_trees = 4, kdtree_checks = 32;                      // FLANN defaults
-  int threads = 0;  // query rows are searched in fixed chunks on up to this many threads
-                    // (0: all cores); results do not depend on it
-};
-
-struct PoseOptions {
-  int ransac_iterations = 1000;
-  double max_projection_error_px = 7;
-  int min_inliers = 8;
-  double min_distance_m = 0.05;  // a priori range of the object origin (thesis 4.4.2)
-  double max_distance_m = 4.0;
-  int max_guesses_per_object = 3;
-  // Stop sampling once a consensus set this likely found the best pose (the adaptive
-  // RANSAC bound, Fischler and Bolles / Hartley-Zisserman 4.7.1; ransac_iterations stays
-  // the upper bound).
-  double confidence = 0.99;
-};
 
 struct RecognitionOptions {
   MatchOptions detect_match;
@@ -68,60 +40,6 @@ struct RecognitionOptions {
   int threads = 0;  // per-object RANSAC and matching chunks in parallel (0: all cores);
                     // results do not depend on it
 };
-
-// A query-model feature pair. `model` indexes the object's ObjectModel arrays.
-struct Correspondence {
-  int query = 0;
-  int object = 0;  // index into Modelbase::objects
-  int model = 0;
-  float distance = 0;  // Hamming (binary descriptors) or L2 (float descriptors)
-};
-
-struct Guess {
-  int object = 0;  // index into Modelbase::objects
-  int obj_id = 0;
-  Eigen::Isometry3d cam_from_obj = Eigen::Isometry3d::Identity();
-  std::vector<int> inliers;  // indices into the correspondence list it was estimated from
-  int NumInliers() const { return static_cast<int>(inliers.size()); }
-};
-
-// k-NN index over a set of descriptors (rows of one CV_8U or CV_32F matrix). Throws
-// std::invalid_argument when the matcher does not fit the descriptor type.
-class FeatureIndex {
- public:
-  FeatureIndex(cv::Mat descriptors, const MatchOptions& options, std::uint64_t seed);
-  ~FeatureIndex();
-  // Up to k neighbours per query row, ascending (distance, train row): (train row,
-  // distance). Thread-safe; the result does not depend on options.threads.
-  std::vector<std::vector<std::pair<int, float>>> Knn(const cv::Mat& query, int k) const;
-
- private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
-};
-
-// Matches, applies the ratio test (if on) and keeps, for each model feature, only the
-// closest query feature (injective). `owners[r]` = (object, model row) of train row r.
-std::vector<Correspondence> MatchFeatures(const FeatureIndex& index,
-                                          const std::vector<std::pair<int, int>>& owners,
-                                          const cv::Mat& query_descriptors, const MatchOptions& options);
-
-// RANSAC-PnP (P3P minimal samples solved by Grunert's method, a fourth point as pre-test,
-// the adaptive iteration bound at options.confidence with ransac_iterations as its
-// upper bound; seeded by `seed`) called repeatedly on the
-// correspondences `subset` (indices into `corr`) not yet used; each pose with at least
-// min_inliers inliers becomes a guess, its inliers leave the pool. Inlier sets are
-// disjoint. Poses are refined by iterative PnP on their inliers. `initial` poses
-// (refinement: the guesses being refined) are scored as hypotheses in every call: at
-// 640x480 the single-object correspondence set has ~10 % inliers, too few for 1000
-// four-point samples alone. `samples` (if set) accumulates the samples drawn.
-std::vector<Guess> EstimateGuesses(const std::vector<Correspondence>& corr, const std::vector<int>& subset,
-                                   const std::vector<cv::KeyPoint>& keypoints, const Modelbase& modelbase,
-                                   const CameraIntrinsics& intrinsics, const PoseOptions& options,
-                                   std::uint64_t seed, const std::vector<Eigen::Isometry3d>* initial = nullptr,
-                                   long long* samples = nullptr);
-
-
 
 struct RecognitionStats {
   int query_features = 0;
@@ -149,6 +67,7 @@ struct RecognitionResult {
 
 class Recognizer {
  public:
+  using Clock = std::chrono::steady_clock;
   // Builds the LSH (FLANN LSH, KD-tree or BF) indices: one over all objects, one per object.
   Recognizer(Modelbase modelbase, RecognitionOptions options, std::uint64_t index_seed = 1);
   ~Recognizer();
@@ -160,6 +79,14 @@ class Recognizer {
                               const OrbOptions& orb, std::uint64_t seed, double pixel_scale = 1.0) const;
 
  private:
+  // Matching against all objects, per-object RANSAC, ranking (r.initial_guesses); returns
+  // the time it ended (t1: when features were ready).
+  Clock::time_point DetectStage(const CameraIntrinsics& K, const PoseOptions& detect_pose, std::uint64_t seed,
+                                Clock::time_point t1, RecognitionResult* r) const;
+  // Refinement of the ranked guesses against their object's model, rejection (r.accepted).
+  void RefineStage(const CameraIntrinsics& K, const PoseOptions& refine_pose, std::uint64_t seed,
+                   RecognitionResult* r) const;
+
   Modelbase modelbase_;
   RecognitionOptions options_;
   std::unique_ptr<FeatureIndex> all_;

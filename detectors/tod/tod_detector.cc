@@ -194,52 +194,122 @@ std::string TodDetector::Description() const {
          "object, refinement";
 }
 
-void TodDetector::Train(const ModelLibrary& library, const TrainingRenderer& renderer) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const DetectorParams& p = params_;
-  Impl& m = *impl_;
-  const std::string poses = p.String("poses");
-  const int views = static_cast<int>(p.Int("views"));
-  const bool match_scale = p.Bool("match_query_scale");
-  const CameraIntrinsics& query_k = renderer.Options().intrinsics;
-  LearnOptions lo;
-  lo.poses = poses == "gt" ? LearnPoses::kGroundTruth : LearnPoses::kFiducials;
-  lo.views = views;
+namespace {
+
+// What Train learns from: the tod parameters that shape the modelbase.
+struct TrainSetup {
+  std::string poses;  // "fiducials" | "gt" | "renderer"
+  int views = 0;
+  bool match_scale = false;
+  CameraIntrinsics query_k;
+  LearnOptions learn;
+};
+
+TrainSetup MakeTrainSetup(const DetectorParams& p, const TrainingRenderer& renderer) {
+  TrainSetup t;
+  t.poses = p.String("poses");
+  t.views = static_cast<int>(p.Int("views"));
+  t.match_scale = p.Bool("match_query_scale");
+  t.query_k = renderer.Options().intrinsics;
+  LearnOptions& lo = t.learn;
+  lo.poses = t.poses == "gt" ? LearnPoses::kGroundTruth : LearnPoses::kFiducials;
+  lo.views = t.views;
   lo.seed = static_cast<std::uint64_t>(p.Int("learn_seed"));
   lo.threads = renderer.Options().threads;
   lo.elevation_deg = p.Number("learn_elevation_deg");
   lo.distance_m = p.Number("learn_distance_m");
+  return t;
+}
 
-  // Cache key: what the modelbase depends on (not the matching / pose parameters).
-  const std::vector<int> ids = library.Ids();
+// Cache key: what the modelbase depends on (not the matching / pose parameters), SHA-1.
+std::string ModelbaseKey(const TrainSetup& t, const tod::OrbOptions& orb, const TrainingRenderer& renderer,
+                         const ModelLibrary& library, const std::vector<int>& ids) {
+  const LearnOptions& lo = t.learn;
+  const CameraIntrinsics& query_k = t.query_k;
   std::ostringstream key;
   key.precision(17);
   // The feature line names the extractor (ORB keys are those of the ORB-only versions, so
   // their caches stay valid).
   key << "tod-modelbase v1\n";
-  if (m.orb.extractor == "orb") {
-    key << "orb " << m.orb.n_features << " " << m.orb.octaves << " " << m.orb.scale_factor << " "
-        << m.orb.edge_threshold << " " << m.orb.fast_threshold;
+  if (orb.extractor == "orb") {
+    key << "orb " << orb.n_features << " " << orb.octaves << " " << orb.scale_factor << " "
+        << orb.edge_threshold << " " << orb.fast_threshold;
   } else {
-    key << "features " << m.orb.extractor << " " << m.orb.n_features << " opencv-defaults";
+    key << "features " << orb.extractor << " " << orb.n_features << " opencv-defaults";
   }
-  key << "\nposes " << poses << " views " << views
+  key << "\nposes " << t.poses << " views " << t.views
       << " learn_seed " << lo.seed << " elevation " << lo.elevation_deg << " distance " << lo.distance_m
       << " colour " << lo.color_width << "x" << lo.color_height << " depth " << lo.depth_width << "x"
-      << lo.depth_height << " fallback " << lo.dithered_fallback << "\nmatch_query_scale " << match_scale;
-  if (match_scale || poses == "renderer") {
+      << lo.depth_height << " fallback " << lo.dithered_fallback << "\nmatch_query_scale " << t.match_scale;
+  if (t.match_scale || t.poses == "renderer") {
     key << " query_k " << query_k.width << "x" << query_k.height << " " << query_k.fx << " " << query_k.fy << " "
         << query_k.cx << " " << query_k.cy;
   }
-  if (poses == "renderer") {
+  if (t.poses == "renderer") {
     const TrainingRenderOptions& ro = renderer.Options();
     key << "\nrenderer bg " << ro.background.transpose() << " ambient " << ro.ambient;
   }
   key << "\n";
   std::string key_bytes = key.str();
   for (int id : ids) key_bytes += tod::ModelFingerprint(library, id);
+  return Sha1Hex(key_bytes);
+}
+
+// Learns one object's model: its views (rendered or from the learning rig), features.
+tod::ObjectModel LearnObject(const TrainSetup& t, const tod::OrbOptions& orb, const ModelLibrary& library,
+                             const TrainingRenderer& renderer, int id) {
+  const auto ts = std::chrono::steady_clock::now();
+  const LearnOptions& lo = t.learn;
+  std::vector<LearnedView> lv;
+  LearnStats st;
+  if (t.poses == "renderer") {
+    lv = tod::LearnedViewsFromTraining(renderer.Turntable(id, t.views, lo.elevation_deg, lo.distance_m));
+    st.views_rendered = st.views_posed = static_cast<int>(lv.size());
+  } else {
+    lv = LearnViews(library, id, lo, &st);
+  }
+  double scale = 1.0;
+  if (t.match_scale && !lv.empty() && lv[0].intrinsics.fx > 0) {
+    scale = std::min(1.0, t.query_k.fx / lv[0].intrinsics.fx);
+  }
+  tod::ObjectModel om = tod::BuildObjectModel(id, lv, orb, scale);
+  om.views_rendered = st.views_rendered;
+  om.views_posed = st.views_posed;
+  om.views_fallback = st.views_fallback;
+  om.views_failed = st.views_failed;
+  om.median_translation_error_m = st.median_translation_error_m;
+  om.median_rotation_error_deg = st.median_rotation_error_deg;
+  om.learn_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
+  return om;
+}
+
+TodObjectStats ObjectStats(const tod::ObjectModel& o) {
+  TodObjectStats s;
+  s.obj_id = o.obj_id;
+  s.views = static_cast<int>(o.features_per_view.size());
+  s.views_failed = o.views_failed;
+  s.views_fallback = o.views_fallback;
+  s.features = o.NumFeatures();
+  if (!o.features_per_view.empty()) {
+    s.min_features_per_view = *std::min_element(o.features_per_view.begin(), o.features_per_view.end());
+    s.max_features_per_view = *std::max_element(o.features_per_view.begin(), o.features_per_view.end());
+    s.mean_features_per_view = static_cast<double>(s.features) / o.features_per_view.size();
+  }
+  s.median_translation_error_m = o.median_translation_error_m;
+  s.median_rotation_error_deg = o.median_rotation_error_deg;
+  return s;
+}
+
+}  // namespace
+
+void TodDetector::Train(const ModelLibrary& library, const TrainingRenderer& renderer) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const DetectorParams& p = params_;
+  Impl& m = *impl_;
+  const TrainSetup setup = MakeTrainSetup(p, renderer);
+  const std::vector<int> ids = library.Ids();
   m.mb_stats = TodModelbaseStats();
-  m.mb_stats.key = Sha1Hex(key_bytes);
+  m.mb_stats.key = ModelbaseKey(setup, m.orb, renderer, library, ids);
   const std::filesystem::path dir = renderer.CacheRoot() / "tod" / m.mb_stats.key;
   const std::filesystem::path file = dir / "modelbase.bin";
   m.mb_stats.cache_file = file.string();
@@ -250,30 +320,7 @@ void TodDetector::Train(const ModelLibrary& library, const TrainingRenderer& ren
     m.mb_stats.loaded_from_cache = true;
   } else {
     mb = tod::Modelbase();
-    for (int id : ids) {
-      const auto ts = std::chrono::steady_clock::now();
-      std::vector<LearnedView> lv;
-      LearnStats st;
-      if (poses == "renderer") {
-        lv = tod::LearnedViewsFromTraining(renderer.Turntable(id, views, lo.elevation_deg, lo.distance_m));
-        st.views_rendered = st.views_posed = static_cast<int>(lv.size());
-      } else {
-        lv = LearnViews(library, id, lo, &st);
-      }
-      double scale = 1.0;
-      if (match_scale && !lv.empty() && lv[0].intrinsics.fx > 0) {
-        scale = std::min(1.0, query_k.fx / lv[0].intrinsics.fx);
-      }
-      tod::ObjectModel om = tod::BuildObjectModel(id, lv, m.orb, scale);
-      om.views_rendered = st.views_rendered;
-      om.views_posed = st.views_posed;
-      om.views_fallback = st.views_fallback;
-      om.views_failed = st.views_failed;
-      om.median_translation_error_m = st.median_translation_error_m;
-      om.median_rotation_error_deg = st.median_rotation_error_deg;
-      om.learn_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
-      mb.objects.push_back(std::move(om));
-    }
+    for (int id : ids) mb.objects.push_back(LearnObject(setup, m.orb, library, renderer, id));
     if (use_cache) {
       std::filesystem::create_directories(dir);
       tod::SaveModelbase(mb, file);
@@ -285,22 +332,7 @@ void TodDetector::Train(const ModelLibrary& library, const TrainingRenderer& ren
     m.boxes[id] = Eigen::AlignedBox3d(model->info.min, model->info.min + model->info.size);
   }
   m.mb_stats.features = mb.NumFeatures();
-  for (const tod::ObjectModel& o : mb.objects) {
-    TodObjectStats s;
-    s.obj_id = o.obj_id;
-    s.views = static_cast<int>(o.features_per_view.size());
-    s.views_failed = o.views_failed;
-    s.views_fallback = o.views_fallback;
-    s.features = o.NumFeatures();
-    if (!o.features_per_view.empty()) {
-      s.min_features_per_view = *std::min_element(o.features_per_view.begin(), o.features_per_view.end());
-      s.max_features_per_view = *std::max_element(o.features_per_view.begin(), o.features_per_view.end());
-      s.mean_features_per_view = static_cast<double>(s.features) / o.features_per_view.size();
-    }
-    s.median_translation_error_m = o.median_translation_error_m;
-    s.median_rotation_error_deg = o.median_rotation_error_deg;
-    m.mb_stats.objects.push_back(s);
-  }
+  for (const tod::ObjectModel& o : mb.objects) m.mb_stats.objects.push_back(ObjectStats(o));
   m.recognizer = std::make_unique<tod::Recognizer>(std::move(mb), m.rec_options, HashKey({m.seed, 0x70D}));
   {
     std::lock_guard<std::mutex> lock(m.mutex);
@@ -311,70 +343,55 @@ void TodDetector::Train(const ModelLibrary& library, const TrainingRenderer& ren
 
 Detections TodDetector::Detect(const Capture& capture) const { return DetectWithStats(capture, nullptr); }
 
-Detections TodDetector::DetectWithStats(const Capture& capture, TodRecognitionStats* stats_out) const {
-  const Impl& m = *impl_;
-  if (!m.recognizer) throw std::logic_error("detector 'tod': Detect before Train");
-  const SensorImage& im = capture.Image(0);
-  const std::uint64_t seed =
-      HashKey({m.seed, static_cast<std::uint64_t>(capture.SceneId()), static_cast<std::uint64_t>(capture.ImId())});
-  Detections out;
-  tod::RecognitionResult r;
-  const double px_scale =
-      m.reference_width > 0 ? static_cast<double>(im.color.cols) / m.reference_width : 1.0;
-  if (!im.color.empty()) r = m.recognizer->Recognize(im.color, im.intrinsics, m.orb, seed, px_scale);
-  for (tod::Guess& g : r.accepted) {
-    // Depth correction (Kinect mode has depth): at 640x480 a flat face's PnP depth is
-    // weakly constrained; scale the translation by the median ratio of measured to
-    // predicted depth at the inliers (projections are unchanged by that scaling).
-    if (m.depth_correction && !im.depth.empty() && im.depth.size() == im.color.size()) {
-      const auto& corr = r.refine_correspondences[static_cast<size_t>(&g - r.accepted.data())];
-      const tod::ObjectModel& om = m.recognizer->Models().objects[static_cast<size_t>(g.object)];
-      std::vector<double> ratio;
-      for (int i : g.inliers) {
-        const tod::Correspondence& c = corr[static_cast<size_t>(i)];
-        const cv::Point2f q = r.query.keypoints[static_cast<size_t>(c.query)].pt;
-        const int u = static_cast<int>(std::lround(q.x)), v = static_cast<int>(std::lround(q.y));
-        if (u < 0 || v < 0 || u >= im.depth.cols || v >= im.depth.rows) continue;
-        const float zm = im.depth.at<float>(v, u);
-        const cv::Point3f& P = om.points[static_cast<size_t>(c.model)];
-        const double zp = (g.cam_from_obj * Eigen::Vector3d(P.x, P.y, P.z)).z();
-        if (zm > 0 && zp > 0) ratio.push_back(zm / zp);
-      }
-      if (ratio.size() >= 8) {
-        std::nth_element(ratio.begin(), ratio.begin() + ratio.size() / 2, ratio.end());
-        const double k = ratio[ratio.size() / 2];
-        if (k > 0.5 && k < 2.0) g.cam_from_obj.translation() *= k;
-      }
-    }
-    Detection d;
-    d.obj_id = g.obj_id;
-    d.score = g.NumInliers();
-    d.cam_from_obj = g.cam_from_obj;
-    d.sensor = im.camera;
-    d.world_position = im.world_from_cam * g.cam_from_obj.translation();
-    auto it = m.boxes.find(g.obj_id);
-    if (it != m.boxes.end()) {
-      double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
-      bool ok = true;
-      for (int c = 0; c < 8; ++c) {
-        const Eigen::Vector3d corner = it->second.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c));
-        const Eigen::Vector3d x = g.cam_from_obj * corner;
-        if (x.z() <= 1e-6) {
-          ok = false;
-          break;
-        }
-        const double u = im.intrinsics.fx * x.x() / x.z() + im.intrinsics.cx;
-        const double v = im.intrinsics.fy * x.y() / x.z() + im.intrinsics.cy;
-        x0 = std::min(x0, u);
-        y0 = std::min(y0, v);
-        x1 = std::max(x1, u);
-        y1 = std::max(y1, v);
-      }
-      if (ok) d.box = std::array<double, 4>{x0, y0, x1 - x0, y1 - y0};
-    }
-    d.time_s = r.stats.time_total_s;
-    out.detections.push_back(std::move(d));
+namespace {
+
+// Depth correction (Kinect mode has depth): at 640x480 a flat face's PnP depth is weakly
+// constrained; scale the translation by the median ratio of measured to predicted depth
+// at the inliers (projections are unchanged by that scaling). `gi`: g's index in
+// r.accepted.
+void CorrectDepth(const cv::Mat& depth, const tod::RecognitionResult& r, const tod::Modelbase& mb, size_t gi,
+                  tod::Guess* guess) {
+  tod::Guess& g = *guess;
+  const auto& corr = r.refine_correspondences[gi];
+  const tod::ObjectModel& om = mb.objects[static_cast<size_t>(g.object)];
+  std::vector<double> ratio;
+  for (int i : g.inliers) {
+    const tod::Correspondence& c = corr[static_cast<size_t>(i)];
+    const cv::Point2f q = r.query.keypoints[static_cast<size_t>(c.query)].pt;
+    const int u = static_cast<int>(std::lround(q.x)), v = static_cast<int>(std::lround(q.y));
+    if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) continue;
+    const float zm = depth.at<float>(v, u);
+    const cv::Point3f& P = om.points[static_cast<size_t>(c.model)];
+    const double zp = (g.cam_from_obj * Eigen::Vector3d(P.x, P.y, P.z)).z();
+    if (zm > 0 && zp > 0) ratio.push_back(zm / zp);
   }
+  if (ratio.size() >= 8) {
+    std::nth_element(ratio.begin(), ratio.begin() + ratio.size() / 2, ratio.end());
+    const double k = ratio[ratio.size() / 2];
+    if (k > 0.5 && k < 2.0) g.cam_from_obj.translation() *= k;
+  }
+}
+
+// The image box [x, y, w, h] of the model box's projected corners; none when a corner is
+// not in front of the camera.
+std::optional<std::array<double, 4>> ProjectedBox(const Eigen::AlignedBox3d& box, const Eigen::Isometry3d& cam_from_obj,
+                                                  const CameraIntrinsics& k) {
+  double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d corner = box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c));
+    const Eigen::Vector3d x = cam_from_obj * corner;
+    if (x.z() <= 1e-6) return std::nullopt;
+    const Eigen::Vector2d px = k.Project(x);
+    const double u = px.x(), v = px.y();
+    x0 = std::min(x0, u);
+    y0 = std::min(y0, v);
+    x1 = std::max(x1, u);
+    y1 = std::max(y1, v);
+  }
+  return std::array<double, 4>{x0, y0, x1 - x0, y1 - y0};
+}
+
+TodRecognitionStats RunStats(const Capture& capture, const tod::RecognitionResult& r) {
   TodRecognitionStats s;
   s.scene_id = capture.SceneId();
   s.im_id = capture.ImId();
@@ -394,6 +411,38 @@ Detections TodDetector::DetectWithStats(const Capture& capture, TodRecognitionSt
   s.time_total_s = r.stats.time_total_s;
   s.cpu_total_s = r.stats.cpu_total_s;
   s.ransac_iterations = r.stats.ransac_iterations;
+  return s;
+}
+
+}  // namespace
+
+Detections TodDetector::DetectWithStats(const Capture& capture, TodRecognitionStats* stats_out) const {
+  const Impl& m = *impl_;
+  if (!m.recognizer) throw std::logic_error("detector 'tod': Detect before Train");
+  const SensorImage& im = capture.Image(0);
+  const std::uint64_t seed =
+      HashKey({m.seed, static_cast<std::uint64_t>(capture.SceneId()), static_cast<std::uint64_t>(capture.ImId())});
+  Detections out;
+  tod::RecognitionResult r;
+  const double px_scale =
+      m.reference_width > 0 ? static_cast<double>(im.color.cols) / m.reference_width : 1.0;
+  if (!im.color.empty()) r = m.recognizer->Recognize(im.color, im.intrinsics, m.orb, seed, px_scale);
+  for (tod::Guess& g : r.accepted) {
+    if (m.depth_correction && !im.depth.empty() && im.depth.size() == im.color.size()) {
+      CorrectDepth(im.depth, r, m.recognizer->Models(), static_cast<size_t>(&g - r.accepted.data()), &g);
+    }
+    Detection d;
+    d.obj_id = g.obj_id;
+    d.score = g.NumInliers();
+    d.cam_from_obj = g.cam_from_obj;
+    d.sensor = im.camera;
+    d.world_position = im.world_from_cam * g.cam_from_obj.translation();
+    auto it = m.boxes.find(g.obj_id);
+    if (it != m.boxes.end()) d.box = ProjectedBox(it->second, g.cam_from_obj, im.intrinsics);
+    d.time_s = r.stats.time_total_s;
+    out.detections.push_back(std::move(d));
+  }
+  const TodRecognitionStats s = RunStats(capture, r);
   {
     std::lock_guard<std::mutex> lock(m.mutex);
     m.runs[{s.scene_id, s.im_id}] = s;
