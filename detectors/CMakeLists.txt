@@ -1,6 +1,7 @@
 # detectors: the Detector interface and registry, captures (no ground truth), the
 # training renderer, the gt-perturbed reference and the external adapter, pipelines.
 add_library(testbed_detectors
+  background.cc
   capture.cc
   detector.cc
   detector_params.cc

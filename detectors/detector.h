@@ -12,6 +12,14 @@
 // unknown keys, wrong types and out-of-range values throw std::invalid_argument naming
 // the detector, the key and the constraint.
 //
+// Pipelines that learn the empty scene (papers 000 and 004: a depth background, a
+// mixture of Gaussians over ~1000 empty frames) declare it with Background(); whoever
+// runs the detector renders that many captures of the scene's rig without the objects
+// (detectors/background.h) and calls LearnBackground(scene_id, frames) once per scene,
+// before that scene's first Detect. A pipeline that follows objects over time says
+// Sequential(): it then gets a scene's captures one at a time, in time order (their
+// SensorImage::timestamp_s), never concurrently (DetectAll in run_detector.h).
+//
 // Three kinds of registered detectors:
 //   kPipeline   MakeDetector(name, params)           a real pipeline (captures only)
 //   kReference  MakeReferenceDetector(name, params, oracle)
@@ -38,6 +46,11 @@ namespace testbed {
 
 inline constexpr const char* kReferenceNote = "reference, not a pipeline";
 
+// What a detector wants to see of each scene before its objects arrive.
+struct BackgroundRequest {
+  int frames = 0;  // empty captures per scene (0: none, LearnBackground is not called)
+};
+
 class Detector {
  public:
   virtual ~Detector() = default;
@@ -49,6 +62,16 @@ class Detector {
   virtual void Train(const ModelLibrary& library, const TrainingRenderer& renderer) = 0;
   // Thread-safe after Train. "Nothing found" is an empty list.
   virtual Detections Detect(const Capture& capture) const = 0;
+  // The empty-scene captures wanted per scene (default: none).
+  virtual BackgroundRequest Background() const { return {}; }
+  // Called once per scene (after Train, before the scene's first Detect, never
+  // concurrently with Detect) with Background().frames captures of the scene's rig
+  // without objects: same cameras, independent sensor noise per frame, no ground truth.
+  virtual void LearnBackground(int scene_id, const std::vector<Capture>& empty_frames) {}
+  // True: the captures of a scene come one at a time in time order (timestamps), so the
+  // detector may carry state from one frame to the next. False (default): any order, on
+  // several threads.
+  virtual bool Sequential() const { return false; }
   // What the pipeline measured about itself over the Train and Detect calls so far (e.g.
   // paper 003's features per view, correspondences, inliers, stage times): a JSON object
   // of numbers (nested objects allowed), or "" when the detector records nothing. The

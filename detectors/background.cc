@@ -1,0 +1,131 @@
+#include "detectors/background.h"
+
+#include <algorithm>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/parallel.h"
+#include "core/random.h"
+#include "scenes/props.h"
+#include "sim/renderer.h"
+
+namespace testbed {
+namespace {
+
+std::vector<int> RigCameraIndices(const Scene& scene, const BackgroundOptions& o) {
+  if (!o.cameras.empty()) return o.cameras;
+  std::vector<int> out;
+  for (std::size_t k = 0; k < scene.cameras.size(); ++k)
+    if (scene.cameras[k].frame == 0) out.push_back(static_cast<int>(k));
+  return out;
+}
+
+// The empty scene of frame f: the lights scaled by the frame's flicker gain.
+Scene FlickeredScene(const Scene& empty, const BackgroundOptions& o, int f) {
+  Scene s = empty;
+  if (o.flicker_std <= 0) return s;
+  const double gain = std::max(
+      0.0, 1.0 + o.flicker_std * NormalFromKey(HashKey({o.scene_seed, kFlickerStream, static_cast<std::uint64_t>(f)})));
+  for (Light& l : s.lights) l.intensity *= gain;
+  s.ambient *= gain;
+  return s;
+}
+
+// One worker's renderer, with the scene of the frame it rendered last.
+struct BackgroundWorker {
+  explicit BackgroundWorker(const ModelLibrary& library) : renderer(library) {}
+  Renderer renderer;
+  int frame = -1;
+};
+
+}  // namespace
+
+bool BackgroundOptions::IsValid(std::string* error) const {
+  std::ostringstream os;
+  if (frames < 0) {
+    os << "frames: must be >= 0, got " << frames;
+  } else if (!(flicker_std >= 0) || flicker_std > 1) {
+    os << "flicker_std: must be in [0, 1], got " << flicker_std;
+  } else if (!(frame_period_s > 0) || !(frame_period_s < 1e6)) {
+    os << "frame_period_s: must be > 0 and finite, got " << frame_period_s;
+  } else if (threads < 0) {
+    os << "threads: must be >= 0 (0 = all cores), got " << threads;
+  } else {
+    return true;
+  }
+  if (error) *error = os.str();
+  return false;
+}
+
+Scene EmptyScene(const Scene& scene) {
+  Scene s = scene;
+  s.instances.clear();
+  for (const ObjectInstance& inst : scene.instances)
+    if (IsPropId(inst.obj_id) && inst.track.empty()) s.instances.push_back(inst);
+  return s;
+}
+
+std::vector<Capture> RenderBackground(const ModelLibrary& library, const Scene& scene, int scene_id,
+                                      const BackgroundOptions& o) {
+  std::string error;
+  if (!o.IsValid(&error)) throw std::invalid_argument("BackgroundOptions." + error);
+  const std::vector<int> rig = RigCameraIndices(scene, o);
+  std::map<std::string, SensorPreset> presets;
+  for (int k : rig) {
+    if (k < 0 || k >= static_cast<int>(scene.cameras.size()))
+      throw std::invalid_argument("BackgroundOptions.cameras: index " + std::to_string(k) + " out of range [0, " +
+                                  std::to_string(scene.cameras.size()) + ")");
+    const std::string& name = scene.cameras[static_cast<std::size_t>(k)].sensor;
+    if (!o.sensor && !presets.count(name)) presets.emplace(name, LoadSensorPreset(name));
+  }
+  const Scene empty = EmptyScene(scene);
+  const std::size_t cams = rig.size(), n = static_cast<std::size_t>(o.frames) * cams;
+  std::vector<SensorImage> images(n);
+  RenderOptions ro;
+  ro.ground_truth = false;
+  ro.threads = 1;
+  std::vector<std::unique_ptr<BackgroundWorker>> workers(ParallelWorkers(n, o.threads));
+  ParallelForWorkers(n, o.threads, [&](std::size_t w, std::size_t i) {
+    if (!workers[w]) workers[w] = std::make_unique<BackgroundWorker>(library);
+    BackgroundWorker& wk = *workers[w];
+    const int f = static_cast<int>(i / cams);
+    // Steady light: one scene for every frame; flicker: the frame's own.
+    const int scene_frame = o.flicker_std > 0 ? f : 0;
+    if (wk.frame != scene_frame) {
+      wk.renderer.SetScene(FlickeredScene(empty, o, f));
+      wk.frame = scene_frame;
+    }
+    const CameraSpec& cam = scene.cameras[static_cast<std::size_t>(rig[i % cams])];
+    const SensorPreset& preset = o.sensor ? *o.sensor : presets.at(cam.sensor);
+    SensorFrame sf = SensorSimulator(wk.renderer, preset)
+                         .Capture(cam, ro, HashKey({o.scene_seed, kBackgroundStream, static_cast<std::uint64_t>(f)}),
+                                  rig[i % cams]);
+    images[i] = std::move(sf.frame.image);
+    images[i].timestamp_s = f * o.frame_period_s;
+  });
+  std::vector<Capture> out;
+  out.reserve(static_cast<std::size_t>(o.frames));
+  for (int f = 0; f < o.frames; ++f) {
+    const auto first = images.begin() + static_cast<long>(static_cast<std::size_t>(f) * cams);
+    const auto last = first + static_cast<long>(cams);
+    out.push_back(Capture::FromSensorImages(scene_id, f, std::vector<SensorImage>(first, last)));
+    std::fill(first, last, SensorImage());  // the capture holds its own copy: free ours
+
+  }
+  return out;
+}
+
+bool IsVideoPreset(const ScenePreset& preset) {
+  return preset.rig.type == RigPreset::Type::kTrajectory ||
+         (preset.rig.type == RigPreset::Type::kShopFloor && preset.rig.shopfloor_frames > 1);
+}
+
+double CaptureTimestamp(const ScenePreset& preset, const Scene& scene, int camera_index, double frame_period_s) {
+  if (preset.rig.type == RigPreset::Type::kTrajectory) return camera_index * frame_period_s;
+  if (IsVideoPreset(preset)) return scene.cameras.at(static_cast<std::size_t>(camera_index)).frame * frame_period_s;
+  return 0;
+}
+
+}  // namespace testbed
