@@ -84,42 +84,45 @@ TEST(EmptyScene, KeepsOnlyStaticProps) {
 TEST(RenderBackground, NoObjectPixelsAndTheStaticPropsStay) {
   const ModelLibrary lib = TestLibrary();
   const Scene scene = TestScene(lib, "ideal");
-  Renderer full(lib);
-  full.SetScene(SceneAtFrame(scene, 0));
-  const Frame f = full.Render(scene.cameras[0], RenderOptions{});
+  Renderer renderer(lib);
+  renderer.SetScene(SceneAtFrame(scene, 0));
+  const Frame full = renderer.Render(scene.cameras[0], RenderOptions{});
+  // What the empty scene must look like, built by hand: table and wall only.
+  Scene table_and_wall = scene;
+  table_and_wall.instances = {scene.instances[2]};
+  renderer.SetScene(table_and_wall);
+  const Frame expected = renderer.Render(scene.cameras[0], RenderOptions{});
   BackgroundOptions bo;
   bo.frames = 2;
   bo.scene_seed = 42;
   bo.threads = 2;
   const std::vector<Capture> bg = RenderBackground(lib, scene, 7, bo);
   ASSERT_EQ(bg.size(), 2u);
-  const cv::Mat& depth = bg[0].Image(0).depth;
-  ASSERT_EQ(depth.size(), f.image.depth.size());
-  // gt ids: 1 target, 2 distractor, 3 wall (static prop), 4 walker (moving prop).
-  int removed[5] = {0, 0, 0, 0, 0}, kept[5] = {0, 0, 0, 0, 0};
+  const cv::Mat& depth = bg[1].Image(0).depth;
+  ASSERT_EQ(depth.size(), full.image.depth.size());
+  // By the full scene's gt ids: 1 target, 2 distractor, 3 wall (static prop), 4 walker
+  // (moving prop), 0 table or nothing. Every pixel must be the empty scene's; object
+  // pixels must have changed.
+  int wrong[5] = {0, 0, 0, 0, 0}, changed[5] = {0, 0, 0, 0, 0}, pixels[5] = {0, 0, 0, 0, 0};
   for (int v = 0; v < depth.rows; ++v) {
     for (int u = 0; u < depth.cols; ++u) {
-      const int id = f.gt.instance_ids.at<std::uint16_t>(v, u);
-      const float zf = f.image.depth.at<float>(v, u), zb = depth.at<float>(v, u);
-      if (id == 1 || id == 2 || id == 4) {
-        // The object is gone: something farther (the table, the wall) or nothing.
-        if (zb == 0 || zb > zf + 1e-3f) ++removed[id];
-        else ++kept[id];
-      } else {
-        // Table, wall, background: unchanged (ideal sensor).
-        if (zb == zf) ++kept[id];
-        else ++removed[id];
-      }
+      const int id = full.gt.instance_ids.at<std::uint16_t>(v, u);
+      const float zb = depth.at<float>(v, u);
+      ++pixels[id];
+      if (zb != expected.image.depth.at<float>(v, u)) ++wrong[id];
+      if (zb != full.image.depth.at<float>(v, u)) ++changed[id];
     }
   }
+  for (int id = 0; id < 5; ++id) EXPECT_EQ(wrong[id], 0) << "gt id " << id << ": pixels not of the empty scene";
   for (int id : {1, 2, 4}) {
-    EXPECT_GT(removed[id], 50) << "gt id " << id << " not in view";
-    EXPECT_EQ(kept[id], 0) << "gt id " << id << " still seen in the background";
+    EXPECT_GT(pixels[id], 50) << "gt id " << id << " not in view";
+    EXPECT_GT(changed[id], 0.9 * pixels[id]) << "gt id " << id << " still seen in the background";
   }
-  EXPECT_GT(kept[3], 50) << "the static prop must stay";
-  EXPECT_EQ(removed[3], 0);
-  EXPECT_GT(kept[0], 1000);
-  EXPECT_EQ(removed[0], 0);
+  EXPECT_GT(pixels[3], 50) << "the static prop is not in view";
+  EXPECT_EQ(changed[3], 0) << "the static prop must stay";
+  EXPECT_GT(pixels[0], 1000);
+  EXPECT_EQ(changed[0], 0);
+  EXPECT_EQ(CountDifferent(bg[0].Image(0).color, expected.image.color), 0) << "colour of the empty scene";
 }
 
 TEST(RenderBackground, NoiseDiffersPerFrameAndEachFrameIsDeterministic) {
@@ -259,7 +262,7 @@ class RecordingDetector : public Detector {
     d.detections.back().obj_id = c.ImId();
     return d;
   }
-  std::vector<int> order_;
+  mutable std::vector<int> order_;
   std::vector<std::pair<int, int>> learned_;
   mutable std::atomic<int> running_{0}, max_running_{0};
 
