@@ -8,7 +8,9 @@ add_library(testbed_sim
   lens.cc                # Brown-Conrady distortion, ray tables
   color_camera.cc        # colour camera noise pipeline (SENSORS.md 4)
   stereo_matching.cc     # faithful stereo: IR pair + dot pattern + StereoSGBM
-  sensor.cc              # sensor presets + SensorSimulator (SENSORS.md)
+  sensor.cc              # SensorSimulator and the ideal model (SENSORS.md)
+  sensor_preset.cc       # strict parse of sensor presets (assets/sensors/README.md)
+  sim_json.cc            # range-checked reads on the core JSON reader (sim-internal)
   sensor_structured_light.cc # Kinect v1 / structured light depth model
   sensor_tof.cc          # time-of-flight depth model
   sensor_stereo.cc       # cheap stereo depth model (faithful: stereo_matching.cc)
@@ -19,12 +21,3 @@ target_link_libraries(testbed_sim
   PRIVATE embree TBB::tbb PkgConfig::OSMESA nlohmann_json::nlohmann_json
           opencv_imgproc opencv_imgcodecs opencv_calib3d Threads::Threads)
 
-# The sensor models call the lens / colour camera / stereo matcher parts when they are
-# built into this library (sim/sensor.cc guards on these).
-get_target_property(_testbed_sim_srcs testbed_sim SOURCES)
-foreach(_part lens color_camera stereo_matching)
-  if("${_part}.cc" IN_LIST _testbed_sim_srcs)
-    string(TOUPPER ${_part} _PART)
-    target_compile_definitions(testbed_sim PRIVATE TESTBED_HAVE_${_PART}=1)
-  endif()
-endforeach()

@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
@@ -11,11 +10,11 @@
 
 #include "core/random.h"
 #include "sim/sensor_random.h"
+#include "sim/sim_json.h"
 
 namespace testbed {
 namespace {
 
-using nlohmann::json;
 using sensor_internal::KeyStream;
 using sensor_internal::KeyUniform;
 using sensor_internal::ZigguratNormal;
@@ -35,25 +34,6 @@ constexpr std::uint64_t kStreamShot = 0xC02;     // Poisson
 constexpr std::uint64_t kStreamRead = 0xC03;     // Gaussian read noise
 constexpr std::uint64_t kStreamGaussian = 0xC04; // cheap mode
 constexpr std::uint64_t kStreamMotion = 0xC05;   // per-frame offset of the sub-frame times
-
-[[noreturn]] void Fail(const std::string& where, const std::string& key, const std::string& what) {
-  throw std::runtime_error(where + "/" + key + ": " + what);
-}
-
-double Num(const json& v, const std::string& where, const std::string& key) {
-  if (!v.is_number()) Fail(where, key, "must be a number");
-  const double d = v.get<double>();
-  if (!std::isfinite(d)) Fail(where, key, "must be finite");
-  return d;
-}
-
-template <std::size_t N>
-std::array<double, N> NumArray(const json& v, const std::string& where, const std::string& key) {
-  if (!v.is_array() || v.size() != N) Fail(where, key, "must be an array of " + std::to_string(N) + " numbers");
-  std::array<double, N> a{};
-  for (std::size_t i = 0; i < N; ++i) a[i] = Num(v[i], where, key + "/" + std::to_string(i));
-  return a;
-}
 
 // Poisson(mean) from one keyed uniform: CDF inversion below 64, normal approximation
 // (rounded, >= 0) above.
@@ -282,61 +262,56 @@ bool ColorCameraParams::IsValid(std::string* error) const {
   return true;
 }
 
-ColorCameraParams ParseColorCameraParams(const std::string& text, const std::string& where) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw std::runtime_error(where + ": malformed JSON: " + e.what());
-  }
-  if (!j.is_object()) throw std::runtime_error(where + ": must be a JSON object");
+ColorCameraParams ParseColorCameraParams(const JsonCursor& c) {
+  using sim_json::ReadBool;
+  using sim_json::ReadNumber;
+  const JsonObject o(c, {"mode", "sigma", "vignetting", "vignetting_fx", "defocus",
+                         "focus_distance_m", "focal_length_mm", "f_number", "pixel_pitch_um",
+                         "lambda_s", "lambda_s_min", "lambda_s_max", "lambda_r_jitter",
+                         "bit_depth", "wb_gains", "color_matrix", "gamma", "motion_blur",
+                         "exposure_s", "motion_blur_subframes", "motion_blur_jitter"});
   ColorCameraParams p;
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    const std::string& k = it.key();
-    const json& v = *it;
-    if (k == "mode") {
-      if (!v.is_string()) Fail(where, k, "must be a string");
-      const std::string m = v.get<std::string>();
-      if (m == "none") p.mode = ColorCameraParams::Mode::kNone;
-      else if (m == "gaussian") p.mode = ColorCameraParams::Mode::kGaussian;
-      else if (m == "pipeline") p.mode = ColorCameraParams::Mode::kPipeline;
-      else Fail(where, k, "must be none, gaussian or pipeline (got '" + m + "')");
-    } else if (k == "sigma") p.gaussian_sigma = Num(v, where, k);
-    else if (k == "vignetting") p.vignetting = Num(v, where, k);
-    else if (k == "vignetting_fx") p.vignetting_fx = Num(v, where, k);
-    else if (k == "defocus") {
-      if (!v.is_boolean()) Fail(where, k, "must be true or false");
-      p.defocus = v.get<bool>();
-    } else if (k == "focus_distance_m") p.focus_distance_m = Num(v, where, k);
-    else if (k == "focal_length_mm") p.focal_length_mm = Num(v, where, k);
-    else if (k == "f_number") p.f_number = Num(v, where, k);
-    else if (k == "pixel_pitch_um") p.pixel_pitch_um = Num(v, where, k);
-    else if (k == "lambda_s") p.lambda_s = Num(v, where, k);
-    else if (k == "lambda_s_min") p.lambda_s_min = Num(v, where, k);
-    else if (k == "lambda_s_max") p.lambda_s_max = Num(v, where, k);
-    else if (k == "lambda_r_jitter") p.lambda_r_jitter = Num(v, where, k);
-    else if (k == "bit_depth") {
-      if (!v.is_number_integer()) Fail(where, k, "must be an integer");
-      p.bit_depth = v.get<int>();
-    } else if (k == "wb_gains") p.wb_gains = NumArray<3>(v, where, k);
-    else if (k == "color_matrix") p.color_matrix = NumArray<9>(v, where, k);
-    else if (k == "gamma") p.gamma = Num(v, where, k);
-    else if (k == "motion_blur" || k == "motion_blur_jitter") {
-      if (!v.is_boolean()) Fail(where, k, "must be true or false");
-      (k == "motion_blur" ? p.motion_blur : p.motion_blur_jitter) = v.get<bool>();
-    } else if (k == "exposure_s") p.exposure_s = Num(v, where, k);
-    else if (k == "motion_blur_subframes") {
-      if (!v.is_number_integer()) Fail(where, k, "must be an integer");
-      p.motion_blur_subframes = v.get<int>();
-    }
-    else Fail(where, k, "unknown key");
+  if (const auto m = o.Optional("mode")) {
+    const std::string mode = m->String();
+    if (mode == "none") p.mode = ColorCameraParams::Mode::kNone;
+    else if (mode == "gaussian") p.mode = ColorCameraParams::Mode::kGaussian;
+    else if (mode == "pipeline") p.mode = ColorCameraParams::Mode::kPipeline;
+    else m->Fail("must be none, gaussian or pipeline, got \"" + mode + "\"");
   }
+  ReadNumber(o, "sigma", &p.gaussian_sigma);
+  ReadNumber(o, "vignetting", &p.vignetting);
+  ReadNumber(o, "vignetting_fx", &p.vignetting_fx);
+  ReadBool(o, "defocus", &p.defocus);
+  ReadNumber(o, "focus_distance_m", &p.focus_distance_m);
+  ReadNumber(o, "focal_length_mm", &p.focal_length_mm);
+  ReadNumber(o, "f_number", &p.f_number);
+  ReadNumber(o, "pixel_pitch_um", &p.pixel_pitch_um);
+  ReadNumber(o, "lambda_s", &p.lambda_s);
+  ReadNumber(o, "lambda_s_min", &p.lambda_s_min);
+  ReadNumber(o, "lambda_s_max", &p.lambda_s_max);
+  ReadNumber(o, "lambda_r_jitter", &p.lambda_r_jitter);
+  sim_json::ReadInt(o, "bit_depth", &p.bit_depth);
+  if (const auto v = o.Optional("wb_gains")) {
+    const std::vector<double> g = v->Doubles(3);
+    std::copy(g.begin(), g.end(), p.wb_gains.begin());
+  }
+  if (const auto v = o.Optional("color_matrix")) {
+    const std::vector<double> m = v->Doubles(9);
+    std::copy(m.begin(), m.end(), p.color_matrix.begin());
+  }
+  ReadNumber(o, "gamma", &p.gamma);
+  ReadBool(o, "motion_blur", &p.motion_blur);
+  ReadNumber(o, "exposure_s", &p.exposure_s);
+  sim_json::ReadInt(o, "motion_blur_subframes", &p.motion_blur_subframes);
+  ReadBool(o, "motion_blur_jitter", &p.motion_blur_jitter);
   std::string err;
-  if (!p.IsValid(&err)) {
-    const std::string key = err.substr(0, err.find(' '));
-    throw std::runtime_error(where + "/" + key + ": " + err);
-  }
+  if (!p.IsValid(&err)) sim_json::FailInvalid(c, err);
   return p;
+}
+
+ColorCameraParams ParseColorCameraParams(const std::string& text, const std::string& where) {
+  const Json j = sim_json::ParseJsonObjectText(text, where);
+  return ParseColorCameraParams(JsonCursor{&j, where, ""});
 }
 
 NoiseLevels DrawNoiseLevels(const ColorCameraParams& p, std::uint64_t seed, int frame_index,

@@ -18,6 +18,8 @@
 
 namespace testbed {
 
+struct JsonCursor;  // core/json_reader.h
+
 struct ColorCameraParams {
   enum class Mode { kNone, kGaussian, kPipeline };
   Mode mode = Mode::kNone;
@@ -63,9 +65,11 @@ struct ColorCameraParams {
 // vignetting_fx, defocus, focus_distance_m, focal_length_mm, f_number, pixel_pitch_um,
 // lambda_s, lambda_s_min, lambda_s_max, lambda_r_jitter, bit_depth, wb_gains [3],
 // color_matrix [9], gamma, motion_blur, exposure_s, motion_blur_subframes,
-// motion_blur_jitter. Errors: std::runtime_error "WHERE/key: constraint".
+// motion_blur_jitter. Errors: JsonError "WHERE: /key: constraint".
 ColorCameraParams ParseColorCameraParams(const std::string& json_object_text,
                                          const std::string& where);
+// Same from a position in a parsed document (core/json_reader.h; errors name its path).
+ColorCameraParams ParseColorCameraParams(const JsonCursor& object);
 
 // clean_bgr: CV_8UC3 BGR. Returns CV_8UC3 BGR of the same size.
 cv::Mat SimulateColorCamera(const cv::Mat& clean_bgr, const ColorCameraParams& params,

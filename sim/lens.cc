@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <opencv2/core/utility.hpp>
 #include <stdexcept>
 
@@ -12,22 +11,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "sim/renderer.h"
+#include "sim/sim_json.h"
 
 namespace testbed {
 namespace {
-
-using nlohmann::json;
-
-json ParseObject(const std::string& text, const std::string& where) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw std::runtime_error(where + ": malformed JSON: " + e.what());
-  }
-  if (!j.is_object()) throw std::runtime_error(where + ": must be a JSON object");
-  return j;
-}
 
 double RadialFactor(double r2, const Distortion& d) {
   return 1.0 + ((d.k3 * r2 + d.k2) * r2 + d.k1) * r2;
@@ -52,22 +39,20 @@ bool Distortion::IsZero() const {
   return k1 == 0 && k2 == 0 && p1 == 0 && p2 == 0 && k3 == 0;
 }
 
-Distortion ParseDistortion(const std::string& json_object_text, const std::string& where) {
-  const json j = ParseObject(json_object_text, where);
+Distortion ParseDistortion(const JsonCursor& c) {
+  const JsonObject o(c, {"k1", "k2", "p1", "p2", "k3"});
   Distortion d;
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    double* field = nullptr;
-    if (it.key() == "k1") field = &d.k1;
-    else if (it.key() == "k2") field = &d.k2;
-    else if (it.key() == "p1") field = &d.p1;
-    else if (it.key() == "p2") field = &d.p2;
-    else if (it.key() == "k3") field = &d.k3;
-    else throw std::runtime_error(where + "/" + it.key() + ": unknown key (k1, k2, p1, p2, k3)");
-    if (!it->is_number()) throw std::runtime_error(where + "/" + it.key() + ": must be a number");
-    *field = it->get<double>();
-    if (!std::isfinite(*field)) throw std::runtime_error(where + "/" + it.key() + ": must be finite");
-  }
+  sim_json::ReadNumber(o, "k1", &d.k1);
+  sim_json::ReadNumber(o, "k2", &d.k2);
+  sim_json::ReadNumber(o, "p1", &d.p1);
+  sim_json::ReadNumber(o, "p2", &d.p2);
+  sim_json::ReadNumber(o, "k3", &d.k3);
   return d;
+}
+
+Distortion ParseDistortion(const std::string& json_object_text, const std::string& where) {
+  const Json j = sim_json::ParseJsonObjectText(json_object_text, where);
+  return ParseDistortion(JsonCursor{&j, where, ""});
 }
 
 Eigen::Vector2d DistortPoint(const Eigen::Vector2d& xy, const Distortion& d) {

@@ -19,15 +19,19 @@
 
 namespace testbed {
 
+struct JsonCursor;  // core/json_reader.h
+
 struct Distortion {
   double k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0;  // OpenCV order (k1, k2, p1, p2, k3)
   bool IsZero() const;
 };
 
 // Strict parse of a JSON object {"k1": .., "k2": .., "p1": .., "p2": .., "k3": ..} (all
-// optional numbers). Unknown keys, non-numbers, non-finite values: std::runtime_error
-// "WHERE/key: constraint".
+// optional numbers). Unknown keys, non-numbers, non-finite values: JsonError
+// "WHERE: /key: constraint".
 Distortion ParseDistortion(const std::string& json_object_text, const std::string& where);
+// Same from a position in a parsed document (core/json_reader.h; errors name its path).
+Distortion ParseDistortion(const JsonCursor& object);
 
 // Undistorted normalised (x, y) -> distorted normalised coordinates (OpenCV's forward model).
 Eigen::Vector2d DistortPoint(const Eigen::Vector2d& xy_undistorted, const Distortion& d);

@@ -15,8 +15,8 @@
 // effects' noise unchanged, and the output is identical for any thread count.
 //
 // Preset files (assets/sensors/NAME.json): see assets/sensors/README.md for every key.
-// Parsing is strict: an unknown key, a wrong type or a value out of range throws
-// std::runtime_error "FILE: /json/path: constraint".
+// Parsing is strict (core/json_reader.h): an unknown key, a wrong type or a value out of
+// range throws JsonError "FILE: /json/path: constraint".
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
@@ -26,9 +26,11 @@
 #include <vector>
 
 #include "scenes/scene.h"
+#include "sim/color_camera.h"
 #include "sim/frame.h"
+#include "sim/lens.h"
 #include "sim/renderer.h"
-#include "core/asset_paths.h"
+#include "sim/stereo_matching.h"
 
 namespace testbed {
 
@@ -120,7 +122,7 @@ struct TofParams {
 };
 
 // Stereo (SENSORS.md section 3), cheap mode parameters. Faithful mode uses
-// stereo_match_json (sim/stereo_matching.h).
+// SensorPreset::stereo_matching (sim/stereo_matching.h).
 struct StereoParams {
   double baseline_m = 0.12;          // right camera at camera origin + baseline along x
   double sigma_disparity_px = 0.1;   // sigma_z = z^2 sigma_d / (f b)
@@ -158,9 +160,15 @@ struct SensorPreset {
   StereoParams stereo;
   bool faithful = false;  // stereo: render a pair and match (sim/stereo_matching.h)
   SensorEffects effects;
-  // Raw JSON object texts (empty = absent) for the colour camera, lens and stereo matcher
-  // parsers (sim/color_camera.h, sim/lens.h, sim/stereo_matching.h).
-  std::string color_json, distortion_json, stereo_match_json;
+  // Sub-configs, parsed once at load (absent = the preset does not give them): the colour
+  // camera (sim/color_camera.h), the lens distortion (sim/lens.h) and the faithful stereo
+  // matcher (sim/stereo_matching.h; absent = its defaults).
+  std::optional<ColorCameraParams> color;
+  std::optional<Distortion> distortion;
+  std::optional<StereoMatchParams> stereo_matching;
+  // DEPRECATED: the "color" object's JSON text ("" = absent), kept only until
+  // detectors/tod/learning.cc reads `color` instead.
+  std::string color_json;
 
   bool IsIdeal() const { return type == SensorType::kIdeal; }
 };

@@ -15,16 +15,12 @@
 #include "sim/sensor.h"
 
 namespace testbed {
-#if TESTBED_HAVE_LENS
 struct RayTable;
-#endif
 namespace sensor_internal {
 
 // Per-pixel ray directions (z = 1): the lens ray table when there is one, else pinhole.
 struct RayDirs {
-#if TESTBED_HAVE_LENS
   const RayTable* table = nullptr;
-#endif
   Eigen::Vector3f Dir(const CameraSpec& cam, int u, int v) const;
 };
 

@@ -10,10 +10,7 @@
 #include <stdexcept>
 
 #include "sim/sensor_internal.h"
-
-#if TESTBED_HAVE_STEREO_MATCHING
 #include "sim/stereo_matching.h"
-#endif
 
 namespace testbed {
 namespace sensor_internal {
@@ -29,11 +26,7 @@ void ApplyStereo(const CaptureContext& ctx, SensorFrame& out) {
   const cv::Mat& z0 = out.depth_exact;
 
   if (preset.faithful) {
-#if TESTBED_HAVE_STEREO_MATCHING
-    StereoMatchParams mp;
-    if (!preset.stereo_match_json.empty()) {
-      mp = ParseStereoMatchParams(preset.stereo_match_json, preset.name + ": /stereo_matching");
-    }
+    const StereoMatchParams mp = preset.stereo_matching.value_or(StereoMatchParams{});
     StereoMatchResult r =
         RenderAndMatchStereo(*ctx.renderer, cam, sp.baseline_m, mp, ctx.seed, ctx.frame_index);
     out.frame.image.depth = r.depth_measured;
@@ -54,10 +47,6 @@ void ApplyStereo(const CaptureContext& ctx, SensorFrame& out) {
       }
     }
     return;
-#else
-    throw std::runtime_error(preset.name +
-                             ": faithful stereo needs sim/stereo_matching (not built)");
-#endif
   }
 
   if (sp.occlusion) {

@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -12,20 +11,15 @@
 
 #include "core/random.h"
 #include "sim/renderer.h"
+#include "sim/sim_json.h"
 
 namespace testbed {
 namespace {
-
-using nlohmann::json;
 
 // DepthInvalid codes of sim/sensor.h (kept numerically identical).
 constexpr std::uint8_t kReasonValid = 0, kReasonNoSurface = 1, kReasonOutOfRange = 2,
                        kReasonStereoMismatch = 6;
 constexpr std::uint64_t kStreamIrNoise = 0x57E0;
-
-[[noreturn]] void Fail(const std::string& where, const std::string& key, const std::string& what) {
-  throw std::runtime_error(where + "/" + key + ": " + what);
-}
 
 double Ms(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
@@ -127,64 +121,46 @@ bool StereoMatchParams::IsValid(std::string* error) const {
   return true;
 }
 
-StereoMatchParams ParseStereoMatchParams(const std::string& text, const std::string& where) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw std::runtime_error(where + ": malformed JSON: " + e.what());
-  }
-  if (!j.is_object()) throw std::runtime_error(where + ": must be a JSON object");
+StereoMatchParams ParseStereoMatchParams(const JsonCursor& c) {
+  using sim_json::ReadInt;
+  using sim_json::ReadNumber;
+  const JsonObject o(c, {"min_disparity", "num_disparities", "block_size", "p1", "p2",
+                         "disp12_max_diff", "uniqueness_ratio", "speckle_window_size",
+                         "speckle_range", "pre_filter_cap", "dots_at_1280x720", "dot_radius_px",
+                         "dot_intensity", "ir_noise_sigma", "pattern_seed", "active", "mode"});
   StereoMatchParams p;
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    const std::string& k = it.key();
-    const json& v = *it;
-    const auto integer = [&](int* f) {
-      if (!v.is_number_integer()) Fail(where, k, "must be an integer");
-      *f = v.get<int>();
-    };
-    const auto number = [&](double* f) {
-      if (!v.is_number()) Fail(where, k, "must be a number");
-      *f = v.get<double>();
-      if (!std::isfinite(*f)) Fail(where, k, "must be finite");
-    };
-    if (k == "min_disparity") integer(&p.min_disparity);
-    else if (k == "num_disparities") integer(&p.num_disparities);
-    else if (k == "block_size") integer(&p.block_size);
-    else if (k == "p1") integer(&p.p1);
-    else if (k == "p2") integer(&p.p2);
-    else if (k == "disp12_max_diff") integer(&p.disp12_max_diff);
-    else if (k == "uniqueness_ratio") integer(&p.uniqueness_ratio);
-    else if (k == "speckle_window_size") integer(&p.speckle_window_size);
-    else if (k == "speckle_range") integer(&p.speckle_range);
-    else if (k == "pre_filter_cap") integer(&p.pre_filter_cap);
-    else if (k == "dots_at_1280x720") integer(&p.dots_at_1280x720);
-    else if (k == "dot_radius_px") number(&p.dot_radius_px);
-    else if (k == "dot_intensity") number(&p.dot_intensity);
-    else if (k == "ir_noise_sigma") number(&p.ir_noise_sigma);
-    else if (k == "pattern_seed") {
-      if (!v.is_number_unsigned()) Fail(where, k, "must be a non-negative integer");
-      p.pattern_seed = v.get<std::uint64_t>();
-    } else if (k == "active") {
-      if (!v.is_boolean()) Fail(where, k, "must be true or false");
-      p.active = v.get<bool>();
-    } else if (k == "mode") {
-      if (!v.is_string()) Fail(where, k, "must be a string");
-      const std::string m = v.get<std::string>();
-      if (m == "sgbm") p.mode = StereoMatchParams::Mode::kSgbm;
-      else if (m == "hh") p.mode = StereoMatchParams::Mode::kHh;
-      else if (m == "sgbm_3way") p.mode = StereoMatchParams::Mode::kSgbm3Way;
-      else if (m == "hh4") p.mode = StereoMatchParams::Mode::kHh4;
-      else Fail(where, k, "must be sgbm, hh, sgbm_3way or hh4 (got '" + m + "')");
-    } else {
-      Fail(where, k, "unknown key");
-    }
+  ReadInt(o, "min_disparity", &p.min_disparity);
+  ReadInt(o, "num_disparities", &p.num_disparities);
+  ReadInt(o, "block_size", &p.block_size);
+  ReadInt(o, "p1", &p.p1);
+  ReadInt(o, "p2", &p.p2);
+  ReadInt(o, "disp12_max_diff", &p.disp12_max_diff);
+  ReadInt(o, "uniqueness_ratio", &p.uniqueness_ratio);
+  ReadInt(o, "speckle_window_size", &p.speckle_window_size);
+  ReadInt(o, "speckle_range", &p.speckle_range);
+  ReadInt(o, "pre_filter_cap", &p.pre_filter_cap);
+  ReadInt(o, "dots_at_1280x720", &p.dots_at_1280x720);
+  ReadNumber(o, "dot_radius_px", &p.dot_radius_px);
+  ReadNumber(o, "dot_intensity", &p.dot_intensity);
+  ReadNumber(o, "ir_noise_sigma", &p.ir_noise_sigma);
+  sim_json::ReadUInt64(o, "pattern_seed", &p.pattern_seed);
+  sim_json::ReadBool(o, "active", &p.active);
+  if (const auto m = o.Optional("mode")) {
+    const std::string mode = m->String();
+    if (mode == "sgbm") p.mode = StereoMatchParams::Mode::kSgbm;
+    else if (mode == "hh") p.mode = StereoMatchParams::Mode::kHh;
+    else if (mode == "sgbm_3way") p.mode = StereoMatchParams::Mode::kSgbm3Way;
+    else if (mode == "hh4") p.mode = StereoMatchParams::Mode::kHh4;
+    else m->Fail("must be sgbm, hh, sgbm_3way or hh4, got \"" + mode + "\"");
   }
   std::string err;
-  if (!p.IsValid(&err)) {
-    throw std::runtime_error(where + "/" + err.substr(0, err.find(' ')) + ": " + err);
-  }
+  if (!p.IsValid(&err)) sim_json::FailInvalid(c, err);
   return p;
+}
+
+StereoMatchParams ParseStereoMatchParams(const std::string& text, const std::string& where) {
+  const Json j = sim_json::ParseJsonObjectText(text, where);
+  return ParseStereoMatchParams(JsonCursor{&j, where, ""});
 }
 
 StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpec& left,

@@ -18,6 +18,7 @@
 namespace testbed {
 
 class Renderer;
+struct JsonCursor;  // core/json_reader.h
 
 struct StereoMatchParams {
   // OpenCV StereoSGBM (BlenderProc defaults).
@@ -45,8 +46,11 @@ struct StereoMatchParams {
 };
 
 // Strict parse; keys are the field names above (mode: "sgbm"|"hh"|"sgbm_3way"|"hh4").
+// Errors: JsonError "WHERE: /key: constraint".
 StereoMatchParams ParseStereoMatchParams(const std::string& json_object_text,
                                          const std::string& where);
+// Same from a position in a parsed document (core/json_reader.h; errors name its path).
+StereoMatchParams ParseStereoMatchParams(const JsonCursor& object);
 
 struct StereoMatchResult {
   cv::Mat left, right;          // CV_8U IR / grey images as matched
