@@ -2,7 +2,9 @@
 add_library(testbed_sim
   renderer.cc            # Embree renderer + ground truth
   gl_rasterizer.cc       # OSMesa cross-check / preview rasteriser
-  bop_dataset.cc         # BOP writer and reader
+  bop_writer.cc          # BOP dataset writer
+  bop_reader.cc          # BOP dataset reader
+  bop_common.cc          # BOP JSON text, id keys, COCO RLE (shared by writer and reader)
   occlusion_targeting.cc # layouts with targets' visib_fract in a range
   scene_stats.cc         # per-frame statistics: visibility, clutter (Canny), distances
   lens.cc                # Brown-Conrady distortion, ray tables

@@ -522,34 +522,34 @@ TEST(BopDataset, MalformedFilesNameFileFieldAndConstraint) {
   nlohmann::json j = nlohmann::json::parse(good);
   nlohmann::json bad = j;
   bad["1"][1]["cam_t_m2c"] = {1.0, 2.0};
-  expect_error(gt_path, bad.dump(), {"scene_gt.json[\"1\"][1].cam_t_m2c", "3 numbers"});
+  expect_error(gt_path, bad.dump(), {"scene_gt.json: /1/1/cam_t_m2c: must be an array of 3 numbers, got an array of 2"});
   bad = j;
   bad["0"][2].erase("obj_id");
-  expect_error(gt_path, bad.dump(), {"scene_gt.json[\"0\"][2]", "obj_id"});
+  expect_error(gt_path, bad.dump(), {"scene_gt.json: /0/2/obj_id: required key missing"});
   bad = j;
   bad["0"][0]["obj_id"] = "one";
-  expect_error(gt_path, bad.dump(), {"scene_gt.json[\"0\"][0].obj_id", "integer"});
+  expect_error(gt_path, bad.dump(), {"scene_gt.json: /0/0/obj_id: must be an integer, got a string"});
   bad = j;
   bad["1"][0]["cam_R_m2c"] = {1, 0, 0, 0, 1, 0, 0, 0, 2};
-  expect_error(gt_path, bad.dump(), {"scene_gt.json[\"1\"][0].cam_R_m2c", "rotation"});
+  expect_error(gt_path, bad.dump(), {"scene_gt.json: /1/0/cam_R_m2c: not a rotation matrix"});
   bad = nlohmann::json::object();
   bad["01"] = j["1"];
-  expect_error(gt_path, bad.dump(), {"scene_gt.json[\"01\"]", "plain"});
-  expect_error(gt_path, good.substr(0, good.size() / 2), {"invalid JSON", "line 2"});
+  expect_error(gt_path, bad.dump(), {"scene_gt.json: /01: key must be a plain non-negative integer id"});
+  expect_error(gt_path, good.substr(0, good.size() / 2), {"scene_gt.json:2:", ": malformed JSON: "});
 
   const fs::path info_path = dir / "scene_gt_info.json";
   nlohmann::json info = nlohmann::json::parse(ReadFile(info_path));
   nlohmann::json bad_info = info;
   bad_info["0"][1]["bbox_obj"] = {1, 2, 3};
-  expect_error(info_path, bad_info.dump(), {"scene_gt_info.json[\"0\"][1].bbox_obj"});
+  expect_error(info_path, bad_info.dump(), {"scene_gt_info.json: /0/1/bbox_obj: must be [x, y, w, h] (4 integers), got an array of 3"});
   bad_info = info;
   bad_info["1"].erase(bad_info["1"].begin());
-  expect_error(info_path, bad_info.dump(), {"scene_gt_info.json[\"1\"]", "entries"});
+  expect_error(info_path, bad_info.dump(), {"scene_gt_info.json: /1: has ", " entries, scene_gt.json has "});
 
   const fs::path cam_path = dir / "scene_camera.json";
   nlohmann::json camj = nlohmann::json::parse(ReadFile(cam_path));
   camj["1"]["depth_scale"] = -1;
-  expect_error(cam_path, camj.dump(), {"scene_camera.json[\"1\"].depth_scale", "> 0"});
+  expect_error(cam_path, camj.dump(), {"scene_camera.json: /1/depth_scale: must be > 0"});
   ASSERT_NO_THROW(r.LoadScene("test", 3));  // restored
   if (!std::getenv("BOP_TEST_KEEP")) fs::remove_all(root);
 }

@@ -186,11 +186,11 @@ TEST(ColorCamera, ParseIsStrict) {
     }
     return std::string();
   };
-  EXPECT_NE(message(R"({"nois": 1})").find("rgb/nois"), std::string::npos);
-  EXPECT_NE(message(R"({"mode": "fancy"})").find("rgb/mode"), std::string::npos);
-  EXPECT_NE(message(R"({"bit_depth": 16})").find("rgb/bit_depth"), std::string::npos);
-  EXPECT_NE(message(R"({"wb_gains": [1, 2]})").find("rgb/wb_gains"), std::string::npos);
-  EXPECT_NE(message(R"({"sigma": "big"})").find("rgb/sigma"), std::string::npos);
+  EXPECT_NE(message(R"({"nois": 1})").find("rgb: /nois: "), std::string::npos);
+  EXPECT_NE(message(R"({"mode": "fancy"})").find("rgb: /mode: "), std::string::npos);
+  EXPECT_NE(message(R"({"bit_depth": 16})").find("rgb: /bit_depth: "), std::string::npos);
+  EXPECT_NE(message(R"({"wb_gains": [1, 2]})").find("rgb: /wb_gains: "), std::string::npos);
+  EXPECT_NE(message(R"({"sigma": "big"})").find("rgb: /sigma: "), std::string::npos);
 }
 
 }  // namespace

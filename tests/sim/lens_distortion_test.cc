@@ -155,7 +155,7 @@ TEST(LensDistortion, ParseIsStrict) {
     ParseDistortion(R"({"k4": 1})", "cam");
     FAIL();
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("cam/k4"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("cam: /k4: unknown key (allowed: k1, k2, p1, p2, k3)"), std::string::npos) << e.what();
   }
   EXPECT_THROW(ParseDistortion(R"({"k1": "x"})", "cam"), std::runtime_error);
   EXPECT_THROW(ParseDistortion(R"([1])", "cam"), std::runtime_error);

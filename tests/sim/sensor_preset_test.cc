@@ -50,7 +50,7 @@ TEST(SensorPreset, StrictErrorsNameTheField) {
   EXPECT_NE(ErrorOf(R"({"range_m": [3, 1]})").find("/range_m"), std::string::npos);
   EXPECT_NE(ErrorOf(R"({"colour": {}})").find("/colour: unknown key"), std::string::npos);
   EXPECT_NE(ErrorOf(R"({"intrinsics": {"width": 0}})").find("/intrinsics/width"), std::string::npos);
-  EXPECT_NE(ErrorOf("{").find("invalid JSON"), std::string::npos);
+  EXPECT_NE(ErrorOf("{").find("bad.json:1:2: malformed JSON"), std::string::npos);
   EXPECT_EQ(ErrorOf(R"({"type": "ideal"})"), "");
 }
 

@@ -197,10 +197,10 @@ TEST(StereoMatching, DeterministicAndParsedStrictly) {
     }
     return std::string();
   };
-  EXPECT_NE(message(R"({"blocksize": 5})").find("zed/blocksize"), std::string::npos);
-  EXPECT_NE(message(R"({"num_disparities": 20})").find("zed/num_disparities"), std::string::npos);
-  EXPECT_NE(message(R"({"mode": "bm"})").find("zed/mode"), std::string::npos);
-  EXPECT_NE(message(R"({"active": 1})").find("zed/active"), std::string::npos);
+  EXPECT_NE(message(R"({"blocksize": 5})").find("zed: /blocksize: "), std::string::npos);
+  EXPECT_NE(message(R"({"num_disparities": 20})").find("zed: /num_disparities: "), std::string::npos);
+  EXPECT_NE(message(R"({"mode": "bm"})").find("zed: /mode: "), std::string::npos);
+  EXPECT_NE(message(R"({"active": 1})").find("zed: /active: "), std::string::npos);
 }
 
 }  // namespace
