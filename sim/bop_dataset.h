@@ -1,25 +1,7 @@
 #pragma once
-// BOP dataset writer and reader (EVAL.md section 1; thodan/bop_toolkit's format).
-//
-// Layout written (mm in files, metres in memory):
-//   ROOT/camera.json, ROOT/test_targets_bop19.json
-//   ROOT/models/models_info.json, ROOT/models/obj_{obj_id:06d}.ply
-//   ROOT/{split}/{scene_id:06d}/scene_camera.json, scene_gt.json, scene_gt_info.json,
-//       scene_gt_coco.json, rgb/{im_id:06d}.png|jpg, depth/{im_id:06d}.png,
-//       mask/{im_id:06d}_{gt_id:06d}.png, mask_visib/{im_id:06d}_{gt_id:06d}.png
-//       (AddSensorFrame also: depth_invalid/{im_id:06d}.png, depth_exact/{im_id:06d}.png,
-//       scene_depth_invalid_info.json)
-//
-// A scene is written into `{scene_id:06d}.partial/` and renamed to its final name only
-// by SceneWriter::Finish(), after every file is on disk; readers ignore `*.partial`, so a
-// crashed or killed run never leaves a scene that looks complete. Finish() replaces an
-// existing final folder (the old one is first renamed aside to `*.old.partial`).
-//
-// gt_id in the files is the index in Scene::instances (distractors included, so masks of
-// occluders exist); test targets count only `is_target` instances.
-//
-// Output is deterministic: the same frames give byte-identical files (JSON numbers are
-// written in their shortest round-trip form, keys sorted, no dates).
+// BOP dataset writer and reader (EVAL.md section 1; thodan/bop_toolkit's format): the
+// files, their layout, the atomic `.partial` publishing and the determinism rules are in
+// assets/datasets/README.md. Writer: sim/bop_writer.cc; reader: sim/bop_reader.cc.
 //
 //   BopWriter writer(out_dir);
 //   writer.WriteCamera(camera.intrinsics, 0.1);
@@ -32,10 +14,6 @@
 //   BopReader reader(out_dir);                          // strict: throws on bad files
 //   BopScene s = reader.LoadScene("test", 0);
 //   cv::Mat depth_m = reader.LoadDepth(s, 0);
-//
-// Several sensors (a rig): one split per sensor, `test_{type}`, with camera_{type}.json at
-// the root and cam_R_w2c / cam_t_w2c (the rig extrinsics) per image; im_id k is view k in
-// every split. AddFrame / AddSensorFrame encode the images of one frame in parallel (TBB).
 //
 // Thread safety: SceneWriters of different scenes may run in parallel; one SceneWriter
 // is not thread-safe. BopReader methods are const and thread-safe.
@@ -201,7 +179,8 @@ class BopReader {
   const std::filesystem::path& Root() const { return root_; }
 
   // Every method below is strict: a missing or malformed file throws std::runtime_error
-  // "<file>: <json path, e.g. scene_gt.json["3"][1].cam_t_m2c>: <constraint>".
+  // (JsonError "FILE: /json/pointer: constraint", e.g. ".../scene_gt.json: /3/1/cam_t_m2c:
+  // must be an array of 3 numbers, got an array of 2").
   BopCamera Camera(const std::string& camera_type = "") const;  // camera[_{type}].json
   std::map<int, ModelInfo> ModelsInfo() const;  // models/models_info.json, metres
   std::filesystem::path ModelPath(int obj_id) const;

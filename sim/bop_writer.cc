@@ -28,6 +28,8 @@ using json = BopJson;
 
 namespace {
 
+constexpr char kBopToolkitUrl[] = "https://github.com/thodan/bop_toolkit";  // COCO info.url
+
 void WriteImage(const fs::path& path, const cv::Mat& image, const std::vector<int>& params) {
   bool ok = false;
   try {
@@ -402,7 +404,7 @@ std::string SceneWriter::Impl::CocoText() {
   std::sort(coco_images.begin(), coco_images.end(),
             [](const json& a, const json& b) { return a["id"] < b["id"]; });
   json coco{{"info", json{{"description", dataset_name + "_" + split},
-                          {"url", "https://github.com/thodan/bop_toolkit"},
+                          {"url", kBopToolkitUrl},
                           {"version", "0.1.0"},
                           {"contributor", ""}}},
             {"licenses", json::array()},

@@ -106,80 +106,66 @@ cv::Mat Defocus(const cv::Mat& lin, const cv::Mat& depth, const ColorCameraParam
   return out;
 }
 
-// `dst` (optional) may be clean_bgr itself: modes that work pixel by pixel then write
-// into it (no allocation) and return it.
-cv::Mat Simulate(const cv::Mat& clean_bgr, const cv::Mat* depth, const ColorCameraParams& p,
-                 std::uint64_t seed, int frame_index, std::uint64_t sensor_id,
-                 cv::Mat* dst = nullptr) {
-  std::string err;
-  if (!p.IsValid(&err)) throw std::invalid_argument("SimulateColorCamera: " + err);
-  if (clean_bgr.empty()) return clean_bgr.clone();
-  if (clean_bgr.type() != CV_8UC3) {
-    throw std::invalid_argument("SimulateColorCamera: clean image must be CV_8UC3");
-  }
+// Cheap mode: N(0, sigma^2) per (pixel, channel) idx = y 3W + 3x + c, key
+// HashKey({stream key, idx}) (a KeyStream), normal by the ziggurat (sim/sensor_random.h).
+cv::Mat GaussianNoise(const cv::Mat& clean_bgr, const ColorCameraParams& p, std::uint64_t key,
+                      cv::Mat* dst) {
   const int W = clean_bgr.cols, H = clean_bgr.rows;
-  if (p.mode == ColorCameraParams::Mode::kNone) {
-    return dst && dst->data == clean_bgr.data ? clean_bgr : clean_bgr.clone();
+  const KeyStream ks(key);
+  const double s255 = 255.0 * p.gaussian_sigma;
+  cv::Mat out;
+  if (dst) {
+    dst->create(H, W, CV_8UC3);  // no-op when dst is clean_bgr
+    out = *dst;
+  } else {
+    out.create(H, W, CV_8UC3);
   }
-  if (p.mode == ColorCameraParams::Mode::kGaussian) {
-    // Draw (pixel, channel) idx = y 3W + 3x + c: key HashKey({stream key, idx}) (a
-    // KeyStream), normal by the ziggurat (sim/sensor_random.h).
-    const KeyStream ks(FrameKey(seed, frame_index, sensor_id, kStreamGaussian));
-    const double s255 = 255.0 * p.gaussian_sigma;
-    cv::Mat out;
-    if (dst) {
-      dst->create(H, W, CV_8UC3);  // no-op when dst is clean_bgr
-      out = *dst;
-    } else {
-      out.create(H, W, CV_8UC3);
+  ParallelRows(H, [&](int y) {
+    const auto* in = clean_bgr.ptr<std::uint8_t>(y);
+    auto* o = out.ptr<std::uint8_t>(y);
+    const std::uint64_t base = static_cast<std::uint64_t>(y) * 3 * W;
+    for (int i = 0; i < 3 * W; ++i) {
+      const double v = in[i] + s255 * ZigguratNormal(ks.Pixel(base + i));
+      o[i] = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0) + 0.5);  // round, v >= 0
     }
-    ParallelRows(H, [&](int y) {
-      const auto* in = clean_bgr.ptr<std::uint8_t>(y);
-      auto* o = out.ptr<std::uint8_t>(y);
-      const std::uint64_t base = static_cast<std::uint64_t>(y) * 3 * W;
-      for (int i = 0; i < 3 * W; ++i) {
-        const double v = in[i] + s255 * ZigguratNormal(ks.Pixel(base + i));
-        o[i] = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0) + 0.5);  // round, v >= 0
-      }
-    });
-    return out;
-  }
+  });
+  return out;
+}
 
-  // ---- Pipeline. Linear RGB float. ----
-  cv::Mat lin(H, W, CV_32FC3);
-  {
-    float lut[256];
-    for (int i = 0; i < 256; ++i) lut[i] = static_cast<float>(std::pow(i / 255.0, p.gamma));
-    ParallelRows(H, [&](int y) {
-      const auto* in = clean_bgr.ptr<cv::Vec3b>(y);
-      auto* o = lin.ptr<cv::Vec3f>(y);
-      for (int x = 0; x < W; ++x) o[x] = {lut[in[x][2]], lut[in[x][1]], lut[in[x][0]]};  // RGB
-    });
-  }
-  if (p.vignetting > 0) {
-    const double f = p.vignetting_fx > 0 ? p.vignetting_fx : W;
-    const double cx = 0.5 * (W - 1), cy = 0.5 * (H - 1);
-    ParallelRows(H, [&](int y) {
-      auto* o = lin.ptr<cv::Vec3f>(y);
-      for (int x = 0; x < W; ++x) {
-        const double r2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
-        const double c2 = f * f / (f * f + r2);
-        const double g = 1.0 - p.vignetting * (1.0 - c2 * c2);
-        o[x] *= static_cast<float>(g);
-      }
-    });
-  }
-  if (p.defocus && depth && !depth->empty()) {
-    if (depth->type() != CV_32F || depth->size() != lin.size()) {
-      throw std::invalid_argument("SimulateColorCamera: depth must be CV_32F of the image size");
+// BGR bytes -> linear RGB float (x^gamma).
+cv::Mat ToLinearRgb(const cv::Mat& clean_bgr, double gamma) {
+  cv::Mat lin(clean_bgr.rows, clean_bgr.cols, CV_32FC3);
+  float lut[256];
+  for (int i = 0; i < 256; ++i) lut[i] = static_cast<float>(std::pow(i / 255.0, gamma));
+  ParallelRows(clean_bgr.rows, [&](int y) {
+    const auto* in = clean_bgr.ptr<cv::Vec3b>(y);
+    auto* o = lin.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < clean_bgr.cols; ++x) o[x] = {lut[in[x][2]], lut[in[x][1]], lut[in[x][0]]};  // RGB
+  });
+  return lin;
+}
+
+// cos^4 falloff of the off-axis angle, blended by p.vignetting.
+void Vignette(cv::Mat& lin, const ColorCameraParams& p) {
+  const int W = lin.cols, H = lin.rows;
+  const double f = p.vignetting_fx > 0 ? p.vignetting_fx : W;
+  const double cx = 0.5 * (W - 1), cy = 0.5 * (H - 1);
+  ParallelRows(H, [&](int y) {
+    auto* o = lin.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < W; ++x) {
+      const double r2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
+      const double c2 = f * f / (f * f + r2);
+      const double g = 1.0 - p.vignetting * (1.0 - c2 * c2);
+      o[x] *= static_cast<float>(g);
     }
-    lin = Defocus(lin, *depth, p);
-  }
-  // Unprocess (Brooks et al.): inverse colour matrix and inverse white balance, so that
-  // the forward ISP below gives back the clean colours when there is no noise.
-  const cv::Matx33d ccm(p.color_matrix.data());
-  const cv::Matx33d ccm_inv = ccm.inv();
-  // RGGB mosaic of the camera-raw values.
+  });
+}
+
+// Unprocess (Brooks et al.): inverse colour matrix and inverse white balance, so that the
+// forward ISP gives back the clean colours when there is no noise; RGGB mosaic of the
+// camera-raw values.
+cv::Mat MosaicRaw(const cv::Mat& lin, const ColorCameraParams& p, const cv::Matx33d& ccm_inv) {
+  const int W = lin.cols, H = lin.rows;
   cv::Mat raw(H, W, CV_32F);
   ParallelRows(H, [&](int y) {
     const auto* in = lin.ptr<cv::Vec3f>(y);
@@ -191,19 +177,26 @@ cv::Mat Simulate(const cv::Mat& clean_bgr, const cv::Mat* depth, const ColorCame
       r[x] = static_cast<float>(cam[ch] / p.wb_gains[ch]);
     }
   });
-  const NoiseLevels nl = DrawNoiseLevels(p, seed, frame_index, sensor_id);
-  raw = AddPoissonGaussianNoise(raw, nl.lambda_s, nl.lambda_r,
-                                FrameKey(seed, frame_index, sensor_id, kStreamShot));
-  // Clip and quantise to bit_depth, demosaic in 16 bit.
-  const double levels = std::ldexp(1.0, p.bit_depth) - 1.0;
-  cv::Mat raw16(H, W, CV_16U);
-  ParallelRows(H, [&](int y) {
+  return raw;
+}
+
+// Clip to [0, 1] and quantise to `levels` (2^bit_depth - 1), 16 bit.
+cv::Mat QuantiseRaw(const cv::Mat& raw, double levels) {
+  cv::Mat raw16(raw.rows, raw.cols, CV_16U);
+  ParallelRows(raw.rows, [&](int y) {
     const float* r = raw.ptr<float>(y);
     auto* q = raw16.ptr<std::uint16_t>(y);
-    for (int x = 0; x < W; ++x) {
+    for (int x = 0; x < raw.cols; ++x) {
       q[x] = static_cast<std::uint16_t>(std::round(std::clamp<double>(r[x], 0.0, 1.0) * levels));
     }
   });
+  return raw16;
+}
+
+// Demosaic (OpenCV Bayer), white balance, colour matrix, gamma 1/gamma -> 8-bit BGR.
+cv::Mat DevelopRaw(const cv::Mat& raw16, const ColorCameraParams& p, const cv::Matx33d& ccm,
+                   double levels) {
+  const int W = raw16.cols, H = raw16.rows;
   cv::Mat demosaiced;  // OpenCV names Bayer patterns from the second row / column: BG = RGGB
   cv::cvtColor(raw16, demosaiced, cv::COLOR_BayerBG2RGB);
   cv::Mat out(H, W, CV_8UC3);
@@ -230,6 +223,41 @@ cv::Mat Simulate(const cv::Mat& clean_bgr, const cv::Mat* depth, const ColorCame
     }
   });
   return out;
+}
+
+// `dst` (optional) may be clean_bgr itself: modes that work pixel by pixel then write
+// into it (no allocation) and return it.
+cv::Mat Simulate(const cv::Mat& clean_bgr, const cv::Mat* depth, const ColorCameraParams& p,
+                 std::uint64_t seed, int frame_index, std::uint64_t sensor_id,
+                 cv::Mat* dst = nullptr) {
+  std::string err;
+  if (!p.IsValid(&err)) throw std::invalid_argument("SimulateColorCamera: " + err);
+  if (clean_bgr.empty()) return clean_bgr.clone();
+  if (clean_bgr.type() != CV_8UC3) {
+    throw std::invalid_argument("SimulateColorCamera: clean image must be CV_8UC3");
+  }
+  if (p.mode == ColorCameraParams::Mode::kNone) {
+    return dst && dst->data == clean_bgr.data ? clean_bgr : clean_bgr.clone();
+  }
+  if (p.mode == ColorCameraParams::Mode::kGaussian) {
+    return GaussianNoise(clean_bgr, p, FrameKey(seed, frame_index, sensor_id, kStreamGaussian), dst);
+  }
+  // ---- Pipeline, in linear RGB float. ----
+  cv::Mat lin = ToLinearRgb(clean_bgr, p.gamma);
+  if (p.vignetting > 0) Vignette(lin, p);
+  if (p.defocus && depth && !depth->empty()) {
+    if (depth->type() != CV_32F || depth->size() != lin.size()) {
+      throw std::invalid_argument("SimulateColorCamera: depth must be CV_32F of the image size");
+    }
+    lin = Defocus(lin, *depth, p);
+  }
+  const cv::Matx33d ccm(p.color_matrix.data());
+  cv::Mat raw = MosaicRaw(lin, p, ccm.inv());
+  const NoiseLevels nl = DrawNoiseLevels(p, seed, frame_index, sensor_id);
+  raw = AddPoissonGaussianNoise(raw, nl.lambda_s, nl.lambda_r,
+                                FrameKey(seed, frame_index, sensor_id, kStreamShot));
+  const double levels = std::ldexp(1.0, p.bit_depth) - 1.0;
+  return DevelopRaw(QuantiseRaw(raw, levels), p, ccm, levels);
 }
 
 }  // namespace
@@ -264,7 +292,8 @@ bool ColorCameraParams::IsValid(std::string* error) const {
 
 ColorCameraParams ParseColorCameraParams(const JsonCursor& c) {
   using sim_json::ReadBool;
-  using sim_json::ReadNumber;
+  using sim_json::ReadInts;
+  using sim_json::ReadNumbers;
   const JsonObject o(c, {"mode", "sigma", "vignetting", "vignetting_fx", "defocus",
                          "focus_distance_m", "focal_length_mm", "f_number", "pixel_pitch_um",
                          "lambda_s", "lambda_s_min", "lambda_s_max", "lambda_r_jitter",
@@ -278,19 +307,23 @@ ColorCameraParams ParseColorCameraParams(const JsonCursor& c) {
     else if (mode == "pipeline") p.mode = ColorCameraParams::Mode::kPipeline;
     else m->Fail("must be none, gaussian or pipeline, got \"" + mode + "\"");
   }
-  ReadNumber(o, "sigma", &p.gaussian_sigma);
-  ReadNumber(o, "vignetting", &p.vignetting);
-  ReadNumber(o, "vignetting_fx", &p.vignetting_fx);
+  ReadNumbers(o, {{"sigma", &p.gaussian_sigma},
+                  {"vignetting", &p.vignetting},
+                  {"vignetting_fx", &p.vignetting_fx},
+                  {"focus_distance_m", &p.focus_distance_m},
+                  {"focal_length_mm", &p.focal_length_mm},
+                  {"f_number", &p.f_number},
+                  {"pixel_pitch_um", &p.pixel_pitch_um},
+                  {"lambda_s", &p.lambda_s},
+                  {"lambda_s_min", &p.lambda_s_min},
+                  {"lambda_s_max", &p.lambda_s_max},
+                  {"lambda_r_jitter", &p.lambda_r_jitter},
+                  {"gamma", &p.gamma},
+                  {"exposure_s", &p.exposure_s}});
+  ReadInts(o, {{"bit_depth", &p.bit_depth}, {"motion_blur_subframes", &p.motion_blur_subframes}});
   ReadBool(o, "defocus", &p.defocus);
-  ReadNumber(o, "focus_distance_m", &p.focus_distance_m);
-  ReadNumber(o, "focal_length_mm", &p.focal_length_mm);
-  ReadNumber(o, "f_number", &p.f_number);
-  ReadNumber(o, "pixel_pitch_um", &p.pixel_pitch_um);
-  ReadNumber(o, "lambda_s", &p.lambda_s);
-  ReadNumber(o, "lambda_s_min", &p.lambda_s_min);
-  ReadNumber(o, "lambda_s_max", &p.lambda_s_max);
-  ReadNumber(o, "lambda_r_jitter", &p.lambda_r_jitter);
-  sim_json::ReadInt(o, "bit_depth", &p.bit_depth);
+  ReadBool(o, "motion_blur", &p.motion_blur);
+  ReadBool(o, "motion_blur_jitter", &p.motion_blur_jitter);
   if (const auto v = o.Optional("wb_gains")) {
     const std::vector<double> g = v->Doubles(3);
     std::copy(g.begin(), g.end(), p.wb_gains.begin());
@@ -299,11 +332,6 @@ ColorCameraParams ParseColorCameraParams(const JsonCursor& c) {
     const std::vector<double> m = v->Doubles(9);
     std::copy(m.begin(), m.end(), p.color_matrix.begin());
   }
-  ReadNumber(o, "gamma", &p.gamma);
-  ReadBool(o, "motion_blur", &p.motion_blur);
-  ReadNumber(o, "exposure_s", &p.exposure_s);
-  sim_json::ReadInt(o, "motion_blur_subframes", &p.motion_blur_subframes);
-  ReadBool(o, "motion_blur_jitter", &p.motion_blur_jitter);
   std::string err;
   if (!p.IsValid(&err)) sim_json::FailInvalid(c, err);
   return p;

@@ -445,10 +445,9 @@ struct GlRasterizer::Impl {
     glBindVertexArray(0);
   }
 
-  GlFrame Render(const Scene& scene, const CameraSpec& camera) {
-    const CameraIntrinsics& in = camera.intrinsics;
+  static void CheckCamera(const CameraSpec& camera) {
     std::string error;
-    if (!in.IsValid(&error)) {
+    if (!camera.intrinsics.IsValid(&error)) {
       throw std::invalid_argument("GlRasterizer::Render: camera '" + camera.name +
                                   "': " + error);
     }
@@ -458,12 +457,10 @@ struct GlRasterizer::Impl {
                                   std::to_string(camera.min_depth) + ", " +
                                   std::to_string(camera.max_depth));
     }
-    std::lock_guard<std::mutex> lock(mutex);
-    MakeCurrent();
-    struct ReleaseOnExit {
-      ~ReleaseOnExit() { Impl::Release(); }
-    } release_on_exit;
-    const int w = in.width, h = in.height;
+  }
+
+  // Binds the framebuffer of w x h, sets the fixed state and clears the three targets.
+  void BeginFrame(const Scene& scene, int w, int h) {
     EnsureFramebuffer(w, h);
     glBindFramebuffer(GL_FRAMEBUFFER, fbo);
     const GLenum bufs[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
@@ -485,13 +482,16 @@ struct GlRasterizer::Impl {
     glClearBufferfv(GL_COLOR, 1, zero_z);
     glClearBufferuiv(GL_COLOR, 2, zero_id);
     glClearBufferfv(GL_DEPTH, 0, &one);
+  }
 
+  // The program's uniforms: projection, depth range, ambient and the lights (camera frame).
+  void SetUniforms(const Scene& scene, const CameraSpec& camera) {
     glUseProgram(program);
     // Like the ray caster, surfaces outside [min_depth, max_depth] still occlude (and keep
     // their instance id) but get depth 0: clip only very near / far, zero z afterwards.
     const double near_clip = std::min(1e-3, 0.5 * camera.min_depth);
     const double far_clip = std::max(1e4, 10.0 * camera.max_depth);
-    const Eigen::Matrix4f proj = ProjectionFromIntrinsics(in, near_clip, far_clip);
+    const Eigen::Matrix4f proj = ProjectionFromIntrinsics(camera.intrinsics, near_clip, far_clip);
     glUniformMatrix4fv(u_proj, 1, GL_FALSE, proj.data());
     glUniform1f(u_depth_far, static_cast<float>(far_clip));
     glUniform1i(u_tex, 0);
@@ -520,7 +520,10 @@ struct GlRasterizer::Impl {
     glUniform1iv(u_light_type, kMaxLights, types.data());
     glUniform3fv(u_light_vec, kMaxLights, vecs.data());
     glUniform1fv(u_light_intensity, kMaxLights, intens.data());
+  }
 
+  // The support plane (if any) and every instance (id k + 1).
+  void DrawScene(const Scene& scene, const Eigen::Isometry3d& cam_from_world) {
     if (scene.support.enabled && scene.support.size_x > 0 && scene.support.size_y > 0) {
       // The quad in world coordinates (metres): the texture is sampled at world xy / scale.
       const float hx = static_cast<float>(0.5 * scene.support.size_x);
@@ -546,7 +549,10 @@ struct GlRasterizer::Impl {
     }
     glFinish();
     CheckGl("draw");
+  }
 
+  // Colour, depth (0 outside the camera's range) and ids back from the framebuffer.
+  GlFrame ReadBack(const CameraSpec& camera, int w, int h) {
     GlFrame out;
     out.depth.create(h, w, CV_32F);
     out.instance_ids.create(h, w, CV_16U);
@@ -570,6 +576,20 @@ struct GlRasterizer::Impl {
       }
     }
     return out;
+  }
+
+  GlFrame Render(const Scene& scene, const CameraSpec& camera) {
+    CheckCamera(camera);
+    std::lock_guard<std::mutex> lock(mutex);
+    MakeCurrent();
+    struct ReleaseOnExit {
+      ~ReleaseOnExit() { Impl::Release(); }
+    } release_on_exit;
+    const int w = camera.intrinsics.width, h = camera.intrinsics.height;
+    BeginFrame(scene, w, h);
+    SetUniforms(scene, camera);
+    DrawScene(scene, camera.world_from_cam.inverse());
+    return ReadBack(camera, w, h);
   }
 
 };

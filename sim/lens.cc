@@ -212,6 +212,43 @@ std::array<int, 4> MaskBox(const cv::Mat& mask) {
   return {r.x, r.y, r.width - 1, r.height - 1};  // BOP convention: w = xmax - xmin
 }
 
+// Rows [y0, y0 + band.height) of `rays`, for the band camera `band`.
+RayTable BandRays(const RayTable& rays, const CameraIntrinsics& band, int y0) {
+  const int W = rays.width, rows = band.height;
+  RayTable sub;
+  sub.width = W;
+  sub.height = rows;
+  sub.intrinsics = band;
+  sub.distortion = rays.distortion;
+  sub.radial_limit = rays.radial_limit;
+  sub.dirs.assign(rays.dirs.begin() + static_cast<std::ptrdiff_t>(y0) * W,
+                  rays.dirs.begin() + static_cast<std::ptrdiff_t>(y0 + rows) * W);
+  return sub;
+}
+
+// Counts, boxes and visible fraction of one instance `g` assembled from the bands: the
+// in-image part from the bands' masks, the out-of-image part from the centre-row render
+// `m` (there is no exposure time outside the image).
+void FinishRollingShutterGt(const InstanceGt& m, InstanceGt& g) {
+  const int inside_rs = cv::countNonZero(g.mask);
+  const int outside_mid = m.px_count_all - cv::countNonZero(m.mask);
+  g.px_count_all = inside_rs + outside_mid;
+  std::array<int, 4> box = MaskBox(g.mask);
+  if (outside_mid > 0 && m.bbox_obj[0] != -1) {
+    if (box[0] == -1) {
+      box = m.bbox_obj;
+    } else {
+      const int x0 = std::min(box[0], m.bbox_obj[0]), y0 = std::min(box[1], m.bbox_obj[1]);
+      const int x1 = std::max(box[0] + box[2], m.bbox_obj[0] + m.bbox_obj[2]);
+      const int y1 = std::max(box[1] + box[3], m.bbox_obj[1] + m.bbox_obj[3]);
+      box = {x0, y0, x1 - x0, y1 - y0};
+    }
+  }
+  g.bbox_obj = box;
+  g.bbox_visib = MaskBox(g.mask_visib);
+  g.visib_fract = g.px_count_all > 0 ? static_cast<double>(g.px_count_visib) / g.px_count_all : 0.0;
+}
+
 }  // namespace
 
 Frame RenderRollingShutter(const Renderer& renderer, const CameraSpec& cam_t0,
@@ -257,20 +294,8 @@ Frame RenderRollingShutter(const Renderer& renderer, const CameraSpec& cam_t0,
     band.intrinsics.cy = in.cy - y0;
     band.world_from_cam = InterpolatePose(cam_t0.world_from_cam, cam_t1.world_from_cam,
                                           time_of_row(y0 + (rows - 1) / 2.0));
-    Frame f;
-    if (rays) {
-      RayTable sub;
-      sub.width = W;
-      sub.height = rows;
-      sub.intrinsics = band.intrinsics;
-      sub.distortion = rays->distortion;
-      sub.radial_limit = rays->radial_limit;
-      sub.dirs.assign(rays->dirs.begin() + static_cast<std::ptrdiff_t>(y0) * W,
-                      rays->dirs.begin() + static_cast<std::ptrdiff_t>(y0 + rows) * W);
-      f = renderer.Render(band, band_opt, sub);
-    } else {
-      f = renderer.Render(band, band_opt);
-    }
+    const Frame f = rays ? renderer.Render(band, band_opt, BandRays(*rays, band.intrinsics, y0))
+                         : renderer.Render(band, band_opt);
     const cv::Rect dst(0, y0, W, rows);
     f.image.depth.copyTo(depth(dst));
     if (options.color) f.image.color.copyTo(color(dst));
@@ -294,25 +319,7 @@ Frame RenderRollingShutter(const Renderer& renderer, const CameraSpec& cam_t0,
   if (!options.ground_truth) return frame;
   frame.gt.instance_ids = ids;
   for (std::size_t k = 0; k < frame.gt.instances.size(); ++k) {
-    InstanceGt& g = frame.gt.instances[k];
-    const InstanceGt& m = mid.gt.instances[k];
-    const int inside_rs = cv::countNonZero(g.mask);
-    const int outside_mid = m.px_count_all - cv::countNonZero(m.mask);
-    g.px_count_all = inside_rs + outside_mid;
-    std::array<int, 4> box = MaskBox(g.mask);
-    if (outside_mid > 0 && m.bbox_obj[0] != -1) {
-      if (box[0] == -1) {
-        box = m.bbox_obj;
-      } else {
-        const int x0 = std::min(box[0], m.bbox_obj[0]), y0 = std::min(box[1], m.bbox_obj[1]);
-        const int x1 = std::max(box[0] + box[2], m.bbox_obj[0] + m.bbox_obj[2]);
-        const int y1 = std::max(box[1] + box[3], m.bbox_obj[1] + m.bbox_obj[3]);
-        box = {x0, y0, x1 - x0, y1 - y0};
-      }
-    }
-    g.bbox_obj = box;
-    g.bbox_visib = MaskBox(g.mask_visib);
-    g.visib_fract = g.px_count_all > 0 ? static_cast<double>(g.px_count_visib) / g.px_count_all : 0.0;
+    FinishRollingShutterGt(mid.gt.instances[k], frame.gt.instances[k]);
   }
   return frame;
 }

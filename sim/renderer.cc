@@ -487,9 +487,13 @@ struct Renderer::Impl {
     rtcReleaseGeometry(g);
   }
 
-  // Render with pinhole rays (table == nullptr) or a ray table (Renderer::Render).
+  // Render with pinhole rays (table == nullptr) or a ray table (Renderer::Render): the
+  // primary pass (PrimaryTracer: depth, ids, normals, object coordinates, shading), then
+  // the ground truth (AmodalGt: amodal silhouettes, masks, counts, boxes).
   Frame RenderRays(const CameraSpec& camera, const RenderOptions& options,
                    const RayTable* table) const;
+  struct PrimaryTracer;
+  struct AmodalGt;
 
   // Shading inputs of the hit in lane i of `rh` (which must be a hit).
   SurfacePoint Surface(const RTCRayHit16& rh, int i, bool need_ng, Eigen::Vector3f* p_obj) const {
@@ -783,49 +787,22 @@ Frame Renderer::Render(const CameraSpec& camera, const RenderOptions& options,
   return impl_->RenderRays(camera, options, &rays);
 }
 
-Frame Renderer::Impl::RenderRays(const CameraSpec& camera, const RenderOptions& options,
-                                 const RayTable* table) const {
-  const Impl& im = *this;
-  if (!im.has_scene) throw std::logic_error("Renderer::Render called before SetScene");
-  CheckCamera(camera);
-  const int W = camera.intrinsics.width, H = camera.intrinsics.height;
-  CameraRays cam(camera);
-  cam.table = table;
-  const bool distorted = table && !table->distortion.IsZero();
-  const Scene& scene = im.scene;
-  const int n_inst = static_cast<int>(im.instances.size());
+namespace {
 
-  const bool want_color = options.color;
-  const bool want_gt = options.ground_truth;
-  const bool want_normals = options.normals;
-  const bool want_oc = options.object_coords;
-  const bool shadows = want_color && (options.shadows || scene.shadows) && !scene.lights.empty();
-  const bool need_surface = want_color || want_normals || want_oc;
-  const float min_depth = static_cast<float>(camera.min_depth);
-  const float max_depth = static_cast<float>(camera.max_depth);
+// The layers of one render (depth always: GT needs its validity).
+struct RenderLayers {
+  cv::Mat depth, color, ids, normals, ocoords;
+};
 
-  Frame frame;
-  frame.image.camera = camera.name;
-  frame.image.intrinsics = camera.intrinsics;
-  frame.image.world_from_cam = camera.world_from_cam;
-  // Depth is always computed (GT needs its validity); it is returned when asked for.
-  cv::Mat depth(H, W, CV_32F);
-  cv::Mat color, ids, normals, ocoords;
-  if (want_color) color.create(H, W, CV_8UC3);
-  if (want_gt) ids.create(H, W, CV_16U);
-  if (want_normals) normals.create(H, W, CV_32FC3);
-  if (want_oc) ocoords.create(H, W, CV_32FC3);
+// A light in float, in the world frame.
+struct LightF {
+  bool directional;
+  Eigen::Vector3f to_light;  // directional: unit vector towards the light
+  Eigen::Vector3f position;
+  float intensity;
+};
 
-  const Eigen::Matrix3f cam_R_world = cam.world_R_cam.transpose();
-  const std::uint8_t bg[3] = {ToByte(scene.background.z()), ToByte(scene.background.y()),
-                              ToByte(scene.background.x())};
-  // Light directions (towards the light) for directional lights, in the world frame.
-  struct LightF {
-    bool directional;
-    Eigen::Vector3f to_light;  // directional: unit vector towards the light
-    Eigen::Vector3f position;
-    float intensity;
-  };
+std::vector<LightF> LightsOf(const Scene& scene) {
   std::vector<LightF> lights;
   for (const Light& l : scene.lights) {
     LightF lf;
@@ -837,335 +814,440 @@ Frame Renderer::Impl::RenderRays(const CameraSpec& camera, const RenderOptions& 
     lf.intensity = static_cast<float>(l.intensity);
     lights.push_back(lf);
   }
-  const float ambient = static_cast<float>(scene.ambient);
-  const std::size_t n_lights = lights.size();
+  return lights;
+}
 
-  im.Arena(options.threads).execute([&] {
-    ForEachTile(W, H, [&](int x0, int y0, int x1, int y1) {
-      RTCIntersectContext ctx = CoherentContext();
-      RTCRayHit16 rh;
-      RTCRay16 shadow;
-      alignas(64) int valid[16];
-      alignas(64) int svalid[16];
-      SurfacePoint sp[16];
-      float shade[16];
-      for (int py = y0; py < y1; py += kPacket) {
-        for (int px = x0; px < x1; px += kPacket) {
-          FillPacket(cam, px, py, 0, 0, x1, y1, rh.ray, valid);
-          ResetHits(rh.hit);
-          rtcIntersect16(valid, im.top, &ctx, &rh);
-          bool hit[16];
-          for (int i = 0; i < 16; ++i) {
-            hit[i] = valid[i] && rh.hit.geomID[i] != kInvalidId;
-            if (!valid[i]) continue;
-            const int x = px + (i & 3), y = py + (i >> 2);
-            float z = 0.0f;
-            if (hit[i]) {
-              z = rh.ray.tfar[i];
-              if (!(z >= min_depth && z <= max_depth)) z = 0.0f;
-            }
-            depth.at<float>(y, x) = z;
-            if (want_gt) {
-              const unsigned inst = rh.hit.instID[0][i];
-              ids.at<std::uint16_t>(y, x) =
-                  hit[i] && inst != kInvalidId ? static_cast<std::uint16_t>(inst + 1) : 0;
-            }
-          }
-          if (!need_surface) continue;
-          for (int i = 0; i < 16; ++i) {
-            if (!hit[i]) continue;
-            const int x = px + (i & 3), y = py + (i >> 2);
-            Eigen::Vector3f p_obj;
-            sp[i] = im.Surface(rh, i, shadows, want_oc ? &p_obj : nullptr);
-            if (want_normals) {
-              const Eigen::Vector3f n = cam_R_world * sp[i].n_world;
-              normals.at<cv::Vec3f>(y, x) = cv::Vec3f(n.x(), n.y(), n.z());
-            }
-            if (want_oc) ocoords.at<cv::Vec3f>(y, x) = cv::Vec3f(p_obj.x(), p_obj.y(), p_obj.z());
-            shade[i] = ambient;
-          }
-          if (want_normals || want_oc) {
-            for (int i = 0; i < 16; ++i) {
-              if (!valid[i] || hit[i]) continue;
-              const int x = px + (i & 3), y = py + (i >> 2);
-              if (want_normals) normals.at<cv::Vec3f>(y, x) = cv::Vec3f(0, 0, 0);
-              if (want_oc) ocoords.at<cv::Vec3f>(y, x) = cv::Vec3f(0, 0, 0);
-            }
-          }
-          if (!want_color) continue;
-          for (std::size_t li = 0; li < n_lights; ++li) {
-            const LightF& L = lights[li];
-            float ndotl[16];
-            bool any = false;
-            for (int i = 0; i < 16; ++i) {
-              ndotl[i] = 0.0f;
-              svalid[i] = 0;
-              if (!hit[i]) continue;
-              Eigen::Vector3f l = L.to_light;
-              float dist = std::numeric_limits<float>::infinity();
-              if (!L.directional) {
-                l = L.position - sp[i].p_world;
-                dist = l.norm();
-                l = dist > 0 ? Eigen::Vector3f(l / dist) : Eigen::Vector3f::UnitZ();
-              }
-              ndotl[i] = std::max(0.0f, sp[i].n_world.dot(l));
-              if (shadows && ndotl[i] > 0) {
-                // Offset along the camera-facing geometric normal (or away from it when
-                // the light is on the other side of the surface).
-                const float side = sp[i].ng_world.dot(l) >= 0 ? 1.0f : -1.0f;
-                const Eigen::Vector3f o = sp[i].p_world + side * 1e-4f * sp[i].ng_world;
-                shadow.org_x[i] = o.x();
-                shadow.org_y[i] = o.y();
-                shadow.org_z[i] = o.z();
-                shadow.dir_x[i] = l.x();
-                shadow.dir_y[i] = l.y();
-                shadow.dir_z[i] = l.z();
-                shadow.tnear[i] = 0.0f;
-                shadow.tfar[i] = L.directional ? std::numeric_limits<float>::infinity()
-                                               : std::max(0.0f, dist - 1e-4f);
-                shadow.time[i] = 0.0f;
-                shadow.mask[i] = 0xFFFFFFFFu;
-                shadow.id[i] = static_cast<unsigned>(i);
-                shadow.flags[i] = 0;
-                svalid[i] = -1;
-                any = true;
-              }
-            }
-            if (shadows && any) {
-              RTCIntersectContext sctx;
-              rtcInitIntersectContext(&sctx);
-              rtcOccluded16(svalid, im.top, &sctx, &shadow);
-            }
-            for (int i = 0; i < 16; ++i) {
-              if (!hit[i]) continue;
-              const bool lit = !shadows || !svalid[i] || shadow.tfar[i] >= 0.0f;
-              if (lit) shade[i] += L.intensity * ndotl[i];
-            }
-          }
-          for (int i = 0; i < 16; ++i) {
-            if (!valid[i]) continue;
-            const int x = px + (i & 3), y = py + (i >> 2);
-            auto* c = color.ptr<std::uint8_t>(y) + 3 * x;
-            if (hit[i]) {
-              const Eigen::Vector3f rgb = sp[i].albedo * shade[i];
-              c[0] = ToByte(rgb.z());
-              c[1] = ToByte(rgb.y());
-              c[2] = ToByte(rgb.x());
-            } else {
-              c[0] = bg[0];
-              c[1] = bg[1];
-              c[2] = bg[2];
-            }
-          }
-        }
-      }
-    });
-  });
+// The per-tile state of one 4 x 4 packet of primary rays.
+struct PacketLanes {
+  RTCIntersectContext ctx = CoherentContext();
+  RTCRayHit16 rh;
+  RTCRay16 shadow;
+  alignas(64) int valid[16];
+  alignas(64) int svalid[16];
+  SurfacePoint sp[16];
+  float shade[16];
+  bool hit[16];
+};
 
-  if (options.depth) frame.image.depth = depth;
-  if (want_color) frame.image.color = color;
-  frame.gt.normals = normals;
-  frame.gt.object_coords = ocoords;
-  if (!want_gt) return frame;
-  frame.gt.instance_ids = ids;
-
-  // ---- Ground truth. ----
-  const Eigen::Isometry3d cam_from_world = camera.world_from_cam.inverse();
-  frame.gt.instances.resize(n_inst);
-  struct Box {
-    int xmin = std::numeric_limits<int>::max(), ymin = std::numeric_limits<int>::max();
-    int xmax = std::numeric_limits<int>::min(), ymax = std::numeric_limits<int>::min();
-    void Add(int x, int y) {
-      xmin = std::min(xmin, x);
-      ymin = std::min(ymin, y);
-      xmax = std::max(xmax, x);
-      ymax = std::max(ymax, y);
-    }
-    std::array<int, 4> Bop() const {
-      if (xmax < xmin) return {-1, -1, -1, -1};
-      return {xmin, ymin, xmax - xmin, ymax - ymin};
-    }
-  };
-  for (int k = 0; k < n_inst; ++k) {
-    InstanceGt& g = frame.gt.instances[k];
-    g.gt_id = k;
-    g.obj_id = scene.instances[k].obj_id;
-    g.is_target = scene.instances[k].is_target;
-    g.cam_from_obj = cam_from_world * scene.instances[k].world_from_obj;
-    g.mask = ZeroMask(H, W);
-    g.mask_visib = ZeroMask(H, W);
+// A pixel box, BOP's [x, y, w, h] with w = xmax - xmin.
+struct PixelBox {
+  int xmin = std::numeric_limits<int>::max(), ymin = std::numeric_limits<int>::max();
+  int xmax = std::numeric_limits<int>::min(), ymax = std::numeric_limits<int>::min();
+  void Add(int x, int y) {
+    xmin = std::min(xmin, x);
+    ymin = std::min(ymin, y);
+    xmax = std::max(xmax, x);
+    ymax = std::max(ymax, y);
   }
-  // Amodal silhouettes on the enlarged canvas, rays against each instance alone.
-  struct Rect {
-    int x0, y0, x1, y1;  // [x0, x1) x [y0, y1), canvas coordinates (image pixels)
-    int Width() const { return std::max(0, x1 - x0); }
-    int Height() const { return std::max(0, y1 - y0); }
-  };
-  const int cx0 = -W, cy0 = -H, cx1 = 2 * W, cy1 = 2 * H;
-  std::vector<Rect> rects(n_inst);
-  std::vector<std::vector<std::uint8_t>> canvas(n_inst);
-  struct Band {
-    int k, y0;
-  };
-  std::vector<Band> bands;
-  for (int k = 0; k < n_inst; ++k) {
-    const Eigen::AlignedBox3f& box = im.instances[k].model->box;
-    Rect r{cx0, cy0, cx1, cy1};
-    if (box.isEmpty()) {
-      r = Rect{0, 0, 0, 0};
-    } else {
-      const Eigen::Isometry3d& cam_from_obj = frame.gt.instances[k].cam_from_obj;
-      double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
-      double xnmin = 1e300, xnmax = -1e300, ynmin = 1e300, ynmax = -1e300;  // z = 1 plane
-      bool behind = false;
-      for (int c = 0; c < 8; ++c) {
-        const Eigen::Vector3d corner =
-            box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c)).cast<double>();
-        const Eigen::Vector3d pc = cam_from_obj * corner;
-        if (!(pc.z() > 1e-6)) {
-          behind = true;
-          break;
-        }
-        const double u = camera.intrinsics.fx * pc.x() / pc.z() + camera.intrinsics.cx;
-        const double v = camera.intrinsics.fy * pc.y() / pc.z() + camera.intrinsics.cy;
-        xnmin = std::min(xnmin, pc.x() / pc.z());
-        xnmax = std::max(xnmax, pc.x() / pc.z());
-        ynmin = std::min(ynmin, pc.y() / pc.z());
-        ynmax = std::max(ynmax, pc.y() / pc.z());
-        umin = std::min(umin, u);
-        umax = std::max(umax, u);
-        vmin = std::min(vmin, v);
-        vmax = std::max(vmax, v);
-      }
-      if (!behind && distorted) {
-        // Distorted camera: the box's undistorted projection is inside the rectangle
-        // [xnmin, xnmax] x [ynmin, ynmax]; the extended distortion is a monotone map, so
-        // the distorted image of that rectangle is bounded by the image of its boundary
-        // (sampled densely; the margin below absorbs the sampling).
-        const Distortion& dist = table->distortion;
-        umin = vmin = 1e300;
-        umax = vmax = -1e300;
-        constexpr int kSamples = 64;
-        for (int e = 0; e < 4; ++e) {
-          for (int s = 0; s <= kSamples; ++s) {
-            const double f = static_cast<double>(s) / kSamples;
-            Eigen::Vector2d q;
-            if (e == 0) q = {xnmin + f * (xnmax - xnmin), ynmin};
-            if (e == 1) q = {xnmin + f * (xnmax - xnmin), ynmax};
-            if (e == 2) q = {xnmin, ynmin + f * (ynmax - ynmin)};
-            if (e == 3) q = {xnmax, ynmin + f * (ynmax - ynmin)};
-            const Eigen::Vector2d pd = DistortPointExtended(q, dist, table->radial_limit);
-            const double u = camera.intrinsics.fx * pd.x() + camera.intrinsics.cx;
-            const double v = camera.intrinsics.fy * pd.y() + camera.intrinsics.cy;
-            umin = std::min(umin, u);
-            umax = std::max(umax, u);
-            vmin = std::min(vmin, v);
-            vmax = std::max(vmax, v);
-          }
-        }
-        umin -= 2;
-        vmin -= 2;
-        umax += 2;
-        vmax += 2;
-      }
-      if (!behind) {
-        // Pixel centres inside the projected box, one pixel of margin; clipped.
-        const auto clampd = [](double a, int lo, int hi) {
-          return static_cast<int>(std::max<double>(lo, std::min<double>(hi, a)));
-        };
-        r.x0 = clampd(std::floor(umin) - 1, cx0, cx1);
-        r.x1 = clampd(std::ceil(umax) + 2, cx0, cx1);
-        r.y0 = clampd(std::floor(vmin) - 1, cy0, cy1);
-        r.y1 = clampd(std::ceil(vmax) + 2, cy0, cy1);
+  std::array<int, 4> Bop() const {
+    if (xmax < xmin) return {-1, -1, -1, -1};
+    return {xmin, ymin, xmax - xmin, ymax - ymin};
+  }
+};
+
+// [x0, x1) x [y0, y1), canvas coordinates (image pixels).
+struct CanvasRect {
+  int x0, y0, x1, y1;
+  int Width() const { return std::max(0, x1 - x0); }
+  int Height() const { return std::max(0, y1 - y0); }
+};
+
+}  // namespace
+
+struct Renderer::Impl::PrimaryTracer {
+  const Impl& im;
+  const CameraRays& cam;
+  const RenderOptions& options;
+  RenderLayers& out;
+  bool shadows, need_surface;
+  float min_depth, max_depth;
+  Eigen::Matrix3f cam_R_world;
+  std::uint8_t bg[3];
+  std::vector<LightF> lights;
+  float ambient;
+
+  void Tile(int x0, int y0, int x1, int y1) const {
+    PacketLanes p;
+    for (int py = y0; py < y1; py += kPacket) {
+      for (int px = x0; px < x1; px += kPacket) {
+        FillPacket(cam, px, py, 0, 0, x1, y1, p.rh.ray, p.valid);
+        ResetHits(p.rh.hit);
+        rtcIntersect16(p.valid, im.top, &p.ctx, &p.rh);
+        DepthAndIds(px, py, p);
+        if (!need_surface) continue;
+        Surfaces(px, py, p);
+        if (!options.color) continue;
+        for (const LightF& L : lights) Shade(L, p);
+        WriteColor(px, py, p);
       }
     }
-    rects[k] = r;
-    canvas[k].assign(static_cast<std::size_t>(r.Width()) * r.Height(), 0);
-    for (int y = r.y0; y < r.y1; y += kPacket) bands.push_back({k, y});
   }
-  im.Arena(options.threads).execute([&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, bands.size()),
-                      [&](const tbb::blocked_range<std::size_t>& range) {
-      // Incoherent on purpose: Embree 3.13.5's coherent rtcOccluded16 was seen to loop
-      // forever on these single-instance scenes (after RawDepth had run); the
-      // incoherent path is unaffected and costs little for these small BVHs.
-      RTCIntersectContext ctx;
-      rtcInitIntersectContext(&ctx);
-      RTCRay16 ray;
-      alignas(64) int valid[16];
-      for (std::size_t b = range.begin(); b != range.end(); ++b) {
-        const int k = bands[b].k, py = bands[b].y0;
-        const Rect& r = rects[k];
-        std::uint8_t* cv_data = canvas[k].data();
-        const int rw = r.Width();
-        const std::uint16_t id = static_cast<std::uint16_t>(k + 1);
-        for (int px = r.x0; px < r.x1; px += kPacket) {
-          if (!FillPacket(cam, px, py, r.x0, r.y0, r.x1, r.y1, ray, valid)) continue;
-          bool any = false;
-          for (int i = 0; i < 16; ++i) {
-            if (!valid[i]) continue;
-            const int x = px + (i & 3), y = py + (i >> 2);
-            // The primary ray already hit this instance first: no need to cast again.
-            if (x >= 0 && x < W && y >= 0 && y < H && ids.at<std::uint16_t>(y, x) == id) {
-              cv_data[static_cast<std::size_t>(y - r.y0) * rw + (x - r.x0)] = 1;
-              valid[i] = 0;
-            } else {
-              any = true;
-            }
-          }
-          if (!any) continue;
-          rtcOccluded16(valid, im.instances[k].solo, &ctx, &ray);
-          for (int i = 0; i < 16; ++i) {
-            if (!valid[i] || ray.tfar[i] >= 0.0f) continue;  // tfar = -inf on a hit
-            const int x = px + (i & 3), y = py + (i >> 2);
-            cv_data[static_cast<std::size_t>(y - r.y0) * rw + (x - r.x0)] = 1;
-          }
-        }
+
+  void DepthAndIds(int px, int py, PacketLanes& p) const {
+    for (int i = 0; i < 16; ++i) {
+      p.hit[i] = p.valid[i] && p.rh.hit.geomID[i] != kInvalidId;
+      if (!p.valid[i]) continue;
+      const int x = px + (i & 3), y = py + (i >> 2);
+      float z = 0.0f;
+      if (p.hit[i]) {
+        z = p.rh.ray.tfar[i];
+        if (!(z >= min_depth && z <= max_depth)) z = 0.0f;
       }
-    });
-    tbb::parallel_for(0, n_inst, [&](int k) {
+      out.depth.at<float>(y, x) = z;
+      if (options.ground_truth) {
+        const unsigned inst = p.rh.hit.instID[0][i];
+        out.ids.at<std::uint16_t>(y, x) =
+            p.hit[i] && inst != kInvalidId ? static_cast<std::uint16_t>(inst + 1) : 0;
+      }
+    }
+  }
+
+  void Surfaces(int px, int py, PacketLanes& p) const {
+    const bool want_normals = options.normals, want_oc = options.object_coords;
+    for (int i = 0; i < 16; ++i) {
+      if (!p.hit[i]) continue;
+      const int x = px + (i & 3), y = py + (i >> 2);
+      Eigen::Vector3f p_obj;
+      p.sp[i] = im.Surface(p.rh, i, shadows, want_oc ? &p_obj : nullptr);
+      if (want_normals) {
+        const Eigen::Vector3f n = cam_R_world * p.sp[i].n_world;
+        out.normals.at<cv::Vec3f>(y, x) = cv::Vec3f(n.x(), n.y(), n.z());
+      }
+      if (want_oc) out.ocoords.at<cv::Vec3f>(y, x) = cv::Vec3f(p_obj.x(), p_obj.y(), p_obj.z());
+      p.shade[i] = ambient;
+    }
+    if (want_normals || want_oc) {
+      for (int i = 0; i < 16; ++i) {
+        if (!p.valid[i] || p.hit[i]) continue;
+        const int x = px + (i & 3), y = py + (i >> 2);
+        if (want_normals) out.normals.at<cv::Vec3f>(y, x) = cv::Vec3f(0, 0, 0);
+        if (want_oc) out.ocoords.at<cv::Vec3f>(y, x) = cv::Vec3f(0, 0, 0);
+      }
+    }
+  }
+
+  // Adds light L's diffuse term to the lanes' shade (shadow rays when shadows are on).
+  void Shade(const LightF& L, PacketLanes& p) const {
+    float ndotl[16];
+    bool any = false;
+    RTCRay16& shadow = p.shadow;
+    for (int i = 0; i < 16; ++i) {
+      ndotl[i] = 0.0f;
+      p.svalid[i] = 0;
+      if (!p.hit[i]) continue;
+      const SurfacePoint& sp = p.sp[i];
+      Eigen::Vector3f l = L.to_light;
+      float dist = std::numeric_limits<float>::infinity();
+      if (!L.directional) {
+        l = L.position - sp.p_world;
+        dist = l.norm();
+        l = dist > 0 ? Eigen::Vector3f(l / dist) : Eigen::Vector3f::UnitZ();
+      }
+      ndotl[i] = std::max(0.0f, sp.n_world.dot(l));
+      if (shadows && ndotl[i] > 0) {
+        // Offset along the camera-facing geometric normal (or away from it when
+        // the light is on the other side of the surface).
+        const float side = sp.ng_world.dot(l) >= 0 ? 1.0f : -1.0f;
+        const Eigen::Vector3f o = sp.p_world + side * 1e-4f * sp.ng_world;
+        shadow.org_x[i] = o.x();
+        shadow.org_y[i] = o.y();
+        shadow.org_z[i] = o.z();
+        shadow.dir_x[i] = l.x();
+        shadow.dir_y[i] = l.y();
+        shadow.dir_z[i] = l.z();
+        shadow.tnear[i] = 0.0f;
+        shadow.tfar[i] = L.directional ? std::numeric_limits<float>::infinity()
+                                       : std::max(0.0f, dist - 1e-4f);
+        shadow.time[i] = 0.0f;
+        shadow.mask[i] = 0xFFFFFFFFu;
+        shadow.id[i] = static_cast<unsigned>(i);
+        shadow.flags[i] = 0;
+        p.svalid[i] = -1;
+        any = true;
+      }
+    }
+    if (shadows && any) {
+      RTCIntersectContext sctx;
+      rtcInitIntersectContext(&sctx);
+      rtcOccluded16(p.svalid, im.top, &sctx, &shadow);
+    }
+    for (int i = 0; i < 16; ++i) {
+      if (!p.hit[i]) continue;
+      const bool lit = !shadows || !p.svalid[i] || shadow.tfar[i] >= 0.0f;
+      if (lit) p.shade[i] += L.intensity * ndotl[i];
+    }
+  }
+
+  void WriteColor(int px, int py, const PacketLanes& p) const {
+    for (int i = 0; i < 16; ++i) {
+      if (!p.valid[i]) continue;
+      const int x = px + (i & 3), y = py + (i >> 2);
+      auto* c = out.color.ptr<std::uint8_t>(y) + 3 * x;
+      if (p.hit[i]) {
+        const Eigen::Vector3f rgb = p.sp[i].albedo * p.shade[i];
+        c[0] = ToByte(rgb.z());
+        c[1] = ToByte(rgb.y());
+        c[2] = ToByte(rgb.x());
+      } else {
+        c[0] = bg[0];
+        c[1] = bg[1];
+        c[2] = bg[2];
+      }
+    }
+  }
+};
+
+// Ground truth of every instance: amodal silhouettes on the enlarged 3W x 3H canvas (rays
+// against each instance alone), masks, pixel counts, boxes, visible fraction.
+struct Renderer::Impl::AmodalGt {
+  const Impl& im;
+  const CameraSpec& camera;
+  const CameraRays& cam;
+  const RayTable* table;
+  const RenderLayers& layers;
+  Frame& frame;
+  int W, H;
+  std::vector<CanvasRect> rects;
+  std::vector<std::vector<std::uint8_t>> canvas;
+
+  void InitInstances() {
+    const Eigen::Isometry3d cam_from_world = camera.world_from_cam.inverse();
+    const int n_inst = static_cast<int>(im.instances.size());
+    frame.gt.instances.resize(n_inst);
+    for (int k = 0; k < n_inst; ++k) {
       InstanceGt& g = frame.gt.instances[k];
-      const Rect& r = rects[k];
-      const int rw = r.Width();
-      Box box;
-      for (int y = r.y0; y < r.y1; ++y) {
-        const std::uint8_t* row = canvas[k].data() + static_cast<std::size_t>(y - r.y0) * rw;
-        const bool in_y = y >= 0 && y < H;
-        std::uint8_t* mrow = in_y ? g.mask.ptr<std::uint8_t>(y) : nullptr;
-        const float* drow = in_y ? depth.ptr<float>(y) : nullptr;
-        for (int x = r.x0; x < r.x1; ++x) {
-          if (!row[x - r.x0]) continue;
-          ++g.px_count_all;
-          box.Add(x, y);
-          if (in_y && x >= 0 && x < W) {
-            mrow[x] = 255;
-            if (drow[x] > 0.0f) ++g.px_count_valid;
-          }
+      g.gt_id = k;
+      g.obj_id = im.scene.instances[k].obj_id;
+      g.is_target = im.scene.instances[k].is_target;
+      g.cam_from_obj = cam_from_world * im.scene.instances[k].world_from_obj;
+      g.mask = ZeroMask(H, W);
+      g.mask_visib = ZeroMask(H, W);
+    }
+  }
+
+  // Distorted camera: the box's undistorted projection is inside the rectangle
+  // [xnmin, xnmax] x [ynmin, ynmax]; the extended distortion is a monotone map, so the
+  // distorted image of that rectangle is bounded by the image of its boundary (sampled
+  // densely; a margin of 2 px absorbs the sampling).
+  void DistortedBounds(double xnmin, double xnmax, double ynmin, double ynmax, double* umin,
+                       double* umax, double* vmin, double* vmax) const {
+    const Distortion& dist = table->distortion;
+    *umin = *vmin = 1e300;
+    *umax = *vmax = -1e300;
+    constexpr int kSamples = 64;
+    for (int e = 0; e < 4; ++e) {
+      for (int s = 0; s <= kSamples; ++s) {
+        const double f = static_cast<double>(s) / kSamples;
+        Eigen::Vector2d q;
+        if (e == 0) q = {xnmin + f * (xnmax - xnmin), ynmin};
+        if (e == 1) q = {xnmin + f * (xnmax - xnmin), ynmax};
+        if (e == 2) q = {xnmin, ynmin + f * (ynmax - ynmin)};
+        if (e == 3) q = {xnmax, ynmin + f * (ynmax - ynmin)};
+        const Eigen::Vector2d pd = DistortPointExtended(q, dist, table->radial_limit);
+        const double u = camera.intrinsics.fx * pd.x() + camera.intrinsics.cx;
+        const double v = camera.intrinsics.fy * pd.y() + camera.intrinsics.cy;
+        *umin = std::min(*umin, u);
+        *umax = std::max(*umax, u);
+        *vmin = std::min(*vmin, v);
+        *vmax = std::max(*vmax, v);
+      }
+    }
+    *umin -= 2;
+    *vmin -= 2;
+    *umax += 2;
+    *vmax += 2;
+  }
+
+  // The canvas rectangle that holds instance k's projected model box (the whole canvas
+  // when a corner is behind the camera; empty for an empty model).
+  CanvasRect RectOf(int k) const {
+    const int cx0 = -W, cy0 = -H, cx1 = 2 * W, cy1 = 2 * H;
+    const Eigen::AlignedBox3f& box = im.instances[k].model->box;
+    CanvasRect r{cx0, cy0, cx1, cy1};
+    if (box.isEmpty()) return CanvasRect{0, 0, 0, 0};
+    const Eigen::Isometry3d& cam_from_obj = frame.gt.instances[k].cam_from_obj;
+    double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
+    double xnmin = 1e300, xnmax = -1e300, ynmin = 1e300, ynmax = -1e300;  // z = 1 plane
+    for (int c = 0; c < 8; ++c) {
+      const Eigen::Vector3d corner =
+          box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(c)).cast<double>();
+      const Eigen::Vector3d pc = cam_from_obj * corner;
+      if (!(pc.z() > 1e-6)) return r;  // behind the camera
+      const double u = camera.intrinsics.fx * pc.x() / pc.z() + camera.intrinsics.cx;
+      const double v = camera.intrinsics.fy * pc.y() / pc.z() + camera.intrinsics.cy;
+      xnmin = std::min(xnmin, pc.x() / pc.z());
+      xnmax = std::max(xnmax, pc.x() / pc.z());
+      ynmin = std::min(ynmin, pc.y() / pc.z());
+      ynmax = std::max(ynmax, pc.y() / pc.z());
+      umin = std::min(umin, u);
+      umax = std::max(umax, u);
+      vmin = std::min(vmin, v);
+      vmax = std::max(vmax, v);
+    }
+    if (table && !table->distortion.IsZero()) {
+      DistortedBounds(xnmin, xnmax, ynmin, ynmax, &umin, &umax, &vmin, &vmax);
+    }
+    // Pixel centres inside the projected box, one pixel of margin; clipped.
+    const auto clampd = [](double a, int lo, int hi) {
+      return static_cast<int>(std::max<double>(lo, std::min<double>(hi, a)));
+    };
+    r.x0 = clampd(std::floor(umin) - 1, cx0, cx1);
+    r.x1 = clampd(std::ceil(umax) + 2, cx0, cx1);
+    r.y0 = clampd(std::floor(vmin) - 1, cy0, cy1);
+    r.y1 = clampd(std::ceil(vmax) + 2, cy0, cy1);
+    return r;
+  }
+
+  // One band of kPacket canvas rows of instance k's rectangle, from row py.
+  void TraceBand(int k, int py, RTCIntersectContext& ctx) {
+    RTCRay16 ray;
+    alignas(64) int valid[16];
+    const CanvasRect& r = rects[k];
+    std::uint8_t* cv_data = canvas[k].data();
+    const int rw = r.Width();
+    const std::uint16_t id = static_cast<std::uint16_t>(k + 1);
+    for (int px = r.x0; px < r.x1; px += kPacket) {
+      if (!FillPacket(cam, px, py, r.x0, r.y0, r.x1, r.y1, ray, valid)) continue;
+      bool any = false;
+      for (int i = 0; i < 16; ++i) {
+        if (!valid[i]) continue;
+        const int x = px + (i & 3), y = py + (i >> 2);
+        // The primary ray already hit this instance first: no need to cast again.
+        if (x >= 0 && x < W && y >= 0 && y < H && layers.ids.at<std::uint16_t>(y, x) == id) {
+          cv_data[static_cast<std::size_t>(y - r.y0) * rw + (x - r.x0)] = 1;
+          valid[i] = 0;
+        } else {
+          any = true;
         }
       }
-      g.bbox_obj = box.Bop();
-      // Visible pixels (first hit, BOP19: with or without valid depth) lie inside the
-      // amodal rectangle.
-      Box vbox;
-      const int vx0 = std::max(0, r.x0), vx1 = std::min(W, r.x1);
-      const int vy0 = std::max(0, r.y0), vy1 = std::min(H, r.y1);
-      const std::uint16_t id = static_cast<std::uint16_t>(k + 1);
-      for (int y = vy0; y < vy1; ++y) {
-        const auto* id_row = ids.ptr<std::uint16_t>(y);
-        std::uint8_t* vrow = g.mask_visib.ptr<std::uint8_t>(y);
-        for (int x = vx0; x < vx1; ++x) {
-          if (id_row[x] != id) continue;
-          vrow[x] = 255;
-          ++g.px_count_visib;
-          vbox.Add(x, y);
+      if (!any) continue;
+      rtcOccluded16(valid, im.instances[k].solo, &ctx, &ray);
+      for (int i = 0; i < 16; ++i) {
+        if (!valid[i] || ray.tfar[i] >= 0.0f) continue;  // tfar = -inf on a hit
+        const int x = px + (i & 3), y = py + (i >> 2);
+        cv_data[static_cast<std::size_t>(y - r.y0) * rw + (x - r.x0)] = 1;
+      }
+    }
+  }
+
+  // Masks, counts, boxes and visible fraction of instance k from its canvas.
+  void Finish(int k) {
+    InstanceGt& g = frame.gt.instances[k];
+    const CanvasRect& r = rects[k];
+    const int rw = r.Width();
+    PixelBox box;
+    for (int y = r.y0; y < r.y1; ++y) {
+      const std::uint8_t* row = canvas[k].data() + static_cast<std::size_t>(y - r.y0) * rw;
+      const bool in_y = y >= 0 && y < H;
+      std::uint8_t* mrow = in_y ? g.mask.ptr<std::uint8_t>(y) : nullptr;
+      const float* drow = in_y ? layers.depth.ptr<float>(y) : nullptr;
+      for (int x = r.x0; x < r.x1; ++x) {
+        if (!row[x - r.x0]) continue;
+        ++g.px_count_all;
+        box.Add(x, y);
+        if (in_y && x >= 0 && x < W) {
+          mrow[x] = 255;
+          if (drow[x] > 0.0f) ++g.px_count_valid;
         }
       }
-      g.bbox_visib = vbox.Bop();
-      g.visib_fract = g.px_count_all > 0
-                          ? static_cast<double>(g.px_count_visib) / g.px_count_all
-                          : 0.0;
+    }
+    g.bbox_obj = box.Bop();
+    // Visible pixels (first hit, BOP19: with or without valid depth) lie inside the
+    // amodal rectangle.
+    PixelBox vbox;
+    const int vx0 = std::max(0, r.x0), vx1 = std::min(W, r.x1);
+    const int vy0 = std::max(0, r.y0), vy1 = std::min(H, r.y1);
+    const std::uint16_t id = static_cast<std::uint16_t>(k + 1);
+    for (int y = vy0; y < vy1; ++y) {
+      const auto* id_row = layers.ids.ptr<std::uint16_t>(y);
+      std::uint8_t* vrow = g.mask_visib.ptr<std::uint8_t>(y);
+      for (int x = vx0; x < vx1; ++x) {
+        if (id_row[x] != id) continue;
+        vrow[x] = 255;
+        ++g.px_count_visib;
+        vbox.Add(x, y);
+      }
+    }
+    g.bbox_visib = vbox.Bop();
+    g.visib_fract = g.px_count_all > 0
+                        ? static_cast<double>(g.px_count_visib) / g.px_count_all
+                        : 0.0;
+  }
+
+  void Run(int threads) {
+    InitInstances();
+    const int n_inst = static_cast<int>(im.instances.size());
+    rects.resize(n_inst);
+    canvas.resize(n_inst);
+    struct Band {
+      int k, y0;
+    };
+    std::vector<Band> bands;
+    for (int k = 0; k < n_inst; ++k) {
+      const CanvasRect r = RectOf(k);
+      rects[k] = r;
+      canvas[k].assign(static_cast<std::size_t>(r.Width()) * r.Height(), 0);
+      for (int y = r.y0; y < r.y1; y += kPacket) bands.push_back({k, y});
+    }
+    im.Arena(threads).execute([&] {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, bands.size()),
+                        [&](const tbb::blocked_range<std::size_t>& range) {
+        // Incoherent on purpose: Embree 3.13.5's coherent rtcOccluded16 was seen to loop
+        // forever on these single-instance scenes (after RawDepth had run); the
+        // incoherent path is unaffected and costs little for these small BVHs.
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        for (std::size_t b = range.begin(); b != range.end(); ++b) {
+          TraceBand(bands[b].k, bands[b].y0, ctx);
+        }
+      });
+      tbb::parallel_for(0, n_inst, [&](int k) { Finish(k); });
     });
+  }
+};
+
+Frame Renderer::Impl::RenderRays(const CameraSpec& camera, const RenderOptions& options,
+                                 const RayTable* table) const {
+  if (!has_scene) throw std::logic_error("Renderer::Render called before SetScene");
+  CheckCamera(camera);
+  const int W = camera.intrinsics.width, H = camera.intrinsics.height;
+  CameraRays cam(camera);
+  cam.table = table;
+
+  Frame frame;
+  frame.image.camera = camera.name;
+  frame.image.intrinsics = camera.intrinsics;
+  frame.image.world_from_cam = camera.world_from_cam;
+  RenderLayers layers;
+  layers.depth.create(H, W, CV_32F);
+  if (options.color) layers.color.create(H, W, CV_8UC3);
+  if (options.ground_truth) layers.ids.create(H, W, CV_16U);
+  if (options.normals) layers.normals.create(H, W, CV_32FC3);
+  if (options.object_coords) layers.ocoords.create(H, W, CV_32FC3);
+
+  PrimaryTracer tracer{*this, cam, options, layers};
+  tracer.shadows = options.color && (options.shadows || scene.shadows) && !scene.lights.empty();
+  tracer.need_surface = options.color || options.normals || options.object_coords;
+  tracer.min_depth = static_cast<float>(camera.min_depth);
+  tracer.max_depth = static_cast<float>(camera.max_depth);
+  tracer.cam_R_world = cam.world_R_cam.transpose();
+  tracer.bg[0] = ToByte(scene.background.z());
+  tracer.bg[1] = ToByte(scene.background.y());
+  tracer.bg[2] = ToByte(scene.background.x());
+  tracer.lights = LightsOf(scene);
+  tracer.ambient = static_cast<float>(scene.ambient);
+  Arena(options.threads).execute([&] {
+    ForEachTile(W, H, [&](int x0, int y0, int x1, int y1) { tracer.Tile(x0, y0, x1, y1); });
   });
+
+  if (options.depth) frame.image.depth = layers.depth;
+  if (options.color) frame.image.color = layers.color;
+  frame.gt.normals = layers.normals;
+  frame.gt.object_coords = layers.ocoords;
+  if (!options.ground_truth) return frame;
+  frame.gt.instance_ids = layers.ids;
+  AmodalGt gt{*this, camera, cam, table, layers, frame, W, H, {}, {}};
+  gt.Run(options.threads);
   return frame;
 }
 

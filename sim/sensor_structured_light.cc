@@ -97,140 +97,253 @@ T BoxSum(const std::vector<T>& I, int W, int xa, int xb, int ya, int yb) {
   return I[b + xb + 1] - I[b + xa] - I[t + xb + 1] + I[t + xa];
 }
 
-}  // namespace
+const auto Zeroed = [](cv::Mat& m, int rows, int cols, int type) -> cv::Mat& {
+  m.create(rows, cols, type);
+  m.setTo(cv::Scalar(0));
+  return m;
+};
 
-void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out) {
-  const SensorPreset& preset = *ctx.preset;
-  const StructuredLightParams& sl = preset.structured_light;
-  const SensorEffects& fx = preset.effects;
-  const CameraSpec& cam = ctx.cam;
-  const int W = cam.intrinsics.width, H = cam.intrinsics.height;
-  const double f = sl.focal_px > 0 ? sl.focal_px : cam.intrinsics.fx;
-  const double fb = f * sl.baseline_m;
-  const int threads = ctx.options.threads;
-  const cv::Mat& z0 = out.depth_exact;
-  cv::Mat& reason = out.invalid_reason;
-  const cv::Mat& normals = out.frame.gt.normals;
-  const cv::Mat& color = out.frame.image.color;
-  // Working images live in a per-thread scratch (none of them leaves this function), so
-  // frames after the first reuse their memory.
-  Scratch& scratch = ThreadScratch();
-  const auto Zeroed = [](cv::Mat& m, int rows, int cols, int type) -> cv::Mat& {
-    m.create(rows, cols, type);
-    m.setTo(cv::Scalar(0));
-    return m;
-  };
-  // 1. Projector shadow.
-  if (fx.projector_shadow) {
-    cv::Mat& pts = scratch.pts;
-    PointsFromDepth(cam, z0, ctx.dirs, threads, pts);
-    const cv::Mat occ =
-        ctx.renderer->Occluded(cam, pts, Eigen::Vector3d(sl.baseline_m, 0, 0), threads);
-    const CameraIntrinsics& in = cam.intrinsics;
-    ForRows(threads, H, [&](int y) {
-      const auto* p = pts.ptr<cv::Vec3f>(y);
-      const auto* o = occ.ptr<std::uint8_t>(y);
-      auto* r = reason.ptr<std::uint8_t>(y);
-      for (int x = 0; x < W; ++x) {
-        if (r[x] != kValidCode) continue;
-        const double X = p[x][0] - sl.baseline_m, Y = p[x][1], Z = p[x][2];
-        const double up = in.fx * X / Z + in.cx, vp = in.fy * Y / Z + in.cy;
-        const double m = sl.projector_margin_px;
-        const bool outside =
-            !(up >= -0.5 - m && up < W - 0.5 + m && vp >= -0.5 - m && vp < H - 0.5 + m);
-        if (o[x] || outside) r[x] = static_cast<std::uint8_t>(DepthInvalid::kProjectorShadow);
-      }
-    });
+// SimKinect's window weights w = 1 / (1.44 r^2) (1 at the centre), row major.
+std::vector<float> WindowWeights(int half) {
+  const int ws = 2 * half + 1;
+  std::vector<float> wgt(ws * ws);
+  for (int j = -half; j <= half; ++j) {
+    for (int i = -half; i <= half; ++i) {
+      const double r2 = i * i + j * j;
+      wgt[(j + half) * ws + (i + half)] = static_cast<float>(r2 == 0 ? 1.0 : 1.0 / (1.44 * r2));
+    }
   }
+  return wgt;
+}
 
-  // Angle between the surface normal and the viewing ray, per pixel. Only read at pixels
-  // whose reason is (still) valid, so only computed there (0 elsewhere).
-  cv::Mat& theta = Zeroed(scratch.theta, H, W, CV_32F);
-  ForRows(threads, H, [&](int y) {
-    const auto* n = normals.ptr<cv::Vec3f>(y);
-    const auto* r = reason.ptr<std::uint8_t>(y);
-    auto* t = theta.ptr<float>(y);
+// Fill offsets within r^2 <= fill_radius2, nearest first (ties: raster order).
+std::vector<Offset> FillOffsets(double fill_radius2, int* radius) {
+  std::vector<Offset> offs;
+  const int rr = static_cast<int>(std::floor(std::sqrt(fill_radius2)));
+  for (int j = -rr; j <= rr; ++j) {
+    for (int i = -rr; i <= rr; ++i) {
+      if (i * i + j * j <= fill_radius2) offs.push_back({i, j, i * i + j * j});
+    }
+  }
+  std::stable_sort(offs.begin(), offs.end(), [](const Offset& a, const Offset& b) {
+    if (a.r2 != b.r2) return a.r2 < b.r2;
+    if (a.dy != b.dy) return a.dy < b.dy;
+    return a.dx < b.dx;
+  });
+  *radius = rr;
+  return offs;
+}
+
+// How the window filter sums: from integral images (exact_sums; the counts packed in one
+// integral when they fit) in units of 2^e_min, or directly.
+struct WindowSums {
+  bool exact = false;
+  bool packed_counts = false;
+  double unit = 1;
+};
+
+// The passes of one structured-light capture (steps 1-6 of the file comment). Working
+// images live in a per-thread scratch (none of them leaves the capture), so frames after
+// the first reuse their memory.
+class StructuredLightPasses {
+ public:
+  StructuredLightPasses(const CaptureContext& ctx, SensorFrame& out)
+      : ctx_(ctx), out_(out), sl_(ctx.preset->structured_light), fx_(ctx.preset->effects),
+        cam_(ctx.cam), W_(cam_.intrinsics.width), H_(cam_.intrinsics.height),
+        fb_((sl_.focal_px > 0 ? sl_.focal_px : cam_.intrinsics.fx) * sl_.baseline_m),
+        threads_(ctx.options.threads), z0_(out.depth_exact), reason_(out.invalid_reason),
+        scratch_(ThreadScratch()) {}
+
+  void ProjectorShadow();     // 1: reason kProjectorShadow
+  void ViewAngles();          // theta at the valid pixels
+  void ShiftNoiseDropouts();  // 2-4: state, dc (exact disparity), dq (quantised)
+  void WindowFilter();        // 5: src_x / src_y, each pixel's accepted centre (-1: none)
+  void PassThroughCentres();  // 5 off: every valid pixel is its own centre
+  void DisparityNoiseToDepth();  // 6: the measured depth and disparities into `out`
+
+ private:
+  std::uint8_t R(int y, int x) const { return reason_.ptr<std::uint8_t>(y)[x]; }
+  float Z0(int y, int x) const { return z0_.ptr<float>(y)[x]; }
+  // Step 2 at (x, y): the shifted source pixel and its (resampled) exact depth; false
+  // with st[x] set when the pixel takes a reason instead.
+  bool LateralShift(int x, int y, std::uint64_t pix, int reach, const KeyStream& k_shift,
+                    std::uint8_t* st, int* sx, int* sy, double* z) const;
+  // Steps 3-4 at (x, y) from the source pixel's angle and albedo.
+  void MeasurePixel(int x, std::uint64_t pix, int sx, int sy, double z, const KeyStream& k_axial,
+                    const KeyStream& k_graze, std::uint8_t* st, float* dcr, float* dqr) const;
+  WindowSums BuildWindowIntegrals(const cv::Mat& dots);
+  bool AcceptCentre(int x, int y, int half, const cv::Mat& dots, const WindowSums& sums,
+                    const std::vector<float>& wgt) const;
+  void NearestCentres(const cv::Mat& accepted);
+
+  const CaptureContext& ctx_;
+  SensorFrame& out_;
+  const StructuredLightParams& sl_;
+  const SensorEffects& fx_;
+  const CameraSpec& cam_;
+  const int W_, H_;
+  const double fb_;
+  const int threads_;
+  const cv::Mat& z0_;
+  cv::Mat& reason_;
+  Scratch& scratch_;
+  cv::Mat& theta_ = scratch_.theta;
+  cv::Mat& state_ = scratch_.state;
+  cv::Mat& dc_ = scratch_.dc;
+  cv::Mat& dq_ = scratch_.dq;
+  cv::Mat& src_x_ = scratch_.src_x;
+  cv::Mat& src_y_ = scratch_.src_y;
+};
+
+void StructuredLightPasses::ProjectorShadow() {
+  const int W = W_, H = H_;
+  cv::Mat& pts = scratch_.pts;
+  PointsFromDepth(cam_, z0_, ctx_.dirs, threads_, pts);
+  const cv::Mat occ =
+      ctx_.renderer->Occluded(cam_, pts, Eigen::Vector3d(sl_.baseline_m, 0, 0), threads_);
+  const CameraIntrinsics& in = cam_.intrinsics;
+  ForRows(threads_, H, [&](int y) {
+    const auto* p = pts.ptr<cv::Vec3f>(y);
+    const auto* o = occ.ptr<std::uint8_t>(y);
+    auto* r = reason_.ptr<std::uint8_t>(y);
     for (int x = 0; x < W; ++x) {
       if (r[x] != kValidCode) continue;
-      const Eigen::Vector3f d = ctx.dirs.Dir(cam, x, y).normalized();
+      const double X = p[x][0] - sl_.baseline_m, Y = p[x][1], Z = p[x][2];
+      const double up = in.fx * X / Z + in.cx, vp = in.fy * Y / Z + in.cy;
+      const double m = sl_.projector_margin_px;
+      const bool outside =
+          !(up >= -0.5 - m && up < W - 0.5 + m && vp >= -0.5 - m && vp < H - 0.5 + m);
+      if (o[x] || outside) r[x] = static_cast<std::uint8_t>(DepthInvalid::kProjectorShadow);
+    }
+  });
+}
+
+// Angle between the surface normal and the viewing ray, per pixel. Only read at pixels
+// whose reason is (still) valid, so only computed there (0 elsewhere).
+void StructuredLightPasses::ViewAngles() {
+  const cv::Mat& normals = out_.frame.gt.normals;
+  Zeroed(theta_, H_, W_, CV_32F);
+  ForRows(threads_, H_, [&](int y) {
+    const auto* n = normals.ptr<cv::Vec3f>(y);
+    const auto* r = reason_.ptr<std::uint8_t>(y);
+    auto* t = theta_.ptr<float>(y);
+    for (int x = 0; x < W_; ++x) {
+      if (r[x] != kValidCode) continue;
+      const Eigen::Vector3f d = ctx_.dirs.Dir(cam_, x, y).normalized();
       const float c = std::fabs(n[x][0] * d.x() + n[x][1] * d.y() + n[x][2] * d.z());
       t[x] = std::acos(std::min(1.0f, c));
     }
   });
+}
 
-  // 2-4. Shift, axial noise, dropouts, disparity.
-  cv::Mat& state = Zeroed(scratch.state, H, W, CV_8U);
-  cv::Mat& dc = Zeroed(scratch.dc, H, W, CV_32F);
-  cv::Mat& dq = Zeroed(scratch.dq, H, W, CV_32F);
-  const KeyStream k_shift(ctx.Prefix(SensorStream::kLateralShift));
-  const KeyStream k_axial(ctx.Prefix(SensorStream::kAxialNoise));
-  const KeyStream k_graze(ctx.Prefix(SensorStream::kGrazingDropout));
-  const double step = sl.disparity_step_px;
-  const double g0 = sl.grazing_start_deg * M_PI / 180, g1 = sl.grazing_end_deg * M_PI / 180;
-  const std::uint8_t* const reason0 = reason.ptr<std::uint8_t>(0);
-  const std::size_t rstep = reason.step[0];
-  const auto R = [&](int yy, int xx) { return reason0[yy * rstep + xx]; };
-  const auto Z0 = [&](int yy, int xx) { return z0.ptr<float>(yy)[xx]; };
+bool StructuredLightPasses::LateralShift(int x, int y, std::uint64_t pix, int reach,
+                                         const KeyStream& k_shift, std::uint8_t* st, int* sx,
+                                         int* sy, double* z) const {
+  const int W = W_, H = H_;
+  const std::uint8_t rxy = R(y, x);
+  if (rxy != kValidCode &&
+      BoxSum(scratch_.edges, W, std::max(0, x - reach), std::min(W - 1, x + reach),
+             std::max(0, y - reach), std::min(H - 1, y + reach)) == 0) {
+    st[x] = rxy;
+    return false;
+  }
+  const double th = rxy == kValidCode ? theta_.ptr<float>(y)[x] : 0.0;
+  const double s = LateralSigmaNguyen(sl_, th);
+  const std::uint64_t kp = k_shift.Pixel(pix);
+  const double fxs = x + s * ZigguratNormal(KeyStream::Sub(kp, 0));
+  const double fys = y + s * ZigguratNormal(KeyStream::Sub(kp, 1));
+  const double cxs = std::min<double>(W - 1, std::max(0.0, fxs));
+  const double cys = std::min<double>(H - 1, std::max(0.0, fys));
+  *sx = static_cast<int>(std::lround(cxs));
+  *sy = static_cast<int>(std::lround(cys));
+  const std::uint8_t rs = R(*sy, *sx);
+  if (rs != kValidCode) {
+    st[x] = rs;
+    return false;
+  }
+  const int x0 = static_cast<int>(std::floor(cxs)), y0 = static_cast<int>(std::floor(cys));
+  const int x1 = std::min(W - 1, x0 + 1), y1 = std::min(H - 1, y0 + 1);
+  const double ax = cxs - x0, ay = cys - y0;
+  const bool all = R(y0, x0) == kValidCode && R(y0, x1) == kValidCode &&
+                   R(y1, x0) == kValidCode && R(y1, x1) == kValidCode;
+  if (all) {
+    *z = (1 - ay) * ((1 - ax) * Z0(y0, x0) + ax * Z0(y0, x1)) +
+         ay * ((1 - ax) * Z0(y1, x0) + ax * Z0(y1, x1));
+  } else {
+    *z = Z0(*sy, *sx);
+  }
+  return true;
+}
+
+void StructuredLightPasses::MeasurePixel(int x, std::uint64_t pix, int sx, int sy, double z,
+                                         const KeyStream& k_axial, const KeyStream& k_graze,
+                                         std::uint8_t* st, float* dcr, float* dqr) const {
+  const double g0 = sl_.grazing_start_deg * M_PI / 180, g1 = sl_.grazing_end_deg * M_PI / 180;
+  const double th = theta_.ptr<float>(sy)[sx];
+  if (fx_.axial_noise) {
+    z += AxialSigmaNguyen(sl_, z, th) * ZigguratNormal(k_axial.Key(pix));
+  }
+  if (fx_.grazing_dropout && th > g0) {
+    const double prob = std::min(1.0, (th - g0) / (g1 - g0));
+    if (UniformFromKey(k_graze.Key(pix)) < prob) {
+      st[x] = static_cast<std::uint8_t>(DepthInvalid::kGrazingAngle);
+      return;
+    }
+  }
+  if (fx_.dark_dropout) {
+    const float albedo = LinearLuminance(out_.frame.image.color.ptr<std::uint8_t>(sy) + 3 * sx);
+    if (albedo < sl_.dark_albedo_min + sl_.dark_albedo_slope * (z - sl_.dark_ref_m)) {
+      st[x] = static_cast<std::uint8_t>(DepthInvalid::kDarkOrSpecular);
+      return;
+    }
+  }
+  if (!(z > 0)) {
+    st[x] = static_cast<std::uint8_t>(DepthInvalid::kOutOfRange);
+    return;
+  }
+  const double d = fb_ / z;
+  const double step = sl_.disparity_step_px;
+  st[x] = kValidCode;
+  dcr[x] = static_cast<float>(d);
+  dqr[x] = static_cast<float>(fx_.quantization ? std::round(d / step) * step : d);
+}
+
+void StructuredLightPasses::ShiftNoiseDropouts() {
+  const int W = W_, H = H_;
+  Zeroed(state_, H, W, CV_8U);
+  Zeroed(dc_, H, W, CV_32F);
+  Zeroed(dq_, H, W, CV_32F);
+  const KeyStream k_shift(ctx_.Prefix(SensorStream::kLateralShift));
+  const KeyStream k_axial(ctx_.Prefix(SensorStream::kAxialNoise));
+  const KeyStream k_graze(ctx_.Prefix(SensorStream::kGrazingDropout));
   // Shortcut, exact: an invalid pixel takes the reason of the pixel its shift lands on.
   // Its shift is s0 * n per axis with s0 = sigma_L(0) and |n| <= kZigguratMaxAbs < 13.8
   // (sim/sensor_random.h), so it lands within `reach` pixels
   // (clamped to the image); when every pixel there has its own reason, the result is that
   // reason whatever the draws, and they are skipped. `edges` counts pixels that differ
   // from their right or lower neighbour: a box without any is uniform.
-  const double s0 = LateralSigmaNguyen(sl, 0.0);
+  const double s0 = LateralSigmaNguyen(sl_, 0.0);
   const int reach = std::isfinite(s0) && s0 * kZigguratMaxAbs < std::max(W, H)
                         ? static_cast<int>(std::ceil(s0 * kZigguratMaxAbs)) + 1
                         : std::max(W, H);
-  std::vector<std::int32_t>& edges = scratch.edges;
-  if (fx.lateral_noise) {
-    IntegralOf<std::int32_t>(threads, W, H, [&](int xx, int yy) {
+  if (fx_.lateral_noise) {
+    IntegralOf<std::int32_t>(threads_, W, H, [&](int xx, int yy) {
       const std::uint8_t c = R(yy, xx);
       return static_cast<std::int32_t>((xx + 1 < W && R(yy, xx + 1) != c) ||
                                        (yy + 1 < H && R(yy + 1, xx) != c));
-    }, edges);
+    }, scratch_.edges);
   }
-  ForRows(threads, H, [&](int y) {
-    auto* st = state.ptr<std::uint8_t>(y);
-    auto* dcr = dc.ptr<float>(y);
-    auto* dqr = dq.ptr<float>(y);
-    const auto* ry = reason.ptr<std::uint8_t>(y);
-    const float* ty = theta.ptr<float>(y);
+  ForRows(threads_, H, [&](int y) {
+    auto* st = state_.ptr<std::uint8_t>(y);
+    auto* dcr = dc_.ptr<float>(y);
+    auto* dqr = dq_.ptr<float>(y);
+    const auto* ry = reason_.ptr<std::uint8_t>(y);
     for (int x = 0; x < W; ++x) {
       const std::uint64_t pix = static_cast<std::uint64_t>(y) * W + x;
       int sx = x, sy = y;
       double z;
-      if (fx.lateral_noise) {
-        if (ry[x] != kValidCode &&
-            BoxSum(edges, W, std::max(0, x - reach), std::min(W - 1, x + reach),
-                   std::max(0, y - reach), std::min(H - 1, y + reach)) == 0) {
-          st[x] = ry[x];
-          continue;
-        }
-        const double th = ry[x] == kValidCode ? ty[x] : 0.0;
-        const double s = LateralSigmaNguyen(sl, th);
-        const std::uint64_t kp = k_shift.Pixel(pix);
-        const double fxs = x + s * ZigguratNormal(KeyStream::Sub(kp, 0));
-        const double fys = y + s * ZigguratNormal(KeyStream::Sub(kp, 1));
-        const double cxs = std::min<double>(W - 1, std::max(0.0, fxs));
-        const double cys = std::min<double>(H - 1, std::max(0.0, fys));
-        sx = static_cast<int>(std::lround(cxs));
-        sy = static_cast<int>(std::lround(cys));
-        const std::uint8_t rs = R(sy, sx);
-        if (rs != kValidCode) {
-          st[x] = rs;
-          continue;
-        }
-        const int x0 = static_cast<int>(std::floor(cxs)), y0 = static_cast<int>(std::floor(cys));
-        const int x1 = std::min(W - 1, x0 + 1), y1 = std::min(H - 1, y0 + 1);
-        const double ax = cxs - x0, ay = cys - y0;
-        const bool all = R(y0, x0) == kValidCode && R(y0, x1) == kValidCode &&
-                         R(y1, x0) == kValidCode && R(y1, x1) == kValidCode;
-        if (all) {
-          z = (1 - ay) * ((1 - ax) * Z0(y0, x0) + ax * Z0(y0, x1)) +
-              ay * ((1 - ax) * Z0(y1, x0) + ax * Z0(y1, x1));
-        } else {
-          z = Z0(sy, sx);
-        }
+      if (fx_.lateral_noise) {
+        if (!LateralShift(x, y, pix, reach, k_shift, st, &sx, &sy, &z)) continue;
       } else {
         const std::uint8_t rs = ry[x];
         if (rs != kValidCode) {
@@ -239,250 +352,234 @@ void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out) {
         }
         z = Z0(y, x);
       }
-      const double th = theta.ptr<float>(sy)[sx];
-      if (fx.axial_noise) {
-        z += AxialSigmaNguyen(sl, z, th) * ZigguratNormal(k_axial.Key(pix));
-      }
-      if (fx.grazing_dropout && th > g0) {
-        const double prob = std::min(1.0, (th - g0) / (g1 - g0));
-        if (UniformFromKey(k_graze.Key(pix)) < prob) {
-          st[x] = static_cast<std::uint8_t>(DepthInvalid::kGrazingAngle);
-          continue;
-        }
-      }
-      if (fx.dark_dropout) {
-        const float albedo = LinearLuminance(color.ptr<std::uint8_t>(sy) + 3 * sx);
-        if (albedo < sl.dark_albedo_min + sl.dark_albedo_slope * (z - sl.dark_ref_m)) {
-          st[x] = static_cast<std::uint8_t>(DepthInvalid::kDarkOrSpecular);
-          continue;
-        }
-      }
-      if (!(z > 0)) {
-        st[x] = static_cast<std::uint8_t>(DepthInvalid::kOutOfRange);
-        continue;
-      }
-      const double d = fb / z;
-      st[x] = kValidCode;
-      dcr[x] = static_cast<float>(d);
-      dqr[x] = static_cast<float>(fx.quantization ? std::round(d / step) * step : d);
+      MeasurePixel(x, pix, sx, sy, z, k_axial, k_graze, st, dcr, dqr);
     }
   });
+}
 
-  // 5. Window filter (gather).
-  // Chosen source centre, -1 = none (every pixel is written below).
-  cv::Mat& src_x = Zeroed(scratch.src_x, H, W, CV_16S);
-  cv::Mat& src_y = Zeroed(scratch.src_y, H, W, CV_16S);
-  if (fx.window_filter) {
-    const cv::Mat& dots = CachedDots(sl, W, H);
-    const int half = sl.window_size / 2;
-    const int ws = 2 * half + 1;
-    std::vector<float> wgt(ws * ws);
-    for (int j = -half; j <= half; ++j) {
-      for (int i = -half; i <= half; ++i) {
-        const double r2 = i * i + j * j;
-        wgt[(j + half) * ws + (i + half)] = static_cast<float>(r2 == 0 ? 1.0 : 1.0 / (1.44 * r2));
-      }
-    }
-    // Window counts and sums from integral images. The disparity sum is exact: every valid
-    // dq is an integer multiple of 2^e_min (e_min: the smallest float ulp among them), and
-    // when all are below 2^(e_min + 40) every partial sum of a window (<= 961 terms) is an
-    // integer below 2^50 units, exact in double in any order, so the integer sum times
-    // 2^e_min equals the original row-major double sum bit for bit. Otherwise the original
-    // direct summation is used.
-    int e_min = INT_MAX, e_max = INT_MIN;
-    {
-      std::vector<int> row_min(H, INT_MAX), row_max(H, INT_MIN);
-      ForRows(threads, H, [&](int y) {
-        const auto* sr = state.ptr<std::uint8_t>(y);
-        const float* qr = dq.ptr<float>(y);
-        int lo = INT_MAX, hi = INT_MIN;
-        for (int x = 0; x < W; ++x) {
-          if (sr[x] != kValidCode || qr[x] == 0.0f) continue;
-          int e;
-          std::frexp(qr[x], &e);  // |q| in [2^(e-1), 2^e); a multiple of 2^(e-24)
-          lo = std::min(lo, e - 24);
-          hi = std::max(hi, e);
-          if (!std::isfinite(qr[x])) hi = INT_MAX;
-        }
-        row_min[y] = lo;
-        row_max[y] = hi;
-      });
-      for (int y = 0; y < H; ++y) {
-        e_min = std::min(e_min, row_min[y]);
-        e_max = std::max(e_max, row_max[y]);
-      }
-    }
-    const bool exact_sums = e_max == INT_MIN || (e_max != INT_MAX && e_max - e_min <= 40);
-    // Integral images: dots, valid dots, valid pixels, sum of dq / 2^e_min.
-    std::vector<std::int32_t>&i_dots = scratch.dots, &i_vdots = scratch.vdots, &i_vpix = scratch.vpix;
-    std::vector<std::int64_t>& i_sum = scratch.sum;
-    bool packed_counts = false;
-    if (exact_sums) {
-      const int e0 = e_max == INT_MIN ? 0 : e_min;
-      const double scale = std::ldexp(1.0, -e0);
-      const auto D = [&](int xx, int yy) { return static_cast<std::int32_t>(dots.ptr<std::uint8_t>(yy)[xx]); };
-      const auto V = [&](int xx, int yy) { return state.ptr<std::uint8_t>(yy)[xx] == kValidCode; };
-      // One pass for the three counts (packed, each < 2^21 for images up to 2^21 pixels)
-      // when they fit, plus the sum; separate integrals otherwise.
-      IntegralOf<std::int64_t>(threads, W, H, [&](int xx, int yy) {
-        return V(xx, yy) ? static_cast<std::int64_t>(static_cast<double>(dq.ptr<float>(yy)[xx]) * scale)
-                         : std::int64_t{0};
-      }, i_sum);
-      if (static_cast<std::int64_t>(W) * H < (std::int64_t{1} << 21)) {
-        packed_counts = true;
-        IntegralOf<std::int64_t>(threads, W, H, [&](int xx, int yy) {
-          const std::int64_t d = D(xx, yy), v = V(xx, yy);
-          return d | (v ? d : 0) << 21 | v << 42;
-        }, scratch.counts);
-      } else {
-        IntegralOf<std::int32_t>(threads, W, H, D, i_dots);
-        IntegralOf<std::int32_t>(threads, W, H, [&](int xx, int yy) { return V(xx, yy) ? D(xx, yy) : 0; }, i_vdots);
-        IntegralOf<std::int32_t>(threads, W, H, [&](int xx, int yy) { return static_cast<std::int32_t>(V(xx, yy)); }, i_vpix);
-      }
-      e_min = e0;
-    }
-    const double unit = std::ldexp(1.0, e_min == INT_MAX ? 0 : e_min);
-    cv::Mat& accepted = Zeroed(scratch.accepted, H, W, CV_8U);
-    const double ratio = sl.window_valid_ratio, inl = sl.window_inlier_px;
-    ForRows(threads, H, [&](int y) {
-      const auto* drow = dots.ptr<std::uint8_t>(y);
-      const auto* strow = state.ptr<std::uint8_t>(y);
-      auto* acc = accepted.ptr<std::uint8_t>(y);
-      const int ya = std::max(0, y - half), yb = std::min(H - 1, y + half);
+// Window counts and sums from integral images. The disparity sum is exact: every valid
+// dq is an integer multiple of 2^e_min (e_min: the smallest float ulp among them), and
+// when all are below 2^(e_min + 40) every partial sum of a window (<= 961 terms) is an
+// integer below 2^50 units, exact in double in any order, so the integer sum times
+// 2^e_min equals the original row-major double sum bit for bit. Otherwise the original
+// direct summation is used.
+WindowSums StructuredLightPasses::BuildWindowIntegrals(const cv::Mat& dots) {
+  const int W = W_, H = H_;
+  int e_min = INT_MAX, e_max = INT_MIN;
+  {
+    std::vector<int> row_min(H, INT_MAX), row_max(H, INT_MIN);
+    ForRows(threads_, H, [&](int y) {
+      const auto* sr = state_.ptr<std::uint8_t>(y);
+      const float* qr = dq_.ptr<float>(y);
+      int lo = INT_MAX, hi = INT_MIN;
       for (int x = 0; x < W; ++x) {
-        if (!drow[x] || strow[x] != kValidCode) continue;
-        int n_dots = 0, n_valid = 0, n_pix = 0;
-        double sum = 0;
-        const int xa = std::max(0, x - half), xb = std::min(W - 1, x + half);
-        if (exact_sums) {
-          if (packed_counts) {
-            // Box sums of packed fields: every field of every corner is < 2^21 and the box
-            // values are non-negative, so the fields do not interfere.
-            const std::int64_t c = BoxSum(scratch.counts, W, xa, xb, ya, yb);
-            constexpr std::int64_t kMask = (std::int64_t{1} << 21) - 1;
-            n_dots = static_cast<int>(c & kMask);
-            n_valid = static_cast<int>((c >> 21) & kMask);
-            n_pix = static_cast<int>(c >> 42);
-          } else {
-            n_dots = BoxSum(i_dots, W, xa, xb, ya, yb);
-            n_valid = BoxSum(i_vdots, W, xa, xb, ya, yb);
-            n_pix = BoxSum(i_vpix, W, xa, xb, ya, yb);
-          }
-          if (!(n_valid > n_dots / ratio)) continue;
-          sum = static_cast<double>(BoxSum(i_sum, W, xa, xb, ya, yb)) * unit;
-        } else {
-          for (int yy = ya; yy <= yb; ++yy) {
-            const auto* dr = dots.ptr<std::uint8_t>(yy);
-            const auto* sr = state.ptr<std::uint8_t>(yy);
-            const float* qr = dq.ptr<float>(yy);
-            for (int xx = xa; xx <= xb; ++xx) {
-              const bool v = sr[xx] == kValidCode;
-              n_dots += dr[xx];
-              if (v) {
-                n_valid += dr[xx];
-                sum += qr[xx];
-                ++n_pix;
-              }
-            }
-          }
-          if (!(n_valid > n_dots / ratio)) continue;
-        }
-        const double mean = sum / n_pix;
-        const double need = n_dots / ratio;
-        // Rows stop once the decision is known: accepted as soon as n_in > need, rejected
-        // once even all the unchecked valid dots could not get it there.
-        int n_in = 0, left = n_valid;
-        for (int yy = ya; yy <= yb && !(n_in > need) && n_in + left > need; ++yy) {
-          const auto* dr = dots.ptr<std::uint8_t>(yy);
-          const auto* sr = state.ptr<std::uint8_t>(yy);
-          const float* qr = dq.ptr<float>(yy);
-          const float* wr = &wgt[(yy - y + half) * ws + half];
-          for (int xx = xa; xx <= xb; ++xx) {
-            if (!dr[xx] || sr[xx] != kValidCode) continue;
-            --left;
-            if (std::fabs(qr[xx] - mean) * wr[xx - x] < inl) ++n_in;
-          }
-        }
-        if (n_in > need) acc[x] = 1;
+        if (sr[x] != kValidCode || qr[x] == 0.0f) continue;
+        int e;
+        std::frexp(qr[x], &e);  // |q| in [2^(e-1), 2^e); a multiple of 2^(e-24)
+        lo = std::min(lo, e - 24);
+        hi = std::max(hi, e);
+        if (!std::isfinite(qr[x])) hi = INT_MAX;
       }
+      row_min[y] = lo;
+      row_max[y] = hi;
     });
-    std::vector<Offset> offs;
-    const int rr = static_cast<int>(std::floor(std::sqrt(sl.window_fill_radius2)));
-    for (int j = -rr; j <= rr; ++j) {
-      for (int i = -rr; i <= rr; ++i) {
-        if (i * i + j * j <= sl.window_fill_radius2) offs.push_back({i, j, i * i + j * j});
-      }
+    for (int y = 0; y < H; ++y) {
+      e_min = std::min(e_min, row_min[y]);
+      e_max = std::max(e_max, row_max[y]);
     }
-    std::stable_sort(offs.begin(), offs.end(), [](const Offset& a, const Offset& b) {
-      if (a.r2 != b.r2) return a.r2 < b.r2;
-      if (a.dy != b.dy) return a.dy < b.dy;
-      return a.dx < b.dx;
-    });
-    // `accepted` with a zero border of rr pixels, so the search needs no bounds checks
-    // (outside the image nothing is accepted, as in the bounds-checked search).
-    const int PW = W + 2 * rr;
-    std::vector<std::uint8_t>& pacc = scratch.pacc;
-    pacc.assign(static_cast<std::size_t>(H + 2 * rr) * PW, 0);
-    ForRows(threads, H, [&](int y) {
-      std::copy_n(accepted.ptr<std::uint8_t>(y), W,
-                  &pacc[static_cast<std::size_t>(y + rr) * PW + rr]);
-    });
-    std::vector<std::ptrdiff_t> lin(offs.size());
-    for (std::size_t k = 0; k < offs.size(); ++k) {
-      lin[k] = static_cast<std::ptrdiff_t>(offs[k].dy) * PW + offs[k].dx;
-    }
-    const std::size_t n_offs = offs.size();
-    // Pixels with no accepted centre in the offsets' bounding box take none (-1) directly.
-    const std::vector<std::int32_t>& i_acc = IntegralOf<std::int32_t>(
-        threads, W, H, [&](int xx, int yy) { return static_cast<std::int32_t>(accepted.ptr<std::uint8_t>(yy)[xx]); },
-        scratch.acc);
-    ForRows(threads, H, [&](int y) {
-      auto* sxr = src_x.ptr<std::int16_t>(y);
-      auto* syr = src_y.ptr<std::int16_t>(y);
-      const std::uint8_t* prow = &pacc[static_cast<std::size_t>(y + rr) * PW + rr];
-      for (int x = 0; x < W; ++x) {
-        sxr[x] = syr[x] = -1;
-        if (BoxSum(i_acc, W, std::max(0, x - rr), std::min(W - 1, x + rr), std::max(0, y - rr),
-                   std::min(H - 1, y + rr)) == 0) {
-          continue;
-        }
-        const std::uint8_t* c = prow + x;
-        for (std::size_t k = 0; k < n_offs; ++k) {
-          if (c[lin[k]]) {
-            sxr[x] = static_cast<std::int16_t>(x + offs[k].dx);
-            syr[x] = static_cast<std::int16_t>(y + offs[k].dy);
-            break;
-          }
-        }
-      }
-    });
-  } else {
-    ForRows(threads, H, [&](int y) {
-      const auto* sr = state.ptr<std::uint8_t>(y);
-      auto* sxr = src_x.ptr<std::int16_t>(y);
-      auto* syr = src_y.ptr<std::int16_t>(y);
-      for (int x = 0; x < W; ++x) {
-        const bool v = sr[x] == kValidCode;
-        sxr[x] = static_cast<std::int16_t>(v ? x : -1);
-        syr[x] = static_cast<std::int16_t>(v ? y : -1);
-      }
-    });
   }
+  WindowSums sums;
+  sums.exact = e_max == INT_MIN || (e_max != INT_MAX && e_max - e_min <= 40);
+  // Integral images: dots, valid dots, valid pixels, sum of dq / 2^e_min.
+  if (sums.exact) {
+    const int e0 = e_max == INT_MIN ? 0 : e_min;
+    const double scale = std::ldexp(1.0, -e0);
+    const auto D = [&](int xx, int yy) { return static_cast<std::int32_t>(dots.ptr<std::uint8_t>(yy)[xx]); };
+    const auto V = [&](int xx, int yy) { return state_.ptr<std::uint8_t>(yy)[xx] == kValidCode; };
+    // One pass for the three counts (packed, each < 2^21 for images up to 2^21 pixels)
+    // when they fit, plus the sum; separate integrals otherwise.
+    IntegralOf<std::int64_t>(threads_, W, H, [&](int xx, int yy) {
+      return V(xx, yy) ? static_cast<std::int64_t>(static_cast<double>(dq_.ptr<float>(yy)[xx]) * scale)
+                       : std::int64_t{0};
+    }, scratch_.sum);
+    if (static_cast<std::int64_t>(W) * H < (std::int64_t{1} << 21)) {
+      sums.packed_counts = true;
+      IntegralOf<std::int64_t>(threads_, W, H, [&](int xx, int yy) {
+        const std::int64_t d = D(xx, yy), v = V(xx, yy);
+        return d | (v ? d : 0) << 21 | v << 42;
+      }, scratch_.counts);
+    } else {
+      IntegralOf<std::int32_t>(threads_, W, H, D, scratch_.dots);
+      IntegralOf<std::int32_t>(threads_, W, H, [&](int xx, int yy) { return V(xx, yy) ? D(xx, yy) : 0; }, scratch_.vdots);
+      IntegralOf<std::int32_t>(threads_, W, H, [&](int xx, int yy) { return static_cast<std::int32_t>(V(xx, yy)); }, scratch_.vpix);
+    }
+    e_min = e0;
+  }
+  sums.unit = std::ldexp(1.0, e_min == INT_MAX ? 0 : e_min);
+  return sums;
+}
 
-  // 6. Disparity noise + re-quantisation, back to depth.
+// Whether the valid dot at (x, y) is accepted: more than n / ratio of its window's dots
+// valid, then more than n / ratio of them inliers.
+bool StructuredLightPasses::AcceptCentre(int x, int y, int half, const cv::Mat& dots,
+                                         const WindowSums& sums,
+                                         const std::vector<float>& wgt) const {
+  const int W = W_, H = H_;
+  const int ws = 2 * half + 1;
+  const double ratio = sl_.window_valid_ratio, inl = sl_.window_inlier_px;
+  const int ya = std::max(0, y - half), yb = std::min(H - 1, y + half);
+  int n_dots = 0, n_valid = 0, n_pix = 0;
+  double sum = 0;
+  const int xa = std::max(0, x - half), xb = std::min(W - 1, x + half);
+  if (sums.exact) {
+    if (sums.packed_counts) {
+      // Box sums of packed fields: every field of every corner is < 2^21 and the box
+      // values are non-negative, so the fields do not interfere.
+      const std::int64_t c = BoxSum(scratch_.counts, W, xa, xb, ya, yb);
+      constexpr std::int64_t kMask = (std::int64_t{1} << 21) - 1;
+      n_dots = static_cast<int>(c & kMask);
+      n_valid = static_cast<int>((c >> 21) & kMask);
+      n_pix = static_cast<int>(c >> 42);
+    } else {
+      n_dots = BoxSum(scratch_.dots, W, xa, xb, ya, yb);
+      n_valid = BoxSum(scratch_.vdots, W, xa, xb, ya, yb);
+      n_pix = BoxSum(scratch_.vpix, W, xa, xb, ya, yb);
+    }
+    if (!(n_valid > n_dots / ratio)) return false;
+    sum = static_cast<double>(BoxSum(scratch_.sum, W, xa, xb, ya, yb)) * sums.unit;
+  } else {
+    for (int yy = ya; yy <= yb; ++yy) {
+      const auto* dr = dots.ptr<std::uint8_t>(yy);
+      const auto* sr = state_.ptr<std::uint8_t>(yy);
+      const float* qr = dq_.ptr<float>(yy);
+      for (int xx = xa; xx <= xb; ++xx) {
+        const bool v = sr[xx] == kValidCode;
+        n_dots += dr[xx];
+        if (v) {
+          n_valid += dr[xx];
+          sum += qr[xx];
+          ++n_pix;
+        }
+      }
+    }
+    if (!(n_valid > n_dots / ratio)) return false;
+  }
+  const double mean = sum / n_pix;
+  const double need = n_dots / ratio;
+  // Rows stop once the decision is known: accepted as soon as n_in > need, rejected
+  // once even all the unchecked valid dots could not get it there.
+  int n_in = 0, left = n_valid;
+  for (int yy = ya; yy <= yb && !(n_in > need) && n_in + left > need; ++yy) {
+    const auto* dr = dots.ptr<std::uint8_t>(yy);
+    const auto* sr = state_.ptr<std::uint8_t>(yy);
+    const float* qr = dq_.ptr<float>(yy);
+    const float* wr = &wgt[(yy - y + half) * ws + half];
+    for (int xx = xa; xx <= xb; ++xx) {
+      if (!dr[xx] || sr[xx] != kValidCode) continue;
+      --left;
+      if (std::fabs(qr[xx] - mean) * wr[xx - x] < inl) ++n_in;
+    }
+  }
+  return n_in > need;
+}
+
+// Every pixel takes the nearest accepted centre within the fill radius (-1: none).
+void StructuredLightPasses::NearestCentres(const cv::Mat& accepted) {
+  const int W = W_, H = H_;
+  int rr = 0;
+  const std::vector<Offset> offs = FillOffsets(sl_.window_fill_radius2, &rr);
+  // `accepted` with a zero border of rr pixels, so the search needs no bounds checks
+  // (outside the image nothing is accepted, as in the bounds-checked search).
+  const int PW = W + 2 * rr;
+  std::vector<std::uint8_t>& pacc = scratch_.pacc;
+  pacc.assign(static_cast<std::size_t>(H + 2 * rr) * PW, 0);
+  ForRows(threads_, H, [&](int y) {
+    std::copy_n(accepted.ptr<std::uint8_t>(y), W,
+                &pacc[static_cast<std::size_t>(y + rr) * PW + rr]);
+  });
+  std::vector<std::ptrdiff_t> lin(offs.size());
+  for (std::size_t k = 0; k < offs.size(); ++k) {
+    lin[k] = static_cast<std::ptrdiff_t>(offs[k].dy) * PW + offs[k].dx;
+  }
+  const std::size_t n_offs = offs.size();
+  // Pixels with no accepted centre in the offsets' bounding box take none (-1) directly.
+  const std::vector<std::int32_t>& i_acc = IntegralOf<std::int32_t>(
+      threads_, W, H, [&](int xx, int yy) { return static_cast<std::int32_t>(accepted.ptr<std::uint8_t>(yy)[xx]); },
+      scratch_.acc);
+  ForRows(threads_, H, [&](int y) {
+    auto* sxr = src_x_.ptr<std::int16_t>(y);
+    auto* syr = src_y_.ptr<std::int16_t>(y);
+    const std::uint8_t* prow = &pacc[static_cast<std::size_t>(y + rr) * PW + rr];
+    for (int x = 0; x < W; ++x) {
+      sxr[x] = syr[x] = -1;
+      if (BoxSum(i_acc, W, std::max(0, x - rr), std::min(W - 1, x + rr), std::max(0, y - rr),
+                 std::min(H - 1, y + rr)) == 0) {
+        continue;
+      }
+      const std::uint8_t* c = prow + x;
+      for (std::size_t k = 0; k < n_offs; ++k) {
+        if (c[lin[k]]) {
+          sxr[x] = static_cast<std::int16_t>(x + offs[k].dx);
+          syr[x] = static_cast<std::int16_t>(y + offs[k].dy);
+          break;
+        }
+      }
+    }
+  });
+}
+
+void StructuredLightPasses::WindowFilter() {
+  // Chosen source centre, -1 = none (every pixel is written below).
+  Zeroed(src_x_, H_, W_, CV_16S);
+  Zeroed(src_y_, H_, W_, CV_16S);
+  const cv::Mat& dots = CachedDots(sl_, W_, H_);
+  const int half = sl_.window_size / 2;
+  const std::vector<float> wgt = WindowWeights(half);
+  const WindowSums sums = BuildWindowIntegrals(dots);
+  cv::Mat& accepted = Zeroed(scratch_.accepted, H_, W_, CV_8U);
+  ForRows(threads_, H_, [&](int y) {
+    const auto* drow = dots.ptr<std::uint8_t>(y);
+    const auto* strow = state_.ptr<std::uint8_t>(y);
+    auto* acc = accepted.ptr<std::uint8_t>(y);
+    for (int x = 0; x < W_; ++x) {
+      if (!drow[x] || strow[x] != kValidCode) continue;
+      if (AcceptCentre(x, y, half, dots, sums, wgt)) acc[x] = 1;
+    }
+  });
+  NearestCentres(accepted);
+}
+
+void StructuredLightPasses::PassThroughCentres() {
+  Zeroed(src_x_, H_, W_, CV_16S);
+  Zeroed(src_y_, H_, W_, CV_16S);
+  ForRows(threads_, H_, [&](int y) {
+    const auto* sr = state_.ptr<std::uint8_t>(y);
+    auto* sxr = src_x_.ptr<std::int16_t>(y);
+    auto* syr = src_y_.ptr<std::int16_t>(y);
+    for (int x = 0; x < W_; ++x) {
+      const bool v = sr[x] == kValidCode;
+      sxr[x] = static_cast<std::int16_t>(v ? x : -1);
+      syr[x] = static_cast<std::int16_t>(v ? y : -1);
+    }
+  });
+}
+
+void StructuredLightPasses::DisparityNoiseToDepth() {
+  const int W = W_, H = H_;
+  const double fb = fb_, step = sl_.disparity_step_px;
   cv::Mat depth(H, W, CV_32F, cv::Scalar(0));
   cv::Mat disp(H, W, CV_32F, cv::Scalar(0)), disp_exact(H, W, CV_32F, cv::Scalar(0));
-  const KeyStream k_dn(ctx.Prefix(SensorStream::kDisparityNoise));
-  const double zmin = cam.min_depth, zmax = cam.max_depth;
-  ForRows(threads, H, [&](int y) {
+  const KeyStream k_dn(ctx_.Prefix(SensorStream::kDisparityNoise));
+  const double zmin = cam_.min_depth, zmax = cam_.max_depth;
+  ForRows(threads_, H, [&](int y) {
     auto* zr = depth.ptr<float>(y);
     auto* dr = disp.ptr<float>(y);
     auto* er = disp_exact.ptr<float>(y);
-    auto* rr = reason.ptr<std::uint8_t>(y);
-    const float* z0r = z0.ptr<float>(y);
-    const auto* sxr = src_x.ptr<std::int16_t>(y);
-    const auto* syr = src_y.ptr<std::int16_t>(y);
-    const auto* str = state.ptr<std::uint8_t>(y);
+    auto* rr = reason_.ptr<std::uint8_t>(y);
+    const float* z0r = z0_.ptr<float>(y);
+    const auto* sxr = src_x_.ptr<std::int16_t>(y);
+    const auto* syr = src_y_.ptr<std::int16_t>(y);
+    const auto* str = state_.ptr<std::uint8_t>(y);
     for (int x = 0; x < W; ++x) {
       er[x] = z0r[x] > 0 ? static_cast<float>(fb / z0r[x]) : 0.0f;
       const int cx = sxr[x], cy = syr[x];
@@ -492,12 +589,12 @@ void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out) {
         continue;
       }
       double d;
-      if (fx.disparity_noise) {
+      if (fx_.disparity_noise) {
         const std::uint64_t pix = static_cast<std::uint64_t>(y) * W + x;
-        d = dc.ptr<float>(cy)[cx] + sl.disparity_noise_px * ZigguratNormal(k_dn.Key(pix));
-        if (fx.quantization) d = std::round(d / step) * step;
+        d = dc_.ptr<float>(cy)[cx] + sl_.disparity_noise_px * ZigguratNormal(k_dn.Key(pix));
+        if (fx_.quantization) d = std::round(d / step) * step;
       } else {
-        d = dq.ptr<float>(cy)[cx];
+        d = dq_.ptr<float>(cy)[cx];
       }
       const double z = d > 0 ? fb / d : 0.0;
       if (!(z >= zmin && z <= zmax)) {
@@ -509,9 +606,24 @@ void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out) {
       dr[x] = static_cast<float>(d);
     }
   });
-  out.frame.image.depth = depth;
-  out.disparity_measured = disp;
-  out.disparity_exact = disp_exact;
+  out_.frame.image.depth = depth;
+  out_.disparity_measured = disp;
+  out_.disparity_exact = disp_exact;
+}
+
+}  // namespace
+
+void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out) {
+  StructuredLightPasses passes(ctx, out);
+  if (ctx.preset->effects.projector_shadow) passes.ProjectorShadow();
+  passes.ViewAngles();
+  passes.ShiftNoiseDropouts();
+  if (ctx.preset->effects.window_filter) {
+    passes.WindowFilter();
+  } else {
+    passes.PassThroughCentres();
+  }
+  passes.DisparityNoiseToDepth();
 }
 
 }  // namespace sensor_internal

@@ -134,174 +134,197 @@ cv::Mat IndirectReturns(const CaptureContext& ctx, const CameraSpec& hi, const F
   return acc;
 }
 
+// The sub-ray render (the exact render itself when N = 1), range opened up: a ToF
+// camera measures whatever returns light; the range applies to the measured depth.
+Frame RenderSubRays(const CaptureContext& ctx, int N, CameraSpec* hi) {
+  const CameraSpec& cam = ctx.cam;
+  *hi = cam;
+  hi->min_depth = 1e-4;
+  hi->max_depth = 1e4;
+  hi->intrinsics.width = cam.intrinsics.width * N;
+  hi->intrinsics.height = cam.intrinsics.height * N;
+  hi->intrinsics.fx = cam.intrinsics.fx * N;
+  hi->intrinsics.fy = cam.intrinsics.fy * N;
+  hi->intrinsics.cx = (cam.intrinsics.cx + 0.5) * N - 0.5;
+  hi->intrinsics.cy = (cam.intrinsics.cy + 0.5) * N - 0.5;
+  RenderOptions ro;
+  ro.color = true;
+  ro.depth = true;
+  ro.ground_truth = false;
+  ro.normals = true;
+  ro.threads = ctx.options.threads;
+  // The lens table is not rebuilt at N x resolution: sub-rays are pinhole [limitation].
+  return ctx.renderer->Render(*hi, ro);
+}
+
+// The noise-free taps of one pixel: sum over its N x N sub-rays.
+struct PixelSignal {
+  double signal[4] = {0, 0, 0, 0};
+  double amp_sum = 0;
+  bool any_hit = false;
+};
+
+// The ToF model of one capture over the sub-ray render (file comment).
+struct TofModel {
+  const CaptureContext& ctx;
+  const TofParams& tp;
+  const SensorEffects& fx;
+  const CameraSpec& hi;
+  const Frame& hf;
+  int N;
+  double k_r;  // metres per radian
+  double inv_n2;
+  std::uint64_t k_taps;
+  const cv::Mat& indirect;  // CV_64FC3 or empty
+
+  PixelSignal SumSubRays(int x, int y) const {
+    PixelSignal s;
+    const cv::Mat& hz = hf.image.depth;
+    const cv::Mat& hn = hf.gt.normals;
+    const cv::Mat& hc = hf.image.color;
+    for (int j = 0; j < N; ++j) {
+      const int sy = y * N + j;
+      const float* zrow = hz.ptr<float>(sy);
+      const cv::Vec3f* nrow = hn.ptr<cv::Vec3f>(sy);
+      const std::uint8_t* crow = hc.ptr<std::uint8_t>(sy);
+      for (int i = 0; i < N; ++i) {
+        const int sx = x * N + i;
+        const float z = zrow[sx];
+        if (!(z > 0)) continue;
+        s.any_hit = true;
+        const Eigen::Vector3f d(
+            (static_cast<float>(sx) - static_cast<float>(hi.intrinsics.cx)) /
+                static_cast<float>(hi.intrinsics.fx),
+            (static_cast<float>(sy) - static_cast<float>(hi.intrinsics.cy)) /
+                static_cast<float>(hi.intrinsics.fy),
+            1.0f);
+        const double dn = d.norm();
+        const double r = z * dn;
+        const double cos_t = std::fabs(nrow[sx][0] * d.x() + nrow[sx][1] * d.y() +
+                                       nrow[sx][2] * d.z()) / dn;
+        const double rho = LinearLuminance(crow + 3 * sx);
+        const double a = tp.power * rho * cos_t / (r * r) * inv_n2;
+        const double phi = r / k_r;  // 4 pi f r / c
+        for (int k = 0; k < 4; ++k) s.signal[k] += a * std::cos(phi + k * M_PI / 2);
+        s.amp_sum += a;
+      }
+    }
+    return s;
+  }
+
+  // Pixel (x, y): its reason, and where valid its depth *z and noise estimate *sigma.
+  DepthInvalid Measure(int x, int y, int W, float* z_out, float* sigma_out) const {
+    PixelSignal s = SumSubRays(x, y);
+    if (!s.any_hit) return DepthInvalid::kNoSurface;
+    double* signal = s.signal;
+    const double direct_amp = std::hypot(signal[0], signal[3]);
+    double indirect_amp = 0;
+    if (!indirect.empty()) {
+      const cv::Vec3d& ind = indirect.at<cv::Vec3d>(y, x);
+      // sum A cos(phi + k pi / 2) = Re, -Im, -Re, Im of the phasor.
+      signal[0] += ind[0];
+      signal[1] -= ind[1];
+      signal[2] -= ind[0];
+      signal[3] += ind[1];
+      s.amp_sum += ind[2];
+      indirect_amp = std::hypot(ind[0], ind[1]);
+    }
+    const double B = tp.ambient_electrons + s.amp_sum / tp.contrast;
+    double q[4];
+    bool saturated = false;
+    const std::uint64_t pix = static_cast<std::uint64_t>(y) * W + x;
+    for (int k = 0; k < 4; ++k) {
+      double v = B + signal[k];
+      if (fx.tof_noise) {
+        const double var = std::max(0.0, v) +
+                           tp.read_noise_electrons * tp.read_noise_electrons;
+        v += std::sqrt(var) * NormalFromKey(CaptureContext::Key(k_taps, pix, k));
+      }
+      if (v >= tp.full_well_electrons) {
+        v = tp.full_well_electrons;
+        saturated = true;
+      }
+      q[k] = std::max(0.0, v);
+    }
+    const double I = q[0] - q[2], Q = q[3] - q[1];
+    const double amp = 0.5 * std::sqrt(I * I + Q * Q);
+    if (saturated || amp < tp.amplitude_threshold) return DepthInvalid::kDarkOrSpecular;
+    if (!indirect.empty() && indirect_amp > tp.multipath_ambiguous_ratio * direct_amp) {
+      return DepthInvalid::kMultipath;
+    }
+    double phi = std::atan2(Q, I);
+    if (phi < 0) phi += 2 * M_PI;
+    const double r = phi * k_r;
+    const Eigen::Vector3f d = ctx.dirs.Dir(ctx.cam, x, y);
+    const double z = r / d.norm();
+    if (!(z >= ctx.cam.min_depth && z <= ctx.cam.max_depth)) return DepthInvalid::kOutOfRange;
+    *z_out = static_cast<float>(z);
+    // sigma_phi = sqrt(2 (B + read^2)) / (2 A), B estimated as the mean tap.
+    const double b_est = 0.25 * (q[0] + q[1] + q[2] + q[3]);
+    const double rd2 = tp.read_noise_electrons * tp.read_noise_electrons;
+    *sigma_out = static_cast<float>(k_r * std::sqrt(2 * (b_est + rd2)) / (2 * amp) / d.norm());
+    return DepthInvalid::kValid;
+  }
+};
+
+// Flying pixel filter: invalid (kEdgeFilter) where the 3x3 depth spread exceeds
+// edge_max_delta_m + edge_noise_sigmas * sigma.
+cv::Mat EdgeFilter(const TofParams& tp, const cv::Mat& depth, const cv::Mat& sigma,
+                   int threads, cv::Mat& reason) {
+  const int W = depth.cols, H = depth.rows;
+  cv::Mat filtered = depth.clone();
+  ForRows(threads, H, [&](int y) {
+    for (int x = 0; x < W; ++x) {
+      const float z = depth.at<float>(y, x);
+      if (!(z > 0)) continue;
+      float lo = z, hi_z = z;
+      for (int j = std::max(0, y - 1); j <= std::min(H - 1, y + 1); ++j) {
+        for (int i = std::max(0, x - 1); i <= std::min(W - 1, x + 1); ++i) {
+          const float v = depth.at<float>(j, i);
+          if (!(v > 0)) continue;
+          lo = std::min(lo, v);
+          hi_z = std::max(hi_z, v);
+        }
+      }
+      if (hi_z - lo > tp.edge_max_delta_m + tp.edge_noise_sigmas * sigma.at<float>(y, x)) {
+        filtered.at<float>(y, x) = 0;
+        reason.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(DepthInvalid::kEdgeFilter);
+      }
+    }
+  });
+  return filtered;
+}
+
 }  // namespace
 
 void ApplyTimeOfFlight(const CaptureContext& ctx, SensorFrame& out) {
   const TofParams& tp = ctx.preset->tof;
   const SensorEffects& fx = ctx.preset->effects;
-  const CameraSpec& cam = ctx.cam;
-  const int W = cam.intrinsics.width, H = cam.intrinsics.height;
+  const int W = ctx.cam.intrinsics.width, H = ctx.cam.intrinsics.height;
   const int N = fx.flying_pixels ? tp.supersample : 1;
   const int threads = ctx.options.threads;
-
-  // The sub-ray render (the exact render itself when N = 1), range opened up: a ToF
-  // camera measures whatever returns light; the range applies to the measured depth.
-  CameraSpec hi = cam;
-  hi.min_depth = 1e-4;
-  hi.max_depth = 1e4;
-  Frame hf;
-  RayDirs hdirs;
-  {
-    hi.intrinsics.width = W * N;
-    hi.intrinsics.height = H * N;
-    hi.intrinsics.fx = cam.intrinsics.fx * N;
-    hi.intrinsics.fy = cam.intrinsics.fy * N;
-    hi.intrinsics.cx = (cam.intrinsics.cx + 0.5) * N - 0.5;
-    hi.intrinsics.cy = (cam.intrinsics.cy + 0.5) * N - 0.5;
-    RenderOptions ro;
-    ro.color = true;
-    ro.depth = true;
-    ro.ground_truth = false;
-    ro.normals = true;
-    ro.threads = threads;
-    // The lens table is not rebuilt at N x resolution: sub-rays are pinhole [limitation].
-    hf = ctx.renderer->Render(hi, ro);
-  }
-  const cv::Mat& hz = hf.image.depth;
-  const cv::Mat& hn = hf.gt.normals;
-  const cv::Mat& hc = hf.image.color;
-
+  CameraSpec hi;
+  const Frame hf = RenderSubRays(ctx, N, &hi);
   const double c_light = 299792458.0;
   const double k_r = c_light / (4 * M_PI * tp.modulation_hz);  // metres per radian
-  const double inv_n2 = 1.0 / (N * N);
-  const std::uint64_t k_taps = ctx.Prefix(SensorStream::kTofTaps);
-
   // Multipath: per-pixel indirect phasor (re, im) and amplitude sum, CV_64FC3.
   cv::Mat indirect;
   if (tp.multipath) indirect = IndirectReturns(ctx, hi, hf, N, k_r);
+  const TofModel model{ctx, tp, fx, hi, hf, N, k_r, 1.0 / (N * N),
+                       ctx.Prefix(SensorStream::kTofTaps), indirect};
 
   cv::Mat depth(H, W, CV_32F, cv::Scalar(0));
   cv::Mat sigma(H, W, CV_32F, cv::Scalar(0));  // per-pixel noise estimate (m)
   cv::Mat& reason = out.invalid_reason;
   ForRows(threads, H, [&](int y) {
     auto* zr = depth.ptr<float>(y);
+    auto* sr = sigma.ptr<float>(y);
     auto* rr = reason.ptr<std::uint8_t>(y);
     for (int x = 0; x < W; ++x) {
-      double signal[4] = {0, 0, 0, 0};
-      double amp_sum = 0;
-      bool any_hit = false;
-      for (int j = 0; j < N; ++j) {
-        const int sy = y * N + j;
-        const float* zrow = hz.ptr<float>(sy);
-        const cv::Vec3f* nrow = hn.ptr<cv::Vec3f>(sy);
-        const std::uint8_t* crow = hc.ptr<std::uint8_t>(sy);
-        for (int i = 0; i < N; ++i) {
-          const int sx = x * N + i;
-          const float z = zrow[sx];
-          if (!(z > 0)) continue;
-          any_hit = true;
-          const Eigen::Vector3f d(
-              (static_cast<float>(sx) - static_cast<float>(hi.intrinsics.cx)) /
-                  static_cast<float>(hi.intrinsics.fx),
-              (static_cast<float>(sy) - static_cast<float>(hi.intrinsics.cy)) /
-                  static_cast<float>(hi.intrinsics.fy),
-              1.0f);
-          const double dn = d.norm();
-          const double r = z * dn;
-          const double cos_t = std::fabs(nrow[sx][0] * d.x() + nrow[sx][1] * d.y() +
-                                         nrow[sx][2] * d.z()) / dn;
-          const double rho = LinearLuminance(crow + 3 * sx);
-          const double a = tp.power * rho * cos_t / (r * r) * inv_n2;
-          const double phi = r / k_r;  // 4 pi f r / c
-          for (int k = 0; k < 4; ++k) signal[k] += a * std::cos(phi + k * M_PI / 2);
-          amp_sum += a;
-        }
-      }
-      if (!any_hit) {
-        rr[x] = static_cast<std::uint8_t>(DepthInvalid::kNoSurface);
-        continue;
-      }
-      const double direct_amp = std::hypot(signal[0], signal[3]);
-      double indirect_amp = 0;
-      if (!indirect.empty()) {
-        const cv::Vec3d& ind = indirect.at<cv::Vec3d>(y, x);
-        // sum A cos(phi + k pi / 2) = Re, -Im, -Re, Im of the phasor.
-        signal[0] += ind[0];
-        signal[1] -= ind[1];
-        signal[2] -= ind[0];
-        signal[3] += ind[1];
-        amp_sum += ind[2];
-        indirect_amp = std::hypot(ind[0], ind[1]);
-      }
-      const double B = tp.ambient_electrons + amp_sum / tp.contrast;
-      double q[4];
-      bool saturated = false;
-      const std::uint64_t pix = static_cast<std::uint64_t>(y) * W + x;
-      for (int k = 0; k < 4; ++k) {
-        double v = B + signal[k];
-        if (fx.tof_noise) {
-          const double var = std::max(0.0, v) +
-                             tp.read_noise_electrons * tp.read_noise_electrons;
-          v += std::sqrt(var) * NormalFromKey(CaptureContext::Key(k_taps, pix, k));
-        }
-        if (v >= tp.full_well_electrons) {
-          v = tp.full_well_electrons;
-          saturated = true;
-        }
-        q[k] = std::max(0.0, v);
-      }
-      const double I = q[0] - q[2], Q = q[3] - q[1];
-      const double amp = 0.5 * std::sqrt(I * I + Q * Q);
-      if (saturated || amp < tp.amplitude_threshold) {
-        rr[x] = static_cast<std::uint8_t>(DepthInvalid::kDarkOrSpecular);
-        continue;
-      }
-      if (!indirect.empty() && indirect_amp > tp.multipath_ambiguous_ratio * direct_amp) {
-        rr[x] = static_cast<std::uint8_t>(DepthInvalid::kMultipath);
-        continue;
-      }
-      double phi = std::atan2(Q, I);
-      if (phi < 0) phi += 2 * M_PI;
-      const double r = phi * k_r;
-      const Eigen::Vector3f d = ctx.dirs.Dir(cam, x, y);
-      const double z = r / d.norm();
-      if (!(z >= cam.min_depth && z <= cam.max_depth)) {
-        rr[x] = static_cast<std::uint8_t>(DepthInvalid::kOutOfRange);
-        continue;
-      }
-      rr[x] = 0;
-      zr[x] = static_cast<float>(z);
-      // sigma_phi = sqrt(2 (B + read^2)) / (2 A), B estimated as the mean tap.
-      const double b_est = 0.25 * (q[0] + q[1] + q[2] + q[3]);
-      const double rd2 = tp.read_noise_electrons * tp.read_noise_electrons;
-      sigma.at<float>(y, x) =
-          static_cast<float>(k_r * std::sqrt(2 * (b_est + rd2)) / (2 * amp) / d.norm());
+      rr[x] = static_cast<std::uint8_t>(model.Measure(x, y, W, &zr[x], &sr[x]));
     }
   });
-
-  if (tp.edge_filter) {
-    cv::Mat filtered = depth.clone();
-    ForRows(threads, H, [&](int y) {
-      for (int x = 0; x < W; ++x) {
-        const float z = depth.at<float>(y, x);
-        if (!(z > 0)) continue;
-        float lo = z, hi_z = z;
-        for (int j = std::max(0, y - 1); j <= std::min(H - 1, y + 1); ++j) {
-          for (int i = std::max(0, x - 1); i <= std::min(W - 1, x + 1); ++i) {
-            const float v = depth.at<float>(j, i);
-            if (!(v > 0)) continue;
-            lo = std::min(lo, v);
-            hi_z = std::max(hi_z, v);
-          }
-        }
-        if (hi_z - lo > tp.edge_max_delta_m + tp.edge_noise_sigmas * sigma.at<float>(y, x)) {
-          filtered.at<float>(y, x) = 0;
-          reason.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(DepthInvalid::kEdgeFilter);
-        }
-      }
-    });
-    depth = filtered;
-  }
+  if (tp.edge_filter) depth = EdgeFilter(tp, depth, sigma, threads, reason);
   out.frame.image.depth = depth;
 }
 

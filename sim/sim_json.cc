@@ -56,6 +56,14 @@ void ReadInt(const JsonObject& o, const char* key, int* out) {
   if (auto c = o.Optional(key)) *out = c->Int();
 }
 
+void ReadNumbers(const JsonObject& o, std::initializer_list<NumberField> fields) {
+  for (const NumberField& f : fields) ReadNumber(o, f.key, f.out);
+}
+
+void ReadInts(const JsonObject& o, std::initializer_list<IntField> fields) {
+  for (const IntField& f : fields) ReadInt(o, f.key, f.out);
+}
+
 void ReadUInt64(const JsonObject& o, const char* key, std::uint64_t* out) {
   if (auto c = o.Optional(key)) *out = NonNegativeUInt64(*c);
 }

@@ -7,6 +7,7 @@
 //   JsonObject o(JsonCursor{&j, "zed_2k.json", ""}, {"baseline_m"});
 //   ReadNumber(o, "baseline_m", &p.baseline_m, 0, 10, /*lo_open=*/true);
 #include <cstdint>
+#include <initializer_list>
 #include <string>
 
 #include "core/json_reader.h"
@@ -33,6 +34,18 @@ void ReadInt(const JsonObject& o, const char* key, int* out);  // any int
 void ReadUInt64(const JsonObject& o, const char* key, std::uint64_t* out);
 void ReadBool(const JsonObject& o, const char* key, bool* out);
 void ReadString(const JsonObject& o, const char* key, std::string* out);
+
+// Several optional keys at once: {{"key", &field}, ...} (any finite number / any int).
+struct NumberField {
+  const char* key;
+  double* out;
+};
+struct IntField {
+  const char* key;
+  int* out;
+};
+void ReadNumbers(const JsonObject& o, std::initializer_list<NumberField> fields);
+void ReadInts(const JsonObject& o, std::initializer_list<IntField> fields);
 
 // An IsValid(&error) message "FIELD must ..." of the options read from object `o`, as a
 // JsonError at o's path + "/FIELD" (FIELD = the message's first word when it is a key of

@@ -122,27 +122,25 @@ bool StereoMatchParams::IsValid(std::string* error) const {
 }
 
 StereoMatchParams ParseStereoMatchParams(const JsonCursor& c) {
-  using sim_json::ReadInt;
-  using sim_json::ReadNumber;
   const JsonObject o(c, {"min_disparity", "num_disparities", "block_size", "p1", "p2",
                          "disp12_max_diff", "uniqueness_ratio", "speckle_window_size",
                          "speckle_range", "pre_filter_cap", "dots_at_1280x720", "dot_radius_px",
                          "dot_intensity", "ir_noise_sigma", "pattern_seed", "active", "mode"});
   StereoMatchParams p;
-  ReadInt(o, "min_disparity", &p.min_disparity);
-  ReadInt(o, "num_disparities", &p.num_disparities);
-  ReadInt(o, "block_size", &p.block_size);
-  ReadInt(o, "p1", &p.p1);
-  ReadInt(o, "p2", &p.p2);
-  ReadInt(o, "disp12_max_diff", &p.disp12_max_diff);
-  ReadInt(o, "uniqueness_ratio", &p.uniqueness_ratio);
-  ReadInt(o, "speckle_window_size", &p.speckle_window_size);
-  ReadInt(o, "speckle_range", &p.speckle_range);
-  ReadInt(o, "pre_filter_cap", &p.pre_filter_cap);
-  ReadInt(o, "dots_at_1280x720", &p.dots_at_1280x720);
-  ReadNumber(o, "dot_radius_px", &p.dot_radius_px);
-  ReadNumber(o, "dot_intensity", &p.dot_intensity);
-  ReadNumber(o, "ir_noise_sigma", &p.ir_noise_sigma);
+  sim_json::ReadInts(o, {{"min_disparity", &p.min_disparity},
+                         {"num_disparities", &p.num_disparities},
+                         {"block_size", &p.block_size},
+                         {"p1", &p.p1},
+                         {"p2", &p.p2},
+                         {"disp12_max_diff", &p.disp12_max_diff},
+                         {"uniqueness_ratio", &p.uniqueness_ratio},
+                         {"speckle_window_size", &p.speckle_window_size},
+                         {"speckle_range", &p.speckle_range},
+                         {"pre_filter_cap", &p.pre_filter_cap},
+                         {"dots_at_1280x720", &p.dots_at_1280x720}});
+  sim_json::ReadNumbers(o, {{"dot_radius_px", &p.dot_radius_px},
+                            {"dot_intensity", &p.dot_intensity},
+                            {"ir_noise_sigma", &p.ir_noise_sigma}});
   sim_json::ReadUInt64(o, "pattern_seed", &p.pattern_seed);
   sim_json::ReadBool(o, "active", &p.active);
   if (const auto m = o.Optional("mode")) {
