@@ -54,6 +54,36 @@ TEST(SensorPreset, StrictErrorsNameTheField) {
   EXPECT_EQ(ErrorOf(R"({"type": "ideal"})"), "");
 }
 
+TEST(SensorPreset, SubConfigsAreParsedOnceAtLoad) {
+  const SensorPreset p = ParseSensorPreset(
+      R"({"type": "stereo", "faithful": true,
+          "color": {"mode": "gaussian", "sigma": 0.03},
+          "distortion": {"k1": 0.1, "p2": -0.002},
+          "stereo_matching": {"active": true, "num_disparities": 64}})",
+      "p.json");
+  ASSERT_TRUE(p.color.has_value());
+  EXPECT_EQ(p.color->mode, ColorCameraParams::Mode::kGaussian);
+  EXPECT_EQ(p.color->gaussian_sigma, 0.03);
+  ASSERT_TRUE(p.distortion.has_value());
+  EXPECT_EQ(p.distortion->k1, 0.1);
+  EXPECT_EQ(p.distortion->p2, -0.002);
+  ASSERT_TRUE(p.stereo_matching.has_value());
+  EXPECT_TRUE(p.stereo_matching->active);
+  EXPECT_EQ(p.stereo_matching->num_disparities, 64);
+  const SensorPreset q = ParseSensorPreset(R"({"type": "ideal"})", "q.json");
+  EXPECT_FALSE(q.color.has_value());
+  EXPECT_FALSE(q.distortion.has_value());
+  EXPECT_FALSE(q.stereo_matching.has_value());
+  // A bad value in a sub-object names the preset file and the whole JSON path.
+  EXPECT_EQ(ErrorOf(R"({"distortion": {"k9": 1}})"),
+            "bad.json: /distortion/k9: unknown key (allowed: k1, k2, p1, p2, k3)");
+  EXPECT_EQ(ErrorOf(R"({"color": {"bit_depth": 16}})"),
+            "bad.json: /color/bit_depth: bit_depth must be in [8, 12]");
+  EXPECT_EQ(ErrorOf(R"({"type": "stereo", "stereo_matching": {"block_size": 4}})"),
+            "bad.json: /stereo_matching/block_size: block_size must be odd and >= 1");
+  EXPECT_EQ(ErrorOf(R"({"color": [1]})"), "bad.json: /color: must be an object, got an array");
+}
+
 TEST(SensorPreset, BadFileThroughApplySensor) {
   const auto dir = std::filesystem::temp_directory_path() / "sensor_preset_test";
   std::filesystem::create_directories(dir);
