@@ -5,6 +5,7 @@ add_library(testbed_scenes
   scene.cc
   scene_io.cc
   scene_json.cc
+  preset.cc
   generators.cc
   physics.cc
   rigs.cc

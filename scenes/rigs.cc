@@ -40,7 +40,7 @@ Eigen::Vector3d CatmullRom(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
 }  // namespace
 
 bool QuarterSphereOptions::IsValid(std::string* error) const {
-  if (!(distance > 0)) return Fail(error, "quarter_sphere.distance = " + Num(distance) + ": must be > 0");
+  if (!(distance_m > 0)) return Fail(error, "quarter_sphere.distance = " + Num(distance_m) + ": must be > 0");
   if (!(azimuth_min_deg <= azimuth_max_deg)) return Fail(error, "quarter_sphere.azimuth: min must be <= max");
   if (!(elevation_min_deg <= elevation_max_deg)) return Fail(error, "quarter_sphere.elevation: min must be <= max");
   if (!(elevation_min_deg >= -90 && elevation_max_deg < 90))
@@ -73,7 +73,7 @@ std::vector<Eigen::Vector2d> QuarterSphereAngles(const QuarterSphereOptions& o) 
 std::vector<Eigen::Isometry3d> QuarterSphereRig(const QuarterSphereOptions& o) {
   std::vector<Eigen::Isometry3d> poses;
   for (const Eigen::Vector2d& a : QuarterSphereAngles(o)) {
-    const Eigen::Vector3d eye = EyeFromSpherical(o.target, o.distance, a.y(), o.front_azimuth_deg + a.x());
+    const Eigen::Vector3d eye = EyeFromSpherical(o.target, o.distance_m, a.y(), o.front_azimuth_deg + a.x());
     // Horizontal views (elevation 0) look along the plane: LookAt with up = z is fine.
     poses.push_back(LookAt(eye, o.target));
   }
@@ -82,7 +82,7 @@ std::vector<Eigen::Isometry3d> QuarterSphereRig(const QuarterSphereOptions& o) {
 
 bool TurntableOptions::IsValid(std::string* error) const {
   if (views < 1) return Fail(error, "turntable.views = " + std::to_string(views) + ": must be >= 1");
-  if (!(distance > 0)) return Fail(error, "turntable.distance = " + Num(distance) + ": must be > 0");
+  if (!(distance_m > 0)) return Fail(error, "turntable.distance = " + Num(distance_m) + ": must be > 0");
   if (!(elevation_deg > -90 && elevation_deg < 90))
     return Fail(error, "turntable.elevation_deg = " + Num(elevation_deg) + ": must be in (-90, 90)");
   return true;
@@ -92,7 +92,7 @@ std::vector<Eigen::Isometry3d> TurntableRig(const TurntableOptions& o) {
   std::vector<Eigen::Isometry3d> poses;
   for (int k = 0; k < o.views; ++k) {
     const double az = o.start_azimuth_deg + 360.0 * k / o.views;
-    poses.push_back(LookAt(EyeFromSpherical(o.target, o.distance, o.elevation_deg, az), o.target));
+    poses.push_back(LookAt(EyeFromSpherical(o.target, o.distance_m, o.elevation_deg, az), o.target));
   }
   return poses;
 }

@@ -27,7 +27,7 @@ namespace testbed {
 // the paper's 11 views: 6 at 0 deg (-90, -54, ..., 90) and 5 at 45 deg (-72, ..., 72),
 // 0.8 m from the scene centre.
 struct QuarterSphereOptions {
-  double distance = 0.8;
+  double distance_m = 0.8;  // eye to target
   double azimuth_min_deg = -90, azimuth_max_deg = 90;
   double elevation_min_deg = 0, elevation_max_deg = 45;
   std::vector<int> views_per_row{6, 5};
@@ -45,7 +45,7 @@ std::vector<Eigen::Vector2d> QuarterSphereAngles(const QuarterSphereOptions& opt
 // the world, so shading differs from a real turntable where they turn with the camera.)
 struct TurntableOptions {
   int views = 36;
-  double distance = 1.0;
+  double distance_m = 1.0;  // eye to target
   double elevation_deg = 30;
   double start_azimuth_deg = 0;
   Eigen::Vector3d target{0, 0, 0};

@@ -2,10 +2,18 @@
 
 #include <Eigen/SVD>
 #include <cmath>
+#include <sstream>
 #include <string>
 
 namespace testbed {
 namespace scenes_internal {
+
+std::string PreciseNumberText(double v) {
+  std::ostringstream os;
+  os.precision(17);
+  os << v;
+  return os.str();
+}
 
 // ------------------------------------------------------------------------------ poses
 

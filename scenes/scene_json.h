@@ -2,6 +2,7 @@
 // PRIVATE to scenes/*.cc: the scene module's JSON forms (poses, supports, lights,
 // intrinsics) on top of the core reader (core/json_reader.h).
 #include <Eigen/Geometry>
+#include <string>
 
 #include "core/json_reader.h"
 #include "scenes/scene.h"
@@ -16,6 +17,9 @@ using testbed::ParseJsonText;
 using testbed::PrettyDump;
 using testbed::ReadableFloat;
 using testbed::EscapePointerToken;
+
+// A number with 17 significant digits (the preset reader's and generator's messages).
+std::string PreciseNumberText(double v);
 
 // Pose forms (see scene_io.h): {"R"|"rpy_deg"|"quat_wxyz", "t"}, a 16-number row-major
 // matrix, and (allow_look_at) {"look_at": {"eye", "target", "up"}}.

@@ -57,7 +57,7 @@ TEST(Rigs, QuarterSphereMatchesPaper002) {
 TEST(Rigs, TurntableCirclesAtFixedDistanceAndElevation) {
   TurntableOptions opt;
   opt.views = 12;
-  opt.distance = 1.0;
+  opt.distance_m = 1.0;
   opt.elevation_deg = 35;
   const auto poses = TurntableRig(opt);
   ASSERT_EQ(poses.size(), 12u);
