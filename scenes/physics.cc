@@ -184,173 +184,231 @@ bool SettleOptions::IsValid(std::string* error) const {
   return true;
 }
 
-SettleReport SettleScene(Scene& scene, const ModelLibrary& library, const SettleOptions& opt) {
-  std::string error;
-  if (!opt.IsValid(&error)) throw std::invalid_argument(error);
-  SettleReport report;
-  if (scene.instances.empty()) {
-    report.at_rest = true;
-    return report;
+namespace {
+
+// The Bullet world of one SettleScene call: the table plane and bin walls (static), one
+// rigid body per instance (dynamic, in scene order after the statics) and the report.
+class SettleWorld {
+ public:
+  explicit SettleWorld(const SettleOptions& opt)
+      : opt_(opt),
+        dispatcher_(&config_),
+        world_(&dispatcher_, &broadphase_, &solver_, &config_),
+        max_steps_(std::min<long>(opt.steps,
+                                  static_cast<long>(std::ceil(opt.max_time_s / opt.time_step)))) {
+    world_.setGravity(ToBt(opt.gravity));
+    world_.getSolverInfo().m_numIterations = 20;
+    AddTableAndBin();
+    first_dynamic_ = bodies_.size();
+  }
+  ~SettleWorld() {
+    for (std::size_t b = bodies_.size(); b-- > 0;) world_.removeRigidBody(bodies_[b].get());
   }
 
-  btDefaultCollisionConfiguration config;
-  btCollisionDispatcher dispatcher(&config);
-  btDbvtBroadphase broadphase;
-  btSequentialImpulseConstraintSolver solver;
-  btDiscreteDynamicsWorld world(&dispatcher, &broadphase, &solver, &config);
-  world.setGravity(ToBt(opt.gravity));
-  world.getSolverInfo().m_numIterations = 20;
+  int max_steps() const { return max_steps_; }
+  SettleReport& report() { return report_; }
 
-  std::vector<std::unique_ptr<btCollisionShape>> statics;
-  std::vector<std::unique_ptr<btRigidBody>> bodies;
-  std::vector<std::unique_ptr<btMotionState>> states;
-  auto add_static = [&](std::unique_ptr<btCollisionShape> shape, const btTransform& pose) {
-    btRigidBody::btRigidBodyConstructionInfo info(0, nullptr, shape.get());
-    info.m_startWorldTransform = pose;
-    info.m_friction = btScalar(opt.friction);
-    info.m_restitution = btScalar(opt.restitution);
-    auto body = std::make_unique<btRigidBody>(info);
-    world.addRigidBody(body.get());
-    statics.push_back(std::move(shape));
-    bodies.push_back(std::move(body));
-  };
+  // Places instance `index` above the pile (see physics.h) and adds its body.
+  void Drop(ObjectInstance& inst, std::size_t index, const ModelLibrary& library);
+  // Steps until every dynamic body has been slow for rest_steps (or `budget` runs out).
+  bool Simulate(int budget);
+  // Writes the bodies' poses back into the scene's instances (and the largest speed).
+  void ReadBack(Scene& scene);
+  // Counts the contact points and their smallest distance.
+  void MeasureContacts();
+
+ private:
+  void AddStatic(std::unique_ptr<btCollisionShape> shape, const btTransform& pose);
+  void AddTableAndBin();
+  // Bottom of the bounding sphere of radius `radius` dropped at `xy`: drop_gap above
+  // the table and above every dynamic body whose bounding box reaches into its xy disc.
+  double DropHeight(const Eigen::Vector2d& xy, double radius) const;
+  void AddBody(const BodyShape& shape, const Eigen::Isometry3d& world_from_obj,
+               const Eigen::Vector3d& com_world, double radius);
+
+  const SettleOptions& opt_;
+  btDefaultCollisionConfiguration config_;
+  btCollisionDispatcher dispatcher_;
+  btDbvtBroadphase broadphase_;
+  btSequentialImpulseConstraintSolver solver_;
+  btDiscreteDynamicsWorld world_;
+  std::vector<std::unique_ptr<btCollisionShape>> statics_;
+  std::vector<std::unique_ptr<btRigidBody>> bodies_;
+  std::vector<std::unique_ptr<btMotionState>> states_;
+  std::size_t first_dynamic_ = 0;
+  // Shapes per model (shared by instances of one model).
+  std::map<int, BodyShape> shapes_;
+  std::vector<Eigen::Vector3d> com_in_obj_;
+  const int max_steps_;
+  SettleReport report_;
+};
+
+void SettleWorld::AddStatic(std::unique_ptr<btCollisionShape> shape, const btTransform& pose) {
+  btRigidBody::btRigidBodyConstructionInfo info(0, nullptr, shape.get());
+  info.m_startWorldTransform = pose;
+  info.m_friction = btScalar(opt_.friction);
+  info.m_restitution = btScalar(opt_.restitution);
+  auto body = std::make_unique<btRigidBody>(info);
+  world_.addRigidBody(body.get());
+  statics_.push_back(std::move(shape));
+  bodies_.push_back(std::move(body));
+}
+
+void SettleWorld::AddTableAndBin() {
   {
     btTransform id;
     id.setIdentity();
     auto plane = std::make_unique<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(0));
     plane->setMargin(0);
-    add_static(std::move(plane), id);
+    AddStatic(std::move(plane), id);
   }
-  if (opt.bin) {
-    const double t = std::max(opt.bin_wall_thickness, 0.05), h = opt.bin_height;  // inner faces fixed
-    const double hx = 0.5 * opt.bin_size_x, hy = 0.5 * opt.bin_size_y;
-    const Eigen::Vector3d half_x(0.5 * t, hy + t, 0.5 * h), half_y(hx + t, 0.5 * t, 0.5 * h);
-    const Eigen::Vector3d centres[4] = {{hx + 0.5 * t, 0, 0.5 * h}, {-hx - 0.5 * t, 0, 0.5 * h},
-                                        {0, hy + 0.5 * t, 0.5 * h}, {0, -hy - 0.5 * t, 0.5 * h}};
-    for (int k = 0; k < 4; ++k) {
-      auto box = std::make_unique<btBoxShape>(ToBt(k < 2 ? half_x : half_y));
-      box->setMargin(0);
-      btTransform pose;
-      pose.setIdentity();
-      pose.setOrigin(ToBt(centres[k]));
-      add_static(std::move(box), pose);
-    }
+  if (!opt_.bin) return;
+  const double t = std::max(opt_.bin_wall_thickness, 0.05), h = opt_.bin_height;  // inner faces fixed
+  const double hx = 0.5 * opt_.bin_size_x, hy = 0.5 * opt_.bin_size_y;
+  const Eigen::Vector3d half_x(0.5 * t, hy + t, 0.5 * h), half_y(hx + t, 0.5 * t, 0.5 * h);
+  const Eigen::Vector3d centres[4] = {{hx + 0.5 * t, 0, 0.5 * h}, {-hx - 0.5 * t, 0, 0.5 * h},
+                                      {0, hy + 0.5 * t, 0.5 * h}, {0, -hy - 0.5 * t, 0.5 * h}};
+  for (int k = 0; k < 4; ++k) {
+    auto box = std::make_unique<btBoxShape>(ToBt(k < 2 ? half_x : half_y));
+    box->setMargin(0);
+    btTransform pose;
+    pose.setIdentity();
+    pose.setOrigin(ToBt(centres[k]));
+    AddStatic(std::move(box), pose);
   }
-  const std::size_t first_dynamic = bodies.size();
+}
 
-  // Shapes per model (shared by instances of one model).
-  std::map<int, BodyShape> shapes;
-  std::vector<Eigen::Vector3d> com_in_obj;
-  std::vector<double> radii;
-  const int max_steps =
-      std::min<long>(opt.steps, static_cast<long>(std::ceil(opt.max_time_s / opt.time_step)));
-  // Steps until every dynamic body has been slow for rest_steps (or `budget` runs out).
-  auto simulate = [&](int budget) {
-    int slow = 0;
-    for (int k = 0; k < budget && report.steps < max_steps; ++k) {
-      world.stepSimulation(btScalar(opt.time_step), 0, btScalar(opt.time_step));
-      ++report.steps;
-      bool all_slow = true;
-      for (std::size_t b = first_dynamic; b < bodies.size() && all_slow; ++b) {
-        const btRigidBody& body = *bodies[b];
-        if (!body.isActive()) continue;
-        all_slow = body.getLinearVelocity().length() / kScale < opt.rest_linear_speed &&
-                   body.getAngularVelocity().length() < opt.rest_angular_speed;
-      }
-      slow = all_slow ? slow + 1 : 0;
-      if (slow >= opt.rest_steps) return true;
+bool SettleWorld::Simulate(int budget) {
+  int slow = 0;
+  for (int k = 0; k < budget && report_.steps < max_steps_; ++k) {
+    world_.stepSimulation(btScalar(opt_.time_step), 0, btScalar(opt_.time_step));
+    ++report_.steps;
+    bool all_slow = true;
+    for (std::size_t b = first_dynamic_; b < bodies_.size() && all_slow; ++b) {
+      const btRigidBody& body = *bodies_[b];
+      if (!body.isActive()) continue;
+      all_slow = body.getLinearVelocity().length() / kScale < opt_.rest_linear_speed &&
+                 body.getAngularVelocity().length() < opt_.rest_angular_speed;
     }
-    return false;
-  };
-  // Objects are dropped one after the other (each onto the pile the earlier ones made),
-  // with a share of the step budget each; then everything settles together.
-  const int n = static_cast<int>(scene.instances.size());
-  const int per_object = std::max(opt.rest_steps + 1, max_steps / (2 * n));
-  for (std::size_t i = 0; i < scene.instances.size(); ++i) {
-    ObjectInstance& inst = scene.instances[i];
-    const std::shared_ptr<const Model> model = library.Get(inst.obj_id);
-    auto it = shapes.find(inst.obj_id);
-    if (it == shapes.end()) it = shapes.emplace(inst.obj_id, MakeShape(model->mesh, opt)).first;
-    const BodyShape& shape = it->second;
-    double radius = 0;
-    for (const Eigen::Vector3f& p : model->mesh.positions) {
-      radius = std::max(radius, (p.cast<double>() - shape.com_in_obj).norm());
-    }
-
-    Eigen::Isometry3d world_from_obj = inst.world_from_obj;
-    if (opt.random_orientation) {
-      RandomStream rng(HashKey({opt.seed, static_cast<std::uint64_t>(i)}));
-      world_from_obj.linear() = UniformRandomRotation(rng);
-    }
-    // Centre of mass above the xy drop point, its bounding sphere drop_gap above the
-    // table and above every body whose bounding box reaches into its xy disc.
-    const Eigen::Vector2d xy = (inst.world_from_obj * shape.com_in_obj).head<2>();
-    double bottom = opt.drop_gap;
-    for (std::size_t b = first_dynamic; b < bodies.size(); ++b) {
-      btVector3 lo, hi;
-      bodies[b]->getAabb(lo, hi);
-      const Eigen::Vector2d blo(lo.x() / kScale, lo.y() / kScale), bhi(hi.x() / kScale, hi.y() / kScale);
-      const Eigen::Vector2d nearest = xy.cwiseMax(blo).cwiseMin(bhi);
-      if ((nearest - xy).norm() < radius) bottom = std::max(bottom, hi.z() / kScale + opt.drop_gap);
-    }
-    const Eigen::Vector3d com_world(xy.x(), xy.y(), bottom + radius);
-    world_from_obj.translation() = com_world - world_from_obj.linear() * shape.com_in_obj;
-    inst.world_from_obj = world_from_obj;
-    com_in_obj.push_back(shape.com_in_obj);
-    radii.push_back(radius);
-
-    const double mass = opt.density * shape.volume;
-    btVector3 inertia(0, 0, 0);
-    shape.root->calculateLocalInertia(btScalar(mass), inertia);
-    const Eigen::Quaterniond q(world_from_obj.linear());
-    btTransform pose(btQuaternion(btScalar(q.x()), btScalar(q.y()), btScalar(q.z()), btScalar(q.w())),
-                     ToBt(com_world));
-    states.push_back(std::make_unique<btDefaultMotionState>(pose));
-    btRigidBody::btRigidBodyConstructionInfo info(btScalar(mass), states.back().get(), shape.root,
-                                                  inertia);
-    info.m_friction = btScalar(opt.friction);
-    info.m_restitution = btScalar(opt.restitution);
-    info.m_rollingFriction = btScalar(0.001 * kScale);
-    info.m_spinningFriction = btScalar(0.001 * kScale);
-    info.m_linearDamping = btScalar(0.05);
-    info.m_angularDamping = btScalar(0.1);
-    auto body = std::make_unique<btRigidBody>(info);
-    // Continuous collision detection against tunnelling of thin parts.
-    body->setCcdMotionThreshold(btScalar(0.5 * radius * kScale));
-    body->setCcdSweptSphereRadius(btScalar(0.2 * radius * kScale));
-    world.addRigidBody(body.get());
-    bodies.push_back(std::move(body));
-    for (std::size_t b = first_dynamic; b < bodies.size(); ++b) bodies[b]->activate(true);
-    simulate(per_object);
+    slow = all_slow ? slow + 1 : 0;
+    if (slow >= opt_.rest_steps) return true;
   }
-  report.at_rest = simulate(max_steps);
+  return false;
+}
 
-  for (std::size_t b = first_dynamic; b < bodies.size(); ++b) {
-    const std::size_t i = b - first_dynamic;
-    const btTransform& t = bodies[b]->getWorldTransform();
+double SettleWorld::DropHeight(const Eigen::Vector2d& xy, double radius) const {
+  double bottom = opt_.drop_gap;
+  for (std::size_t b = first_dynamic_; b < bodies_.size(); ++b) {
+    btVector3 lo, hi;
+    bodies_[b]->getAabb(lo, hi);
+    const Eigen::Vector2d blo(lo.x() / kScale, lo.y() / kScale), bhi(hi.x() / kScale, hi.y() / kScale);
+    const Eigen::Vector2d nearest = xy.cwiseMax(blo).cwiseMin(bhi);
+    if ((nearest - xy).norm() < radius) bottom = std::max(bottom, hi.z() / kScale + opt_.drop_gap);
+  }
+  return bottom;
+}
+
+void SettleWorld::AddBody(const BodyShape& shape, const Eigen::Isometry3d& world_from_obj,
+                          const Eigen::Vector3d& com_world, double radius) {
+  const double mass = opt_.density * shape.volume;
+  btVector3 inertia(0, 0, 0);
+  shape.root->calculateLocalInertia(btScalar(mass), inertia);
+  const Eigen::Quaterniond q(world_from_obj.linear());
+  btTransform pose(btQuaternion(btScalar(q.x()), btScalar(q.y()), btScalar(q.z()), btScalar(q.w())),
+                   ToBt(com_world));
+  states_.push_back(std::make_unique<btDefaultMotionState>(pose));
+  btRigidBody::btRigidBodyConstructionInfo info(btScalar(mass), states_.back().get(), shape.root,
+                                                inertia);
+  info.m_friction = btScalar(opt_.friction);
+  info.m_restitution = btScalar(opt_.restitution);
+  info.m_rollingFriction = btScalar(0.001 * kScale);
+  info.m_spinningFriction = btScalar(0.001 * kScale);
+  info.m_linearDamping = btScalar(0.05);
+  info.m_angularDamping = btScalar(0.1);
+  auto body = std::make_unique<btRigidBody>(info);
+  // Continuous collision detection against tunnelling of thin parts.
+  body->setCcdMotionThreshold(btScalar(0.5 * radius * kScale));
+  body->setCcdSweptSphereRadius(btScalar(0.2 * radius * kScale));
+  world_.addRigidBody(body.get());
+  bodies_.push_back(std::move(body));
+}
+
+void SettleWorld::Drop(ObjectInstance& inst, std::size_t index, const ModelLibrary& library) {
+  const std::shared_ptr<const Model> model = library.Get(inst.obj_id);
+  auto it = shapes_.find(inst.obj_id);
+  if (it == shapes_.end()) it = shapes_.emplace(inst.obj_id, MakeShape(model->mesh, opt_)).first;
+  const BodyShape& shape = it->second;
+  double radius = 0;
+  for (const Eigen::Vector3f& p : model->mesh.positions) {
+    radius = std::max(radius, (p.cast<double>() - shape.com_in_obj).norm());
+  }
+  Eigen::Isometry3d world_from_obj = inst.world_from_obj;
+  if (opt_.random_orientation) {
+    RandomStream rng(HashKey({opt_.seed, static_cast<std::uint64_t>(index)}));
+    world_from_obj.linear() = UniformRandomRotation(rng);
+  }
+  // Centre of mass above the xy drop point, its bounding sphere above the pile.
+  const Eigen::Vector2d xy = (inst.world_from_obj * shape.com_in_obj).head<2>();
+  const Eigen::Vector3d com_world(xy.x(), xy.y(), DropHeight(xy, radius) + radius);
+  world_from_obj.translation() = com_world - world_from_obj.linear() * shape.com_in_obj;
+  inst.world_from_obj = world_from_obj;
+  com_in_obj_.push_back(shape.com_in_obj);
+  AddBody(shape, world_from_obj, com_world, radius);
+  for (std::size_t b = first_dynamic_; b < bodies_.size(); ++b) bodies_[b]->activate(true);
+}
+
+void SettleWorld::ReadBack(Scene& scene) {
+  for (std::size_t b = first_dynamic_; b < bodies_.size(); ++b) {
+    const std::size_t i = b - first_dynamic_;
+    const btTransform& t = bodies_[b]->getWorldTransform();
     const btQuaternion q = t.getRotation();
     Eigen::Isometry3d world_from_com = Eigen::Isometry3d::Identity();
     world_from_com.linear() = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
     world_from_com.translation() =
         Eigen::Vector3d(t.getOrigin().x(), t.getOrigin().y(), t.getOrigin().z()) / kScale;
     Eigen::Isometry3d com_from_obj = Eigen::Isometry3d::Identity();
-    com_from_obj.translation() = -com_in_obj[i];
+    com_from_obj.translation() = -com_in_obj_[i];
     scene.instances[i].world_from_obj = world_from_com * com_from_obj;
-    report.max_speed =
-        std::max(report.max_speed, double(bodies[b]->getLinearVelocity().length()) / kScale);
+    report_.max_speed =
+        std::max(report_.max_speed, double(bodies_[b]->getLinearVelocity().length()) / kScale);
   }
+}
 
-  world.performDiscreteCollisionDetection();
-  for (int m = 0; m < dispatcher.getNumManifolds(); ++m) {
-    const btPersistentManifold* manifold = dispatcher.getManifoldByIndexInternal(m);
+void SettleWorld::MeasureContacts() {
+  world_.performDiscreteCollisionDetection();
+  for (int m = 0; m < dispatcher_.getNumManifolds(); ++m) {
+    const btPersistentManifold* manifold = dispatcher_.getManifoldByIndexInternal(m);
     for (int c = 0; c < manifold->getNumContacts(); ++c) {
       const double d = manifold->getContactPoint(c).getDistance() / kScale;
-      if (report.contacts == 0 || d < report.min_contact_distance) report.min_contact_distance = d;
-      ++report.contacts;
+      if (report_.contacts == 0 || d < report_.min_contact_distance) report_.min_contact_distance = d;
+      ++report_.contacts;
     }
   }
-  for (std::size_t b = bodies.size(); b-- > 0;) world.removeRigidBody(bodies[b].get());
-  return report;
+}
+
+}  // namespace
+
+SettleReport SettleScene(Scene& scene, const ModelLibrary& library, const SettleOptions& opt) {
+  std::string error;
+  if (!opt.IsValid(&error)) throw std::invalid_argument(error);
+  if (scene.instances.empty()) {
+    SettleReport report;
+    report.at_rest = true;
+    return report;
+  }
+  SettleWorld world(opt);
+  // Objects are dropped one after the other (each onto the pile the earlier ones made),
+  // with a share of the step budget each; then everything settles together.
+  const int n = static_cast<int>(scene.instances.size());
+  const int per_object = std::max(opt.rest_steps + 1, world.max_steps() / (2 * n));
+  for (std::size_t i = 0; i < scene.instances.size(); ++i) {
+    world.Drop(scene.instances[i], i, library);
+    world.Simulate(per_object);
+  }
+  world.report().at_rest = world.Simulate(world.max_steps());
+  world.ReadBack(scene);
+  world.MeasureContacts();
+  return world.report();
 }
 
 }  // namespace testbed

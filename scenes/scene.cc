@@ -43,6 +43,109 @@ bool IsRigid(const Eigen::Isometry3d& T, double tol, std::string* what) {
 
 constexpr double kRotationTolerance = 1e-6;
 
+// Scene::IsValid's passes: each returns false with the first broken field in *error.
+bool InstancesValid(const std::vector<ObjectInstance>& instances, std::string* error) {
+  std::string what;
+  for (std::size_t i = 0; i < instances.size(); ++i) {
+    const ObjectInstance& inst = instances[i];
+    std::ostringstream os;
+    os << "instances[" << i << "]: ";
+    if (inst.obj_id <= 0) {
+      os << "obj_id: must be > 0, got " << inst.obj_id;
+      return Fail(error, os.str());
+    }
+    if (!IsRigid(inst.world_from_obj, kRotationTolerance, &what)) {
+      os << "world_from_obj: " << what;
+      return Fail(error, os.str());
+    }
+    for (std::size_t f = 0; f < inst.track.size(); ++f) {
+      if (inst.track[f].obj_id <= 0) {
+        os << "track[" << f << "].obj_id: must be > 0, got " << inst.track[f].obj_id;
+        return Fail(error, os.str());
+      }
+      if (!IsRigid(inst.track[f].world_from_obj, kRotationTolerance, &what)) {
+        os << "track[" << f << "].world_from_obj: " << what;
+        return Fail(error, os.str());
+      }
+    }
+  }
+  return true;
+}
+
+bool LookValid(const Scene& s, std::string* error) {
+  std::ostringstream os;
+  if (!Finite(s.support.size_x) || s.support.size_x <= 0) {
+    os << "support.size_x: must be > 0, got " << s.support.size_x;
+  } else if (!Finite(s.support.size_y) || s.support.size_y <= 0) {
+    os << "support.size_y: must be > 0, got " << s.support.size_y;
+  } else if (!Finite(s.support.texture_scale) || s.support.texture_scale <= 0) {
+    os << "support.texture_scale: must be > 0, got " << s.support.texture_scale;
+  } else if (!s.support.color.allFinite()) {
+    os << "support.color: must be finite";
+  } else if (!s.background.allFinite()) {
+    os << "background: must be finite";
+  } else if (!Finite(s.ambient) || s.ambient < 0) {
+    os << "ambient: must be >= 0, got " << s.ambient;
+  }
+  if (!os.str().empty()) return Fail(error, os.str());
+  return true;
+}
+
+bool LightsValid(const std::vector<Light>& lights, std::string* error) {
+  for (std::size_t i = 0; i < lights.size(); ++i) {
+    const Light& l = lights[i];
+    std::ostringstream os;
+    os << "lights[" << i << "]: ";
+    if (!Finite(l.intensity) || l.intensity < 0) {
+      os << "intensity: must be >= 0, got " << l.intensity;
+      return Fail(error, os.str());
+    }
+    if (l.type == Light::Type::kDirectional &&
+        (!l.direction.allFinite() || l.direction.norm() < 1e-12)) {
+      os << "direction: must be a finite non-zero vector";
+      return Fail(error, os.str());
+    }
+    if (l.type == Light::Type::kPoint && !l.position.allFinite()) {
+      os << "position: must be finite";
+      return Fail(error, os.str());
+    }
+  }
+  return true;
+}
+
+// The first broken field of camera `c` ("" if none).
+std::string CameraProblem(const CameraSpec& c, std::set<std::string>* names) {
+  std::string what;
+  std::ostringstream os;
+  if (c.name.empty()) {
+    os << "name: must not be empty";
+  } else if (!names->insert(c.name).second) {
+    os << "name: duplicate camera name \"" << c.name << "\"";
+  } else if (c.sensor.empty()) {
+    os << "sensor: must not be empty";
+  } else if (!c.intrinsics.IsValid(&what)) {
+    os << "intrinsics." << what;
+  } else if (!IsRigid(c.world_from_cam, kRotationTolerance, &what)) {
+    os << "world_from_cam: " << what;
+  } else if (!Finite(c.min_depth) || c.min_depth < 0) {
+    os << "min_depth: must be >= 0, got " << c.min_depth;
+  } else if (!Finite(c.max_depth) || c.max_depth <= c.min_depth) {
+    os << "max_depth: must be > min_depth (" << c.min_depth << "), got " << c.max_depth;
+  } else if (c.frame < 0) {
+    os << "frame: must be >= 0, got " << c.frame;
+  }
+  return os.str();
+}
+
+bool CamerasValid(const std::vector<CameraSpec>& cameras, std::string* error) {
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    const std::string problem = CameraProblem(cameras[i], &names);
+    if (!problem.empty()) return Fail(error, "cameras[" + std::to_string(i) + "]: " + problem);
+  }
+  return true;
+}
+
 }  // namespace
 
 Eigen::Matrix3d CameraIntrinsics::K() const {
@@ -72,104 +175,8 @@ bool CameraIntrinsics::IsValid(std::string* error) const {
 }
 
 bool Scene::IsValid(std::string* error) const {
-  std::string what;
-  for (std::size_t i = 0; i < instances.size(); ++i) {
-    const ObjectInstance& inst = instances[i];
-    std::ostringstream os;
-    os << "instances[" << i << "]: ";
-    if (inst.obj_id <= 0) {
-      os << "obj_id: must be > 0, got " << inst.obj_id;
-      return Fail(error, os.str());
-    }
-    if (!IsRigid(inst.world_from_obj, kRotationTolerance, &what)) {
-      os << "world_from_obj: " << what;
-      return Fail(error, os.str());
-    }
-    for (std::size_t f = 0; f < inst.track.size(); ++f) {
-      if (inst.track[f].obj_id <= 0) {
-        os << "track[" << f << "].obj_id: must be > 0, got " << inst.track[f].obj_id;
-        return Fail(error, os.str());
-      }
-      if (!IsRigid(inst.track[f].world_from_obj, kRotationTolerance, &what)) {
-        os << "track[" << f << "].world_from_obj: " << what;
-        return Fail(error, os.str());
-      }
-    }
-  }
-  {
-    std::ostringstream os;
-    if (!Finite(support.size_x) || support.size_x <= 0) {
-      os << "support.size_x: must be > 0, got " << support.size_x;
-    } else if (!Finite(support.size_y) || support.size_y <= 0) {
-      os << "support.size_y: must be > 0, got " << support.size_y;
-    } else if (!Finite(support.texture_scale) || support.texture_scale <= 0) {
-      os << "support.texture_scale: must be > 0, got " << support.texture_scale;
-    } else if (!support.color.allFinite()) {
-      os << "support.color: must be finite";
-    } else if (!background.allFinite()) {
-      os << "background: must be finite";
-    } else if (!Finite(ambient) || ambient < 0) {
-      os << "ambient: must be >= 0, got " << ambient;
-    }
-    if (!os.str().empty()) return Fail(error, os.str());
-  }
-  for (std::size_t i = 0; i < lights.size(); ++i) {
-    const Light& l = lights[i];
-    std::ostringstream os;
-    os << "lights[" << i << "]: ";
-    if (!Finite(l.intensity) || l.intensity < 0) {
-      os << "intensity: must be >= 0, got " << l.intensity;
-      return Fail(error, os.str());
-    }
-    if (l.type == Light::Type::kDirectional &&
-        (!l.direction.allFinite() || l.direction.norm() < 1e-12)) {
-      os << "direction: must be a finite non-zero vector";
-      return Fail(error, os.str());
-    }
-    if (l.type == Light::Type::kPoint && !l.position.allFinite()) {
-      os << "position: must be finite";
-      return Fail(error, os.str());
-    }
-  }
-  std::set<std::string> names;
-  for (std::size_t i = 0; i < cameras.size(); ++i) {
-    const CameraSpec& c = cameras[i];
-    std::ostringstream os;
-    os << "cameras[" << i << "]: ";
-    if (c.name.empty()) {
-      os << "name: must not be empty";
-      return Fail(error, os.str());
-    }
-    if (!names.insert(c.name).second) {
-      os << "name: duplicate camera name \"" << c.name << "\"";
-      return Fail(error, os.str());
-    }
-    if (c.sensor.empty()) {
-      os << "sensor: must not be empty";
-      return Fail(error, os.str());
-    }
-    if (!c.intrinsics.IsValid(&what)) {
-      os << "intrinsics." << what;
-      return Fail(error, os.str());
-    }
-    if (!IsRigid(c.world_from_cam, kRotationTolerance, &what)) {
-      os << "world_from_cam: " << what;
-      return Fail(error, os.str());
-    }
-    if (!Finite(c.min_depth) || c.min_depth < 0) {
-      os << "min_depth: must be >= 0, got " << c.min_depth;
-      return Fail(error, os.str());
-    }
-    if (!Finite(c.max_depth) || c.max_depth <= c.min_depth) {
-      os << "max_depth: must be > min_depth (" << c.min_depth << "), got " << c.max_depth;
-      return Fail(error, os.str());
-    }
-    if (c.frame < 0) {
-      os << "frame: must be >= 0, got " << c.frame;
-      return Fail(error, os.str());
-    }
-  }
-  return true;
+  return InstancesValid(instances, error) && LookValid(*this, error) &&
+         LightsValid(lights, error) && CamerasValid(cameras, error);
 }
 
 Scene SceneAtFrame(const Scene& scene, int frame) {
