@@ -2,15 +2,13 @@
 // The model library: every object the testbed can place in a scene, by stable id.
 //
 // It holds the built-in procedural objects (procedural.h, ids 1..99) and any folder of
-// user or real models described by JSON manifests (one per model):
-//   {"id": 101, "name": "ycb_cracker_box", "file": "relative/or/absolute.obj",
-//    "units": "m" | "mm" | "cm" (or "scale": 0.001), "category": "box",
-//    "symmetries_discrete": [[16 floats, row-major 4x4, t in metres]],
-//    "symmetries_continuous": [{"axis": [0,0,1], "offset": [0,0,0]}],
-//    "textured": true}
-// A relative `file` is resolved against the manifest's folder. Meshes of manifest
-// models load on first use (Get), so listing a library is cheap. All methods are
-// thread-safe after construction.
+// user or real models described by JSON manifests (one per model, e.g.
+// {"id": 101, "name": "ycb_cracker_box", "file": "ycb/003_cracker_box/textured.obj",
+// "units": "m"}; the manifest format is documented in assets/models/README.md). A
+// relative `file` is resolved against the manifest's folder. Manifests are read strictly
+// through the core JSON reader: a bad one throws JsonError "MANIFEST: /json/path:
+// constraint". Meshes of manifest models load on first use (Get), so listing a library
+// is cheap. All methods are thread-safe after construction.
 //
 //   ModelLibrary lib = ModelLibrary::Builtin();
 //   lib.AddFolder(AssetsDir() / "models");           // throws on a bad manifest
@@ -76,13 +74,15 @@ class ModelLibrary {
 
   // Adds a fully built model; throws std::invalid_argument on a duplicate id or name.
   void Add(Model model);
-  // Adds every *.json manifest found (recursively) under `folder`; throws
-  // std::runtime_error naming the manifest and field on bad input.
+  // Adds every *.json manifest found (recursively) under `folder`; throws JsonError
+  // (a std::runtime_error) "MANIFEST: /key: constraint" on bad input, also for a missing
+  // mesh file or a duplicate id / name, and std::runtime_error for a missing folder.
   void AddFolder(const std::filesystem::path& folder);
   void AddManifest(const std::filesystem::path& manifest);
 
   bool Contains(int id) const;
-  // Loads on first use; throws std::out_of_range("unknown model id N") or a load error.
+  // Loads on first use; throws std::out_of_range("unknown model id N") or, when the
+  // mesh cannot be loaded, JsonError "MANIFEST: /file: MESH: problem".
   std::shared_ptr<const Model> Get(int id) const;
   std::vector<int> Ids() const;  // ascending
   std::vector<ModelEntry> Entries() const;  // ascending id

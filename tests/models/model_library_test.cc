@@ -10,6 +10,7 @@
 #include "models/model_io.h"
 #include "models/model_library.h"
 #include "models/procedural.h"
+#include "core/json_error.h"
 #include "core/random.h"
 #include "core/asset_paths.h"
 
@@ -132,17 +133,18 @@ class ManifestTest : public ::testing::Test {
     std::ofstream(p) << json;
     return p;
   }
-  // Expects AddManifest to throw naming the manifest, the field and the text `what`.
-  void ExpectError(const std::string& json, const std::string& field, const std::string& what) {
+  // Expects AddManifest to throw "MANIFEST: /json/path: ..." (the core reader's form)
+  // whose constraint contains the text `what`.
+  void ExpectError(const std::string& json, const std::string& path, const std::string& what) {
     const fs::path p = Write("bad.json", json);
     ModelLibrary lib;
     try {
       lib.AddManifest(p);
       ADD_FAILURE() << "no exception for " << json;
-    } catch (const std::runtime_error& e) {
+    } catch (const JsonError& e) {
       const std::string msg = e.what();
-      EXPECT_NE(msg.find(p.string()), std::string::npos) << msg;
-      EXPECT_NE(msg.find("'" + field + "'"), std::string::npos) << msg;
+      EXPECT_EQ(msg.rfind(p.string() + ": " + path + ": ", 0), 0u) << msg;
+      EXPECT_EQ(e.json_path(), path) << msg;
       EXPECT_NE(msg.find(what), std::string::npos) << msg;
     }
   }
@@ -181,29 +183,30 @@ TEST_F(ManifestTest, ConcurrentGetLoadsOnce) {
 
 TEST_F(ManifestTest, BadFieldsAreNamed) {
   const std::string f = R"("file": "meshes/part.ply")";
-  ExpectError(R"({"id": 1, "name": "a", )" + f + R"(, "units": "km"})", "units",
-              "expected one of m, cm, mm, got 'km'");
-  ExpectError(R"({"id": -3, "name": "a", )" + f + R"(, "units": "m"})", "id", "positive integer");
-  ExpectError(R"({"id": "7", "name": "a", )" + f + R"(, "units": "m"})", "id", "positive integer");
-  ExpectError(R"({"name": "a", )" + f + R"(, "units": "m"})", "id", "missing");
-  ExpectError(R"({"id": 1, "name": "Bad Name", )" + f + R"(, "units": "m"})", "name", "snake_case");
-  ExpectError(R"({"id": 1, "name": "a", "file": "meshes/none.ply", "units": "m"})", "file", "no such file");
-  ExpectError(R"({"id": 1, "name": "a", )" + f + R"(})", "units", "missing");
-  ExpectError(R"({"id": 1, "name": "a", )" + f + R"(, "units": "m", "scale": 2})", "scale", "not both");
-  ExpectError(R"({"id": 1, "name": "a", )" + f + R"(, "scale": 0})", "scale", "positive");
-  ExpectError(R"({"id": 1, "name": "a", )" + f + R"(, "units": "m", "textured": "yes"})", "textured", "true or false");
-  ExpectError(R"({"id": 1, "name": "a", )" + f + R"(, "units": "m", "colour": 3})", "colour", "unknown field");
+  ExpectError(R"({"id": 1, "name": "a", )" + f + R"(, "units": "km"})", "/units",
+              "must be one of m, cm, mm, got 'km'");
+  ExpectError(R"({"id": -3, "name": "a", )" + f + R"(, "units": "m"})", "/id", "positive integer");
+  ExpectError(R"({"id": "7", "name": "a", )" + f + R"(, "units": "m"})", "/id", "positive integer");
+  ExpectError(R"({"name": "a", )" + f + R"(, "units": "m"})", "/id", "required key missing");
+  ExpectError(R"({"id": 1, "name": "Bad Name", )" + f + R"(, "units": "m"})", "/name", "snake_case");
+  ExpectError(R"({"id": 1, "name": "a", "file": "meshes/none.ply", "units": "m"})", "/file", "no such file");
+  ExpectError(R"({"id": 1, "name": "a", )" + f + R"(})", "/units", "required key missing");
+  ExpectError(R"({"id": 1, "name": "a", )" + f + R"(, "units": "m", "scale": 2})", "/scale", "not both");
+  ExpectError(R"({"id": 1, "name": "a", )" + f + R"(, "scale": 0})", "/scale", "positive");
+  ExpectError(R"({"id": 1, "name": "a", )" + f + R"(, "units": "m", "textured": "yes"})", "/textured", "true or false");
+  ExpectError(R"({"id": 1, "name": "a", )" + f + R"(, "units": "m", "colour": 3})", "/colour", "unknown key");
   ExpectError(R"({"id": 1, "name": "a", )" + f + R"(, "units": "m", "symmetries_discrete": [[1,0,0]]})",
-              "symmetries_discrete[0]", "16 numbers");
+              "/symmetries_discrete/0", "16 numbers");
   ExpectError(R"({"id": 1, "name": "a", )" + f +
                   R"(, "units": "m", "symmetries_discrete": [[2,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]]})",
-              "symmetries_discrete[0]", "rotation");
+              "/symmetries_discrete/0", "rotation");
   ExpectError(R"({"id": 1, "name": "a", )" + f +
                   R"(, "units": "m", "symmetries_continuous": [{"axis": [0,0,0]}]})",
-              "symmetries_continuous[0].axis", "zero");
+              "/symmetries_continuous/0/axis", "zero");
   ExpectError(R"({"id": 1, "name": "a", )" + f +
                   R"(, "units": "m", "symmetries_continuous": [{"axis": [0,1]}]})",
-              "symmetries_continuous[0].axis", "3 numbers");
+              "/symmetries_continuous/0/axis", "3 numbers");
+  ExpectError(R"({"id": 1, "id": 2, "name": "a", )" + f + R"(, "units": "m"})", "/id", "duplicate key");
 }
 
 TEST_F(ManifestTest, InvalidJsonAndDuplicatesNameTheManifest) {
@@ -213,7 +216,8 @@ TEST_F(ManifestTest, InvalidJsonAndDuplicatesNameTheManifest) {
     lib.AddManifest(p);
     FAIL();
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("broken.json"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("broken.json:"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("malformed JSON"), std::string::npos) << e.what();
   }
   ModelLibrary builtin = ModelLibrary::Builtin();
   const fs::path d = Write("dup.json", R"({"id": 3, "name": "x", "file": "meshes/part.ply", "units": "mm"})");
@@ -221,7 +225,8 @@ TEST_F(ManifestTest, InvalidJsonAndDuplicatesNameTheManifest) {
     builtin.AddManifest(d);
     FAIL();
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("'id'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(d.string() + ": /id: duplicate model id 3"), std::string::npos)
+        << e.what();
   }
 }
 
