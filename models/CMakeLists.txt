@@ -5,6 +5,9 @@ add_library(testbed_models
   manifest.cc
   model_info.cc
   model_library.cc
+  primitives.cc
+  label_art.cc
+  textures.cc
   procedural.cc
 )
 target_include_directories(testbed_models PUBLIC ${CMAKE_SOURCE_DIR})
