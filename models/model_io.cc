@@ -153,9 +153,7 @@ class TextureCache {
   std::map<std::string, std::shared_ptr<const Texture>> cache_;
 };
 
-Mesh LoadWithAssimp(const fs::path& file, double scale) {
-  Assimp::Importer importer;
-  const std::string ext = Lower(file.extension().string());
+const aiScene* ReadAssimpScene(Assimp::Importer& importer, const fs::path& file, const std::string& ext) {
   unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
                    aiProcess_GenSmoothNormals;
   if (ext == ".stl") {
@@ -169,80 +167,146 @@ Mesh LoadWithAssimp(const fs::path& file, double scale) {
     Fail(file, std::string("cannot read mesh: ") + importer.GetErrorString());
   }
   if (scene->mNumMeshes == 0) Fail(file, "file contains no meshes");
+  return scene;
+}
 
+// An embedded texture: compressed image bytes (mHeight == 0) or raw ARGB8888 texels.
+std::shared_ptr<const Texture> EmbeddedTexture(const aiTexture* emb, const fs::path& file,
+                                               const std::string& name) {
+  if (emb->mHeight == 0) {
+    cv::Mat buf(1, static_cast<int>(emb->mWidth), CV_8U, reinterpret_cast<void*>(emb->pcData));
+    cv::Mat img = cv::imdecode(buf, cv::IMREAD_COLOR);
+    if (img.empty()) Fail(file, "cannot decode embedded texture '" + name + "'");
+    return std::make_shared<Texture>(TextureFromMat(img));
+  }
+  auto t = std::make_shared<Texture>();
+  t->width = static_cast<int>(emb->mWidth);
+  t->height = static_cast<int>(emb->mHeight);
+  t->rgb.resize(static_cast<std::size_t>(t->width) * t->height * 3);
+  for (std::size_t p = 0; p < static_cast<std::size_t>(t->width) * t->height; ++p) {
+    t->rgb[3 * p + 0] = emb->pcData[p].r;
+    t->rgb[3 * p + 1] = emb->pcData[p].g;
+    t->rgb[3 * p + 2] = emb->pcData[p].b;
+  }
+  return t;
+}
+
+// One assimp material: name, diffuse / base colour and its texture (embedded, or a file
+// relative to the model; a PLY's "comment TextureFile" stands in for a missing map).
+Material AssimpMaterial(const aiScene* scene, const aiMaterial* am, const fs::path& file,
+                        const std::string& ply_texture, TextureCache* textures) {
   const fs::path dir = file.parent_path();
+  Material m;
+  aiString name;
+  if (am->Get(AI_MATKEY_NAME, name) == AI_SUCCESS) m.name = name.C_Str();
+  aiColor4D c;
+  if (am->Get(AI_MATKEY_BASE_COLOR, c) == AI_SUCCESS ||
+      am->Get(AI_MATKEY_COLOR_DIFFUSE, c) == AI_SUCCESS) {
+    m.base_color = Eigen::Vector3f(c.r, c.g, c.b).cwiseMax(0.f).cwiseMin(1.f);
+  }
+  aiString tex_path;
+  bool has_tex = false;
+  for (aiTextureType type : {aiTextureType_DIFFUSE, aiTextureType_BASE_COLOR}) {
+    if (am->GetTextureCount(type) > 0 &&
+        am->GetTexture(type, 0, &tex_path) == AI_SUCCESS) {
+      has_tex = true;
+      break;
+    }
+  }
+  std::string tp = has_tex ? Trim(tex_path.C_Str()) : std::string();
+  if (tp.empty() && !ply_texture.empty()) tp = ply_texture;
+  if (tp.empty()) return m;
+  if (const aiTexture* emb = scene->GetEmbeddedTexture(tp.c_str())) {
+    m.texture = EmbeddedTexture(emb, file, tp);
+  } else {
+    std::string rel = tp;
+    std::replace(rel.begin(), rel.end(), '\\', '/');
+    fs::path tf = fs::path(rel).is_absolute() ? fs::path(rel) : dir / rel;
+    if (!fs::exists(tf)) tf = dir / fs::path(rel).filename();
+    if (!fs::exists(tf)) {
+      Fail(file, "material '" + m.name + "' names texture '" + tp +
+                     "' which does not exist (looked for " + (dir / rel).string() + ")");
+    }
+    m.texture = textures->Get(tf);
+  }
+  // A texture is modulated by the diffuse colour; many exporters write a grey diffuse
+  // next to a map, which would darken it. Keep only explicit non-default colours.
+  if (!has_tex || m.base_color.minCoeff() >= 0.59f) m.base_color.setOnes();
+  return m;
+}
+
+// What every mesh of the file gets an array of, when any mesh has it.
+struct VertexChannels {
+  bool uv = false, color = false;
+};
+
+// Appends one assimp mesh under the node transform `w` (vertices, triangles and their
+// material into `face_material`); returns its material index.
+int AppendAssimpMesh(const aiMesh* am, const Eigen::Matrix4f& w, double scale, VertexChannels any,
+                     Mesh* out, std::vector<int>* face_material) {
+  const Eigen::Matrix3f lin = w.topLeftCorner<3, 3>();
+  const Eigen::Matrix3f nrm = lin.inverse().transpose();
+  const int base = static_cast<int>(out->positions.size());
+  for (unsigned v = 0; v < am->mNumVertices; ++v) {
+    const aiVector3D& p = am->mVertices[v];
+    Eigen::Vector3f q = lin * Eigen::Vector3f(p.x, p.y, p.z) + w.topRightCorner<3, 1>();
+    out->positions.push_back(q * static_cast<float>(scale));
+    if (am->HasNormals()) {
+      const aiVector3D& n = am->mNormals[v];
+      Eigen::Vector3f m = nrm * Eigen::Vector3f(n.x, n.y, n.z);
+      if (scale < 0) m = -m;
+      out->normals.push_back(m);
+    } else {
+      out->normals.push_back(Eigen::Vector3f::Zero());
+    }
+    if (any.uv) {
+      out->uvs.push_back(am->HasTextureCoords(0)
+                             ? Eigen::Vector2f(am->mTextureCoords[0][v].x, am->mTextureCoords[0][v].y)
+                             : Eigen::Vector2f::Zero());
+    }
+    if (any.color) {
+      Eigen::Vector3f col = Eigen::Vector3f::Ones();
+      if (am->HasVertexColors(0)) {
+        col = Eigen::Vector3f(am->mColors[0][v].r, am->mColors[0][v].g, am->mColors[0][v].b)
+                  .cwiseMax(0.f)
+                  .cwiseMin(1.f);
+      }
+      out->colors.push_back(col);
+    }
+  }
+  const int mat = std::min<int>(static_cast<int>(am->mMaterialIndex),
+                                static_cast<int>(out->materials.size()) - 1);
+  for (unsigned f = 0; f < am->mNumFaces; ++f) {
+    const aiFace& face = am->mFaces[f];
+    if (face.mNumIndices != 3) continue;  // points / lines
+    out->triangles.emplace_back(base + static_cast<int>(face.mIndices[0]),
+                                base + static_cast<int>(face.mIndices[1]),
+                                base + static_cast<int>(face.mIndices[2]));
+    face_material->push_back(mat);
+  }
+  return mat;
+}
+
+Mesh LoadWithAssimp(const fs::path& file, double scale) {
+  Assimp::Importer importer;
+  const std::string ext = Lower(file.extension().string());
+  const aiScene* scene = ReadAssimpScene(importer, file, ext);
   TextureCache textures;
   Mesh out;
   // Materials: one per assimp material.
   const std::string ply_texture = ext == ".ply" ? PlyTextureFile(file) : std::string();
   for (unsigned i = 0; i < scene->mNumMaterials; ++i) {
-    const aiMaterial* am = scene->mMaterials[i];
-    Material m;
-    aiString name;
-    if (am->Get(AI_MATKEY_NAME, name) == AI_SUCCESS) m.name = name.C_Str();
-    aiColor4D c;
-    if (am->Get(AI_MATKEY_BASE_COLOR, c) == AI_SUCCESS ||
-        am->Get(AI_MATKEY_COLOR_DIFFUSE, c) == AI_SUCCESS) {
-      m.base_color = Eigen::Vector3f(c.r, c.g, c.b).cwiseMax(0.f).cwiseMin(1.f);
-    }
-    aiString tex_path;
-    bool has_tex = false;
-    for (aiTextureType type : {aiTextureType_DIFFUSE, aiTextureType_BASE_COLOR}) {
-      if (am->GetTextureCount(type) > 0 &&
-          am->GetTexture(type, 0, &tex_path) == AI_SUCCESS) {
-        has_tex = true;
-        break;
-      }
-    }
-    std::string tp = has_tex ? Trim(tex_path.C_Str()) : std::string();
-    if (tp.empty() && !ply_texture.empty()) tp = ply_texture;
-    if (!tp.empty()) {
-      if (const aiTexture* emb = scene->GetEmbeddedTexture(tp.c_str())) {
-        if (emb->mHeight == 0) {  // compressed image bytes
-          cv::Mat buf(1, static_cast<int>(emb->mWidth), CV_8U,
-                      reinterpret_cast<void*>(emb->pcData));
-          cv::Mat img = cv::imdecode(buf, cv::IMREAD_COLOR);
-          if (img.empty()) Fail(file, "cannot decode embedded texture '" + tp + "'");
-          m.texture = std::make_shared<Texture>(TextureFromMat(img));
-        } else {  // raw ARGB8888 texels
-          auto t = std::make_shared<Texture>();
-          t->width = static_cast<int>(emb->mWidth);
-          t->height = static_cast<int>(emb->mHeight);
-          t->rgb.resize(static_cast<std::size_t>(t->width) * t->height * 3);
-          for (std::size_t p = 0; p < static_cast<std::size_t>(t->width) * t->height; ++p) {
-            t->rgb[3 * p + 0] = emb->pcData[p].r;
-            t->rgb[3 * p + 1] = emb->pcData[p].g;
-            t->rgb[3 * p + 2] = emb->pcData[p].b;
-          }
-          m.texture = t;
-        }
-      } else {
-        std::string rel = tp;
-        std::replace(rel.begin(), rel.end(), '\\', '/');
-        fs::path tf = fs::path(rel).is_absolute() ? fs::path(rel) : dir / rel;
-        if (!fs::exists(tf)) tf = dir / fs::path(rel).filename();
-        if (!fs::exists(tf)) {
-          Fail(file, "material '" + m.name + "' names texture '" + tp +
-                         "' which does not exist (looked for " + (dir / rel).string() + ")");
-        }
-        m.texture = textures.Get(tf);
-      }
-      // A texture is modulated by the diffuse colour; many exporters write a grey diffuse
-      // next to a map, which would darken it. Keep only explicit non-default colours.
-      if (!has_tex || m.base_color.minCoeff() >= 0.59f) m.base_color.setOnes();
-    }
-    out.materials.push_back(std::move(m));
+    out.materials.push_back(AssimpMaterial(scene, scene->mMaterials[i], file, ply_texture, &textures));
   }
   if (out.materials.empty()) out.materials.push_back(Material{});
 
-  bool any_uv = false, any_color = false;
+  VertexChannels any;
   for (unsigned i = 0; i < scene->mNumMeshes; ++i) {
-    any_uv |= scene->mMeshes[i]->HasTextureCoords(0);
-    any_color |= scene->mMeshes[i]->HasVertexColors(0);
+    any.uv |= scene->mMeshes[i]->HasTextureCoords(0);
+    any.color |= scene->mMeshes[i]->HasVertexColors(0);
   }
   std::vector<int> face_material;
   bool multi_material = false;
-
   // Walk the node graph, applying transforms.
   struct Item {
     const aiNode* node;
@@ -258,57 +322,16 @@ Mesh LoadWithAssimp(const fs::path& file, double scale) {
     Eigen::Matrix4f w;
     for (int r = 0; r < 4; ++r)
       for (int c = 0; c < 4; ++c) w(r, c) = it.world[r][c];
-    const Eigen::Matrix3f lin = w.topLeftCorner<3, 3>();
-    const Eigen::Matrix3f nrm = lin.inverse().transpose();
     for (unsigned k = 0; k < it.node->mNumMeshes; ++k) {
       const aiMesh* am = scene->mMeshes[it.node->mMeshes[k]];
-      const int base = static_cast<int>(out.positions.size());
-      for (unsigned v = 0; v < am->mNumVertices; ++v) {
-        const aiVector3D& p = am->mVertices[v];
-        Eigen::Vector3f q = lin * Eigen::Vector3f(p.x, p.y, p.z) + w.topRightCorner<3, 1>();
-        out.positions.push_back(q * static_cast<float>(scale));
-        if (am->HasNormals()) {
-          const aiVector3D& n = am->mNormals[v];
-          Eigen::Vector3f m = nrm * Eigen::Vector3f(n.x, n.y, n.z);
-          if (scale < 0) m = -m;
-          out.normals.push_back(m);
-        } else {
-          out.normals.push_back(Eigen::Vector3f::Zero());
-        }
-        if (any_uv) {
-          out.uvs.push_back(am->HasTextureCoords(0)
-                                ? Eigen::Vector2f(am->mTextureCoords[0][v].x,
-                                                  am->mTextureCoords[0][v].y)
-                                : Eigen::Vector2f::Zero());
-        }
-        if (any_color) {
-          Eigen::Vector3f col = Eigen::Vector3f::Ones();
-          if (am->HasVertexColors(0)) {
-            col = Eigen::Vector3f(am->mColors[0][v].r, am->mColors[0][v].g, am->mColors[0][v].b)
-                      .cwiseMax(0.f)
-                      .cwiseMin(1.f);
-          }
-          out.colors.push_back(col);
-        }
-      }
-      const int mat = std::min<int>(static_cast<int>(am->mMaterialIndex),
-                                    static_cast<int>(out.materials.size()) - 1);
-      if (mat != 0) multi_material = true;
-      for (unsigned f = 0; f < am->mNumFaces; ++f) {
-        const aiFace& face = am->mFaces[f];
-        if (face.mNumIndices != 3) continue;  // points / lines
-        out.triangles.emplace_back(base + static_cast<int>(face.mIndices[0]),
-                                   base + static_cast<int>(face.mIndices[1]),
-                                   base + static_cast<int>(face.mIndices[2]));
-        face_material.push_back(mat);
-      }
+      if (AppendAssimpMesh(am, w, scale, any, &out, &face_material) != 0) multi_material = true;
     }
   }
   if (multi_material) out.face_material = std::move(face_material);
   if (out.triangles.empty()) Fail(file, "mesh has no triangles");
   // A determinant < 0 (mirroring) flips winding.
   RepairNormals(&out);
-  if (any_color) {
+  if (any.color) {
     for (Material& m : out.materials) {
       if (!m.texture) m.base_color.setOnes();
     }
@@ -437,6 +460,224 @@ Eigen::Matrix4d NodeMatrix(const tinygltf::Node& n) {
   return a.matrix();
 }
 
+// The attributes of one glTF primitive, as flat arrays (COLOR_0 cut to RGB).
+struct PrimitiveData {
+  std::vector<double> pos, nor, uv, col;
+  std::vector<std::uint32_t> idx;
+  std::size_t n = 0;  // vertices
+};
+
+// Reads a parsed glTF model into one Mesh: materials and images on first use, meshes
+// under their node transforms.
+class GltfReader {
+ public:
+  GltfReader(const tinygltf::Model& model, const fs::path& file, double scale)
+      : model_(model), file_(file), scale_(scale) {
+    for (const auto& gm : model.meshes)
+      for (const auto& prim : gm.primitives) {
+        any_uv_ |= prim.attributes.count("TEXCOORD_0") > 0;
+        any_color_ |= prim.attributes.count("COLOR_0") > 0;
+      }
+  }
+  // Walks the default scene's node graph (or every root node, or every mesh).
+  void AddScene();
+  Mesh Finish();
+
+ private:
+  std::shared_ptr<const Texture> ImageTexture(int image_index);
+  int MaterialOf(int gm);  // gltf material (-1 = default) -> out material
+  PrimitiveData ReadPrimitive(const tinygltf::Primitive& prim, const std::string& what) const;
+  void AddMesh(int mesh_index, const Eigen::Matrix4d& world);
+  std::vector<int> Roots();
+
+  const tinygltf::Model& model_;
+  const fs::path file_;
+  const double scale_;
+  bool any_uv_ = false, any_color_ = false;
+  Mesh out_;
+  std::vector<int> face_material_;
+  std::map<int, int> material_slot_;
+  std::map<int, std::shared_ptr<const Texture>> image_cache_;
+};
+
+std::shared_ptr<const Texture> GltfReader::ImageTexture(int image_index) {
+  auto it = image_cache_.find(image_index);
+  if (it != image_cache_.end()) return it->second;
+  const tinygltf::Image& im = model_.images.at(image_index);
+  std::shared_ptr<const Texture> t;
+  if (!im.image.empty() && im.width == 0) {
+    cv::Mat buf(1, static_cast<int>(im.image.size()), CV_8U, const_cast<unsigned char*>(im.image.data()));
+    cv::Mat img = cv::imdecode(buf, cv::IMREAD_UNCHANGED);
+    if (img.empty()) Fail(file_, "cannot decode image " + std::to_string(image_index) + " '" + im.uri + "'");
+    t = std::make_shared<Texture>(TextureFromMat(img));
+  } else if (!im.image.empty() && im.width > 0) {  // already decoded pixels
+    auto tex = std::make_shared<Texture>();
+    tex->width = im.width;
+    tex->height = im.height;
+    tex->rgb.resize(static_cast<std::size_t>(im.width) * im.height * 3);
+    const int comp = std::max(1, im.component);
+    for (std::size_t p = 0; p < static_cast<std::size_t>(im.width) * im.height; ++p)
+      for (int c = 0; c < 3; ++c) tex->rgb[3 * p + c] = im.image[p * comp + std::min(c, comp - 1)];
+    t = tex;
+  } else if (!im.uri.empty()) {
+    t = std::make_shared<Texture>(LoadTexture(file_.parent_path() / im.uri));
+  } else {
+    Fail(file_, "image " + std::to_string(image_index) + " has no data");
+  }
+  image_cache_[image_index] = t;
+  return t;
+}
+
+int GltfReader::MaterialOf(int gm) {
+  auto it = material_slot_.find(gm);
+  if (it != material_slot_.end()) return it->second;
+  Material m;
+  if (gm >= 0) {
+    const tinygltf::Material& mat = model_.materials.at(gm);
+    m.name = mat.name;
+    const auto& f = mat.pbrMetallicRoughness.baseColorFactor;
+    if (f.size() >= 3) {
+      m.base_color = Eigen::Vector3f(LinearToSrgb(static_cast<float>(f[0])),
+                                     LinearToSrgb(static_cast<float>(f[1])),
+                                     LinearToSrgb(static_cast<float>(f[2])));
+    }
+    const int ti = mat.pbrMetallicRoughness.baseColorTexture.index;
+    if (ti >= 0) {
+      const tinygltf::Texture& tex = model_.textures.at(ti);
+      if (tex.source >= 0) m.texture = ImageTexture(tex.source);
+    }
+  } else {
+    m.base_color.setOnes();
+  }
+  const int slot = static_cast<int>(out_.materials.size());
+  out_.materials.push_back(std::move(m));
+  material_slot_[gm] = slot;
+  return slot;
+}
+
+PrimitiveData GltfReader::ReadPrimitive(const tinygltf::Primitive& prim, const std::string& what) const {
+  PrimitiveData d;
+  auto pit = prim.attributes.find("POSITION");
+  if (pit == prim.attributes.end()) Fail(file_, what + ": no POSITION attribute");
+  ReadAccessor(model_, pit->second, 3, file_, what + " POSITION", &d.pos);
+  d.n = d.pos.size() / 3;
+  if (auto it = prim.attributes.find("NORMAL"); it != prim.attributes.end())
+    ReadAccessor(model_, it->second, 3, file_, what + " NORMAL", &d.nor);
+  if (auto it = prim.attributes.find("TEXCOORD_0"); it != prim.attributes.end())
+    ReadAccessor(model_, it->second, 2, file_, what + " TEXCOORD_0", &d.uv);
+  if (auto it = prim.attributes.find("COLOR_0"); it != prim.attributes.end()) {
+    const int comps = tinygltf::GetNumComponentsInType(
+        static_cast<std::uint32_t>(model_.accessors.at(it->second).type));
+    ReadAccessor(model_, it->second, comps, file_, what + " COLOR_0", &d.col);
+    if (comps == 4) {
+      std::vector<double> c3;
+      for (std::size_t i = 0; i < d.col.size() / 4; ++i)
+        for (int c = 0; c < 3; ++c) c3.push_back(d.col[i * 4 + c]);
+      d.col = c3;
+    }
+  }
+  return d;
+}
+
+void GltfReader::AddMesh(int mesh_index, const Eigen::Matrix4d& world) {
+  const tinygltf::Mesh& gm = model_.meshes.at(mesh_index);
+  const Eigen::Matrix3d lin = world.topLeftCorner<3, 3>();
+  const Eigen::Matrix3d nrm = lin.inverse().transpose();
+  const bool flip = lin.determinant() < 0;
+  for (std::size_t pi = 0; pi < gm.primitives.size(); ++pi) {
+    const tinygltf::Primitive& prim = gm.primitives[pi];
+    const std::string what = "mesh " + std::to_string(mesh_index) + " primitive " + std::to_string(pi);
+    if (prim.mode != -1 && prim.mode != TINYGLTF_MODE_TRIANGLES) continue;
+    PrimitiveData d = ReadPrimitive(prim, what);
+    const std::size_t n = d.n;
+    const int base = static_cast<int>(out_.positions.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d p = lin * Eigen::Vector3d(d.pos[3 * i], d.pos[3 * i + 1], d.pos[3 * i + 2]) +
+                                world.topRightCorner<3, 1>();
+      out_.positions.push_back((p * scale_).cast<float>());
+      if (d.nor.size() == 3 * n) {
+        out_.normals.push_back((nrm * Eigen::Vector3d(d.nor[3 * i], d.nor[3 * i + 1], d.nor[3 * i + 2])).cast<float>());
+      } else {
+        out_.normals.push_back(Eigen::Vector3f::Zero());
+      }
+      if (any_uv_) {
+        out_.uvs.push_back(d.uv.size() == 2 * n
+                               ? Eigen::Vector2f(static_cast<float>(d.uv[2 * i]),
+                                                 static_cast<float>(1.0 - d.uv[2 * i + 1]))
+                               : Eigen::Vector2f::Zero());
+      }
+      if (any_color_) {
+        out_.colors.push_back(d.col.size() == 3 * n
+                                  ? Eigen::Vector3f(LinearToSrgb(static_cast<float>(d.col[3 * i])),
+                                                    LinearToSrgb(static_cast<float>(d.col[3 * i + 1])),
+                                                    LinearToSrgb(static_cast<float>(d.col[3 * i + 2])))
+                                  : Eigen::Vector3f::Ones());
+      }
+    }
+    std::vector<std::uint32_t>& idx = d.idx;
+    if (prim.indices >= 0) {
+      ReadAccessor(model_, prim.indices, 1, file_, what + " indices", &idx);
+    } else {
+      idx.resize(n);
+      for (std::size_t i = 0; i < n; ++i) idx[i] = static_cast<std::uint32_t>(i);
+    }
+    if (idx.size() % 3 != 0) Fail(file_, what + ": index count " + std::to_string(idx.size()) + " is not a multiple of 3");
+    const int mat = MaterialOf(prim.material);
+    for (std::size_t t = 0; t < idx.size(); t += 3) {
+      for (int k = 0; k < 3; ++k) {
+        if (idx[t + k] >= n) Fail(file_, what + ": index " + std::to_string(idx[t + k]) + " out of range");
+      }
+      Eigen::Vector3i tri(base + static_cast<int>(idx[t]), base + static_cast<int>(idx[t + 1]),
+                          base + static_cast<int>(idx[t + 2]));
+      if (flip) std::swap(tri[1], tri[2]);
+      out_.triangles.push_back(tri);
+      face_material_.push_back(mat);
+    }
+  }
+}
+
+std::vector<int> GltfReader::Roots() {
+  std::vector<int> roots;
+  if (!model_.scenes.empty()) {
+    const int s = model_.defaultScene >= 0 && model_.defaultScene < static_cast<int>(model_.scenes.size())
+                      ? model_.defaultScene : 0;
+    return model_.scenes[s].nodes;
+  }
+  std::vector<bool> is_child(model_.nodes.size(), false);
+  for (const auto& n : model_.nodes)
+    for (int c : n.children) if (c >= 0 && c < static_cast<int>(is_child.size())) is_child[c] = true;
+  for (std::size_t i = 0; i < model_.nodes.size(); ++i) if (!is_child[i]) roots.push_back(static_cast<int>(i));
+  if (model_.nodes.empty())
+    for (std::size_t i = 0; i < model_.meshes.size(); ++i) AddMesh(static_cast<int>(i), Eigen::Matrix4d::Identity());
+  return roots;
+}
+
+void GltfReader::AddScene() {
+  std::vector<std::pair<int, Eigen::Matrix4d>> stack;
+  for (int r : Roots()) stack.emplace_back(r, Eigen::Matrix4d::Identity());
+  int guard = 0;
+  while (!stack.empty()) {
+    auto [ni, parent] = stack.back();
+    stack.pop_back();
+    if (ni < 0 || ni >= static_cast<int>(model_.nodes.size())) Fail(file_, "node index " + std::to_string(ni) + " out of range");
+    if (++guard > 1000000) Fail(file_, "node graph has a cycle");
+    const tinygltf::Node& node = model_.nodes[ni];
+    const Eigen::Matrix4d world = parent * NodeMatrix(node);
+    if (node.mesh >= 0) AddMesh(node.mesh, world);
+    for (int c : node.children) stack.emplace_back(c, world);
+  }
+}
+
+Mesh GltfReader::Finish() {
+  if (out_.triangles.empty()) Fail(file_, "glTF contains no triangles");
+  if (out_.materials.empty()) out_.materials.push_back(Material{});
+  bool multi = false;
+  for (int m : face_material_) multi |= (m != 0);
+  if (multi) out_.face_material = std::move(face_material_);
+  RepairNormals(&out_);
+  return std::move(out_);
+}
+
 Mesh LoadWithTinyGltf(const fs::path& file, double scale) {
   tinygltf::TinyGLTF loader;
   SetGltfCallbacks(&loader);
@@ -447,181 +688,9 @@ Mesh LoadWithTinyGltf(const fs::path& file, double scale) {
   const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, file.string())
                          : loader.LoadASCIIFromFile(&model, &err, &warn, file.string());
   if (!ok) Fail(file, "cannot read glTF: " + Trim(err.empty() ? warn : err));
-
-  Mesh out;
-  std::map<int, int> material_slot;  // gltf material (-1 = default) -> out material
-  std::map<int, std::shared_ptr<const Texture>> image_cache;
-  const fs::path dir = file.parent_path();
-  auto image_texture = [&](int image_index) -> std::shared_ptr<const Texture> {
-    auto it = image_cache.find(image_index);
-    if (it != image_cache.end()) return it->second;
-    const tinygltf::Image& im = model.images.at(image_index);
-    std::shared_ptr<const Texture> t;
-    if (!im.image.empty() && im.width == 0) {
-      cv::Mat buf(1, static_cast<int>(im.image.size()), CV_8U, const_cast<unsigned char*>(im.image.data()));
-      cv::Mat img = cv::imdecode(buf, cv::IMREAD_UNCHANGED);
-      if (img.empty()) Fail(file, "cannot decode image " + std::to_string(image_index) + " '" + im.uri + "'");
-      t = std::make_shared<Texture>(TextureFromMat(img));
-    } else if (!im.image.empty() && im.width > 0) {  // already decoded pixels
-      auto tex = std::make_shared<Texture>();
-      tex->width = im.width;
-      tex->height = im.height;
-      tex->rgb.resize(static_cast<std::size_t>(im.width) * im.height * 3);
-      const int comp = std::max(1, im.component);
-      for (std::size_t p = 0; p < static_cast<std::size_t>(im.width) * im.height; ++p)
-        for (int c = 0; c < 3; ++c) tex->rgb[3 * p + c] = im.image[p * comp + std::min(c, comp - 1)];
-      t = tex;
-    } else if (!im.uri.empty()) {
-      t = std::make_shared<Texture>(LoadTexture(dir / im.uri));
-    } else {
-      Fail(file, "image " + std::to_string(image_index) + " has no data");
-    }
-    image_cache[image_index] = t;
-    return t;
-  };
-  auto material_of = [&](int gm) {
-    auto it = material_slot.find(gm);
-    if (it != material_slot.end()) return it->second;
-    Material m;
-    if (gm >= 0) {
-      const tinygltf::Material& mat = model.materials.at(gm);
-      m.name = mat.name;
-      const auto& f = mat.pbrMetallicRoughness.baseColorFactor;
-      if (f.size() >= 3) {
-        m.base_color = Eigen::Vector3f(LinearToSrgb(static_cast<float>(f[0])),
-                                       LinearToSrgb(static_cast<float>(f[1])),
-                                       LinearToSrgb(static_cast<float>(f[2])));
-      }
-      const int ti = mat.pbrMetallicRoughness.baseColorTexture.index;
-      if (ti >= 0) {
-        const tinygltf::Texture& tex = model.textures.at(ti);
-        if (tex.source >= 0) m.texture = image_texture(tex.source);
-      }
-    } else {
-      m.base_color.setOnes();
-    }
-    const int slot = static_cast<int>(out.materials.size());
-    out.materials.push_back(std::move(m));
-    material_slot[gm] = slot;
-    return slot;
-  };
-
-  bool any_uv = false, any_color = false;
-  for (const auto& gm : model.meshes)
-    for (const auto& prim : gm.primitives) {
-      any_uv |= prim.attributes.count("TEXCOORD_0") > 0;
-      any_color |= prim.attributes.count("COLOR_0") > 0;
-    }
-  std::vector<int> face_material;
-
-  auto add_mesh = [&](int mesh_index, const Eigen::Matrix4d& world) {
-    const tinygltf::Mesh& gm = model.meshes.at(mesh_index);
-    const Eigen::Matrix3d lin = world.topLeftCorner<3, 3>();
-    const Eigen::Matrix3d nrm = lin.inverse().transpose();
-    const bool flip = lin.determinant() < 0;
-    for (std::size_t pi = 0; pi < gm.primitives.size(); ++pi) {
-      const tinygltf::Primitive& prim = gm.primitives[pi];
-      const std::string what = "mesh " + std::to_string(mesh_index) + " primitive " + std::to_string(pi);
-      if (prim.mode != -1 && prim.mode != TINYGLTF_MODE_TRIANGLES) continue;
-      auto pit = prim.attributes.find("POSITION");
-      if (pit == prim.attributes.end()) Fail(file, what + ": no POSITION attribute");
-      std::vector<double> pos, nor, uv, col;
-      ReadAccessor(model, pit->second, 3, file, what + " POSITION", &pos);
-      const std::size_t n = pos.size() / 3;
-      if (auto it = prim.attributes.find("NORMAL"); it != prim.attributes.end())
-        ReadAccessor(model, it->second, 3, file, what + " NORMAL", &nor);
-      if (auto it = prim.attributes.find("TEXCOORD_0"); it != prim.attributes.end())
-        ReadAccessor(model, it->second, 2, file, what + " TEXCOORD_0", &uv);
-      if (auto it = prim.attributes.find("COLOR_0"); it != prim.attributes.end()) {
-        const int comps = tinygltf::GetNumComponentsInType(
-            static_cast<std::uint32_t>(model.accessors.at(it->second).type));
-        ReadAccessor(model, it->second, comps, file, what + " COLOR_0", &col);
-        if (comps == 4) {
-          std::vector<double> c3;
-          for (std::size_t i = 0; i < col.size() / 4; ++i)
-            for (int c = 0; c < 3; ++c) c3.push_back(col[i * 4 + c]);
-          col = c3;
-        }
-      }
-      const int base = static_cast<int>(out.positions.size());
-      for (std::size_t i = 0; i < n; ++i) {
-        const Eigen::Vector3d p = lin * Eigen::Vector3d(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]) +
-                                  world.topRightCorner<3, 1>();
-        out.positions.push_back((p * scale).cast<float>());
-        if (nor.size() == 3 * n) {
-          out.normals.push_back((nrm * Eigen::Vector3d(nor[3 * i], nor[3 * i + 1], nor[3 * i + 2])).cast<float>());
-        } else {
-          out.normals.push_back(Eigen::Vector3f::Zero());
-        }
-        if (any_uv) {
-          out.uvs.push_back(uv.size() == 2 * n
-                                ? Eigen::Vector2f(static_cast<float>(uv[2 * i]),
-                                                  static_cast<float>(1.0 - uv[2 * i + 1]))
-                                : Eigen::Vector2f::Zero());
-        }
-        if (any_color) {
-          out.colors.push_back(col.size() == 3 * n
-                                   ? Eigen::Vector3f(LinearToSrgb(static_cast<float>(col[3 * i])),
-                                                     LinearToSrgb(static_cast<float>(col[3 * i + 1])),
-                                                     LinearToSrgb(static_cast<float>(col[3 * i + 2])))
-                                   : Eigen::Vector3f::Ones());
-        }
-      }
-      std::vector<std::uint32_t> idx;
-      if (prim.indices >= 0) {
-        ReadAccessor(model, prim.indices, 1, file, what + " indices", &idx);
-      } else {
-        idx.resize(n);
-        for (std::size_t i = 0; i < n; ++i) idx[i] = static_cast<std::uint32_t>(i);
-      }
-      if (idx.size() % 3 != 0) Fail(file, what + ": index count " + std::to_string(idx.size()) + " is not a multiple of 3");
-      const int mat = material_of(prim.material);
-      for (std::size_t t = 0; t < idx.size(); t += 3) {
-        for (int k = 0; k < 3; ++k) {
-          if (idx[t + k] >= n) Fail(file, what + ": index " + std::to_string(idx[t + k]) + " out of range");
-        }
-        Eigen::Vector3i tri(base + static_cast<int>(idx[t]), base + static_cast<int>(idx[t + 1]),
-                            base + static_cast<int>(idx[t + 2]));
-        if (flip) std::swap(tri[1], tri[2]);
-        out.triangles.push_back(tri);
-        face_material.push_back(mat);
-      }
-    }
-  };
-
-  std::vector<int> roots;
-  if (!model.scenes.empty()) {
-    const int s = model.defaultScene >= 0 && model.defaultScene < static_cast<int>(model.scenes.size())
-                      ? model.defaultScene : 0;
-    roots = model.scenes[s].nodes;
-  } else {
-    std::vector<bool> is_child(model.nodes.size(), false);
-    for (const auto& n : model.nodes)
-      for (int c : n.children) if (c >= 0 && c < static_cast<int>(is_child.size())) is_child[c] = true;
-    for (std::size_t i = 0; i < model.nodes.size(); ++i) if (!is_child[i]) roots.push_back(static_cast<int>(i));
-    if (model.nodes.empty())
-      for (std::size_t i = 0; i < model.meshes.size(); ++i) add_mesh(static_cast<int>(i), Eigen::Matrix4d::Identity());
-  }
-  std::vector<std::pair<int, Eigen::Matrix4d>> stack;
-  for (int r : roots) stack.emplace_back(r, Eigen::Matrix4d::Identity());
-  int guard = 0;
-  while (!stack.empty()) {
-    auto [ni, parent] = stack.back();
-    stack.pop_back();
-    if (ni < 0 || ni >= static_cast<int>(model.nodes.size())) Fail(file, "node index " + std::to_string(ni) + " out of range");
-    if (++guard > 1000000) Fail(file, "node graph has a cycle");
-    const tinygltf::Node& node = model.nodes[ni];
-    const Eigen::Matrix4d world = parent * NodeMatrix(node);
-    if (node.mesh >= 0) add_mesh(node.mesh, world);
-    for (int c : node.children) stack.emplace_back(c, world);
-  }
-  if (out.triangles.empty()) Fail(file, "glTF contains no triangles");
-  if (out.materials.empty()) out.materials.push_back(Material{});
-  bool multi = false;
-  for (int m : face_material) multi |= (m != 0);
-  if (multi) out.face_material = std::move(face_material);
-  RepairNormals(&out);
-  return out;
+  GltfReader reader(model, file, scale);
+  reader.AddScene();
+  return reader.Finish();
 }
 
 // ---------------------------------------------------------------------------------------
@@ -733,42 +802,74 @@ void SaveObj(const Mesh& mesh, const fs::path& file) {
   if (!out) Fail(file, "write failed");
 }
 
-void SaveGltf(const Mesh& mesh, const fs::path& file) {
-  CheckMesh(mesh, file);
-  const std::string ext = Lower(file.extension().string());
-  if (ext != ".gltf" && ext != ".glb") Fail(file, "SaveGltf: extension must be .gltf or .glb");
-  const bool binary = ext == ".glb";
-  tinygltf::Model model;
-  model.asset.version = "2.0";
-  model.asset.generator = "testbed models";
-  tinygltf::Buffer buffer;
-  auto& data = buffer.data;
-  auto align4 = [&]() { while (data.size() % 4) data.push_back(0); };
-  auto add_view = [&](const void* bytes, std::size_t size, int target) {
-    align4();
-    tinygltf::BufferView bv;
-    bv.buffer = 0;
-    bv.byteOffset = data.size();
-    bv.byteLength = size;
-    bv.target = target;
-    const auto* b = static_cast<const unsigned char*>(bytes);
-    data.insert(data.end(), b, b + size);
-    model.bufferViews.push_back(bv);
-    return static_cast<int>(model.bufferViews.size()) - 1;
-  };
-  auto add_accessor = [&](int view, int comp_type, int type, std::size_t count,
-                          std::vector<double> mn, std::vector<double> mx) {
-    tinygltf::Accessor a;
-    a.bufferView = view;
-    a.byteOffset = 0;
-    a.componentType = comp_type;
-    a.type = type;
-    a.count = count;
-    a.minValues = std::move(mn);
-    a.maxValues = std::move(mx);
-    model.accessors.push_back(a);
-    return static_cast<int>(model.accessors.size()) - 1;
-  };
+namespace {
+
+// Builds a tinygltf model of one mesh: a single buffer of aligned views, accessors,
+// embedded PNG images, one material per mesh material and one primitive per material
+// in use.
+class GltfWriter {
+ public:
+  GltfWriter(const Mesh& mesh, const fs::path& file) : mesh_(mesh), file_(file) {
+    model_.asset.version = "2.0";
+    model_.asset.generator = "testbed models";
+  }
+  void AddVertexAttributes();
+  void AddMaterials();
+  void AddPrimitivesAndScene();
+  void Write(bool binary);
+
+ private:
+  int AddView(const void* bytes, std::size_t size, int target);
+  int AddAccessor(int view, int comp_type, int type, std::size_t count, std::vector<double> mn,
+                  std::vector<double> mx);
+  // A float attribute of `components` per vertex (no min / max).
+  int AddFloatAttribute(const std::vector<float>& values, int type);
+  int TextureIndex(const Texture* texture);
+
+  const Mesh& mesh_;
+  const fs::path& file_;
+  tinygltf::Model model_;
+  tinygltf::Buffer buffer_;
+  std::map<std::string, int> attributes_;
+  std::map<const Texture*, int> texture_index_;
+};
+
+int GltfWriter::AddView(const void* bytes, std::size_t size, int target) {
+  auto& data = buffer_.data;
+  while (data.size() % 4) data.push_back(0);
+  tinygltf::BufferView bv;
+  bv.buffer = 0;
+  bv.byteOffset = data.size();
+  bv.byteLength = size;
+  bv.target = target;
+  const auto* b = static_cast<const unsigned char*>(bytes);
+  data.insert(data.end(), b, b + size);
+  model_.bufferViews.push_back(bv);
+  return static_cast<int>(model_.bufferViews.size()) - 1;
+}
+
+int GltfWriter::AddAccessor(int view, int comp_type, int type, std::size_t count,
+                            std::vector<double> mn, std::vector<double> mx) {
+  tinygltf::Accessor a;
+  a.bufferView = view;
+  a.byteOffset = 0;
+  a.componentType = comp_type;
+  a.type = type;
+  a.count = count;
+  a.minValues = std::move(mn);
+  a.maxValues = std::move(mx);
+  model_.accessors.push_back(a);
+  return static_cast<int>(model_.accessors.size()) - 1;
+}
+
+int GltfWriter::AddFloatAttribute(const std::vector<float>& values, int type) {
+  const std::size_t n = mesh_.positions.size();
+  return AddAccessor(AddView(values.data(), values.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
+                     TINYGLTF_COMPONENT_TYPE_FLOAT, type, n, {}, {});
+}
+
+void GltfWriter::AddVertexAttributes() {
+  const Mesh& mesh = mesh_;
   const std::size_t n = mesh.positions.size();
   std::vector<float> pos(3 * n), nor(3 * n);
   Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max()), hi = -lo;
@@ -780,32 +881,45 @@ void SaveGltf(const Mesh& mesh, const fs::path& file) {
     lo = lo.cwiseMin(mesh.positions[i]);
     hi = hi.cwiseMax(mesh.positions[i]);
   }
-  std::map<std::string, int> attributes;
-  attributes["POSITION"] = add_accessor(add_view(pos.data(), pos.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
+  attributes_["POSITION"] = AddAccessor(AddView(pos.data(), pos.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
                                         TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, n,
                                         {lo.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), hi.z()});
-  attributes["NORMAL"] = add_accessor(add_view(nor.data(), nor.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
-                                      TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, n, {}, {});
+  attributes_["NORMAL"] = AddFloatAttribute(nor, TINYGLTF_TYPE_VEC3);
   if (!mesh.uvs.empty()) {
     std::vector<float> uv(2 * n);
     for (std::size_t i = 0; i < n; ++i) {
       uv[2 * i] = mesh.uvs[i].x();
       uv[2 * i + 1] = 1.f - mesh.uvs[i].y();  // glTF: v down
     }
-    attributes["TEXCOORD_0"] = add_accessor(add_view(uv.data(), uv.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
-                                            TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC2, n, {}, {});
+    attributes_["TEXCOORD_0"] = AddFloatAttribute(uv, TINYGLTF_TYPE_VEC2);
   }
   if (!mesh.colors.empty()) {
     std::vector<float> col(3 * n);
     for (std::size_t i = 0; i < n; ++i)
       for (int c = 0; c < 3; ++c) col[3 * i + c] = SrgbToLinear(mesh.colors[i][c]);
-    attributes["COLOR_0"] = add_accessor(add_view(col.data(), col.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
-                                         TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, n, {}, {});
+    attributes_["COLOR_0"] = AddFloatAttribute(col, TINYGLTF_TYPE_VEC3);
   }
-  // Images and materials.
-  std::map<const Texture*, int> texture_index;
-  for (std::size_t k = 0; k < mesh.materials.size(); ++k) {
-    const Material& m = mesh.materials[k];
+}
+
+int GltfWriter::TextureIndex(const Texture* texture) {
+  auto it = texture_index_.find(texture);
+  if (it != texture_index_.end()) return it->second;
+  std::vector<unsigned char> png;
+  if (!cv::imencode(".png", MatFromTexture(*texture), png)) Fail(file_, "cannot encode texture as PNG");
+  tinygltf::Image im;
+  im.name = "texture" + std::to_string(model_.images.size());
+  im.mimeType = "image/png";
+  im.bufferView = AddView(png.data(), png.size(), 0);
+  model_.images.push_back(im);
+  tinygltf::Texture tex;
+  tex.source = static_cast<int>(model_.images.size()) - 1;
+  model_.textures.push_back(tex);
+  return texture_index_.emplace(texture, static_cast<int>(model_.textures.size()) - 1).first->second;
+}
+
+void GltfWriter::AddMaterials() {
+  for (std::size_t k = 0; k < mesh_.materials.size(); ++k) {
+    const Material& m = mesh_.materials[k];
     tinygltf::Material gm;
     gm.name = m.name;
     gm.pbrMetallicRoughness.baseColorFactor = {SrgbToLinear(m.base_color.x()), SrgbToLinear(m.base_color.y()),
@@ -813,58 +927,62 @@ void SaveGltf(const Mesh& mesh, const fs::path& file) {
     gm.pbrMetallicRoughness.metallicFactor = 0.0;
     gm.pbrMetallicRoughness.roughnessFactor = 0.8;
     if (m.texture && !m.texture->empty()) {
-      auto it = texture_index.find(m.texture.get());
-      if (it == texture_index.end()) {
-        std::vector<unsigned char> png;
-        if (!cv::imencode(".png", MatFromTexture(*m.texture), png)) Fail(file, "cannot encode texture as PNG");
-        tinygltf::Image im;
-        im.name = "texture" + std::to_string(model.images.size());
-        im.mimeType = "image/png";
-        im.bufferView = add_view(png.data(), png.size(), 0);
-        model.images.push_back(im);
-        tinygltf::Texture tex;
-        tex.source = static_cast<int>(model.images.size()) - 1;
-        model.textures.push_back(tex);
-        it = texture_index.emplace(m.texture.get(), static_cast<int>(model.textures.size()) - 1).first;
-      }
-      gm.pbrMetallicRoughness.baseColorTexture.index = it->second;
+      gm.pbrMetallicRoughness.baseColorTexture.index = TextureIndex(m.texture.get());
     }
-    model.materials.push_back(gm);
+    model_.materials.push_back(gm);
   }
-  // One primitive per material in use.
+}
+
+void GltfWriter::AddPrimitivesAndScene() {
   tinygltf::Mesh gmesh;
-  for (std::size_t k = 0; k < mesh.materials.size(); ++k) {
+  for (std::size_t k = 0; k < mesh_.materials.size(); ++k) {
     std::vector<std::uint32_t> idx;
-    for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
-      if (mesh.MaterialOf(f) != static_cast<int>(k)) continue;
-      for (int c = 0; c < 3; ++c) idx.push_back(static_cast<std::uint32_t>(mesh.triangles[f][c]));
+    for (std::size_t f = 0; f < mesh_.triangles.size(); ++f) {
+      if (mesh_.MaterialOf(f) != static_cast<int>(k)) continue;
+      for (int c = 0; c < 3; ++c) idx.push_back(static_cast<std::uint32_t>(mesh_.triangles[f][c]));
     }
     if (idx.empty()) continue;
     tinygltf::Primitive prim;
-    prim.attributes = attributes;
+    prim.attributes = attributes_;
     prim.material = static_cast<int>(k);
     prim.mode = TINYGLTF_MODE_TRIANGLES;
-    prim.indices = add_accessor(add_view(idx.data(), idx.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
-                                TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, idx.size(), {}, {});
+    prim.indices = AddAccessor(AddView(idx.data(), idx.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
+                               TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, idx.size(), {}, {});
     gmesh.primitives.push_back(prim);
   }
-  align4();
-  model.buffers.push_back(buffer);
-  model.meshes.push_back(gmesh);
+  while (buffer_.data.size() % 4) buffer_.data.push_back(0);
+  model_.buffers.push_back(buffer_);
+  model_.meshes.push_back(gmesh);
   tinygltf::Node node;
   node.mesh = 0;
-  model.nodes.push_back(node);
+  model_.nodes.push_back(node);
   tinygltf::Scene scene;
   scene.nodes = {0};
-  model.scenes.push_back(scene);
-  model.defaultScene = 0;
-  EnsureParent(file);
+  model_.scenes.push_back(scene);
+  model_.defaultScene = 0;
+}
+
+void GltfWriter::Write(bool binary) {
+  EnsureParent(file_);
   tinygltf::TinyGLTF writer;
   SetGltfCallbacks(&writer);
-  if (!writer.WriteGltfSceneToFile(&model, file.string(), /*embedImages=*/true,
+  if (!writer.WriteGltfSceneToFile(&model_, file_.string(), /*embedImages=*/true,
                                    /*embedBuffers=*/true, /*prettyPrint=*/!binary, binary)) {
-    Fail(file, "tinygltf could not write the file");
+    Fail(file_, "tinygltf could not write the file");
   }
+}
+
+}  // namespace
+
+void SaveGltf(const Mesh& mesh, const fs::path& file) {
+  CheckMesh(mesh, file);
+  const std::string ext = Lower(file.extension().string());
+  if (ext != ".gltf" && ext != ".glb") Fail(file, "SaveGltf: extension must be .gltf or .glb");
+  GltfWriter writer(mesh, file);
+  writer.AddVertexAttributes();
+  writer.AddMaterials();
+  writer.AddPrimitivesAndScene();
+  writer.Write(ext == ".glb");
 }
 
 void SavePly(const Mesh& mesh, const fs::path& file, double file_units_per_metre, bool binary) {
