@@ -4,7 +4,10 @@ add_library(testbed_eval
   pose_error.cc
   bop_scoring.cc
   results_io.cc
-  measures.cc
+  measure_functions.cc
+  dataset_scoring.cc
+  scores_json.cc
+  score_registry.cc
   experiment_db.cc
   report.cc
   report_optimize.cc

@@ -2,6 +2,7 @@
 #include "eval/report.h"
 
 #include "eval/report_html.h"
+#include "eval/score_registry.h"
 
 #include <algorithm>
 #include <cctype>
@@ -77,49 +78,20 @@ std::string Base64(const std::vector<unsigned char>& data) {
 }
 
 
-struct Measure {
-  const char* key;
-  const char* label;
-};
-// Headline order; also the order of columns in tables and measures in breakdown plots.
-const Measure kMeasures[] = {
-    {"bop19_average_recall", "BOP19 AR"},
-    {"bop19_average_recall_vsd", "AR VSD"},
-    {"bop19_average_recall_mssd", "AR MSSD"},
-    {"bop19_average_recall_mspd", "AR MSPD"},
-    {"success_rate", "success rate"},
-    {"guess_score", "guess score"},
-    {"recognition_rate", "recognition rate"},
-    {"detection_rate", "detection rate"},
-    {"precision", "precision"},
-    {"recall", "recall"},
-    {"fppi", "FPPI"},
-    {"auc", "AUC"},
-    {"segmentation_accuracy", "segmentation acc."},
-    {"classification_accuracy", "classification acc."},
-    {"time_per_image_s", "time / image (median)"},
-    {"images", "images"},
-};
-// Measures plotted over breakdown bins (rates in [0, 1]).
-const char* const kRateKeys[] = {"bop19_average_recall", "recall", "recognition_rate", "success_rate",
-                                 "detection_rate", "precision"};
-
-std::string LabelOf(const std::string& key) {
-  for (const Measure& m : kMeasures) {
-    if (key == m.key) return m.label;
-  }
-  return key;
-}
+// Headline order (the score registry's): also the order of columns in tables and of
+// measures in breakdown plots.
+std::string LabelOf(const std::string& key) { return ScoreLabel(key); }
 
 std::string FormatMeasure(const std::string& key, double v) {
-  if (key == "images" || key == "targets" || key == "gts") return Num(v, 0);
-  if (key.find("time") != std::string::npos) {
-    return v < 1 ? Num(v * 1000, 1) + " ms" : Num(v, 2) + " s";
-  }
+  const ScoreInfo* info = FindScore(key);
+  const bool count = info ? info->count : key == "targets" || key == "gts";
+  const bool seconds = info ? std::string(info->unit) == "s" : key.find("time") != std::string::npos;
+  if (count) return Num(v, 0);
+  if (seconds) return v < 1 ? Num(v * 1000, 1) + " ms" : Num(v, 2) + " s";
   return Num(v, 3);
 }
 
-// Numeric keys of a breakdown's entries, in kMeasures order then first-seen order.
+// Numeric keys of a breakdown's entries, in headline order then first-seen order.
 std::vector<std::string> NumericKeys(const ojson& groups) {
   std::vector<std::string> seen;
   for (const auto& kv : groups.items()) {
@@ -131,8 +103,8 @@ std::vector<std::string> NumericKeys(const ojson& groups) {
     }
   }
   std::vector<std::string> out;
-  for (const Measure& m : kMeasures) {
-    if (std::find(seen.begin(), seen.end(), m.key) != seen.end()) out.push_back(m.key);
+  for (const std::string& k : HeadlineScoreKeys()) {
+    if (std::find(seen.begin(), seen.end(), k) != seen.end()) out.push_back(k);
   }
   for (const std::string& k : seen) {
     if (std::find(out.begin(), out.end(), k) == out.end()) out.push_back(k);
@@ -152,7 +124,7 @@ std::optional<Chart> BreakdownChart(const ojson& scores, const std::string& grou
   if (g == b->end() || !g->is_object() || g->empty()) return std::nullopt;
   std::vector<std::string> keys;
   const std::vector<std::string> numeric = NumericKeys(*g);
-  for (const char* k : kRateKeys) {
+  for (const std::string& k : BinPlotScoreKeys()) {
     if (std::find(numeric.begin(), numeric.end(), k) != numeric.end()) keys.push_back(k);
   }
   if (keys.empty()) return std::nullopt;
@@ -376,7 +348,7 @@ ReportSummary WriteSweepReport(const fs::path& run_dir, const ReportOptions& opt
       }
       break_rows.push_back(r);
     }
-    for (const char* k : kRateKeys) {
+    for (const std::string& k : BinPlotScoreKeys()) {
       if (!scores.contains(k) || !scores[k].is_number()) continue;
       if (std::find(rate_keys.begin(), rate_keys.end(), k) == rate_keys.end()) rate_keys.push_back(k);
       score_rows.push_back({{"knob", x}, {"value", scores[k].get<double>()}, {"measure", LabelOf(k)},
@@ -417,7 +389,7 @@ ReportSummary WriteSweepReport(const fs::path& run_dir, const ReportOptions& opt
                                       {"y2", {{"field", "hi"}}}, {"color", color}}}});
     }
     ojson y{{"field", "value"}, {"type", "quantitative"}, {"title", LabelOf(score)}};
-    if (score != "time_per_image_s" && score != "fppi") y["scale"] = {{"domain", {0, 1}}};
+    if (const ScoreInfo* info = FindScore(score); !info || info->rate) y["scale"] = {{"domain", {0, 1}}};
     layers.push_back({{"mark", {{"type", "line"}, {"point", true}, {"tooltip", true}}},
                       {"encoding", {{"x", x_enc}, {"y", y}, {"color", color}}}});
     layers.push_back({{"data", {{"values", ojson::array({ojson{{"level", level}, {"rule", rule}}})}}},
@@ -804,7 +776,8 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
   // Headline numbers.
   h << "<h2>Headline</h2>\n<div class=\"cards\" id=\"headline\">\n";
   int cards = 0;
-  for (const Measure& m : kMeasures) {
+  for (const ScoreInfo& m : ScoreRegistry()) {
+    if (!m.headline) continue;
     auto it = scores.find(m.key);
     if (it == scores.end() || !it->is_number()) continue;
     h << "<div class=\"card\" data-key=\"" << m.key << "\"><div class=\"v\">"

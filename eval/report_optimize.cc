@@ -12,6 +12,7 @@
 
 #include "eval/experiment_db.h"
 #include "eval/report_html.h"
+#include "eval/score_registry.h"
 
 namespace testbed {
 namespace {
@@ -44,14 +45,8 @@ json ReadStudyFile(const fs::path& file) {
   return j;
 }
 
-// Rates live in [0, 1]; the axes and bins of those are fixed to it.
-bool IsRate(const std::string& key) {
-  static const std::set<std::string> rates = {
-      "bop19_average_recall", "bop19_average_recall_vsd", "bop19_average_recall_mssd", "bop19_average_recall_mspd",
-      "success_rate", "guess_score", "recognition_rate", "detection_rate", "precision", "recall", "auc",
-      "segmentation_accuracy", "classification_accuracy"};
-  return rates.count(key) > 0;
-}
+// Rates live in [0, 1] (the score registry says which); the axes and bins of those are fixed to it.
+bool IsRate(const std::string& key) { return IsRateScore(key); }
 
 std::string Compact(const json& j) {
   std::string s = j.dump();

@@ -1,0 +1,39 @@
+#pragma once
+// The SCORES.json writer and the regression gate of `eval --baseline`: FormatScoresJson
+// joins MeasureScores (eval/dataset_scoring.h) and Bop19Scores (eval/bop_scoring.h) into
+// SCORES.json text under DESIGN.md's names, its top-level scores as the score registry
+// (eval/score_registry.h) lists them; RegressionsAgainstBaseline compares two such texts
+// on the registry's gated scores.
+#include <string>
+#include <vector>
+
+namespace testbed {
+
+struct Bop19Scores;
+struct MeasureScores;
+
+// SCORES.json text: BOP keys (bop19_average_recall, _vsd (absent with has_vsd false),
+// _mssd, _mspd), the measures above, `images`, `counts`, `pr_curve` [{recall, precision,
+// score}] and `fppi_curve` [{fppi, detection_rate, score}] (at most 200 points each),
+// `guess_stats` {images, no_guess, no_guess_with_objects, successes, failures,
+// ignored_only, confusions, success_mean_trans_error_m, success_mean_rot_error_deg,
+// failure_mean_trans_error_m, failure_mean_rot_error_deg (the four means absent when
+// their class is empty), guesses_by_object {"ID": n}, confusions_by_object {"ID": n}},
+// `breakdowns` {object: {"ID": ...}, visibility: {"0.3-0.4": ...}, distance:
+// {"0.75-1.00 m": ...}, clutter: {"0-10 %": ..., ">70 %": ...} (non-empty bins; absent
+// without clutter data), knobs: {KNOB: {VALUE: ...}}}, each group with gts, correct,
+// recall (and BOP ARs for object / visibility). Keys sorted, 2-space indent.
+std::string FormatScoresJson(const Bop19Scores& bop, const MeasureScores& m);
+
+// The regression gate over the registry's gated scores (ScoreInfo::gated: every score
+// with a direction but the times): higher-is-better scores fail when score < baseline -
+// tolerance, lower-is-better ones (fppi) when score > baseline + tolerance. Only
+// top-level keys present in both are compared; time and counts are not gated. Returns one
+// line per failure ("recall 0.7000 < baseline 0.9000 - 0.0200"). Throws
+// std::invalid_argument on malformed JSON naming `baseline_name`.
+std::vector<std::string> RegressionsAgainstBaseline(const std::string& scores_json,
+                                                    const std::string& baseline_json,
+                                                    double tolerance,
+                                                    const std::string& baseline_name = "baseline");
+
+}  // namespace testbed
