@@ -17,6 +17,6 @@ add_library(testbed_eval
 )
 target_include_directories(testbed_eval PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(testbed_eval
-  PUBLIC testbed_sim testbed_models
+  PUBLIC testbed_sim testbed_models testbed_core
   PRIVATE nlohmann_json::nlohmann_json opencv_core TBB::tbb
           SQLite::SQLite3 opencv_imgproc opencv_imgcodecs)

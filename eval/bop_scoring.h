@@ -96,6 +96,15 @@ struct Bop19Scores {
   std::string BriefReport() const;
 };
 
+// A model of a BOP dataset (obj_id, models_info entry, mesh in metres) as a library model
+// named obj_NNNNNN, category "bop", source its model file (for depth renders).
+Model BopDatasetModel(const BopReader& reader, int obj_id, const ModelInfo& info, Mesh mesh);
+
+// Valid GTs of one image (BOP19, visib_gt_min = -1): per target object (obj_id ->
+// inst_count) its inst_count most visible GTs (by visib_fract, stable on ties). Per GT of
+// img.gts.
+std::vector<bool> ValidGtMask(const BopImage& img, const std::map<int, int>& inst_count);
+
 // Throws ResultsError when the results contradict the dataset (times differing within one
 // image by more than 1 ms, as check_results_bop19 does), std::runtime_error on dataset
 // problems (missing models, a targets file naming a scene the split lacks, no depth for

@@ -192,25 +192,6 @@ void ReadSceneStats(const BopReader& reader, const std::string& split, int scene
 
 // ------------------------------------------------------------------- one image
 
-// Valid GTs: per target object the inst_count most visible of its GTs.
-std::vector<bool> ValidGts(const BopImage& img, const std::map<int, int>& inst) {
-  const int n_gt = static_cast<int>(img.gts.size());
-  std::vector<bool> valid(n_gt, false);
-  std::vector<int> order(n_gt);
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(),
-                   [&](int a, int b) { return img.gts[a].visib_fract > img.gts[b].visib_fract; });
-  std::map<int, int> used;
-  for (int g : order) {
-    auto it = inst.find(img.gts[g].obj_id);
-    if (it != inst.end() && used[it->first] < it->second) {
-      valid[g] = true;
-      ++used[it->first];
-    }
-  }
-  return valid;
-}
-
 // Running totals over the images of the split.
 struct Totals {
   std::vector<std::pair<double, bool>> outcomes, box_outcomes;
@@ -573,7 +554,7 @@ ImageInput SplitScorer::Input(const BopScene& scene, int im_id, const BopImage& 
     for (const BopGt& g : img.gts)
       if (g.has_info && g.visib_fract >= opt_.targets_visib_min) ++inst[g.obj_id];
   }
-  in.valid = ValidGts(img, inst);
+  in.valid = ValidGtMask(img, inst);
   for (bool v : in.valid) in.n_valid += v;
   in.ests = &Lookup(ests_by_image_, key);
   in.time_s = ImageTime(opt_, key, *in.ests, &t_.times_known);

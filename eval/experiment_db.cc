@@ -17,6 +17,7 @@
 #include <sstream>
 #include <type_traits>
 
+#include "core/json_reader.h"
 #include "eval/results_io.h"
 #include "sim/bop_dataset.h"
 
@@ -283,43 +284,55 @@ RunRow ReadRun(const Stmt& s) {
 
 // ------------------------------------------------------------------------ public helpers
 
-const char* RunKindName(RunKind kind) {
-  switch (kind) {
-    case RunKind::kBench: return "bench";
-    case RunKind::kEval: return "eval";
-    case RunKind::kSweep: return "sweep";
-    case RunKind::kOptimize: return "optimize";
-    case RunKind::kExperiment: return "experiment";
+namespace {
+
+// Names of an enum's values, in declaration order.
+template <typename E>
+using NameTable = std::vector<std::pair<E, const char*>>;
+
+const NameTable<RunKind>& RunKindNames() {
+  static const NameTable<RunKind> t = {{RunKind::kBench, "bench"},
+                                       {RunKind::kEval, "eval"},
+                                       {RunKind::kSweep, "sweep"},
+                                       {RunKind::kOptimize, "optimize"},
+                                       {RunKind::kExperiment, "experiment"}};
+  return t;
+}
+
+const NameTable<ParamStatus>& ParamStatusNames() {
+  static const NameTable<ParamStatus> t = {{ParamStatus::kQueued, "queued"},
+                                           {ParamStatus::kRunning, "running"},
+                                           {ParamStatus::kDone, "done"},
+                                           {ParamStatus::kInvalid, "invalid"}};
+  return t;
+}
+
+// The name of v (the first name when v is not in the table).
+template <typename E>
+const char* NameOf(const NameTable<E>& t, E v) {
+  for (const auto& [e, n] : t)
+    if (e == v) return n;
+  return t.front().second;
+}
+
+// The value named `name`; std::invalid_argument "WHAT 'NAME' is not one of a, b, c".
+template <typename E>
+E ValueNamed(const NameTable<E>& t, const std::string& name, const std::string& what) {
+  std::string all;
+  for (const auto& [e, n] : t) {
+    if (name == n) return e;
+    all += (all.empty() ? "" : ", ") + std::string(n);
   }
-  return "bench";
+  throw std::invalid_argument(what + " '" + name + "' is not one of " + all);
 }
 
-RunKind ParseRunKind(const std::string& name) {
-  if (name == "bench") return RunKind::kBench;
-  if (name == "eval") return RunKind::kEval;
-  if (name == "sweep") return RunKind::kSweep;
-  if (name == "optimize") return RunKind::kOptimize;
-  if (name == "experiment") return RunKind::kExperiment;
-  throw std::invalid_argument("run kind '" + name + "' is not one of bench, eval, sweep, optimize, experiment");
-}
+}  // namespace
 
-const char* ParamStatusName(ParamStatus status) {
-  switch (status) {
-    case ParamStatus::kQueued: return "queued";
-    case ParamStatus::kRunning: return "running";
-    case ParamStatus::kDone: return "done";
-    case ParamStatus::kInvalid: return "invalid";
-  }
-  return "queued";
-}
-
+const char* RunKindName(RunKind kind) { return NameOf(RunKindNames(), kind); }
+RunKind ParseRunKind(const std::string& name) { return ValueNamed(RunKindNames(), name, "run kind"); }
+const char* ParamStatusName(ParamStatus status) { return NameOf(ParamStatusNames(), status); }
 ParamStatus ParseParamStatus(const std::string& name) {
-  if (name == "queued") return ParamStatus::kQueued;
-  if (name == "running") return ParamStatus::kRunning;
-  if (name == "done") return ParamStatus::kDone;
-  if (name == "invalid") return ParamStatus::kInvalid;
-  throw std::invalid_argument("parameter-set status '" + name +
-                              "' is not one of queued, running, done, invalid");
+  return ValueNamed(ParamStatusNames(), name, "parameter-set status");
 }
 
 std::string CanonicalJson(const std::string& json_text, const std::string& what) {
@@ -862,15 +875,20 @@ std::string ReadText(const std::filesystem::path& file) {
   return ss.str();
 }
 
+// A run folder's JSON document (SCORES.json, bench.json) through the strict reader
+// (core/json_reader.h): malformed text, a duplicate key or a top that is not an object is
+// an ExperimentDbError "FILE:LINE:COL: malformed JSON: ..." / "FILE: /PATH: ...". Returned
+// as a sorted-key json, so the stored scores_json / bench_json keep their bytes.
 json ParseJsonFile(const std::filesystem::path& file) {
   const std::string text = ReadText(file);
   try {
-    json j = json::parse(text);
-    if (!j.is_object()) throw ExperimentDbError(file.string() + ": expected a JSON object at the top");
-    return j;
-  } catch (const json::parse_error& e) {
-    throw ExperimentDbError(file.string() + ": not valid JSON: " + e.what());
+    const Json strict = ParseJsonText(text, file.string());
+    const JsonCursor root{&strict, file.string(), ""};
+    if (!root.IsObject()) root.Fail("must be an object, got " + JsonTypeName(strict));
+  } catch (const JsonError& e) {
+    throw ExperimentDbError(e.what());
   }
+  return json::parse(text);
 }
 
 std::string Shown(const json& v) {
@@ -930,6 +948,88 @@ void AddEstimatesToImageResults(const std::vector<PoseEstimate>& estimates,
   }
 }
 
+namespace {
+
+// bench.json's per-image times (a list of seconds; a single number is allowed and unused).
+std::vector<double> BenchTimes(const json& bench, const std::filesystem::path& bench_file) {
+  std::vector<double> bench_times;
+  auto it = bench.find("time_per_image_s");
+  if (it == bench.end() || it->is_null()) return bench_times;
+  if (it->is_array()) {
+    for (std::size_t i = 0; i < it->size(); ++i) {
+      if (!(*it)[i].is_number()) {
+        throw ExperimentDbError(FieldError(bench_file, "time_per_image_s[" + std::to_string(i) + "]",
+                                           "expected a number (seconds)", (*it)[i]));
+      }
+      bench_times.push_back((*it)[i].get<double>());
+    }
+  } else if (!it->is_number()) {
+    throw ExperimentDbError(FieldError(bench_file, "time_per_image_s", "expected a list of seconds", *it));
+  }
+  return bench_times;
+}
+
+// The run's fields from its bench.json; the dataset folder it names.
+void ReadBenchJson(const std::filesystem::path& bench_file, const std::filesystem::path& run_dir, RunRecord* rec,
+                   std::filesystem::path* dataset_dir, std::vector<double>* bench_times) {
+  const json bench = ParseJsonFile(bench_file);
+  rec->bench_json = bench.dump();
+  rec->kind = RunKind::kBench;
+  const std::string kind = OptString(bench, bench_file, "kind");
+  if (!kind.empty()) {
+    try {
+      rec->kind = ParseRunKind(kind);
+    } catch (const std::invalid_argument&) {
+      throw ExperimentDbError(FieldError(bench_file, "kind", "expected bench, eval, sweep, optimize or experiment",
+                                         bench.at("kind")));
+    }
+  }
+  rec->preset = OptString(bench, bench_file, "preset");
+  rec->detector = OptString(bench, bench_file, "detector");
+  rec->seed = OptInt(bench, bench_file, "seed");
+  rec->scenes = OptCount(bench, bench_file, "scenes");
+  rec->images = OptCount(bench, bench_file, "images");
+  rec->git = OptString(bench, bench_file, "git");
+  rec->note = OptString(bench, bench_file, "note");
+  // An optimiser's run names its parameter set (bench.json "optimize": {"param_set": ID}).
+  if (auto it = bench.find("optimize"); it != bench.end() && it->is_object() && it->contains("param_set")) {
+    rec->params_id = OptInt(*it, bench_file, "param_set");
+  }
+  if (auto it = bench.find("params"); it != bench.end() && !it->is_null()) {
+    if (!it->is_object()) throw ExperimentDbError(FieldError(bench_file, "params", "expected an object", *it));
+    rec->params_json = it->dump();
+  }
+  const std::string dataset = OptString(bench, bench_file, "dataset");
+  if (!dataset.empty()) {
+    const std::filesystem::path d(dataset);
+    *dataset_dir = d.is_absolute() ? d : run_dir / d;
+  }
+  *bench_times = BenchTimes(bench, bench_file);
+}
+
+// One row per image of the dataset's test split (else its first split), no estimates yet.
+std::map<std::pair<int, int>, ImageResultRow> DatasetImageRows(const std::filesystem::path& dataset_dir,
+                                                               const std::filesystem::path& run_dir) {
+  std::map<std::pair<int, int>, ImageResultRow> rows;
+  try {
+    BopReader reader(dataset_dir);
+    std::vector<std::string> splits = reader.Splits();
+    const std::string split =
+        std::find(splits.begin(), splits.end(), "test") != splits.end() ? "test" : (splits.empty() ? "" : splits[0]);
+    if (!split.empty()) {
+      for (int scene_id : reader.Scenes(split)) {
+        const BopScene s = reader.LoadScene(split, scene_id);
+        for (const auto& kv : s.images) rows[{scene_id, kv.first}] = {scene_id, kv.first, -1, 0, 0, 0};
+      }
+    }
+  } catch (const std::runtime_error& e) {
+    throw ExperimentDbError(std::string("dataset of run ") + run_dir.string() + ": " + e.what());
+  }
+  return rows;
+}
+
+}  // namespace
+
 std::int64_t RecordRun(const std::filesystem::path& db_path, const std::filesystem::path& run_dir) {
   if (!std::filesystem::is_directory(run_dir)) {
     throw ExperimentDbError(run_dir.string() + ": not a run folder (no such directory)");
@@ -946,75 +1046,14 @@ std::int64_t RecordRun(const std::filesystem::path& db_path, const std::filesyst
   rec.scores_json = scores.dump();
   std::filesystem::path dataset_dir = run_dir / "dataset";
   std::vector<double> bench_times;
-
   const std::filesystem::path bench_file = run_dir / "bench.json";
-  if (std::filesystem::exists(bench_file)) {
-    const json bench = ParseJsonFile(bench_file);
-    rec.bench_json = bench.dump();
-    rec.kind = RunKind::kBench;
-    const std::string kind = OptString(bench, bench_file, "kind");
-    if (!kind.empty()) {
-      try {
-        rec.kind = ParseRunKind(kind);
-      } catch (const std::invalid_argument&) {
-        throw ExperimentDbError(FieldError(bench_file, "kind", "expected bench, eval, sweep, optimize or experiment",
-                                           bench.at("kind")));
-      }
-    }
-    rec.preset = OptString(bench, bench_file, "preset");
-    rec.detector = OptString(bench, bench_file, "detector");
-    rec.seed = OptInt(bench, bench_file, "seed");
-    rec.scenes = OptCount(bench, bench_file, "scenes");
-    rec.images = OptCount(bench, bench_file, "images");
-    rec.git = OptString(bench, bench_file, "git");
-    rec.note = OptString(bench, bench_file, "note");
-    // An optimiser's run names its parameter set (bench.json "optimize": {"param_set": ID}).
-    if (auto it = bench.find("optimize"); it != bench.end() && it->is_object() && it->contains("param_set")) {
-      rec.params_id = OptInt(*it, bench_file, "param_set");
-    }
-    if (auto it = bench.find("params"); it != bench.end() && !it->is_null()) {
-      if (!it->is_object()) throw ExperimentDbError(FieldError(bench_file, "params", "expected an object", *it));
-      rec.params_json = it->dump();
-    }
-    const std::string dataset = OptString(bench, bench_file, "dataset");
-    if (!dataset.empty()) {
-      const std::filesystem::path d(dataset);
-      dataset_dir = d.is_absolute() ? d : run_dir / d;
-    }
-    if (auto it = bench.find("time_per_image_s"); it != bench.end() && !it->is_null()) {
-      if (it->is_array()) {
-        for (std::size_t i = 0; i < it->size(); ++i) {
-          if (!(*it)[i].is_number()) {
-            throw ExperimentDbError(FieldError(bench_file, "time_per_image_s[" + std::to_string(i) + "]",
-                                               "expected a number (seconds)", (*it)[i]));
-          }
-          bench_times.push_back((*it)[i].get<double>());
-        }
-      } else if (!it->is_number()) {
-        throw ExperimentDbError(FieldError(bench_file, "time_per_image_s", "expected a list of seconds", *it));
-      }
-    }
-  }
+  if (std::filesystem::exists(bench_file)) ReadBenchJson(bench_file, run_dir, &rec, &dataset_dir, &bench_times);
   if (!rec.images) rec.images = OptCount(scores, scores_file, "images");
 
   // Per-image rows: the dataset's images (when readable), then the results' estimates.
   std::map<std::pair<int, int>, ImageResultRow> rows;
   if (std::filesystem::is_directory(dataset_dir)) {
-    try {
-      BopReader reader(dataset_dir);
-      std::vector<std::string> splits = reader.Splits();
-      const std::string split =
-          std::find(splits.begin(), splits.end(), "test") != splits.end() ? "test"
-                                                                          : (splits.empty() ? "" : splits[0]);
-      if (!split.empty()) {
-        for (int scene_id : reader.Scenes(split)) {
-          const BopScene s = reader.LoadScene(split, scene_id);
-          for (const auto& kv : s.images) rows[{scene_id, kv.first}] = {scene_id, kv.first, -1, 0, 0, 0};
-        }
-      }
-    } catch (const std::runtime_error& e) {
-      throw ExperimentDbError(std::string("dataset of run ") + run_dir.string() + ": " + e.what());
-    }
+    rows = DatasetImageRows(dataset_dir, run_dir);
     if (!rec.scenes) {
       std::set<int> scene_ids;
       for (const auto& kv : rows) scene_ids.insert(kv.first.first);

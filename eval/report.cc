@@ -2,6 +2,7 @@
 #include "eval/report.h"
 
 #include "eval/report_html.h"
+#include "eval/bop_scoring.h"
 #include "eval/score_registry.h"
 
 #include <algorithm>
@@ -291,124 +292,147 @@ double NumberOr(const ojson& j, const std::string& key, double def) {
   return it != j.end() && it->is_number() ? it->get<double>() : def;
 }
 
-// The sweep page (RUN/sweep.json, written by `testbed sweep`).
-ReportSummary WriteSweepReport(const fs::path& run_dir, const ReportOptions& options) {
-  const fs::path sweep_file = run_dir / "sweep.json";
-  const VegaScripts scripts = FindVegaScripts(options.npm_dir);
-  const ojson sweep = ParseObjectFile(sweep_file);
+// A sweep.json (written by `testbed sweep`) with its break rule.
+struct SweepInput {
+  fs::path file;
+  ojson sweep;
+  ojson axes, points, breaks, brk;
+  std::string break_axis, score, rule;
+  double level = 0.5;
+};
+
+SweepInput ReadSweep(const fs::path& sweep_file) {
+  SweepInput in;
+  in.file = sweep_file;
+  in.sweep = ParseObjectFile(sweep_file);
   auto need_array = [&](const char* key) -> const ojson& {
-    auto it = sweep.find(key);
-    if (it == sweep.end() || !it->is_array()) {
+    auto it = in.sweep.find(key);
+    if (it == in.sweep.end() || !it->is_array()) {
       throw std::runtime_error(sweep_file.string() + ": field " + key + ": expected a list");
     }
     return *it;
   };
-  const ojson& axes = need_array("axes");
-  const ojson& points = need_array("points");
-  const ojson& breaks = need_array("breaking_points");
-  if (axes.empty()) throw std::runtime_error(sweep_file.string() + ": field axes: empty");
-  const ojson brk = sweep.value("break", ojson::object());
-  const std::string break_axis = brk.value("axis", axes[0].value("key", std::string()));
-  const std::string score = brk.value("score", std::string("recall"));
-  const double level = NumberOr(brk, "level", 0.5);
-  const std::string rule = brk.value("rule", score);
+  in.axes = need_array("axes");
+  in.points = need_array("points");
+  in.breaks = need_array("breaking_points");
+  if (in.axes.empty()) throw std::runtime_error(sweep_file.string() + ": field axes: empty");
+  in.brk = in.sweep.value("break", ojson::object());
+  in.break_axis = in.brk.value("axis", in.axes[0].value("key", std::string()));
+  in.score = in.brk.value("score", std::string("recall"));
+  in.level = NumberOr(in.brk, "level", 0.5);
+  in.rule = in.brk.value("rule", in.score);
+  return in;
+}
 
-  ReportSummary summary;
-  const fs::path out_dir = options.out_dir.empty() ? run_dir / "report" : options.out_dir;
-  fs::create_directories(out_dir);
+// "series" of a point: the other axes' values.
+std::string SeriesOf(const SweepInput& in, const ojson& knobs) {
+  std::string s;
+  for (const ojson& a : in.axes) {
+    const std::string k = a.value("key", std::string());
+    if (k == in.break_axis) continue;
+    auto v = knobs.find(k);
+    s += (s.empty() ? "" : ", ") + k + "=" + (v != knobs.end() && v->is_number() ? Num(v->get<double>(), 4) : "?");
+  }
+  return s.empty() ? std::string("all") : s;
+}
 
-  // Rows: one per (point, measure) for the curves; "series" = the other axes' values.
-  auto series_of = [&](const ojson& knobs) {
-    std::string s;
-    for (const ojson& a : axes) {
-      const std::string k = a.value("key", std::string());
-      if (k == break_axis) continue;
-      auto v = knobs.find(k);
-      s += (s.empty() ? "" : ", ") + k + "=" + (v != knobs.end() && v->is_number() ? Num(v->get<double>(), 4) : "?");
-    }
-    return s.empty() ? std::string("all") : s;
-  };
+// Rows of the sweep's charts: one per (point, measure).
+struct SweepRows {
   ojson break_rows = ojson::array(), score_rows = ojson::array(), time_rows = ojson::array(),
-        measured_rows = ojson::array();
+        measured_rows = ojson::array(), break_marks = ojson::array();
   std::vector<std::string> rate_keys;
-  for (const ojson& p : points) {
-    const ojson knobs = p.value("knobs", ojson::object());
-    const ojson scores = p.value("scores", ojson::object());
-    if (!knobs.contains(break_axis) || !knobs[break_axis].is_number()) {
-      throw std::runtime_error(sweep_file.string() + ": point " + p.value("dir", std::string("?")) +
-                               ": knobs has no number for " + break_axis);
-    }
-    const double x = knobs[break_axis].get<double>();
-    const std::string series = series_of(knobs);
-    if (scores.contains(score) && scores[score].is_number()) {
-      ojson r{{"knob", x}, {"value", scores[score].get<double>()}, {"series", series}, {"point", p.value("dir", "")}};
-      if (score == "recall" && p.contains("ci") && p["ci"].contains("recall")) {
-        r["lo"] = NumberOr(p["ci"]["recall"], "lo", 0);
-        r["hi"] = NumberOr(p["ci"]["recall"], "hi", 0);
-      }
-      break_rows.push_back(r);
-    }
-    for (const std::string& k : BinPlotScoreKeys()) {
-      if (!scores.contains(k) || !scores[k].is_number()) continue;
-      if (std::find(rate_keys.begin(), rate_keys.end(), k) == rate_keys.end()) rate_keys.push_back(k);
-      score_rows.push_back({{"knob", x}, {"value", scores[k].get<double>()}, {"measure", LabelOf(k)},
-                            {"series", series}});
-    }
-    if (scores.contains("time_per_image_s") && scores["time_per_image_s"].is_number()) {
-      time_rows.push_back({{"knob", x}, {"time_ms", scores["time_per_image_s"].get<double>() * 1000},
-                           {"series", series}});
-    }
-    if (auto mk = p.find("measured_knobs"); mk != p.end() && mk->is_object()) {
-      for (const auto& kv : mk->items()) {
-        if (!knobs.contains(kv.key()) || !knobs[kv.key()].is_number()) continue;
-        measured_rows.push_back({{"requested", knobs[kv.key()].get<double>()},
-                                 {"measured", NumberOr(kv.value(), "value", 0)},
-                                 {"knob", kv.key() + " (" + kv.value().value("stat", std::string()) + ")"}});
-      }
-    }
-  }
-  ojson break_marks = ojson::array();
-  for (const ojson& b : breaks) {
-    if (!b.value("found", false) || !b.contains("knob")) continue;
-    const std::string series = series_of(b.value("at", ojson::object()));
-    break_marks.push_back({{"knob", b["knob"].get<double>()}, {"series", series},
-                           {"label", "breaks at " + Num(b["knob"].get<double>(), 4)}});
-  }
+};
 
-  std::vector<Chart> charts;
-  const ojson x_enc = Axis("knob", "quantitative", break_axis);
-  const ojson color = Axis("series", "nominal", "other knobs");
-  if (!break_rows.empty()) {
-    const std::string title = LabelOf(score) + " vs " + break_axis +
-                              (score == "recall" ? " (95 % CI, per-scene bootstrap)" : "");
-    Chart c{"sweep_break", title, BaseSpec(title, break_rows)};
-    ojson layers = ojson::array();
-    if (score == "recall") {
-      layers.push_back({{"mark", {{"type", "area"}, {"opacity", 0.25}}},
-                        {"encoding", {{"x", x_enc}, {"y", {{"field", "lo"}, {"type", "quantitative"}}},
-                                      {"y2", {{"field", "hi"}}}, {"color", color}}}});
-    }
-    ojson y{{"field", "value"}, {"type", "quantitative"}, {"title", LabelOf(score)}};
-    if (const ScoreInfo* info = FindScore(score); !info || info->rate) y["scale"] = {{"domain", {0, 1}}};
-    layers.push_back({{"mark", {{"type", "line"}, {"point", true}, {"tooltip", true}}},
-                      {"encoding", {{"x", x_enc}, {"y", y}, {"color", color}}}});
-    layers.push_back({{"data", {{"values", ojson::array({ojson{{"level", level}, {"rule", rule}}})}}},
-                      {"mark", {{"type", "rule"}, {"strokeDash", {4, 4}}, {"color", "gray"}}},
-                      {"encoding", {{"y", {{"field", "level"}, {"type", "quantitative"}}}}}});
-    if (!break_marks.empty()) {
-      layers.push_back({{"data", {{"values", break_marks}}},
-                        {"mark", {{"type", "rule"}, {"color", "#d62728"}, {"strokeWidth", 2}}},
-                        {"encoding", {{"x", {{"field", "knob"}, {"type", "quantitative"}}}}}});
-      layers.push_back({{"data", {{"values", break_marks}}},
-                        {"mark", {{"type", "text"}, {"align", "left"}, {"dx", 4}, {"color", "#d62728"}}},
-                        {"encoding", {{"x", {{"field", "knob"}, {"type", "quantitative"}}},
-                                      {"y", {{"value", 12}}}, {"text", {{"field", "label"}}}}}});
-    }
-    c.spec["layer"] = layers;
-    charts.push_back(c);
+void AddPointRows(const SweepInput& in, const ojson& p, SweepRows* rows) {
+  const ojson knobs = p.value("knobs", ojson::object());
+  const ojson scores = p.value("scores", ojson::object());
+  if (!knobs.contains(in.break_axis) || !knobs[in.break_axis].is_number()) {
+    throw std::runtime_error(in.file.string() + ": point " + p.value("dir", std::string("?")) +
+                             ": knobs has no number for " + in.break_axis);
   }
-  if (!score_rows.empty()) {
-    Chart c{"sweep_scores", "Scores vs " + break_axis, BaseSpec("Scores vs " + break_axis, score_rows)};
+  const double x = knobs[in.break_axis].get<double>();
+  const std::string series = SeriesOf(in, knobs);
+  if (scores.contains(in.score) && scores[in.score].is_number()) {
+    ojson r{{"knob", x}, {"value", scores[in.score].get<double>()}, {"series", series}, {"point", p.value("dir", "")}};
+    if (in.score == "recall" && p.contains("ci") && p["ci"].contains("recall")) {
+      r["lo"] = NumberOr(p["ci"]["recall"], "lo", 0);
+      r["hi"] = NumberOr(p["ci"]["recall"], "hi", 0);
+    }
+    rows->break_rows.push_back(r);
+  }
+  for (const std::string& k : BinPlotScoreKeys()) {
+    if (!scores.contains(k) || !scores[k].is_number()) continue;
+    if (std::find(rows->rate_keys.begin(), rows->rate_keys.end(), k) == rows->rate_keys.end()) {
+      rows->rate_keys.push_back(k);
+    }
+    rows->score_rows.push_back({{"knob", x}, {"value", scores[k].get<double>()}, {"measure", LabelOf(k)},
+                                {"series", series}});
+  }
+  if (scores.contains("time_per_image_s") && scores["time_per_image_s"].is_number()) {
+    rows->time_rows.push_back({{"knob", x}, {"time_ms", scores["time_per_image_s"].get<double>() * 1000},
+                               {"series", series}});
+  }
+  if (auto mk = p.find("measured_knobs"); mk != p.end() && mk->is_object()) {
+    for (const auto& kv : mk->items()) {
+      if (!knobs.contains(kv.key()) || !knobs[kv.key()].is_number()) continue;
+      rows->measured_rows.push_back({{"requested", knobs[kv.key()].get<double>()},
+                                     {"measured", NumberOr(kv.value(), "value", 0)},
+                                     {"knob", kv.key() + " (" + kv.value().value("stat", std::string()) + ")"}});
+    }
+  }
+}
+
+SweepRows CollectSweepRows(const SweepInput& in) {
+  SweepRows rows;
+  for (const ojson& p : in.points) AddPointRows(in, p, &rows);
+  for (const ojson& b : in.breaks) {
+    if (!b.value("found", false) || !b.contains("knob")) continue;
+    const std::string series = SeriesOf(in, b.value("at", ojson::object()));
+    rows.break_marks.push_back({{"knob", b["knob"].get<double>()}, {"series", series},
+                                {"label", "breaks at " + Num(b["knob"].get<double>(), 4)}});
+  }
+  return rows;
+}
+
+// The break score over the break axis, with its CI (recall), level and breaking points.
+Chart SweepBreakChart(const SweepInput& in, const SweepRows& rows, const ojson& x_enc, const ojson& color) {
+  const std::string title = LabelOf(in.score) + " vs " + in.break_axis +
+                            (in.score == "recall" ? " (95 % CI, per-scene bootstrap)" : "");
+  Chart c{"sweep_break", title, BaseSpec(title, rows.break_rows)};
+  ojson layers = ojson::array();
+  if (in.score == "recall") {
+    layers.push_back({{"mark", {{"type", "area"}, {"opacity", 0.25}}},
+                      {"encoding", {{"x", x_enc}, {"y", {{"field", "lo"}, {"type", "quantitative"}}},
+                                    {"y2", {{"field", "hi"}}}, {"color", color}}}});
+  }
+  ojson y{{"field", "value"}, {"type", "quantitative"}, {"title", LabelOf(in.score)}};
+  if (const ScoreInfo* info = FindScore(in.score); !info || info->rate) y["scale"] = {{"domain", {0, 1}}};
+  layers.push_back({{"mark", {{"type", "line"}, {"point", true}, {"tooltip", true}}},
+                    {"encoding", {{"x", x_enc}, {"y", y}, {"color", color}}}});
+  layers.push_back({{"data", {{"values", ojson::array({ojson{{"level", in.level}, {"rule", in.rule}}})}}},
+                    {"mark", {{"type", "rule"}, {"strokeDash", {4, 4}}, {"color", "gray"}}},
+                    {"encoding", {{"y", {{"field", "level"}, {"type", "quantitative"}}}}}});
+  if (!rows.break_marks.empty()) {
+    layers.push_back({{"data", {{"values", rows.break_marks}}},
+                      {"mark", {{"type", "rule"}, {"color", "#d62728"}, {"strokeWidth", 2}}},
+                      {"encoding", {{"x", {{"field", "knob"}, {"type", "quantitative"}}}}}});
+    layers.push_back({{"data", {{"values", rows.break_marks}}},
+                      {"mark", {{"type", "text"}, {"align", "left"}, {"dx", 4}, {"color", "#d62728"}}},
+                      {"encoding", {{"x", {{"field", "knob"}, {"type", "quantitative"}}},
+                                    {"y", {{"value", 12}}}, {"text", {{"field", "label"}}}}}});
+  }
+  c.spec["layer"] = layers;
+  return c;
+}
+
+std::vector<Chart> SweepCharts(const SweepInput& in, const SweepRows& rows, ReportSummary* summary) {
+  std::vector<Chart> charts;
+  const std::string& axis = in.break_axis;
+  const ojson x_enc = Axis("knob", "quantitative", axis);
+  const ojson color = Axis("series", "nominal", "other knobs");
+  if (!rows.break_rows.empty()) charts.push_back(SweepBreakChart(in, rows, x_enc, color));
+  if (!rows.score_rows.empty()) {
+    Chart c{"sweep_scores", "Scores vs " + axis, BaseSpec("Scores vs " + axis, rows.score_rows)};
     c.spec["mark"] = {{"type", "line"}, {"point", true}, {"tooltip", true}};
     c.spec["encoding"] = {{"x", x_enc},
                           {"y", {{"field", "value"}, {"type", "quantitative"}, {"title", "rate"},
@@ -417,44 +441,33 @@ ReportSummary WriteSweepReport(const fs::path& run_dir, const ReportOptions& opt
                           {"strokeDash", color}};
     charts.push_back(c);
   }
-  if (!time_rows.empty()) {
-    Chart c{"sweep_time", "Time per image (median) vs " + break_axis,
-            BaseSpec("Time per image (median) vs " + break_axis, time_rows)};
+  if (!rows.time_rows.empty()) {
+    Chart c{"sweep_time", "Time per image (median) vs " + axis,
+            BaseSpec("Time per image (median) vs " + axis, rows.time_rows)};
     c.spec["mark"] = {{"type", "line"}, {"point", true}, {"tooltip", true}};
     c.spec["encoding"] = {{"x", x_enc}, {"y", Axis("time_ms", "quantitative", "time per image (ms)")},
                           {"color", color}};
     charts.push_back(c);
   } else {
-    summary.notes.push_back("no per-image times in the points' scores");
+    summary->notes.push_back("no per-image times in the points' scores");
   }
-  if (!measured_rows.empty()) {
-    Chart c{"sweep_measured", "Measured vs requested knob", BaseSpec("Measured vs requested knob", measured_rows)};
+  if (!rows.measured_rows.empty()) {
+    Chart c{"sweep_measured", "Measured vs requested knob", BaseSpec("Measured vs requested knob", rows.measured_rows)};
     c.spec["mark"] = {{"type", "line"}, {"point", true}, {"tooltip", true}};
     c.spec["encoding"] = {{"x", Axis("requested", "quantitative", "requested value")},
                           {"y", Axis("measured", "quantitative", "measured (scene statistics)")},
                           {"color", Axis("knob", "nominal", "knob")}};
     charts.push_back(c);
   }
-  for (const Chart& c : charts) summary.plots.push_back(c.id);
+  for (const Chart& c : charts) summary->plots.push_back(c.id);
+  return charts;
+}
 
+// Cards of the breaking points, then the sweep's own fields.
+std::string SweepBreaksAndInfoHtml(const SweepInput& in) {
   std::ostringstream h;
-  const std::string detector = sweep.value("detector", std::string());
-  std::string title = "sweep: " + detector + " on " + sweep.value("preset", std::string());
-  h << PageHead(title, scripts);
-  h << "</head>\n<body data-plots=\"" << charts.size() << "\" data-overlays=\"0\" data-kind=\"sweep\">\n";
-  h << "<h1>" << Html(title) << "</h1>\n<p class=\"sub\">" << Html(fs::absolute(run_dir).lexically_normal().string())
-    << "</p>\n";
-  if (detector == "gt-perturbed") {
-    h << "<div class=\"note reference\" id=\"reference-note\"><b>gt-perturbed: reference detector, not a "
-         "pipeline.</b> Its estimates are the ground-truth poses with added noise; its curves check the "
-         "scoring and the noise model, not a detection method.</div>\n";
-  }
-  if (!sweep.value("complete", true)) {
-    h << "<div class=\"note\" id=\"incomplete-note\">Incomplete sweep: " << sweep.value("points_done", 0) << " of "
-      << sweep.value("points_total", 0) << " grid points finished (rerun the same command to go on).</div>\n";
-  }
   h << "<h2>Breaking point</h2>\n<div class=\"cards\" id=\"headline\">\n";
-  for (const ojson& b : breaks) {
+  for (const ojson& b : in.breaks) {
     std::string at;
     const ojson at_knobs = b.value("at", ojson::object());
     for (const auto& kv : at_knobs.items()) {
@@ -462,62 +475,91 @@ ReportSummary WriteSweepReport(const fs::path& run_dir, const ReportOptions& opt
     }
     h << "<div class=\"card\" data-key=\"breaking_point\"><div class=\"v\">"
       << (b.value("found", false) ? Num(b["knob"].get<double>(), 4) : std::string("not reached"))
-      << "</div><div class=\"k\">" << Html(b.value("axis", std::string())) << " where " << Html(rule) << Html(at)
+      << "</div><div class=\"k\">" << Html(b.value("axis", std::string())) << " where " << Html(in.rule) << Html(at)
       << (b.value("at_first_point", false) ? " (already at the first point)" : "") << "</div></div>\n";
   }
-  h << "</div>\n<p>" << Html(brk.value("semantics", std::string())) << "</p>\n";
-
+  h << "</div>\n<p>" << Html(in.brk.value("semantics", std::string())) << "</p>\n";
   h << "<h2>Sweep</h2>\n<table class=\"info\" id=\"run-info\">\n";
   for (const char* k : {"preset", "detector", "detector_description", "params", "sensor", "seed", "scenes", "axes",
                         "points_total", "points_done", "timing", "note"}) {
-    auto it = sweep.find(k);
-    if (it == sweep.end()) continue;
+    auto it = in.sweep.find(k);
+    if (it == in.sweep.end()) continue;
     h << "<tr><th>" << k << "</th><td>" << CellOf(*it) << "</td></tr>\n";
   }
   h << "</table>\n";
+  return h.str();
+}
 
-  h << "<h2>Plots</h2>\n" << ChartsHtml(charts);
+std::string SweepPointRowHtml(const SweepInput& in, const ojson& p, const std::vector<std::string>& rate_keys) {
+  std::ostringstream h;
+  const ojson knobs = p.value("knobs", ojson::object());
+  const ojson scores = p.value("scores", ojson::object());
+  h << "<tr><td>" << Html(p.value("dir", std::string())) << "</td>";
+  for (const ojson& a : in.axes) {
+    const std::string k = a.value("key", std::string());
+    h << "<td class=\"n\">" << (knobs.contains(k) && knobs[k].is_number() ? Num(knobs[k].get<double>(), 4) : "")
+      << "</td>";
+  }
+  std::string measured;
+  const ojson measured_knobs = p.value("measured_knobs", ojson::object());
+  for (const auto& kv : measured_knobs.items()) {
+    measured += kv.value().value("stat", std::string()) + " " + Num(NumberOr(kv.value(), "value", 0), 3) + " ";
+  }
+  h << "<td>" << Html(measured) << "</td>";
+  for (const std::string& k : rate_keys) {
+    h << "<td class=\"n\">" << (scores.contains(k) ? FormatMeasure(k, scores[k].get<double>()) : "") << "</td>";
+  }
+  std::string ci;
+  if (p.contains("ci") && p["ci"].contains("recall")) {
+    ci = "[" + Num(NumberOr(p["ci"]["recall"], "lo", 0)) + ", " + Num(NumberOr(p["ci"]["recall"], "hi", 0)) + "]";
+  }
+  h << "<td class=\"n\">" << ci << "</td><td class=\"n\">"
+    << (scores.contains("time_per_image_s") ? FormatMeasure("time_per_image_s", scores["time_per_image_s"].get<double>())
+                                            : "")
+    << "</td></tr>\n";
+  return h.str();
+}
 
-  // Points table.
+std::string SweepPointsHtml(const SweepInput& in, const std::vector<std::string>& rate_keys) {
+  std::ostringstream h;
   h << "<h2>Grid points</h2>\n<table id=\"points\">\n<tr><th>point</th>";
-  for (const ojson& a : axes) h << "<th>" << Html(a.value("key", std::string())) << "</th>";
+  for (const ojson& a : in.axes) h << "<th>" << Html(a.value("key", std::string())) << "</th>";
   h << "<th>measured</th>";
   for (const std::string& k : rate_keys) h << "<th>" << Html(LabelOf(k)) << "</th>";
   h << "<th>recall 95 % CI</th><th>time / image</th></tr>\n";
-  for (const ojson& p : points) {
-    const ojson knobs = p.value("knobs", ojson::object());
-    const ojson scores = p.value("scores", ojson::object());
-    h << "<tr><td>" << Html(p.value("dir", std::string())) << "</td>";
-    for (const ojson& a : axes) {
-      const std::string k = a.value("key", std::string());
-      h << "<td class=\"n\">" << (knobs.contains(k) && knobs[k].is_number() ? Num(knobs[k].get<double>(), 4) : "")
-        << "</td>";
-    }
-    std::string measured;
-    const ojson measured_knobs = p.value("measured_knobs", ojson::object());
-    for (const auto& kv : measured_knobs.items()) {
-      measured += kv.value().value("stat", std::string()) + " " + Num(NumberOr(kv.value(), "value", 0), 3) + " ";
-    }
-    h << "<td>" << Html(measured) << "</td>";
-    for (const std::string& k : rate_keys) {
-      h << "<td class=\"n\">" << (scores.contains(k) ? FormatMeasure(k, scores[k].get<double>()) : "") << "</td>";
-    }
-    std::string ci;
-    if (p.contains("ci") && p["ci"].contains("recall")) {
-      ci = "[" + Num(NumberOr(p["ci"]["recall"], "lo", 0)) + ", " + Num(NumberOr(p["ci"]["recall"], "hi", 0)) + "]";
-    }
-    h << "<td class=\"n\">" << ci << "</td><td class=\"n\">"
-      << (scores.contains("time_per_image_s") ? FormatMeasure("time_per_image_s", scores["time_per_image_s"].get<double>())
-                                              : "")
-      << "</td></tr>\n";
-  }
+  for (const ojson& p : in.points) h << SweepPointRowHtml(in, p, rate_keys);
   h << "</table>\n<p>Each point is a bench run folder: <code>testbed report DIR/points/PPPP</code> gives its "
        "full report (breakdowns, overlays).</p>\n";
-  if (!summary.notes.empty()) {
-    h << "<h2>Notes</h2>\n<ul id=\"notes\">\n";
-    for (const std::string& n : summary.notes) h << "<li>" << Html(n) << "</li>\n";
-    h << "</ul>\n";
+  return h.str();
+}
+
+// The sweep page (RUN/sweep.json, written by `testbed sweep`).
+ReportSummary WriteSweepReport(const fs::path& run_dir, const ReportOptions& options) {
+  const fs::path sweep_file = run_dir / "sweep.json";
+  const VegaScripts scripts = FindVegaScripts(options.npm_dir);
+  const SweepInput in = ReadSweep(sweep_file);
+  ReportSummary summary;
+  const fs::path out_dir = options.out_dir.empty() ? run_dir / "report" : options.out_dir;
+  fs::create_directories(out_dir);
+  const SweepRows rows = CollectSweepRows(in);
+  const std::vector<Chart> charts = SweepCharts(in, rows, &summary);
+
+  std::ostringstream h;
+  const std::string detector = in.sweep.value("detector", std::string());
+  std::string title = "sweep: " + detector + " on " + in.sweep.value("preset", std::string());
+  h << PageHead(title, scripts);
+  h << "</head>\n<body data-plots=\"" << charts.size() << "\" data-overlays=\"0\" data-kind=\"sweep\">\n";
+  h << "<h1>" << Html(title) << "</h1>\n<p class=\"sub\">" << Html(fs::absolute(run_dir).lexically_normal().string())
+    << "</p>\n";
+  if (detector == "gt-perturbed") h << ReferenceNote("its curves check the scoring and the noise model");
+  if (!in.sweep.value("complete", true)) {
+    h << "<div class=\"note\" id=\"incomplete-note\">Incomplete sweep: " << in.sweep.value("points_done", 0) << " of "
+      << in.sweep.value("points_total", 0) << " grid points finished (rerun the same command to go on).</div>\n";
   }
+  h << SweepBreaksAndInfoHtml(in);
+  h << "<h2>Plots</h2>\n" << ChartsHtml(charts);
+  h << SweepPointsHtml(in, rows.rate_keys);
+  h << NotesHtml(summary.notes);
   h << "<script>" << EmbedScript() << "</script>\n</body>\n</html>\n";
   summary.index_html = out_dir / "index.html";
   WriteText(summary.index_html, h.str());
@@ -526,48 +568,25 @@ ReportSummary WriteSweepReport(const fs::path& run_dir, const ReportOptions& opt
 
 }  // namespace
 
-ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options) {
-  std::string err;
-  if (!options.Check(&err)) throw std::invalid_argument(err);
-  if (!fs::is_directory(run_dir)) throw std::runtime_error(run_dir.string() + ": not a run folder (no such directory)");
-  if (fs::exists(run_dir / "sweep.json") && !fs::exists(run_dir / "SCORES.json")) {
-    return WriteSweepReport(run_dir, options);
-  }
-  const fs::path scores_file = run_dir / "SCORES.json";
-  if (!fs::exists(scores_file)) {
-    throw std::runtime_error(scores_file.string() + ": missing (testbed bench or testbed eval --out writes it)");
-  }
-  const VegaScripts scripts = FindVegaScripts(options.npm_dir);
-  const ojson scores = ParseObjectFile(scores_file);
-  const fs::path bench_file = run_dir / "bench.json";
-  const ojson bench = fs::exists(bench_file) ? ParseObjectFile(bench_file) : ojson::object();
+namespace {
 
-  ReportSummary summary;
-  const fs::path out_dir = options.out_dir.empty() ? run_dir / "report" : options.out_dir;
-  fs::create_directories(out_dir);
-
-  // ---------------------------------------------------------------- inputs
-  fs::path dataset_dir = options.dataset_dir;
-  if (dataset_dir.empty()) {
-    dataset_dir = run_dir / "dataset";
-    if (auto it = bench.find("dataset"); it != bench.end()) {
-      if (!it->is_string()) {
-        throw std::runtime_error(bench_file.string() + ": field dataset: expected a string (path), got " + it->dump());
-      }
-      const fs::path d(it->get<std::string>());
-      dataset_dir = d.is_absolute() ? d : run_dir / d;
-    }
+// The dataset of a run: options.dataset_dir, else bench.json's "dataset" (relative to the
+// run folder), else RUN/dataset.
+fs::path RunDatasetDir(const fs::path& run_dir, const ojson& bench, const fs::path& bench_file,
+                       const ReportOptions& options) {
+  if (!options.dataset_dir.empty()) return options.dataset_dir;
+  auto it = bench.find("dataset");
+  if (it == bench.end()) return run_dir / "dataset";
+  if (!it->is_string()) {
+    throw std::runtime_error(bench_file.string() + ": field dataset: expected a string (path), got " + it->dump());
   }
-  const fs::path results_file = options.results_file.empty() ? run_dir / "results.csv" : options.results_file;
-  std::vector<PoseEstimate> estimates;
-  const bool have_results = fs::exists(results_file);
-  if (have_results) {
-    estimates = ReadPoseResults(results_file);  // ResultsError names file and line
-  } else {
-    summary.notes.push_back("no results file (" + results_file.string() + "): no overlays");
-  }
+  const fs::path d(it->get<std::string>());
+  return d.is_absolute() ? d : run_dir / d;
+}
 
-  // Per-image times: bench.json's list, else one time per image of the results.
+// Per-image times: bench.json's list, else one time per image of the results.
+std::vector<ImageTime> RunImageTimes(const ojson& bench, const fs::path& bench_file,
+                                     const std::vector<PoseEstimate>& estimates) {
   std::vector<ImageTime> times;
   if (auto it = bench.find("time_per_image_s"); it != bench.end() && it->is_array()) {
     for (std::size_t i = 0; i < it->size(); ++i) {
@@ -593,8 +612,35 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
     }
     for (const auto& [key, t] : per_image) times.push_back({key.first, key.second, t});
   }
+  return times;
+}
 
-  // ---------------------------------------------------------------- charts
+// Histogram and line of the per-image times.
+void AddTimeCharts(const std::vector<ImageTime>& times, std::vector<Chart>* charts) {
+  ojson values = ojson::array();
+  for (std::size_t i = 0; i < times.size(); ++i) {
+    ojson row{{"image", static_cast<int>(i)}, {"time_ms", times[i].time_s * 1000.0}};
+    if (times[i].scene_id >= 0) row["scene_id"] = times[i].scene_id;
+    if (times[i].im_id >= 0) row["im_id"] = times[i].im_id;
+    values.push_back(row);
+  }
+  Chart h{"time_hist", "Time per image (histogram)", BaseSpec("Time per image (histogram)", values)};
+  h.spec["mark"] = {{"type", "bar"}, {"tooltip", true}};
+  h.spec["encoding"] = {{"x", {{"field", "time_ms"}, {"type", "quantitative"}, {"bin", {{"maxbins", 30}}},
+                               {"title", "time per image (ms)"}}},
+                        {"y", {{"aggregate", "count"}, {"type", "quantitative"}, {"title", "images"}}}};
+  charts->push_back(h);
+  Chart l{"time_line", "Time per image (in image order)", BaseSpec("Time per image (in image order)", values)};
+  l.spec["mark"] = {{"type", "line"}, {"point", times.size() <= 200}, {"tooltip", true}};
+  l.spec["encoding"] = {{"x", {{"field", "image"}, {"type", "quantitative"}, {"title", "image (order of the run)"},
+                               {"axis", {{"tickCount", std::min<int>(10, std::max<int>(1, static_cast<int>(times.size()) - 1))},
+                                         {"format", "d"}}}}},
+                        {"y", Axis("time_ms", "quantitative", "time (ms)")}};
+  charts->push_back(l);
+}
+
+// Curves, breakdowns and times of a run.
+std::vector<Chart> RunCharts(const ojson& scores, const std::vector<ImageTime>& times, ReportSummary* summary) {
   std::vector<Chart> charts;
   if (auto c = CurveChart(scores, "pr_curve", "recall", "precision", "pr", "Precision vs recall", "recall",
                           "precision", false)) {
@@ -618,162 +664,160 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
     charts.push_back(*c);
   }
   if (!times.empty()) {
-    ojson values = ojson::array();
-    for (std::size_t i = 0; i < times.size(); ++i) {
-      ojson row{{"image", static_cast<int>(i)}, {"time_ms", times[i].time_s * 1000.0}};
-      if (times[i].scene_id >= 0) row["scene_id"] = times[i].scene_id;
-      if (times[i].im_id >= 0) row["im_id"] = times[i].im_id;
-      values.push_back(row);
-    }
-    Chart h{"time_hist", "Time per image (histogram)", BaseSpec("Time per image (histogram)", values)};
-    h.spec["mark"] = {{"type", "bar"}, {"tooltip", true}};
-    h.spec["encoding"] = {{"x", {{"field", "time_ms"}, {"type", "quantitative"}, {"bin", {{"maxbins", 30}}},
-                                 {"title", "time per image (ms)"}}},
-                          {"y", {{"aggregate", "count"}, {"type", "quantitative"}, {"title", "images"}}}};
-    charts.push_back(h);
-    Chart l{"time_line", "Time per image (in image order)", BaseSpec("Time per image (in image order)", values)};
-    l.spec["mark"] = {{"type", "line"}, {"point", times.size() <= 200}, {"tooltip", true}};
-    l.spec["encoding"] = {{"x", {{"field", "image"}, {"type", "quantitative"}, {"title", "image (order of the run)"},
-                                 {"axis", {{"tickCount", std::min<int>(10, std::max<int>(1, static_cast<int>(times.size()) - 1))},
-                                           {"format", "d"}}}}},
-                          {"y", Axis("time_ms", "quantitative", "time (ms)")}};
-    charts.push_back(l);
+    AddTimeCharts(times, &charts);
   } else {
-    summary.notes.push_back("no per-image times (bench.json time_per_image_s or results.csv time)");
+    summary->notes.push_back("no per-image times (bench.json time_per_image_s or results.csv time)");
   }
-  for (const Chart& c : charts) summary.plots.push_back(c.id);
+  for (const Chart& c : charts) summary->plots.push_back(c.id);
+  return charts;
+}
 
-  // ---------------------------------------------------------------- overlays
-  struct OverlayFigure {
-    std::string file, caption, base64;
-  };
-  std::vector<OverlayFigure> figures;
-  if (options.overlay_images > 0 && have_results) {
-    if (!fs::is_directory(dataset_dir)) {
-      summary.notes.push_back("no dataset at " + dataset_dir.string() + ": no overlays");
-    } else {
-      const BopReader reader(dataset_dir);
-      const std::vector<std::string> splits = reader.Splits();
-      if (std::find(splits.begin(), splits.end(), options.split) == splits.end()) {
-        summary.notes.push_back("dataset " + dataset_dir.string() + " has no split '" + options.split +
-                                "': no overlays");
-      } else {
-        // Images with estimates, evenly spread over the run.
-        std::map<std::pair<int, int>, std::vector<const PoseEstimate*>> by_image;
-        for (const PoseEstimate& e : estimates) by_image[{e.scene_id, e.im_id}].push_back(&e);
-        const std::vector<int> scene_ids = reader.Scenes(options.split);
-        const std::set<int> scene_set(scene_ids.begin(), scene_ids.end());
-        std::vector<std::pair<int, int>> candidates;
-        for (const auto& kv : by_image) {
-          if (scene_set.count(kv.first.first)) candidates.push_back(kv.first);
-        }
-        std::vector<std::pair<int, int>> chosen;
-        const int n = std::min<int>(options.overlay_images, static_cast<int>(candidates.size()));
-        for (int i = 0; i < n; ++i) {
-          chosen.push_back(candidates[static_cast<std::size_t>(i) * candidates.size() / n]);
-        }
-        // Target objects per image (GTs of other objects, e.g. distractors, are not drawn).
-        std::map<std::pair<int, int>, std::set<int>> target_objs;
-        if (fs::exists(reader.Root() / "test_targets_bop19.json")) {
-          for (const BopTarget& t : reader.Targets()) target_objs[{t.scene_id, t.im_id}].insert(t.obj_id);
-        }
-        std::map<int, BopScene> scenes;
-        std::set<int> needed;
-        for (const auto& key : chosen) {
-          if (!scenes.count(key.first)) scenes.emplace(key.first, reader.LoadScene(options.split, key.first));
-          for (const PoseEstimate* e : by_image[key]) needed.insert(e->obj_id);
-          auto img = scenes.at(key.first).images.find(key.second);
-          if (img != scenes.at(key.first).images.end()) {
-            for (const BopGt& g : img->second.gts) needed.insert(g.obj_id);
-          }
-        }
-        const std::map<int, ModelInfo> info = needed.empty() ? std::map<int, ModelInfo>{} : reader.ModelsInfo();
-        ModelLibrary library;
-        std::set<int> missing;
-        for (int obj_id : needed) {
-          const fs::path mp = reader.ModelPath(obj_id);
-          auto it = info.find(obj_id);
-          if (it == info.end() || !fs::exists(mp)) {
-            missing.insert(obj_id);
-            continue;
-          }
-          Model m;
-          m.id = obj_id;
-          char name[32];
-          std::snprintf(name, sizeof(name), "obj_%06d", obj_id);
-          m.name = name;
-          m.category = "bop";
-          m.source = mp.string();
-          m.info = it->second;
-          m.mesh = LoadMesh(mp, 0.001);
-          library.Add(std::move(m));
-        }
-        for (int id : missing) {
-          summary.notes.push_back("object " + std::to_string(id) + " has no model in " + dataset_dir.string() +
-                                  "/models: not outlined");
-        }
-        ObjectDepthRenderer renderer(library);
-        if (!chosen.empty()) fs::create_directories(out_dir / "overlays");
-        for (const auto& key : chosen) {
-          const BopScene& scene = scenes.at(key.first);
-          auto img = scene.images.find(key.second);
-          if (img == scene.images.end()) {
-            summary.notes.push_back("scene " + std::to_string(key.first) + " has no image " +
-                                    std::to_string(key.second) + " (named by the results): skipped");
-            continue;
-          }
-          const cv::Mat rgb = reader.LoadRgb(scene, key.second);
-          const std::set<int>* targets = target_objs.count(key) ? &target_objs.at(key) : nullptr;
-          std::vector<OverlayPose> gts, ests;
-          for (const BopGt& g : img->second.gts) {
-            if (missing.count(g.obj_id) || (targets && !targets->count(g.obj_id))) continue;
-            gts.push_back({g.obj_id, g.cam_from_obj, std::to_string(g.obj_id)});
-          }
-          std::vector<const PoseEstimate*> es = by_image[key];
-          std::stable_sort(es.begin(), es.end(),
-                           [](const PoseEstimate* a, const PoseEstimate* b) { return a->score > b->score; });
-          if (static_cast<int>(es.size()) > options.max_estimates_drawn) es.resize(options.max_estimates_drawn);
-          for (const PoseEstimate* e : es) {
-            if (missing.count(e->obj_id)) continue;
-            ests.push_back({e->obj_id, e->cam_from_obj, std::to_string(e->obj_id) + " " + Num(e->score, 2)});
-          }
-          const cv::Mat overlay = DrawPoseOverlay(rgb, img->second.K, gts, ests, renderer);
-          char file[64];
-          std::snprintf(file, sizeof(file), "%06d_%06d.png", key.first, key.second);
-          std::vector<unsigned char> png;
-          if (!cv::imencode(".png", overlay, png, {cv::IMWRITE_PNG_COMPRESSION, 3})) {
-            throw std::runtime_error((out_dir / "overlays" / file).string() + ": PNG encoding failed");
-          }
-          const fs::path png_path = out_dir / "overlays" / file;
-          WriteText(png_path, std::string(png.begin(), png.end()));
-          summary.overlays.push_back(png_path);
-          figures.push_back({std::string("overlays/") + file,
-                             "scene " + std::to_string(key.first) + ", image " + std::to_string(key.second) + ": " +
-                                 std::to_string(gts.size()) + " GT, " + std::to_string(ests.size()) + " of " +
-                                 std::to_string(by_image[key].size()) + " estimates drawn",
-                             Base64(png)});
-        }
+struct OverlayFigure {
+  std::string file, caption, base64;
+};
+
+using ImageKey = std::pair<int, int>;  // (scene_id, im_id)
+using EstimatesByImage = std::map<ImageKey, std::vector<const PoseEstimate*>>;
+
+// Images with estimates, evenly spread over the run.
+std::vector<ImageKey> ChooseOverlayImages(const BopReader& reader, const EstimatesByImage& by_image,
+                                          const ReportOptions& options) {
+  const std::vector<int> scene_ids = reader.Scenes(options.split);
+  const std::set<int> scene_set(scene_ids.begin(), scene_ids.end());
+  std::vector<ImageKey> candidates;
+  for (const auto& kv : by_image) {
+    if (scene_set.count(kv.first.first)) candidates.push_back(kv.first);
+  }
+  std::vector<ImageKey> chosen;
+  const int n = std::min<int>(options.overlay_images, static_cast<int>(candidates.size()));
+  for (int i = 0; i < n; ++i) chosen.push_back(candidates[static_cast<std::size_t>(i) * candidates.size() / n]);
+  return chosen;
+}
+
+// The models to outline (those of the estimates and GTs of the chosen images) in a
+// library; `missing` gets the ids without a model file.
+void LoadOverlayModels(const BopReader& reader, const std::set<int>& needed, ModelLibrary* library,
+                       std::set<int>* missing) {
+  const std::map<int, ModelInfo> info = needed.empty() ? std::map<int, ModelInfo>{} : reader.ModelsInfo();
+  for (int obj_id : needed) {
+    const fs::path mp = reader.ModelPath(obj_id);
+    auto it = info.find(obj_id);
+    if (it == info.end() || !fs::exists(mp)) {
+      missing->insert(obj_id);
+      continue;
+    }
+    library->Add(BopDatasetModel(reader, obj_id, it->second, LoadMesh(mp, 0.001)));
+  }
+}
+
+// Overlays of GT (target objects only) and the top estimates on sampled images.
+class OverlayPainter {
+ public:
+  OverlayPainter(const BopReader& reader, const fs::path& dataset_dir, const fs::path& out_dir,
+                 const ReportOptions& options, const std::vector<PoseEstimate>& estimates)
+      : reader_(reader), dataset_dir_(dataset_dir), out_dir_(out_dir), options_(options) {
+    for (const PoseEstimate& e : estimates) by_image_[{e.scene_id, e.im_id}].push_back(&e);
+  }
+
+  std::vector<OverlayFigure> Paint(ReportSummary* summary) {
+    const std::vector<ImageKey> chosen = ChooseOverlayImages(reader_, by_image_, options_);
+    // Target objects per image (GTs of other objects, e.g. distractors, are not drawn).
+    if (fs::exists(reader_.Root() / "test_targets_bop19.json")) {
+      for (const BopTarget& t : reader_.Targets()) target_objs_[{t.scene_id, t.im_id}].insert(t.obj_id);
+    }
+    std::set<int> needed;
+    for (const auto& key : chosen) {
+      if (!scenes_.count(key.first)) scenes_.emplace(key.first, reader_.LoadScene(options_.split, key.first));
+      for (const PoseEstimate* e : by_image_[key]) needed.insert(e->obj_id);
+      auto img = scenes_.at(key.first).images.find(key.second);
+      if (img != scenes_.at(key.first).images.end()) {
+        for (const BopGt& g : img->second.gts) needed.insert(g.obj_id);
       }
     }
+    ModelLibrary library;
+    LoadOverlayModels(reader_, needed, &library, &missing_);
+    for (int id : missing_) {
+      summary->notes.push_back("object " + std::to_string(id) + " has no model in " + dataset_dir_.string() +
+                               "/models: not outlined");
+    }
+    ObjectDepthRenderer renderer(library);
+    if (!chosen.empty()) fs::create_directories(out_dir_ / "overlays");
+    std::vector<OverlayFigure> figures;
+    for (const auto& key : chosen) {
+      const BopScene& scene = scenes_.at(key.first);
+      auto img = scene.images.find(key.second);
+      if (img == scene.images.end()) {
+        summary->notes.push_back("scene " + std::to_string(key.first) + " has no image " +
+                                 std::to_string(key.second) + " (named by the results): skipped");
+        continue;
+      }
+      figures.push_back(PaintImage(key, scene, img->second, renderer, summary));
+    }
+    return figures;
   }
 
-  // ---------------------------------------------------------------- page
+ private:
+  OverlayFigure PaintImage(const ImageKey& key, const BopScene& scene, const BopImage& img,
+                           ObjectDepthRenderer& renderer, ReportSummary* summary) {
+    const cv::Mat rgb = reader_.LoadRgb(scene, key.second);
+    const std::set<int>* targets = target_objs_.count(key) ? &target_objs_.at(key) : nullptr;
+    std::vector<OverlayPose> gts, ests;
+    for (const BopGt& g : img.gts) {
+      if (missing_.count(g.obj_id) || (targets && !targets->count(g.obj_id))) continue;
+      gts.push_back({g.obj_id, g.cam_from_obj, std::to_string(g.obj_id)});
+    }
+    std::vector<const PoseEstimate*> es = by_image_[key];
+    std::stable_sort(es.begin(), es.end(),
+                     [](const PoseEstimate* a, const PoseEstimate* b) { return a->score > b->score; });
+    if (static_cast<int>(es.size()) > options_.max_estimates_drawn) es.resize(options_.max_estimates_drawn);
+    for (const PoseEstimate* e : es) {
+      if (missing_.count(e->obj_id)) continue;
+      ests.push_back({e->obj_id, e->cam_from_obj, std::to_string(e->obj_id) + " " + Num(e->score, 2)});
+    }
+    const cv::Mat overlay = DrawPoseOverlay(rgb, img.K, gts, ests, renderer);
+    char file[64];
+    std::snprintf(file, sizeof(file), "%06d_%06d.png", key.first, key.second);
+    std::vector<unsigned char> png;
+    if (!cv::imencode(".png", overlay, png, {cv::IMWRITE_PNG_COMPRESSION, 3})) {
+      throw std::runtime_error((out_dir_ / "overlays" / file).string() + ": PNG encoding failed");
+    }
+    const fs::path png_path = out_dir_ / "overlays" / file;
+    WriteText(png_path, std::string(png.begin(), png.end()));
+    summary->overlays.push_back(png_path);
+    return {std::string("overlays/") + file,
+            "scene " + std::to_string(key.first) + ", image " + std::to_string(key.second) + ": " +
+                std::to_string(gts.size()) + " GT, " + std::to_string(ests.size()) + " of " +
+                std::to_string(by_image_[key].size()) + " estimates drawn",
+            Base64(png)};
+  }
+
+  const BopReader& reader_;
+  const fs::path dataset_dir_, out_dir_;
+  const ReportOptions& options_;
+  EstimatesByImage by_image_;
+  std::map<ImageKey, std::set<int>> target_objs_;
+  std::map<int, BopScene> scenes_;
+  std::set<int> missing_;
+};
+
+std::vector<OverlayFigure> RunOverlays(const fs::path& dataset_dir, const fs::path& out_dir,
+                                       const ReportOptions& options, const std::vector<PoseEstimate>& estimates,
+                                       ReportSummary* summary) {
+  if (!fs::is_directory(dataset_dir)) {
+    summary->notes.push_back("no dataset at " + dataset_dir.string() + ": no overlays");
+    return {};
+  }
+  const BopReader reader(dataset_dir);
+  const std::vector<std::string> splits = reader.Splits();
+  if (std::find(splits.begin(), splits.end(), options.split) == splits.end()) {
+    summary->notes.push_back("dataset " + dataset_dir.string() + " has no split '" + options.split + "': no overlays");
+    return {};
+  }
+  return OverlayPainter(reader, dataset_dir, out_dir, options, estimates).Paint(summary);
+}
+
+std::string HeadlineHtml(const ojson& scores) {
   std::ostringstream h;
-  const std::string title = RunTitle(bench, run_dir);
-  h << PageHead(title, scripts);
-  h << "</head>\n<body data-plots=\"" << charts.size() << "\" data-overlays=\"" << figures.size() << "\">\n";
-  h << "<h1>" << Html(title) << "</h1>\n<p class=\"sub\">"
-    << Html(fs::absolute(run_dir).lexically_normal().string()) << "</p>\n";
-
-  std::string detector;
-  if (auto it = bench.find("detector"); it != bench.end() && it->is_string()) detector = it->get<std::string>();
-  if (detector == "gt-perturbed") {
-    h << "<div class=\"note reference\" id=\"reference-note\"><b>gt-perturbed: reference detector, not a "
-         "pipeline.</b> Its estimates are the ground-truth poses with added noise; its scores check the "
-         "scoring and the noise model, not a detection method.</div>\n";
-  }
-
-  // Headline numbers.
   h << "<h2>Headline</h2>\n<div class=\"cards\" id=\"headline\">\n";
   int cards = 0;
   for (const ScoreInfo& m : ScoreRegistry()) {
@@ -786,8 +830,11 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
   }
   if (cards == 0) h << "<p>SCORES.json holds none of the headline measures.</p>\n";
   h << "</div>\n";
+  return h.str();
+}
 
-  // Run info.
+std::string RunInfoHtml(const ojson& bench, const ojson& scores) {
+  std::ostringstream h;
   h << "<h2>Run</h2>\n<table class=\"info\" id=\"run-info\">\n";
   if (bench.empty()) {
     h << "<tr><th>bench.json</th><td>absent (an eval output folder)</td></tr>\n";
@@ -804,54 +851,104 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
   char when[32];
   std::strftime(when, sizeof(when), "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&now));
   h << "<tr><th>report written</th><td>" << when << "</td></tr>\n</table>\n";
+  return h.str();
+}
 
-  // Plots.
-  h << "<h2>Plots</h2>\n";
-  if (charts.empty()) h << "<p>No curves, breakdowns or times in this run.</p>\n";
-  h << ChartsHtml(charts);
-
-  // Per-object table.
-  if (auto b = scores.find("breakdowns"); b != scores.end() && b->is_object()) {
-    if (auto g = b->find("object"); g != b->end() && g->is_object() && !g->empty()) {
-      const std::vector<std::string> keys = NumericKeys(*g);
-      h << "<h2>Per object</h2>\n<table id=\"per-object\">\n<tr><th>obj_id</th>";
-      for (const std::string& k : keys) h << "<th>" << Html(LabelOf(k)) << "</th>";
-      h << "</tr>\n";
-      for (const auto& kv : g->items()) {
-        h << "<tr><td>" << Html(kv.key()) << "</td>";
-        for (const std::string& k : keys) {
-          h << "<td class=\"n\">";
-          if (kv.value().is_object()) {
-            auto v = kv.value().find(k);
-            if (v != kv.value().end() && v->is_number()) h << FormatMeasure(k, v->get<double>());
-          }
-          h << "</td>";
-        }
-        h << "</tr>\n";
+std::string PerObjectHtml(const ojson& scores) {
+  auto b = scores.find("breakdowns");
+  if (b == scores.end() || !b->is_object()) return "";
+  auto g = b->find("object");
+  if (g == b->end() || !g->is_object() || g->empty()) return "";
+  std::ostringstream h;
+  const std::vector<std::string> keys = NumericKeys(*g);
+  h << "<h2>Per object</h2>\n<table id=\"per-object\">\n<tr><th>obj_id</th>";
+  for (const std::string& k : keys) h << "<th>" << Html(LabelOf(k)) << "</th>";
+  h << "</tr>\n";
+  for (const auto& kv : g->items()) {
+    h << "<tr><td>" << Html(kv.key()) << "</td>";
+    for (const std::string& k : keys) {
+      h << "<td class=\"n\">";
+      if (kv.value().is_object()) {
+        auto v = kv.value().find(k);
+        if (v != kv.value().end() && v->is_number()) h << FormatMeasure(k, v->get<double>());
       }
-      h << "</table>\n";
+      h << "</td>";
     }
+    h << "</tr>\n";
   }
+  h << "</table>\n";
+  return h.str();
+}
 
-  // Overlays.
+std::string OverlaysHtml(const std::vector<OverlayFigure>& figures) {
+  std::ostringstream h;
   h << "<h2>Detections against ground truth</h2>\n";
   if (figures.empty()) {
     h << "<p>No overlays.</p>\n";
+    return h.str();
+  }
+  h << "<p class=\"legend\"><span style=\"background:#3cdc3c\">ground truth</span>"
+       "<span style=\"background:#ff5a00\">estimates (obj_id score)</span></p>\n<div id=\"overlays\">\n";
+  for (const OverlayFigure& f : figures) {
+    h << "<figure><img alt=\"" << Html(f.caption) << "\" data-file=\"" << Html(f.file)
+      << "\" src=\"data:image/png;base64," << f.base64 << "\"><figcaption>" << Html(f.caption)
+      << "</figcaption></figure>\n";
+  }
+  h << "</div>\n";
+  return h.str();
+}
+
+}  // namespace
+
+ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options) {
+  std::string err;
+  if (!options.Check(&err)) throw std::invalid_argument(err);
+  if (!fs::is_directory(run_dir)) throw std::runtime_error(run_dir.string() + ": not a run folder (no such directory)");
+  if (fs::exists(run_dir / "sweep.json") && !fs::exists(run_dir / "SCORES.json")) {
+    return WriteSweepReport(run_dir, options);
+  }
+  const fs::path scores_file = run_dir / "SCORES.json";
+  if (!fs::exists(scores_file)) {
+    throw std::runtime_error(scores_file.string() + ": missing (testbed bench or testbed eval --out writes it)");
+  }
+  const VegaScripts scripts = FindVegaScripts(options.npm_dir);
+  const ojson scores = ParseObjectFile(scores_file);
+  const fs::path bench_file = run_dir / "bench.json";
+  const ojson bench = fs::exists(bench_file) ? ParseObjectFile(bench_file) : ojson::object();
+
+  ReportSummary summary;
+  const fs::path out_dir = options.out_dir.empty() ? run_dir / "report" : options.out_dir;
+  fs::create_directories(out_dir);
+
+  const fs::path dataset_dir = RunDatasetDir(run_dir, bench, bench_file, options);
+  const fs::path results_file = options.results_file.empty() ? run_dir / "results.csv" : options.results_file;
+  std::vector<PoseEstimate> estimates;
+  const bool have_results = fs::exists(results_file);
+  if (have_results) {
+    estimates = ReadPoseResults(results_file);  // ResultsError names file and line
   } else {
-    h << "<p class=\"legend\"><span style=\"background:#3cdc3c\">ground truth</span>"
-         "<span style=\"background:#ff5a00\">estimates (obj_id score)</span></p>\n<div id=\"overlays\">\n";
-    for (const OverlayFigure& f : figures) {
-      h << "<figure><img alt=\"" << Html(f.caption) << "\" data-file=\"" << Html(f.file)
-        << "\" src=\"data:image/png;base64," << f.base64 << "\"><figcaption>" << Html(f.caption)
-        << "</figcaption></figure>\n";
-    }
-    h << "</div>\n";
+    summary.notes.push_back("no results file (" + results_file.string() + "): no overlays");
   }
-  if (!summary.notes.empty()) {
-    h << "<h2>Notes</h2>\n<ul id=\"notes\">\n";
-    for (const std::string& n : summary.notes) h << "<li>" << Html(n) << "</li>\n";
-    h << "</ul>\n";
+  const std::vector<ImageTime> times = RunImageTimes(bench, bench_file, estimates);
+  const std::vector<Chart> charts = RunCharts(scores, times, &summary);
+  std::vector<OverlayFigure> figures;
+  if (options.overlay_images > 0 && have_results) {
+    figures = RunOverlays(dataset_dir, out_dir, options, estimates, &summary);
   }
+
+  std::ostringstream h;
+  const std::string title = RunTitle(bench, run_dir);
+  h << PageHead(title, scripts);
+  h << "</head>\n<body data-plots=\"" << charts.size() << "\" data-overlays=\"" << figures.size() << "\">\n";
+  h << "<h1>" << Html(title) << "</h1>\n<p class=\"sub\">"
+    << Html(fs::absolute(run_dir).lexically_normal().string()) << "</p>\n";
+  std::string detector;
+  if (auto it = bench.find("detector"); it != bench.end() && it->is_string()) detector = it->get<std::string>();
+  if (detector == "gt-perturbed") h << ReferenceNote("its scores check the scoring and the noise model");
+  h << HeadlineHtml(scores) << RunInfoHtml(bench, scores);
+  h << "<h2>Plots</h2>\n";
+  if (charts.empty()) h << "<p>No curves, breakdowns or times in this run.</p>\n";
+  h << ChartsHtml(charts) << PerObjectHtml(scores) << OverlaysHtml(figures) << NotesHtml(summary.notes);
   h << "<script>" << EmbedScript() << "</script>\n</body>\n</html>\n";
 
   summary.index_html = out_dir / "index.html";

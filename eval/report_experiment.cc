@@ -49,23 +49,11 @@ std::string FormatExperimentValue(const std::string& format, double v) {
   return buf;
 }
 
-fs::path WriteExperimentReport(const fs::path& dir, const ReportOptions& options) {
-  const fs::path file = dir / "experiment.json";
-  ojson x;
-  try {
-    x = ojson::parse(ReadText(file));
-  } catch (const ojson::parse_error& e) {
-    throw std::runtime_error(file.string() + ": not valid JSON: " + e.what());
-  }
-  if (!x.is_object()) throw std::runtime_error(file.string() + ": expected a JSON object at the top");
-  const ojson& columns = Need(x, "columns", file, "array");
-  const ojson& arms = Need(x, "arms", file, "array");
-  const VegaScripts scripts = FindVegaScripts(options.npm_dir);
-  const fs::path out_dir = options.out_dir.empty() ? dir / "report" : options.out_dir;
-  fs::create_directories(out_dir);
-  const fs::path rel = fs::relative(dir, out_dir);
+namespace {
 
-  const std::string title = x.value("title", x.value("name", std::string("experiment")));
+// Title line: the experiment, its paper and section, detector, runs, seed and wall time;
+// the description and the paper's claim.
+std::string ExperimentHeaderHtml(const ojson& x, const std::string& title, const VegaScripts& scripts) {
   std::ostringstream h;
   h << PageHead(title, scripts) << "</head>\n<body>\n";
   h << "<h1>" << Html(title) << "</h1>\n<p class=\"sub\">experiment <code>" << Html(x.value("name", std::string()))
@@ -83,8 +71,12 @@ fs::path WriteExperimentReport(const fs::path& dir, const ReportOptions& options
     h << "<p class=\"note\" id=\"claim\"><b>The paper reports:</b> " << Html(x.value("claim", std::string()))
       << "</p>\n";
   }
+  return h.str();
+}
 
-  // Table: one row per measure, one column per arm (experiments have more measures than arms).
+// Table: one row per measure, one column per arm, and the arms' run folders.
+std::string ResultsTableHtml(const ojson& columns, const ojson& arms, const fs::path& rel) {
+  std::ostringstream h;
   h << "<h2>Results</h2>\n<table id=\"arms\">\n<tr><th>measure</th>";
   for (const ojson& a : arms) {
     h << "<th>" << Html(a.value("label", a.value("id", std::string()))) << "<br><small>" << Html(a.value("preset", std::string()))
@@ -123,7 +115,11 @@ fs::path WriteExperimentReport(const fs::path& dir, const ReportOptions& options
   }
   h << "</tr>\n</table>\n<p>Mean &plusmn; sample standard deviation over the runs, [min, max] below; each run is a bench "
        "folder with its own report (<code>testbed report DIR/ARM/run_KK</code>).</p>\n";
+  return h.str();
+}
 
+std::string RatiosHtml(const ojson& x) {
+  std::ostringstream h;
   const ojson ratios = x.value("ratios", ojson::array());
   if (!ratios.empty()) {
     h << "<h2>Ratios</h2>\n<table id=\"ratios\">\n<tr><th>ratio</th><th>value</th></tr>\n";
@@ -133,8 +129,11 @@ fs::path WriteExperimentReport(const fs::path& dir, const ReportOptions& options
     }
     h << "</table>\n";
   }
+  return h.str();
+}
 
-  // One chart per column: mean bar, min-max rule, a dot per run.
+// One chart per column: mean bar, min-max rule, a dot per run.
+std::vector<Chart> ExperimentCharts(const ojson& columns, const ojson& arms) {
   std::vector<Chart> charts;
   int ci = 0;
   for (const ojson& c : columns) {
@@ -172,13 +171,44 @@ fs::path WriteExperimentReport(const fs::path& dir, const ReportOptions& options
     spec["layer"] = ojson::array({bar, rule, dots});
     charts.push_back({"col" + std::to_string(ci++), label, spec});
   }
-  if (!charts.empty()) h << "<h2>Plots</h2>\n" << ChartsHtml(charts);
+  return charts;
+}
+
+std::string WarningsHtml(const ojson& x) {
+  std::ostringstream h;
   const ojson warnings = x.value("warnings", ojson::array());
   if (!warnings.empty()) {
     h << "<h2>Warnings</h2>\n<ul>\n";
     for (const ojson& w : warnings) h << "<li>" << Html(w.is_string() ? w.get<std::string>() : w.dump()) << "</li>\n";
     h << "</ul>\n";
   }
+  return h.str();
+}
+
+}  // namespace
+
+fs::path WriteExperimentReport(const fs::path& dir, const ReportOptions& options) {
+  const fs::path file = dir / "experiment.json";
+  ojson x;
+  try {
+    x = ojson::parse(ReadText(file));
+  } catch (const ojson::parse_error& e) {
+    throw std::runtime_error(file.string() + ": not valid JSON: " + e.what());
+  }
+  if (!x.is_object()) throw std::runtime_error(file.string() + ": expected a JSON object at the top");
+  const ojson& columns = Need(x, "columns", file, "array");
+  const ojson& arms = Need(x, "arms", file, "array");
+  const VegaScripts scripts = FindVegaScripts(options.npm_dir);
+  const fs::path out_dir = options.out_dir.empty() ? dir / "report" : options.out_dir;
+  fs::create_directories(out_dir);
+  const fs::path rel = fs::relative(dir, out_dir);
+
+  const std::string title = x.value("title", x.value("name", std::string("experiment")));
+  std::ostringstream h;
+  h << ExperimentHeaderHtml(x, title, scripts) << ResultsTableHtml(columns, arms, rel) << RatiosHtml(x);
+  const std::vector<Chart> charts = ExperimentCharts(columns, arms);
+  if (!charts.empty()) h << "<h2>Plots</h2>\n" << ChartsHtml(charts);
+  h << WarningsHtml(x);
   h << "<script>" << EmbedScript() << "</script>\n</body>\n</html>\n";
   const fs::path index = out_dir / "index.html";
   WriteText(index, h.str());

@@ -49,6 +49,19 @@ const char* const kEmbedScript = R"js(
 
 const char* EmbedScript() { return kEmbedScript; }
 
+std::string ReferenceNote(const std::string& clause) {
+  return "<div class=\"note reference\" id=\"reference-note\"><b>gt-perturbed: reference detector, not a "
+         "pipeline.</b> Its estimates are the ground-truth poses with added noise; " +
+         clause + ", not a detection method.</div>\n";
+}
+
+std::string NotesHtml(const std::vector<std::string>& notes) {
+  if (notes.empty()) return "";
+  std::string h = "<h2>Notes</h2>\n<ul id=\"notes\">\n";
+  for (const std::string& n : notes) h += "<li>" + Html(n) + "</li>\n";
+  return h + "</ul>\n";
+}
+
 std::string ReadText(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) throw std::runtime_error(file.string() + ": cannot read");

@@ -39,6 +39,11 @@ nlohmann::ordered_json Axis(const std::string& field, const std::string& type, c
 std::string ChartsHtml(const std::vector<Chart>& charts);
 // Doctype, <head> start (title, CSS, the three inlined scripts); the caller closes </head>.
 std::string PageHead(const std::string& title, const VegaScripts& scripts);
+// The note on the reference detector gt-perturbed: "... with added noise; CLAUSE, not a
+// detection method." (clause: what its page checks, e.g. "its scores check the scoring").
+std::string ReferenceNote(const std::string& clause);
+// <h2>Notes</h2> and the list of notes; "" without notes.
+std::string NotesHtml(const std::vector<std::string>& notes);
 // The script that embeds every div.chart[data-spec] (put it last in <body>).
 const char* EmbedScript();
 
