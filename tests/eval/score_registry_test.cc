@@ -57,8 +57,12 @@ TEST(ScoreRegistry, DirectionsAreSane) {
       EXPECT_FALSE(s.gated);
     }
     // Counts have no direction and are not gated; gated scores have a direction.
-    if (s.count) EXPECT_EQ(s.direction, ScoreDirection::kNone);
-    if (s.gated) EXPECT_NE(s.direction, ScoreDirection::kNone);
+    if (s.count) {
+      EXPECT_EQ(s.direction, ScoreDirection::kNone);
+    }
+    if (s.gated) {
+      EXPECT_NE(s.direction, ScoreDirection::kNone);
+    }
     EXPECT_EQ(ScoreLowerIsBetter(s.key), s.direction == ScoreDirection::kLowerIsBetter);
   }
   EXPECT_TRUE(ScoreLowerIsBetter("fppi"));
