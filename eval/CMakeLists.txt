@@ -4,7 +4,10 @@ add_library(testbed_eval
   pose_error.cc
   bop_scoring.cc
   results_io.cc
-  measures.cc
+  measure_functions.cc
+  dataset_scoring.cc
+  scores_json.cc
+  score_registry.cc
   experiment_db.cc
   report.cc
   report_optimize.cc
@@ -14,6 +17,6 @@ add_library(testbed_eval
 )
 target_include_directories(testbed_eval PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(testbed_eval
-  PUBLIC testbed_sim testbed_models
+  PUBLIC testbed_sim testbed_models testbed_core
   PRIVATE nlohmann_json::nlohmann_json opencv_core TBB::tbb
           SQLite::SQLite3 opencv_imgproc opencv_imgcodecs)
