@@ -1,10 +1,15 @@
 #include "sim/scene_stats.h"
 
 #include <cmath>
+#include <fstream>
+#include <set>
 #include <stdexcept>
 #include <string>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "sim/occlusion_targeting.h"
 
 namespace testbed {
 
@@ -78,6 +83,85 @@ FrameStats ComputeFrameStats(const Frame& frame, const Scene& scene, const Clutt
     fs.clutter = ClutterFraction(frame.image.color, TargetMask(frame.gt, frame.image.color.size()), options);
   }
   return fs;
+}
+
+namespace {
+
+nlohmann::json SceneKnobsJson(const Scene& scene) {
+  int duplicates = 0;  // target instances of an id seen before
+  std::set<int> target_ids;
+  for (const ObjectInstance& inst : scene.instances) {
+    if (inst.is_target && !target_ids.insert(inst.obj_id).second) ++duplicates;
+  }
+  nlohmann::json lights = nlohmann::json::array();
+  for (const Light& l : scene.lights) {
+    lights.push_back({{"type", l.type == Light::Type::kPoint ? "point" : "directional"},
+                      {"direction", {l.direction.x(), l.direction.y(), l.direction.z()}},
+                      {"intensity", l.intensity}});
+  }
+  return {{"support_texture", scene.support.texture},
+          {"background", {scene.background.x(), scene.background.y(), scene.background.z()}},
+          {"ambient", scene.ambient},
+          {"duplicates", duplicates},
+          {"lights", lights}};
+}
+
+nlohmann::json FramesJson(const std::vector<FrameStats>& frames) {
+  nlohmann::json fr = nlohmann::json::array();
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const FrameStats& f = frames[k];
+    nlohmann::json t = nlohmann::json::array();
+    for (const TargetStats& ts : f.target_stats) {
+      t.push_back({{"gt_id", ts.gt_id}, {"obj_id", ts.obj_id}, {"visib_fract", ts.visib_fract},
+                   {"distance", ts.distance}, {"in_view", ts.in_view}});
+    }
+    nlohmann::json fj = {{"im_id", k},
+                         {"camera_distance", f.camera_distance},
+                         {"camera_elevation_deg", f.camera_elevation_deg},
+                         {"targets", t}};
+    if (f.has_clutter) {
+      fj["clutter"] = f.clutter.fraction;
+      fj["edge_pixels"] = f.clutter.edge_pixels;
+    }
+    fr.push_back(fj);
+  }
+  return fr;
+}
+
+}  // namespace
+
+std::string SceneStatsJsonText(const SceneStatsInput& in) {
+  const Scene& scene = *in.scene;
+  int targets = 0;
+  for (const ObjectInstance& inst : scene.instances) targets += inst.is_target;
+  nlohmann::json j = {{"scene_id", in.scene_id},
+                      {"scene_seed", in.scene_seed},
+                      {"objects", scene.instances.size()},
+                      {"targets", targets},
+                      {"distractors", static_cast<int>(scene.instances.size()) - targets},
+                      {"knobs", SceneKnobsJson(scene)}};
+  if (in.targeting) {
+    j["occlusion_targeting"] = {{"attempts", in.targeting->attempts},
+                                {"chosen", in.targeting->chosen},
+                                {"in_range", in.targeting->in_range},
+                                {"fraction_in_range", in.targeting->fraction_in_range}};
+  }
+  j["frames"] = in.frames ? FramesJson(*in.frames) : nlohmann::json::array();
+  if (!in.scene_knob.empty()) j["knobs"]["scene"] = in.scene_knob;
+  return j.dump(2) + "\n";
+}
+
+void WriteSceneStats(const std::filesystem::path& file, const SceneStatsInput& input) {
+  const std::string text = SceneStatsJsonText(input);
+  if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
+  const std::filesystem::path tmp = file.string() + ".tmp";
+  {
+    std::ofstream out(tmp);
+    if (!out) throw std::runtime_error(file.string() + ": cannot open for writing");
+    out << text;
+    if (!out) throw std::runtime_error(file.string() + ": write failed");
+  }
+  std::filesystem::rename(tmp, file);
 }
 
 }  // namespace testbed

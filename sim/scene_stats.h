@@ -12,7 +12,13 @@
 // `target_dilate_px` (so a target's own silhouette edge, which Canny puts on either side
 // of the boundary, counts as the target's). An image without edges has clutter 0.
 // Pure functions: the same images give the same numbers.
+//
+// The per-scene file SPLIT/{scene:06d}/scene_stats.json that `testbed generate` and the
+// closed loop write (and eval's breakdowns read) is written here too (WriteSceneStats).
+#include <cstdint>
+#include <filesystem>
 #include <opencv2/core/mat.hpp>
+#include <string>
 #include <vector>
 
 #include "scenes/scene.h"
@@ -60,5 +66,25 @@ struct FrameStats {
 };
 
 FrameStats ComputeFrameStats(const Frame& frame, const Scene& scene, const ClutterOptions& options);
+
+struct OcclusionTargetingResult;
+
+// What scene_stats.json says of one scene: counts, knobs (support texture, background,
+// ambient, duplicates, lights), occlusion targeting (when given) and per-frame statistics.
+struct SceneStatsInput {
+  int scene_id = 0;
+  std::uint64_t scene_seed = 0;
+  const Scene* scene = nullptr;
+  const std::vector<FrameStats>* frames = nullptr;
+  const OcclusionTargetingResult* targeting = nullptr;  // null: no occlusion targeting
+  // Non-empty: the extra knob "scene" with this value (a sweep's per-scene breakdowns).
+  std::string scene_knob;
+};
+
+// The file's JSON text as written (keys sorted, 2-space indent, trailing newline).
+std::string SceneStatsJsonText(const SceneStatsInput& input);
+// Writes it to `file` through a temporary file and a rename (a reader never sees half a
+// file). Throws std::runtime_error on I/O failure.
+void WriteSceneStats(const std::filesystem::path& file, const SceneStatsInput& input);
 
 }  // namespace testbed

@@ -1,4 +1,6 @@
-# tools: the `testbed` command (one dispatcher, thin commands) and benchmarks.
+# tools: the `testbed` command (one dispatcher, thin commands over tools/loop) and benchmarks.
+add_subdirectory(loop)
+
 add_executable(testbed
   testbed.cc
   cmd_models.cc
@@ -10,15 +12,12 @@ add_executable(testbed
   cmd_bench.cc
   cmd_sweep.cc
   cmd_experiment.cc
-  closed_loop.cc
   cmd_report.cc
   cmd_runs.cc
   cmd_optimize.cc
-  optimizer.cc
-  previews.cc
 )
 target_include_directories(testbed PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(testbed PRIVATE testbed_eval testbed_detectors testbed_sim testbed_scenes testbed_models
+target_link_libraries(testbed PRIVATE testbed_loop testbed_eval testbed_detectors testbed_sim testbed_scenes testbed_models
   CLI11::CLI11 nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)
 
 if(TESTBED_BUILD_BENCHMARKS)

@@ -2,7 +2,7 @@
 // Scene i is GenerateScene(preset, SceneSeed(K, i)) as in `generate`; each frame is
 // rendered once: the frame (with its ground truth) goes to DIR/dataset (BOP, so the run
 // can be rescored), the SensorImage alone becomes the detector's Capture. Then results,
-// scores, bench.json (tools/closed_loop.h, shared with `testbed sweep`), a row in the
+// scores, bench.json (tools/loop/closed_loop.h, shared with `testbed sweep`), a row in the
 // experiment database and an HTML report.
 #include <cstdio>
 #include <filesystem>
@@ -16,9 +16,9 @@
 #include "scenes/generators.h"
 #include "sim/sensor.h"
 #include "tools/cli_common.h"
-#include "tools/closed_loop.h"
+#include "tools/loop/closed_loop.h"
 #include "tools/commands.h"
-#include "tools/detect_common.h"
+#include "tools/loop/detect_common.h"
 
 namespace testbed {
 

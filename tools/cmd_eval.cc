@@ -13,7 +13,7 @@
 #include "sim/bop_dataset.h"
 #include "tools/cli_common.h"
 #include "tools/commands.h"
-#include "tools/detect_common.h"
+#include "tools/loop/detect_common.h"
 
 namespace testbed {
 namespace {

@@ -21,7 +21,7 @@
 #include "eval/experiment_db.h"
 #include "tools/cli_common.h"
 #include "tools/commands.h"
-#include "tools/optimizer.h"
+#include "tools/loop/optimizer.h"
 
 namespace testbed {
 namespace {

@@ -11,7 +11,8 @@
 //   o.scenes = 10;
 //   ClosedLoopResult r = RunClosedLoop(o, "out/run");
 //
-// It does what `generate` does, so a bench or sweep dataset equals a generate dataset of
+// Every scene goes through the step `generate` runs (GenerateAndCaptureScene,
+// tools/loop/scene_capture.h), so a bench or sweep dataset equals a generate dataset of
 // the same preset, seed and sensor: frames go through SensorSimulator (each camera's
 // sensor model, or `sensor` for all), the preset's visib_fract is honoured
 // (sim/occlusion_targeting.h), the preset's props (scenes/props.h) are in the scenes and
@@ -22,6 +23,12 @@
 // Detectors are trained on the preset's "objects" only: its "distractors" are objects the
 // detector does not know (and props are never trained on).
 // The detector's parameters must have been validated (ParseDetectorParams) by the caller.
+// Passes (closed_loop.cc): models, dataset (reused or written), detector trained,
+// background captures (the place for detectors that learn the empty scene), scenes
+// generated and detected, results files, scores, bench.json.
+// Unlike `generate --sensor`, a `sensor` override keeps each camera's sensor name in
+// scene.json (only the sensor model is replaced); a multi-sensor rig is written as one
+// split "test" (camera k = image k).
 #include <cstdint>
 #include <filesystem>
 #include <optional>

@@ -1,4 +1,4 @@
-#include "tools/previews.h"
+#include "tools/loop/previews.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>

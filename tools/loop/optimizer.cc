@@ -1,5 +1,5 @@
 // Parameter-optimisation helpers (see optimizer.h).
-#include "tools/optimizer.h"
+#include "tools/loop/optimizer.h"
 
 #include <algorithm>
 #include <cmath>
@@ -12,7 +12,8 @@
 
 #include "eval/report_optimize.h"
 #include "eval/sweep.h"
-#include "tools/cli_common.h"
+#include "tools/loop/files.h"
+#include "tools/loop/text_table.h"
 
 namespace testbed {
 namespace {
