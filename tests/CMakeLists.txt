@@ -24,6 +24,7 @@ testbed_add_tests(tools "testbed_sim;testbed_eval;opencv_core;nlohmann_json::nlo
 
 testbed_add_tests(eval "testbed_eval;opencv_core;nlohmann_json::nlohmann_json")
 testbed_add_tests(detectors "testbed_detectors;testbed_eval;opencv_core;nlohmann_json::nlohmann_json")
+testbed_add_tests(loop "testbed_loop;opencv_core;nlohmann_json::nlohmann_json")
 
 # The tests that run the testbed binary (or datasets it writes) build it first.
 foreach(t testbed_cli_test bench_cli_test merge_cli_test merge_presets_test cluster_script_test

@@ -1,34 +1,38 @@
 // Breakdowns by clutter and by generator knobs from the per-scene scene_stats.json that
-// `testbed generate` really writes (SPLIT/{scene:06d}/scene_stats.json): generate a small
-// tools_textureless dataset with the testbed binary, score gt-perturbed results with
-// `testbed eval`, and check breakdowns.clutter / breakdowns.knobs against the files.
+// generated datasets carry (SPLIT/{scene:06d}/scene_stats.json, written by sim's
+// WriteSceneStats): a small tools_textureless dataset built here through the simulator
+// (generated scenes, sensed frames, frame statistics), results that find two thirds of
+// the targets exactly, scored by eval; breakdowns.clutter / breakdowns.knobs checked
+// against the files. No testbed binary.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <string>
 
 #include <nlohmann/json.hpp>
-#include "tests/test_paths.h"
+
+#include "core/random.h"
+#include "eval/bop_scoring.h"
+#include "eval/measures.h"
+#include "eval/results_io.h"
+#include "models/model_library.h"
+#include "scenes/generators.h"
+#include "scenes/props.h"
+#include "sim/bop_dataset.h"
+#include "sim/occlusion_targeting.h"
+#include "sim/renderer.h"
+#include "sim/scene_stats.h"
+#include "sim/sensor.h"
+#include "tests/test_util.h"
 
 namespace {
 
 namespace fs = std::filesystem;
-
-std::pair<int, std::string> RunTestbed(const std::string& args) {
-  const std::string cmd = std::string(TESTBED_BIN_DIR) + "/testbed " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return {-1, "popen failed"};
-  std::string out;
-  char buf[4096];
-  while (std::fgets(buf, sizeof(buf), p)) out += buf;
-  const int st = pclose(p);
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
-}
+using namespace testbed;
 
 nlohmann::json ReadJson(const fs::path& p) {
   std::ifstream in(p);
@@ -43,21 +47,85 @@ std::string ClutterLabel(double c) {
   return std::to_string(b * 10) + "-" + std::to_string(b * 10 + 10) + " %";
 }
 
+// `scenes` scenes of the preset into a BOP dataset at `root` (split test, scene_stats.json
+// per scene, targets file: target instances with visib_fract >= 0.1); the exact poses of
+// two of every three visible targets as results.
+std::vector<PoseEstimate> WriteDataset(const ScenePreset& preset, int scenes, std::uint64_t seed, const fs::path& root) {
+  ModelLibrary lib = ModelLibrary::Default();
+  AddPropModels(preset, &lib);
+  BopWriter writer(root);
+  std::set<int> ids(preset.objects.begin(), preset.objects.end());
+  ids.insert(preset.distractors.begin(), preset.distractors.end());
+  for (int id : PropIds(preset)) ids.insert(id);
+  writer.WriteModels(lib, std::vector<int>(ids.begin(), ids.end()));
+  const std::vector<CameraSpec> cams = RigCameras(preset.camera, 0, Eigen::Isometry3d::Identity());
+  writer.WriteCamera(ApplyPresetToCamera(cams[0], LoadSensorPreset(cams[0].sensor)).intrinsics,
+                     writer.Options().depth_scale);
+  Renderer renderer(lib);
+  std::vector<BopTarget> targets;
+  std::vector<PoseEstimate> estimates;
+  int n = 0;
+  for (int i = 0; i < scenes; ++i) {
+    const std::uint64_t scene_seed = SceneSeed(seed, static_cast<std::uint64_t>(i));
+    OcclusionTargetingResult targeting;
+    Scene scene;
+    if (preset.target_visib) {
+      OcclusionTargetingOptions topt;
+      topt.visib_fract = preset.visib_fract;
+      topt.attempts = preset.visib_attempts;
+      targeting = GenerateWithOcclusion(preset, lib, renderer, scene_seed, topt, nullptr);
+      scene = targeting.scene;
+    } else {
+      scene = GenerateScene(preset, lib, scene_seed, nullptr);
+    }
+    renderer.SetScene(scene);
+    SceneWriter sw = writer.BeginScene("test", i);
+    std::vector<FrameStats> frames;
+    for (std::size_t k = 0; k < scene.cameras.size(); ++k) {
+      const SensorFrame f = SensorSimulator(renderer, LoadSensorPreset(scene.cameras[k].sensor))
+                                .Capture(scene.cameras[k], RenderOptions{}, HashKey({scene_seed, 0x5E45ull}),
+                                         static_cast<int>(k));
+      frames.push_back(ComputeFrameStats(f.frame, scene, ClutterOptions{}));
+      sw.AddSensorFrame(static_cast<int>(k), f, scene);
+      std::map<int, int> counts;
+      for (const InstanceGt& g : f.frame.gt.instances) {
+        if (!g.is_target || g.visib_fract < 0.1) continue;
+        ++counts[g.obj_id];
+        if (n++ % 3 == 2) continue;
+        PoseEstimate e;
+        e.scene_id = i;
+        e.im_id = static_cast<int>(k);
+        e.obj_id = g.obj_id;
+        e.score = 1;
+        e.cam_from_obj = g.cam_from_obj;
+        estimates.push_back(e);
+      }
+      for (const auto& [obj_id, c] : counts) targets.push_back({i, static_cast<int>(k), obj_id, c});
+    }
+    SceneStatsInput stats;
+    stats.scene_id = i;
+    stats.scene_seed = scene_seed;
+    stats.scene = &scene;
+    stats.frames = &frames;
+    stats.targeting = preset.target_visib ? &targeting : nullptr;
+    WriteSceneStats(sw.PartialDir() / "scene_stats.json", stats);
+    sw.Finish();
+  }
+  writer.WriteTargets(targets);
+  return estimates;
+}
+
 TEST(BreakdownSceneStats, ClutterAndKnobsFromGeneratedDataset) {
-  if (!fs::exists(fs::path(TESTBED_BIN_DIR) / "testbed")) GTEST_SKIP() << "testbed binary not built";
-  const fs::path dir = fs::temp_directory_path() / ("breakdown_test_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
+  const fs::path dir = test::TempDir("breakdown");
   const fs::path data = dir / "data";
-  auto r = RunTestbed("generate --preset tools_textureless --scenes 3 --seed 11 --threads 1 --out " + data.string());
-  ASSERT_EQ(r.first, 0) << r.second;
-  const std::string params = std::string(TESTBED_SOURCE_DIR) + "/assets/detectors/gt_perturbed_noisy.json";
-  r = RunTestbed("detect --detector gt-perturbed --params " + params + " --dataset " + data.string() +
-          " --out " + (dir / "r.csv").string());
-  ASSERT_EQ(r.first, 0) << r.second;
-  r = RunTestbed("eval --no-vsd --dataset " + data.string() + " --results " + (dir / "r.csv").string() +
-          " --out " + (dir / "SCORES.json").string());
-  ASSERT_EQ(r.first, 0) << r.second;
-  const nlohmann::json s = ReadJson(dir / "SCORES.json");
+  const std::vector<PoseEstimate> estimates = WriteDataset(FindPreset("tools_textureless"), 3, 11, data);
+  ASSERT_FALSE(estimates.empty());
+  BopReader reader(data);
+  Bop19Options bopt;
+  bopt.compute_vsd = false;
+  const Bop19Scores bop = ScoreBop19(reader, "test", estimates, bopt);
+  const MeasureScores m = ComputeMeasures(reader, "test", estimates, nullptr, MeasureOptions{});
+  const nlohmann::json s = nlohmann::json::parse(FormatScoresJson(bop, m));
   const int valid = s.at("counts").at("valid_gts").get<int>();
   ASSERT_GT(valid, 0);
 

@@ -1,12 +1,13 @@
 // End-to-end tests of `testbed experiment`: arms x runs of the closed loop pooled per arm
 // (the pooled mean equals the mean of the run folders' SCORES.json), arms of one run share
 // one dataset (the same images), repeat "detector_seed" keeps the images and varies the
-// detector's seed, a rerun keeps finished runs, bad files fail up front naming the field,
+// detector's seed, a rerun keeps finished runs, a bad file fails up front on one line,
 // the report page is written, and every shipped experiment file parses (--list).
 #include <gtest/gtest.h>
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -105,36 +106,18 @@ TEST(ExperimentCli, DetectorSeedRepeatKeepsTheImages) {
   EXPECT_NE(e0, e1);
 }
 
-TEST(ExperimentCli, BadFilesFailUpFrontNamingTheField) {
-  struct Case {
-    std::string text, expect;
-  };
-  const Case cases[] = {
-      {R"({"name": "x", "preset": "tiny_test", "detector": "gt-perturbed", "columns": [{"key": "recall"}],
-           "arms": [{"id": "a", "params": {"trans_noise_m": "big"}}]})",
-       "field arms.0.params"},
-      {R"({"name": "x", "preset": "tiny_test", "detector": "gt-perturbed", "columns": [{"key": "recall"}],
-           "arms": [{"id": "a", "scene": {"num_objects": -3}}]})",
-       "field arms.0.scene"},
-      {R"({"name": "x", "preset": "tiny_test", "detector": "gt-perturbed", "columns": [{"key": "recall", "format": "pct"}],
-           "arms": [{"id": "a"}]})",
-       "field columns.0.format"},
-      {R"({"name": "x", "preset": "tiny_test", "detector": "gt-perturbed", "columns": [{"key": "recall"}],
-           "arms": [{"id": "a"}], "ratios": [{"key": "recall", "numerator": "a", "denominator": "b"}]})",
-       "field ratios.0.denominator"},
-      {R"({"name": "x", "preset": "tiny_test", "detector": "gt-perturbed", "columns": [{"key": "recall"}],
-           "arms": [{"id": "a"}], "runz": 3})",
-       "field runz: unknown key"},
-  };
-  int i = 0;
-  for (const Case& c : cases) {
-    const fs::path file = WriteFile("bad" + std::to_string(i) + ".json", c.text);
-    const fs::path out = Root() / ("bad" + std::to_string(i++));
-    const Result r = RunTestbed("experiment " + file.string() + " --out " + out.string());
-    EXPECT_EQ(r.code, 2) << r.out;
-    EXPECT_NE(r.out.find(file.string() + ": " + c.expect), std::string::npos) << r.out;
-    EXPECT_FALSE(fs::exists(out)) << "nothing is written before the file is valid";
-  }
+// The parser's rules are unit tests (tests/loop/experiment_parse_test.cc); here the
+// command: a bad file exits 2 with one line "FILE: /json/path: ..." before any work.
+TEST(ExperimentCli, BadFileFailsUpFrontOnOneLine) {
+  const fs::path file = WriteFile("bad.json", R"({"name": "x", "preset": "tiny_test", "detector": "gt-perturbed",
+      "columns": [{"key": "recall"}], "arms": [{"id": "a"}], "runz": 3})");
+  const fs::path out = Root() / "bad";
+  const Result r = RunTestbed("experiment " + file.string() + " --out " + out.string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("testbed experiment: error: " + file.string() + ": /runz: unknown key"), std::string::npos)
+      << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+  EXPECT_FALSE(fs::exists(out)) << "nothing is written before the file is valid";
 }
 
 TEST(ExperimentCli, ShippedExperimentsParse) {

@@ -351,7 +351,6 @@ TEST(OptimizeCli, ErrorsAreOneLineAndNameTheField) {
                  "exists with another spec");
   one_line_error(RunTestbed("optimize work --study nope" + db), "study 'nope' is not in");
   one_line_error(RunTestbed("optimize enqueue --study e --grid foo=1,2" + db), "'foo' is not a parameter");
-  one_line_error(RunTestbed("optimize enqueue --study e --grid trans_noise_m=a" + db), "'a' is not a number");
   one_line_error(RunTestbed("optimize enqueue --study e --params /no/such.json" + db), "/no/such.json");
   one_line_error(RunTestbed("optimize status --study e --db " + (Root() / "none.sqlite").string()),
                  "no such experiment database");

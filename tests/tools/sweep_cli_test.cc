@@ -188,18 +188,8 @@ TEST(SweepCli, BadKeyIsRejectedUpFrontWithTheValidKeys) {
   }
   EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;  // one line
   EXPECT_FALSE(fs::exists(out / "points"));                              // before any work
-  // A value the preset's parser rejects names the grid point and the field, up front.
-  r = RunTestbed("sweep " + Common() + "--vary scene.num_objects=2:4:1 --scenes 2 --out " + out.string());
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_NE(r.out.find("scene.num_objects=4"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("num_objects"), std::string::npos) << r.out;
-  EXPECT_FALSE(fs::exists(out / "points"));
-  r = RunTestbed("sweep " + Common() + "--vary detector.miss_rate=0:2:1 --scenes 2 --out " + out.string());
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_NE(r.out.find("miss_rate"), std::string::npos) << r.out;
-  r = RunTestbed("sweep " + Common() + "--vary detector.miss_rate=0:1:0.5 --break 'recal<0.5' --out " + out.string());
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_NE(r.out.find("'recal' is not a score"), std::string::npos) << r.out;
+  // The other up-front rules (a grid point the preset rejects, break rules) are unit tests
+  // of tools/loop (tests/loop/sweep_knobs_test.cc).
 }
 
 TEST(SweepCli, MeasuredKnobIsRecordedBesideTheRequestedOne) {
