@@ -117,7 +117,7 @@ TEST(SweepKnobs, AGridPointThePresetRejectsFailsBeforeAnyWork) {
   o.vary = {"scene.num_objects=2:4:1"};  // tiny_test has 2 objects
   const SweepBase base = LoadSweepBase(o);
   const std::string e = ErrorOf([&] { RunKnobSweep(o, base); });
-  EXPECT_NE(e.find("grid point 2 (scene.num_objects=4): "), std::string::npos) << e;
+  EXPECT_NE(e.find("grid point 1 (scene.num_objects=3): "), std::string::npos) << e;
   EXPECT_NE(e.find("num_objects"), std::string::npos) << e;
   EXPECT_FALSE(fs::exists(out / "points"));
   o.vary = {"detector.miss_rate=0:2:1"};
