@@ -103,7 +103,7 @@ TEST(BenchCli, BadResultsFileNamesFileAndLine) {
 
 TEST(BenchCli, EmptyResultsScoreZero) {
   ASSERT_EQ(ZeroNoiseBench().code, 0);
-  for (const std::string content : {std::string(""), std::string("scene_id,im_id,obj_id,score,R,t,time\n")}) {
+  for (const std::string& content : {std::string(""), std::string("scene_id,im_id,obj_id,score,R,t,time\n")}) {
     const fs::path empty = Root() / "empty.csv";
     std::ofstream(empty) << content;
     const fs::path out = Root() / "empty_scores.json";

@@ -162,7 +162,8 @@ void TrainDetector(LoopState& s) {
 
 // Between "detector trained" and the first Detect: the place where a detector that
 // declares it is handed captures of the same rig and scene without the objects
-// (background captures, issue 11). Nothing is rendered here yet.
+// (background captures, issue 11), rendered with s.renderer over s.models.scene through
+// each camera's sensor model (s.SensorOf). Nothing is rendered here yet.
 void PrepareBackground(LoopState& s) { (void)s; }
 
 // Detect on the captures of one scene and collect the results.
@@ -319,8 +320,8 @@ ClosedLoopResult RunClosedLoop(const ClosedLoopOptions& o, const std::filesystem
   s.models = PrepareModels(o.preset, o.library ? *o.library : *own_full);
   OpenDataset(s, run);
   TrainDetector(s);
-  PrepareBackground(s);
   if (!s.Reuse()) s.renderer = std::make_unique<Renderer>(s.models.scene);
+  PrepareBackground(s);
   res.t_setup = NowMs() - t_setup0 - res.t_train;
 
   std::unique_ptr<Progress> own_bar;

@@ -1,6 +1,6 @@
 #pragma once
 // Parameter optimisation of a detector on a fixed validation set (paper 003, sections
-// 3.4.3-3.4.4): the pieces of `testbed optimize` (tools/cmd_optimize.cc) that
+// 3.4.3-3.4.4): the parameter-set pieces of the studies (tools/loop/study.h) that
 // `testbed runs params` and `testbed sweep --params-from-study` share. The queue, the
 // studies and the results live in the experiment database (eval/experiment_db.h).
 //
