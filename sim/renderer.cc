@@ -934,6 +934,17 @@ struct Renderer::Impl::PrimaryTracer {
     for (int i = 0; i < 16; ++i) {
       ndotl[i] = 0.0f;
       p.svalid[i] = 0;
+      // Inactive lanes too get a well-formed ray: on AVX2 machines Embree 3.13 splits a
+      // 16-wide packet into 8-wide halves and its (asserting) ray checks see them.
+      shadow.org_x[i] = shadow.org_y[i] = shadow.org_z[i] = 0.0f;
+      shadow.dir_x[i] = shadow.dir_y[i] = 0.0f;
+      shadow.dir_z[i] = 1.0f;
+      shadow.tnear[i] = 0.0f;
+      shadow.tfar[i] = 0.0f;
+      shadow.time[i] = 0.0f;
+      shadow.mask[i] = 0xFFFFFFFFu;
+      shadow.id[i] = static_cast<unsigned>(i);
+      shadow.flags[i] = 0;
       if (!p.hit[i]) continue;
       const SurfacePoint& sp = p.sp[i];
       Eigen::Vector3f l = L.to_light;
