@@ -2,6 +2,8 @@
 add_library(testbed_models
   mesh.cc
   model_io.cc
+  assimp_reader.cc
+  gltf_io.cc
   manifest.cc
   model_info.cc
   model_library.cc

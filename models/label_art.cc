@@ -161,19 +161,6 @@ void DrawTable(cv::Mat& img, RandomStream& rng, cv::Rect r, const cv::Scalar& in
 
 }  // namespace
 
-Texture TextureFromRgbMat(const cv::Mat& rgb) {
-  CV_Assert(rgb.type() == CV_8UC3);
-  Texture t;
-  t.width = rgb.cols;
-  t.height = rgb.rows;
-  t.rgb.resize(static_cast<std::size_t>(t.width) * t.height * 3);
-  for (int y = 0; y < rgb.rows; ++y) {
-    std::memcpy(&t.rgb[static_cast<std::size_t>(y) * t.width * 3], rgb.ptr(y),
-                static_cast<std::size_t>(t.width) * 3);
-  }
-  return t;
-}
-
 cv::Scalar RandomColor(RandomStream& rng) {
   // Saturated palette plus black / white so neighbouring elements contrast.
   static const int kPalette[][3] = {{220, 30, 40},  {250, 200, 20}, {20, 90, 200},  {30, 160, 60},

@@ -13,9 +13,6 @@
 namespace testbed {
 namespace models_internal {
 
-// Copies an RGB8 image into a Texture.
-Texture TextureFromRgbMat(const cv::Mat& rgb);
-
 // A colour of the label palette (saturated colours plus black / white, jittered).
 cv::Scalar RandomColor(RandomStream& rng);
 // A palette colour whose luma differs from `bg`'s by more than 90 (or black / white).

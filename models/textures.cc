@@ -8,6 +8,7 @@
 
 #include "core/random.h"
 #include "models/label_art.h"
+#include "models/model_io_internal.h"
 
 namespace testbed {
 namespace {

@@ -9,6 +9,7 @@
 #include <set>
 
 #include "scenes/scene_io.h"
+#include "preset_errors.h"
 #include "test_library.h"
 #include "tests/test_paths.h"
 
@@ -16,6 +17,8 @@ namespace testbed {
 namespace {
 
 using nlohmann::json;
+using scenes_test::ExpectPresetError;
+using scenes_test::PresetError;
 
 std::filesystem::path PresetPath(const std::string& name) {
   return std::filesystem::path(TESTBED_SOURCE_DIR) / "assets" / "scenes" / (name + ".json");
@@ -42,22 +45,6 @@ json BasePreset() {
     },
     "frames_per_scene": 3
   })");
-}
-
-std::string PresetError(const json& j) {
-  try {
-    ParsePreset(j.dump(), "p.json");
-  } catch (const SceneError& e) {
-    return e.what();
-  }
-  return "";
-}
-
-void ExpectPresetError(const json& j, const std::string& path, const std::string& words) {
-  const std::string msg = PresetError(j);
-  ASSERT_FALSE(msg.empty()) << "expected an error at " << path;
-  EXPECT_EQ(msg.rfind("p.json: " + path + ": ", 0), 0u) << msg;
-  EXPECT_NE(msg.find(words), std::string::npos) << msg;
 }
 
 TEST(Preset, ShippedTabletopBasic) {

@@ -8,12 +8,15 @@
 #include <set>
 
 #include "scenes/generators.h"
+#include "preset_errors.h"
 #include "test_library.h"
 
 namespace testbed {
 namespace {
 
 using nlohmann::json;
+using scenes_test::ExpectPresetError;
+using scenes_test::PresetError;
 
 json Base() {
   return json::parse(R"({
@@ -32,22 +35,6 @@ json Base() {
       "elevation_deg": 60
     }
   })");
-}
-
-std::string Error(const json& j) {
-  try {
-    ParsePreset(j.dump(), "p.json");
-  } catch (const SceneError& e) {
-    return e.what();
-  }
-  return "";
-}
-
-void ExpectError(const json& j, const std::string& path, const std::string& words) {
-  const std::string msg = Error(j);
-  ASSERT_FALSE(msg.empty()) << "expected an error at " << path;
-  EXPECT_EQ(msg.rfind("p.json: " + path + ": ", 0), 0u) << msg;
-  EXPECT_NE(msg.find(words), std::string::npos) << msg;
 }
 
 // Target ids of a scene with their instance counts; distractor ids.
@@ -92,32 +79,32 @@ TEST(PresetObjects, BadValuesNameThePath) {
   const json base = Base();
   json j = base;
   j["duplicates"] = {{"min", -1}, {"max", 2}};
-  ExpectError(j, "/duplicates/min", "must be >= 0");
+  ExpectPresetError(j, "/duplicates/min", "must be >= 0");
   j = base;
   j["duplicates"] = {{"min", 3}, {"max", 2}};
-  ExpectError(j, "/duplicates/max", "must be >= min");
+  ExpectPresetError(j, "/duplicates/max", "must be >= min");
   j = base;
   j["duplicates"] = 65;
-  ExpectError(j, "/duplicates", "must be <= 64");
+  ExpectPresetError(j, "/duplicates", "must be <= 64");
   j = base;
   j["always_objects"] = {2, 9};
-  ExpectError(j, "/always_objects/1", "not listed in /objects");
+  ExpectPresetError(j, "/always_objects/1", "not listed in /objects");
   j = base;
   j["always_objects"] = {2, 2};
-  ExpectError(j, "/always_objects/1", "duplicate");
+  ExpectPresetError(j, "/always_objects/1", "duplicate");
   j = base;
   j["always_objects"] = {1, 2, 3};
-  ExpectError(j, "/num_objects/min", "must be >= 3 (the number of /always_objects)");
+  ExpectPresetError(j, "/num_objects/min", "must be >= 3 (the number of /always_objects)");
   j = base;
   j["absent_objects"] = {7};
-  ExpectError(j, "/absent_objects/0", "not listed in /objects");
+  ExpectPresetError(j, "/absent_objects/0", "not listed in /objects");
   j = base;
   j["always_objects"] = {1};
   j["absent_objects"] = {4, 1};
-  ExpectError(j, "/absent_objects/1", "also listed in /always_objects");
+  ExpectPresetError(j, "/absent_objects/1", "also listed in /always_objects");
   j = base;
   j["absent_objects"] = {1, 2, 3};
-  ExpectError(j, "/num_objects/max", "must be <= 3 (the number of listed objects not in /absent_objects)");
+  ExpectPresetError(j, "/num_objects/max", "must be <= 3 (the number of listed objects not in /absent_objects)");
 }
 
 TEST(PresetObjects, AbsentKeysGiveTheSameScenesAsDefaults) {
@@ -207,7 +194,7 @@ TEST(PresetObjects, PlacesGeneratorRejectsTheKeys) {
       "camera": {"intrinsics": {"width": 64, "height": 48, "fx": 50, "fy": 50, "cx": 31.5, "cy": 23.5},
                  "distance": 1.0, "elevation_deg": 10}})");
     j[key] = std::string(key) == "duplicates" ? json(1) : json::array({1});
-    ExpectError(j, std::string("/") + key, "not used by generator \"places\"");
+    ExpectPresetError(j, std::string("/") + key, "not used by generator \"places\"");
   }
 }
 

@@ -1,0 +1,242 @@
+// The assimp reader behind LoadMesh (OBJ/MTL, PLY, STL, FBX, DAE, ...): materials and
+// textures (embedded or beside the model), the node graph with its transforms.
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <algorithm>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <opencv2/imgcodecs.hpp>
+
+#include "models/model_io.h"
+#include "models/model_io_internal.h"
+
+namespace testbed {
+namespace models_internal {
+namespace fs = std::filesystem;
+namespace {
+
+// Finds "comment TextureFile name" in a PLY header.
+std::string PlyTextureFile(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::string line;
+  for (int i = 0; i < 200 && std::getline(in, line); ++i) {
+    line = Trim(line);
+    if (line == "end_header") break;
+    const std::string key = "comment TextureFile ";
+    if (line.rfind(key, 0) == 0) return Trim(line.substr(key.size()));
+  }
+  return {};
+}
+
+
+// ---------------------------------------------------------------------------------------
+// assimp
+class TextureCache {
+ public:
+  std::shared_ptr<const Texture> Get(const fs::path& file) {
+    const std::string key = file.lexically_normal().string();
+    auto it = cache_.find(key);
+    if (it != cache_.end()) return it->second;
+    auto t = std::make_shared<Texture>(LoadTexture(file));
+    cache_[key] = t;
+    return t;
+  }
+
+ private:
+  std::map<std::string, std::shared_ptr<const Texture>> cache_;
+};
+
+const aiScene* ReadAssimpScene(Assimp::Importer& importer, const fs::path& file, const std::string& ext) {
+  unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                   aiProcess_GenSmoothNormals;
+  if (ext == ".stl") {
+    // STL facet normals are flat (often zero): regenerate, splitting at sharp edges.
+    importer.SetPropertyInteger(AI_CONFIG_PP_RVC_FLAGS, aiComponent_NORMALS);
+    importer.SetPropertyFloat(AI_CONFIG_PP_GSN_MAX_SMOOTHING_ANGLE, 60.f);
+    flags |= aiProcess_RemoveComponent;
+  }
+  const aiScene* scene = importer.ReadFile(file.string(), flags);
+  if (!scene || !scene->mRootNode) {
+    Fail(file, std::string("cannot read mesh: ") + importer.GetErrorString());
+  }
+  if (scene->mNumMeshes == 0) Fail(file, "file contains no meshes");
+  return scene;
+}
+
+// An embedded texture: compressed image bytes (mHeight == 0) or raw ARGB8888 texels.
+std::shared_ptr<const Texture> EmbeddedTexture(const aiTexture* emb, const fs::path& file,
+                                               const std::string& name) {
+  if (emb->mHeight == 0) {
+    cv::Mat buf(1, static_cast<int>(emb->mWidth), CV_8U, reinterpret_cast<void*>(emb->pcData));
+    cv::Mat img = cv::imdecode(buf, cv::IMREAD_COLOR);
+    if (img.empty()) Fail(file, "cannot decode embedded texture '" + name + "'");
+    return std::make_shared<Texture>(TextureFromMat(img));
+  }
+  auto t = std::make_shared<Texture>();
+  t->width = static_cast<int>(emb->mWidth);
+  t->height = static_cast<int>(emb->mHeight);
+  t->rgb.resize(static_cast<std::size_t>(t->width) * t->height * 3);
+  for (std::size_t p = 0; p < static_cast<std::size_t>(t->width) * t->height; ++p) {
+    t->rgb[3 * p + 0] = emb->pcData[p].r;
+    t->rgb[3 * p + 1] = emb->pcData[p].g;
+    t->rgb[3 * p + 2] = emb->pcData[p].b;
+  }
+  return t;
+}
+
+// One assimp material: name, diffuse / base colour and its texture (embedded, or a file
+// relative to the model; a PLY's "comment TextureFile" stands in for a missing map).
+Material AssimpMaterial(const aiScene* scene, const aiMaterial* am, const fs::path& file,
+                        const std::string& ply_texture, TextureCache* textures) {
+  const fs::path dir = file.parent_path();
+  Material m;
+  aiString name;
+  if (am->Get(AI_MATKEY_NAME, name) == AI_SUCCESS) m.name = name.C_Str();
+  aiColor4D c;
+  if (am->Get(AI_MATKEY_BASE_COLOR, c) == AI_SUCCESS ||
+      am->Get(AI_MATKEY_COLOR_DIFFUSE, c) == AI_SUCCESS) {
+    m.base_color = Eigen::Vector3f(c.r, c.g, c.b).cwiseMax(0.f).cwiseMin(1.f);
+  }
+  aiString tex_path;
+  bool has_tex = false;
+  for (aiTextureType type : {aiTextureType_DIFFUSE, aiTextureType_BASE_COLOR}) {
+    if (am->GetTextureCount(type) > 0 &&
+        am->GetTexture(type, 0, &tex_path) == AI_SUCCESS) {
+      has_tex = true;
+      break;
+    }
+  }
+  std::string tp = has_tex ? Trim(tex_path.C_Str()) : std::string();
+  if (tp.empty() && !ply_texture.empty()) tp = ply_texture;
+  if (tp.empty()) return m;
+  if (const aiTexture* emb = scene->GetEmbeddedTexture(tp.c_str())) {
+    m.texture = EmbeddedTexture(emb, file, tp);
+  } else {
+    std::string rel = tp;
+    std::replace(rel.begin(), rel.end(), '\\', '/');
+    fs::path tf = fs::path(rel).is_absolute() ? fs::path(rel) : dir / rel;
+    if (!fs::exists(tf)) tf = dir / fs::path(rel).filename();
+    if (!fs::exists(tf)) {
+      Fail(file, "material '" + m.name + "' names texture '" + tp +
+                     "' which does not exist (looked for " + (dir / rel).string() + ")");
+    }
+    m.texture = textures->Get(tf);
+  }
+  // A texture is modulated by the diffuse colour; many exporters write a grey diffuse
+  // next to a map, which would darken it. Keep only explicit non-default colours.
+  if (!has_tex || m.base_color.minCoeff() >= 0.59f) m.base_color.setOnes();
+  return m;
+}
+
+// What every mesh of the file gets an array of, when any mesh has it.
+struct VertexChannels {
+  bool uv = false, color = false;
+};
+
+// Appends one assimp mesh under the node transform `w` (vertices, triangles and their
+// material into `face_material`); returns its material index.
+int AppendAssimpMesh(const aiMesh* am, const Eigen::Matrix4f& w, double scale, VertexChannels any,
+                     Mesh* out, std::vector<int>* face_material) {
+  const Eigen::Matrix3f lin = w.topLeftCorner<3, 3>();
+  const Eigen::Matrix3f nrm = lin.inverse().transpose();
+  const int base = static_cast<int>(out->positions.size());
+  for (unsigned v = 0; v < am->mNumVertices; ++v) {
+    const aiVector3D& p = am->mVertices[v];
+    Eigen::Vector3f q = lin * Eigen::Vector3f(p.x, p.y, p.z) + w.topRightCorner<3, 1>();
+    out->positions.push_back(q * static_cast<float>(scale));
+    if (am->HasNormals()) {
+      const aiVector3D& n = am->mNormals[v];
+      Eigen::Vector3f m = nrm * Eigen::Vector3f(n.x, n.y, n.z);
+      if (scale < 0) m = -m;
+      out->normals.push_back(m);
+    } else {
+      out->normals.push_back(Eigen::Vector3f::Zero());
+    }
+    if (any.uv) {
+      out->uvs.push_back(am->HasTextureCoords(0)
+                             ? Eigen::Vector2f(am->mTextureCoords[0][v].x, am->mTextureCoords[0][v].y)
+                             : Eigen::Vector2f::Zero());
+    }
+    if (any.color) {
+      Eigen::Vector3f col = Eigen::Vector3f::Ones();
+      if (am->HasVertexColors(0)) {
+        col = Eigen::Vector3f(am->mColors[0][v].r, am->mColors[0][v].g, am->mColors[0][v].b)
+                  .cwiseMax(0.f)
+                  .cwiseMin(1.f);
+      }
+      out->colors.push_back(col);
+    }
+  }
+  const int mat = std::min<int>(static_cast<int>(am->mMaterialIndex),
+                                static_cast<int>(out->materials.size()) - 1);
+  for (unsigned f = 0; f < am->mNumFaces; ++f) {
+    const aiFace& face = am->mFaces[f];
+    if (face.mNumIndices != 3) continue;  // points / lines
+    out->triangles.emplace_back(base + static_cast<int>(face.mIndices[0]),
+                                base + static_cast<int>(face.mIndices[1]),
+                                base + static_cast<int>(face.mIndices[2]));
+    face_material->push_back(mat);
+  }
+  return mat;
+}
+
+}  // namespace
+
+Mesh LoadWithAssimp(const fs::path& file, double scale) {
+  Assimp::Importer importer;
+  const std::string ext = Lower(file.extension().string());
+  const aiScene* scene = ReadAssimpScene(importer, file, ext);
+  TextureCache textures;
+  Mesh out;
+  // Materials: one per assimp material.
+  const std::string ply_texture = ext == ".ply" ? PlyTextureFile(file) : std::string();
+  for (unsigned i = 0; i < scene->mNumMaterials; ++i) {
+    out.materials.push_back(AssimpMaterial(scene, scene->mMaterials[i], file, ply_texture, &textures));
+  }
+  if (out.materials.empty()) out.materials.push_back(Material{});
+
+  VertexChannels any;
+  for (unsigned i = 0; i < scene->mNumMeshes; ++i) {
+    any.uv |= scene->mMeshes[i]->HasTextureCoords(0);
+    any.color |= scene->mMeshes[i]->HasVertexColors(0);
+  }
+  std::vector<int> face_material;
+  bool multi_material = false;
+  // Walk the node graph, applying transforms.
+  struct Item {
+    const aiNode* node;
+    aiMatrix4x4 world;
+  };
+  std::vector<Item> stack{{scene->mRootNode, scene->mRootNode->mTransformation}};
+  while (!stack.empty()) {
+    Item it = stack.back();
+    stack.pop_back();
+    for (unsigned c = 0; c < it.node->mNumChildren; ++c) {
+      stack.push_back({it.node->mChildren[c], it.world * it.node->mChildren[c]->mTransformation});
+    }
+    Eigen::Matrix4f w;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) w(r, c) = it.world[r][c];
+    for (unsigned k = 0; k < it.node->mNumMeshes; ++k) {
+      const aiMesh* am = scene->mMeshes[it.node->mMeshes[k]];
+      if (AppendAssimpMesh(am, w, scale, any, &out, &face_material) != 0) multi_material = true;
+    }
+  }
+  if (multi_material) out.face_material = std::move(face_material);
+  if (out.triangles.empty()) Fail(file, "mesh has no triangles");
+  // A determinant < 0 (mirroring) flips winding.
+  RepairNormals(&out);
+  if (any.color) {
+    for (Material& m : out.materials) {
+      if (!m.texture) m.base_color.setOnes();
+    }
+  }
+  return out;
+}
+
+
+}  // namespace models_internal
+}  // namespace testbed

@@ -1,0 +1,41 @@
+#pragma once
+// PRIVATE to models/*.cc: what the mesh readers and writers of model_io.h share (the
+// assimp reader in assimp_reader.cc, glTF in gltf_io.cc, OBJ / PLY / textures in
+// model_io.cc). OpenCV types appear here, so public headers never include it.
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <string>
+
+#include "models/mesh.h"
+
+namespace testbed {
+namespace models_internal {
+
+// Throws std::runtime_error "FILE: what".
+[[noreturn]] void Fail(const std::filesystem::path& file, const std::string& what);
+std::string Lower(std::string s);
+std::string Trim(const std::string& s);
+
+// Copies an RGB8 image (CV_8UC3, RGB order) into a Texture.
+Texture TextureFromRgbMat(const cv::Mat& rgb);
+// Any OpenCV image (grey, BGR, BGRA; 8 or 16 bit) as an RGB8 texture, and back (BGR).
+Texture TextureFromMat(const cv::Mat& img);
+cv::Mat MatFromTexture(const Texture& t);
+
+// sRGB <-> linear of one channel in [0, 1].
+float SrgbToLinear(float c);
+float LinearToSrgb(float c);
+
+// Replaces missing / zero / non-finite normals by area-weighted ones.
+void RepairNormals(Mesh* mesh);
+
+// Creates the parent folder of `file`; fails (Fail) on an invalid mesh.
+void EnsureParent(const std::filesystem::path& file);
+void CheckMesh(const Mesh& mesh, const std::filesystem::path& file);
+
+// The readers behind LoadMesh (positions times `scale`).
+Mesh LoadWithAssimp(const std::filesystem::path& file, double scale);
+Mesh LoadWithTinyGltf(const std::filesystem::path& file, double scale);
+
+}  // namespace models_internal
+}  // namespace testbed
