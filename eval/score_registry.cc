@@ -116,6 +116,13 @@ std::vector<std::string> ObjectiveScoreKeys() {
   return out;
 }
 
+std::vector<std::string> GatedScoreKeys() {
+  std::vector<std::string> out;
+  for (const ScoreInfo& s : kScores)
+    if (s.gated) out.push_back(s.key);
+  return out;
+}
+
 std::vector<std::string> BinPlotScoreKeys() {
   std::vector<const ScoreInfo*> plotted;
   for (const ScoreInfo& s : kScores)

@@ -63,6 +63,8 @@ std::vector<std::string> HeadlineScoreKeys();
 // Headline scores with a direction: what a sweep or an optimiser may take as its score
 // (all headline scores but the count `images`).
 std::vector<std::string> ObjectiveScoreKeys();
+// The scores the regression gate compares (registry order), e.g. for `eval --help`.
+std::vector<std::string> GatedScoreKeys();
 // The rates plotted over breakdown bins and sweep knobs, in their plot order.
 std::vector<std::string> BinPlotScoreKeys();
 

@@ -122,6 +122,10 @@ TEST(ScoreRegistry, ListsForTablesAndObjectives) {
   std::vector<std::string> headline = objective;
   headline.push_back("images");
   EXPECT_EQ(HeadlineScoreKeys(), headline);
+  // Gated: every score with a direction but the times.
+  std::vector<std::string> gated = objective;
+  gated.pop_back();
+  EXPECT_EQ(GatedScoreKeys(), gated);
   EXPECT_EQ(BinPlotScoreKeys(), (std::vector<std::string>{"bop19_average_recall", "recall", "recognition_rate",
                                                           "success_rate", "detection_rate", "precision"}));
 }
