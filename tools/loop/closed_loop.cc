@@ -9,12 +9,14 @@
 #include <set>
 
 #include "core/random.h"
+#include "detectors/background.h"
 #include "detectors/detector.h"
 #include "detectors/external.h"
 #include "detectors/run_detector.h"
 #include "eval/results_io.h"
 #include "models/model_library.h"
 #include "scenes/props.h"
+#include "scenes/scene_io.h"
 #include "sim/bop_dataset.h"
 #include "sim/renderer.h"
 #include "tools/loop/dataset_files.h"
@@ -164,7 +166,37 @@ void TrainDetector(LoopState& s) {
 // declares it is handed captures of the same rig and scene without the objects
 // (background captures, issue 11), rendered with s.renderer over s.models.scene through
 // each camera's sensor model (s.SensorOf). Nothing is rendered here yet.
-void PrepareBackground(LoopState& s) { (void)s; }
+// Papers 000 and 004: a detector that asks for it (Detector::Background) learns each
+// scene's empty rig before it sees the scene: captures of the same cameras and sensors
+// with the objects taken out, independent sensor noise per frame (detectors/background.h).
+void LearnSceneBackground(LoopState& s, int scene_id, std::uint64_t scene_seed, const Scene& scene) {
+  if (s.external) return;
+  const BackgroundRequest want = s.detector->Background();
+  if (want.frames <= 0) return;
+  BackgroundOptions bo;
+  bo.frames = want.frames;
+  bo.scene_seed = scene_seed;
+  bo.sensor = s.o.sensor;
+  bo.threads = s.o.threads;
+  // A trajectory is one moving camera: its first pose is the rig.
+  if (s.o.preset.rig.type == RigPreset::Type::kTrajectory) bo.cameras = {0};
+  const double t0 = NowMs();
+  std::vector<Capture> empty = RenderBackground(s.models.scene, scene, scene_id, bo);
+  s.res.t_render += NowMs() - t0;
+  s.detector->LearnBackground(scene_id, empty);
+}
+
+// A reused dataset's scene: the scene file `generate` wrote beside its images.
+Scene ReusedScene(const LoopState& s, int scene_id) {
+  char name[16];
+  std::snprintf(name, sizeof(name), "%06d", scene_id);
+  const std::filesystem::path file = s.reused.reader->Root() / kSplit / name / "scene.json";
+  if (!std::filesystem::is_regular_file(file)) {
+    throw std::runtime_error(file.string() + ": missing; detector '" + s.o.detector +
+                             "' learns each scene's background, which needs the scene file");
+  }
+  return LoadScene(file, s.models.scene);
+}
 
 // Detect on the captures of one scene and collect the results.
 void DetectScene(LoopState& s, const std::vector<Capture>& captures) {
@@ -189,6 +221,10 @@ void DetectReusedScenes(LoopState& s, Progress& bar) {
     std::vector<Capture> captures;
     for (int im_id : bop_scene.ImIds()) captures.push_back(Capture::FromBop(*s.reused.reader, bop_scene, im_id));
     s.res.t_render += NowMs() - t0;  // reading the sensed images stands in for rendering them
+    const int scene_id = s.reused.scenes[static_cast<std::size_t>(i)];
+    if (!s.external && s.detector->Background().frames > 0) {
+      LearnSceneBackground(s, scene_id, SceneSeed(s.o.seed, static_cast<std::uint64_t>(i)), ReusedScene(s, scene_id));
+    }
     if (!s.external) DetectScene(s, captures);
     bar.Tick();
   }
@@ -201,19 +237,28 @@ void GenerateAndDetectScenes(LoopState& s, Progress& bar) {
   copt.threads = s.o.threads;
   copt.sensor_model = [&](const std::string& name) -> const SensorPreset& { return s.SensorOf(name); };
   SceneCaptureTiming timing;
+  const bool video = IsVideoPreset(s.o.preset);
   for (int i = 0; i < s.scenes; ++i) {
-    std::vector<Capture> captures;
+    std::vector<SensorImage> images;
     copt.on_frame = [&](int k, const SensorFrame& sframe, const Scene&) {
       if (s.reference) s.oracle->Add(i, k, GroundTruthOracle::FromFrame(sframe.frame.gt));
-      captures.push_back(Capture::FromSensorImage(i, k, sframe.frame.image));
+      images.push_back(sframe.frame.image);
     };
     if (s.o.kind == "sweep") {  // per-scene breakdowns feed the sweep's bootstrap
       char name[32];
       std::snprintf(name, sizeof(name), "%06d", i);
       copt.scene_knob = name;
     }
-    GenerateAndCaptureScene(s.o.preset, s.models.scene, *s.renderer, *s.writer, i,
-                            SceneSeed(s.o.seed, static_cast<std::uint64_t>(i)), copt, &timing, &s.res.warnings);
+    const std::uint64_t scene_seed = SceneSeed(s.o.seed, static_cast<std::uint64_t>(i));
+    const CapturedScene cs = GenerateAndCaptureScene(s.o.preset, s.models.scene, *s.renderer, *s.writer, i,
+                                                     scene_seed, copt, &timing, &s.res.warnings);
+    // Captures of a video preset carry their time (Detector::Sequential sees them in order).
+    std::vector<Capture> captures;
+    for (std::size_t k = 0; k < images.size(); ++k) {
+      if (video) images[k].timestamp_s = CaptureTimestamp(s.o.preset, cs.scene, static_cast<int>(k));
+      captures.push_back(Capture::FromSensorImage(i, static_cast<int>(k), images[k]));
+    }
+    LearnSceneBackground(s, i, scene_seed, cs.scene);
     if (!s.external) DetectScene(s, captures);
     bar.Tick();
   }
@@ -321,7 +366,6 @@ ClosedLoopResult RunClosedLoop(const ClosedLoopOptions& o, const std::filesystem
   OpenDataset(s, run);
   TrainDetector(s);
   if (!s.Reuse()) s.renderer = std::make_unique<Renderer>(s.models.scene);
-  PrepareBackground(s);
   res.t_setup = NowMs() - t_setup0 - res.t_train;
 
   std::unique_ptr<Progress> own_bar;
