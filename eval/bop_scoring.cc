@@ -61,7 +61,7 @@ std::vector<double> Bop19Options::Steps(double start, double step, int n) {
   return v;
 }
 
-bool Bop19Options::Check(std::string* error) const {
+bool Bop19Options::IsValid(std::string* error) const {
   std::ostringstream os;
   std::string e;
   auto positive_list = [&](const std::vector<double>& v, const char* name) {
@@ -77,7 +77,7 @@ bool Bop19Options::Check(std::string* error) const {
     }
     return true;
   };
-  if (!vsd.Check(&e)) {
+  if (!vsd.IsValid(&e)) {
     os << e;
   } else if (!positive_list(vsd_thresholds, "vsd_thresholds") ||
              !positive_list(mssd_thresholds, "mssd_thresholds") ||
@@ -502,7 +502,7 @@ Bop19Scores ScoreBop19(const BopReader& reader, const std::string& split,
                        const std::vector<PoseEstimate>& estimates, const Bop19Options& options) {
   const auto t_start = Clock::now();
   std::string err;
-  if (!options.Check(&err)) throw std::invalid_argument(err);
+  if (!options.IsValid(&err)) throw std::invalid_argument(err);
 
   Bop19Scores out;
   out.has_vsd = options.compute_vsd;

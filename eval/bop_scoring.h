@@ -55,7 +55,7 @@ struct Bop19Options {
 
   static std::vector<double> Steps(double start, double step, int n);
   // Returns false and names the field, its value and the constraint.
-  bool Check(std::string* error) const;
+  bool IsValid(std::string* error) const;
 };
 
 // Average recalls of one group of valid GTs (the whole dataset, one object, one bin).

@@ -271,7 +271,7 @@ std::vector<double> VsdOptions::DefaultVsdTaus() {
   return t;
 }
 
-bool VsdOptions::Check(std::string* error) const {
+bool VsdOptions::IsValid(std::string* error) const {
   std::ostringstream os;
   if (!(delta >= 0) || !std::isfinite(delta)) {
     os << "VsdOptions.delta = " << delta << ": must be a finite number >= 0";
@@ -458,8 +458,8 @@ cv::Mat ObjectDepthRenderer::Render(const DepthRenderRequest& request) {
   cam.intrinsics.cx = request.K(0, 2) - request.roi.x;
   cam.intrinsics.cy = request.K(1, 2) - request.roi.y;
   cam.world_from_cam = Eigen::Isometry3d::Identity();
-  cam.min_depth = 1e-6;
-  cam.max_depth = 1e6;
+  cam.min_depth_m = 1e-6;
+  cam.max_depth_m = 1e6;
   RenderOptions opt;
   opt.color = false;
   opt.depth = true;

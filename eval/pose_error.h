@@ -131,7 +131,7 @@ struct VsdOptions {
   enum class Cost { kStep, kTruncatedLinear };
   Cost cost = Cost::kStep;
   static std::vector<double> DefaultVsdTaus();
-  bool Check(std::string* error) const;
+  bool IsValid(std::string* error) const;
 };
 
 // Visible Surface Discrepancy, one error in [0, 1] per tau (bop_toolkit vsd, visibility

@@ -217,7 +217,7 @@ std::string CellOf(const ojson& v) {
 
 }  // namespace
 
-bool ReportOptions::Check(std::string* error) const {
+bool ReportOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& m) {
     if (error) *error = m;
     return false;
@@ -902,7 +902,7 @@ std::string OverlaysHtml(const std::vector<OverlayFigure>& figures) {
 
 ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options) {
   std::string err;
-  if (!options.Check(&err)) throw std::invalid_argument(err);
+  if (!options.IsValid(&err)) throw std::invalid_argument(err);
   if (!fs::is_directory(run_dir)) throw std::runtime_error(run_dir.string() + ": not a run folder (no such directory)");
   if (fs::exists(run_dir / "sweep.json") && !fs::exists(run_dir / "SCORES.json")) {
     return WriteSweepReport(run_dir, options);

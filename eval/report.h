@@ -49,7 +49,7 @@ struct ReportOptions {
   int overlay_images = 6;    // 0: no overlays
   int max_estimates_drawn = 20;  // per overlay image, highest scores first
   // Returns false and names the field, its value and the constraint.
-  bool Check(std::string* error) const;
+  bool IsValid(std::string* error) const;
 };
 
 struct ReportSummary {

@@ -318,7 +318,7 @@ bool IsOptimizeStudyDir(const fs::path& dir) {
 
 ReportSummary WriteOptimizeReport(const fs::path& study_dir, const ReportOptions& options) {
   std::string error;
-  if (!options.Check(&error)) throw std::invalid_argument(error);
+  if (!options.IsValid(&error)) throw std::invalid_argument(error);
   const fs::path study_file = study_dir / "study.json";
   const json sj = ReadStudyFile(study_file);
   const VegaScripts scripts = FindVegaScripts(options.npm_dir);

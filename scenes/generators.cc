@@ -444,8 +444,8 @@ std::vector<CameraSpec> RigCameras(const CameraPreset& camera, int view_index,
     cam.name = view;
     cam.sensor = camera.sensor;
     cam.intrinsics = camera.intrinsics;
-    cam.min_depth = camera.min_depth;
-    cam.max_depth = camera.max_depth;
+    cam.min_depth_m = camera.min_depth_m;
+    cam.max_depth_m = camera.max_depth_m;
     cam.world_from_cam = world_from_rig;
     cams.push_back(cam);
     return cams;
@@ -455,8 +455,8 @@ std::vector<CameraSpec> RigCameras(const CameraPreset& camera, int view_index,
     cam.name = view + "_" + rs.name;
     cam.sensor = rs.sensor;
     cam.intrinsics = rs.intrinsics;
-    cam.min_depth = rs.min_depth;
-    cam.max_depth = rs.max_depth;
+    cam.min_depth_m = rs.min_depth_m;
+    cam.max_depth_m = rs.max_depth_m;
     cam.world_from_cam = world_from_rig * rs.cam_from_rig.inverse();
     cams.push_back(cam);
   }

@@ -130,14 +130,14 @@ RigSensorPreset ParseRigSensor(const JsonCursor& e, const CameraPreset& cam,
   rs.intrinsics = cam.intrinsics;
   if (auto w = so.Optional("intrinsics")) rs.intrinsics = scenes_internal::ParseIntrinsics(*w);
   if (auto w = so.Optional("cam_from_rig")) rs.cam_from_rig = scenes_internal::ParsePose(*w, false);
-  rs.min_depth = cam.min_depth;
-  rs.max_depth = cam.max_depth;
-  if (auto w = so.Optional("min_depth")) rs.min_depth = w->NonNegativeDouble();
-  if (auto w = so.Optional("max_depth")) rs.max_depth = w->PositiveDouble();
-  if (rs.max_depth <= rs.min_depth) {
+  rs.min_depth_m = cam.min_depth_m;
+  rs.max_depth_m = cam.max_depth_m;
+  if (auto w = so.Optional("min_depth")) rs.min_depth_m = w->NonNegativeDouble();
+  if (auto w = so.Optional("max_depth")) rs.max_depth_m = w->PositiveDouble();
+  if (rs.max_depth_m <= rs.min_depth_m) {
     (so.Has("max_depth") ? so.Required("max_depth") : e)
-        .Fail("max_depth (" + Num(rs.max_depth) + ") must be > min_depth (" +
-              Num(rs.min_depth) + ")");
+        .Fail("max_depth (" + Num(rs.max_depth_m) + ") must be > min_depth (" +
+              Num(rs.min_depth_m) + ")");
   }
   return rs;
 }
@@ -152,13 +152,13 @@ CameraPreset ParseCameraPreset(const JsonCursor& c) {
   cam.view.elevation_deg = ParseCheckedRange(o.Required("elevation_deg"), 0.0, 90.0, true, " degrees");
   if (auto v = o.Optional("azimuth_deg")) cam.view.azimuth_deg = ParseRange(*v);
   if (auto v = o.Optional("look_at_jitter")) cam.look_at_jitter = v->NonNegativeDouble();
-  if (auto v = o.Optional("min_depth")) cam.min_depth = v->NonNegativeDouble();
+  if (auto v = o.Optional("min_depth")) cam.min_depth_m = v->NonNegativeDouble();
   if (auto v = o.Optional("max_depth")) {
-    cam.max_depth = v->PositiveDouble();
-    if (cam.max_depth <= cam.min_depth) {
-      v->Fail("must be > min_depth (" + Num(cam.min_depth) + "), got " + Num(cam.max_depth));
+    cam.max_depth_m = v->PositiveDouble();
+    if (cam.max_depth_m <= cam.min_depth_m) {
+      v->Fail("must be > min_depth (" + Num(cam.min_depth_m) + "), got " + Num(cam.max_depth_m));
     }
-  } else if (cam.max_depth <= cam.min_depth) {
+  } else if (cam.max_depth_m <= cam.min_depth_m) {
     o.Required("min_depth").Fail("must be < max_depth (10 by default)");
   }
   if (auto v = o.Optional("rig_sensors")) {

@@ -48,7 +48,7 @@ struct RigSensorPreset {
   std::string sensor = "ideal";
   CameraIntrinsics intrinsics;  // default: the camera preset's
   Eigen::Isometry3d cam_from_rig = Eigen::Isometry3d::Identity();
-  double min_depth = 0.05, max_depth = 10.0;  // default: the camera preset's
+  double min_depth_m = 0.05, max_depth_m = 10.0;  // default: the camera preset's
 };
 
 struct CameraPreset {
@@ -56,7 +56,7 @@ struct CameraPreset {
   CameraIntrinsics intrinsics;
   ViewRange view;
   double look_at_jitter = 0;  // metres
-  double min_depth = 0.05, max_depth = 10.0;
+  double min_depth_m = 0.05, max_depth_m = 10.0;
   // Empty: one camera per view (named view{k}). Else one camera per view and rig sensor,
   // view-major: view0_{sensors[0].name}, view0_{sensors[1].name}, view1_..., each at
   // world_from_rig * cam_from_rig^-1 (world_from_rig = the view pose).

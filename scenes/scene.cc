@@ -127,10 +127,10 @@ std::string CameraProblem(const CameraSpec& c, std::set<std::string>* names) {
     os << "intrinsics." << what;
   } else if (!IsRigid(c.world_from_cam, kRotationTolerance, &what)) {
     os << "world_from_cam: " << what;
-  } else if (!Finite(c.min_depth) || c.min_depth < 0) {
-    os << "min_depth: must be >= 0, got " << c.min_depth;
-  } else if (!Finite(c.max_depth) || c.max_depth <= c.min_depth) {
-    os << "max_depth: must be > min_depth (" << c.min_depth << "), got " << c.max_depth;
+  } else if (!Finite(c.min_depth_m) || c.min_depth_m < 0) {
+    os << "min_depth: must be >= 0, got " << c.min_depth_m;
+  } else if (!Finite(c.max_depth_m) || c.max_depth_m <= c.min_depth_m) {
+    os << "max_depth: must be > min_depth (" << c.min_depth_m << "), got " << c.max_depth_m;
   } else if (c.frame < 0) {
     os << "frame: must be >= 0, got " << c.frame;
   }
@@ -198,7 +198,7 @@ Eigen::Isometry3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& targ
 bool operator==(const CameraSpec& a, const CameraSpec& b) {
   return a.name == b.name && a.sensor == b.sensor && a.intrinsics == b.intrinsics &&
          a.world_from_cam.matrix() == b.world_from_cam.matrix() &&
-         a.min_depth == b.min_depth && a.max_depth == b.max_depth && a.frame == b.frame;
+         a.min_depth_m == b.min_depth_m && a.max_depth_m == b.max_depth_m && a.frame == b.frame;
 }
 
 bool operator==(const InstanceKey& a, const InstanceKey& b) {

@@ -22,8 +22,8 @@ struct CameraSpec {
   std::string sensor = "ideal";   // sensor model preset name ("ideal" = exact depth)
   CameraIntrinsics intrinsics;
   Eigen::Isometry3d world_from_cam = Eigen::Isometry3d::Identity();
-  double min_depth = 0.05;  // metres; nearer surfaces are invalid
-  double max_depth = 10.0;  // metres; farther surfaces are invalid
+  double min_depth_m = 0.05;  // nearer surfaces are invalid
+  double max_depth_m = 10.0;  // farther surfaces are invalid
   // Time step of a moving scene (ObjectInstance::track): the camera sees SceneAtFrame(
   // scene, frame). 0 for static scenes; scene files omit it when 0.
   int frame = 0;

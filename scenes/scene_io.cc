@@ -90,16 +90,16 @@ CameraSpec ParseCamera(const JsonCursor& c, std::size_t index) {
   }
   cam.intrinsics = scenes_internal::ParseIntrinsics(o.Required("intrinsics"));
   cam.world_from_cam = scenes_internal::ParsePose(o.Required("world_from_cam"), true);
-  if (auto v = o.Optional("min_depth")) cam.min_depth = v->NonNegativeDouble();
+  if (auto v = o.Optional("min_depth")) cam.min_depth_m = v->NonNegativeDouble();
   if (auto v = o.Optional("max_depth")) {
-    cam.max_depth = v->PositiveDouble();
-    if (cam.max_depth <= cam.min_depth) {
+    cam.max_depth_m = v->PositiveDouble();
+    if (cam.max_depth_m <= cam.min_depth_m) {
       std::ostringstream os;
       os.precision(17);
-      os << "must be > min_depth (" << cam.min_depth << "), got " << cam.max_depth;
+      os << "must be > min_depth (" << cam.min_depth_m << "), got " << cam.max_depth_m;
       v->Fail(os.str());
     }
-  } else if (cam.max_depth <= cam.min_depth) {
+  } else if (cam.max_depth_m <= cam.min_depth_m) {
     o.Required("min_depth").Fail("must be < max_depth (10 by default)");
   }
   if (auto v = o.Optional("frame")) {
@@ -196,8 +196,8 @@ std::string SceneToJson(const Scene& s) {
                                 {"sensor", c.sensor},
                                 {"intrinsics", scenes_internal::IntrinsicsToJson(c.intrinsics)},
                                 {"world_from_cam", scenes_internal::PoseToJson(c.world_from_cam)},
-                                {"min_depth", c.min_depth},
-                                {"max_depth", c.max_depth}});
+                                {"min_depth", c.min_depth_m},
+                                {"max_depth", c.max_depth_m}});
     if (c.frame != 0) j["cameras"].back()["frame"] = c.frame;
   }
   return scenes_internal::PrettyDump(j) + "\n";

@@ -50,7 +50,7 @@ struct BopWriterOptions {
   // COCO categories' supercategory and info.description prefix; empty: the root folder name.
   std::string dataset_name;
   // Returns false and names the field, its value and the constraint.
-  bool Check(std::string* error) const;
+  bool IsValid(std::string* error) const;
 };
 
 // One entry of test_targets_bop19.json.

@@ -118,7 +118,7 @@ bool ImagesDiffer(const cv::Mat& a, const cv::Mat& b) {
 
 // ------------------------------------------------------------------ options
 
-bool BopWriterOptions::Check(std::string* error) const {
+bool BopWriterOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& m) {
     if (error) *error = m;
     return false;
@@ -446,7 +446,7 @@ std::vector<BopTarget> SceneWriter::Finish() {
 BopWriter::BopWriter(const fs::path& root, BopWriterOptions options)
     : root_(root), options_(std::move(options)) {
   std::string error;
-  if (!options_.Check(&error)) throw std::invalid_argument("BopWriterOptions: " + error);
+  if (!options_.IsValid(&error)) throw std::invalid_argument("BopWriterOptions: " + error);
   std::error_code ec;
   fs::create_directories(root_, ec);
   if (ec || !fs::is_directory(root_)) {

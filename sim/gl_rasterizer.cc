@@ -451,11 +451,11 @@ struct GlRasterizer::Impl {
       throw std::invalid_argument("GlRasterizer::Render: camera '" + camera.name +
                                   "': " + error);
     }
-    if (!(camera.min_depth > 0) || !(camera.max_depth > camera.min_depth)) {
+    if (!(camera.min_depth_m > 0) || !(camera.max_depth_m > camera.min_depth_m)) {
       throw std::invalid_argument("GlRasterizer::Render: camera '" + camera.name +
                                   "': need 0 < min_depth < max_depth, got " +
-                                  std::to_string(camera.min_depth) + ", " +
-                                  std::to_string(camera.max_depth));
+                                  std::to_string(camera.min_depth_m) + ", " +
+                                  std::to_string(camera.max_depth_m));
     }
   }
 
@@ -489,8 +489,8 @@ struct GlRasterizer::Impl {
     glUseProgram(program);
     // Like the ray caster, surfaces outside [min_depth, max_depth] still occlude (and keep
     // their instance id) but get depth 0: clip only very near / far, zero z afterwards.
-    const double near_clip = std::min(1e-3, 0.5 * camera.min_depth);
-    const double far_clip = std::max(1e4, 10.0 * camera.max_depth);
+    const double near_clip = std::min(1e-3, 0.5 * camera.min_depth_m);
+    const double far_clip = std::max(1e4, 10.0 * camera.max_depth_m);
     const Eigen::Matrix4f proj = ProjectionFromIntrinsics(camera.intrinsics, near_clip, far_clip);
     glUniformMatrix4fv(u_proj, 1, GL_FALSE, proj.data());
     glUniform1f(u_depth_far, static_cast<float>(far_clip));
@@ -567,8 +567,8 @@ struct GlRasterizer::Impl {
     CheckGl("read-back");
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
     cv::cvtColor(rgba, out.color, cv::COLOR_RGBA2BGR);
-    const float zmin = static_cast<float>(camera.min_depth);
-    const float zmax = static_cast<float>(camera.max_depth);
+    const float zmin = static_cast<float>(camera.min_depth_m);
+    const float zmax = static_cast<float>(camera.max_depth_m);
     for (int y = 0; y < h; ++y) {
       float* z = out.depth.ptr<float>(y);
       for (int x = 0; x < w; ++x) {

@@ -9,7 +9,7 @@
 // and the support plane), colour CV_8UC3 BGR, row 0 at the top of the image. Pixel (u, v)
 // is sampled at its centre, image coordinates (u, v) (OpenCV convention), so the
 // projection is exactly the pinhole of CameraIntrinsics. As in the ray caster, surfaces
-// nearer than CameraSpec::min_depth or farther than max_depth still occlude and keep their
+// nearer than CameraSpec::min_depth_m or farther than max_depth still occlude and keep their
 // instance id but get depth 0 (the clip planes sit at min(1 mm, min_depth / 2) and
 // max(10 km, 10 max_depth)).
 //

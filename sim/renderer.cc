@@ -860,7 +860,7 @@ struct Renderer::Impl::PrimaryTracer {
   const RenderOptions& options;
   RenderLayers& out;
   bool shadows, need_surface;
-  float min_depth, max_depth;
+  float min_depth_m, max_depth_m;
   Eigen::Matrix3f cam_R_world;
   std::uint8_t bg[3];
   std::vector<LightF> lights;
@@ -891,7 +891,7 @@ struct Renderer::Impl::PrimaryTracer {
       float z = 0.0f;
       if (p.hit[i]) {
         z = p.rh.ray.tfar[i];
-        if (!(z >= min_depth && z <= max_depth)) z = 0.0f;
+        if (!(z >= min_depth_m && z <= max_depth_m)) z = 0.0f;
       }
       out.depth.at<float>(y, x) = z;
       if (options.ground_truth) {
@@ -1239,8 +1239,8 @@ Frame Renderer::Impl::RenderRays(const CameraSpec& camera, const RenderOptions& 
   PrimaryTracer tracer{*this, cam, options, layers};
   tracer.shadows = options.color && (options.shadows || scene.shadows) && !scene.lights.empty();
   tracer.need_surface = options.color || options.normals || options.object_coords;
-  tracer.min_depth = static_cast<float>(camera.min_depth);
-  tracer.max_depth = static_cast<float>(camera.max_depth);
+  tracer.min_depth_m = static_cast<float>(camera.min_depth_m);
+  tracer.max_depth_m = static_cast<float>(camera.max_depth_m);
   tracer.cam_R_world = cam.world_R_cam.transpose();
   tracer.bg[0] = ToByte(scene.background.z());
   tracer.bg[1] = ToByte(scene.background.y());

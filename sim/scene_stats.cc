@@ -71,12 +71,12 @@ FrameStats ComputeFrameStats(const Frame& frame, const Scene& scene, const Clutt
     t.gt_id = g.gt_id;
     t.obj_id = g.obj_id;
     t.visib_fract = g.visib_fract;
-    t.distance = g.cam_from_obj.translation().norm();
+    t.distance_m = g.cam_from_obj.translation().norm();
     t.in_view = g.px_count_all > 0;
     fs.target_stats.push_back(t);
   }
   const Eigen::Vector3d eye = frame.image.world_from_cam.translation();
-  fs.camera_distance = eye.norm();
+  fs.camera_distance_m = eye.norm();
   fs.camera_elevation_deg = std::atan2(eye.z(), eye.head<2>().norm()) * 180.0 / M_PI;
   if (!frame.image.color.empty()) {
     fs.has_clutter = true;
@@ -113,10 +113,10 @@ nlohmann::json FramesJson(const std::vector<FrameStats>& frames) {
     nlohmann::json t = nlohmann::json::array();
     for (const TargetStats& ts : f.target_stats) {
       t.push_back({{"gt_id", ts.gt_id}, {"obj_id", ts.obj_id}, {"visib_fract", ts.visib_fract},
-                   {"distance", ts.distance}, {"in_view", ts.in_view}});
+                   {"distance", ts.distance_m}, {"in_view", ts.in_view}});
     }
     nlohmann::json fj = {{"im_id", k},
-                         {"camera_distance", f.camera_distance},
+                         {"camera_distance", f.camera_distance_m},
                          {"camera_elevation_deg", f.camera_elevation_deg},
                          {"targets", t}};
     if (f.has_clutter) {

@@ -50,7 +50,7 @@ struct TargetStats {
   int gt_id = 0;
   int obj_id = 0;
   double visib_fract = 0;
-  double distance = 0;  // metres, camera centre to the object origin
+  double distance_m = 0;  // camera centre to the object origin
   bool in_view = false;  // px_count_all > 0
 };
 
@@ -61,7 +61,7 @@ struct FrameStats {
   std::vector<TargetStats> target_stats;  // scene order
   bool has_clutter = false;  // colour was rendered
   ClutterResult clutter;
-  double camera_distance = 0;       // metres, camera centre to the world origin
+  double camera_distance_m = 0;     // camera centre to the world origin
   double camera_elevation_deg = 0;  // of the camera centre above the table, seen from the origin
 };
 

@@ -157,8 +157,8 @@ SensorSimulator::SensorSimulator(const Renderer& renderer, SensorPreset preset)
 CameraSpec ApplyPresetToCamera(const CameraSpec& camera, const SensorPreset& preset) {
   CameraSpec c = camera;
   if (preset.intrinsics) c.intrinsics = *preset.intrinsics;
-  c.min_depth = std::max(c.min_depth, preset.min_depth_m);
-  c.max_depth = std::min(c.max_depth, preset.max_depth_m);
+  c.min_depth_m = std::max(c.min_depth_m, preset.min_depth_m);
+  c.max_depth_m = std::min(c.max_depth_m, preset.max_depth_m);
   return c;
 }
 

@@ -90,7 +90,7 @@ void ApplyStereo(const CaptureContext& ctx, SensorFrame& out) {
       double d = z > 0 ? fb / z : 0.0;
       if (quant) d = std::round(d / step) * step;
       const double zm = d > 0 ? fb / d : 0.0;
-      if (!(zm >= cam.min_depth && zm <= cam.max_depth)) {
+      if (!(zm >= cam.min_depth_m && zm <= cam.max_depth_m)) {
         r[x] = static_cast<std::uint8_t>(DepthInvalid::kOutOfRange);
         continue;
       }

@@ -570,7 +570,7 @@ void StructuredLightPasses::DisparityNoiseToDepth() {
   cv::Mat depth(H, W, CV_32F, cv::Scalar(0));
   cv::Mat disp(H, W, CV_32F, cv::Scalar(0)), disp_exact(H, W, CV_32F, cv::Scalar(0));
   const KeyStream k_dn(ctx_.Prefix(SensorStream::kDisparityNoise));
-  const double zmin = cam_.min_depth, zmax = cam_.max_depth;
+  const double zmin = cam_.min_depth_m, zmax = cam_.max_depth_m;
   ForRows(threads_, H, [&](int y) {
     auto* zr = depth.ptr<float>(y);
     auto* dr = disp.ptr<float>(y);

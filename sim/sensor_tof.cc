@@ -139,8 +139,8 @@ cv::Mat IndirectReturns(const CaptureContext& ctx, const CameraSpec& hi, const F
 Frame RenderSubRays(const CaptureContext& ctx, int N, CameraSpec* hi) {
   const CameraSpec& cam = ctx.cam;
   *hi = cam;
-  hi->min_depth = 1e-4;
-  hi->max_depth = 1e4;
+  hi->min_depth_m = 1e-4;
+  hi->max_depth_m = 1e4;
   hi->intrinsics.width = cam.intrinsics.width * N;
   hi->intrinsics.height = cam.intrinsics.height * N;
   hi->intrinsics.fx = cam.intrinsics.fx * N;
@@ -257,7 +257,7 @@ struct TofModel {
     const double r = phi * k_r;
     const Eigen::Vector3f d = ctx.dirs.Dir(ctx.cam, x, y);
     const double z = r / d.norm();
-    if (!(z >= ctx.cam.min_depth && z <= ctx.cam.max_depth)) return DepthInvalid::kOutOfRange;
+    if (!(z >= ctx.cam.min_depth_m && z <= ctx.cam.max_depth_m)) return DepthInvalid::kOutOfRange;
     *z_out = static_cast<float>(z);
     // sigma_phi = sqrt(2 (B + read^2)) / (2 A), B estimated as the mean tap.
     const double b_est = 0.25 * (q[0] + q[1] + q[2] + q[3]);

@@ -180,8 +180,8 @@ StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpe
   opt.ground_truth = false;
   // The IR images see every surface: the range gate is applied to the measured depth.
   CameraSpec left_all = left, right_all = right;
-  left_all.min_depth = right_all.min_depth = 1e-4;
-  left_all.max_depth = right_all.max_depth = 1e6;
+  left_all.min_depth_m = right_all.min_depth_m = 1e-4;
+  left_all.max_depth_m = right_all.max_depth_m = 1e6;
   const Frame fl = renderer.Render(left_all, opt);
   const Frame fr = renderer.Render(right_all, opt);
   cv::Mat pattern, emitter_depth;
@@ -204,7 +204,7 @@ StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpe
   const double fb = in.fx * baseline_m;
   int num_disp = params.num_disparities;
   if (num_disp == 0) {
-    const double dmax = fb / std::max(left.min_depth, 1e-3);
+    const double dmax = fb / std::max(left.min_depth_m, 1e-3);
     num_disp = static_cast<int>(std::ceil(dmax / 16.0)) * 16;
     num_disp = std::max(16, std::min({num_disp, 256, (W / 2) / 16 * 16}));
   }
@@ -228,7 +228,7 @@ StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpe
   r.disparity_exact = cv::Mat::zeros(H, W, CV_32F);
   r.depth_exact = cv::Mat::zeros(H, W, CV_32F);
   r.invalid_reason = cv::Mat::zeros(H, W, CV_8U);
-  const float zmin = static_cast<float>(left.min_depth), zmax = static_cast<float>(left.max_depth);
+  const float zmin = static_cast<float>(left.min_depth_m), zmax = static_cast<float>(left.max_depth_m);
   for (int y = 0; y < H; ++y) {
     const std::int16_t* d = disp16.ptr<std::int16_t>(y);
     const float* ze = fl.image.depth.ptr<float>(y);

@@ -399,8 +399,8 @@ testbed::CameraSpec Zed2kCamera() {
   cam.intrinsics.fx = cam.intrinsics.fy = 1208;  // SENSORS.md section 3 [derived]
   cam.intrinsics.cx = 1103.5;
   cam.intrinsics.cy = 620.5;
-  cam.min_depth = 0.3;
-  cam.max_depth = 20;
+  cam.min_depth_m = 0.3;
+  cam.max_depth_m = 20;
   cam.world_from_cam = testbed::LookAt({0.0, -0.9, 0.7}, {0.0, 0.0, 0.03});
   return cam;
 }

@@ -14,10 +14,18 @@
 #include "tools/cli_common.h"
 #include "tools/commands.h"
 #include "tools/loop/detect_common.h"
+#include "eval/score_registry.h"
 
 namespace testbed {
 namespace {
 
+
+// The gated scores of the registry, for the help text.
+std::string GatedList() {
+  std::string list;
+  for (const std::string& k : GatedScoreKeys()) list += (list.empty() ? "" : ", ") + k;
+  return list;
+}
 
 }  // namespace
 
@@ -33,10 +41,10 @@ int RunEval(int argc, char** argv) {
       "(median), images, pr_curve, breakdowns by object, visibility, distance, clutter (per "
       "image, from SPLIT/SCENE/scene_stats.json) and generator knobs. A measure that does not apply is "
       "absent. An empty results file (0 bytes) counts as no estimates.\n\n"
-      "Regression gate: with --baseline B.json, every score present in both files is "
-      "compared: quality scores (bop19_*, recall, precision, auc, detection_rate, "
-      "recognition_rate, success_rate, guess_score) fail when below baseline - tolerance, "
-      "fppi when above baseline + tolerance; times and counts are not gated. Exit codes: 0 "
+      "Regression gate: with --baseline B.json, every gated score present in both files is "
+      "compared (" + GatedList() + "): a score where higher is better fails when below "
+      "baseline - tolerance, one where lower is better (fppi) when above baseline + "
+      "tolerance; times and counts are not gated. Exit codes: 0 "
       "ok, 2 bad input (one line naming file:line), 3 a score dropped (each printed).",
       "testbed eval"};
   std::string dataset_dir, results_file, out_file, baseline_file, boxes_file, split = "test";

@@ -22,6 +22,7 @@
 #include "tools/cli_common.h"
 #include "tools/commands.h"
 #include "tools/loop/optimizer.h"
+#include "eval/score_registry.h"
 
 namespace testbed {
 namespace {
@@ -29,14 +30,10 @@ namespace {
 using nlohmann::json;
 
 // Order of well-known scores in tables; others follow alphabetically.
-const char* const kScoreOrder[] = {"bop19_average_recall", "bop19_average_recall_vsd", "bop19_average_recall_mssd",
-                                   "bop19_average_recall_mspd", "success_rate", "guess_score",
-                                   "recognition_rate", "detection_rate", "precision", "recall", "fppi", "auc",
-                                   "segmentation_accuracy", "classification_accuracy", "time_per_image_s", "images"};
 
 std::vector<std::string> OrderedKeys(const std::set<std::string>& keys) {
   std::vector<std::string> out;
-  for (const char* k : kScoreOrder) {
+  for (const std::string& k : HeadlineScoreKeys()) {
     if (keys.count(k)) out.push_back(k);
   }
   for (const std::string& k : keys) {

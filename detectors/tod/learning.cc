@@ -333,8 +333,8 @@ std::unique_ptr<Setup> MakeSetup(const ModelLibrary& library, int obj_id,
   s->rgb.sensor = "ideal";
   s->rgb.intrinsics = ColorIntrinsics(options);
   s->rgb.world_from_cam = LookAt(eye, Eigen::Vector3d::Zero());
-  s->rgb.min_depth = 0.05;
-  s->rgb.max_depth = 10;
+  s->rgb.min_depth_m = 0.05;
+  s->rgb.max_depth_m = 10;
   s->depth.name = "depth";
   s->depth.sensor = "kinect_v1";
   s->depth.intrinsics = *s->depth_preset.intrinsics;

@@ -161,7 +161,7 @@ TEST_F(Bop19, InconsistentTimesAndBadOptionsThrow) {
   Bop19Options bad;
   bad.mspd_thresholds.clear();
   std::string err;
-  EXPECT_FALSE(bad.Check(&err));
+  EXPECT_FALSE(bad.IsValid(&err));
   EXPECT_EQ(err, "Bop19Options.mspd_thresholds: must not be empty");
   EXPECT_THROW(ScoreBop19(reader, "test", {}, bad), std::invalid_argument);
 }

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "tools/loop/optimizer.h"
+#include "eval/score_registry.h"
 
 namespace testbed {
 namespace {
@@ -81,8 +82,8 @@ TEST(OptimizerRules, GridAxisErrorsNameTheArgument) {
 TEST(OptimizerRules, ObjectiveNames) {
   EXPECT_NO_THROW(CheckObjectiveName("success_rate"));
   EXPECT_NE(ErrorOf([] { CheckObjectiveName("bogus"); }).find("--score bogus"), std::string::npos);
-  EXPECT_TRUE(ScoreIsLowerBetter("fppi"));
-  EXPECT_FALSE(ScoreIsLowerBetter("recall"));
+  EXPECT_TRUE(ScoreLowerIsBetter("fppi"));
+  EXPECT_FALSE(ScoreLowerIsBetter("recall"));
 }
 
 }  // namespace

@@ -71,7 +71,7 @@ TEST(Scene, IsValidChecksIdsNamesRotations) {
   EXPECT_NE(err.find("reflection"), std::string::npos) << err;
 
   Scene depth = s;
-  depth.cameras[0].max_depth = depth.cameras[0].min_depth;
+  depth.cameras[0].max_depth_m = depth.cameras[0].min_depth_m;
   EXPECT_FALSE(depth.IsValid(&err));
   EXPECT_NE(err.find("max_depth"), std::string::npos) << err;
 

@@ -108,8 +108,8 @@ inline Scene RandomScene(std::uint64_t seed) {
     c.intrinsics.cx = rng.Uniform(-10, 4000);
     c.intrinsics.cy = rng.Uniform(-10, 3000);
     c.world_from_cam = RandomPose(rng);
-    c.min_depth = rng.Uniform(0, 1);
-    c.max_depth = c.min_depth + rng.Uniform(0.001, 20);
+    c.min_depth_m = rng.Uniform(0, 1);
+    c.max_depth_m = c.min_depth_m + rng.Uniform(0.001, 20);
     s.cameras.push_back(c);
   }
   return s;

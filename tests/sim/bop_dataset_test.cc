@@ -591,13 +591,13 @@ TEST(BopDataset, PngCompressionLevelsTradeSizeForTime) {
 TEST(BopDataset, OptionsAreValidated) {
   BopWriterOptions o;
   std::string err;
-  EXPECT_TRUE(o.Check(&err));
+  EXPECT_TRUE(o.IsValid(&err));
   o.png_compression = 12;
-  EXPECT_FALSE(o.Check(&err));
+  EXPECT_FALSE(o.IsValid(&err));
   EXPECT_NE(err.find("png_compression"), std::string::npos);
   o = BopWriterOptions{};
   o.depth_scale = 0;
-  EXPECT_FALSE(o.Check(&err));
+  EXPECT_FALSE(o.IsValid(&err));
   EXPECT_NE(err.find("depth_scale"), std::string::npos);
   EXPECT_THROW(BopWriter(TempDir("opts"), o), std::invalid_argument);
 }

@@ -159,7 +159,7 @@ TEST(GlRasterizer, PlaneDepthMatchesAnalyticRayIntersection) {
         const Eigen::Vector3d ray((u - in.cx) / in.fx, (v - in.cy) / in.fy, 1.0);
         const double denom = n_c.dot(ray);
         const double z = denom != 0 ? d / denom : -1;
-        if (!(z > cam.min_depth && z < cam.max_depth)) continue;
+        if (!(z > cam.min_depth_m && z < cam.max_depth_m)) continue;
         if (z > 8.0) continue;  // near the horizon: the plane edge
         const float got = f.depth.at<float>(v, u);
         ASSERT_GT(got, 0) << "pixel " << u << "," << v << " expected z " << z;
@@ -253,7 +253,7 @@ TEST(GlRasterizer, DepthRangeAndBackground) {
   EXPECT_EQ(bg, cv::Vec3b(128, 0, 255));
   EXPECT_EQ(f.depth.at<float>(0, 0), 0.0f);
   // Beyond max_depth: still occludes (id kept) but depth invalid, like the ray caster.
-  cam.max_depth = 0.9;
+  cam.max_depth_m = 0.9;
   f = gl.Render(scene, cam);
   EXPECT_EQ(f.depth.at<float>(24, 32), 0.0f);
   EXPECT_EQ(f.instance_ids.at<std::uint16_t>(24, 32), 1);

@@ -302,7 +302,7 @@ TEST(RenderDepth, DepthRangeInvalidates) {
   s.instances.push_back(inst);
   r.SetScene(s);
   CameraSpec cam;
-  cam.max_depth = 0.9;
+  cam.max_depth_m = 0.9;
   Frame f = r.Render(cam, RenderOptions{});
   EXPECT_EQ(cv::countNonZero(f.image.depth), 0);
   ASSERT_EQ(f.gt.instances.size(), 1u);
@@ -310,7 +310,7 @@ TEST(RenderDepth, DepthRangeInvalidates) {
   EXPECT_EQ(f.gt.instances[0].px_count_visib, 640 * 480);
   EXPECT_EQ(f.gt.instances[0].px_count_valid, 0);
   EXPECT_EQ(f.gt.instances[0].px_count_all, 1050 * 1050);  // 2 m at 1 m, f = 525
-  cam.max_depth = 1.1;
+  cam.max_depth_m = 1.1;
   f = r.Render(cam, RenderOptions{});
   EXPECT_EQ(cv::countNonZero(f.image.depth), 640 * 480);
   EXPECT_EQ(f.gt.instances[0].px_count_visib, 640 * 480);

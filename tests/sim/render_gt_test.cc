@@ -319,7 +319,7 @@ TEST(RenderGt, ObjectsBehindOrAcrossTheCamera) {
   s.instances = {behind, across, front};
   r.SetScene(s);
   CameraSpec cam;
-  cam.min_depth = 0.01;
+  cam.min_depth_m = 0.01;
   const Frame f = r.Render(cam, RenderOptions{});
   CheckGtConsistency(f, "behind");
   EXPECT_EQ(f.gt.instances[0].px_count_all, 0);

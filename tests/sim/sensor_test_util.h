@@ -25,7 +25,7 @@ inline Scene PlaneScene(double h, float grey = 0.6f) {
   s.ambient = 1.0;
   CameraSpec c;
   c.world_from_cam = LookAt({0, 0, h}, {0, 0, 0}, Eigen::Vector3d::UnitY());
-  c.max_depth = 20;
+  c.max_depth_m = 20;
   s.cameras = {c};
   return s;
 }

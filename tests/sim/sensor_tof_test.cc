@@ -188,7 +188,7 @@ TEST(SensorTof, MultipathBiasesConcaveCornerNotLonePlane) {
   s.instances = {inst};
   CameraSpec cam;
   cam.world_from_cam = LookAt({1.2, 1.2, 1.0}, {0, 0, 1.0}, Eigen::Vector3d::UnitZ());
-  cam.max_depth = 20;
+  cam.max_depth_m = 20;
   r.SetScene(s);
   const MultipathDiff c = MultipathEffect(r, cam, p);
   std::printf("corner: mean bias %.2f mm, %.1f %% positive, max %.2f mm, %d px, ambiguous %d\n",

@@ -59,8 +59,8 @@ TEST(SceneStats, RenderedDistractorsRaiseClutter) {
       EXPECT_EQ(fs.targets, 1);
       EXPECT_EQ(fs.distractors, c == 0 ? 0 : 6);
       ASSERT_EQ(fs.target_stats.size(), 1u);
-      EXPECT_GT(fs.target_stats[0].distance, 0.5);
-      EXPECT_NEAR(fs.camera_distance, 0.9, 1e-9);
+      EXPECT_GT(fs.target_stats[0].distance_m, 0.5);
+      EXPECT_NEAR(fs.camera_distance_m, 0.9, 1e-9);
       EXPECT_NEAR(fs.camera_elevation_deg, 60, 1e-9);
       mean[c] += fs.clutter.fraction / 4;
     }

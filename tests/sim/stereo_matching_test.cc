@@ -65,8 +65,8 @@ Scene PlaneScene(int obj_id, double z, double slant_rad) {
 
 CameraSpec StereoCam() {
   CameraSpec cam;  // 640 x 480, f 525
-  cam.min_depth = 0.3;
-  cam.max_depth = 10;
+  cam.min_depth_m = 0.3;
+  cam.max_depth_m = 10;
   return cam;
 }
 

@@ -14,6 +14,7 @@
 #include "eval/sweep.h"
 #include "tools/loop/files.h"
 #include "tools/loop/text_table.h"
+#include "eval/score_registry.h"
 
 namespace testbed {
 namespace {
@@ -284,19 +285,9 @@ void ParseCandidates(const std::string& arg, std::map<std::string, std::vector<s
   if (v.empty()) throw std::invalid_argument("--candidates '" + arg + "': no values");
 }
 
-bool ScoreIsLowerBetter(const std::string& key) {
-  return key == "fppi" || key.find("time") != std::string::npos;
-}
-
-std::vector<std::string> ObjectiveScoreNames() {
-  return {"bop19_average_recall", "bop19_average_recall_vsd", "bop19_average_recall_mssd",
-          "bop19_average_recall_mspd", "success_rate", "guess_score", "recognition_rate", "detection_rate",
-          "precision", "recall", "fppi", "auc", "segmentation_accuracy", "classification_accuracy",
-          "time_per_image_s"};
-}
 
 void CheckObjectiveName(const std::string& key) {
-  const std::vector<std::string> names = ObjectiveScoreNames();
+  const std::vector<std::string> names = ObjectiveScoreKeys();
   if (std::find(names.begin(), names.end(), key) != names.end()) return;
   if (key.rfind("detector_stats.", 0) == 0 || key.rfind("breakdowns.", 0) == 0) return;
   std::string list;

@@ -81,11 +81,6 @@ std::vector<nlohmann::json> Neighbours(const nlohmann::json& params, const Detec
 // "KEY=v1,v2,..." of --candidates. Throws std::invalid_argument.
 void ParseCandidates(const std::string& arg, std::map<std::string, std::vector<std::string>>* out);
 
-// Whether a smaller value of the score is the better one (fppi, times).
-bool ScoreIsLowerBetter(const std::string& key);
-// Score keys an objective may name: the SCORES.json headline scores; flattened keys
-// "detector_stats.*" and "breakdowns.*" are allowed too.
-std::vector<std::string> ObjectiveScoreNames();
 // Throws std::invalid_argument "--score KEY: ..." with the list of names.
 void CheckObjectiveName(const std::string& key);
 

@@ -15,6 +15,7 @@
 #include "tools/loop/files.h"
 #include "tools/loop/timing.h"
 #include "tools/progress.h"
+#include "eval/score_registry.h"
 
 namespace testbed {
 namespace {
@@ -325,7 +326,7 @@ StudyInitResult InitStudy(const StudyInitOptions& a) {
   st.seed = static_cast<std::int64_t>(a.seed);
   st.sensor = StoredName(a.sensor);
   st.objective = a.score;
-  st.minimize = a.minimize || ScoreIsLowerBetter(a.score);
+  st.minimize = a.minimize || ScoreLowerIsBetter(a.score);
   st.dir = res.dir.string();
   st.dataset_dir = (res.dir / "validation" / "dataset").string();
   const std::optional<Study> existing = db.FindStudy(st.name);

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "tools/loop/files.h"
+#include "eval/score_registry.h"
 
 namespace testbed {
 namespace {
@@ -257,14 +258,6 @@ std::vector<std::pair<double, double>> PerSceneRecall(const json& scores) {
   return units;
 }
 
-std::vector<std::string> SweepScoreNames() {
-  static const char* const kScoreNames[] = {
-    "bop19_average_recall", "bop19_average_recall_vsd", "bop19_average_recall_mssd", "bop19_average_recall_mspd",
-    "success_rate", "guess_score", "recognition_rate", "detection_rate", "precision", "recall", "fppi", "auc",
-    "segmentation_accuracy", "classification_accuracy", "time_per_image_s"};
-
-  return {std::begin(kScoreNames), std::end(kScoreNames)};
-}
 
 std::vector<SweepAxis> ParseSweepAxes(const std::vector<std::string>& vary, const std::vector<std::string>& keys,
                                       const std::string& what) {
@@ -281,7 +274,7 @@ std::vector<SweepAxis> ParseSweepAxes(const std::vector<std::string>& vary, cons
 
 BreakRule ParseSweepBreakRule(const std::string& arg) {
   const BreakRule rule = ParseBreakRule(arg);
-  const std::vector<std::string> names = SweepScoreNames();
+  const std::vector<std::string> names = ObjectiveScoreKeys();
   if (std::find(names.begin(), names.end(), rule.score) == names.end()) {
     throw std::invalid_argument("--break " + rule.text + ": '" + rule.score + "' is not a score; scores: " +
                                 JoinList(names));

@@ -67,8 +67,6 @@ nlohmann::json MeasuredStats(const std::filesystem::path& dataset);
 // Per-scene (recalled, valid GTs) from SCORES.json breakdowns.knobs.scene.
 std::vector<std::pair<double, double>> PerSceneRecall(const nlohmann::json& scores);
 
-// The scores a --break rule may name.
-std::vector<std::string> SweepScoreNames();
 
 // The --vary axes, each key checked against `keys` (sorted). Throws std::invalid_argument
 // "--vary KEY: not a knob of WHAT; valid keys: ..." (`what` names the preset, sensor and
@@ -76,7 +74,7 @@ std::vector<std::string> SweepScoreNames();
 std::vector<SweepAxis> ParseSweepAxes(const std::vector<std::string>& vary, const std::vector<std::string>& keys,
                                       const std::string& what);
 
-// ParseBreakRule plus the check that the score is one of SweepScoreNames(). Throws
+// ParseBreakRule plus the check that the score is one of ObjectiveScoreKeys(). Throws
 // std::invalid_argument "--break RULE: 'S' is not a score; scores: ...".
 BreakRule ParseSweepBreakRule(const std::string& arg);
 
