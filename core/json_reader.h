@@ -30,7 +30,8 @@ using Json = nlohmann::ordered_json;  // keeps key order when writing
 // and "SOURCE: /path/key: duplicate key" on a key given twice in one object.
 Json ParseJsonText(const std::string& text, const std::string& source);
 
-// Shortest round-trip text of a number ("0.5", "3") and "an integer" / "a string" / ...
+// Text of a number that reads back exactly (max_digits10: "0.5", "3", "0.10000000000000001")
+// and "an integer" / "a string" / ...
 // for messages.
 std::string JsonNumberText(double v);
 std::string JsonTypeName(const Json& j);

@@ -166,9 +166,6 @@ struct SensorPreset {
   std::optional<ColorCameraParams> color;
   std::optional<Distortion> distortion;
   std::optional<StereoMatchParams> stereo_matching;
-  // DEPRECATED: the "color" object's JSON text ("" = absent), kept only until
-  // detectors/tod/learning.cc reads `color` instead.
-  std::string color_json;
 
   bool IsIdeal() const { return type == SensorType::kIdeal; }
 };

@@ -141,7 +141,6 @@ void ParseEffects(const JsonCursor& c, SensorEffects& e) {
 void ParseSubConfigs(const JsonObject& root, SensorPreset& p) {
   if (const auto c = root.Optional("color")) {
     p.color = ParseColorCameraParams(*c);
-    p.color_json = c->value->dump();
   }
   if (const auto c = root.Optional("distortion")) p.distortion = ParseDistortion(*c);
   if (const auto c = root.Optional("stereo_matching")) {

@@ -322,8 +322,8 @@ std::unique_ptr<Setup> MakeSetup(const ModelLibrary& library, int obj_id,
     s->color_params.mode = options.color_noise_sigma > 0 ? ColorCameraParams::Mode::kGaussian
                                                          : ColorCameraParams::Mode::kNone;
     s->color_params.gaussian_sigma = options.color_noise_sigma;
-  } else if (!s->depth_preset.color_json.empty()) {
-    s->color_params = ParseColorCameraParams(s->depth_preset.color_json, "kinect_v1: /color");
+  } else if (s->depth_preset.color) {
+    s->color_params = *s->depth_preset.color;
   }
 
   // The camera: fixed, looking at the board centre; the board turns under it.

@@ -9,31 +9,8 @@
 //   o.out = "out/tod_validation";
 //   ExperimentResult r = RunPaperExperiment(x, o);
 //
-// An experiment is a JSON file, assets/experiments/NAME.json (or a path):
-//   name, title, paper, section        strings (name required)
-//   description, claim                 what is measured, and what the paper reports
-//   preset, detector                   required; each arm may replace the preset
-//   params                             detector parameters of every arm (object)
-//   sensor                             optional sensor model for every camera
-//   scenes, seed, runs                 scenes per run (>= 1), run seed, repetitions (>= 1)
-//   repeat                             "scenes": run k uses seed + k (new scenes each run);
-//                                      "detector_seed": every run sees the same scenes and
-//                                      the detector's "seed" parameter is (params.seed + k),
-//                                      the thesis' "20 runs of a randomised system on one
-//                                      validation set"
-//   vsd                                compute VSD (default false: it dominates scoring)
-//   columns  [{key, label, format, missing}]   dotted paths into SCORES.json ("success_rate",
-//                                      "guess_stats.success_mean_trans_m",
-//                                      "detector_stats.recognition.mean_query_features");
-//                                      format: percent | number | seconds | millimetres |
-//                                      count (report_experiment.h FormatExperimentValue);
-//                                      missing: the value of a run whose SCORES.json lacks
-//                                      the key (e.g. 0 for guess_stats.confusions_by_object.ID)
-//   arms     [{id, label, preset, scene, params, sensor, scenes}]
-//                                      id: [a-z0-9_-]+; scene: a JSON merge patch (RFC 7386)
-//                                      applied to the preset's JSON before its strict parser
-//                                      reads it; params merged over the experiment's
-//   ratios   [{label, key, numerator, denominator}]   mean(key) of one arm over another's
+// An experiment is a JSON file, assets/experiments/NAME.json (or a path); its format is
+// in assets/experiments/README.md.
 // It is read by the core strict reader
 // (core/json_reader.h), so every error reads "FILE: /json/path: constraint"; every
 // document is parsed (and each arm's detector constructed, the cheap validity test)
