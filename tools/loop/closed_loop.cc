@@ -89,11 +89,20 @@ ReusedDataset OpenReusedDataset(const ClosedLoopOptions& o, int* scenes) {
 // Everything one run holds between its passes.
 struct LoopState {
   LoopState(const ClosedLoopOptions& options, ClosedLoopResult& result)
-      : o(options), res(result), info(FindDetector(options.detector)),
-        params(ParseDetectorParams(options.detector, options.params_text)) {}
+      : o(options), res(result), info(InfoOf(options)),
+        params(options.make_detector ? DetectorParams::Parse(options.detector, {}, options.params_text)
+                                     : ParseDetectorParams(options.detector, options.params_text)) {}
+  // The registry's entry, or a pipeline entry for a caller's own detector.
+  static DetectorInfo InfoOf(const ClosedLoopOptions& o) {
+    if (!o.make_detector) return FindDetector(o.detector);
+    DetectorInfo info;
+    info.name = o.detector;
+    info.description = "caller-supplied pipeline";
+    return info;
+  }
   const ClosedLoopOptions& o;
   ClosedLoopResult& res;
-  const DetectorInfo& info;
+  const DetectorInfo info;
   DetectorParams params;  // validated by the caller; parsed once here
   bool reference = false, external = false;
   std::map<std::string, SensorPreset> sensors;  // sensor models by camera sensor name
@@ -151,8 +160,13 @@ void TrainDetector(LoopState& s) {
   s.oracle = s.Reuse() ? std::make_shared<GroundTruthOracle>(GroundTruthOracle::FromBop(*s.reused.reader, kSplit))
                        : std::make_shared<GroundTruthOracle>();
   if (s.external) return;
-  s.detector = s.reference ? MakeReferenceDetector(s.o.detector, s.o.params_text, s.oracle)
-                           : MakeDetector(s.o.detector, s.o.params_text);
+  if (s.o.make_detector) {
+    s.detector = s.o.make_detector();
+    if (!s.detector) throw std::invalid_argument("make_detector returned no detector");
+  } else {
+    s.detector = s.reference ? MakeReferenceDetector(s.o.detector, s.o.params_text, s.oracle)
+                             : MakeDetector(s.o.detector, s.o.params_text);
+  }
   TrainingRenderOptions topt;
   topt.intrinsics = s.intrinsics;
   topt.threads = s.o.threads;
@@ -176,7 +190,7 @@ void LearnSceneBackground(LoopState& s, int scene_id, std::uint64_t scene_seed, 
   BackgroundOptions bo;
   bo.frames = want.frames;
   bo.scene_seed = scene_seed;
-  bo.sensor = s.o.sensor;
+  bo.sensor = s.o.sensor ? &*s.o.sensor : nullptr;
   bo.threads = s.o.threads;
   // A trajectory is one moving camera: its first pose is the rig.
   if (s.o.preset.rig.type == RigPreset::Type::kTrajectory) bo.cameras = {0};

@@ -31,12 +31,14 @@
 // split "test" (camera k = image k).
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "detectors/detector.h"
 #include "eval/bop_scoring.h"
 #include "eval/experiment_db.h"
 #include "eval/measures.h"
@@ -70,6 +72,11 @@ struct ClosedLoopOptions {
   // already sensed). A fixed validation set evaluated under many parameter sets
   // (`testbed optimize`, `testbed experiment`) is generated once this way.
   std::filesystem::path reuse_dataset;
+  // A pipeline of the caller's own (C++ code linked against the testbed, tests) instead
+  // of a registry entry: when set, `detector` is only its label and `params_text` must be
+  // "{}" (the detector owns its parameters); it is trained, fed and scored exactly as a
+  // registered pipeline.
+  std::function<std::unique_ptr<Detector>()> make_detector;
 };
 
 struct ClosedLoopResult {

@@ -1,0 +1,131 @@
+// The closed loop's background captures and sequences (Detector::Background /
+// LearnBackground / Sequential): a probe pipeline of the test's own, run through
+// RunClosedLoop exactly as a registered one, sees each scene's empty rig before that
+// scene's first capture, with the objects gone from it, and a video preset's frames in
+// time order.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include "tests/test_util.h"
+#include "tools/loop/closed_loop.h"
+
+namespace testbed {
+namespace {
+
+// What the probe saw, kept after the loop has destroyed the detector.
+struct ProbeLog {
+  std::mutex mutex;
+  std::vector<int> background_scenes;           // LearnBackground calls, in order
+  std::map<int, std::vector<cv::Mat>> empty_depth;  // scene -> depth of each empty frame
+  std::map<int, std::vector<cv::Mat>> depth;        // scene -> depth of each capture
+  std::vector<double> timestamps;               // Detect calls, in call order
+  int detects_before_background = 0;
+  int concurrent = 0, busy = 0;
+};
+
+class BackgroundProbe : public Detector {
+ public:
+  BackgroundProbe(std::shared_ptr<ProbeLog> log, int frames, bool sequential)
+      : log_(std::move(log)), frames_(frames), sequential_(sequential) {}
+  std::string Name() const override { return "background-probe"; }
+  std::string Description() const override { return "records what the loop hands it"; }
+  const DetectorParams& Params() const override { return params_; }
+  void Train(const ModelLibrary&, const TrainingRenderer&) override {}
+  BackgroundRequest Background() const override { return {frames_}; }
+  bool Sequential() const override { return sequential_; }
+  void LearnBackground(int scene_id, const std::vector<Capture>& empty) override {
+    std::lock_guard<std::mutex> lock(log_->mutex);
+    log_->background_scenes.push_back(scene_id);
+    for (const Capture& c : empty) log_->empty_depth[scene_id].push_back(c.Image(0).depth.clone());
+  }
+  Detections Detect(const Capture& c) const override {
+    {
+      std::lock_guard<std::mutex> lock(log_->mutex);
+      if (log_->busy++ > 0) ++log_->concurrent;
+      const auto& seen = log_->background_scenes;
+      if (frames_ > 0 && std::find(seen.begin(), seen.end(), c.SceneId()) == seen.end()) {
+        ++log_->detects_before_background;
+      }
+      log_->depth[c.SceneId()].push_back(c.Image(0).depth.clone());
+      log_->timestamps.push_back(c.Image(0).timestamp_s);
+    }
+    std::lock_guard<std::mutex> lock(log_->mutex);
+    --log_->busy;
+    return {};
+  }
+
+ private:
+  std::shared_ptr<ProbeLog> log_;
+  int frames_;
+  bool sequential_;
+  DetectorParams params_;
+};
+
+ClosedLoopOptions ProbeRun(const std::shared_ptr<ProbeLog>& log, const std::string& preset, int frames,
+                           bool sequential) {
+  ClosedLoopOptions o;
+  o.preset = FindPreset(preset);
+  o.detector = "background-probe";
+  o.make_detector = [log, frames, sequential] { return std::make_unique<BackgroundProbe>(log, frames, sequential); };
+  o.scenes = 2;
+  o.seed = 5;
+  o.threads = 2;
+  o.compute_vsd = false;
+  return o;
+}
+
+TEST(ClosedLoopBackground, EachSceneLearnsItsEmptyRigBeforeItsFirstCapture) {
+  auto log = std::make_shared<ProbeLog>();
+  RunClosedLoop(ProbeRun(log, "tiny_test", 3, false), test::TempDir("bg"));
+  EXPECT_EQ(log->background_scenes, (std::vector<int>{0, 1}));
+  EXPECT_EQ(log->detects_before_background, 0);
+  for (int scene : {0, 1}) {
+    ASSERT_EQ(log->empty_depth[scene].size(), 3u) << scene;
+    ASSERT_EQ(log->depth[scene].size(), 1u) << scene;
+    const cv::Mat& full = log->depth[scene][0];
+    const cv::Mat& empty = log->empty_depth[scene][0];
+    ASSERT_EQ(full.size(), empty.size());
+    // The objects stand on the table: where they are, the capture is nearer than the
+    // empty rig; everywhere else the two agree (the ideal sensor has no noise).
+    int nearer = 0, farther = 0;
+    for (int y = 0; y < full.rows; ++y) {
+      for (int x = 0; x < full.cols; ++x) {
+        const float a = full.at<float>(y, x), b = empty.at<float>(y, x);
+        if (a > 0 && (b == 0 || a < b - 0.005f)) ++nearer;
+        if (b > 0 && a > b + 0.005f) ++farther;
+      }
+    }
+    EXPECT_GT(nearer, 20) << "scene " << scene << ": the objects are missing from the capture";
+    EXPECT_EQ(farther, 0) << "scene " << scene << ": the empty rig holds something the scene lacks";
+  }
+}
+
+TEST(ClosedLoopBackground, NoRequestNoBackground) {
+  auto log = std::make_shared<ProbeLog>();
+  RunClosedLoop(ProbeRun(log, "tiny_test", 0, false), test::TempDir("none"));
+  EXPECT_TRUE(log->background_scenes.empty());
+  EXPECT_EQ(log->depth.size(), 2u);
+}
+
+TEST(ClosedLoopBackground, AVideoComesInTimeOrderOneFrameAtATime) {
+  auto log = std::make_shared<ProbeLog>();
+  ClosedLoopOptions o = ProbeRun(log, "tools_video", 0, true);
+  o.scenes = 1;
+  o.preset.rig.trajectory.frames = 12;  // a short video of the preset
+  o.preset.camera.intrinsics = {160, 120, 145, 145, 79.5, 59.5};
+  RunClosedLoop(o, test::TempDir("video"));
+  ASSERT_EQ(log->timestamps.size(), 12u);
+  EXPECT_EQ(log->concurrent, 0);
+  for (std::size_t k = 1; k < log->timestamps.size(); ++k) {
+    EXPECT_GT(log->timestamps[k], log->timestamps[k - 1]) << "frame " << k;
+  }
+  EXPECT_NEAR(log->timestamps.back() - log->timestamps.front(), 11.0 / 30.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace testbed
