@@ -897,15 +897,17 @@ std::string Shown(const json& v) {
   return s;
 }
 
+// "FILE: /FIELD: constraint, got VALUE", the strict reader's format; `field` is a JSON
+// pointer below the root without its leading "/" ("seed", "time_per_image_s/1").
 std::string FieldError(const std::filesystem::path& file, const std::string& field, const std::string& what,
                        const json& v) {
-  return file.string() + ": field " + field + ": " + what + ", got " + Shown(v);
+  return file.string() + ": /" + field + ": " + what + ", got " + Shown(v);
 }
 
 std::string OptString(const json& j, const std::filesystem::path& file, const std::string& field) {
   auto it = j.find(field);
   if (it == j.end() || it->is_null()) return "";
-  if (!it->is_string()) throw ExperimentDbError(FieldError(file, field, "expected a string", *it));
+  if (!it->is_string()) throw ExperimentDbError(FieldError(file, field, "must be a string", *it));
   return it->get<std::string>();
 }
 
@@ -917,14 +919,14 @@ std::optional<std::int64_t> OptInt(const json& j, const std::filesystem::path& f
     const double d = it->get<double>();
     if (std::floor(d) == d && std::abs(d) < 9e15) return static_cast<std::int64_t>(d);
   }
-  throw ExperimentDbError(FieldError(file, field, "expected an integer", *it));
+  throw ExperimentDbError(FieldError(file, field, "must be an integer", *it));
 }
 
 std::optional<int> OptCount(const json& j, const std::filesystem::path& file, const std::string& field) {
   std::optional<std::int64_t> v = OptInt(j, file, field);
   if (!v) return std::nullopt;
   if (*v < 0 || *v > 2000000000) {
-    throw ExperimentDbError(FieldError(file, field, "expected a count >= 0", j.at(field)));
+    throw ExperimentDbError(FieldError(file, field, "must be a count >= 0", j.at(field)));
   }
   return static_cast<int>(*v);
 }
@@ -958,13 +960,13 @@ std::vector<double> BenchTimes(const json& bench, const std::filesystem::path& b
   if (it->is_array()) {
     for (std::size_t i = 0; i < it->size(); ++i) {
       if (!(*it)[i].is_number()) {
-        throw ExperimentDbError(FieldError(bench_file, "time_per_image_s[" + std::to_string(i) + "]",
-                                           "expected a number (seconds)", (*it)[i]));
+        throw ExperimentDbError(FieldError(bench_file, "time_per_image_s/" + std::to_string(i),
+                                           "must be a number (seconds)", (*it)[i]));
       }
       bench_times.push_back((*it)[i].get<double>());
     }
   } else if (!it->is_number()) {
-    throw ExperimentDbError(FieldError(bench_file, "time_per_image_s", "expected a list of seconds", *it));
+    throw ExperimentDbError(FieldError(bench_file, "time_per_image_s", "must be a list of seconds", *it));
   }
   return bench_times;
 }
@@ -980,7 +982,7 @@ void ReadBenchJson(const std::filesystem::path& bench_file, const std::filesyste
     try {
       rec->kind = ParseRunKind(kind);
     } catch (const std::invalid_argument&) {
-      throw ExperimentDbError(FieldError(bench_file, "kind", "expected bench, eval, sweep, optimize or experiment",
+      throw ExperimentDbError(FieldError(bench_file, "kind", "must be bench, eval, sweep, optimize or experiment",
                                          bench.at("kind")));
     }
   }
@@ -996,7 +998,7 @@ void ReadBenchJson(const std::filesystem::path& bench_file, const std::filesyste
     rec->params_id = OptInt(*it, bench_file, "param_set");
   }
   if (auto it = bench.find("params"); it != bench.end() && !it->is_null()) {
-    if (!it->is_object()) throw ExperimentDbError(FieldError(bench_file, "params", "expected an object", *it));
+    if (!it->is_object()) throw ExperimentDbError(FieldError(bench_file, "params", "must be an object", *it));
     rec->params_json = it->dump();
   }
   const std::string dataset = OptString(bench, bench_file, "dataset");

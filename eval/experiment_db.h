@@ -252,7 +252,7 @@ void AddEstimatesToImageResults(const std::vector<PoseEstimate>& estimates,
 //   run_dir/dataset/      optional (or bench.json "dataset"): the image list, so
 //                         images without estimates are recorded too
 // Returns the run id. Errors name the file and field, e.g.
-//   "out/run/bench.json: field seed: expected an integer, got \"x\"".
+//   "out/run/bench.json: /seed: must be an integer, got \"x\"".
 std::int64_t RecordRun(const std::filesystem::path& db_path, const std::filesystem::path& run_dir);
 
 // JSON text -> canonical form (keys sorted, compact, numbers in shortest round-trip

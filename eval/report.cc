@@ -600,8 +600,8 @@ std::vector<ImageTime> RunImageTimes(const ojson& bench, const fs::path& bench_f
         if (v.contains("im_id") && v["im_id"].is_number_integer()) t.im_id = v["im_id"].get<int>();
         times.push_back(t);
       } else {
-        throw std::runtime_error(bench_file.string() + ": field time_per_image_s[" + std::to_string(i) +
-                                 "]: expected a number (seconds), got " + v.dump());
+        throw std::runtime_error(bench_file.string() + ": /time_per_image_s/" + std::to_string(i) +
+                                 ": must be a number (seconds), got " + v.dump());
       }
     }
   }

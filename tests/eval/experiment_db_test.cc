@@ -221,7 +221,7 @@ TEST(ExperimentDb, RecordRunErrorsNameFileAndField) {
   } catch (const ExperimentDbError& e) {
     const std::string m = e.what();
     EXPECT_NE(m.find("bench.json"), std::string::npos) << m;
-    EXPECT_NE(m.find("field seed"), std::string::npos) << m;
+    EXPECT_NE(m.find("bench.json: /seed: must be an integer"), std::string::npos) << m;
   }
   bench = BenchJson();
   bench["time_per_image_s"] = {0.1, "slow"};
@@ -230,7 +230,7 @@ TEST(ExperimentDb, RecordRunErrorsNameFileAndField) {
     RecordRun(db, run);
     FAIL();
   } catch (const ExperimentDbError& e) {
-    EXPECT_NE(std::string(e.what()).find("time_per_image_s[1]"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("/time_per_image_s/1: "), std::string::npos) << e.what();
   }
   fs::remove(run / "SCORES.json");
   try {
