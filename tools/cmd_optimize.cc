@@ -146,15 +146,11 @@ int Status(const std::string& study_name, const std::string& db_arg, bool as_jso
   std::map<std::string, int> counts;
   for (const ParamSet& p : ranked) ++counts[ParamStatusName(p.status)];
   if (as_json) {
-    json j = {{"study", st.name},
-              {"detector", st.detector},
-              {"validation", json::parse(st.ValidationJson())},
-              {"objective", st.objective},
-              {"goal", st.minimize ? "min" : "max"},
-              {"dataset", st.dataset_dir},
-              {"dir", st.dir},
-              {"counts", counts},
-              {"sets", ParamSetsJson(ranked)}};
+    // The study's own fields as the study folder records them, plus the queue.
+    json j = StudyJson(st, StudyDbPath(db_arg));
+    for (const char* k : {"kind", "db", "detector_defaults", "created_utc"}) j.erase(k);
+    j["counts"] = counts;
+    j["sets"] = ParamSetsJson(ranked);
     std::cout << j.dump(2) << "\n";
     return 0;
   }
