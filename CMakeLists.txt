@@ -28,7 +28,8 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d flann)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d flann
+             aruco ml video)
 find_package(assimp REQUIRED)
 find_package(TinyGLTF REQUIRED)
 find_package(embree 3 REQUIRED)
@@ -37,9 +38,11 @@ find_package(CLI11 QUIET)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 find_package(Threads REQUIRED)
-# PCL (point-cloud filters of detectors/tod learning) and OpenSSL (SHA-1 cache keys) are
-# used only inside detectors/*.cc: their headers stay out of every public header.
-find_package(PCL 1.10 REQUIRED COMPONENTS common filters kdtree search)
+# PCL (point-cloud filters, features, RANSAC, ICP and meshing of the detectors) and
+# OpenSSL (SHA-1 cache keys) are used only inside detectors/*.cc: their headers stay out
+# of every public header.
+find_package(PCL 1.10 REQUIRED COMPONENTS common filters kdtree search features
+             sample_consensus segmentation surface registration)
 find_package(OpenSSL REQUIRED)
 
 # Where the shipped assets live, real models included (overridable at run time with

@@ -11,13 +11,17 @@ add_library(testbed_detectors
   run_detector.cc
   training_renderer.cc
 )
-# Paper 003's TOD / CLUTSEG pipeline (detectors/tod/*.cc, registered as "tod").
-file(GLOB TESTBED_TOD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tod/*.cc)
-target_sources(testbed_detectors PRIVATE ${TESTBED_TOD_SOURCES})
+# The papers' pipelines, one folder each (detectors/NAME/*.cc): 000 edgelets and vfh,
+# 001 fast3d and rococo, 002 local_shape, 003 tod, 004 workspace.
+foreach(pipeline edgelets vfh fast3d rococo local_shape tod workspace)
+  file(GLOB pipeline_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${pipeline}/*.cc)
+  target_sources(testbed_detectors PRIVATE ${pipeline_sources})
+endforeach()
 target_include_directories(testbed_detectors SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(testbed_detectors PRIVATE ${PCL_DEFINITIONS})
 target_include_directories(testbed_detectors PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(testbed_detectors
   PUBLIC testbed_sim testbed_scenes testbed_models
   PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_features2d
-          opencv_flann opencv_calib3d ${PCL_LIBRARIES} Threads::Threads)
+          opencv_flann opencv_calib3d opencv_aruco opencv_ml opencv_video
+          ${PCL_LIBRARIES} Threads::Threads)

@@ -5,6 +5,8 @@ target_compile_definitions(testbed_test_paths PRIVATE
   TESTBED_SOURCE_DIR_VALUE="${CMAKE_SOURCE_DIR}" TESTBED_BIN_DIR_VALUE="${CMAKE_BINARY_DIR}/bin")
 
 # One GoogleTest executable per *_test.cc file; each module folder links its library.
+# Extra arguments are system include folders (PCL's, for the detectors' tests). A test
+# named *_cli_test runs the testbed binary, so it builds it first.
 function(testbed_add_tests folder libs)
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cc)
   foreach(src ${srcs})
@@ -12,6 +14,12 @@ function(testbed_add_tests folder libs)
     add_executable(${name} ${src})
     target_link_libraries(${name} PRIVATE ${libs} testbed_test_paths GTest::gtest GTest::gtest_main)
     set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+    if(ARGN)
+      target_include_directories(${name} SYSTEM PRIVATE ${ARGN})
+    endif()
+    if(name MATCHES "_cli_test$")
+      add_dependencies(${name} testbed)
+    endif()
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
   endforeach()
 endfunction()
@@ -23,13 +31,12 @@ testbed_add_tests(sim "testbed_sim;opencv_core;opencv_imgcodecs;opencv_imgproc;o
 testbed_add_tests(tools "testbed_sim;testbed_eval;opencv_core;nlohmann_json::nlohmann_json")
 
 testbed_add_tests(eval "testbed_eval;opencv_core;nlohmann_json::nlohmann_json")
-testbed_add_tests(detectors "testbed_detectors;testbed_eval;opencv_core;nlohmann_json::nlohmann_json")
+testbed_add_tests(detectors "testbed_detectors;testbed_eval;opencv_core;opencv_imgproc;opencv_imgcodecs;opencv_features2d;opencv_calib3d;opencv_aruco;opencv_ml;opencv_video;nlohmann_json::nlohmann_json;${PCL_LIBRARIES}"
+                  ${PCL_INCLUDE_DIRS})
 testbed_add_tests(loop "testbed_loop;opencv_core;nlohmann_json::nlohmann_json")
 
 # The tests that run the testbed binary (or datasets it writes) build it first.
-foreach(t testbed_cli_test bench_cli_test merge_cli_test merge_presets_test cluster_script_test
-          generate_memory_test rig_cli_test breakdown_scene_stats_test sweep_cli_test
-          tod_bench_cli_test experiment_cli_test optimize_cli_test)
+foreach(t merge_presets_test cluster_script_test generate_memory_test breakdown_scene_stats_test)
   if(TARGET ${t})
     add_dependencies(${t} testbed)
   endif()
