@@ -7,6 +7,7 @@
 #include "detectors/external.h"
 #include "detectors/gt_perturbed.h"
 #include "detectors/tod/tod_detector.h"
+#include "detectors/fast3d/fast3d_detector.h"
 
 namespace testbed {
 namespace {
@@ -58,6 +59,13 @@ const std::vector<Entry>& Registry() {
                   "object, guess refinement and rejection",
                   DetectorInfo::Kind::kPipeline, TodParamSpecs()},
                  [](DetectorParams p) { return std::make_unique<TodDetector>(std::move(p)); },
+                 nullptr});
+    // Paper 001 (issue 13): FAST+3D place localisation.
+    e.push_back({{"fast3d",
+                  "paper 001 FAST+3D place localisation: FAST with a depth-uniformity check, plane-rectified "
+                  "SIFT histograms, FLANN, RANSAC + Horn absolute orientation",
+                  DetectorInfo::Kind::kPipeline, Fast3dParamSpecs()},
+                 [](DetectorParams p) { return std::make_unique<Fast3dDetector>(std::move(p)); },
                  nullptr});
     std::sort(e.begin(), e.end(),
               [](const Entry& a, const Entry& b) { return a.info.name < b.info.name; });

@@ -6,6 +6,7 @@ add_library(testbed_eval
   results_io.cc
   measure_functions.cc
   dataset_scoring.cc
+  place_scoring.cc
   scores_json.cc
   score_registry.cc
   experiment_db.cc

@@ -210,6 +210,7 @@ struct Totals {
   double gap_sum = 0;
   int gap_count = 0;
   std::map<std::string, std::vector<std::pair<nlohmann::json, bool>>> knob_obs;
+  PlaceTotals places;  // paper 001
 };
 
 // One image of the split with what is known about it.
@@ -580,6 +581,7 @@ bool SplitScorer::ScoreImage(const BopScene& scene, int im_id, const BopImage& i
   for (std::size_t g = 0; g < n_gt; ++g) frame_ok = frame_ok || (in.valid[g] && gt_correct[g]);
   CountBreakdowns(in, opt_, gt_correct, gt_recognised, &out_, &t_);
   ScoreGuess(in, opt_, models_, &out_.guess_stats, &t_);
+  AddPlaceImage(img, *in.ests, opt_.places, &t_.places);
   if (boxes_) {
     const std::vector<const Detection2d*>& bs = Lookup(boxes_by_image_, ImageKey{scene.scene_id, im_id});
     MatchBoxes(in, bs, opt_, &t_);
@@ -644,6 +646,7 @@ MeasureScores SplitScorer::Finish() {
     out.classification = ClassificationAccuracy(t_.class_pairs);
   }
   for (const auto& [k, obs] : t_.knob_obs) out.per_knob.push_back(KnobFromObservations(k, obs, opt_));
+  out.places = FinishPlaces(t_.places, opt_.places);
   return out;
 }
 

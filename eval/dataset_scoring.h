@@ -51,6 +51,7 @@
 
 #include "eval/bop_scoring.h"
 #include "eval/measure_functions.h"
+#include "eval/place_scoring.h"
 #include "eval/results_io.h"
 #include "sim/bop_dataset.h"
 
@@ -68,6 +69,7 @@ struct MeasureOptions {
   // Paper 000's clutter of the GT's image (scene_stats.json frames[].clutter), [min, max):
   // 0-10 %, ..., 60-70 %, >70 %.
   std::vector<double> clutter_bin_edges = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 1e9};
+  PlaceOptions places;  // paper 001's place localisation (eval/place_scoring.h)
   // A numeric knob with more distinct values than this is binned into knob_bins
   // equal-width bins over [min, max] of its values ("lo-hi"; the last bin closed).
   int knob_max_distinct = 8;
@@ -152,6 +154,9 @@ struct MeasureScores {
   // one of its valid GTs is recalled. Histograms of the scenes are summed; absent when no
   // scene has two images.
   std::optional<FrameGapHistogram> frame_gaps;
+  // Paper 001's place localisation (eval/place_scoring.h); absent when no image shows a
+  // place (poster prop).
+  std::optional<PlaceScores> places;
 };
 
 // `boxes` null: no 2D results (detection_rate / fppi absent). Throws like ScoreBop19.

@@ -66,6 +66,19 @@ const std::vector<ScoreInfo> kScores = {
      [](const B&, const M& m) -> V {
        return m.classification ? V(m.classification->mean_class_accuracy) : std::nullopt;
      }},
+    // Paper 001 (issue 13): place localisation, only when the images show places.
+    {"place_localisation_rate", "place localisation", "", true, false, kUp, true, true, 0,
+     "images localised at their place (the most visible poster) within 10 cm and 10 deg / images showing a place",
+     true, [](const B&, const M& m) -> V { return m.places ? V(m.places->localisation_rate) : std::nullopt; }},
+    {"place_matched_rate", "place matched", "", true, false, kUp, false, false, 0,
+     "images showing a place with any place estimate / images showing a place (Table I's % matched)", true,
+     [](const B&, const M& m) -> V { return m.places ? V(m.places->matched_rate) : std::nullopt; }},
+    {"place_position_error_m", "place position error (median)", "m", false, false, kDown, false, false, 0,
+     "median camera-position error of the estimates naming the right place, metres", true,
+     [](const B&, const M& m) -> V { return m.places ? m.places->median_position_error_m : std::nullopt; }},
+    {"place_angle_error_deg", "place angle error (median)", "deg", false, false, kDown, false, false, 0,
+     "median camera-rotation error of the estimates naming the right place, degrees", true,
+     [](const B&, const M& m) -> V { return m.places ? m.places->median_angle_error_deg : std::nullopt; }},
     {"time_per_image_s", "time / image (median)", "s", false, false, kDown, true, false, 0,
      "median seconds per image", true, [](const B&, const M& m) -> V { return m.time_per_image_s; }},
     {"images", "images", "", false, true, D::kNone, true, false, 0, "images of the split", false,

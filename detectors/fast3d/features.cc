@@ -1,0 +1,214 @@
+#include "detectors/fast3d/features.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include <Eigen/Eigenvalues>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <pcl/common/centroid.h>
+#include <pcl/console/print.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/sample_consensus/ransac.h>
+#include <pcl/sample_consensus/sac_model_plane.h>
+
+namespace testbed::fast3d {
+
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+cv::Mat Gray(const SensorImage& image) {
+  if (image.color.empty() || image.depth.empty())
+    throw std::invalid_argument("fast3d: a capture needs colour and depth (camera '" + image.camera + "')");
+  if (image.color.size() != image.depth.size())
+    throw std::invalid_argument("fast3d: colour and depth of camera '" + image.camera + "' differ in size");
+  cv::Mat gray;
+  cv::cvtColor(image.color, gray, cv::COLOR_BGR2GRAY);
+  return gray;
+}
+
+}  // namespace
+
+bool DiagonalsUniform(const cv::Mat& depth, int u, int v, int omega_px, double rho_m, double tau) {
+  const float d0 = depth.at<float>(v, u);
+  if (!(d0 > 0)) return false;
+  const int h = omega_px / 2;
+  int failing = 0;
+  for (int t = -h; t <= h; ++t) {
+    if (t == 0) continue;
+    for (int s : {1, -1}) {
+      const int x = u + t, y = v + s * t;
+      if (x < 0 || y < 0 || x >= depth.cols || y >= depth.rows) {
+        ++failing;
+        continue;
+      }
+      const float d = depth.at<float>(y, x);
+      failing += !(d > 0) || std::abs(d - d0) > rho_m;
+    }
+  }
+  return static_cast<double>(failing) / (2.0 * omega_px + 1.0) < tau;
+}
+
+std::vector<cv::KeyPoint> DetectFast3d(const cv::Mat& gray, const cv::Mat& depth, const Fast3dOptions& o,
+                                       int* fast_points) {
+  std::vector<cv::KeyPoint> fast;
+  cv::FAST(gray, fast, o.fast_threshold, true);
+  if (fast_points) *fast_points = static_cast<int>(fast.size());
+  std::vector<cv::KeyPoint> kept;
+  for (cv::KeyPoint kp : fast) {
+    const int u = cvRound(kp.pt.x), v = cvRound(kp.pt.y);
+    const float d = depth.at<float>(v, u);
+    if (!(d > 0)) continue;
+    const int omega = o.depth_scale.NeighbourhoodPx(1000.0 * d, o.omega0_px, o.depth0_mm);
+    if (omega < 3) continue;
+    if (!DiagonalsUniform(depth, u, v, omega, 1e-3 * o.rho_mm, o.tau)) continue;
+    kp.size = static_cast<float>(omega);
+    kept.push_back(kp);
+  }
+  return kept;
+}
+
+bool FitNeighbourhoodPlane(const OrganizedCloud& cloud, const CameraIntrinsics& k, const cv::Point2f& pixel,
+                           int omega_px, const Fast3dOptions& o, PlanarNeighbourhood* out) {
+  const int u0 = cvRound(pixel.x), v0 = cvRound(pixel.y), h = omega_px / 2;
+  const int stride = std::max(1, static_cast<int>(std::ceil(omega_px / std::sqrt(double(o.max_plane_points)))));
+  pcl::PointCloud<pcl::PointXYZ>::Ptr pts(new pcl::PointCloud<pcl::PointXYZ>);
+  for (int v = std::max(0, v0 - h); v <= std::min(cloud.height - 1, v0 + h); v += stride)
+    for (int u = std::max(0, u0 - h); u <= std::min(cloud.width - 1, u0 + h); u += stride)
+      if (cloud.Valid(u, v)) {
+        const Eigen::Vector3f& p = cloud.Point(u, v);
+        pts->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+      }
+  if (pts->size() < 10) return false;
+  pcl::SampleConsensusModelPlane<pcl::PointXYZ>::Ptr model(new pcl::SampleConsensusModelPlane<pcl::PointXYZ>(pts));
+  pcl::RandomSampleConsensus<pcl::PointXYZ> ransac(model, o.plane_inlier_m);
+  ransac.setMaxIterations(o.plane_iterations);
+  if (!ransac.computeModel()) return false;
+  pcl::Indices inliers;
+  ransac.getInliers(inliers);
+  if (inliers.size() < 6) return false;
+  Eigen::Matrix3f cov = Eigen::Matrix3f::Zero();
+  Eigen::Vector4f centroid = Eigen::Vector4f::Zero();
+  pcl::computeMeanAndCovarianceMatrix(*pts, inliers, cov, centroid);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> es(cov);
+  Eigen::Vector3d n = es.eigenvectors().col(0).cast<double>().normalized();
+  const Eigen::Vector3d c = centroid.head<3>().cast<double>();
+  if (n.dot(c) > 0) n = -n;  // towards the camera
+  const Eigen::Vector3d ray = k.Ray(Eigen::Vector2d(pixel.x, pixel.y));
+  const double denom = n.dot(ray);
+  if (std::abs(denom) < 0.1 * ray.norm()) return false;  // grazing: no stable patch
+  out->centre = (n.dot(c) / denom) * ray;
+  out->normal = n;
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitX();
+  Eigen::Vector3d au = x - x.dot(n) * n;
+  if (au.norm() < 1e-6) return false;
+  out->axis_u = au.normalized();
+  out->axis_v = out->axis_u.cross(n);
+  out->side_m = 1e-3 * o.omega0_px * o.depth_scale.MmPerPixel(o.depth0_mm);
+  out->inliers = static_cast<int>(inliers.size());
+  return out->centre.z() > 0;
+}
+
+cv::Mat RectifiedPatch(const cv::Mat& gray, const CameraIntrinsics& k, const PlanarNeighbourhood& n, int patch_px) {
+  const int big = 2 * patch_px;  // warp oversampled, then area-resized ("re-dimensioned")
+  const double hs = 0.5 * n.side_m;
+  const int su[4] = {-1, 1, 1, -1}, sv[4] = {-1, -1, 1, 1};
+  std::vector<cv::Point2f> in_patch, in_image;
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3d p = n.centre + hs * (su[i] * n.axis_u + sv[i] * n.axis_v);
+    if (!(p.z() > 0)) return cv::Mat();
+    const Eigen::Vector2d px = k.Project(p);
+    in_image.emplace_back(static_cast<float>(px.x()), static_cast<float>(px.y()));
+    in_patch.emplace_back(su[i] < 0 ? -0.5f : big - 0.5f, sv[i] < 0 ? -0.5f : big - 0.5f);
+  }
+  const cv::Mat patch_to_image = cv::getPerspectiveTransform(in_patch, in_image);
+  cv::Mat warped, patch;
+  cv::warpPerspective(gray, warped, patch_to_image, cv::Size(big, big), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                      cv::BORDER_REPLICATE);
+  cv::resize(warped, patch, cv::Size(patch_px, patch_px), 0, 0, cv::INTER_AREA);
+  return patch;
+}
+
+cv::Mat SiftPatchDescriptors(const std::vector<cv::Mat>& patches) {
+  if (patches.empty()) return cv::Mat(0, 128, CV_32F);
+  const int p = patches[0].cols, pad = 12, cell = p + 2 * pad;
+  const int cols = static_cast<int>(std::ceil(std::sqrt(double(patches.size()))));
+  const int rows = static_cast<int>((patches.size() + cols - 1) / cols);
+  // All patches on one canvas (replicated borders) so SIFT builds one pyramid.
+  cv::Mat canvas(rows * cell, cols * cell, CV_8U, cv::Scalar(0));
+  std::vector<cv::KeyPoint> kps;
+  for (std::size_t i = 0; i < patches.size(); ++i) {
+    const int x0 = static_cast<int>(i % cols) * cell, y0 = static_cast<int>(i / cols) * cell;
+    cv::Mat roi = canvas(cv::Rect(x0, y0, cell, cell));
+    cv::copyMakeBorder(patches[i], roi, pad, pad, pad, pad, cv::BORDER_REPLICATE);
+    // The 4 x 4 histogram grid spans 6 x size pixels: size = p / 6 covers the patch.
+    kps.emplace_back(cv::Point2f(x0 + pad + 0.5f * (p - 1), y0 + pad + 0.5f * (p - 1)), p / 6.0f, 0.0f);
+  }
+  cv::Ptr<cv::SIFT> sift = cv::SIFT::create(0, 3, 0.04, 10, 1.6);
+  cv::Mat desc;
+  sift->compute(canvas, kps, desc);
+  if (desc.rows != static_cast<int>(patches.size()))
+    throw std::logic_error("SiftPatchDescriptors: SIFT dropped patches");
+  return desc;
+}
+
+PlaceFeatures ExtractFast3d(const SensorImage& image, const Fast3dOptions& o) {
+  // PCL's plane model warns on every collinear sample of a pixel grid; its errors stay on.
+  static const bool quiet = (pcl::console::setVerbosityLevel(pcl::console::L_ERROR), true);
+  (void)quiet;
+  const auto t0 = std::chrono::steady_clock::now();
+  const cv::Mat gray = Gray(image);
+  PlaceFeatures f;
+  const std::vector<cv::KeyPoint> kps = DetectFast3d(gray, image.depth, o, &f.fast_points);
+  f.salient_points = static_cast<int>(kps.size());
+  const auto t1 = std::chrono::steady_clock::now();
+  DepthCloudOptions co;
+  co.normals = false;
+  const OrganizedCloud cloud = DepthToCloud(image.depth, image.intrinsics, Eigen::Isometry3d::Identity(), co);
+  std::vector<cv::Mat> patches;
+  for (const cv::KeyPoint& kp : kps) {
+    PlanarNeighbourhood n;
+    if (!FitNeighbourhoodPlane(cloud, image.intrinsics, kp.pt, static_cast<int>(kp.size), o, &n)) continue;
+    cv::Mat patch = RectifiedPatch(gray, image.intrinsics, n, o.patch_px);
+    if (patch.empty()) continue;
+    patches.push_back(std::move(patch));
+    f.pixels.push_back(kp.pt);
+    f.points_in_cam.push_back(n.centre);
+  }
+  f.descriptors = SiftPatchDescriptors(patches);
+  const auto t2 = std::chrono::steady_clock::now();
+  f.time_detect_s = Seconds(t0, t1);
+  f.time_describe_s = Seconds(t1, t2);
+  return f;
+}
+
+PlaceFeatures ExtractSift(const SensorImage& image, int nfeatures) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const cv::Mat gray = Gray(image);
+  std::vector<cv::KeyPoint> kps;
+  cv::Mat desc;
+  cv::SIFT::create(nfeatures)->detectAndCompute(gray, cv::noArray(), kps, desc);
+  PlaceFeatures f;
+  f.fast_points = static_cast<int>(kps.size());
+  f.descriptors = cv::Mat(0, 128, CV_32F);
+  for (std::size_t i = 0; i < kps.size(); ++i) {
+    const int u = std::clamp(cvRound(kps[i].pt.x), 0, gray.cols - 1);
+    const int v = std::clamp(cvRound(kps[i].pt.y), 0, gray.rows - 1);
+    const float d = image.depth.at<float>(v, u);
+    if (!(d > 0)) continue;
+    f.pixels.push_back(kps[i].pt);
+    f.points_in_cam.push_back(image.intrinsics.Unproject(Eigen::Vector2d(kps[i].pt.x, kps[i].pt.y), double(d)));
+    f.descriptors.push_back(desc.row(static_cast<int>(i)));
+  }
+  f.salient_points = static_cast<int>(f.pixels.size());
+  f.time_detect_s = Seconds(t0, std::chrono::steady_clock::now());
+  return f;
+}
+
+}  // namespace testbed::fast3d

@@ -1,0 +1,82 @@
+#include "eval/place_scoring.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "eval/pose_error.h"
+#include "scenes/props.h"
+
+namespace testbed {
+
+namespace {
+
+bool IsPlace(int obj_id) { return obj_id >= kFirstPosterPropId && obj_id < kFirstPosterPropId + kMaxPlaces; }
+
+double MedianOf(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+}  // namespace
+
+void AddPlaceImage(const BopImage& img, const std::vector<const PoseEstimate*>& estimates, const PlaceOptions& o,
+                   PlaceTotals* t) {
+  const BopGt* gt = nullptr;
+  for (const BopGt& g : img.gts) {
+    if (!IsPlace(g.obj_id) || (g.has_info && g.visib_fract < o.visib_min)) continue;
+    if (!gt || g.px_count_visib > gt->px_count_visib) gt = &g;
+  }
+  const PoseEstimate* est = nullptr;
+  for (const PoseEstimate* e : estimates)
+    if (IsPlace(e->obj_id) && (!est || e->score > est->score)) est = e;
+  if (!gt) {
+    t->false_localisations += est != nullptr;
+    return;
+  }
+  ++t->images;
+  if (!est) return;
+  ++t->estimated;
+  if (est->obj_id != gt->obj_id) {
+    ++t->wrong_place;
+    return;
+  }
+  ++t->right_place;
+  const double e_t = (est->cam_from_obj.inverse().translation() - gt->cam_from_obj.inverse().translation()).norm();
+  const double e_a = RotationError(est->cam_from_obj, gt->cam_from_obj) * 180 / M_PI;
+  t->right_place_trans_m.push_back(e_t);
+  t->right_place_rot_deg.push_back(e_a);
+  t->localised += e_t <= o.trans_m && e_a <= o.rot_deg;
+}
+
+std::optional<PlaceScores> FinishPlaces(const PlaceTotals& t, const PlaceOptions& o) {
+  if (t.images == 0) return std::nullopt;
+  PlaceScores s;
+  s.images = t.images;
+  s.estimated = t.estimated;
+  s.right_place = t.right_place;
+  s.localised = t.localised;
+  s.wrong_place = t.wrong_place;
+  s.false_localisations = t.false_localisations;
+  s.localisation_rate = double(t.localised) / t.images;
+  s.matched_rate = double(t.estimated) / t.images;
+  if (!t.right_place_trans_m.empty()) {
+    s.median_position_error_m = MedianOf(t.right_place_trans_m);
+    s.median_angle_error_deg = MedianOf(t.right_place_rot_deg);
+  }
+  double st = 0, sa = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < t.right_place_trans_m.size(); ++i) {
+    if (t.right_place_trans_m[i] > o.trans_m || t.right_place_rot_deg[i] > o.rot_deg) continue;
+    st += t.right_place_trans_m[i];
+    sa += t.right_place_rot_deg[i];
+    ++n;
+  }
+  if (n > 0) {
+    s.mean_position_error_m = st / n;
+    s.mean_angle_error_deg = sa / n;
+  }
+  return s;
+}
+
+}  // namespace testbed

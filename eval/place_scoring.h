@@ -1,0 +1,49 @@
+#pragma once
+// Paper 001's place-localisation measure (issue 13). A place is a poster prop of a places
+// preset (obj_id kFirstPosterPropId + k, scenes/props.h); posters are modelled in the world
+// frame, so a GT or estimated cam_from_obj of a poster is the camera's cam_from_world and
+// its error is the error of the estimated camera pose, the same as the error of the
+// estimated relative pose (reference camera from query camera) against the simulator's
+// true camera displacement when the reference camera is known exactly (as in training).
+//
+// Per image: the GT place is the most visible poster GT (visib_fract >= visib_min when
+// scene_gt_info is present); the estimate is the top-scored estimate naming a poster.
+// Position error |c_est - c_gt| (camera centres in the poster frame, metres), angle error
+// of R_est^T R_gt (degrees). Localised: the right place within trans_m and rot_deg.
+//
+//   PlaceTotals t;  for (each image) AddPlaceImage(gts, estimates, opt, &t);
+//   std::optional<PlaceScores> s = FinishPlaces(t);   // absent: no image shows a place
+#include <optional>
+#include <vector>
+
+#include "eval/results_io.h"
+#include "sim/bop_dataset.h"
+
+namespace testbed {
+
+struct PlaceOptions {
+  double trans_m = 0.10, rot_deg = 10;
+  double visib_min = 0.1;
+};
+
+struct PlaceTotals {
+  int images = 0;          // images with a GT place
+  int estimated = 0;       // of those, with a place estimate
+  int right_place = 0, localised = 0, wrong_place = 0;
+  int false_localisations = 0;  // place estimates in images without a GT place
+  std::vector<double> right_place_trans_m, right_place_rot_deg;
+};
+
+struct PlaceScores {
+  int images = 0, estimated = 0, right_place = 0, localised = 0, wrong_place = 0, false_localisations = 0;
+  double localisation_rate = 0;   // localised / images
+  double matched_rate = 0;        // images with any place estimate / images (Table I "% matched")
+  std::optional<double> median_position_error_m, median_angle_error_deg;  // over right-place estimates
+  std::optional<double> mean_position_error_m, mean_angle_error_deg;      // over localised images
+};
+
+void AddPlaceImage(const BopImage& img, const std::vector<const PoseEstimate*>& estimates, const PlaceOptions& o,
+                   PlaceTotals* t);
+std::optional<PlaceScores> FinishPlaces(const PlaceTotals& t, const PlaceOptions& o);
+
+}  // namespace testbed
