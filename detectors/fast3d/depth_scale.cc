@@ -39,6 +39,9 @@ DepthScaleFit CalibrateDepthScale(const SensorPreset& sensor, const CameraIntrin
   scene.name = "fast3d_depth_scale";
   ObjectInstance plate;
   plate.obj_id = 1;
+  // Turned in its plane: the edges cross pixels at every sub-pixel phase, so the pixel
+  // count estimates the area without the bias of edges aligned with the pixel grid.
+  plate.world_from_obj.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   scene.instances = {plate};
   scene.support.enabled = false;
   for (std::size_t i = 0; i < o.depths_m.size(); ++i) {

@@ -98,7 +98,11 @@ Fast3dDetector::Fast3dDetector(DetectorParams params) : params_(std::move(params
   m.match.ransac.inlier_m = 1e-3 * params_.Number("ransac_inlier_mm");
   m.match.ransac.min_inliers = static_cast<int>(params_.Int("min_inliers"));
   m.seed = static_cast<std::uint64_t>(params_.Int("seed"));
-  (void)LoadSensorPreset(params_.String("train_sensor"));  // fails now, naming the sensor
+  try {
+    (void)LoadSensorPreset(params_.String("train_sensor"));  // fails now, not in Train
+  } catch (const std::exception& e) {
+    throw std::invalid_argument("detector 'fast3d': parameter 'train_sensor': " + std::string(e.what()));
+  }
 }
 
 Fast3dDetector::~Fast3dDetector() = default;

@@ -76,6 +76,9 @@ std::vector<cv::KeyPoint> DetectFast3d(const cv::Mat& gray, const cv::Mat& depth
 
 bool FitNeighbourhoodPlane(const OrganizedCloud& cloud, const CameraIntrinsics& k, const cv::Point2f& pixel,
                            int omega_px, const Fast3dOptions& o, PlanarNeighbourhood* out) {
+  // PCL's plane model warns on every collinear sample of a pixel grid; its errors stay on.
+  static const bool quiet = (pcl::console::setVerbosityLevel(pcl::console::L_ERROR), true);
+  (void)quiet;
   const int u0 = cvRound(pixel.x), v0 = cvRound(pixel.y), h = omega_px / 2;
   const int stride = std::max(1, static_cast<int>(std::ceil(omega_px / std::sqrt(double(o.max_plane_points)))));
   pcl::PointCloud<pcl::PointXYZ>::Ptr pts(new pcl::PointCloud<pcl::PointXYZ>);
@@ -159,9 +162,6 @@ cv::Mat SiftPatchDescriptors(const std::vector<cv::Mat>& patches) {
 }
 
 PlaceFeatures ExtractFast3d(const SensorImage& image, const Fast3dOptions& o) {
-  // PCL's plane model warns on every collinear sample of a pixel grid; its errors stay on.
-  static const bool quiet = (pcl::console::setVerbosityLevel(pcl::console::L_ERROR), true);
-  (void)quiet;
   const auto t0 = std::chrono::steady_clock::now();
   const cv::Mat gray = Gray(image);
   PlaceFeatures f;
