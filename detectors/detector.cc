@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <functional>
+#include <tuple>
 #include <stdexcept>
 
 #include "detectors/external.h"
 #include "detectors/gt_perturbed.h"
 #include "detectors/tod/tod_detector.h"
 #include "detectors/fast3d/fast3d_detector.h"
+#include "detectors/rococo/rococo_detector.h"
 
 namespace testbed {
 namespace {
@@ -67,6 +69,17 @@ const std::vector<Entry>& Registry() {
                   DetectorInfo::Kind::kPipeline, Fast3dParamSpecs()},
                  [](DetectorParams p) { return std::make_unique<Fast3dDetector>(std::move(p)); },
                  nullptr});
+    // Paper 001 (issue 13): RFCH / ROCOCO / ROCOCO+3D, one implementation with a mode.
+    for (const auto& [name, mode, what] :
+         std::vector<std::tuple<const char*, RococoDetector::Mode, const char*>>{
+             {"rfch", RococoDetector::Mode::kRfch, "receptive-field co-occurrence histograms, windowed intersection"},
+             {"rococo", RococoDetector::Mode::kRococo, "RFCH + Haar-wavelet texture check"},
+             {"rococo3d", RococoDetector::Mode::kRococo3d, "ROCOCO + 3D distance-histogram words and phrases"}}) {
+      const RococoDetector::Mode m = mode;
+      e.push_back({{name, std::string("paper 001 ") + what, DetectorInfo::Kind::kPipeline, RococoParamSpecs()},
+                   [m](DetectorParams p) { return std::make_unique<RococoDetector>(m, std::move(p)); },
+                   nullptr});
+    }
     std::sort(e.begin(), e.end(),
               [](const Entry& a, const Entry& b) { return a.info.name < b.info.name; });
     return e;
