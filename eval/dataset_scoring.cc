@@ -631,6 +631,7 @@ MeasureScores SplitScorer::Finish() {
   if (boxes_) {
     out.detection_rate = out.valid_gts > 0 ? double(t_.box_tp) / out.valid_gts : 0;
     out.fppi = out.images > 0 ? double(t_.box_fp) / out.images : 0;
+    if (t_.box_tp + t_.box_fp > 0) out.box_precision = double(t_.box_tp) / (t_.box_tp + t_.box_fp);
     std::stable_sort(t_.box_outcomes.begin(), t_.box_outcomes.end(),
                      [](const auto& a, const auto& b) { return a.first > b.first; });
     int ctp = 0, cfp = 0;

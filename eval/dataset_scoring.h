@@ -115,6 +115,9 @@ struct MeasureScores {
   double recognition_rate = 0, success_rate = 0, guess_score = 0;
   GuessStats guess_stats;  // paper 003's one guess per image
   std::optional<double> detection_rate, fppi;  // with 2D boxes only
+  // With 2D boxes: boxes matched to a valid GT / (those + unmatched boxes); paper 001's
+  // "recognition rate" (a detection names the right object). Absent without boxes.
+  std::optional<double> box_precision;
   std::optional<double> time_per_image_s;
   // Only when 2D detections carry segmentation masks (absent otherwise). Per image the
   // masks are matched to the mask_visib of every GT (SegmentationFromMasks, IoU >=

@@ -70,6 +70,10 @@ const std::vector<ScoreInfo> kScores = {
     {"place_localisation_rate", "place localisation", "", true, false, kUp, true, true, 0,
      "images localised at their place (the most visible poster) within 10 cm and 10 deg / images showing a place",
      true, [](const B&, const M& m) -> V { return m.places ? V(m.places->localisation_rate) : std::nullopt; }},
+    {"box_precision", "box precision", "", true, false, kUp, false, false, 0,
+     "2D boxes matching a valid GT of their object (IoU >= 0.5) / boxes not matching an ignored GT (paper 001's "
+     "recognition rate)", true,
+     [](const B&, const M& m) -> V { return m.box_precision; }},
     {"place_matched_rate", "place matched", "", true, false, kUp, false, false, 0,
      "images showing a place with any place estimate / images showing a place (Table I's % matched)", true,
      [](const B&, const M& m) -> V { return m.places ? V(m.places->matched_rate) : std::nullopt; }},

@@ -36,6 +36,9 @@ const std::vector<ParamSpec>& RococoParamSpecs() {
       ParamSpec::Number("training_distance_m", 1.0, "turntable distance (paper: 523 mm; the Kinect sees from 0.8 m)", 0.3, 5),
       ParamSpec::Number("depth_scale_a", 0.001716, "scale-depth line y = a x + b: a (paper: 0.001716)", 1e-6, 1),
       ParamSpec::Number("depth_scale_b", 0.2735, "scale-depth line: b, mm per pixel (paper: 0.2735)", -100, 100),
+      ParamSpec::String("stages", "",
+                        "override of the registered mode: rfch | rococo | rococo3d (empty: the detector's own; lets one "
+                        "experiment compare the three)"),
       ParamSpec::Int("seed", 1, "k-means seed", 0, 1e15),
   };
   return specs;
@@ -110,8 +113,18 @@ struct RococoDetector::Impl {
 };
 
 RococoDetector::RococoDetector(Mode mode, DetectorParams params)
-    : mode_(mode), params_(std::move(params)), impl_(std::make_unique<Impl>()) {
+    : mode_(mode),
+      registered_name_(mode == Mode::kRfch ? "rfch" : mode == Mode::kRococo ? "rococo" : "rococo3d"),
+      params_(std::move(params)),
+      impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
+  const std::string stages = params_.String("stages");
+  if (stages == "rfch") mode_ = Mode::kRfch;
+  else if (stages == "rococo") mode_ = Mode::kRococo;
+  else if (stages == "rococo3d") mode_ = Mode::kRococo3d;
+  else if (!stages.empty())
+    throw std::invalid_argument("detector '" + Name() + "': parameter 'stages': must be rfch, rococo, rococo3d or empty (got " +
+                                stages + ")");
   m.clusters = static_cast<int>(params_.Int("clusters"));
   m.distances = Distances(static_cast<int>(params_.Int("distance_bins")));
   m.radius_scale = params_.Number("cluster_radius_scale");
@@ -133,9 +146,7 @@ RococoDetector::RococoDetector(Mode mode, DetectorParams params)
 
 RococoDetector::~RococoDetector() = default;
 
-std::string RococoDetector::Name() const {
-  return mode_ == Mode::kRfch ? "rfch" : mode_ == Mode::kRococo ? "rococo" : "rococo3d";
-}
+std::string RococoDetector::Name() const { return registered_name_; }
 
 std::string RococoDetector::Description() const {
   switch (mode_) {

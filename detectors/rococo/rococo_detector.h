@@ -38,7 +38,8 @@ class RococoDetector : public Detector {
   struct Impl;
 
  private:
-  Mode mode_;
+  Mode mode_;  // the registered mode, or the `stages` parameter's
+  std::string registered_name_;
   DetectorParams params_;
   std::unique_ptr<Impl> impl_;
 };

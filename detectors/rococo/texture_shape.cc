@@ -11,6 +11,9 @@ std::array<float, 9> HaarTexture(const cv::Mat& gray_window) {
   cv::Mat a;
   cv::resize(gray_window, a, cv::Size(64, 64), 0, 0, cv::INTER_AREA);
   a.convertTo(a, CV_32F, 1.0 / 255);
+  // Contrast normalised (mean 0.5): a brighter light scales every variance alike.
+  const double mean = cv::mean(a)[0];
+  if (mean > 1e-6) a *= 0.5 / mean;
   std::array<float, 9> t{};
   for (int level = 0; level < 3; ++level) {
     const int n = a.rows / 2;

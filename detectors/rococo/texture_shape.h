@@ -1,7 +1,7 @@
 #pragma once
 // Paper 001 IV: the ROCOCO texture check and the ROCOCO+3D shape words.
 //
-// Haar texture: the grey window resized to 64 x 64, three levels of the Haar wavelet
+// Haar texture: the grey window resized to 64 x 64 and scaled to mean 0.5 (illumination), three levels of the Haar wavelet
 // transform (averages H and differences G applied to rows and columns: HAH^T, HAG^T,
 // GAH^T, GAG^T), the variance of each level's three detail bands: 9 numbers (the paper's
 // "vector of 9 components").

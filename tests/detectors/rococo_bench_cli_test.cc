@@ -1,0 +1,52 @@
+// `testbed bench --detector rfch | rococo | rococo3d` on paper 001's rococo_objects set-up,
+// shortened (2 frames per scene, 2 training views per object): scores with 2D detection
+// measures, detector statistics, a database row and a report for each of the three.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include "core/asset_paths.h"
+#include "tests/cli_test_util.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using cli_test::Result;
+using cli_test::RunTestbed;
+
+TEST(RococoBenchCli, EachModeProducesBoxScoresDatabaseRowAndReport) {
+  const fs::path root = fs::temp_directory_path() / ("rococo_bench_cli_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  fs::create_directories(root);
+  // The shipped preset with a 2-frame trajectory.
+  nlohmann::json preset = nlohmann::json::parse(std::ifstream(testbed::AssetsDir() / "scenes" / "rococo_objects.json"));
+  preset["name"] = "rococo_objects_short";
+  preset["rig"]["frames"] = 2;
+  preset["rig"]["keyframes"] = 2;
+  std::ofstream(root / "preset.json") << preset.dump();
+  std::ofstream(root / "params.json") << R"({"training_views": 2})";
+  for (const std::string name : {"rfch", "rococo", "rococo3d"}) {
+    const fs::path run = root / "runs" / name;
+    const Result r = RunTestbed("bench --preset " + (root / "preset.json").string() + " --detector " + name +
+                                " --scenes 1 --seed 4 --threads 2 --no-vsd --out " + run.string() + " --params " +
+                                (root / "params.json").string());
+    ASSERT_EQ(r.code, 0) << r.out;
+    std::ifstream in(run / "SCORES.json");
+    const nlohmann::json s = nlohmann::json::parse(in);
+    EXPECT_EQ(s.at("detector"), name);
+    ASSERT_TRUE(s.contains("detection_rate")) << s.dump();  // 2D boxes reached the scores
+    ASSERT_TRUE(s.contains("fppi")) << s.dump();
+    EXPECT_EQ(s.at("detector_stats").at("training").at("objects").get<int>(), 11) << s.dump();
+    EXPECT_GT(s.at("detector_stats").at("query").at("mean_hypotheses").get<double>(), 0) << s.dump();
+    EXPECT_TRUE(fs::exists(run / "report" / "index.html"));
+  }
+  EXPECT_TRUE(fs::exists(root / "runs" / "experiments.sqlite"));
+  fs::remove_all(root);
+}
+
+}  // namespace
