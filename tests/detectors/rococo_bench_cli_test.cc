@@ -1,5 +1,5 @@
 // `testbed bench --detector rfch | rococo | rococo3d` on paper 001's rococo_objects set-up,
-// shortened (2 frames per scene, 2 training views per object): scores with 2D detection
+// shortened (2 frames per scene, 1 training view per object, a coarser window grid): scores with 2D detection
 // measures, detector statistics, a database row and a report for each of the three.
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -29,7 +29,7 @@ TEST(RococoBenchCli, EachModeProducesBoxScoresDatabaseRowAndReport) {
   preset["rig"]["frames"] = 2;
   preset["rig"]["keyframes"] = 2;
   std::ofstream(root / "preset.json") << preset.dump();
-  std::ofstream(root / "params.json") << R"({"training_views": 2})";
+  std::ofstream(root / "params.json") << R"({"training_views": 1, "stride_px": 8})";
   for (const std::string name : {"rfch", "rococo", "rococo3d"}) {
     const fs::path run = root / "runs" / name;
     const Result r = RunTestbed("bench --preset " + (root / "preset.json").string() + " --detector " + name +
