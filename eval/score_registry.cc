@@ -67,7 +67,7 @@ const std::vector<ScoreInfo> kScores = {
        return m.classification ? V(m.classification->mean_class_accuracy) : std::nullopt;
      }},
     // Paper 001 (issue 13): place localisation, only when the images show places.
-    {"place_localisation_rate", "place localisation", "", true, false, kUp, true, true, 0,
+    {"place_localisation_rate", "place localisation", "", true, false, kUp, false, false, 0,
      "images localised at their place (the most visible poster) within 10 cm and 10 deg / images showing a place",
      true, [](const B&, const M& m) -> V { return m.places ? V(m.places->localisation_rate) : std::nullopt; }},
     {"box_precision", "box precision", "", true, false, kUp, false, false, 0,

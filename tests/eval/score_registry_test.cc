@@ -28,6 +28,11 @@ void FullScores(Bop19Scores* bop, MeasureScores* m) {
   m->time_per_image_s = 0.25;
   m->segmentation = SegmentationConfusion{2, 1, 1};
   m->classification = ClassificationAccuracy({{1, 1}, {2, 1}});
+  // Paper 001 (issue 13): box precision and the place-localisation measure.
+  m->box_precision = 0.3;
+  m->places = PlaceScores{};
+  m->places->median_position_error_m = 0.01;
+  m->places->median_angle_error_deg = 0.5;
 }
 
 TEST(ScoreRegistry, KeysAreUniqueAndLinesComplete) {
