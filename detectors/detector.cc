@@ -7,6 +7,7 @@
 #include "detectors/external.h"
 #include "detectors/gt_perturbed.h"
 #include "detectors/tod/tod_detector.h"
+#include "detectors/workspace/sharework_detector.h"
 
 namespace testbed {
 namespace {
@@ -58,6 +59,12 @@ const std::vector<Entry>& Registry() {
                   "object, guess refinement and rejection",
                   DetectorInfo::Kind::kPipeline, TodParamSpecs()},
                  [](DetectorParams p) { return std::make_unique<TodDetector>(std::move(p)); },
+                 nullptr});
+    e.push_back({{"sharework",
+                  "paper 004 SHAREWORK: rg-chromaticity MOG2 background per camera, 10 cm world voxel merge, "
+                  "ground-plane Canny/Suzuki contours, ESF + random forest classes",
+                  DetectorInfo::Kind::kPipeline, ShareworkParamSpecs()},
+                 [](DetectorParams p) { return std::make_unique<ShareworkDetector>(std::move(p)); },
                  nullptr});
     std::sort(e.begin(), e.end(),
               [](const Entry& a, const Entry& b) { return a.info.name < b.info.name; });

@@ -11,6 +11,7 @@ add_library(testbed_models
   label_art.cc
   textures.cc
   procedural.cc
+  sharework_items.cc
 )
 target_include_directories(testbed_models PUBLIC ${CMAKE_SOURCE_DIR})
 # tiny_gltf.h includes <stb_image.h>, which Debian installs under /usr/include/stb.

@@ -1,6 +1,7 @@
 // The catalogue of built-in models (procedural.h): grocery boxes and cans with printed
 // labels (label_art.h), tools and industrial parts made of primitives (primitives.h).
 #include "models/procedural.h"
+#include "models/sharework_items.h"
 
 #include <algorithm>
 #include <cmath>
@@ -389,6 +390,7 @@ std::vector<Model> BuiltinModels() {
   models.push_back(WoodenPlank());
   models.push_back(DiscWithHoles());
   models.push_back(Bracket());
+  for (Model& m : ShareworkItems()) models.push_back(std::move(m));  // paper 004: ids 50-58
   // 17: the peach-flavoured look-alike of the tea box (3): same recipe, own flavour band.
   {
     const BoxRecipe tea = boxes[2];

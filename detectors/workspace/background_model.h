@@ -1,0 +1,62 @@
+#pragma once
+// Paper 004, section 4.2: background subtraction per camera on rg chromaticity. An
+// adaptive mixture of Gaussians (Zivkovic; OpenCV BackgroundSubtractorMOG2) learns the
+// empty workspace from the background captures and is then frozen (learning rate 0), so
+// items brought in later stay foreground. A flicker filter trained alongside marks pixels
+// whose allocation keeps changing within 5-frame observation windows (after a delayed
+// start); they are always background.
+//
+//   CameraBackground bg(options);
+//   bg.Learn(empty_bgr_frames);          // CV_8UC3 BGR, one camera
+//   cv::Mat fg = bg.Foreground(bgr);     // CV_8U 0 / 255, flicker pixels removed
+//
+// Foreground() is const and thread-safe (one mutex per camera: MOG2's apply is not).
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+namespace testbed::sharework {
+
+struct BackgroundModelOptions {
+  int history = 1000;            // MOG2 history (the paper: ~1000 images)
+  double var_threshold = 16;     // MOG2 squared Mahalanobis threshold (OpenCV's default)
+  int mixtures = 5;              // Gaussians per pixel (OpenCV's default)
+  int min_intensity_sum = 30;    // R+G+B below this: chromaticity undefined, taken as grey
+  int flicker_window = 5;        // frames per observation window (the paper: 5)
+  double flicker_delay_fraction = 0.25;  // leading fraction of the frames not observed
+  double flicker_threshold = 0.5;        // flicker probability at which a pixel is masked
+  bool flicker_filter = true;
+  bool IsValid(std::string* error) const;
+};
+
+// rg chromaticity (equation 1) as CV_8UC2: r = R / (R + G + B), g = G / (R + G + B), x 255.
+cv::Mat RgChromaticity(const cv::Mat& bgr, int min_intensity_sum);
+
+struct BackgroundLearnStats {
+  int frames = 0;
+  int flicker_pixels = 0;
+  double flicker_fraction = 0;
+};
+
+class CameraBackground {
+ public:
+  explicit CameraBackground(const BackgroundModelOptions& options);
+  ~CameraBackground();
+  BackgroundLearnStats Learn(const std::vector<cv::Mat>& empty_bgr_frames);
+  cv::Mat Foreground(const cv::Mat& bgr) const;
+  const cv::Mat& FlickerMask() const { return flicker_; }  // CV_8U 255 = flicker
+  cv::Size ImageSize() const { return size_; }
+
+ private:
+  struct Impl;
+  BackgroundModelOptions options_;
+  std::unique_ptr<Impl> impl_;
+  cv::Mat flicker_;
+  cv::Size size_;
+  mutable std::mutex mutex_;
+};
+
+}  // namespace testbed::sharework

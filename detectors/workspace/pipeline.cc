@@ -1,0 +1,114 @@
+#include "detectors/workspace/pipeline.h"
+
+#include <chrono>
+
+namespace testbed::sharework {
+
+namespace {
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+ForegroundFrame ForegroundPoints(const cv::Mat& mask, const cv::Mat& depth, const CameraIntrinsics& k,
+                                 const Eigen::Isometry3d& world_from_cam, const SegmentationOptions& o) {
+  ForegroundFrame f;
+  f.size = mask.size();
+  const Eigen::Isometry3f w = world_from_cam.cast<float>();
+  const Eigen::Vector3d lo(o.roi_center_m.x() - 0.5 * o.roi_size_m.x(), o.roi_center_m.y() - 0.5 * o.roi_size_m.y(),
+                           o.z_min_m);
+  const Eigen::Vector3d hi(o.roi_center_m.x() + 0.5 * o.roi_size_m.x(), o.roi_center_m.y() + 0.5 * o.roi_size_m.y(),
+                           o.z_max_m);
+  for (int v = 0; v < mask.rows; ++v) {
+    const uchar* m = mask.ptr<uchar>(v);
+    const float* d = depth.ptr<float>(v);
+    for (int u = 0; u < mask.cols; ++u) {
+      if (!m[u]) continue;
+      ++f.mask_pixels;
+      if (!(d[u] > 0)) continue;
+      const Eigen::Vector3f p = w * k.Unproject(Eigen::Vector2d(u, v), d[u]);
+      if (p.x() < lo.x() || p.y() < lo.y() || p.z() < lo.z() || p.x() >= hi.x() || p.y() >= hi.y() || p.z() >= hi.z())
+        continue;
+      f.points.push_back(p);
+      f.pixels.push_back(v * mask.cols + u);
+    }
+  }
+  return f;
+}
+
+std::vector<Eigen::Vector3f> Segment::PointsOf(const std::vector<const ForegroundFrame*>& frames, std::size_t f) const {
+  std::vector<Eigen::Vector3f> out;
+  for (int i : members[f]) out.push_back(frames[f]->points[static_cast<std::size_t>(i)]);
+  return out;
+}
+
+std::vector<Eigen::Vector3f> Segment::Points(const std::vector<const ForegroundFrame*>& frames) const {
+  std::vector<Eigen::Vector3f> out;
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const auto p = PointsOf(frames, f);
+    out.insert(out.end(), p.begin(), p.end());
+  }
+  return out;
+}
+
+std::vector<Segment> SegmentFrames(const std::vector<const ForegroundFrame*>& frames, const SegmentationOptions& o,
+                                   SegmentationTimes* times) {
+  SegmentationTimes t;
+  auto t0 = std::chrono::steady_clock::now();
+  VoxelGrid grid(o);
+  for (const ForegroundFrame* f : frames) grid.Add(f->points);
+  t.voxel_s = Seconds(t0);
+  t0 = std::chrono::steady_clock::now();
+  const GroundProjection gp = ProjectToGround(grid, o);
+  t.occupied_voxels = static_cast<int>(grid.OccupiedCells().size());
+  t.projection_s = Seconds(t0);
+  t0 = std::chrono::steady_clock::now();
+  const ContourLabels cl = FindItemContours(gp, o);
+  t.contours = cl.num_contours;
+  t.outer_contours = cl.num_outer;
+  t.contours_s = Seconds(t0);
+  t0 = std::chrono::steady_clock::now();
+  std::vector<Segment> all(static_cast<std::size_t>(cl.num_outer));
+  for (Segment& s : all) s.members.resize(frames.size());
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const std::vector<int> label = LabelPoints(grid, gp, cl, frames[f]->points);
+    for (std::size_t i = 0; i < label.size(); ++i) {
+      if (label[i] < 0) continue;
+      Segment& s = all[static_cast<std::size_t>(label[i])];
+      s.members[f].push_back(static_cast<int>(i));
+      s.centroid_m += frames[f]->points[i].cast<double>();
+      ++s.points;
+    }
+  }
+  std::vector<Segment> kept;
+  for (Segment& s : all) {
+    if (s.points < o.min_segment_points) {
+      ++t.dropped_small;
+      continue;
+    }
+    s.centroid_m /= s.points;
+    kept.push_back(std::move(s));
+  }
+  t.backprojection_s = Seconds(t0);
+  if (times) *times = t;
+  return kept;
+}
+
+std::vector<std::vector<float>> DescribeSegment(const Segment& s, const std::vector<const ForegroundFrame*>& frames,
+                                                MultiViewStrategy strategy, double leaf_m, std::uint64_t seed) {
+  std::vector<std::vector<float>> out;
+  if (strategy == MultiViewStrategy::kFusion) {
+    for (std::size_t f = 0; f < frames.size(); ++f) {
+      std::vector<float> d = EsfDescriptor(s.PointsOf(frames, f), seed + f);
+      if (!d.empty()) out.push_back(std::move(d));
+    }
+    return out;
+  }
+  std::vector<Eigen::Vector3f> pts = s.Points(frames);
+  if (strategy == MultiViewStrategy::kConcatVoxel) pts = VoxelFilter(pts, leaf_m);
+  std::vector<float> d = EsfDescriptor(pts, seed);
+  if (!d.empty()) out.push_back(std::move(d));
+  return out;
+}
+
+}  // namespace testbed::sharework

@@ -1,0 +1,132 @@
+// Paper 004, section 5.1: the classifier learns from segments the pipeline itself
+// produced. Each target item is placed, rotated and moved on the table before the four
+// rig cameras; each camera's view of the item (TrainingRenderer: the item alone, its mask
+// standing in for the foreground mask of background subtraction) becomes foreground
+// points in the world; the merged points go through the voxel grid, ground projection,
+// contours and back-projection; the largest segment is described (ESF) and labelled.
+#include <chrono>
+#include <cmath>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "core/parallel.h"
+#include "core/random.h"
+#include "detectors/training_renderer.h"
+#include "detectors/workspace/detector_impl.h"
+#include "scenes/scene.h"
+
+namespace testbed {
+
+using namespace sharework;
+
+std::vector<Eigen::Isometry3d> ShareworkTrainingRig(const ShareworkDetector::Impl& m) {
+  std::vector<Eigen::Isometry3d> rig;
+  const double sx[4] = {1, -1, -1, 1}, sy[4] = {1, 1, -1, -1};
+  for (int k = 0; k < 4; ++k) {
+    rig.push_back(LookAt(Eigen::Vector3d(sx[k] * 0.5 * m.floor_x_m, sy[k] * 0.5 * m.floor_y_m, m.mount_height_m),
+                         Eigen::Vector3d::Zero()));
+  }
+  return rig;
+}
+
+namespace {
+
+struct TrainingSample {
+  std::vector<std::vector<float>> descriptors;
+  int obj_id = 0;
+};
+
+// One placement: the item at a random position and yaw on the table, seen by the rig.
+TrainingSample Placement(const ShareworkDetector::Impl& m, const TrainingRenderer& renderer,
+                         const std::vector<Eigen::Isometry3d>& rig, int obj_id, int p) {
+  RandomStream rng(HashKey({m.seed, 0x7EA1ull, static_cast<std::uint64_t>(obj_id), static_cast<std::uint64_t>(p)}));
+  Eigen::Isometry3d world_from_obj = Eigen::Isometry3d::Identity();
+  world_from_obj.linear() = Eigen::AngleAxisd(rng.Uniform(0, 2 * M_PI), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  world_from_obj.translation() =
+      Eigen::Vector3d(rng.Uniform(-0.5, 0.5) * m.area_x_m, rng.Uniform(-0.5, 0.5) * m.area_y_m, 0);
+  std::vector<ForegroundFrame> frames;
+  for (std::size_t c = 0; c < rig.size(); ++c) {
+    const TrainingView v = renderer.Render(obj_id, world_from_obj.inverse() * rig[c]);
+    frames.push_back(ForegroundPoints(v.mask, v.image.depth, v.image.intrinsics, rig[c], m.seg));
+    frames.back().rig_camera = static_cast<int>(c);
+  }
+  std::vector<const ForegroundFrame*> set;
+  for (const auto& f : frames) set.push_back(&f);
+  const std::vector<Segment> segments = SegmentFrames(set, m.seg);
+  TrainingSample out;
+  out.obj_id = obj_id;
+  const Segment* best = nullptr;
+  for (const Segment& s : segments)
+    if (!best || s.points > best->points) best = &s;
+  if (best) out.descriptors = DescribeSegment(*best, set, m.strategy, m.leaf_m, HashKey({m.seed, 0xDE5Cull, rng.Next()}));
+  return out;
+}
+
+// What the trained forest depends on (the cache key).
+std::string TrainingKey(const ShareworkDetector::Impl& m, const TrainingRenderer& renderer) {
+  const CameraIntrinsics& k = renderer.Options().intrinsics;
+  nlohmann::json j = {{"voxel", m.seg.voxel_size_m}, {"subpixels", m.seg.subpixels},
+                      {"canny", {m.seg.canny_low, m.seg.canny_high}}, {"closing", m.seg.closing_kernel_px},
+                      {"min_area", m.seg.min_contour_area_px}, {"min_points", m.seg.min_segment_points},
+                      {"min_voxel_points", m.seg.min_voxel_points},
+                      {"roi", {m.seg.roi_center_m.x(), m.seg.roi_center_m.y(), m.seg.roi_size_m.x(), m.seg.roi_size_m.y()}},
+                      {"z", {m.seg.z_min_m, m.seg.z_max_m}}, {"strategy", static_cast<int>(m.strategy)},
+                      {"leaf", m.leaf_m}, {"trees", m.forest.trees}, {"depth", m.forest.max_depth},
+                      {"placements", m.train_placements}, {"seed", m.seed},
+                      {"rig", {m.mount_height_m, m.floor_x_m, m.floor_y_m, m.area_x_m, m.area_y_m}},
+                      {"intrinsics", {k.width, k.height, k.fx, k.fy, k.cx, k.cy}}, {"version", 1}};
+  return j.dump();
+}
+
+}  // namespace
+
+void TrainShareworkClassifier(ShareworkDetector::Impl& m, const std::string&, const ModelLibrary& library,
+                              const TrainingRenderer& renderer) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<int> ids = library.Ids();
+  m.classes = ids;
+  if (ids.empty()) return;
+  const bool use_cache = m.train_cache != "none";
+  std::filesystem::path dir;
+  if (use_cache) dir = renderer.CachePath("sharework", TrainingKey(m, renderer), ids);
+  const std::filesystem::path forest_file = dir / "forest.yml", stats_file = dir / "training.json";
+  if (use_cache && std::filesystem::exists(forest_file) && std::filesystem::exists(stats_file)) {
+    m.classifier->Load(forest_file);
+    std::ifstream in(stats_file);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    m.stats.train_placements = j.at("placements").get<int>();
+    m.stats.train_segments = j.at("segments").get<int>();
+    m.stats.train_placements_without_segment = j.at("without_segment").get<int>();
+    m.stats.train_from_cache = true;
+    m.stats.train_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return;
+  }
+  const std::vector<Eigen::Isometry3d> rig = ShareworkTrainingRig(m);
+  const std::size_t per = static_cast<std::size_t>(m.train_placements);
+  std::vector<TrainingSample> samples(ids.size() * per);
+  ParallelFor(samples.size(), m.threads, [&](std::size_t i) {
+    samples[i] = Placement(m, renderer, rig, ids[i / per], static_cast<int>(i % per));
+  });
+  std::vector<std::vector<float>> descriptors;
+  std::vector<int> labels;
+  int without = 0;
+  for (const TrainingSample& s : samples) {
+    if (s.descriptors.empty()) ++without;
+    for (const auto& d : s.descriptors) descriptors.push_back(d), labels.push_back(s.obj_id);
+  }
+  m.stats.train_placements = static_cast<int>(samples.size());
+  m.stats.train_segments = static_cast<int>(samples.size()) - without;
+  m.stats.train_placements_without_segment = without;
+  if (!descriptors.empty()) m.classifier->Train(descriptors, labels);
+  if (use_cache && m.classifier->Trained()) {
+    m.classifier->Save(forest_file);
+    std::ofstream(stats_file) << nlohmann::json{{"placements", m.stats.train_placements},
+                                                {"segments", m.stats.train_segments},
+                                                {"without_segment", without}}
+                                     .dump();
+  }
+  m.stats.train_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace testbed
