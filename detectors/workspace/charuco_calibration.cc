@@ -44,11 +44,11 @@ cv::Mat RenderBoard(const CharucoBoardSpec& board, const Eigen::Isometry3d& worl
   const Eigen::Vector3d t = cam_from_board.translation();
   cv::Mat out = view.color.clone();
   const Eigen::Vector3d n = r.col(2);
-  if (n.dot(-t) <= 0) return out;  // the camera sees the board's back
-  // Board image pixel centre (u, v) -> board point (x, y): OpenCV draws y upwards.
+  if (n.dot(t) <= 0) return out;  // the camera sees the board's back (the print faces -z)
+  // Board image pixel centre (u, v) -> board point (x, y) = ((u + 0.5) sx, (v + 0.5) sy).
   const double sx = board.SizeX() / board_img.cols, sy = board.SizeY() / board_img.rows;
   Eigen::Matrix3d a;
-  a << sx, 0, 0.5 * sx, 0, -sy, board.SizeY() - 0.5 * sy, 0, 0, 1;
+  a << sx, 0, 0.5 * sx, 0, sy, 0.5 * sy, 0, 0, 1;
   Eigen::Matrix3d rt;
   rt.col(0) = r.col(0);
   rt.col(1) = r.col(1);
@@ -163,9 +163,11 @@ CharucoBoardSpec BoardOf(const std::string& name) {
 
 std::vector<Eigen::Isometry3d> BoardLayout(const std::string& name, double table_height_m) {
   const CharucoBoardSpec b = BoardOf(name);
+  // Lying print side up: board x = world x, board y = -world y, board z into the table.
   auto at = [&](double cx, double cy, double z) {
     Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-    t.translation() = Eigen::Vector3d(cx - 0.5 * b.SizeX(), cy - 0.5 * b.SizeY(), z);
+    t.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();
+    t.translation() = Eigen::Vector3d(cx - 0.5 * b.SizeX(), cy + 0.5 * b.SizeY(), z);
     return t;
   };
   std::vector<Eigen::Isometry3d> layout = {at(0, 0, 0.002)};

@@ -34,8 +34,9 @@ struct CharucoBoardSpec {
   static CharucoBoardSpec A0();     // DIN A0 (1.189 x 0.841 m): 7 x 5 squares of 0.165 m
 };
 
-// The board's image (CV_8U) at `px_per_m` and the board frame of OpenCV's board object
-// points (x right, y up in the drawn image, z out of the printed side).
+// The board's image (CV_8U) at `px_per_m`. The board frame is that of OpenCV 4.6's board
+// object points: origin at the drawn image's top-left corner, x right, y down, z into
+// the board (the print faces -z).
 cv::Mat BoardImage(const CharucoBoardSpec& board, double px_per_m);
 
 // The camera's colour image with the board lying at world_from_board drawn in (grey

@@ -50,7 +50,7 @@ const std::vector<ParamSpec>& ShareworkParamSpecs() {
       ParamSpec::Number("canny_low", 40, "Canny lower threshold (paper: 40)", 0, 1000),
       ParamSpec::Number("canny_high", 80, "Canny upper threshold (paper: 80)", 0, 1000),
       ParamSpec::Int("closing_kernel_px", 2, "elliptic closing kernel size (paper: 2)", 1, 64),
-      ParamSpec::Number("min_contour_area_px", 16, "smallest kept contour, sub-pixels (16 = one voxel)", 0, 1e9),
+      ParamSpec::Number("min_contour_area_px", 8, "smallest kept contour, sub-pixels (a one-voxel blob: ~14)", 0, 1e9),
       ParamSpec::Int("min_segment_points", 50, "smallest kept segment in points (paper: 50)", 1, 10000000),
       ParamSpec::Int("min_voxel_points", 1, "points for a voxel to be occupied", 1, 100000),
       ParamSpec::Number("roi_center_x_m", 0, "ROI centre x (world)", -100, 100),

@@ -33,7 +33,7 @@ struct SegmentationOptions {
   int subpixels = 16;                    // sub-pixels per projected voxel (a square number)
   double canny_low = 40, canny_high = 80;
   int closing_kernel_px = 2;             // elliptic structuring element, size in sub-pixels
-  double min_contour_area_px = 16;       // in sub-pixels (16 = one voxel)
+  double min_contour_area_px = 8;        // in sub-pixels (a one-voxel blob's ring: ~14)
   int min_segment_points = 50;
   int min_voxel_points = 1;              // points for a voxel to count as occupied
   // Names the field, its value and the constraint.
