@@ -59,19 +59,21 @@ CameraBackground::~CameraBackground() = default;
 // The flicker filter (section 4.2.2): after the delayed start, per window of
 // flicker_window frames a pixel whose allocation changes counts as a flicker
 // observation; its flicker probability is the fraction of such windows.
-BackgroundLearnStats CameraBackground::Learn(const std::vector<cv::Mat>& frames) {
+BackgroundLearnStats CameraBackground::Learn(const std::vector<cv::Mat>& frames, cv::Rect roi) {
   std::lock_guard<std::mutex> lock(mutex_);
   BackgroundLearnStats st;
   if (frames.empty()) throw std::invalid_argument("sharework background: no empty frames to learn from");
-  size_ = frames[0].size();
+  const cv::Size full = frames[0].size();
+  roi_ = roi.area() > 0 ? (roi & cv::Rect(cv::Point(0, 0), full)) : cv::Rect(cv::Point(0, 0), full);
+  size_ = roi_.size();
   const int n = static_cast<int>(frames.size());
   const int start = static_cast<int>(options_.flicker_delay_fraction * n);
   cv::Mat changed_windows = cv::Mat::zeros(size_, CV_16U), window_changed = cv::Mat::zeros(size_, CV_8U);
   cv::Mat previous, mask;
   int windows = 0;
   for (int f = 0; f < n; ++f) {
-    if (frames[f].size() != size_) throw std::invalid_argument("sharework background: frames differ in size");
-    impl_->mog->apply(RgChromaticity(frames[f], options_.min_intensity_sum), mask, -1);
+    if (frames[f].size() != full) throw std::invalid_argument("sharework background: frames differ in size");
+    impl_->mog->apply(RgChromaticity(frames[f](roi_), options_.min_intensity_sum), mask, -1);
     if (f < start) continue;
     if (!previous.empty()) window_changed |= (mask != previous);
     previous = mask.clone();
@@ -91,17 +93,22 @@ BackgroundLearnStats CameraBackground::Learn(const std::vector<cv::Mat>& frames)
   st.frames = n;
   st.flicker_pixels = cv::countNonZero(flicker_);
   st.flicker_fraction = double(st.flicker_pixels) / (double(size_.area()) + 1e-12);
+  cv::Mat flicker_full = cv::Mat::zeros(full, CV_8U);
+  flicker_.copyTo(flicker_full(roi_));
+  flicker_ = flicker_full;
+  full_ = full;
   return st;
 }
 
 cv::Mat CameraBackground::Foreground(const cv::Mat& bgr) const {
-  if (bgr.size() != size_) throw std::invalid_argument("sharework background: image size differs from the background's");
-  const cv::Mat rg = RgChromaticity(bgr, options_.min_intensity_sum);
-  cv::Mat mask;
+  if (bgr.size() != full_) throw std::invalid_argument("sharework background: image size differs from the background's");
+  const cv::Mat rg = RgChromaticity(bgr(roi_), options_.min_intensity_sum);
+  cv::Mat mask = cv::Mat::zeros(full_, CV_8U), roi_mask;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    impl_->mog->apply(rg, mask, 0);  // frozen: learning rate 0
+    impl_->mog->apply(rg, roi_mask, 0);  // frozen: learning rate 0
   }
+  roi_mask.copyTo(mask(roi_));
   mask.setTo(0, flicker_);
   return mask;
 }

@@ -7,8 +7,10 @@
 // start); they are always background.
 //
 //   CameraBackground bg(options);
-//   bg.Learn(empty_bgr_frames);          // CV_8UC3 BGR, one camera
-//   cv::Mat fg = bg.Foreground(bgr);     // CV_8U 0 / 255, flicker pixels removed
+//   bg.Learn(empty_bgr_frames, roi);     // CV_8UC3 BGR, one camera; roi: the image rect
+//                                        // the workspace ROI projects to (empty: all)
+//   cv::Mat fg = bg.Foreground(bgr);     // CV_8U 0 / 255 of the full image, flicker
+//                                        // pixels removed, 0 outside the rect
 //
 // Foreground() is const and thread-safe (one mutex per camera: MOG2's apply is not).
 #include <memory>
@@ -45,10 +47,11 @@ class CameraBackground {
  public:
   explicit CameraBackground(const BackgroundModelOptions& options);
   ~CameraBackground();
-  BackgroundLearnStats Learn(const std::vector<cv::Mat>& empty_bgr_frames);
+  BackgroundLearnStats Learn(const std::vector<cv::Mat>& empty_bgr_frames, cv::Rect roi = {});
   cv::Mat Foreground(const cv::Mat& bgr) const;
-  const cv::Mat& FlickerMask() const { return flicker_; }  // CV_8U 255 = flicker
-  cv::Size ImageSize() const { return size_; }
+  const cv::Mat& FlickerMask() const { return flicker_; }  // CV_8U 255 = flicker, full image
+  cv::Size ImageSize() const { return full_; }
+  cv::Rect Roi() const { return roi_; }
 
  private:
   struct Impl;
@@ -56,6 +59,8 @@ class CameraBackground {
   std::unique_ptr<Impl> impl_;
   cv::Mat flicker_;
   cv::Size size_;
+  cv::Rect roi_;
+  cv::Size full_;
   mutable std::mutex mutex_;
 };
 

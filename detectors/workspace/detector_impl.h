@@ -23,7 +23,7 @@ struct ShareworkStats {
   bool train_from_cache = false;
   // Background.
   int background_scenes = 0, background_frames = 0;
-  double background_learn_s = 0, flicker_fraction_sum = 0;
+  double background_learn_s = 0, flicker_fraction_sum = 0, roi_fraction_sum = 0;
   int background_cameras = 0;
   // Calibration (extrinsics = "charuco"), against the capture's extrinsics.
   int calibrated_cameras = 0, calibration_failures = 0;

@@ -1,6 +1,8 @@
 #include "detectors/workspace/pipeline.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 
 namespace testbed::sharework {
 
@@ -34,6 +36,24 @@ ForegroundFrame ForegroundPoints(const cv::Mat& mask, const cv::Mat& depth, cons
     }
   }
   return f;
+}
+
+cv::Rect ProjectedRoi(const SegmentationOptions& o, const CameraIntrinsics& k, const Eigen::Isometry3d& world_from_cam,
+                      int margin_px) {
+  const cv::Rect full(0, 0, k.width, k.height);
+  const Eigen::Isometry3d cam_from_world = world_from_cam.inverse();
+  double u0 = 1e300, v0 = 1e300, u1 = -1e300, v1 = -1e300;
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d w(o.roi_center_m.x() + ((c & 1) ? 0.5 : -0.5) * o.roi_size_m.x(),
+                            o.roi_center_m.y() + ((c & 2) ? 0.5 : -0.5) * o.roi_size_m.y(), (c & 4) ? o.z_max_m : o.z_min_m);
+    const Eigen::Vector3d p = cam_from_world * w;
+    if (p.z() <= 1e-3) return full;
+    const Eigen::Vector2d px = k.Project(p);
+    u0 = std::min(u0, px.x()), v0 = std::min(v0, px.y()), u1 = std::max(u1, px.x()), v1 = std::max(v1, px.y());
+  }
+  const cv::Rect r(static_cast<int>(std::floor(u0)) - margin_px, static_cast<int>(std::floor(v0)) - margin_px,
+                   static_cast<int>(std::ceil(u1 - u0)) + 2 * margin_px + 1, static_cast<int>(std::ceil(v1 - v0)) + 2 * margin_px + 1);
+  return r & full;
 }
 
 std::vector<Eigen::Vector3f> Segment::PointsOf(const std::vector<const ForegroundFrame*>& frames, std::size_t f) const {

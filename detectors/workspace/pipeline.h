@@ -33,6 +33,12 @@ ForegroundFrame ForegroundPoints(const cv::Mat& foreground_mask, const cv::Mat& 
                                  const CameraIntrinsics& intrinsics, const Eigen::Isometry3d& world_from_cam,
                                  const SegmentationOptions& roi);
 
+// The image rect the ROI box projects to (8 corners, + margin, clipped); the whole image
+// when a corner is behind the camera. Background subtraction runs inside it only (the
+// paper restricts processing to the ROIs).
+cv::Rect ProjectedRoi(const SegmentationOptions& roi, const CameraIntrinsics& intrinsics,
+                      const Eigen::Isometry3d& world_from_cam, int margin_px = 16);
+
 // A segment: indices into the frames' points, per frame.
 struct Segment {
   std::vector<std::vector<int>> members;  // members[f] = point indices of frames[f]

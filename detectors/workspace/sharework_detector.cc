@@ -165,15 +165,17 @@ void ShareworkDetector::LearnBackground(int scene_id, const std::vector<Capture>
     cs.given_world_from_cam = cs.used_world_from_cam = img.world_from_cam;
     cs.background = std::make_unique<CameraBackground>(m.bg);
   }
-  // One camera per task: its own MOG2, frames in time order.
+  if (m.extrinsics == "charuco") CalibrateSceneCameras(m, frames[0], &st);
+  // One camera per task: its own MOG2 over the ROI's image rect, frames in time order.
   ParallelFor(cams, m.threads, [&](std::size_t c) {
     std::vector<cv::Mat> bgr;
     for (const Capture& f : frames) bgr.push_back(f.Image(c).color);
-    const BackgroundLearnStats ls = st.cameras[c].background->Learn(bgr);
+    const cv::Rect roi = ProjectedRoi(m.seg, frames[0].Image(c).intrinsics, st.cameras[c].used_world_from_cam);
+    const BackgroundLearnStats ls = st.cameras[c].background->Learn(bgr, roi);
     std::lock_guard<std::mutex> lock(m.mutex);
     m.stats.flicker_fraction_sum += ls.flicker_fraction;
+    m.stats.roi_fraction_sum += double(roi.area()) / (double(frames[0].Image(c).color.total()) + 1e-12);
   });
-  if (m.extrinsics == "charuco") CalibrateSceneCameras(m, frames[0], &st);
   std::lock_guard<std::mutex> lock(m.mutex);
   m.stats.background_scenes++;
   m.stats.background_frames += static_cast<int>(frames.size());
@@ -330,7 +332,8 @@ std::string ShareworkDetector::StatisticsJson() const {
                 {"from_cache", s.train_from_cache ? 1 : 0}, {"time_s", s.train_time_s}};
   j["background"] = {{"scenes", s.background_scenes}, {"frames", s.background_frames},
                      {"learn_time_s", s.background_learn_s},
-                     {"flicker_fraction", per(s.flicker_fraction_sum, s.background_cameras)}};
+                     {"flicker_fraction", per(s.flicker_fraction_sum, s.background_cameras)},
+                     {"roi_image_fraction", per(s.roi_fraction_sum, s.background_cameras)}};
   if (s.calibrated_cameras + s.calibration_failures > 0) {
     j["calibration"] = {{"cameras", s.calibrated_cameras}, {"failures", s.calibration_failures},
                         {"reprojection_px", per(s.calib_reprojection_px_sum, s.calibrated_cameras)},
