@@ -72,7 +72,7 @@ Mesh SiliconeGun() {
 
 Mesh Hammer() {
   Mesh m;
-  m.Append(Painted(MakeBox({0.30f, 0.032f, 0.026f}), Eigen::Vector3f(0.80f, 0.60f, 0.32f), "handle"),
+  m.Append(Painted(MakeBox({0.30f, 0.032f, 0.026f}), Eigen::Vector3f(0.85f, 0.72f, 0.12f), "handle"),
            At(0, 0, 0.015f));
   m.Append(Painted(MakeBox({0.032f, 0.12f, 0.03f}), kDarkSteelColor, "head"), At(0.15f, 0.02f, 0.015f));
   return m;
