@@ -53,7 +53,7 @@ struct ShareworkDetector::Impl {
   std::string extrinsics = "given";
   std::string board = "large";
   double sync_max_age_s = 0;
-  int mask_dilate_px = 1;
+  int mask_dilate_px = 0;
   std::string train_cache;  // "" = default cache root; "none" = no cache
 
   std::unique_ptr<sharework::SegmentClassifier> classifier;

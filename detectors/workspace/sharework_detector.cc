@@ -76,7 +76,7 @@ const std::vector<ParamSpec>& ShareworkParamSpecs() {
       ParamSpec::String("board", "large", "ChArUco board: large (2.23 x 1.5 m) | a0 (DIN A0)"),
       ParamSpec::Number("sync_max_age_s", 0, "approximate-time sync: oldest frame used vs the pivot (0 = any)", 0,
                         1e6),
-      ParamSpec::Int("mask_dilate_px", 1, "dilation of the segment masks in the image", 0, 50),
+      ParamSpec::Int("mask_dilate_px", 0, "dilation of the segment masks in the image (0: tuned on seeds 2-6)", 0, 50),
   };
   return specs;
 }
