@@ -390,7 +390,6 @@ std::vector<Model> BuiltinModels() {
   models.push_back(WoodenPlank());
   models.push_back(DiscWithHoles());
   models.push_back(Bracket());
-  for (Model& m : ShareworkItems()) models.push_back(std::move(m));  // paper 004: ids 50-58
   // 17: the peach-flavoured look-alike of the tea box (3): same recipe, own flavour band.
   {
     const BoxRecipe tea = boxes[2];
@@ -399,6 +398,7 @@ std::vector<Model> BuiltinModels() {
                                     cv::Scalar(240, 105, 55), 1717};
     models.push_back(GroceryBox(peach, &flavour));
   }
+  for (Model& m : ShareworkItems()) models.push_back(std::move(m));  // paper 004: ids 50-58
   for (Model& m : models) {
     std::vector<Eigen::Isometry3d> sd = std::move(m.info.symmetries_discrete);
     std::vector<ContinuousSymmetry> sc = std::move(m.info.symmetries_continuous);
