@@ -10,6 +10,7 @@
 #include "detectors/tod/tod_detector.h"
 #include "detectors/fast3d/fast3d_detector.h"
 #include "detectors/rococo/rococo_detector.h"
+#include "detectors/workspace/sharework_detector.h"
 
 namespace testbed {
 namespace {
@@ -80,6 +81,12 @@ const std::vector<Entry>& Registry() {
                    [m](DetectorParams p) { return std::make_unique<RococoDetector>(m, std::move(p)); },
                    nullptr});
     }
+    e.push_back({{"sharework",
+                  "paper 004 SHAREWORK: rg-chromaticity MOG2 background per camera, 10 cm world voxel merge, "
+                  "ground-plane Canny/Suzuki contours, ESF + random forest classes",
+                  DetectorInfo::Kind::kPipeline, ShareworkParamSpecs()},
+                 [](DetectorParams p) { return std::make_unique<ShareworkDetector>(std::move(p)); },
+                 nullptr});
     std::sort(e.begin(), e.end(),
               [](const Entry& a, const Entry& b) { return a.info.name < b.info.name; });
     return e;
