@@ -17,10 +17,11 @@ int RunMerge(int argc, char** argv) {
   std::vector<std::string> inputs;
   std::string out_dir;
   int threads = 0;
-  bool link = false;
+  bool link = false, partial = false;
   app.add_option("inputs", inputs, "shard dataset folders")->required();
   app.add_option("--out", out_dir, "merged dataset folder")->required();
   app.add_flag("--link", link, "hard-link scene files instead of copying them");
+  app.add_flag("--partial", partial, "merge the inputs even when scenes (shards) of the run are missing");
   AddThreadsFlag(app, threads);
   if (int rc = ParseFlags(app, argc, argv); rc >= 0) return rc;
 
@@ -28,6 +29,7 @@ int RunMerge(int argc, char** argv) {
   o.inputs = inputs;
   o.out = out_dir;
   o.link = link;
+  o.partial = partial;
   const MergeResult r = MergeDatasets(o);
   std::printf("%s: merged %zu inputs, %d scenes copied%s, %d already present\n%s\n", o.out.c_str(),
               inputs.size(), r.scenes_copied, link ? " (hard links)" : "", r.scenes_already_present,

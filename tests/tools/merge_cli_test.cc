@@ -79,17 +79,51 @@ TEST(TestbedMerge, RefusesShardsOfDifferentRuns) {
                        (d / "a").string()).code, 0);
   ASSERT_EQ(RunTestbed("generate --preset tabletop_basic --scenes 2 --seed 2 --shard 0/2 --out " +
                        (d / "b").string()).code, 0);
-  // Same scene id 0 from two seeds: refused, naming the scene folder.
+  // Two seeds: refused by their run identities, naming the flag and both values, before
+  // OUT is made.
   Result r = RunTestbed("merge " + (d / "a").string() + " " + (d / "b").string() + " --out " +
                         (d / "m").string());
   EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_NE(r.out.find("000000"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--seed 1, this run --seed 2"), std::string::npos) << r.out;
   EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+  EXPECT_FALSE(fs::exists(d / "m"));
   // Not a dataset.
   fs::create_directories(d / "empty");
   r = RunTestbed("merge " + (d / "empty").string() + " --out " + (d / "m2").string());
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("camera.json"), std::string::npos) << r.out;
   EXPECT_EQ(RunTestbed("merge --help").code, 0);
+  fs::remove_all(d);
+}
+
+TEST(TestbedMerge, MissingShardsNeedPartialAndOutCarriesTheRunIdentity) {
+  const fs::path d = TempDir("missing");
+  for (int i = 0; i < 3; i += 2) {
+    ASSERT_EQ(RunTestbed("generate --preset tiny_test --scenes 3 --seed 4 --shard " + std::to_string(i) +
+                         "/3 --out " + (d / ("s" + std::to_string(i))).string()).code, 0);
+  }
+  const std::string inputs = (d / "s0").string() + " " + (d / "s2").string();
+  Result r = RunTestbed("merge " + inputs + " --out " + (d / "m").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("1 of 3 scenes of the run missing from the inputs (1)"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(d / "m"));
+  ASSERT_EQ(RunTestbed("merge " + inputs + " --partial --out " + (d / "m").string()).code, 0);
+  // OUT carries the unsharded run's identity: generate resumes it, writing only scene 1,
+  // and the result equals the unsharded run.
+  r = RunTestbed("generate --preset tiny_test --scenes 3 --seed 4 --out " + (d / "m").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("1 scenes written, 2 already complete"), std::string::npos) << r.out;
+  ASSERT_EQ(RunTestbed("generate --preset tiny_test --scenes 3 --seed 4 --out " + (d / "u").string()).code, 0);
+  EXPECT_EQ(ReadFile(d / "m" / "run_identity.json"), ReadFile(d / "u" / "run_identity.json"));
+  EXPECT_EQ(ReadFile(d / "m" / "test" / "000001" / "scene_gt.json"),
+            ReadFile(d / "u" / "test" / "000001" / "scene_gt.json"));
+  // A merge into a folder of another run is refused.
+  r = RunTestbed("merge " + (d / "s0").string() + " --partial --out " + (d / "u").string());
+  EXPECT_EQ(r.code, 0) << r.out;  // the same run: accepted
+  ASSERT_EQ(RunTestbed("generate --preset tiny_test --scenes 3 --seed 5 --shard 0/3 --out " +
+                       (d / "t").string()).code, 0);
+  r = RunTestbed("merge " + (d / "t").string() + " --partial --out " + (d / "u").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("--seed 4, this run --seed 5"), std::string::npos) << r.out;
   fs::remove_all(d);
 }

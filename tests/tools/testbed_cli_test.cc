@@ -144,6 +144,56 @@ TEST(TestbedCli, GenerateResumesAndShardsAgree) {
   fs::remove_all(d);
 }
 
+// A rerun with another identity, or into a folder of the user's files, is refused before
+// anything is written (issue 19, item 1 and 9).
+TEST(TestbedCli, GenerateRefusesAnotherRunsFolder) {
+  const fs::path d = TempDir("identity");
+  const fs::path run = d / "run";
+  const std::string base = "generate --preset tiny_test --out " + run.string();
+  ASSERT_EQ(RunTestbed(base + " --scenes 2 --seed 9").code, 0);
+  const auto before = Snapshot(run);
+  struct Case {
+    std::string flags, expect;
+  };
+  const std::vector<Case> cases = {
+      {" --scenes 2 --seed 10", "--seed 9, this run --seed 10"},
+      {" --scenes 3 --seed 9", "--scenes 2, this run --scenes 3"},
+      {" --scenes 2 --seed 9 --png-level 5", "--png-level 1, this run --png-level 5"},
+      {" --scenes 2 --seed 9 --sensor kinect_v1", "--sensor \"\", this run --sensor kinect_v1"},
+  };
+  for (const Case& c : cases) {
+    const Result r = RunTestbed(base + c.flags);
+    EXPECT_EQ(r.code, 2) << c.flags << ": " << r.out;
+    EXPECT_NE(r.out.find(c.expect), std::string::npos) << c.flags << ": " << r.out;
+    EXPECT_NE(r.out.find("run_identity.json: the folder holds another run"), std::string::npos) << r.out;
+    EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+  }
+  Result r = RunTestbed("generate --preset tabletop_basic --scenes 2 --seed 9 --out " + run.string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("--preset tiny_test, this run --preset tabletop_basic"), std::string::npos) << r.out;
+  EXPECT_TRUE(before == Snapshot(run)) << "a refused rerun changed the folder";
+  // The same run resumes; another shard of it may share the folder.
+  r = RunTestbed(base + " --scenes 2 --seed 9 --shard 1/2");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("0 scenes written, 1 already complete"), std::string::npos) << r.out;
+  // A folder of the user's files is not the tool's: nothing written, nothing deleted.
+  const fs::path mine = d / "mine";
+  fs::create_directories(mine / "test" / "000000");
+  std::ofstream(mine / "notes.txt") << "keep";
+  std::ofstream(mine / "test" / "000000" / "scene_gt.txt") << "keep";
+  r = RunTestbed("generate --preset tiny_test --scenes 1 --seed 1 --out " + mine.string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("not empty and not made by this tool"), std::string::npos) << r.out;
+  EXPECT_EQ(ReadFile(mine / "notes.txt"), "keep");
+  EXPECT_EQ(ReadFile(mine / "test" / "000000" / "scene_gt.txt"), "keep");
+  EXPECT_FALSE(fs::exists(mine / "camera.json"));
+  EXPECT_FALSE(fs::exists(mine / "run_identity.json"));
+  // An empty folder is fine.
+  fs::create_directories(d / "empty");
+  EXPECT_EQ(RunTestbed("generate --preset tiny_test --scenes 1 --seed 1 --out " + (d / "empty").string()).code, 0);
+  fs::remove_all(d);
+}
+
 TEST(TestbedCli, RenderWritesReadableDatasetAndTiming) {
   const fs::path d = TempDir("render");
   const Result r = RunTestbed("render --scene " + std::string(TESTBED_SOURCE_DIR) +

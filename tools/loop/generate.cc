@@ -13,6 +13,7 @@
 #include "sim/renderer.h"
 #include "sim/sensor.h"
 #include "tools/loop/dataset_files.h"
+#include "tools/loop/run_identity.h"
 #include "tools/loop/scene_capture.h"
 #include "tools/loop/timing.h"
 #include "tools/progress.h"
@@ -144,6 +145,7 @@ bool GenerateOptions::IsValid(std::string* error) const {
 
 GenerateResult GenerateDataset(const GenerateOptions& o) {
   if (std::string error; !o.IsValid(&error)) throw std::invalid_argument(error);
+  ClaimRunFolder(o.out, GenerateRunIdentity(o));  // before anything is written: refuse another run's folder
   ModelLibrary lib = ModelLibrary::Default();
   AddPropModels(o.preset, &lib);  // bin walls, person, corridor, ... (non-target props)
   BopWriterOptions wopt;

@@ -3,6 +3,9 @@
 // SceneSeed(seed, i), so any shard (shard.index of shard.count takes the scenes with
 // index % count == index) is produced alone. Finished scenes are skipped on a rerun; a
 // scene interrupted half-way stays in a *.partial folder that readers ignore and is redone.
+// The run's identity (preset, its file's SHA-1, seed, scenes, sensor, PNG level) is
+// recorded first in ROOT/run_identity.json (tools/loop/run_identity.h): a rerun with
+// another identity, or into a folder of other files, is refused before anything is written.
 //
 //   GenerateOptions o;
 //   o.preset = FindPreset("tabletop_basic");
@@ -58,7 +61,7 @@ struct GenerateResult {
   std::vector<std::string> warnings;
 };
 
-// Throws std::invalid_argument when !IsValid, and what the generator, the renderer and the writer throw.
+// Throws std::invalid_argument when !IsValid or the folder holds another run, and what the generator, the renderer and the writer throw.
 GenerateResult GenerateDataset(const GenerateOptions& options);
 
 }  // namespace testbed

@@ -5,11 +5,13 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
 #include "sim/bop_dataset.h"
 #include "tools/loop/dataset_files.h"
+#include "tools/loop/run_identity.h"
 
 namespace testbed {
 namespace {
@@ -37,7 +39,7 @@ bool IsDerivedRootFile(const std::string& name) {
   // test_targets_bop19.json and, per sensor of a rig, test_targets_bop19_{type}.json.
   const bool targets = name.rfind("test_targets_bop19", 0) == 0 && name.size() > 5 &&
                        name.compare(name.size() - 5, 5, ".json") == 0;
-  return targets || name == "stats.json" ||
+  return targets || name == "stats.json" || name == kRunIdentityFile ||
          (name.rfind("generate_", 0) == 0 && name.size() > 5 &&
           name.compare(name.size() - 5, 5, ".json") == 0);
 }
@@ -187,11 +189,53 @@ std::set<std::string> MergeScenes(const MergeOptions& o, MergeResult& res) {
   return splits;
 }
 
+// The inputs' common identity: every input has one and they agree; together they hold
+// every scene of the run (complete in every split) unless o.partial.
+nlohmann::json MergedIdentity(const MergeOptions& o) {
+  nlohmann::json common;
+  std::string common_from;
+  std::map<std::string, std::set<int>> scenes_by_split;
+  for (const std::string& in : o.inputs) {
+    const std::optional<nlohmann::json> id = ReadRunIdentity(in);
+    if (!id) {
+      throw std::invalid_argument(in + ": no " + std::string(kRunIdentityFile) +
+                                  " (not a folder of `testbed generate`, or of an older version)");
+    }
+    if (common_from.empty()) {
+      common = *id;
+      common_from = in;
+    } else if (const std::string diff = IdentityDifference(common, *id); !diff.empty()) {
+      throw std::invalid_argument(in + ": another run than " + common_from + " (" + diff + ")");
+    }
+    BopReader reader(in);
+    for (const std::string& split : reader.Splits())
+      for (int scene : reader.Scenes(split)) scenes_by_split[split].insert(scene);
+  }
+  const int scenes = common.value("scenes", 0);
+  std::string missing;
+  int n_missing = 0;
+  for (int i = 0; i < scenes; ++i) {
+    bool complete = !scenes_by_split.empty();
+    for (const auto& [split, ids] : scenes_by_split) complete = complete && ids.count(i);
+    if (complete) continue;
+    if (++n_missing <= 8) missing += (missing.empty() ? "" : ", ") + std::to_string(i);
+  }
+  if (n_missing > 0 && !o.partial) {
+    throw std::invalid_argument(std::to_string(n_missing) + " of " + std::to_string(scenes) +
+                                " scenes of the run missing from the inputs (" + missing +
+                                (n_missing > 8 ? ", ..." : "") +
+                                "): give the other shards, or --partial to merge what is there");
+  }
+  return common;
+}
+
 }  // namespace
 
 MergeResult MergeDatasets(const MergeOptions& o) {
   CheckInputs(o);
+  const nlohmann::json identity = MergedIdentity(o);
   const RunRoot root = ReadRunRoot(o);
+  ClaimRunFolder(o.out, identity);  // OUT is new, empty, or holds this run already
   WriteRunRoot(root, o.out);
   MergeResult res;
   const std::set<std::string> splits = MergeScenes(o, res);

@@ -7,8 +7,11 @@
 //   o.out = "data";
 //   MergeResult r = MergeDatasets(o);
 //
-// Checks that every input is a dataset of the same run (camera.json, models/ and every
-// other root file byte-identical, same generator knobs in stats.json), copies (or with
+// Checks that every input is a dataset of the same run (one run_identity.json, and every
+// scene of the run complete in some input unless `partial`; camera.json, models/ and
+// every other root file byte-identical, same generator knobs in stats.json), gives OUT the
+// run's identity (refusing an OUT that holds another run or files the tool
+// did not write: tools/loop/run_identity.h), copies (or with
 // `link` hard-links) every complete scene folder into OUT (through a *.partial folder and
 // a rename, so an interrupted merge never leaves a scene that looks complete), and
 // recomputes test_targets_bop19.json and stats.json over all scenes like generate does.
@@ -26,7 +29,8 @@ namespace testbed {
 struct MergeOptions {
   std::vector<std::string> inputs;  // shard dataset folders
   std::filesystem::path out;
-  bool link = false;  // hard-link scene files instead of copying them
+  bool link = false;     // hard-link scene files instead of copying them
+  bool partial = false;  // merge what is there when scenes (shards) of the run are missing
 };
 
 struct MergeResult {
