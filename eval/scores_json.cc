@@ -225,6 +225,30 @@ nlohmann::json ParseScoresObject(const std::string& text, const std::string& nam
   }
 }
 
+// A baseline of the same kind of run: every gated score of this run, as a number, and the
+// same dataset identity when both name one.
+void CheckBaselineMatches(const nlohmann::json& s, const nlohmann::json& b, const std::string& name) {
+  for (const std::string& k : GatedScoreKeys()) {
+    // Scores the baseline has and this run lacks (VSD under --no-vsd) are skipped.
+    if (!s.contains(k)) continue;
+    if (!b.contains(k)) {
+      throw std::invalid_argument(name + ": /" + k +
+                                  ": missing (a baseline is the SCORES.json of the same kind of run)");
+    }
+    if (!b.at(k).is_number()) {
+      throw std::invalid_argument(name + ": /" + k + ": expected a number, got " +
+                                  std::string(b.at(k).type_name()));
+    }
+    if (!s.at(k).is_number()) throw std::invalid_argument("scores: /" + k + ": expected a number");
+  }
+  if (s.contains("dataset_identity") && b.contains("dataset_identity") &&
+      s.at("dataset_identity") != b.at("dataset_identity")) {
+    throw std::invalid_argument(name + ": /dataset_identity: scores of another dataset (" +
+                                b.at("dataset_identity").dump() + ", this run " +
+                                s.at("dataset_identity").dump() + ")");
+  }
+}
+
 }  // namespace
 
 std::string FormatScoresJson(const Bop19Scores& bop, const MeasureScores& m) {
@@ -248,6 +272,7 @@ std::vector<std::string> RegressionsAgainstBaseline(const std::string& scores_js
                                                     const std::string& baseline_name) {
   const nlohmann::json s = ParseScoresObject(scores_json, "scores");
   const nlohmann::json b = ParseScoresObject(baseline_json, baseline_name);
+  CheckBaselineMatches(s, b, baseline_name);
   std::vector<std::string> out;
   char buf[256];
   for (auto it = b.begin(); it != b.end(); ++it) {

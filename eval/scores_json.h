@@ -27,10 +27,15 @@ std::string FormatScoresJson(const Bop19Scores& bop, const MeasureScores& m);
 
 // The regression gate over the registry's gated scores (ScoreInfo::gated: every score
 // with a direction but the times): higher-is-better scores fail when score < baseline -
-// tolerance, lower-is-better ones (fppi) when score > baseline + tolerance. Only
-// top-level keys present in both are compared; time and counts are not gated. Returns one
-// line per failure ("recall 0.7000 < baseline 0.9000 - 0.0200"). Throws
-// std::invalid_argument on malformed JSON naming `baseline_name`.
+// tolerance, lower-is-better ones (fppi) when score > baseline + tolerance; time and counts
+// are not gated. A baseline must be scores of the same kind of run: every gated score of
+// `scores_json` must be a number in it (a baseline's extra scores, such as VSD when this
+// run used --no-vsd, are skipped), and when both carry a "dataset_identity" (the
+// scored dataset's run_identity.json) they must be equal. Returns one line per failure
+// ("recall 0.7000 < baseline 0.9000 - 0.0200"). Throws std::invalid_argument naming
+// `baseline_name` and the field on malformed JSON, a missing or non-numeric gated score
+// ("b.json: /recall: missing (a baseline is the SCORES.json of the same kind of run)") or
+// another dataset.
 std::vector<std::string> RegressionsAgainstBaseline(const std::string& scores_json,
                                                     const std::string& baseline_json,
                                                     double tolerance,

@@ -1,5 +1,7 @@
 #include "scenes/scene_io.h"
 
+#include <algorithm>
+#include <cctype>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -82,7 +84,15 @@ CameraSpec ParseCamera(const JsonCursor& c, std::size_t index) {
                    "frame"});
   if (auto v = o.Optional("name")) {
     cam.name = v->String();
-    if (cam.name.empty()) v->Fail("must not be empty");
+    // Names become file names (NAME_rgb.png previews): one path component of safe
+    // characters, never "." or "..".
+    const bool safe = std::all_of(cam.name.begin(), cam.name.end(), [](char ch) {
+      return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.';
+    });
+    if (cam.name.empty() || !safe || cam.name == "." || cam.name == "..") {
+      v->Fail("must be a non-empty name of letters, digits, '_', '-' and '.' (it names files), got \"" +
+              cam.name + "\"");
+    }
   }
   if (auto v = o.Optional("sensor")) {
     cam.sensor = v->String();

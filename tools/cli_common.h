@@ -40,4 +40,20 @@ inline void AddThreadsFlag(CLI::App& app, int& threads) {
       ->check(CLI::Range(0, 4096));
 }
 
+// A seed: decimal digits, at most 2^64 - 1. (CLI11 alone wraps "-1" and clamps an overflow
+// to 2^64 - 1 without a word, so two different typos became the same run.)
+inline CLI::Validator SeedValue() {
+  return CLI::Validator(
+      [](std::string& s) -> std::string {
+        if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos)
+          return "expected an integer 0..18446744073709551615, got '" + s + "'";
+        const std::string max = "18446744073709551615";
+        const std::string digits = s.substr(std::min(s.find_first_not_of('0'), s.size() - 1));
+        if (digits.size() > max.size() || (digits.size() == max.size() && digits > max))
+          return "above 18446744073709551615: '" + s + "'";
+        return "";
+      },
+      "SEED");
+}
+
 }  // namespace testbed

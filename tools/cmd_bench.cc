@@ -40,7 +40,7 @@ int RunBench(int argc, char** argv) {
   app.add_option("--preset", preset_name, "preset name (assets/scenes/NAME.json) or JSON file")->required();
   app.add_option("--detector", detector_name, "detector name (testbed detect --help lists them)")->required();
   app.add_option("--scenes", scenes, "number of scenes")->check(CLI::Range(1, 100000000));
-  app.add_option("--seed", seed, "run seed; scene i uses SceneSeed(seed, i)");
+  app.add_option("--seed", seed, "run seed; scene i uses SceneSeed(seed, i)")->check(SeedValue());
   app.add_option("--out", out_dir, "run folder")->required();
   app.add_option("--params", params_file, "JSON file with the detector's parameters");
   app.add_option("--sensor", sensor_name,

@@ -12,6 +12,7 @@
 #include "eval/results_io.h"
 #include "sim/bop_dataset.h"
 #include "tools/cli_common.h"
+#include "tools/loop/run_identity.h"
 #include "tools/commands.h"
 #include "tools/loop/detect_common.h"
 #include "eval/score_registry.h"
@@ -89,6 +90,7 @@ int RunEval(int argc, char** argv) {
   nlohmann::json scores = nlohmann::json::parse(scores_text);
   scores["results"] = results_file;
   scores["dataset"] = std::filesystem::absolute(dataset_dir).string();
+  if (const auto identity = ReadRunIdentity(dataset_dir)) scores["dataset_identity"] = *identity;
   WriteJsonAtomic(out_file, scores);
 
   std::printf("%s\n", bop.BriefReport().c_str());

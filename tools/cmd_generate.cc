@@ -19,7 +19,7 @@ int RunGenerate(int argc, char** argv) {
   app.add_option("--preset", preset_name, "preset name (assets/scenes/NAME.json) or JSON file")
       ->required();
   app.add_option("--scenes", scenes, "number of scenes in the whole run")->check(CLI::Range(1, 100000000));
-  app.add_option("--seed", seed, "run seed; scene i uses SceneSeed(seed, i)");
+  app.add_option("--seed", seed, "run seed; scene i uses SceneSeed(seed, i)")->check(SeedValue());
   app.add_option("--out", out_dir, "dataset folder")->required();
   app.add_option("--sensor", sensor, "sensor model for every camera (name or file)");
   app.add_option("--shard", shard_arg, "i/n: only scenes with index % n == i");

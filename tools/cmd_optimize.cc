@@ -198,7 +198,9 @@ int RunOptimize(int argc, char** argv) {
   init->add_option("--preset", ia.preset, "scene preset of the validation set (name or JSON file)")->required();
   init->add_option("--detector", ia.detector, "detector whose parameters are optimised")->required();
   init->add_option("--scenes", ia.scenes, "scenes of the validation set")->required()->check(CLI::Range(1, 1000000));
-  init->add_option("--seed", ia.seed, "seed of the validation set (scene i uses SceneSeed(seed, i))")->required();
+  init->add_option("--seed", ia.seed, "seed of the validation set (scene i uses SceneSeed(seed, i))")
+      ->check(SeedValue())
+      ->required();
   init->add_option("--sensor", ia.sensor, "sensor model for every camera (name or file; default: each camera's own)");
   init->add_option("--score", ia.score, "objective: a score key of SCORES.json (flattened keys allowed)")
       ->capture_default_str();

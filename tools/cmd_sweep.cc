@@ -85,7 +85,7 @@ int RunSweep(int argc, char** argv) {
   app.add_option("--detector", detector_name, "detector name (testbed detect --help lists them)")->required();
   app.add_option("--vary", vary, "KEY=a:b:step or KEY=v1,v2,... (repeat for a grid; first slowest)");
   app.add_option("--scenes", scenes, "scenes per grid point")->check(CLI::Range(1, 100000000));
-  app.add_option("--seed", seed, "run seed; scene i uses SceneSeed(seed, i) at every point");
+  app.add_option("--seed", seed, "run seed; scene i uses SceneSeed(seed, i) at every point")->check(SeedValue());
   app.add_option("--out", out_dir, "sweep folder");
   app.add_option("--params", params_file, "JSON file with the detector's base parameters");
   app.add_option("--params-from-study", from_study,

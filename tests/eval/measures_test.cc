@@ -197,9 +197,31 @@ TEST(Measures, BaselineGate) {
   ASSERT_EQ(d.size(), 2u);
   EXPECT_NE(d[0].find("fppi"), std::string::npos);
   EXPECT_NE(d[1].find("recall"), std::string::npos);
-  // Keys missing on one side are not compared.
-  EXPECT_TRUE(RegressionsAgainstBaseline(R"({"precision": 0.1})", base, 0.02).empty());
   EXPECT_THROW(RegressionsAgainstBaseline("{}", "{oops", 0.02, "b.json"), std::invalid_argument);
+}
+
+// A baseline that is not the scores of the same kind of run is refused, naming the field
+// (issue 19, item 3: `{}`, a bench.json or {"recall": "high"} used to pass the gate).
+TEST(Measures, BaselineGateRefusesOtherFiles) {
+  const std::string now = R"({"recall": 0.0, "bop19_average_recall": 0.0, "dataset_identity": {"seed": 4}})";
+  auto message = [&](const std::string& baseline) {
+    try {
+      RegressionsAgainstBaseline(now, baseline, 0.02, "b.json");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(message("{}"), "b.json: /bop19_average_recall: missing (a baseline is the SCORES.json of the same kind of run)");
+  EXPECT_EQ(message(R"({"bop19_average_recall": 0.5, "recall": "high"})"),
+            "b.json: /recall: expected a number, got string");
+  EXPECT_EQ(message(R"({"bop19_average_recall": 0.5, "recall": 0.5, "fppi": 0.1})"), "accepted");  // extra: skipped
+  EXPECT_NE(message(R"({"bop19_average_recall": 0.5, "recall": 0.5, "dataset_identity": {"seed": 3}})")
+                .find("b.json: /dataset_identity: scores of another dataset"),
+            std::string::npos);
+  // The same kind of run: compared, and the drop found.
+  EXPECT_EQ(RegressionsAgainstBaseline(now, R"({"bop19_average_recall": 0.5, "recall": 0.0,
+                                              "dataset_identity": {"seed": 4}})", 0.02).size(), 1u);
 }
 
 }  // namespace

@@ -169,6 +169,16 @@ TEST(SceneIo, BadInputNamesFileAndPath) {
     j["cameras"][0]["intrinsics"]["height"] = 0;
     ExpectError(j, "/cameras/0/intrinsics/height", "must be > 0");
   }
+  {  // camera names become file names: one safe path component (issue 19, item 5)
+    for (const char* bad : {"../../evil", "a/b", "..", "", "x y"}) {
+      json j = base;
+      j["cameras"][0]["name"] = bad;
+      ExpectError(j, "/cameras/0/name", "must be a non-empty name of letters, digits");
+    }
+    json j = base;
+    j["cameras"][0]["name"] = "left.cam_2-a";
+    EXPECT_EQ(ErrorOf(j), "");
+  }
   {  // unknown keys, at the root and nested
     json j = base;
     j["colour"] = 1;

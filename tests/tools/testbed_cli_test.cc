@@ -90,6 +90,15 @@ TEST(TestbedCli, BadInputNamesTheProblem) {
   r = RunTestbed("generate --preset tabletop_basic --scenes 1 --shard 3/2 --out " + (d / "o6").string());
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("--shard"), std::string::npos) << r.out;
+  // Seeds: a negative or overflowing value is an error, not 2^64 - 1 (issue 19, item 6).
+  for (const std::string& seed : {std::string("-1"), std::string("99999999999999999999999"), std::string("1e3")}) {
+    r = RunTestbed("generate --preset tiny_test --scenes 1 --seed " + seed + " --out " + (d / "o8").string());
+    EXPECT_EQ(r.code, 2) << seed << ": " << r.out;
+    EXPECT_NE(r.out.find("--seed"), std::string::npos) << r.out;
+    EXPECT_FALSE(fs::exists(d / "o8")) << seed;
+  }
+  EXPECT_EQ(RunTestbed("generate --preset tiny_test --scenes 1 --seed 18446744073709551615 --out " +
+                       (d / "o9").string()).code, 0);
   r = RunTestbed("generate --preset tabletop_basic --scenes 1 --sensor warp_drive --out " + (d / "o7").string());
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("warp_drive"), std::string::npos) << r.out;
@@ -191,6 +200,37 @@ TEST(TestbedCli, GenerateRefusesAnotherRunsFolder) {
   // An empty folder is fine.
   fs::create_directories(d / "empty");
   EXPECT_EQ(RunTestbed("generate --preset tiny_test --scenes 1 --seed 1 --out " + (d / "empty").string()).code, 0);
+  fs::remove_all(d);
+}
+
+// eval: a folder given as --results and a baseline that is not a SCORES.json of the same
+// kind of run are one-line errors, not AR 0 or "no score dropped" (issue 19, items 3, 4).
+TEST(TestbedCli, EvalRefusesFoldersAndForeignBaselines) {
+  const fs::path d = TempDir("evalbad");
+  ASSERT_EQ(RunTestbed("generate --preset tiny_test --scenes 1 --seed 2 --out " + (d / "data").string()).code, 0);
+  const std::string eval = "eval --dataset " + (d / "data").string() + " --out " + (d / "S.json").string();
+  Result r = RunTestbed(eval + " --results " + (d / "data").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("a folder, expected a file"), std::string::npos) << r.out;
+  WriteFile(d / "empty.csv", "");
+  for (const std::string& bad : {std::string("{}"), std::string(R"({"recall": "high"})")}) {
+    WriteFile(d / "B.json", bad);
+    r = RunTestbed(eval + " --results " + (d / "empty.csv").string() + " --baseline " + (d / "B.json").string());
+    EXPECT_EQ(r.code, 2) << bad << ": " << r.out;
+    EXPECT_NE(r.out.find("B.json: /"), std::string::npos) << bad << ": " << r.out;
+  }
+  // Its own scores are a valid baseline; they carry the dataset's identity.
+  ASSERT_EQ(RunTestbed(eval + " --results " + (d / "empty.csv").string()).code, 0);
+  EXPECT_NE(ReadFile(d / "S.json").find("\"dataset_identity\""), std::string::npos);
+  fs::copy_file(d / "S.json", d / "B.json", fs::copy_options::overwrite_existing);
+  r = RunTestbed(eval + " --results " + (d / "empty.csv").string() + " --baseline " + (d / "B.json").string());
+  EXPECT_EQ(r.code, 0) << r.out;
+  // Scores of another dataset are refused.
+  ASSERT_EQ(RunTestbed("generate --preset tiny_test --scenes 1 --seed 3 --out " + (d / "other").string()).code, 0);
+  r = RunTestbed("eval --dataset " + (d / "other").string() + " --out " + (d / "S2.json").string() +
+                 " --results " + (d / "empty.csv").string() + " --baseline " + (d / "B.json").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("/dataset_identity: scores of another dataset"), std::string::npos) << r.out;
   fs::remove_all(d);
 }
 

@@ -15,8 +15,12 @@
 
 namespace testbed {
 
-// The whole file as bytes. Throws std::runtime_error "<file>: cannot read".
+// The whole file as bytes. Throws std::runtime_error "<file>: cannot read" (or "<file>: a
+// folder, expected a file": on Linux a folder opens and reads as nothing).
 inline std::string ReadTextFile(const std::filesystem::path& file) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(file, ec))
+    throw std::runtime_error(file.string() + ": a folder, expected a file");
   std::ifstream in(file, std::ios::binary);
   if (!in) throw std::runtime_error(file.string() + ": cannot read");
   std::ostringstream ss;
