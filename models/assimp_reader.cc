@@ -5,6 +5,7 @@
 #include <assimp/scene.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -58,11 +59,27 @@ const aiScene* ReadAssimpScene(Assimp::Importer& importer, const fs::path& file,
     importer.SetPropertyFloat(AI_CONFIG_PP_GSN_MAX_SMOOTHING_ANGLE, 60.f);
     flags |= aiProcess_RemoveComponent;
   }
+  if (ext == ".ply") CheckPlyFile(file);  // what assimp would crash on
   const aiScene* scene = importer.ReadFile(file.string(), flags);
   if (!scene || !scene->mRootNode) {
     Fail(file, std::string("cannot read mesh: ") + importer.GetErrorString());
   }
   if (scene->mNumMeshes == 0) Fail(file, "file contains no meshes");
+  // What assimp returned: finite positions, indices inside their mesh.
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    const aiMesh* am = scene->mMeshes[m];
+    for (unsigned v = 0; v < am->mNumVertices; ++v) {
+      const aiVector3D& p = am->mVertices[v];
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+        Fail(file, "mesh " + std::to_string(m) + " vertex " + std::to_string(v) + ": position is not finite");
+    }
+    for (unsigned f = 0; f < am->mNumFaces; ++f) {
+      for (unsigned k = 0; k < am->mFaces[f].mNumIndices; ++k) {
+        if (am->mFaces[f].mIndices[k] >= am->mNumVertices)
+          Fail(file, "mesh " + std::to_string(m) + " face " + std::to_string(f) + ": vertex index outside the mesh");
+      }
+    }
+  }
   return scene;
 }
 

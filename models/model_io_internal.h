@@ -33,6 +33,11 @@ void RepairNormals(Mesh* mesh);
 void EnsureParent(const std::filesystem::path& file);
 void CheckMesh(const Mesh& mesh, const std::filesystem::path& file);
 
+// A PLY file's structure before assimp reads it: header, element counts within limits,
+// a body as long as the header says, face indices below the vertex count, finite
+// positions. Fails (Fail) naming the header line or the element and record.
+void CheckPlyFile(const std::filesystem::path& file);
+
 // The readers behind LoadMesh (positions times `scale`).
 Mesh LoadWithAssimp(const std::filesystem::path& file, double scale);
 Mesh LoadWithTinyGltf(const std::filesystem::path& file, double scale);
