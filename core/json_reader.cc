@@ -76,6 +76,10 @@ struct Frame {
   std::set<std::string> keys;
 };
 
+// Objects and arrays nest at most this deep in every file the testbed reads (deeper input
+// is an error naming the path, before memory grows with the depth).
+constexpr std::size_t kMaxJsonDepth = 64;
+
 std::string ChildToken(std::vector<Frame>& stack) {
   Frame& parent = stack.back();
   if (parent.is_array) return std::to_string(parent.next_index++);
@@ -160,6 +164,10 @@ Json ParseJsonText(const std::string& text, const std::string& source) {
     switch (event) {
       case E::object_start:
       case E::array_start: {
+        if (stack.size() >= kMaxJsonDepth) {
+          throw JsonError(source, stack.back().path + "/" + ChildToken(stack),
+                          "nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+        }
         Frame f;
         f.is_array = event == E::array_start;
         f.path = stack.empty() ? std::string() : stack.back().path + "/" + ChildToken(stack);
@@ -191,6 +199,9 @@ Json ParseJsonText(const std::string& text, const std::string& source) {
     int line = 0, column = 0;
     LineColumn(text, e.byte > 0 ? e.byte - 1 : 0, &line, &column);
     throw JsonError(source, line, column, StripNlohmannPrefix(e.what()));
+  } catch (const Json::out_of_range& e) {  // a number beyond a double (1e400)
+    const std::string where = stack.empty() ? "/" : stack.back().path + "/" + ChildToken(stack);
+    throw JsonError(source, where, "number out of the range of a double");
   }
 }
 
