@@ -7,10 +7,14 @@
 // Params (registered as detector "external"):
 //   command        required: shell command template; placeholders {dataset}, {out_csv},
 //                  {out_dir}, {split} are replaced by single-quoted, shell-escaped values,
+//                  one shell word each even inside the template's own quotes ("{dataset}"),
 //                  e.g. "python3 my_det.py --bop {dataset} --out {out_csv}"
 //   results        optional: where the program writes the pose CSV (same placeholders,
 //                  unquoted); default "{out_csv}"
 //   detections_2d  optional: where it writes BOP 2D detection JSON; default none
+//   timeout_s      wall-time limit (default 3600): the program runs in its own process
+//                  group, killed (TERM, then KILL) when it is reached, and when the
+//                  testbed gets SIGINT / SIGTERM (which is then raised again)
 //
 //   DetectorParams p = ParseDetectorParams("external", R"({"command": "prog {dataset} {out_csv}"})");
 //   ExternalRun run = RunExternalDetector(p, dataset_dir, "test", out_csv);
@@ -40,8 +44,9 @@ struct ExternalRun {
 std::string ExternalCommandLine(const DetectorParams& params, const std::filesystem::path& dataset,
                                 const std::string& split, const std::filesystem::path& out_csv);
 
-// Runs the program through std::system. Throws std::runtime_error naming the command
-// when it exits non-zero or does not write its results file.
+// Runs the program through /bin/sh in its own process group. Throws std::runtime_error
+// naming the command when it exits non-zero, runs past timeout_s or does not write its
+// results file.
 ExternalRun RunExternalDetector(const DetectorParams& params, const std::filesystem::path& dataset,
                                 const std::string& split, const std::filesystem::path& out_csv);
 
