@@ -1,6 +1,8 @@
 // The experiment database over SQLite (see experiment_db.h).
 #include "eval/experiment_db.h"
 
+#include <unistd.h>
+
 #include <sqlite3.h>
 
 #include <algorithm>
@@ -469,6 +471,13 @@ ExperimentDb ExperimentDb::Open(const std::filesystem::path& path, const Experim
   }
   if (exists && std::filesystem::is_directory(path)) {
     throw ExperimentDbError(impl->name + ": is a directory, not an experiment database");
+  }
+  if (exists && !options.create && std::filesystem::file_size(path) == 0) {
+    throw ExperimentDbError(impl->name + ": an empty file, not an experiment database");
+  }
+  if (exists && ::access(impl->name.c_str(), W_OK) != 0) {
+    throw ExperimentDbError(impl->name + ": read-only (the experiment database must be writable: "
+                            "chmod u+w, or pass another --db)");
   }
   if (!exists && path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
   const int flags = SQLITE_OPEN_READWRITE | (options.create ? SQLITE_OPEN_CREATE : 0) | SQLITE_OPEN_NOMUTEX;

@@ -87,6 +87,11 @@ int RunBench(int argc, char** argv) {
   loop.threads = threads;
   loop.compute_vsd = !no_vsd;
   const std::filesystem::path run = out_dir;
+  std::filesystem::path run_abs = std::filesystem::absolute(run).lexically_normal();
+  if (!run_abs.has_filename()) run_abs = run_abs.parent_path();  // "out/run/"
+  const std::filesystem::path db =
+      db_file.empty() ? run_abs.parent_path() / "experiments.sqlite" : std::filesystem::path(db_file);
+  ExperimentDb::Open(db);  // a corrupt or read-only database fails now, not after the work
   const ClosedLoopResult res = RunClosedLoop(loop, run);
   const MeasureScores& m = res.measures;
   const Bop19Scores& bop = res.bop;
@@ -101,10 +106,6 @@ int RunBench(int argc, char** argv) {
               m.detection_rate ? (" detection_rate " + std::to_string(*m.detection_rate)).c_str() : "",
               t_render / 1000, t_detect / 1000, t_score / 1000, wall_s);
 
-  std::filesystem::path run_abs = std::filesystem::absolute(run).lexically_normal();
-  if (!run_abs.has_filename()) run_abs = run_abs.parent_path();  // "out/run/"
-  const std::filesystem::path db =
-      db_file.empty() ? run_abs.parent_path() / "experiments.sqlite" : std::filesystem::path(db_file);
   const std::int64_t run_id = RecordRun(db, run);
   std::printf("experiment database %s: run %lld\n", db.c_str(), static_cast<long long>(run_id));
   if (!no_report) {

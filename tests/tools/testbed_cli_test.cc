@@ -234,6 +234,24 @@ TEST(TestbedCli, EvalRefusesFoldersAndForeignBaselines) {
   fs::remove_all(d);
 }
 
+// A database that cannot take the run fails before the work, and a read-only command does
+// not write a schema into an empty file (issue 19, item 11).
+TEST(TestbedCli, BenchChecksTheDatabaseFirstAndRunsListWritesNothing) {
+  const fs::path d = TempDir("dbfirst");
+  WriteFile(d / "corrupt.sqlite", std::string(4096, 'x'));
+  Result r = RunTestbed("bench --preset tiny_test --detector gt-perturbed --scenes 1 --out " + (d / "run").string() +
+                        " --db " + (d / "corrupt.sqlite").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("corrupt.sqlite"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(d / "run")) << "the closed loop ran before the database was checked";
+  WriteFile(d / "empty.sqlite", "");
+  r = RunTestbed("runs list --db " + (d / "empty.sqlite").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("an empty file, not an experiment database"), std::string::npos) << r.out;
+  EXPECT_EQ(fs::file_size(d / "empty.sqlite"), 0u);
+  fs::remove_all(d);
+}
+
 TEST(TestbedCli, RenderWritesReadableDatasetAndTiming) {
   const fs::path d = TempDir("render");
   const Result r = RunTestbed("render --scene " + std::string(TESTBED_SOURCE_DIR) +
