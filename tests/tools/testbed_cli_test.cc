@@ -252,6 +252,23 @@ TEST(TestbedCli, BenchChecksTheDatabaseFirstAndRunsListWritesNothing) {
   fs::remove_all(d);
 }
 
+// detect with the external adapter keeps the program's CSV byte for byte and takes the
+// time per image from its time column (issue 19, item 13).
+TEST(TestbedCli, DetectExternalKeepsTheProgramsCsvAndItsTimes) {
+  const fs::path d = TempDir("extcsv");
+  ASSERT_EQ(RunTestbed("generate --preset tiny_test --scenes 1 --seed 2 --out " + (d / "data").string()).code, 0);
+  const std::string csv =
+      "scene_id,im_id,obj_id,score,R,t,time\n0,0,1,0.5,1 0 0 0 1 0 0 0 1,216.628638 0 500,0.25\n";
+  WriteFile(d / "expected.csv", csv);
+  WriteFile(d / "p.json", "{\"command\": \"cp " + (d / "expected.csv").string() + " {out_csv}\"}");
+  const Result r = RunTestbed("detect --detector external --params " + (d / "p.json").string() + " --dataset " +
+                              (d / "data").string() + " --out " + (d / "out.csv").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(ReadFile(d / "out.csv"), csv);
+  EXPECT_NE(r.out.find("median 0.2500 s per image"), std::string::npos) << r.out;
+  fs::remove_all(d);
+}
+
 TEST(TestbedCli, RenderWritesReadableDatasetAndTiming) {
   const fs::path d = TempDir("render");
   const Result r = RunTestbed("render --scene " + std::string(TESTBED_SOURCE_DIR) +

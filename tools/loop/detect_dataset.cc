@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <map>
 #include <memory>
 
 #include "detectors/detector.h"
@@ -27,6 +28,7 @@ struct DetectRun {
   std::vector<double> image_times;
   double t_train = 0, t_detect = 0;  // ms
   bool stopped_at_budget = false;
+  bool results_written = false;  // the external program's CSV is already at --out
 };
 
 void RunExternal(const DetectorParams& params, const DetectDatasetOptions& o, const BopReader& reader,
@@ -36,9 +38,26 @@ void RunExternal(const DetectorParams& params, const DetectDatasetOptions& o, co
   if (er.detections_2d) run.boxes = ReadDetections2d(*er.detections_2d);
   run.t_detect = er.seconds * 1000;
   summary["command"] = er.command;
+  // The program's CSV stays as it wrote it (a copy when it wrote elsewhere): re-printing
+  // would change its numbers' text.
+  std::error_code ec;
+  if (!std::filesystem::equivalent(er.results_csv, o.out, ec))
+    std::filesystem::copy_file(er.results_csv, o.out, std::filesystem::copy_options::overwrite_existing);
+  run.results_written = true;
+  // Time per image: the CSV's time column where the program gave one, as eval reads it;
+  // else the program's wall time over the images.
+  std::map<std::pair<int, int>, double> time_of;
+  for (const PoseEstimate& e : run.estimates)
+    if (e.time_s >= 0) time_of.emplace(std::make_pair(e.scene_id, e.im_id), e.time_s);
   long n = 0;
   for (int s : scene_ids) n += static_cast<long>(reader.LoadScene(o.split, s).images.size());
-  run.image_times.assign(static_cast<std::size_t>(n), er.seconds / std::max(1L, n));  // mean only
+  if (!time_of.empty()) {
+    for (const auto& [key, t] : time_of) run.image_times.push_back(t);
+    summary["time_source"] = "the results' time column";
+  } else {
+    run.image_times.assign(static_cast<std::size_t>(n), er.seconds / std::max(1L, n));
+    summary["time_source"] = "the program's wall time / images";
+  }
 }
 
 // The detector made and trained on the dataset's models (the reference one on its GT).
@@ -109,7 +128,7 @@ DetectDatasetResult DetectDataset(const DetectDatasetOptions& o) {
     const std::unique_ptr<Detector> detector = TrainedDetector(o, info, params_text, reader, run);
     DetectScenes(*detector, o, reader, scene_ids, run);
   }
-  WritePoseResults(run.estimates, o.out);
+  if (!run.results_written) WritePoseResults(run.estimates, o.out);
   if (!run.boxes.empty()) WriteDetections2d(run.boxes, out_2d);
   const double wall_s = (NowMs() - t_start) / 1000;
   const TimingSummary ts = Summarize(run.image_times);
