@@ -19,6 +19,8 @@ add_library(testbed_loop STATIC
   previews.cc           # preview PNGs (false-colour depth, instance ids)
 )
 target_include_directories(testbed_loop PUBLIC ${CMAKE_SOURCE_DIR})
+set_source_files_properties(run_identity.cc PROPERTIES COMPILE_DEFINITIONS
+                            TESTBED_VERSION="${PROJECT_VERSION}")
 target_link_libraries(testbed_loop
   PUBLIC testbed_eval testbed_detectors testbed_sim testbed_scenes testbed_models testbed_core
          nlohmann_json::nlohmann_json opencv_core

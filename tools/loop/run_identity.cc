@@ -19,8 +19,13 @@ struct FieldFlag {
   const char* flag;
 };
 constexpr FieldFlag kFieldFlags[] = {
-    {"command", "the command"}, {"preset", "--preset"},   {"preset_sha1", "--preset file content"},
-    {"seed", "--seed"},         {"scenes", "--scenes"},   {"sensor", "--sensor"},
+    {"command", "the command"},
+    {"testbed_version", "testbed version"},
+    {"preset", "--preset"},
+    {"preset_sha1", "--preset file content"},
+    {"seed", "--seed"},
+    {"scenes", "--scenes"},
+    {"sensor", "--sensor"},
     {"png_level", "--png-level"},
 };
 
@@ -40,6 +45,7 @@ nlohmann::json GenerateRunIdentity(const GenerateOptions& o) {
     preset_bytes = ReadTextFile(o.preset.source);
   nlohmann::json id = nlohmann::json::object();
   id["command"] = "generate";
+  id["testbed_version"] = TESTBED_VERSION;
   id["preset"] = o.preset.name;
   id["preset_sha1"] = Sha1Hex(preset_bytes);
   id["seed"] = o.seed;

@@ -2,8 +2,9 @@
 // The identity of a run that writes a folder (ROOT/run_identity.json), and the rule that a
 // tool writes only into a folder that is empty or that the same run made.
 //
-// `testbed generate` records what its output is a function of (preset name and the SHA-1
-// of the preset file, seed, scene count, sensor, PNG level) before it writes anything. A
+// `testbed generate` records what its output is a function of (the testbed version, preset
+// name and the SHA-1 of the preset file, seed, scene count, sensor, PNG level) before it
+// writes anything. A
 // rerun with the same identity resumes (any --shard of it: shards only choose scenes); a
 // rerun with a different one, or into a folder of files the tool did not write, is refused
 // with a one-line error naming the flag that differs, before anything is written or
@@ -24,8 +25,8 @@ struct GenerateOptions;
 
 inline constexpr const char* kRunIdentityFile = "run_identity.json";
 
-// {"command":"generate","preset":...,"preset_sha1":...,"seed":...,"scenes":...,
-//  "sensor":...,"png_level":...}. Neither the shard nor the thread count is part of it:
+// {"command":"generate","testbed_version":...,"preset":...,"preset_sha1":...,"seed":...,
+//  "scenes":...,"sensor":...,"png_level":...}. Neither the shard nor the thread count is part of it:
 // the output does not depend on them.
 nlohmann::json GenerateRunIdentity(const GenerateOptions& options);
 
