@@ -90,6 +90,15 @@ TEST(TestbedCli, BadInputNamesTheProblem) {
   r = RunTestbed("generate --preset tabletop_basic --scenes 1 --shard 3/2 --out " + (d / "o6").string());
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("--shard"), std::string::npos) << r.out;
+  // Seeds: a negative or overflowing value is an error, not 2^64 - 1 (issue 19, item 6).
+  for (const std::string& seed : {std::string("-1"), std::string("99999999999999999999999"), std::string("1e3")}) {
+    r = RunTestbed("generate --preset tiny_test --scenes 1 --seed " + seed + " --out " + (d / "o8").string());
+    EXPECT_EQ(r.code, 2) << seed << ": " << r.out;
+    EXPECT_NE(r.out.find("--seed"), std::string::npos) << r.out;
+    EXPECT_FALSE(fs::exists(d / "o8")) << seed;
+  }
+  EXPECT_EQ(RunTestbed("generate --preset tiny_test --scenes 1 --seed 18446744073709551615 --out " +
+                       (d / "o9").string()).code, 0);
   r = RunTestbed("generate --preset tabletop_basic --scenes 1 --sensor warp_drive --out " + (d / "o7").string());
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("warp_drive"), std::string::npos) << r.out;
@@ -141,6 +150,122 @@ TEST(TestbedCli, GenerateResumesAndShardsAgree) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("1 scenes written, 2 already complete"), std::string::npos) << r.out;
   EXPECT_TRUE(full == Snapshot(run));
+  fs::remove_all(d);
+}
+
+// A rerun with another identity, or into a folder of the user's files, is refused before
+// anything is written (issue 19, item 1 and 9).
+TEST(TestbedCli, GenerateRefusesAnotherRunsFolder) {
+  const fs::path d = TempDir("identity");
+  const fs::path run = d / "run";
+  const std::string base = "generate --preset tiny_test --out " + run.string();
+  ASSERT_EQ(RunTestbed(base + " --scenes 2 --seed 9").code, 0);
+  const auto before = Snapshot(run);
+  struct Case {
+    std::string flags, expect;
+  };
+  const std::vector<Case> cases = {
+      {" --scenes 2 --seed 10", "--seed 9, this run --seed 10"},
+      {" --scenes 3 --seed 9", "--scenes 2, this run --scenes 3"},
+      {" --scenes 2 --seed 9 --png-level 5", "--png-level 1, this run --png-level 5"},
+      {" --scenes 2 --seed 9 --sensor kinect_v1", "--sensor \"\", this run --sensor kinect_v1"},
+  };
+  for (const Case& c : cases) {
+    const Result r = RunTestbed(base + c.flags);
+    EXPECT_EQ(r.code, 2) << c.flags << ": " << r.out;
+    EXPECT_NE(r.out.find(c.expect), std::string::npos) << c.flags << ": " << r.out;
+    EXPECT_NE(r.out.find("run_identity.json: the folder holds another run"), std::string::npos) << r.out;
+    EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+  }
+  Result r = RunTestbed("generate --preset tabletop_basic --scenes 2 --seed 9 --out " + run.string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("--preset tiny_test, this run --preset tabletop_basic"), std::string::npos) << r.out;
+  EXPECT_TRUE(before == Snapshot(run)) << "a refused rerun changed the folder";
+  // The same run resumes; another shard of it may share the folder.
+  r = RunTestbed(base + " --scenes 2 --seed 9 --shard 1/2");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("0 scenes written, 1 already complete"), std::string::npos) << r.out;
+  // A folder of the user's files is not the tool's: nothing written, nothing deleted.
+  const fs::path mine = d / "mine";
+  fs::create_directories(mine / "test" / "000000");
+  std::ofstream(mine / "notes.txt") << "keep";
+  std::ofstream(mine / "test" / "000000" / "scene_gt.txt") << "keep";
+  r = RunTestbed("generate --preset tiny_test --scenes 1 --seed 1 --out " + mine.string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("not empty and not made by this tool"), std::string::npos) << r.out;
+  EXPECT_EQ(ReadFile(mine / "notes.txt"), "keep");
+  EXPECT_EQ(ReadFile(mine / "test" / "000000" / "scene_gt.txt"), "keep");
+  EXPECT_FALSE(fs::exists(mine / "camera.json"));
+  EXPECT_FALSE(fs::exists(mine / "run_identity.json"));
+  // An empty folder is fine.
+  fs::create_directories(d / "empty");
+  EXPECT_EQ(RunTestbed("generate --preset tiny_test --scenes 1 --seed 1 --out " + (d / "empty").string()).code, 0);
+  fs::remove_all(d);
+}
+
+// eval: a folder given as --results and a baseline that is not a SCORES.json of the same
+// kind of run are one-line errors, not AR 0 or "no score dropped" (issue 19, items 3, 4).
+TEST(TestbedCli, EvalRefusesFoldersAndForeignBaselines) {
+  const fs::path d = TempDir("evalbad");
+  ASSERT_EQ(RunTestbed("generate --preset tiny_test --scenes 1 --seed 2 --out " + (d / "data").string()).code, 0);
+  const std::string eval = "eval --dataset " + (d / "data").string() + " --out " + (d / "S.json").string();
+  Result r = RunTestbed(eval + " --results " + (d / "data").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("a folder, expected a file"), std::string::npos) << r.out;
+  WriteFile(d / "empty.csv", "");
+  for (const std::string& bad : {std::string("{}"), std::string(R"({"recall": "high"})")}) {
+    WriteFile(d / "B.json", bad);
+    r = RunTestbed(eval + " --results " + (d / "empty.csv").string() + " --baseline " + (d / "B.json").string());
+    EXPECT_EQ(r.code, 2) << bad << ": " << r.out;
+    EXPECT_NE(r.out.find("B.json: /"), std::string::npos) << bad << ": " << r.out;
+  }
+  // Its own scores are a valid baseline; they carry the dataset's identity.
+  ASSERT_EQ(RunTestbed(eval + " --results " + (d / "empty.csv").string()).code, 0);
+  EXPECT_NE(ReadFile(d / "S.json").find("\"dataset_identity\""), std::string::npos);
+  fs::copy_file(d / "S.json", d / "B.json", fs::copy_options::overwrite_existing);
+  r = RunTestbed(eval + " --results " + (d / "empty.csv").string() + " --baseline " + (d / "B.json").string());
+  EXPECT_EQ(r.code, 0) << r.out;
+  // Scores of another dataset are refused.
+  ASSERT_EQ(RunTestbed("generate --preset tiny_test --scenes 1 --seed 3 --out " + (d / "other").string()).code, 0);
+  r = RunTestbed("eval --dataset " + (d / "other").string() + " --out " + (d / "S2.json").string() +
+                 " --results " + (d / "empty.csv").string() + " --baseline " + (d / "B.json").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("/dataset_identity: scores of another dataset"), std::string::npos) << r.out;
+  fs::remove_all(d);
+}
+
+// A database that cannot take the run fails before the work, and a read-only command does
+// not write a schema into an empty file (issue 19, item 11).
+TEST(TestbedCli, BenchChecksTheDatabaseFirstAndRunsListWritesNothing) {
+  const fs::path d = TempDir("dbfirst");
+  WriteFile(d / "corrupt.sqlite", std::string(4096, 'x'));
+  Result r = RunTestbed("bench --preset tiny_test --detector gt-perturbed --scenes 1 --out " + (d / "run").string() +
+                        " --db " + (d / "corrupt.sqlite").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("corrupt.sqlite"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(d / "run")) << "the closed loop ran before the database was checked";
+  WriteFile(d / "empty.sqlite", "");
+  r = RunTestbed("runs list --db " + (d / "empty.sqlite").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("an empty file, not an experiment database"), std::string::npos) << r.out;
+  EXPECT_EQ(fs::file_size(d / "empty.sqlite"), 0u);
+  fs::remove_all(d);
+}
+
+// detect with the external adapter keeps the program's CSV byte for byte and takes the
+// time per image from its time column (issue 19, item 13).
+TEST(TestbedCli, DetectExternalKeepsTheProgramsCsvAndItsTimes) {
+  const fs::path d = TempDir("extcsv");
+  ASSERT_EQ(RunTestbed("generate --preset tiny_test --scenes 1 --seed 2 --out " + (d / "data").string()).code, 0);
+  const std::string csv =
+      "scene_id,im_id,obj_id,score,R,t,time\n0,0,1,0.5,1 0 0 0 1 0 0 0 1,216.628638 0 500,0.25\n";
+  WriteFile(d / "expected.csv", csv);
+  WriteFile(d / "p.json", "{\"command\": \"cp " + (d / "expected.csv").string() + " {out_csv}\"}");
+  const Result r = RunTestbed("detect --detector external --params " + (d / "p.json").string() + " --dataset " +
+                              (d / "data").string() + " --out " + (d / "out.csv").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(ReadFile(d / "out.csv"), csv);
+  EXPECT_NE(r.out.find("median 0.2500 s per image"), std::string::npos) << r.out;
   fs::remove_all(d);
 }
 

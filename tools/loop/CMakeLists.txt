@@ -6,6 +6,7 @@ add_library(testbed_loop STATIC
   scene_capture.cc      # one scene generated, rendered, sensed and written
   dataset_files.cc      # targets file, stats.json, preset knobs
   generate.cc           # a BOP dataset of generated scenes
+  run_identity.cc       # run identities, the folder-claiming rule of generate and merge
   closed_loop.cc        # generate -> detect -> score of bench / sweep / experiment
   sweep_knobs.cc        # the knobs of a sweep: valid keys, one knob applied, measured stats
   sweep.cc              # the closed loop over a grid of knobs, breaking points
@@ -18,6 +19,8 @@ add_library(testbed_loop STATIC
   previews.cc           # preview PNGs (false-colour depth, instance ids)
 )
 target_include_directories(testbed_loop PUBLIC ${CMAKE_SOURCE_DIR})
+set_source_files_properties(run_identity.cc PROPERTIES COMPILE_DEFINITIONS
+                            TESTBED_VERSION="${PROJECT_VERSION}")
 target_link_libraries(testbed_loop
   PUBLIC testbed_eval testbed_detectors testbed_sim testbed_scenes testbed_models testbed_core
          nlohmann_json::nlohmann_json opencv_core
