@@ -82,12 +82,13 @@ TEST(ModelInfo, BoundingBox) {
   EXPECT_TRUE(info.size.isApprox(Eigen::Vector3d(5, 7, 13)));
 }
 
-TEST(ModelLibrary, BuiltinHasSeventeenModelsAndLooksUpByName) {
+TEST(ModelLibrary, BuiltinHasTwentySixModelsAndLooksUpByName) {
   const ModelLibrary lib = ModelLibrary::Builtin();
   const std::vector<int> ids = lib.Ids();
-  ASSERT_EQ(ids.size(), 17u);
+  ASSERT_EQ(ids.size(), 26u);  // 1-17 and paper 004's items 50-58
   EXPECT_EQ(ids.front(), 1);
-  EXPECT_EQ(ids.back(), 17);
+  EXPECT_EQ(ids[16], 17);
+  EXPECT_EQ(ids.back(), 58);
   EXPECT_EQ(lib.IdOf("tea_box_peach"), 17);
   EXPECT_EQ(lib.IdOf("wrench"), lib.Get(lib.IdOf("wrench"))->id);
   EXPECT_THROW(lib.IdOf("nope"), std::out_of_range);

@@ -20,14 +20,15 @@ const std::vector<Model>& Models() {
   return models;
 }
 
-TEST(Procedural, IdsOneToSeventeenUniqueNamesValidMeshes) {
+// Ids 1-17, then paper 004's nine shop-floor items 50-58 (models/sharework_items.h).
+TEST(Procedural, IdsOneToSeventeenThenTheShopFloorItemsUniqueNamesValidMeshes) {
   const auto& models = Models();
-  ASSERT_EQ(models.size(), 17u);
+  ASSERT_EQ(models.size(), 26u);
   std::set<std::string> names;
   for (std::size_t i = 0; i < models.size(); ++i) {
     const Model& m = models[i];
     SCOPED_TRACE(m.name);
-    EXPECT_EQ(m.id, static_cast<int>(i) + 1);
+    EXPECT_EQ(m.id, i < 17 ? static_cast<int>(i) + 1 : 50 + static_cast<int>(i - 17));
     EXPECT_TRUE(names.insert(m.name).second);
     std::string err;
     EXPECT_TRUE(m.mesh.IsValid(&err)) << err;
@@ -48,7 +49,8 @@ TEST(Procedural, RestOnGroundCentredWithSensibleSizes) {
     EXPECT_NEAR(box.center().x(), 0.f, 1e-5);
     EXPECT_NEAR(box.center().y(), 0.f, 1e-5);
     EXPECT_GT(m.info.diameter, 0.05);
-    EXPECT_LT(m.info.diameter, 0.45);
+    // Table-top objects; paper 004's bar and tongs are real-sized shop-floor items.
+    EXPECT_LT(m.info.diameter, m.id >= 50 ? 1.2 : 0.45);
     EXPECT_NEAR(m.info.min.z(), 0.0, 1e-6);
     EXPECT_NEAR(m.info.size.x(), box.sizes().x(), 1e-6);
   }
