@@ -4,9 +4,11 @@
 #include <functional>
 #include <stdexcept>
 
+#include "detectors/edgelets/edgelets_detector.h"
 #include "detectors/external.h"
 #include "detectors/gt_perturbed.h"
 #include "detectors/tod/tod_detector.h"
+#include "detectors/vfh/vfh_detector.h"
 
 namespace testbed {
 namespace {
@@ -36,6 +38,19 @@ struct Entry {
 const std::vector<Entry>& Registry() {
   static const std::vector<Entry> entries = [] {
     std::vector<Entry> e;
+    // Paper 000 (issue 12): edgelet constellations.
+    e.push_back({{"edgelets",
+                  "paper 000 edgelet constellations: LSD edgelets over fixed paths, hash libraries, affine "
+                  "+ ICE, anytime; depth background subtraction to 6D",
+                  DetectorInfo::Kind::kPipeline, EdgeletsParamSpecs()},
+                 [](DetectorParams p) { return std::make_unique<EdgeletsDetector>(std::move(p)); },
+                 nullptr});
+    e.push_back({{"vfh",
+                  "paper 000's comparison: PCL VFH per training view and per depth-foreground cluster, "
+                  "histogram intersection",
+                  DetectorInfo::Kind::kPipeline, VfhParamSpecs()},
+                 [](DetectorParams p) { return std::make_unique<VfhDetector>(std::move(p)); },
+                 nullptr});
     e.push_back({{"external",
                   "any program that reads a BOP dataset and writes BOP results (dataset-level)",
                   DetectorInfo::Kind::kExternal, ExternalParamSpecs()},
