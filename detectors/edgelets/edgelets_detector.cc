@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cctype>
 #include <cmath>
 #include <map>
 #include <mutex>
@@ -51,7 +52,8 @@ const std::vector<ParamSpec>& EdgeletsParamSpecs() {
       ParamSpec::Number("min_scale", 0.4, "affine maps scaling less than this are rejected", 0.01, 100),
       ParamSpec::Number("max_scale", 2.5, "affine maps scaling more than this are rejected", 0.01, 100),
       ParamSpec::Number("max_anisotropy", 1.8, "affine maps with a larger singular-value ratio are rejected", 1, 100),
-      ParamSpec::Number("min_matched_fraction", 0.3, "view edgelets with a correspondence, at least this fraction", 0, 1),
+      ParamSpec::Number("min_matched_fraction", 0.5, "view edgelets with a correspondence, at least this fraction", 0, 1),
+      ParamSpec::Int("min_matched", 10, "view edgelets with a correspondence, at least this many", 0, 100000),
       ParamSpec::Number("nms_iou", 0.5, "same-object boxes overlapping more: the costlier goes", 0, 1),
       // Anytime.
       ParamSpec::Number("time_budget_ms", 200, "anytime budget per image, ms (0: search everything)", 0, 1e9),
@@ -68,6 +70,9 @@ const std::vector<ParamSpec>& EdgeletsParamSpecs() {
       ParamSpec::Int("icp_iterations", 30, "not in the paper: ICP of the view's points onto the scene depth after placement (0: off)", 0, 1000),
       ParamSpec::Number("icp_max_distance_m", 0.02, "ICP correspondence distance, metres", 0.001, 1),
       ParamSpec::Int("seed", 0, "seed of the pair order (combined with scene and image ids)", 0, 9.0e15),
+      ParamSpec::String("only_objects", "",
+                        "comma-separated object ids: train (and search) only these of the library's targets (library-size "
+                        "experiments); empty: all"),
       ParamSpec::Bool("cache", true, "keep the training views' edgelets under TrainingRenderer::CachePath"),
       ParamSpec::Int("threads", 0, "training threads (0 = all cores); results do not depend on it", 0, 1024),
   };
@@ -136,6 +141,9 @@ EdgeletsDetector::EdgeletsDetector(DetectorParams params) : params_(std::move(pa
           Num(p.Number("max_link_px")));
   Require(p.Number("max_scale") > p.Number("min_scale"), "max_scale", "must exceed min_scale", Num(p.Number("max_scale")));
   Require(p.Int("paths") <= p.Int("random_paths"), "paths", "cannot exceed random_paths", std::to_string(p.Int("paths")));
+  for (char ch : p.String("only_objects"))
+    Require(std::isdigit(static_cast<unsigned char>(ch)) || ch == ',' || ch == ' ', "only_objects",
+            "must be comma-separated integers", "'" + p.String("only_objects") + "'");
   m.train.views = static_cast<int>(p.Int("views"));
   m.train.view_radius_m = p.Number("view_radius_m");
   m.train.edgelets.max_length_px = p.Number("edgelet_length_px");
@@ -164,6 +172,7 @@ EdgeletsDetector::EdgeletsDetector(DetectorParams params) : params_(std::move(pa
   m.search.max_scale = p.Number("max_scale");
   m.search.max_anisotropy = p.Number("max_anisotropy");
   m.search.min_matched_fraction = p.Number("min_matched_fraction");
+  m.search.min_matched = static_cast<int>(p.Int("min_matched"));
   m.nms_iou = p.Number("nms_iou");
   m.budget_ms = p.Number("time_budget_ms");
   m.wall = clock == "wall";
@@ -184,8 +193,34 @@ std::string EdgeletsDetector::Description() const {
   return "paper 000 edgelet constellations: LSD edgelets, fixed paths, hash libraries, affine + ICE, anytime";
 }
 
+namespace {
+
+// The library's ids, restricted to the comma-separated list `only` (empty: all).
+std::vector<int> TrainIds(const ModelLibrary& library, const std::string& only) {
+  std::vector<int> ids = library.Ids();
+  if (only.empty()) return ids;
+  std::vector<int> keep;
+  std::stringstream ss(only);
+  std::string tok;
+  while (std::getline(ss, tok, ',')) {
+    int id = 0;
+    try {
+      id = std::stoi(tok);
+    } catch (const std::exception&) {
+      Require(false, "only_objects", "must be comma-separated integers", "'" + only + "'");
+    }
+    if (std::find(ids.begin(), ids.end(), id) != ids.end()) keep.push_back(id);
+  }
+  std::sort(keep.begin(), keep.end());
+  keep.erase(std::unique(keep.begin(), keep.end()), keep.end());
+  return keep;
+}
+
+}  // namespace
+
 void EdgeletsDetector::Train(const ModelLibrary& library, const TrainingRenderer& renderer) {
   const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<int> ids = TrainIds(library, params_.String("only_objects"));
   std::string file;
   if (params_.Bool("cache")) {
     // The views depend on these parameters and the renderer's camera only.
@@ -195,9 +230,9 @@ void EdgeletsDetector::Train(const ModelLibrary& library, const TrainingRenderer
     key << "views=" << p.Int("views") << ";radius=" << p.Number("view_radius_m") << ";len=" << p.Number("edgelet_length_px")
         << ";min_seg=" << p.Number("min_segment_px") << ";lsd=" << p.Number("lsd_scale") << ";K=" << k.width << "x" << k.height << "," << k.fx << "," << k.fy << ","
         << k.cx << "," << k.cy << ";format=2";
-    file = (renderer.CachePath(Name(), key.str(), library.Ids()) / "views.bin").string();
+    file = (renderer.CachePath(Name(), key.str(), ids) / "views.bin").string();
   }
-  impl_->model = edgelets::TrainEdgeletModel(renderer, library.Ids(), impl_->train, file, &impl_->loaded_from_cache);
+  impl_->model = edgelets::TrainEdgeletModel(renderer, ids, impl_->train, file, &impl_->loaded_from_cache);
   impl_->train_s = Since(t0);
 }
 

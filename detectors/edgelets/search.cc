@@ -176,7 +176,9 @@ bool Pursue(Ctx& c, const PathLibrary& lib, int i, int j, double dir1, Neighbour
     ++c.stats.verifications;
     Hit hit;
     if (!Verify(c, e.view, h, &hit)) continue;
-    if (hit.cost >= c.o.alpha || hit.matched < c.o.min_matched_fraction * view.edgelets.size()) continue;
+    if (hit.cost >= c.o.alpha || hit.matched < c.o.min_matched_fraction * view.edgelets.size() ||
+        hit.matched < c.o.min_matched)
+      continue;
     if (!found || hit.cost < best->cost) *best = hit, found = true;
   }
   return found;

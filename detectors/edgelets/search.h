@@ -34,7 +34,8 @@ struct SearchOptions {
   int max_candidate_tries = 8;       // cone candidates tried per step (one constellation per pair)
   double min_link_px = 4, max_link_px = 250;
   double min_scale = 0.4, max_scale = 2.5, max_anisotropy = 1.8;
-  double min_matched_fraction = 0.3;  // of the view's edgelets (a detection explains enough)
+  double min_matched_fraction = 0.5;  // of the view's edgelets (a detection explains enough)
+  int min_matched = 10;               // and at least this many
 };
 
 // Wall-clock ("wall") or deterministic work-unit ("work") budget.
