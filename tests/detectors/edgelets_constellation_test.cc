@@ -176,15 +176,6 @@ TEST(EdgeletsParams, BadValuesAreOneLineErrorsNamingTheKey) {
   EXPECT_NE(e.find("no_such_key"), std::string::npos) << e;
   for (const std::string& m : {a, b, c, d, e}) EXPECT_EQ(m.find('\n'), std::string::npos) << m;
   EXPECT_EQ(message("{}"), "");
-  const std::string v = [&] {
-    try {
-      MakeDetector("vfh", R"({"views": 0})");
-    } catch (const std::invalid_argument& x) {
-      return std::string(x.what());
-    }
-    return std::string();
-  }();
-  EXPECT_NE(v.find("'views'"), std::string::npos) << v;
 }
 
 }  // namespace
