@@ -4,6 +4,7 @@
 #include <cmath>
 #include <vector>
 
+#include <pcl/console/print.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/icp.h>
@@ -77,6 +78,7 @@ Eigen::Isometry3d RefineByIcp(const ViewPose& view, const Eigen::Isometry3d& cam
     }
   }
   if (dst->size() < 10) return cam_from_obj;
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);  // "not enough correspondences" is a normal result
   pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
   icp.setInputSource(src);
   icp.setInputTarget(dst);
