@@ -129,7 +129,7 @@ struct EdgeletsDetector::Impl {
 
   Detections Run(const Capture& capture, CallStats* st) const;
   std::vector<char> SearchMask(const Capture& capture, const std::vector<edgelets::Edgelet>& e, CallStats* st) const;
-  Detection ToDetection(const edgelets::Hit& hit, const SensorImage& image) const;
+  Detection ToDetection(const edgelets::Hit& hit, const SensorImage& image, bool refine) const;
 };
 
 EdgeletsDetector::EdgeletsDetector(DetectorParams params) : params_(std::move(params)), impl_(std::make_unique<Impl>()) {
@@ -266,7 +266,7 @@ std::vector<char> EdgeletsDetector::Impl::SearchMask(const Capture& capture, con
   return alive;
 }
 
-Detection EdgeletsDetector::Impl::ToDetection(const edgelets::Hit& hit, const SensorImage& image) const {
+Detection EdgeletsDetector::Impl::ToDetection(const edgelets::Hit& hit, const SensorImage& image, bool refine) const {
   const edgelets::ViewModel& view = model.views[hit.view];
   const edgelets::ViewPose& vp = model.poses[hit.view];
   Detection d;
@@ -280,7 +280,7 @@ Detection EdgeletsDetector::Impl::ToDetection(const edgelets::Hit& hit, const Se
   if (x1 >= x0) d.box = std::array<double, 4>{x0, y0, x1 - x0 + 1, y1 - y0 + 1};
   std::optional<Eigen::Isometry3d> pose;
   if (pose_from_depth) pose = edgelets::PlaceInDepth(vp, hit.affine, image.depth, image.intrinsics, placement);
-  if (pose && d.box) pose = edgelets::RefineByIcp(vp, *pose, image.depth, image.intrinsics, *d.box, placement);
+  if (refine && pose && d.box) pose = edgelets::RefineByIcp(vp, *pose, image.depth, image.intrinsics, *d.box, placement);
   if (!pose) pose = edgelets::PlaceByScale(vp, hit.affine, image.intrinsics);
   d.cam_from_obj = pose;
   d.world_position = image.world_from_cam * (*pose * vp.centre_in_obj);
@@ -316,7 +316,9 @@ Detections EdgeletsDetector::Impl::Run(const Capture& capture, CallStats* st) co
   const auto t2 = std::chrono::steady_clock::now();
   std::stable_sort(hits.begin(), hits.end(), [](const edgelets::Hit& a, const edgelets::Hit& b) { return a.cost < b.cost; });
   for (const edgelets::Hit& h : hits) {
-    Detection d = ToDetection(h, image);
+    // Anytime: on the wall clock, once the budget is spent the poses go unrefined.
+    const bool refine = !wall || budget_ms <= 0 || std::chrono::steady_clock::now() < budget.deadline;
+    Detection d = ToDetection(h, image, refine);
     bool dup = false;
     for (const Detection& k : out.detections)
       dup |= k.obj_id == d.obj_id && d.box && k.box && Iou(*d.box, *k.box) > nms_iou;
