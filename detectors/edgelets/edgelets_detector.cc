@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cctype>
 #include <cmath>
 #include <map>
@@ -95,11 +96,19 @@ double Since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// CPU seconds of the calling thread (load-independent, for calibrating work units).
+double ThreadCpuS() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
 struct CallStats {
   int edgelets = 0, searched = 0, regions = 0, detections = 0;
   edgelets::SearchStats search;
   long long work = 0;
   double extract_s = 0, search_s = 0, pose_s = 0, total_s = 0;
+  double cpu_extract_s = 0, cpu_search_s = 0;
 };
 
 double Iou(const std::array<double, 4>& a, const std::array<double, 4>& b) {
@@ -301,6 +310,7 @@ Detections EdgeletsDetector::Impl::Run(const Capture& capture, CallStats* st) co
     budget.deadline = t0 + std::chrono::microseconds(static_cast<long long>(budget_ms * 1000));
     budget.work_limit = static_cast<long long>(budget_ms * work_per_ms);
   }
+  const double cpu0 = ThreadCpuS();
   cv::Mat gray;
   cv::cvtColor(image.color, gray, cv::COLOR_BGR2GRAY);
   const std::vector<edgelets::Edgelet> e = edgelets::ExtractEdgelets(gray, train.edgelets);
@@ -308,11 +318,14 @@ Detections EdgeletsDetector::Impl::Run(const Capture& capture, CallStats* st) co
   st->edgelets = static_cast<int>(e.size());
   st->searched = static_cast<int>(std::count(alive.begin(), alive.end(), 1));
   st->extract_s = Since(t0);
+  const double cpu1 = ThreadCpuS();
+  st->cpu_extract_s = cpu1 - cpu0;
   const auto t1 = std::chrono::steady_clock::now();
   const std::uint64_t key = HashKey({seed, static_cast<std::uint64_t>(capture.SceneId()), static_cast<std::uint64_t>(capture.ImId())});
   std::vector<edgelets::Hit> hits = edgelets::Search(e, &alive, model.libraries, model.views, search, key, &budget, &st->search);
   st->work = budget.work;
   st->search_s = Since(t1);
+  st->cpu_search_s = ThreadCpuS() - cpu1;
   const auto t2 = std::chrono::steady_clock::now();
   std::stable_sort(hits.begin(), hits.end(), [](const edgelets::Hit& a, const edgelets::Hit& b) { return a.cost < b.cost; });
   for (const edgelets::Hit& h : hits) {
@@ -354,13 +367,14 @@ std::string EdgeletsDetector::StatisticsJson() const {
         {"time_total_s", m.train_s}, {"loaded_from_cache", m.loaded_from_cache ? 1 : 0}};
   std::lock_guard<std::mutex> lock(m.mutex);
   const double n = std::max<double>(1, m.calls.size());
-  double sum[12] = {0};
+  double sum[14] = {0};
   std::vector<double> totals;
   for (const auto& [k, c] : m.calls) {
-    const double v[12] = {double(c.edgelets), double(c.searched), double(c.regions), double(c.search.pairs),
+    const double v[14] = {double(c.edgelets), double(c.searched), double(c.regions), double(c.search.pairs),
                           double(c.search.constellations), double(c.search.verifications), double(c.detections),
-                          c.search.stopped_at_budget ? 1.0 : 0.0, c.extract_s, c.search_s, c.pose_s, double(c.work)};
-    for (int i = 0; i < 12; ++i) sum[i] += v[i];
+                          c.search.stopped_at_budget ? 1.0 : 0.0, c.extract_s, c.search_s, c.pose_s, double(c.work),
+                          c.cpu_extract_s, c.cpu_search_s};
+    for (int i = 0; i < 14; ++i) sum[i] += v[i];
     totals.push_back(c.total_s);
   }
   std::sort(totals.begin(), totals.end());
@@ -369,7 +383,8 @@ std::string EdgeletsDetector::StatisticsJson() const {
                        {"mean_verifications", sum[5] / n}, {"mean_detections", sum[6] / n},
                        {"stopped_at_budget_fraction", sum[7] / n}, {"mean_time_extract_s", sum[8] / n},
                        {"mean_time_search_s", sum[9] / n}, {"mean_time_pose_s", sum[10] / n},
-                       {"mean_work_units", sum[11] / n},
+                       {"mean_work_units", sum[11] / n}, {"mean_cpu_extract_s", sum[12] / n},
+                       {"mean_cpu_search_s", sum[13] / n},
                        {"median_time_total_s", totals.empty() ? 0.0 : totals[totals.size() / 2]}};
   return nlohmann::json{{"training", tr}, {"detection", de}}.dump();
 }
