@@ -6,6 +6,7 @@
 
 #include "detectors/external.h"
 #include "detectors/gt_perturbed.h"
+#include "detectors/local_shape/local_shape_detector.h"
 #include "detectors/tod/tod_detector.h"
 
 namespace testbed {
@@ -49,6 +50,12 @@ const std::vector<Entry>& Registry() {
                  [](DetectorParams p, std::shared_ptr<const GroundTruthOracle> o) {
                    return std::make_unique<GtPerturbedDetector>(std::move(p), std::move(o));
                  }});
+    e.push_back({{"local-shape",
+                  "paper 002 local shape descriptors (SI, 3DSC, FPFH, USC, SHOT, ROPS from PCL): scene mesh, "
+                  "voxel seeds, FLANN ratio matching, quality-weighted RANSAC + ICP",
+                  DetectorInfo::Kind::kPipeline, LocalShapeParamSpecs()},
+                 [](DetectorParams p) { return std::make_unique<LocalShapeDetector>(std::move(p)); },
+                 nullptr});
     e.push_back({{"null", "detects nothing (the floor of every score)",
                   DetectorInfo::Kind::kPipeline, {}},
                  [](DetectorParams p) { return std::make_unique<NullDetector>(std::move(p)); },

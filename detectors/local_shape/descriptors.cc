@@ -1,0 +1,275 @@
+// PCL-heavy translation unit: every descriptor estimator is one of PCL's precompiled
+// instantiations (PointXYZ, Normal, the standard signature types).
+#include "detectors/local_shape/descriptors.h"
+
+#include <cmath>
+#include <limits>
+#include <mutex>
+#include <stdexcept>
+
+#include <pcl/console/print.h>
+#include <pcl/features/3dsc.h>
+#include <pcl/features/fpfh.h>
+#include <pcl/features/rops_estimation.h>
+#include <pcl/features/shot.h>
+#include <pcl/features/spin_image.h>
+#include <pcl/features/usc.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
+
+#include "core/parallel.h"
+#include "detectors/local_shape/surface.h"
+#include <pcl/features/fpfh_omp.h>
+
+namespace testbed {
+namespace local_shape {
+namespace {
+
+constexpr int kChunk = 64;  // seeds per estimator call (fixed: results independent of threads)
+
+struct PclSurface {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud{new pcl::PointCloud<pcl::PointXYZ>};
+  pcl::PointCloud<pcl::Normal>::Ptr normals{new pcl::PointCloud<pcl::Normal>};
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree{new pcl::search::KdTree<pcl::PointXYZ>(false)};
+  std::vector<pcl::Vertices> triangles;
+};
+
+PclSurface ToPcl(const Mesh& mesh, bool with_triangles) {
+  PclSurface s;
+  s.cloud->resize(mesh.positions.size());
+  s.normals->resize(mesh.positions.size());
+  for (size_t i = 0; i < mesh.positions.size(); ++i) {
+    (*s.cloud)[i].getVector3fMap() = mesh.positions[i];
+    (*s.normals)[i].getNormalVector3fMap() = mesh.normals[i];
+    (*s.normals)[i].curvature = 0;
+  }
+  s.tree->setInputCloud(s.cloud);
+  if (with_triangles) {
+    s.triangles.resize(mesh.triangles.size());
+    for (size_t t = 0; t < mesh.triangles.size(); ++t)
+      s.triangles[t].vertices = {mesh.triangles[t][0], mesh.triangles[t][1], mesh.triangles[t][2]};
+  }
+  return s;
+}
+
+template <typename Estimator>
+void SetCommon(Estimator& e, const PclSurface& s, const pcl::IndicesPtr& idx, double radius_m) {
+  e.setInputCloud(s.cloud);
+  e.setIndices(idx);
+  e.setSearchMethod(s.tree);
+  e.setRadiusSearch(radius_m);
+}
+
+// Copies `n` floats of each output signature into rows [first, first + size) of `out`.
+template <typename Cloud, typename Get>
+void CopyRows(const Cloud& features, int first, int n, cv::Mat* out, Get get) {
+  for (size_t i = 0; i < features.size(); ++i) {
+    float* row = out->ptr<float>(first + static_cast<int>(i));
+    const float* src = get(features[i]);
+    for (int k = 0; k < n; ++k) row[k] = src[k];
+  }
+}
+
+void DescribeChunk(const PclSurface& s, const pcl::IndicesPtr& idx, Descriptor d, double r, int first,
+                   cv::Mat* out, int threads = 1) {
+  const int n = DescriptorLength(d);
+  switch (d) {
+    case Descriptor::kSI: {
+      pcl::SpinImageEstimation<pcl::PointXYZ, pcl::Normal, pcl::Histogram<153>> e(8, 0.5, 0);
+      SetCommon(e, s, idx, r);
+      e.setInputNormals(s.normals);
+      pcl::PointCloud<pcl::Histogram<153>> f;
+      e.compute(f);
+      CopyRows(f, first, n, out, [](const pcl::Histogram<153>& h) { return h.histogram; });
+      break;
+    }
+    case Descriptor::k3DSC: {
+      pcl::ShapeContext3DEstimation<pcl::PointXYZ, pcl::Normal, pcl::ShapeContext1980> e(false);
+      SetCommon(e, s, idx, r);
+      e.setInputNormals(s.normals);
+      e.setMinimalRadius(r / 10);
+      e.setPointDensityRadius(r / 5);
+      pcl::PointCloud<pcl::ShapeContext1980> f;
+      e.compute(f);
+      CopyRows(f, first, n, out, [](const pcl::ShapeContext1980& h) { return h.descriptor; });
+      break;
+    }
+    case Descriptor::kFPFH: {
+      pcl::FPFHEstimationOMP<pcl::PointXYZ, pcl::Normal, pcl::FPFHSignature33> e(static_cast<unsigned>(std::max(1, threads)));
+      SetCommon(e, s, idx, r);
+      e.setInputNormals(s.normals);
+      pcl::PointCloud<pcl::FPFHSignature33> f;
+      e.compute(f);
+      CopyRows(f, first, n, out, [](const pcl::FPFHSignature33& h) { return h.histogram; });
+      break;
+    }
+    case Descriptor::kUSC: {
+      pcl::UniqueShapeContext<pcl::PointXYZ, pcl::UniqueShapeContext1960, pcl::ReferenceFrame> e;
+      SetCommon(e, s, idx, r);
+      e.setMinimalRadius(r / 10);
+      e.setPointDensityRadius(r / 5);
+      e.setLocalRadius(r);
+      pcl::PointCloud<pcl::UniqueShapeContext1960> f;
+      e.compute(f);
+      CopyRows(f, first, n, out, [](const pcl::UniqueShapeContext1960& h) { return h.descriptor; });
+      break;
+    }
+    case Descriptor::kSHOT: {
+      pcl::SHOTEstimation<pcl::PointXYZ, pcl::Normal, pcl::SHOT352, pcl::ReferenceFrame> e;
+      SetCommon(e, s, idx, r);
+      e.setInputNormals(s.normals);
+      pcl::PointCloud<pcl::SHOT352> f;
+      e.compute(f);
+      CopyRows(f, first, n, out, [](const pcl::SHOT352& h) { return h.descriptor; });
+      break;
+    }
+    case Descriptor::kROPS: {
+      pcl::ROPSEstimation<pcl::PointXYZ, pcl::Histogram<135>> e;
+      SetCommon(e, s, idx, r);
+      e.setNumberOfPartitionBins(5);
+      e.setNumberOfRotations(3);
+      e.setSupportRadius(static_cast<float>(r));
+      e.setTriangles(s.triangles);
+      pcl::PointCloud<pcl::Histogram<135>> f;
+      e.compute(f);
+      CopyRows(f, first, n, out, [](const pcl::Histogram<135>& h) { return h.histogram; });
+      break;
+    }
+  }
+}
+
+}  // namespace
+
+Descriptor ParseDescriptor(const std::string& name) {
+  for (Descriptor d : AllDescriptors())
+    if (DescriptorName(d) == name) return d;
+  throw std::invalid_argument("unknown descriptor '" + name + "' (si, 3dsc, fpfh, usc, shot, rops)");
+}
+
+std::string DescriptorName(Descriptor d) {
+  switch (d) {
+    case Descriptor::kSI: return "si";
+    case Descriptor::k3DSC: return "3dsc";
+    case Descriptor::kFPFH: return "fpfh";
+    case Descriptor::kUSC: return "usc";
+    case Descriptor::kSHOT: return "shot";
+    case Descriptor::kROPS: return "rops";
+  }
+  return "";
+}
+
+std::string DescriptorLabel(Descriptor d) {
+  switch (d) {
+    case Descriptor::kSI: return "SI";
+    case Descriptor::k3DSC: return "3DSC";
+    case Descriptor::kFPFH: return "FPFH";
+    case Descriptor::kUSC: return "USC";
+    case Descriptor::kSHOT: return "SHOT";
+    case Descriptor::kROPS: return "ROPS";
+  }
+  return "";
+}
+
+const std::vector<Descriptor>& AllDescriptors() {
+  static const std::vector<Descriptor> all = {Descriptor::kSI,  Descriptor::k3DSC, Descriptor::kFPFH,
+                                              Descriptor::kUSC, Descriptor::kSHOT, Descriptor::kROPS};
+  return all;
+}
+
+double RadiusMultiplier(Descriptor d) {
+  switch (d) {
+    case Descriptor::kSI: return 20;
+    case Descriptor::k3DSC: return 22.5;
+    case Descriptor::kFPFH: return 17.5;
+    case Descriptor::kUSC: return 25;
+    case Descriptor::kSHOT: return 17.5;
+    case Descriptor::kROPS: return 20;
+  }
+  return 0;
+}
+
+int DescriptorLength(Descriptor d) {
+  switch (d) {
+    case Descriptor::kSI: return 153;
+    case Descriptor::k3DSC: return 1980;
+    case Descriptor::kFPFH: return 33;
+    case Descriptor::kUSC: return 1960;
+    case Descriptor::kSHOT: return 352;
+    case Descriptor::kROPS: return 135;
+  }
+  return 0;
+}
+
+namespace {
+
+// 3DSC and USC weight every neighbour by its local density (a radius search per
+// neighbour): they read a search surface thinned to one point per `2 x resolution`
+// voxel, with the seeds themselves first (PCL indexes their normals by input index).
+Mesh ThinnedWithSeedsFirst(const Mesh& mesh, const std::vector<int>& seeds, double voxel_m,
+                           std::vector<int>* new_seeds) {
+  Mesh out;
+  new_seeds->clear();
+  for (int i : seeds) {
+    new_seeds->push_back(static_cast<int>(out.positions.size()));
+    out.positions.push_back(mesh.positions[static_cast<size_t>(i)]);
+    out.normals.push_back(mesh.normals[static_cast<size_t>(i)]);
+  }
+  for (int i : VoxelSeeds(mesh.positions, voxel_m)) {
+    out.positions.push_back(mesh.positions[static_cast<size_t>(i)]);
+    out.normals.push_back(mesh.normals[static_cast<size_t>(i)]);
+  }
+  return out;
+}
+
+}  // namespace
+
+cv::Mat ComputeDescriptors(const Mesh& mesh_in, const std::vector<int>& seeds_in, Descriptor d, double radius_m,
+                           int threads, double thin_voxel_m) {
+  static std::once_flag quiet;
+  std::call_once(quiet, [] { pcl::console::setVerbosityLevel(pcl::console::L_ERROR); });
+  cv::Mat out(static_cast<int>(seeds_in.size()), DescriptorLength(d), CV_32F,
+              cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  if (seeds_in.empty() || mesh_in.positions.size() < 3) return out;
+  const bool thin = (d == Descriptor::k3DSC || d == Descriptor::kUSC) && thin_voxel_m > 0;
+  std::vector<int> seeds = seeds_in;
+  Mesh thinned;
+  if (thin) thinned = ThinnedWithSeedsFirst(mesh_in, seeds_in, thin_voxel_m, &seeds);
+  const Mesh& mesh = thin ? thinned : mesh_in;
+  const PclSurface s = ToPcl(mesh, d == Descriptor::kROPS);
+  if (d == Descriptor::kFPFH) {
+    // One call: FPFH first computes the simplified histograms of every neighbour of every
+    // seed, shared between seeds (OpenMP inside PCL; per-point results, thread-independent).
+    pcl::IndicesPtr idx(new pcl::Indices(seeds.begin(), seeds.end()));
+    try {
+      DescribeChunk(s, idx, d, radius_m, 0, &out, threads <= 0 ? 2 : threads);
+    } catch (const std::exception&) {
+    }
+    return out;
+  }
+  const size_t chunks = (seeds.size() + kChunk - 1) / kChunk;
+  ParallelFor(chunks, threads, [&](std::size_t c) {
+    const size_t begin = c * kChunk, end = std::min(seeds.size(), begin + kChunk);
+    pcl::IndicesPtr idx(new pcl::Indices(seeds.begin() + static_cast<long>(begin), seeds.begin() + static_cast<long>(end)));
+    try {
+      DescribeChunk(s, idx, d, radius_m, static_cast<int>(begin), &out);
+    } catch (const std::exception&) {
+      // PCL throws on degenerate supports (e.g. spin images with too few points): the
+      // chunk's rows stay NaN and are skipped.
+    }
+  });
+  return out;
+}
+
+bool RowIsValid(const cv::Mat& descriptors, int row) {
+  const float* p = descriptors.ptr<float>(row);
+  double sum = 0;
+  for (int k = 0; k < descriptors.cols; ++k) {
+    if (!std::isfinite(p[k])) return false;
+    sum += std::abs(p[k]);
+  }
+  return sum > 0;
+}
+
+}  // namespace local_shape
+}  // namespace testbed
