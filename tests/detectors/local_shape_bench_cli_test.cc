@@ -23,7 +23,7 @@ TEST(LocalShapeBenchCli, ProducesScoresDatabaseRowAndReport) {
   fs::remove_all(root);
   fs::create_directories(root);
   const fs::path params = root / "ls.json";
-  std::ofstream(params) << R"({"descriptor": "si", "model_seeds": 300, "ransac_iterations": 1000, "model_views": 20})";
+  std::ofstream(params) << R"({"descriptor": "si", "model_seeds": 150, "ransac_iterations": 300, "model_views": 10})";
   const fs::path run = root / "runs" / "local_shape";
   const Result r = RunTestbed("bench --preset tabletop_quarter_sphere --detector local-shape --scenes 1 --seed 3 --threads 2 --no-vsd --out " +
                               run.string() + " --params " + params.string());

@@ -385,7 +385,9 @@ TEST(GlRasterizer, AgreesWithEmbreeRayCasterOnRandomScenes) {
 
 TEST(GlRasterizer, AgreesWithEmbreeOnBuiltinTexturedModels) {
   const ModelLibrary lib = ModelLibrary::Builtin();
-  const std::vector<int> ids = lib.Ids();
+  std::vector<int> ids;  // the table-top catalogue (1-17), not paper 004's shop-floor items
+  for (int id : lib.Ids())
+    if (id < 50) ids.push_back(id);
   ASSERT_FALSE(ids.empty());
   GlRasterizer gl(lib);
   Renderer rc(lib);
