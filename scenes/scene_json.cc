@@ -19,6 +19,19 @@ std::string PreciseNumberText(double v) {
 
 namespace {
 
+// Positions are metres within +-10 km of the world origin: beyond that a pose is a typo
+// (1e308 m would write null millimetres into BOP files).
+constexpr double kMaxPositionM = 10000;
+
+Eigen::Vector3d Position(const JsonCursor& c) {
+  const Eigen::Vector3d p = c.Vec3();
+  if (!(p.cwiseAbs().maxCoeff() <= kMaxPositionM)) {
+    c.Fail("must be within +-10000 m of the origin, got [" + JsonNumberText(p.x()) + ", " +
+           JsonNumberText(p.y()) + ", " + JsonNumberText(p.z()) + "]");
+  }
+  return p;
+}
+
 constexpr double kKeepTolerance = 1e-6;     // orthonormal as written
 constexpr double kRepairTolerance = 1e-4;   // re-orthonormalised
 
@@ -48,6 +61,8 @@ Eigen::Isometry3d ParsePose(const JsonCursor& c, bool allow_look_at) {
     }
     pose.linear() = CheckRotation(c, M.topLeftCorner<3, 3>());
     pose.translation() = M.topRightCorner<3, 1>();
+    if (!(pose.translation().cwiseAbs().maxCoeff() <= kMaxPositionM))
+      c.Fail("translation must be within +-10000 m of the origin");
     return pose;
   }
   if (!c.value->is_object()) {
@@ -57,8 +72,8 @@ Eigen::Isometry3d ParsePose(const JsonCursor& c, bool allow_look_at) {
     JsonObject o(c, {"look_at"});
     const JsonCursor la = o.Required("look_at");
     JsonObject l(la, {"eye", "target", "up"});
-    const Eigen::Vector3d eye = l.Required("eye").Vec3();
-    const Eigen::Vector3d target = l.Required("target").Vec3();
+    const Eigen::Vector3d eye = Position(l.Required("eye"));
+    const Eigen::Vector3d target = Position(l.Required("target"));
     Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
     if (auto u = l.Optional("up")) {
       up = u->Vec3();
@@ -92,7 +107,7 @@ Eigen::Isometry3d ParsePose(const JsonCursor& c, bool allow_look_at) {
     }
     pose.linear() = quat.normalized().toRotationMatrix();
   }
-  if (auto t = o.Optional("t")) pose.translation() = t->Vec3();
+  if (auto t = o.Optional("t")) pose.translation() = Position(*t);
   return pose;
 }
 

@@ -179,6 +179,14 @@ TEST(SceneIo, BadInputNamesFileAndPath) {
     j["cameras"][0]["name"] = "left.cam_2-a";
     EXPECT_EQ(ErrorOf(j), "");
   }
+  {  // absurd positions (issue 19, item 6: 1e308 m wrote null millimetres)
+    json j = base;
+    j["instances"][0]["world_from_obj"]["t"] = {1e308, 0, 0};
+    ExpectError(j, "/instances/0/world_from_obj/t", "must be within +-10000 m of the origin");
+    j = base;
+    j["instances"][0]["world_from_obj"]["t"] = {9999, 0, 0};
+    EXPECT_EQ(ErrorOf(j), "");
+  }
   {  // unknown keys, at the root and nested
     json j = base;
     j["colour"] = 1;
