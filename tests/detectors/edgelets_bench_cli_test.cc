@@ -20,17 +20,14 @@ using cli_test::Result;
 using cli_test::RunTestbed;
 
 TEST(EdgeletsBenchCli, ToolsTexturelessProducesScoresDatabaseRowAndReport) {
-  const fs::path root = fs::temp_directory_path() / ("edgelets_bench_cli_" + std::to_string(::getpid()));
-  fs::remove_all(root);
-  fs::create_directories(root);
+  const fs::path root = cli_test::MakeTempRoot("edgelets_bench_cli");
   const fs::path params = root / "edgelets.json";
   std::ofstream(params) << R"({"views": 10, "random_paths": 30, "time_budget_ms": 300, "budget_clock": "work"})";
   const fs::path run = root / "runs" / "edgelets";
   const Result r = RunTestbed("bench --preset tools_textureless --detector edgelets --scenes 4 --seed 5 --threads 2 --no-vsd --out " +
                               run.string() + " --params " + params.string());
   ASSERT_EQ(r.code, 0) << r.out;
-  std::ifstream in(run / "SCORES.json");
-  const nlohmann::json s = nlohmann::json::parse(in);
+  const nlohmann::json s = cli_test::ReadJson(run / "SCORES.json");
   EXPECT_EQ(s.at("detector"), "edgelets");
   ASSERT_TRUE(s.contains("detection_rate")) << s.dump();
   ASSERT_TRUE(s.contains("fppi")) << s.dump();

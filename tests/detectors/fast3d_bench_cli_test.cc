@@ -19,17 +19,14 @@ using cli_test::Result;
 using cli_test::RunTestbed;
 
 TEST(Fast3dBenchCli, PatternProducesPlaceScoresDatabaseRowAndReport) {
-  const fs::path root = fs::temp_directory_path() / ("fast3d_bench_cli_" + std::to_string(::getpid()));
-  fs::remove_all(root);
-  fs::create_directories(root);
+  const fs::path root = cli_test::MakeTempRoot("fast3d_bench_cli");
   const fs::path params = root / "fast3d.json";
   std::ofstream(params) << R"({"places_preset": "p001_pattern"})";
   const fs::path run = root / "runs" / "fast3d";
   const Result r = RunTestbed("bench --preset p001_pattern --detector fast3d --scenes 1 --seed 3 --threads 2 --no-vsd --out " +
                               run.string() + " --params " + params.string());
   ASSERT_EQ(r.code, 0) << r.out;
-  std::ifstream in(run / "SCORES.json");
-  const nlohmann::json s = nlohmann::json::parse(in);
+  const nlohmann::json s = cli_test::ReadJson(run / "SCORES.json");
   EXPECT_EQ(s.at("detector"), "fast3d");
   ASSERT_TRUE(s.contains("place_localisation_rate")) << s.dump();
   // 6 views at -75..75 deg; a broken pipeline localises none (seeds 1-3 gave 5-6 of 6).

@@ -19,9 +19,7 @@ using cli_test::Result;
 using cli_test::RunTestbed;
 
 TEST(LocalShapeBenchCli, ProducesScoresDatabaseRowAndReport) {
-  const fs::path root = fs::temp_directory_path() / ("local_shape_bench_cli_" + std::to_string(::getpid()));
-  fs::remove_all(root);
-  fs::create_directories(root);
+  const fs::path root = cli_test::MakeTempRoot("local_shape_bench_cli");
   const fs::path params = root / "ls.json";
   std::ofstream(params) << R"({"descriptor": "si", "model_seeds": 150, "ransac_iterations": 300, "model_views": 10})";
   const fs::path run = root / "runs" / "local_shape";
@@ -29,8 +27,7 @@ TEST(LocalShapeBenchCli, ProducesScoresDatabaseRowAndReport) {
                               run.string() + " --params " + params.string());
   ASSERT_EQ(r.code, 0) << r.out;
   ASSERT_TRUE(fs::exists(run / "SCORES.json")) << r.out;
-  std::ifstream in(run / "SCORES.json");
-  const nlohmann::json s = nlohmann::json::parse(in);
+  const nlohmann::json s = cli_test::ReadJson(run / "SCORES.json");
   EXPECT_EQ(s.at("detector"), "local-shape");
   EXPECT_TRUE(s.contains("bop19_average_recall")) << s.dump();
   EXPECT_EQ(s.at("images").get<int>(), 11) << s.dump();

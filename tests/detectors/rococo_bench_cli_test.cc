@@ -20,9 +20,7 @@ using cli_test::Result;
 using cli_test::RunTestbed;
 
 TEST(RococoBenchCli, EachModeProducesBoxScoresDatabaseRowAndReport) {
-  const fs::path root = fs::temp_directory_path() / ("rococo_bench_cli_" + std::to_string(::getpid()));
-  fs::remove_all(root);
-  fs::create_directories(root);
+  const fs::path root = cli_test::MakeTempRoot("rococo_bench_cli");
   // The shipped preset with a 2-frame trajectory.
   nlohmann::json preset = nlohmann::json::parse(std::ifstream(testbed::AssetsDir() / "scenes" / "rococo_objects.json"));
   preset["name"] = "rococo_objects_short";
@@ -36,8 +34,7 @@ TEST(RococoBenchCli, EachModeProducesBoxScoresDatabaseRowAndReport) {
                                 " --scenes 1 --seed 4 --threads 2 --no-vsd --out " + run.string() + " --params " +
                                 (root / "params.json").string());
     ASSERT_EQ(r.code, 0) << r.out;
-    std::ifstream in(run / "SCORES.json");
-    const nlohmann::json s = nlohmann::json::parse(in);
+    const nlohmann::json s = cli_test::ReadJson(run / "SCORES.json");
     EXPECT_EQ(s.at("detector"), name);
     ASSERT_TRUE(s.contains("detection_rate")) << s.dump();  // 2D boxes reached the scores
     ASSERT_TRUE(s.contains("fppi")) << s.dump();

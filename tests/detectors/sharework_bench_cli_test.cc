@@ -15,20 +15,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using cli_test::ReadJson;
 using cli_test::Result;
 using cli_test::RunTestbed;
-
-nlohmann::json ReadJson(const fs::path& p) {
-  std::ifstream in(p);
-  return nlohmann::json::parse(in);
-}
 
 // The issue's command on the shopfloor preset (2K, four cameras, 3 time steps): one
 // scene, two background frames, segmentation only (classification has its own case).
 TEST(ShareworkBenchCli, ShopfloorProducesScoresDatabaseRowAndReport) {
-  const fs::path root = fs::temp_directory_path() / ("sharework_bench_cli_" + std::to_string(::getpid()));
-  fs::remove_all(root);
-  fs::create_directories(root);
+  const fs::path root = cli_test::MakeTempRoot("sharework_bench_cli");
   const fs::path params = root / "sharework.json";
   std::ofstream(params) << R"({"classify": false, "background_frames": 2})";
   const fs::path run = root / "runs" / "sharework";
@@ -54,9 +48,7 @@ TEST(ShareworkBenchCli, ShopfloorProducesScoresDatabaseRowAndReport) {
 // The paper's nine items at a quarter of 2K, classification trained on the pipeline's
 // own segments (6 placements per item).
 TEST(ShareworkBenchCli, PaperItemsSegmentedAndClassified) {
-  const fs::path root = fs::temp_directory_path() / ("sharework_bench_items_" + std::to_string(::getpid()));
-  fs::remove_all(root);
-  fs::create_directories(root);
+  const fs::path root = cli_test::MakeTempRoot("sharework_bench_items");
   const fs::path params = root / "sharework.json";
   std::ofstream(params) << R"({"background_frames": 3, "train_placements": 6, "train_cache": "none"})";
   const fs::path run = root / "runs" / "items";
