@@ -263,6 +263,15 @@ int JsonCursor::Int() const {
   Fail("must be an integer, got " + JsonTypeName(*value));
 }
 
+int JsonCursor::IntIn(int lo, int hi) const {
+  const int v = Int();
+  if (v < lo || v > hi) {
+    Fail("must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+         std::to_string(v));
+  }
+  return v;
+}
+
 bool JsonCursor::Bool() const {
   if (!value->is_boolean()) Fail("must be true or false, got " + JsonTypeName(*value));
   return value->get<bool>();

@@ -64,6 +64,7 @@ struct JsonCursor {
   double PositiveDouble() const;         // > 0
   double NonNegativeDouble() const;      // >= 0
   int Int() const;                       // integer (no fraction), fits int
+  int IntIn(int lo, int hi) const;       // integer in [lo, hi] ("must be in [lo, hi], got v")
   bool Bool() const;
   std::string String() const;
   std::size_t ArraySize() const;         // requires an array

@@ -11,6 +11,7 @@ add_library(testbed_models
   primitives.cc
   label_art.cc
   textures.cc
+  image_decode.cc
   procedural.cc
   sharework_items.cc
 )
@@ -20,7 +21,9 @@ find_path(STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb)
 if(STB_INCLUDE_DIR)
   target_include_directories(testbed_models SYSTEM PRIVATE ${STB_INCLUDE_DIR})
 endif()
+find_package(PNG REQUIRED)
 target_link_libraries(testbed_models
   PUBLIC testbed_core Eigen3::Eigen
+  PRIVATE PNG::PNG
   PRIVATE TinyGLTF::TinyGLTF assimp::assimp nlohmann_json::nlohmann_json
           opencv_core opencv_imgproc opencv_imgcodecs)

@@ -11,6 +11,7 @@
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
 
+#include "models/image_decode.h"
 #include "models/model_io.h"
 #include "models/model_io_internal.h"
 
@@ -87,9 +88,13 @@ const aiScene* ReadAssimpScene(Assimp::Importer& importer, const fs::path& file,
 std::shared_ptr<const Texture> EmbeddedTexture(const aiTexture* emb, const fs::path& file,
                                                const std::string& name) {
   if (emb->mHeight == 0) {
-    cv::Mat buf(1, static_cast<int>(emb->mWidth), CV_8U, reinterpret_cast<void*>(emb->pcData));
-    cv::Mat img = cv::imdecode(buf, cv::IMREAD_COLOR);
-    if (img.empty()) Fail(file, "cannot decode embedded texture '" + name + "'");
+    cv::Mat img;
+    try {
+      img = DecodeImage(reinterpret_cast<const unsigned char*>(emb->pcData), emb->mWidth, cv::IMREAD_COLOR,
+                        "embedded texture '" + name + "'");
+    } catch (const std::runtime_error& e) {
+      Fail(file, std::string("cannot decode ") + e.what());
+    }
     return std::make_shared<Texture>(TextureFromMat(img));
   }
   auto t = std::make_shared<Texture>();

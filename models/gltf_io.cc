@@ -9,6 +9,7 @@
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
 
+#include "models/image_decode.h"
 #include "models/model_io.h"
 #include "models/model_io_internal.h"
 
@@ -184,9 +185,13 @@ std::shared_ptr<const Texture> GltfReader::ImageTexture(int image_index) {
   const tinygltf::Image& im = model_.images.at(image_index);
   std::shared_ptr<const Texture> t;
   if (!im.image.empty() && im.width == 0) {
-    cv::Mat buf(1, static_cast<int>(im.image.size()), CV_8U, const_cast<unsigned char*>(im.image.data()));
-    cv::Mat img = cv::imdecode(buf, cv::IMREAD_UNCHANGED);
-    if (img.empty()) Fail(file_, "cannot decode image " + std::to_string(image_index) + " '" + im.uri + "'");
+    cv::Mat img;
+    try {
+      img = DecodeImage(im.image.data(), im.image.size(), cv::IMREAD_UNCHANGED,
+                        "image " + std::to_string(image_index) + " '" + im.uri + "'");
+    } catch (const std::runtime_error& e) {
+      Fail(file_, std::string("cannot decode ") + e.what());
+    }
     t = std::make_shared<Texture>(TextureFromMat(img));
   } else if (!im.image.empty() && im.width > 0) {  // already decoded pixels
     auto tex = std::make_shared<Texture>();

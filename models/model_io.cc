@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "models/image_decode.h"
 #include "models/model_io_internal.h"
 
 namespace testbed {
@@ -163,8 +164,12 @@ std::string SafeName(const std::string& s, const std::string& fallback) {
 
 Texture LoadTexture(const fs::path& file) {
   if (!fs::is_regular_file(file)) Fail(file, "texture file does not exist");
-  cv::Mat img = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
-  if (img.empty()) Fail(file, "cannot decode texture image");
+  cv::Mat img;
+  try {
+    img = ReadImageFile(file, cv::IMREAD_UNCHANGED);
+  } catch (const std::runtime_error& e) {
+    Fail(file, std::string("cannot decode texture image (") + e.what() + ")");
+  }
   return TextureFromMat(img);
 }
 

@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -89,6 +90,8 @@ Property ParseProperty(std::istringstream& ls, const fs::path& file, int line_no
     if (!ScalarType(t, &p.size, &p.kind)) fail("unknown property type '" + t + "'");
   }
   if (p.name.empty()) fail("property without a name");
+  std::string extra;
+  if (ls >> extra) fail("unexpected '" + extra + "' after property '" + p.name + "'");
   return p;
 }
 
@@ -134,7 +137,11 @@ Header ParseHeader(std::istream& in, const fs::path& file) {
       h.elements.push_back(e);
     } else if (key == "property") {
       if (h.elements.empty()) fail("property before any element");
-      h.elements.back().props.push_back(ParseProperty(ls, file, line_no));
+      Element& e = h.elements.back();
+      e.props.push_back(ParseProperty(ls, file, line_no));
+      for (std::size_t k = 0; k + 1 < e.props.size(); ++k)
+        if (e.props[k].name == e.props.back().name)
+          fail("element '" + e.name + "' has property '" + e.props.back().name + "' twice");
     } else {
       fail("unknown header keyword '" + key + "'");
     }
@@ -148,10 +155,37 @@ class BodyReader {
  public:
   BodyReader(std::istream& in, Format format) : in_(in), format_(format) {}
 
-  // Next value of a property type; false at the end of the file.
+  // ASCII: the record's line (every record is one line, as assimp reads it); false at
+  // the end of the file. Binary: always true.
+  bool BeginRecord() {
+    if (format_ != Format::kAscii) return true;
+    std::string line;
+    do {
+      if (!std::getline(in_, line)) return false;
+    } while (line.find_first_not_of(" \t\r") == std::string::npos);
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    // assimp splits ASCII records at spaces and tabs only: any other control character
+    // (a form feed, a NUL) would shift its values against ours.
+    control_ = 0;
+    for (unsigned char c : line)
+      if (c < 0x20 && c != '\t') control_ = c ? c : 0x100;
+    line_.clear();
+    line_.str(line);
+    return true;
+  }
+  // ASCII: the control character (0x100 for NUL) on the record's line, 0 when none.
+  int control() const { return control_; }
+  // ASCII: true when the record's line holds no value beyond the header's properties.
+  bool EndRecord() {
+    if (format_ != Format::kAscii) return true;
+    std::string extra;
+    return !(line_ >> extra);
+  }
+
+  // Next value of a property type; false at the end of the file (ASCII: of the line).
   bool Next(int size, char kind, double* v) {
     if (format_ == Format::kAscii) {
-      if (!(in_ >> token_)) return false;
+      if (!(line_ >> token_)) return false;
       char* end = nullptr;
       *v = std::strtod(token_.c_str(), &end);
       bad_ = end == token_.c_str() || *end != '\0';
@@ -163,6 +197,7 @@ class BodyReader {
     *v = Decode(b.data(), size, kind);
     return true;
   }
+  bool ascii() const { return format_ == Format::kAscii; }
   // The last ASCII value was not a number (its text: token()).
   bool bad() const { return bad_; }
   const std::string& token() const { return token_; }
@@ -195,6 +230,8 @@ class BodyReader {
   }
   std::istream& in_;
   Format format_;
+  std::istringstream line_;
+  int control_ = 0;
   std::string token_;
   bool bad_ = false;
 };
@@ -206,19 +243,27 @@ void CheckElement(const Element& e, std::uint64_t vertex_count, BodyReader& body
     auto where = [&] {
       return "PLY element '" + e.name + "' record " + std::to_string(r) + " of " + std::to_string(e.count);
     };
+    const char* ends = body.ascii() ? ": the record's line ends early" : ": the file ends (truncated)";
+    if (!body.BeginRecord()) Fail(file, where() + ": the file ends (truncated)");
+    if (body.control()) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "0x%02X", body.control() & 0xFF);
+      Fail(file, where() + ": control character " + hex + " in an ASCII record");
+    }
     for (const Property& p : e.props) {
       double v = 0;
       std::uint64_t n = 1;
       if (p.list) {
-        if (!body.Next(p.count_size, p.count_kind, &v)) Fail(file, where() + ": the file ends (truncated)");
+        if (!body.Next(p.count_size, p.count_kind, &v)) Fail(file, where() + ends);
         if (!(v >= 0 && v <= kMaxListLength) || v != std::floor(v))
           Fail(file, where() + ": list '" + p.name + "' length " + std::to_string(v) + " outside 0..65535");
         n = static_cast<std::uint64_t>(v);
       }
       const bool indices = is_face && (p.name == "vertex_indices" || p.name == "vertex_index");
+      if (indices && n < 3) Fail(file, where() + ": a face of " + std::to_string(n) + " vertices (at least 3)");
       const bool position = is_vertex && (p.name == "x" || p.name == "y" || p.name == "z");
       for (std::uint64_t k = 0; k < n; ++k) {
-        if (!body.Next(p.size, p.kind, &v)) Fail(file, where() + ": the file ends (truncated)");
+        if (!body.Next(p.size, p.kind, &v)) Fail(file, where() + ends);
         if (body.bad()) Fail(file, where() + ": '" + body.token() + "' is not a number");
         if (indices && !(v >= 0 && v < static_cast<double>(vertex_count)))
           Fail(file, where() + ": vertex index " + std::to_string(static_cast<long long>(v)) +
@@ -226,6 +271,7 @@ void CheckElement(const Element& e, std::uint64_t vertex_count, BodyReader& body
         if (position && !std::isfinite(v)) Fail(file, where() + ": " + p.name + " is not finite");
       }
     }
+    if (!body.EndRecord()) Fail(file, where() + ": more values on its line than the header's properties");
   }
 }
 

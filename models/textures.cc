@@ -3,11 +3,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <opencv2/core.hpp>
 #include <stdexcept>
 
 #include "core/random.h"
 #include "models/label_art.h"
+#include "models/model_io.h"
 #include "models/model_io_internal.h"
 
 namespace testbed {
@@ -71,8 +73,28 @@ cv::Mat Colorize(const cv::Mat& f, const cv::Vec3f& a, const cv::Vec3f& b) {
 
 }  // namespace
 
+namespace {
+const char* const kKinds = "wood, checker, plain, noise, concrete, carpet";
+}  // namespace
+
+bool IsTextureImagePath(const std::string& name) {
+  if (name.find('/') != std::string::npos || name.find('\\') != std::string::npos) return true;
+  return !std::filesystem::path(name).extension().empty();
+}
+
+std::string TextureNameError(const std::string& name) {
+  if (IsTextureImagePath(name)) return "";
+  for (const char* k : {"wood", "checker", "plain", "noise", "concrete", "carpet"}) {
+    if (name == k) return "";
+  }
+  return "unknown texture kind \"" + name + "\" (valid: " + kKinds + "; or an image path)";
+}
+
+Texture NamedTexture(const std::string& name, int size_px, std::uint64_t seed) {
+  return IsTextureImagePath(name) ? LoadTexture(name) : ProceduralTexture(name, size_px, seed);
+}
+
 Texture ProceduralTexture(const std::string& kind, int size_px, std::uint64_t seed) {
-  static const char* kKinds = "wood, checker, plain, noise, concrete, carpet";
   if (size_px <= 0 || size_px > 16384) {
     throw std::invalid_argument("ProceduralTexture: size_px must be in [1, 16384], got " + std::to_string(size_px));
   }

@@ -10,6 +10,8 @@
 #include <system_error>
 
 #include "core/asset_paths.h"
+#include "core/limits.h"
+#include "models/textures.h"
 #include "scenes/props.h"
 #include "scenes/scene_json.h"
 
@@ -78,16 +80,6 @@ Range ParseCheckedRange(const JsonCursor& c, double lo, double hi, bool lo_open,
 int IntAtLeast(const JsonCursor& c, int lo) {
   const int v = c.Int();
   if (v < lo) c.Fail("must be >= " + std::to_string(lo) + ", got " + std::to_string(v));
-  return v;
-}
-
-// An integer in [lo, hi] ("must be in [LO, HI], got V").
-int IntInRange(const JsonCursor& c, int lo, int hi) {
-  const int v = c.Int();
-  if (v < lo || v > hi) {
-    c.Fail("must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-           std::to_string(v));
-  }
   return v;
 }
 
@@ -183,7 +175,7 @@ void ParseQuarterSphereRig(const JsonCursor& c, RigPreset* r) {
   if (auto v = o.Optional("distance")) q.distance_m = v->PositiveDouble();
   if (auto v = o.Optional("views_per_row")) {
     q.views_per_row.clear();
-    for (std::size_t i = 0, n = v->ArraySize(); i < n; ++i) q.views_per_row.push_back(IntAtLeast(v->At(i), 1));
+    for (std::size_t i = 0, n = v->ArraySize(); i < n; ++i) q.views_per_row.push_back(v->At(i).IntIn(1, limits::kMaxViews));
     if (q.views_per_row.empty()) v->Fail("must list at least one row");
   }
   if (auto v = o.Optional("azimuth_deg")) {
@@ -201,7 +193,7 @@ void ParseQuarterSphereRig(const JsonCursor& c, RigPreset* r) {
 
 void ParseViewSphereRig(const JsonCursor& c, RigPreset* r) {
   JsonObject o(c, {"type", "views", "distance", "hemisphere"});
-  if (auto v = o.Optional("views")) r->view_sphere_views = IntAtLeast(*v, 1);
+  if (auto v = o.Optional("views")) r->view_sphere_views = v->IntIn(1, limits::kMaxViews);
   if (auto v = o.Optional("distance")) r->view_sphere_distance = v->PositiveDouble();
   if (auto v = o.Optional("hemisphere")) r->view_sphere_hemisphere = v->Bool();
 }
@@ -209,7 +201,7 @@ void ParseViewSphereRig(const JsonCursor& c, RigPreset* r) {
 void ParseTurntableRig(const JsonCursor& c, RigPreset* r) {
   JsonObject o(c, {"type", "views", "distance", "elevation_deg", "start_azimuth_deg"});
   TurntableOptions& tt = r->turntable;
-  if (auto v = o.Optional("views")) tt.views = IntAtLeast(*v, 1);
+  if (auto v = o.Optional("views")) tt.views = v->IntIn(1, limits::kMaxViews);
   if (auto v = o.Optional("distance")) tt.distance_m = v->PositiveDouble();
   if (auto v = o.Optional("elevation_deg")) {
     tt.elevation_deg = v->Double();
@@ -222,8 +214,8 @@ void ParseTrajectoryRig(const JsonCursor& c, RigPreset* r) {
   JsonObject o(c, {"type", "frames", "keyframes", "distance", "elevation_deg",
                    "azimuth_sweep_deg", "target_jitter"});
   TrajectoryOptions& tr = r->trajectory;
-  if (auto v = o.Optional("frames")) tr.frames = IntAtLeast(*v, 2);
-  if (auto v = o.Optional("keyframes")) tr.keyframes = IntAtLeast(*v, 2);
+  if (auto v = o.Optional("frames")) tr.frames = v->IntIn(2, limits::kMaxFramesPerScene);
+  if (auto v = o.Optional("keyframes")) tr.keyframes = v->IntIn(2, limits::kMaxFramesPerScene);
   if (auto v = o.Optional("distance")) {
     const Range d = ParseCheckedRange(*v, 0.0, 1e6, true, " metres");
     tr.distance_min = d.min;
@@ -241,8 +233,8 @@ void ParseTrajectoryRig(const JsonCursor& c, RigPreset* r) {
 void ParseShopFloorRig(const JsonCursor& c, RigPreset* r) {
   JsonObject o(c, {"type", "cameras", "size_x", "size_y", "mount_height", "table_height", "frames"});
   ShopFloorOptions& sf = r->shopfloor;
-  if (auto v = o.Optional("frames")) r->shopfloor_frames = IntInRange(*v, 1, 10000);
-  if (auto v = o.Optional("cameras")) sf.cameras = IntAtLeast(*v, 1);
+  if (auto v = o.Optional("frames")) r->shopfloor_frames = v->IntIn(1, limits::kMaxFramesPerScene);
+  if (auto v = o.Optional("cameras")) sf.cameras = v->IntIn(1, limits::kMaxCameras);
   if (auto v = o.Optional("size_x")) sf.size_x = v->PositiveDouble();
   if (auto v = o.Optional("size_y")) sf.size_y = v->PositiveDouble();
   if (auto v = o.Optional("mount_height")) sf.mount_height = v->PositiveDouble();
@@ -448,7 +440,7 @@ void ParsePhysics(const JsonCursor& v, ScenePreset* p) {
   if (!p->drop) v.Fail("needs \"placement\": \"drop\"");
   JsonObject ph(v, {"steps", "time_step", "max_time_s", "friction", "restitution", "drop_gap"});
   SettleOptions& so = p->physics;
-  if (auto w = ph.Optional("steps")) so.steps = IntAtLeast(*w, 1);
+  if (auto w = ph.Optional("steps")) so.steps = w->IntIn(1, limits::kMaxPhysicsSteps);
   if (auto w = ph.Optional("time_step")) {
     so.time_step = w->PositiveDouble();
     if (so.time_step > 0.1) w->Fail("must be <= 0.1 s, got " + Num(so.time_step));
@@ -478,6 +470,8 @@ void ParseStressKnobs(const JsonObject& o, ScenePreset* p) {
   if (auto v = o.Optional("support_textures")) {
     for (std::size_t i = 0, n = v->ArraySize(); i < n; ++i) {
       p->support_textures.push_back(NonEmptyString(v->At(i)));
+      const std::string bad = TextureNameError(p->support_textures.back());
+      if (!bad.empty()) v->At(i).Fail(bad);
     }
     if (p->support_textures.empty()) v->Fail("must list at least one texture");
   }
@@ -485,7 +479,7 @@ void ParseStressKnobs(const JsonObject& o, ScenePreset* p) {
     p->target_visib = true;
     p->visib_fract = ParseCheckedRange(*v, 0.0, 1.0, false, "");
   }
-  if (auto v = o.Optional("visib_attempts")) p->visib_attempts = IntAtLeast(*v, 1);
+  if (auto v = o.Optional("visib_attempts")) p->visib_attempts = v->IntIn(1, limits::kMaxLayoutAttempts);
 }
 
 PersonOptions ParsePerson(const JsonCursor& v) {
@@ -531,16 +525,16 @@ PlacesOptions ParsePlaces(const JsonCursor& v) {
     pl.height = w->PositiveDouble();
     if (pl.height < 2.2) w->Fail("must be >= 2.2 m (doors are 2.15 m), got " + Num(pl.height));
   }
-  if (auto w = po.Optional("places")) pl.places = IntInRange(*w, 1, kMaxPlaces);
-  if (auto w = po.Optional("views_per_place")) pl.views_per_place = IntAtLeast(*w, 1);
+  if (auto w = po.Optional("places")) pl.places = w->IntIn(1, kMaxPlaces);
+  if (auto w = po.Optional("views_per_place")) pl.views_per_place = w->IntIn(1, limits::kMaxViews);
   if (auto w = po.Optional("distance")) pl.distance = ParseCheckedRange(*w, 0.0, 10.0, true, " metres");
   if (auto w = po.Optional("angle_deg")) pl.angle_deg = ParseCheckedRange(*w, -80.0, 80.0, false, " degrees");
   if (auto w = po.Optional("offset")) pl.offset = w->NonNegativeDouble();
   if (auto w = po.Optional("poster_width")) pl.poster_width = w->PositiveDouble();
   if (auto w = po.Optional("poster_height")) pl.poster_height = w->PositiveDouble();
   if (auto w = po.Optional("poster_centre_z")) pl.poster_centre_z = w->PositiveDouble();
-  if (auto w = po.Optional("doors")) pl.doors = IntInRange(*w, 0, 20);
-  if (auto w = po.Optional("cabinets")) pl.cabinets = IntInRange(*w, 0, 20);
+  if (auto w = po.Optional("doors")) pl.doors = w->IntIn(0, 20);
+  if (auto w = po.Optional("cabinets")) pl.cabinets = w->IntIn(0, 20);
   if (auto w = po.Optional("layout_seed")) pl.layout_seed = static_cast<std::uint64_t>(IntAtLeast(*w, 0));
   if (auto w = po.Optional("wall_color")) pl.wall_color = w->Color();
   if (pl.poster_centre_z + 0.5 * pl.poster_height > pl.height) {
@@ -612,7 +606,7 @@ ScenePreset ParsePreset(const std::string& json_text, const std::string& source_
   ParseSupportAndArea(o, &p);
   ParseLook(o, &p);
   p.camera = ParseCameraPreset(o.Required("camera"));
-  if (auto v = o.Optional("frames_per_scene")) p.frames_per_scene = IntAtLeast(*v, 1);
+  if (auto v = o.Optional("frames_per_scene")) p.frames_per_scene = v->IntIn(1, limits::kMaxFramesPerScene);
   ParsePlacement(o, &p);
   ParseStressKnobs(o, &p);
   ParsePropsPlacesAndRig(o, &p);

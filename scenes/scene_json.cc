@@ -5,6 +5,9 @@
 #include <sstream>
 #include <string>
 
+#include "core/limits.h"
+#include "models/textures.h"
+
 namespace testbed {
 namespace scenes_internal {
 
@@ -131,6 +134,8 @@ SupportPlane ParseSupport(const JsonCursor& c) {
   if (auto v = o.Optional("texture")) {
     s.texture = v->String();
     if (s.texture.empty()) v->Fail("must not be empty");
+    const std::string bad = TextureNameError(s.texture);
+    if (!bad.empty()) v->Fail(bad);
   }
   if (auto v = o.Optional("color")) s.color = v->Color();
   if (auto v = o.Optional("texture_scale")) s.texture_scale = v->PositiveDouble();
@@ -191,12 +196,23 @@ Json LightToJson(const Light& l) {
 CameraIntrinsics ParseIntrinsics(const JsonCursor& c) {
   CameraIntrinsics k;
   JsonObject o(c, {"width", "height", "fx", "fy", "cx", "cy"});
-  const JsonCursor w = o.Required("width");
-  k.width = w.Int();
-  if (k.width <= 0) w.Fail("must be > 0, got " + std::to_string(k.width));
+  auto side = [](const JsonCursor& c) {
+    const int v = c.Int();
+    if (v <= 0) c.Fail("must be > 0, got " + std::to_string(v));
+    if (v > limits::kMaxImageSide) {
+      c.Fail("must be <= " + std::to_string(limits::kMaxImageSide) +
+             " pixels (the image size limit), got " + std::to_string(v));
+    }
+    return v;
+  };
+  k.width = side(o.Required("width"));
   const JsonCursor h = o.Required("height");
-  k.height = h.Int();
-  if (k.height <= 0) h.Fail("must be > 0, got " + std::to_string(k.height));
+  k.height = side(h);
+  if (static_cast<long long>(k.width) * k.height > limits::kMaxImagePixels) {
+    h.Fail("width x height must be <= " + std::to_string(limits::kMaxImagePixels) +
+           " pixels (the image size limit), got " + std::to_string(k.width) + " x " +
+           std::to_string(k.height));
+  }
   k.fx = o.Required("fx").PositiveDouble();
   k.fy = o.Required("fy").PositiveDouble();
   k.cx = o.Required("cx").Double();

@@ -9,6 +9,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "models/image_decode.h"
 #include "sim/bop_common.h"
 #include "sim/bop_dataset.h"
 
@@ -201,9 +202,7 @@ void LoadSceneGtInfo(const fs::path& p, BopScene& scene) {
 }
 
 cv::Mat ReadImage(const fs::path& p, int flags) {
-  cv::Mat m = cv::imread(p.string(), flags);
-  if (m.empty()) throw std::runtime_error(p.string() + ": cannot read image");
-  return m;
+  return ReadImageFile(p, flags);  // libpng's own messages stay off stderr
 }
 
 const BopImage& ImageOf(const BopScene& scene, int im_id) {

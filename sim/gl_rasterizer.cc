@@ -367,14 +367,7 @@ struct GlRasterizer::Impl {
   GLuint SupportTexture(const std::string& name) {
     auto it = support_textures.find(name);
     if (it != support_textures.end()) return it->second;
-    Texture t;
-    const std::string ext = std::filesystem::path(name).extension().string();
-    if (name.find('/') != std::string::npos || name.find('\\') != std::string::npos ||
-        !ext.empty()) {
-      t = LoadTexture(name);
-    } else {
-      t = ProceduralTexture(name, kSupportTextureSize, kSupportTextureSeed);
-    }
+    const Texture t = NamedTexture(name, kSupportTextureSize, kSupportTextureSeed);
     GLuint tex = 0;
     if (!t.empty() && t.rgb.size() >= static_cast<std::size_t>(t.width) * t.height * 3) {
       tex = UploadTexture(t);

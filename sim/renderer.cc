@@ -222,12 +222,6 @@ inline std::uint8_t ToByte(float x) {
   return static_cast<std::uint8_t>(x * 255.0f + 0.5f);
 }
 
-bool LooksLikeImagePath(const std::string& s) {
-  if (s.find('/') != std::string::npos || s.find('\\') != std::string::npos) return true;
-  const std::string ext = std::filesystem::path(s).extension().string();
-  return !ext.empty();
-}
-
 // Zero-filled image buffers straight from anonymous mmap: the kernel hands out zero
 // pages lazily, so a mask whose object covers a few percent of the image costs a few
 // page faults instead of a memset of the whole image (masks are ~20 images per frame).
@@ -461,13 +455,8 @@ struct Renderer::Impl {
   std::shared_ptr<const Texture> SupportTexture(const std::string& name) {
     auto it = texture_cache.find(name);
     if (it != texture_cache.end()) return it->second;
-    Texture tex;
-    if (LooksLikeImagePath(name)) {
-      tex = LoadTexture(name);
-    } else {
-      tex = ProceduralTexture(name, kSupportTextureSize, kSupportTextureSeed);
-    }
-    auto p = std::make_shared<const Texture>(std::move(tex));
+    auto p = std::make_shared<const Texture>(
+        NamedTexture(name, kSupportTextureSize, kSupportTextureSeed));
     texture_cache.emplace(name, p);
     return p;
   }

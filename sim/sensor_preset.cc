@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "core/asset_paths.h"
+#include "core/limits.h"
 #include "sim/sensor.h"
 #include "sim/sim_json.h"
 
@@ -29,8 +30,14 @@ SensorType ParseSensorType(const JsonCursor& c) {
 CameraIntrinsics ParseSensorIntrinsics(const JsonCursor& c) {
   const JsonObject o(c, {"width", "height", "fx", "fy", "cx", "cy"});
   CameraIntrinsics in;
-  ReadInt(o, "width", &in.width, 1, 100000);
-  ReadInt(o, "height", &in.height, 1, 100000);
+  ReadInt(o, "width", &in.width, 1, limits::kMaxImageSide);
+  ReadInt(o, "height", &in.height, 1, limits::kMaxImageSide);
+  if (static_cast<long long>(in.width) * in.height > limits::kMaxImagePixels) {
+    o.Required(o.Has("height") ? "height" : "width")
+        .Fail("width x height must be <= " + std::to_string(limits::kMaxImagePixels) +
+              " pixels (the image size limit), got " + std::to_string(in.width) + " x " +
+              std::to_string(in.height));
+  }
   ReadNumber(o, "fx", &in.fx, 0, 1e7, true);
   ReadNumber(o, "fy", &in.fy, 0, 1e7, true);
   in.cx = (in.width - 1) / 2.0;

@@ -22,15 +22,6 @@ double NumberIn(const JsonCursor& c, double lo, double hi, bool lo_open) {
   return x;
 }
 
-int IntIn(const JsonCursor& c, int lo, int hi) {
-  const int x = c.Int();
-  if (x < lo || x > hi) {
-    c.Fail("must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-           std::to_string(x));
-  }
-  return x;
-}
-
 std::uint64_t NonNegativeUInt64(const JsonCursor& c) {
   const Json& v = *c.value;
   if (v.is_number_unsigned()) return v.get<std::uint64_t>();
@@ -49,7 +40,7 @@ void ReadNumber(const JsonObject& o, const char* key, double* out) {
 }
 
 void ReadInt(const JsonObject& o, const char* key, int* out, int lo, int hi) {
-  if (auto c = o.Optional(key)) *out = IntIn(*c, lo, hi);
+  if (auto c = o.Optional(key)) *out = c->IntIn(lo, hi);
 }
 
 void ReadInt(const JsonObject& o, const char* key, int* out) {

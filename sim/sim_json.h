@@ -20,8 +20,6 @@ Json ParseJsonObjectText(const std::string& text, const std::string& source);
 
 // A finite number in [lo, hi] ((lo, hi] with lo_open).
 double NumberIn(const JsonCursor& c, double lo, double hi, bool lo_open = false);
-// An integer in [lo, hi].
-int IntIn(const JsonCursor& c, int lo, int hi);
 // A non-negative integer (up to 2^64 - 1).
 std::uint64_t NonNegativeUInt64(const JsonCursor& c);
 

@@ -19,6 +19,7 @@
 #include "tools/loop/closed_loop.h"
 #include "tools/commands.h"
 #include "tools/loop/detect_common.h"
+#include "tools/loop/run_identity.h"
 
 namespace testbed {
 
@@ -92,6 +93,7 @@ int RunBench(int argc, char** argv) {
   const std::filesystem::path db =
       db_file.empty() ? run_abs.parent_path() / "experiments.sqlite" : std::filesystem::path(db_file);
   ExperimentDb::Open(db);  // a corrupt or read-only database fails now, not after the work
+  ClaimRunFolder(run, BenchRunIdentity(loop, sensor_name));  // never into another run's or a user's folder
   const ClosedLoopResult res = RunClosedLoop(loop, run);
   const MeasureScores& m = res.measures;
   const Bop19Scores& bop = res.bop;

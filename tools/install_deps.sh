@@ -6,6 +6,7 @@ PKGS=(
   build-essential cmake pkg-config ccache git time
   libembree-dev libtbb-dev            # ray casting (sim)
   libopencv-dev libopencv-contrib-dev # images, features (sim, detectors)
+  libpng-dev                          # PNG decoding with quiet errors (models/image_decode)
   libassimp-dev                       # OBJ/PLY/STL/FBX/DAE loading (models)
   libtinygltf-dev libstb-dev          # glTF 2.0 loading/export (models)
   libosmesa6-dev                      # offscreen GL rasteriser (sim cross-check)

@@ -47,6 +47,37 @@ json BasePreset() {
   })");
 }
 
+// Issue 19 item 7 and item 6: sizes a small file could blow up are bounded at parse time
+// (documented in assets/scenes/README.md), and texture kinds are checked there, not at
+// the scene that first draws one.
+TEST(Preset, SizesAndTextureKindsAreBoundedAtParse) {
+  const json base = BasePreset();
+  json j = base;
+  j["frames_per_scene"] = 1000000000;
+  ExpectPresetError(j, "/frames_per_scene", "must be in [1, 10000], got 1000000000");
+  j = base;
+  j.erase("frames_per_scene");
+  j["rig"] = {{"type", "view_sphere"}, {"views", 100000000}};
+  ExpectPresetError(j, "/rig/views", "must be in [1, 100000], got 100000000");
+  j = base;
+  j["camera"]["intrinsics"]["width"] = 100000;
+  ExpectPresetError(j, "/camera/intrinsics/width",
+                    "must be <= 16384 pixels (the image size limit), got 100000");
+  j = base;
+  j["camera"]["intrinsics"]["width"] = 16384;
+  j["camera"]["intrinsics"]["height"] = 16384;
+  ExpectPresetError(j, "/camera/intrinsics/height", "16384 x 16384");
+  j = base;
+  j["support"]["texture"] = "zzz";
+  ExpectPresetError(j, "/support/texture", "unknown texture kind \"zzz\"");
+  j = base;
+  j["support_textures"] = {"wood", "zzz"};
+  ExpectPresetError(j, "/support_textures/1", "unknown texture kind \"zzz\"");
+  j = base;
+  j["support_textures"] = {"wood", "textures/oak.png"};  // an image path is not a kind
+  EXPECT_NO_THROW(ParsePreset(j.dump(), "p.json"));
+}
+
 TEST(Preset, ShippedTabletopBasic) {
   const ScenePreset p = LoadPreset(PresetPath("tabletop_basic"));
   EXPECT_EQ(p.name, "tabletop_basic");
@@ -139,7 +170,7 @@ TEST(Preset, BadInputNamesFileAndPath) {
   ExpectPresetError(j, "/placement_area/size_x", "support size_x");
   j = base;
   j["frames_per_scene"] = 0;
-  ExpectPresetError(j, "/frames_per_scene", ">= 1");
+  ExpectPresetError(j, "/frames_per_scene", "must be in [1, 10000], got 0");
   j = base;
   j["lights"] = {{"count", 2}, {"colour", 1}};
   ExpectPresetError(j, "/lights/colour", "unknown key");

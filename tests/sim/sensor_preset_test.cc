@@ -50,6 +50,13 @@ TEST(SensorPreset, StrictErrorsNameTheField) {
   EXPECT_NE(ErrorOf(R"({"range_m": [3, 1]})").find("/range_m"), std::string::npos);
   EXPECT_NE(ErrorOf(R"({"colour": {}})").find("/colour: unknown key"), std::string::npos);
   EXPECT_NE(ErrorOf(R"({"intrinsics": {"width": 0}})").find("/intrinsics/width"), std::string::npos);
+  // Issue 19 item 7: image sizes are bounded at parse (core/limits.h), naming the field.
+  EXPECT_NE(ErrorOf(R"({"intrinsics": {"width": 100000, "height": 100000}})")
+                .find("/intrinsics/width: must be in [1, 16384], got 100000"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(R"({"intrinsics": {"width": 16384, "height": 16384, "fx": 500, "fy": 500}})")
+                .find("/intrinsics/height: width x height must be <= 67108864 pixels"),
+            std::string::npos);
   EXPECT_NE(ErrorOf("{").find("bad.json:1:2: malformed JSON"), std::string::npos);
   EXPECT_EQ(ErrorOf(R"({"type": "ideal"})"), "");
 }

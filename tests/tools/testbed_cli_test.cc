@@ -269,6 +269,63 @@ TEST(TestbedCli, DetectExternalKeepsTheProgramsCsvAndItsTimes) {
   fs::remove_all(d);
 }
 
+// render, bench and sweep write only into an empty folder or one the same run made: a
+// folder of the user's files and another command's dataset are refused with nothing
+// written or deleted (issue 19, item 9).
+TEST(TestbedCli, RenderBenchAndSweepWriteOnlyIntoTheirOwnFolders) {
+  const fs::path d = TempDir("ownfolders");
+  const fs::path mine = d / "mine";
+  fs::create_directories(mine / "test" / "000000");
+  WriteFile(mine / "notes.txt", "keep");
+  WriteFile(mine / "test" / "000000" / "scene_gt.json", "keep");
+  ASSERT_EQ(RunTestbed("generate --preset tiny_test --scenes 1 --seed 2 --out " + (d / "data").string()).code, 0);
+  const auto mine_before = Snapshot(mine), data_before = Snapshot(d / "data");
+  const std::string scene = std::string(TESTBED_SOURCE_DIR) + "/assets/scenes/example_scene.json";
+  const std::string bench = "bench --preset tiny_test --detector gt-perturbed --scenes 1 --no-report --no-vsd --db " +
+                            (d / "db.sqlite").string() + " --out ";
+  const std::string sweep = "sweep --preset tiny_test --detector gt-perturbed --no-vsd --no-report --scenes 1 "
+                            "--vary detector.trans_noise_m=0.01 --out ";
+  for (const fs::path& dir : {mine, d / "data"}) {
+    for (const std::string& cmd : {"render --scene " + scene + " --out ", bench, sweep}) {
+      const Result r = RunTestbed(cmd + dir.string());
+      EXPECT_EQ(r.code, 2) << cmd << dir << ": " << r.out;
+      const bool ours = dir != mine && cmd.rfind("sweep", 0) != 0;  // generate's identity is there
+      EXPECT_NE(r.out.find(ours ? "the folder holds another run (the command generate, this run the command"
+                                : "not empty and not made by this tool"),
+                std::string::npos)
+          << cmd << dir << ": " << r.out;
+    }
+  }
+  EXPECT_TRUE(mine_before == Snapshot(mine)) << "a refused command changed the user's folder";
+  EXPECT_TRUE(data_before == Snapshot(d / "data")) << "a refused command changed the dataset";
+  // The same render again is the same run; another scene into its folder is not.
+  ASSERT_EQ(RunTestbed("render --scene " + scene + " --out " + (d / "r").string()).code, 0);
+  EXPECT_EQ(RunTestbed("render --scene " + scene + " --out " + (d / "r").string() + " --repeat 2").code, 0);
+  WriteFile(d / "scene2.json", ReadFile(scene) + "\n");
+  const Result r = RunTestbed("render --scene " + (d / "scene2.json").string() + " --out " + (d / "r").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("--scene "), std::string::npos) << r.out;
+  fs::remove_all(d);
+}
+
+// bench with the external adapter records the program's per-image times in bench.json,
+// as detect and eval read them (issue 19, item 13).
+TEST(TestbedCli, BenchExternalRecordsTheProgramsTimes) {
+  const fs::path d = TempDir("benchext");
+  const std::string csv =
+      "scene_id,im_id,obj_id,score,R,t,time\n0,0,1,0.5,1 0 0 0 1 0 0 0 1,0 0 500,0.25\n";
+  WriteFile(d / "expected.csv", csv);
+  WriteFile(d / "p.json", "{\"command\": \"cp " + (d / "expected.csv").string() + " {out_csv}\"}");
+  const Result r = RunTestbed("bench --preset tiny_test --detector external --scenes 1 --no-report --no-vsd --params " +
+                              (d / "p.json").string() + " --out " + (d / "run").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto bench = cli_test::ReadJson(d / "run" / "bench.json");
+  ASSERT_EQ(bench.at("time_per_image_s").size(), 1u) << bench.dump();
+  EXPECT_DOUBLE_EQ(bench.at("time_per_image_s").at(0).get<double>(), 0.25);
+  EXPECT_EQ(bench.at("image_ids").at(0), nlohmann::json::array({0, 0}));
+  fs::remove_all(d);
+}
+
 TEST(TestbedCli, RenderWritesReadableDatasetAndTiming) {
   const fs::path d = TempDir("render");
   const Result r = RunTestbed("render --scene " + std::string(TESTBED_SOURCE_DIR) +

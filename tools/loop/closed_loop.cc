@@ -295,6 +295,12 @@ void WriteResultsFiles(LoopState& s, const std::filesystem::path& run) {
     s.res.t_detect = er.seconds * 1000;
     s.estimates = ReadPoseResults(er.results_csv);
     if (er.detections_2d) s.boxes = ReadDetections2d(*er.detections_2d);
+    const ExternalImageTimes times = ExternalTimes(s.estimates, BopReader(s.dataset), kSplit, er.seconds);
+    for (std::size_t k = 0; k < times.images.size(); ++k) {
+      s.image_ids.push_back({times.images[k].first, times.images[k].second});
+      s.image_times.push_back(times.seconds[k]);
+      s.time_of[times.images[k]] = times.seconds[k];
+    }
   }
   WritePoseResults(s.estimates, results);
   if (!s.boxes.empty()) WriteDetections2d(s.boxes, Detections2dPathFor(results));

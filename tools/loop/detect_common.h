@@ -5,10 +5,12 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "detectors/detector.h"
@@ -27,6 +29,36 @@ inline std::string ReadParamsFile(const std::filesystem::path& path) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+// Per-image detection times of an external program, the one definition `detect` and
+// `bench` share (and eval's time column): the results' time column where the program gave
+// one (BOP: the same for every row of an image), else the program's wall time spread
+// evenly over every image of the split's complete scenes.
+struct ExternalImageTimes {
+  std::vector<std::pair<int, int>> images;  // (scene_id, im_id), sorted
+  std::vector<double> seconds;              // per entry of `images`
+  bool from_results = false;                // the time column, not wall / images
+};
+inline ExternalImageTimes ExternalTimes(const std::vector<PoseEstimate>& estimates,
+                                        const BopReader& reader, const std::string& split,
+                                        double wall_s) {
+  ExternalImageTimes t;
+  std::map<std::pair<int, int>, double> time_of;
+  for (const PoseEstimate& e : estimates)
+    if (e.time_s >= 0) time_of.emplace(std::make_pair(e.scene_id, e.im_id), e.time_s);
+  t.from_results = !time_of.empty();
+  if (t.from_results) {
+    for (const auto& [key, s] : time_of) {
+      t.images.push_back(key);
+      t.seconds.push_back(s);
+    }
+    return t;
+  }
+  for (int scene : reader.Scenes(split))
+    for (const auto& [im, image] : reader.LoadScene(split, scene).images) t.images.emplace_back(scene, im);
+  t.seconds.assign(t.images.size(), wall_s / static_cast<double>(std::max<std::size_t>(1, t.images.size())));
+  return t;
 }
 
 // BOP results rows of one capture: every detection with a pose (camera 0 of the

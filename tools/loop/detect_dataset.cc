@@ -32,7 +32,7 @@ struct DetectRun {
 };
 
 void RunExternal(const DetectorParams& params, const DetectDatasetOptions& o, const BopReader& reader,
-                 const std::vector<int>& scene_ids, DetectRun& run, nlohmann::json& summary) {
+                 DetectRun& run, nlohmann::json& summary) {
   const ExternalRun er = RunExternalDetector(params, o.dataset.string(), o.split, o.out);
   run.estimates = ReadPoseResults(er.results_csv);
   if (er.detections_2d) run.boxes = ReadDetections2d(*er.detections_2d);
@@ -44,20 +44,9 @@ void RunExternal(const DetectorParams& params, const DetectDatasetOptions& o, co
   if (!std::filesystem::equivalent(er.results_csv, o.out, ec))
     std::filesystem::copy_file(er.results_csv, o.out, std::filesystem::copy_options::overwrite_existing);
   run.results_written = true;
-  // Time per image: the CSV's time column where the program gave one, as eval reads it;
-  // else the program's wall time over the images.
-  std::map<std::pair<int, int>, double> time_of;
-  for (const PoseEstimate& e : run.estimates)
-    if (e.time_s >= 0) time_of.emplace(std::make_pair(e.scene_id, e.im_id), e.time_s);
-  long n = 0;
-  for (int s : scene_ids) n += static_cast<long>(reader.LoadScene(o.split, s).images.size());
-  if (!time_of.empty()) {
-    for (const auto& [key, t] : time_of) run.image_times.push_back(t);
-    summary["time_source"] = "the results' time column";
-  } else {
-    run.image_times.assign(static_cast<std::size_t>(n), er.seconds / std::max(1L, n));
-    summary["time_source"] = "the program's wall time / images";
-  }
+  const ExternalImageTimes times = ExternalTimes(run.estimates, reader, o.split, er.seconds);
+  run.image_times = times.seconds;
+  summary["time_source"] = times.from_results ? "the results' time column" : "the program's wall time / images";
 }
 
 // The detector made and trained on the dataset's models (the reference one on its GT).
@@ -123,7 +112,7 @@ DetectDatasetResult DetectDataset(const DetectDatasetOptions& o) {
   const double t_start = NowMs();
   nlohmann::json summary;
   if (info.kind == DetectorInfo::Kind::kExternal) {
-    RunExternal(params, o, reader, scene_ids, run, summary);
+    RunExternal(params, o, reader, run, summary);
   } else {
     const std::unique_ptr<Detector> detector = TrainedDetector(o, info, params_text, reader, run);
     DetectScenes(*detector, o, reader, scene_ids, run);

@@ -16,6 +16,7 @@
 #include "sim/sensor.h"
 #include "tools/loop/files.h"
 #include "tools/loop/previews.h"
+#include "tools/loop/run_identity.h"
 #include "tools/loop/sensor_choice.h"
 #include "tools/loop/timing.h"
 #include "tools/progress.h"
@@ -87,13 +88,14 @@ nlohmann::json RenderSceneFile(const RenderSceneOptions& o) {
   renderer.SetScene(seen);
   const BuildStats stats = renderer.Stats();
 
+  // One simulator per camera, from its sensor preset (validated before anything is written).
+  std::vector<SensorSimulator> sims;
+  for (const CameraSpec& cam : scene.cameras) sims.emplace_back(renderer, LoadSensorPreset(cam.sensor));
+  ClaimRunFolder(o.out, RenderRunIdentity(o));  // never into another run's or a user's folder
   BopWriter writer(o.out);
   std::set<int> used;
   for (const auto& inst : scene.instances) used.insert(inst.obj_id);
   writer.WriteModels(lib, std::vector<int>(used.begin(), used.end()));
-  // One simulator per camera, from its sensor preset (validated before any rendering).
-  std::vector<SensorSimulator> sims;
-  for (const CameraSpec& cam : scene.cameras) sims.emplace_back(renderer, LoadSensorPreset(cam.sensor));
   writer.WriteCamera(sims.front().EffectiveCamera(scene.cameras.front()).intrinsics, writer.Options().depth_scale);
 
   nlohmann::json cams = nlohmann::json::array();

@@ -6,7 +6,9 @@
 
 #include "core/sha1.h"
 #include "tools/loop/files.h"
+#include "tools/loop/closed_loop.h"
 #include "tools/loop/generate.h"
+#include "tools/loop/render_scene.h"
 
 namespace testbed {
 namespace {
@@ -27,7 +29,24 @@ constexpr FieldFlag kFieldFlags[] = {
     {"scenes", "--scenes"},
     {"sensor", "--sensor"},
     {"png_level", "--png-level"},
+    {"detector", "--detector"},
+    {"params_sha1", "--params content"},
+    {"dataset", "--dataset"},
+    {"vsd", "VSD (--no-vsd)"},
+    {"scene", "--scene"},
+    {"scene_sha1", "--scene file content"},
 };
+
+// SHA-1 of a file's bytes, or of `fallback` when it is not a readable file.
+std::string FileSha1(const fs::path& file, const std::string& fallback) {
+  std::error_code ec;
+  if (!file.empty() && fs::is_regular_file(file, ec)) return Sha1Hex(ReadTextFile(file));
+  return Sha1Hex(fallback);
+}
+
+std::string AbsoluteText(const fs::path& p) {
+  return p.empty() ? "" : fs::absolute(p).lexically_normal().string();
+}
 
 std::string Value(const nlohmann::json& j, const char* key) {
   if (!j.is_object() || !j.contains(key)) return "(none)";
@@ -39,19 +58,42 @@ std::string Value(const nlohmann::json& j, const char* key) {
 }  // namespace
 
 nlohmann::json GenerateRunIdentity(const GenerateOptions& o) {
-  std::string preset_bytes = o.preset.name;
-  std::error_code ec;
-  if (!o.preset.source.empty() && fs::is_regular_file(o.preset.source, ec))
-    preset_bytes = ReadTextFile(o.preset.source);
   nlohmann::json id = nlohmann::json::object();
   id["command"] = "generate";
   id["testbed_version"] = TESTBED_VERSION;
   id["preset"] = o.preset.name;
-  id["preset_sha1"] = Sha1Hex(preset_bytes);
+  id["preset_sha1"] = FileSha1(o.preset.source, o.preset.name);
   id["seed"] = o.seed;
   id["scenes"] = o.scenes;
   id["sensor"] = o.sensor;
   id["png_level"] = o.png_level;
+  return id;
+}
+
+nlohmann::json BenchRunIdentity(const ClosedLoopOptions& o, const std::string& sensor_flag) {
+  nlohmann::json id = nlohmann::json::object();
+  id["command"] = "bench";
+  id["testbed_version"] = TESTBED_VERSION;
+  id["preset"] = o.preset.name;
+  id["preset_sha1"] = FileSha1(o.preset.source, o.preset.name);
+  id["detector"] = o.detector;
+  id["params_sha1"] = Sha1Hex(o.params_text);
+  id["seed"] = o.seed;
+  id["scenes"] = o.scenes;
+  id["sensor"] = sensor_flag;
+  id["dataset"] = AbsoluteText(o.reuse_dataset);
+  id["vsd"] = o.compute_vsd;
+  return id;
+}
+
+nlohmann::json RenderRunIdentity(const RenderSceneOptions& o) {
+  nlohmann::json id = nlohmann::json::object();
+  id["command"] = "render";
+  id["testbed_version"] = TESTBED_VERSION;
+  id["scene"] = AbsoluteText(o.scene);
+  id["scene_sha1"] = FileSha1(o.scene, o.scene.string());
+  id["sensor"] = o.sensor;
+  id["preset"] = o.preset;
   return id;
 }
 
@@ -75,6 +117,13 @@ std::string IdentityDifference(const nlohmann::json& stored, const nlohmann::jso
   return stored == wanted ? "" : "fields " + stored.dump() + ", this run " + wanted.dump();
 }
 
+void RequireEmptyOrMarkedFolder(const fs::path& dir, const std::string& marker) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec) || fs::is_empty(dir, ec) || fs::exists(dir / marker, ec)) return;
+  throw std::invalid_argument(dir.string() + ": not empty and not made by this tool (no " + marker +
+                              "); write into a new or empty folder");
+}
+
 void ClaimRunFolder(const fs::path& dir, const nlohmann::json& identity) {
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
@@ -85,10 +134,7 @@ void ClaimRunFolder(const fs::path& dir, const nlohmann::json& identity) {
     throw std::invalid_argument((dir / kRunIdentityFile).string() + ": the folder holds another run (" +
                                 diff + "); use a new --out, or the stored values to resume");
   }
-  if (fs::is_directory(dir, ec) && !fs::is_empty(dir, ec)) {
-    throw std::invalid_argument(dir.string() + ": not empty and not made by this tool (no " +
-                                kRunIdentityFile + "); write into a new or empty folder");
-  }
+  RequireEmptyOrMarkedFolder(dir, kRunIdentityFile);
   WriteJsonAtomic(dir / kRunIdentityFile, identity);
 }
 

@@ -15,6 +15,7 @@
 #include "tools/loop/closed_loop.h"
 #include "tools/loop/detect_common.h"
 #include "tools/loop/files.h"
+#include "tools/loop/run_identity.h"
 #include "tools/loop/timing.h"
 #include "tools/progress.h"
 
@@ -142,7 +143,7 @@ std::vector<PointSetup> PointSetups(const SweepOptions& o, const SweepBase& base
 // The sweep's identity (sweep_config.json): a folder holds one sweep (points of another
 // would not compare).
 json CheckSweepFolder(const SweepOptions& o, const SweepBase& base, const std::vector<SweepAxis>& axes) {
-  fs::create_directories(o.out / "points");
+  RequireEmptyOrMarkedFolder(o.out, "sweep_config.json");  // never into a user's folder
   json config = {{"preset", base.preset.name},
                  {"preset_json", base.docs.preset},
                  {"detector", o.detector},
@@ -165,6 +166,7 @@ json CheckSweepFolder(const SweepOptions& o, const SweepBase& base, const std::v
   } else {
     WriteJsonAtomic(config_file, config);
   }
+  fs::create_directories(o.out / "points");
   return config;
 }
 
