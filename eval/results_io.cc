@@ -1,22 +1,26 @@
 // BOP results files (eval/results_io.h).
 #include "eval/results_io.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <string_view>
 
 namespace testbed {
 namespace {
 
 std::string ReadText(const std::filesystem::path& file) {
-  std::ifstream f(file, std::ios::binary);
+  std::ifstream f(file, std::ios::binary | std::ios::ate);
   if (!f) throw ResultsError(file.string() + ": cannot open for reading");
-  std::ostringstream os;
-  os << f.rdbuf();
-  return os.str();
+  const std::streamoff size = f.tellg();
+  std::string text(static_cast<std::size_t>(std::max<std::streamoff>(size, 0)), '\0');
+  f.seekg(0);
+  if (size < 0 || !f.read(text.data(), size)) throw ResultsError(file.string() + ": cannot read");
+  return text;
 }
 
 void WriteText(const std::string& text, const std::filesystem::path& file) {
@@ -27,20 +31,25 @@ void WriteText(const std::string& text, const std::filesystem::path& file) {
   if (!f) throw ResultsError(file.string() + ": write failed");
 }
 
-std::string Trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t");
-  if (b == std::string::npos) return "";
-  const auto e = s.find_last_not_of(" \t");
-  return s.substr(b, e - b + 1);
-}
-
 std::string Num(double v) {
   char buf[64];
   const auto r = std::to_chars(buf, buf + sizeof(buf), v);
   return std::string(buf, r.ptr);
 }
 
-bool ParseDouble(const std::string& tok, double* out) {
+}  // namespace
+
+// ------------------------------------------------------------------------- pose CSV
+
+namespace {
+
+std::string_view TrimView(std::string_view s) {
+  const auto b = s.find_first_not_of(" \t");
+  if (b == std::string_view::npos) return {};
+  return s.substr(b, s.find_last_not_of(" \t") - b + 1);
+}
+
+bool ParseDoubleView(std::string_view tok, double* out) {
   const char* b = tok.data();
   const char* e = b + tok.size();
   if (b != e && *b == '+') ++b;
@@ -49,113 +58,130 @@ bool ParseDouble(const std::string& tok, double* out) {
   return r.ec == std::errc() && r.ptr == e && std::isfinite(*out);
 }
 
-bool ParseInt(const std::string& tok, long long* out) {
-  const char* b = tok.data();
-  const char* e = b + tok.size();
-  if (b != e && *b == '+') ++b;
-  if (b == e) return false;
-  const auto r = std::from_chars(b, e, *out);
-  return r.ec == std::errc() && r.ptr == e;
-}
+// One row of the pose CSV, parsed in place (no allocation unless it is an error).
+class PoseRowParser {
+ public:
+  PoseRowParser(const std::string& source, int line_no) : source_(source), line_no_(line_no) {}
 
-std::vector<std::string> SplitWs(const std::string& s) {
-  std::vector<std::string> out;
-  std::istringstream is(s);
-  std::string tok;
-  while (is >> tok) out.push_back(tok);
-  return out;
-}
+  [[noreturn]] void Fail(const std::string& what) const {
+    throw ResultsError(source_ + ":" + std::to_string(line_no_) + ": " + what);
+  }
 
-}  // namespace
-
-// ------------------------------------------------------------------------- pose CSV
-
-std::vector<PoseEstimate> ParsePoseResults(const std::string& text, const std::string& source) {
-  std::vector<PoseEstimate> out;
-  std::istringstream is(text);
-  std::string line;
-  int line_no = 0;
-  bool header_seen = false;
-  auto fail = [&](const std::string& what) -> void {
-    throw ResultsError(source + ":" + std::to_string(line_no) + ": " + what);
-  };
-  while (std::getline(is, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line_no == 1) {
-      std::string l = line;
-      if (l.size() >= 3 && l.compare(0, 3, "\xEF\xBB\xBF") == 0) l = l.substr(3);  // UTF-8 BOM
-      if (Trim(l) != kPoseResultsHeader) {
-        fail(std::string("missing header: expected '") + kPoseResultsHeader + "', got '" + l + "'");
-      }
-      header_seen = true;
-      continue;
+  PoseEstimate Parse(std::string_view line) const {
+    std::string_view f[7];
+    std::size_t n = 0, start = 0;
+    while (true) {
+      const std::size_t c = line.find(',', start);
+      if (n < 7) f[n] = TrimView(line.substr(start, c == std::string_view::npos ? std::string_view::npos : c - start));
+      ++n;
+      if (c == std::string_view::npos) break;
+      start = c + 1;
     }
-    if (Trim(line).empty()) continue;
-    std::vector<std::string> f;
-    {
-      std::size_t start = 0;
-      while (true) {
-        const std::size_t c = line.find(',', start);
-        f.push_back(Trim(line.substr(start, c == std::string::npos ? std::string::npos : c - start)));
-        if (c == std::string::npos) break;
-        start = c + 1;
-      }
-    }
-    if (f.size() != 7) {
-      fail("expected 7 comma-separated fields (" + std::string(kPoseResultsHeader) + "), got " +
-           std::to_string(f.size()));
+    if (n != 7) {
+      Fail("expected 7 comma-separated fields (" + std::string(kPoseResultsHeader) + "), got " + std::to_string(n));
     }
     PoseEstimate e;
     const char* int_names[3] = {"scene_id", "im_id", "obj_id"};
     int* int_dst[3] = {&e.scene_id, &e.im_id, &e.obj_id};
     for (int k = 0; k < 3; ++k) {
       long long v = 0;
-      if (!ParseInt(f[k], &v) || v < 0 || v > std::numeric_limits<int>::max()) {
-        fail(std::string("field ") + int_names[k] + ": expected a non-negative integer, got '" +
-             f[k] + "'");
+      if (!ParseIntView(f[k], &v) || v < 0 || v > std::numeric_limits<int>::max()) {
+        Fail(std::string("field ") + int_names[k] + ": expected a non-negative integer, got '" + std::string(f[k]) +
+             "'");
       }
       *int_dst[k] = static_cast<int>(v);
     }
-    if (!ParseDouble(f[3], &e.score)) fail("field score: expected a finite number, got '" + f[3] + "'");
-    auto numbers = [&](int idx, const char* name, std::size_t n) {
-      const std::vector<std::string> toks = SplitWs(f[idx]);
-      if (toks.size() != n) {
-        fail(std::string("field ") + name + ": expected " + std::to_string(n) +
-             " numbers, got " + std::to_string(toks.size()));
-      }
-      std::vector<double> v(n);
-      for (std::size_t i = 0; i < n; ++i) {
-        if (!ParseDouble(toks[i], &v[i])) {
-          fail(std::string("field ") + name + ": value " + std::to_string(i + 1) + " '" +
-               toks[i] + "' is not a finite number");
-        }
-      }
-      return v;
-    };
-    const std::vector<double> r = numbers(4, "R", 9);
-    const std::vector<double> t = numbers(5, "t", 3);
+    if (!ParseDoubleView(f[3], &e.score)) Fail("field score: expected a finite number, got '" + std::string(f[3]) + "'");
+    double r[9], t[3];
+    Numbers(f[4], "R", 9, r);
+    Numbers(f[5], "t", 3, t);
     Eigen::Matrix3d R;
     R << r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8];
     const double ortho = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
     const double det = R.determinant();
     if (!(ortho <= 1e-3) || !(det > 0)) {
       std::ostringstream os;
-      os << "field R: not a rotation matrix (max |R^T R - I| = " << ortho << ", det = " << det
-         << ")";
-      fail(os.str());
+      os << "field R: not a rotation matrix (max |R^T R - I| = " << ortho << ", det = " << det << ")";
+      Fail(os.str());
     }
-    if (f[6].empty()) fail("field time: expected a number (seconds, -1 = unknown), got ''");
-    if (!ParseDouble(f[6], &e.time_s)) {
-      fail("field time: expected a number (seconds, -1 = unknown), got '" + f[6] + "'");
+    if (f[6].empty()) Fail("field time: expected a number (seconds, -1 = unknown), got ''");
+    if (!ParseDoubleView(f[6], &e.time_s)) {
+      Fail("field time: expected a number (seconds, -1 = unknown), got '" + std::string(f[6]) + "'");
     }
     e.cam_from_obj.linear() = R;
     e.cam_from_obj.translation() = Eigen::Vector3d(t[0], t[1], t[2]) * 0.001;
-    out.push_back(e);
+    return e;
+  }
+
+ private:
+  static bool ParseIntView(std::string_view tok, long long* out) {
+    const char* b = tok.data();
+    const char* e = b + tok.size();
+    if (b != e && *b == '+') ++b;
+    if (b == e) return false;
+    const auto r = std::from_chars(b, e, *out);
+    return r.ec == std::errc() && r.ptr == e;
+  }
+
+  // Exactly n whitespace-separated finite numbers of `field` into out.
+  void Numbers(std::string_view field, const char* name, std::size_t n, double* out) const {
+    std::size_t count = 0, p = 0;
+    std::string_view toks[9];
+    while (true) {
+      p = field.find_first_not_of(" \t\v\f\r\n", p);
+      if (p == std::string_view::npos) break;
+      std::size_t q = field.find_first_of(" \t\v\f\r\n", p);
+      if (q == std::string_view::npos) q = field.size();
+      if (count < n) toks[count] = field.substr(p, q - p);
+      ++count;
+      p = q;
+    }
+    if (count != n) {
+      Fail(std::string("field ") + name + ": expected " + std::to_string(n) + " numbers, got " + std::to_string(count));
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!ParseDoubleView(toks[i], &out[i])) {
+        Fail(std::string("field ") + name + ": value " + std::to_string(i + 1) + " '" + std::string(toks[i]) +
+             "' is not a finite number");
+      }
+    }
+  }
+
+  const std::string& source_;
+  int line_no_;
+};
+
+}  // namespace
+
+std::vector<PoseEstimate> ParsePoseResults(const std::string& text, const std::string& source) {
+  std::vector<PoseEstimate> out;
+  out.reserve(static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')));
+  const std::string_view all(text);
+  int line_no = 0;
+  bool header_seen = false;
+  std::size_t pos = 0;
+  while (pos < all.size()) {
+    std::size_t nl = all.find('\n', pos);
+    if (nl == std::string_view::npos) nl = all.size();
+    std::string_view line = all.substr(pos, nl - pos);
+    pos = nl + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (line_no == 1) {
+      std::string_view l = line;
+      if (l.size() >= 3 && l.compare(0, 3, "\xEF\xBB\xBF") == 0) l.remove_prefix(3);  // UTF-8 BOM
+      if (TrimView(l) != kPoseResultsHeader) {
+        PoseRowParser(source, line_no)
+            .Fail(std::string("missing header: expected '") + kPoseResultsHeader + "', got '" + std::string(l) + "'");
+      }
+      header_seen = true;
+      continue;
+    }
+    if (TrimView(line).empty()) continue;
+    out.push_back(PoseRowParser(source, line_no).Parse(line));
   }
   if (!header_seen) {
-    line_no = 1;
-    fail(std::string("missing header: expected '") + kPoseResultsHeader + "', the file is empty");
+    PoseRowParser(source, 1).Fail(std::string("missing header: expected '") + kPoseResultsHeader + "', the file is empty");
   }
   return out;
 }
