@@ -35,6 +35,9 @@ struct Material {
   std::string name;
   Eigen::Vector3f base_color{0.8f, 0.8f, 0.8f};  // sRGB in [0, 1]; multiplies the texture
   std::shared_ptr<const Texture> texture;        // null: untextured
+  // Near-infrared reflectance in [0, 1] seen by active depth sensors (structured light,
+  // ToF); < 0: the linear luminance of the albedo (base colour x texture).
+  float ir_reflectance = -1.0f;
 };
 
 struct Mesh {

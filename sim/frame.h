@@ -46,6 +46,9 @@ struct FrameGroundTruth {
   cv::Mat instance_ids;   // CV_16U
   cv::Mat normals;        // CV_32FC3, or empty
   cv::Mat object_coords;  // CV_32FC3, or empty
+  // CV_32F near-IR reflectance of the first hit (Material::ir_reflectance, else the
+  // albedo's linear luminance), independent of the scene's lights; 0 on a miss; or empty.
+  cv::Mat ir_reflectance;
   std::vector<InstanceGt> instances;  // one per scene instance, in scene order
 };
 

@@ -269,11 +269,12 @@ Frame RenderRollingShutter(const Renderer& renderer, const CameraSpec& cam_t0,
   frame.image.camera = cam_t0.name;
   frame.image.intrinsics = in;
   frame.image.world_from_cam = mid_cam.world_from_cam;
-  cv::Mat depth(H, W, CV_32F), color, ids, normals, ocoords;
+  cv::Mat depth(H, W, CV_32F), color, ids, normals, ocoords, ir;
   if (options.color) color.create(H, W, CV_8UC3);
   if (options.ground_truth) ids.create(H, W, CV_16U);
   if (options.normals) normals.create(H, W, CV_32FC3);
   if (options.object_coords) ocoords.create(H, W, CV_32FC3);
+  if (options.ir_reflectance) ir.create(H, W, CV_32F);
   Frame mid;
   if (options.ground_truth) {
     mid = rays ? renderer.Render(mid_cam, options, *rays) : renderer.Render(mid_cam, options);
@@ -301,6 +302,7 @@ Frame RenderRollingShutter(const Renderer& renderer, const CameraSpec& cam_t0,
     if (options.color) f.image.color.copyTo(color(dst));
     if (options.normals) f.gt.normals.copyTo(normals(dst));
     if (options.object_coords) f.gt.object_coords.copyTo(ocoords(dst));
+    if (options.ir_reflectance) f.gt.ir_reflectance.copyTo(ir(dst));
     if (!options.ground_truth) continue;
     f.gt.instance_ids.copyTo(ids(dst));
     for (std::size_t k = 0; k < frame.gt.instances.size(); ++k) {
@@ -316,6 +318,7 @@ Frame RenderRollingShutter(const Renderer& renderer, const CameraSpec& cam_t0,
   frame.image.color = color;
   frame.gt.normals = normals;
   frame.gt.object_coords = ocoords;
+  frame.gt.ir_reflectance = ir;
   if (!options.ground_truth) return frame;
   frame.gt.instance_ids = ids;
   for (std::size_t k = 0; k < frame.gt.instances.size(); ++k) {

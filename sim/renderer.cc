@@ -311,6 +311,7 @@ struct SurfacePoint {
   Eigen::Vector3f ng_world;  // geometric normal, unit, facing the camera
   Eigen::Vector3f p_world;
   Eigen::Vector3f albedo;    // sRGB [0, 1]
+  float ir = -1.0f;          // Material::ir_reflectance (< 0: from the albedo)
 };
 
 }  // namespace
@@ -545,6 +546,7 @@ struct Renderer::Impl {
       s.ng_world = need_ng ? Eigen::Vector3f(inst.world_R_obj * ng) : s.n_world;
       const Material& mat = mesh.materials[mesh.MaterialOf(prim)];
       s.albedo = mat.base_color;
+      s.ir = mat.ir_reflectance;
       if (md.has_uvs && UsableTexture(mat.texture.get())) {
         const Eigen::Vector2f uv =
             bw * mesh.uvs[tri[0]] + bu * mesh.uvs[tri[1]] + bv * mesh.uvs[tri[2]];
@@ -791,8 +793,16 @@ namespace {
 
 // The layers of one render (depth always: GT needs its validity).
 struct RenderLayers {
-  cv::Mat depth, color, ids, normals, ocoords;
+  cv::Mat depth, color, ids, normals, ocoords, ir;
 };
+
+// Near-IR reflectance of a hit: the material's, else the albedo's linear luminance
+// (gamma 2.2, Rec. 709 weights).
+float IrReflectance(const SurfacePoint& s) {
+  if (s.ir >= 0.0f) return std::min(1.0f, s.ir);
+  const auto lin = [](float c) { return std::pow(std::clamp(c, 0.0f, 1.0f), 2.2f); };
+  return 0.2126f * lin(s.albedo.x()) + 0.7152f * lin(s.albedo.y()) + 0.0722f * lin(s.albedo.z());
+}
 
 // A light in float, in the world frame.
 struct LightF {
@@ -904,6 +914,7 @@ struct Renderer::Impl::PrimaryTracer {
 
   void Surfaces(int px, int py, PacketLanes& p) const {
     const bool want_normals = options.normals, want_oc = options.object_coords;
+    const bool want_ir = options.ir_reflectance;
     for (int i = 0; i < 16; ++i) {
       if (!p.hit[i]) continue;
       const int x = px + (i & 3), y = py + (i >> 2);
@@ -914,12 +925,14 @@ struct Renderer::Impl::PrimaryTracer {
         out.normals.at<cv::Vec3f>(y, x) = cv::Vec3f(n.x(), n.y(), n.z());
       }
       if (want_oc) out.ocoords.at<cv::Vec3f>(y, x) = cv::Vec3f(p_obj.x(), p_obj.y(), p_obj.z());
+      if (want_ir) out.ir.at<float>(y, x) = IrReflectance(p.sp[i]);
       p.shade[i] = ambient;
     }
-    if (want_normals || want_oc) {
+    if (want_normals || want_oc || want_ir) {
       for (int i = 0; i < 16; ++i) {
         if (!p.valid[i] || p.hit[i]) continue;
         const int x = px + (i & 3), y = py + (i >> 2);
+        if (want_ir) out.ir.at<float>(y, x) = 0.0f;
         if (want_normals) out.normals.at<cv::Vec3f>(y, x) = cv::Vec3f(0, 0, 0);
         if (want_oc) out.ocoords.at<cv::Vec3f>(y, x) = cv::Vec3f(0, 0, 0);
       }
@@ -1235,10 +1248,12 @@ Frame Renderer::Impl::RenderRays(const CameraSpec& camera, const RenderOptions& 
   if (options.ground_truth) layers.ids.create(H, W, CV_16U);
   if (options.normals) layers.normals.create(H, W, CV_32FC3);
   if (options.object_coords) layers.ocoords.create(H, W, CV_32FC3);
+  if (options.ir_reflectance) layers.ir.create(H, W, CV_32F);
 
   PrimaryTracer tracer{*this, cam, options, layers};
   tracer.shadows = options.color && (options.shadows || scene.shadows) && !scene.lights.empty();
-  tracer.need_surface = options.color || options.normals || options.object_coords;
+  tracer.need_surface =
+      options.color || options.normals || options.object_coords || options.ir_reflectance;
   tracer.min_depth_m = static_cast<float>(camera.min_depth_m);
   tracer.max_depth_m = static_cast<float>(camera.max_depth_m);
   tracer.cam_R_world = cam.world_R_cam.transpose();
@@ -1255,6 +1270,7 @@ Frame Renderer::Impl::RenderRays(const CameraSpec& camera, const RenderOptions& 
   if (options.color) frame.image.color = layers.color;
   frame.gt.normals = layers.normals;
   frame.gt.object_coords = layers.ocoords;
+  frame.gt.ir_reflectance = layers.ir;
   if (!options.ground_truth) return frame;
   frame.gt.instance_ids = layers.ids;
   AmodalGt gt{*this, camera, cam, table, layers, frame, W, H, {}, {}};

@@ -27,6 +27,7 @@ struct RenderOptions {
   bool ground_truth = true;    // instance ids, per-instance masks and counts
   bool normals = false;        // FrameGroundTruth::normals
   bool object_coords = false;  // FrameGroundTruth::object_coords
+  bool ir_reflectance = false; // FrameGroundTruth::ir_reflectance (active sensors)
   bool shadows = false;        // shadow rays (also on when Scene::shadows is set)
   int threads = 0;             // 0 = all cores
 };

@@ -10,6 +10,7 @@
 #include <mutex>
 #include <set>
 #include <sstream>
+#include <opencv2/core.hpp>
 #include <stdexcept>
 
 #include "models/model_library.h"
@@ -71,12 +72,26 @@ double LateralSigmaNguyen(const StructuredLightParams& p, double theta) {
   return p.lateral_a + p.lateral_b * t / (M_PI / 2 - t);
 }
 
-double ExpectedStructuredLightSigma(const StructuredLightParams& p, double f_px, double z) {
+namespace {
+// Variance (m^2) of the disparity noise and quantisation at z.
+double DisparityPartVariance(const StructuredLightParams& p, double f_px, double z) {
   const double fb = f_px * p.baseline_m;
-  const double ax = AxialSigmaNguyen(p, z, 0.0);
   const double dn = z * z * p.disparity_noise_px / fb;
   const double dz = z * z * p.disparity_step_px / fb;
-  return std::sqrt(ax * ax + dn * dn + dz * dz / 12.0);
+  return dn * dn + dz * dz / 12.0;
+}
+}  // namespace
+
+double AxialDrawSigma(const StructuredLightParams& p, double f_px, double z, double theta) {
+  const double s = AxialSigmaNguyen(p, z, theta);
+  if (!p.axial_is_total) return s;
+  return std::sqrt(std::max(0.0, s * s - DisparityPartVariance(p, f_px, z)));
+}
+
+double ExpectedStructuredLightSigma(const StructuredLightParams& p, double f_px, double z,
+                                    double theta) {
+  const double ax = AxialDrawSigma(p, f_px, z, theta);
+  return std::sqrt(ax * ax + DisparityPartVariance(p, f_px, z));
 }
 
 cv::Mat DotPattern(const StructuredLightParams& p, int width, int height) {
@@ -195,6 +210,21 @@ Eigen::Isometry3d CameraMotion::PoseAt(const Eigen::Isometry3d& world_from_cam, 
   return p;
 }
 
+namespace {
+// BOP's px_count_valid: the amodal mask's pixels with valid depth in the depth image the
+// dataset writes, i.e. the sensor's (bop_toolkit calc_gt_info). The renderer counted it
+// on the exact depth; px_count_visib stays the exact first hit.
+void CountValidOnSensorDepth(SensorFrame& out) {
+  const cv::Mat& depth = out.frame.image.depth;
+  if (depth.empty()) return;
+  const cv::Mat valid = depth > 0;
+  for (InstanceGt& g : out.frame.gt.instances) {
+    if (g.mask.empty() || g.mask.size() != depth.size()) continue;
+    g.px_count_valid = cv::countNonZero(g.mask & valid);
+  }
+}
+}  // namespace
+
 SensorFrame SensorSimulator::Capture(const CameraSpec& camera, const RenderOptions& options,
                                      std::uint64_t seed, int frame_index) const {
   return Capture(camera, options, seed, frame_index, CameraMotion{});
@@ -218,12 +248,14 @@ SensorFrame SensorSimulator::Capture(const CameraSpec& camera, const RenderOptio
   }
   ctx.dirs.table = table.get();
 
-  // The exact render: GT, the clean colour (albedo proxy), normals (angles, reasons).
+  // The exact render: GT, the clean colour, normals (angles, reasons), and for the
+  // active sensors that light the scene themselves the IR reflectance (their return does
+  // not depend on the scene's visible lights).
   RenderOptions ro = options;
   ro.depth = true;
   ro.normals = true;
-  const bool need_color = options.color || preset_.type != SensorType::kIdeal;
-  ro.color = need_color;
+  ro.color = options.color;
+  ro.ir_reflectance = options.ir_reflectance || preset_.type == SensorType::kStructuredLight;
   SensorFrame out;
   out.frame = RenderWith(renderer_, cam, ro, ctx.dirs);
   ExactReasons(out.frame, out.depth_exact, out.invalid_reason);
@@ -273,8 +305,10 @@ SensorFrame SensorSimulator::Capture(const CameraSpec& camera, const RenderOptio
     SimulateColorCameraInPlace(out.frame.image.color, out.depth_exact, cp, seed, frame_index,
                                color_id);
   }
+  CountValidOnSensorDepth(out);
   if (!options.color) out.frame.image.color.release();
   if (!options.normals) out.frame.gt.normals.release();
+  if (!options.ir_reflectance) out.frame.gt.ir_reflectance.release();
   if (!options.depth) out.frame.image.depth.release();
   return out;
 }

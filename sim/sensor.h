@@ -72,6 +72,11 @@ struct StructuredLightParams {
   // The projector's image is the depth camera's widened by this many pixels on every
   // side (real projectors cover more than the camera) [design]; points outside: shadow.
   double projector_margin_px = 40;
+  // A scanner's projector is aimed to cover its working volume: toed in so that its axis
+  // crosses the camera's at projector_converge_m (0 = parallel axes, Kinect), with a
+  // field of view projector_fov_scale x the camera's (focal / scale) [design].
+  double projector_converge_m = 0;
+  double projector_fov_scale = 1;
   double focal_px = 0;            // f of z = f b / d; 0 = the depth camera's fx
   double disparity_step_px = 0.125;  // 1/8 px sub-pixel lattice
   // Nguyen et al. 2012 axial noise sigma_z = a + b (z - c)^2 (+ angle term above 60 deg).
@@ -80,8 +85,26 @@ struct StructuredLightParams {
   // the SimKinect per-pixel shift (bilinear resampling of depth).
   double lateral_a = 0.8, lateral_b = 0.035;
   double grazing_start_deg = 70, grazing_end_deg = 85;  // dropout probability 0 -> 1
-  // Dark surfaces: invalid if albedo < dark_albedo_min + dark_albedo_slope (z - dark_ref_m).
-  double dark_albedo_min = 0.01, dark_albedo_slope = 0.02, dark_ref_m = 0.8;
+  // Nguyen's sigma_z was fitted to measured depth: it is the TOTAL, disparity
+  // quantisation and noise included. With axial_is_total the axial draw has std
+  // sqrt(max(0, sigma_N^2 - (z^2 sigma_dn / fb)^2 - dz^2 / 12)) (dz = z^2 step / fb), so
+  // the delivered depth's std is sigma_N (the draw's size does not depend on which other
+  // effects are on). false: sigma_N is drawn and the other two add on top.
+  bool axial_is_total = true;
+  // IR return (the projector lights the scene itself; independent of the visible room
+  // light): E = cos(theta_p) (ir_ref_m / r_p)^2 is the projector's irradiance relative to
+  // a head-on surface at ir_ref_m (r_p, theta_p: distance and incidence angle from the
+  // projector), the return is rho_ir E (rho_ir: FrameGroundTruth::ir_reflectance, from
+  // Material::ir_reflectance or the albedo). Invalid (kDarkOrSpecular) when the return is
+  // below ir_return_min, or when E is below ir_min_contrast x ambient_ir (ambient IR,
+  // e.g. sunlight, in units of the projector's irradiance at ir_ref_m; 0 indoors).
+  double ir_return_min = 0.0015, ir_ref_m = 0.8, ambient_ir = 0.0, ir_min_contrast = 0.5;
+  // One surface or two: a pixel takes its own exact depth (and its window centre's noise)
+  // when the centre's / shift source's exact disparity is within this many px of the
+  // pixel's tangent-plane prediction; otherwise (a depth edge) the other pixel's depth
+  // (flying pixels, edge jitter). A real correlation window measures the local surface:
+  // on a slanted plane the lateral shift and the centre offset move no depth [design].
+  double surface_tolerance_px = 0.25;
   // SimKinect 9x9 window filter over a fixed dot pattern.
   int window_size = 9;                 // odd
   double window_valid_ratio = 1.2;     // keep if valid dots > n / ratio
@@ -183,9 +206,15 @@ std::vector<std::string> ListSensorPresets();
 double AxialSigmaNguyen(const StructuredLightParams& p, double z, double theta);
 // Lateral sigma (px).
 double LateralSigmaNguyen(const StructuredLightParams& p, double theta);
-// Std (m) of the structured-light depth on a fronto-parallel plane at z, all effects on:
-// sqrt(axial^2 + (z^2 sigma_dn / (f b))^2 + dz^2 / 12), dz = z^2 step / (f b).
-double ExpectedStructuredLightSigma(const StructuredLightParams& p, double f_px, double z);
+// Std (m) of the structured-light depth on a plane at z seen at angle theta, all effects
+// on: sqrt(axial^2 + (z^2 sigma_dn / (f b))^2 + dz^2 / 12), dz = z^2 step / (f b), where
+// axial is the draw's std (so with axial_is_total: Nguyen's sigma, or the quantisation
+// floor where that is larger).
+double ExpectedStructuredLightSigma(const StructuredLightParams& p, double f_px, double z,
+                                    double theta = 0.0);
+// Std (m) of the axial draw at (z, theta): Nguyen's sigma, less the quantisation and
+// disparity-noise parts when axial_is_total.
+double AxialDrawSigma(const StructuredLightParams& p, double f_px, double z, double theta);
 // The fixed dot pattern (CV_8U 0/1) of `p` at the given size, built from p.dot_seed.
 cv::Mat DotPattern(const StructuredLightParams& p, int width, int height);
 

@@ -56,13 +56,16 @@ void ParseRange(const JsonCursor& c, SensorPreset& p) {
 
 void ParseStructuredLight(const JsonCursor& c, StructuredLightParams& s) {
   const JsonObject o(
-      c, {"baseline_m", "projector_margin_px", "focal_px", "disparity_step_px", "axial_a",
+      c, {"baseline_m", "projector_margin_px", "projector_converge_m", "projector_fov_scale", "focal_px", "disparity_step_px", "axial_a",
           "axial_b", "axial_c", "lateral_a", "lateral_b", "grazing_start_deg",
-          "grazing_end_deg", "dark_albedo_min", "dark_albedo_slope", "dark_ref_m",
+          "grazing_end_deg", "axial_is_total", "ir_return_min", "ir_ref_m", "ambient_ir",
+          "ir_min_contrast", "surface_tolerance_px",
           "window_size", "window_valid_ratio", "window_inlier_px", "window_fill_radius2",
           "dot_density", "dot_seed", "disparity_noise_px"});
   ReadNumber(o, "baseline_m", &s.baseline_m, 0, 10, true);
   ReadNumber(o, "projector_margin_px", &s.projector_margin_px, 0, 1e5);
+  ReadNumber(o, "projector_converge_m", &s.projector_converge_m, 0, 1e3);
+  ReadNumber(o, "projector_fov_scale", &s.projector_fov_scale, 0.1, 10);
   ReadNumber(o, "focal_px", &s.focal_px, 0, 1e7);
   ReadNumber(o, "disparity_step_px", &s.disparity_step_px, 0, 10, true);
   ReadNumber(o, "axial_a", &s.axial_a, 0, 1);
@@ -75,9 +78,12 @@ void ParseStructuredLight(const JsonCursor& c, StructuredLightParams& s) {
   if (!(s.grazing_end_deg > s.grazing_start_deg)) {
     throw JsonError(c.source, c.path + "/grazing_end_deg", "must be > grazing_start_deg");
   }
-  ReadNumber(o, "dark_albedo_min", &s.dark_albedo_min, 0, 1);
-  ReadNumber(o, "dark_albedo_slope", &s.dark_albedo_slope, 0, 10);
-  ReadNumber(o, "dark_ref_m", &s.dark_ref_m, 0, 100);
+  ReadBool(o, "axial_is_total", &s.axial_is_total);
+  ReadNumber(o, "ir_return_min", &s.ir_return_min, 0, 1);
+  ReadNumber(o, "ir_ref_m", &s.ir_ref_m, 0, 100, true);
+  ReadNumber(o, "ambient_ir", &s.ambient_ir, 0, 1e6);
+  ReadNumber(o, "ir_min_contrast", &s.ir_min_contrast, 0, 1e6);
+  ReadNumber(o, "surface_tolerance_px", &s.surface_tolerance_px, 0, 1e3);
   ReadInt(o, "window_size", &s.window_size, 1, 31);
   if (s.window_size % 2 == 0) throw JsonError(c.source, c.path + "/window_size", "must be odd");
   ReadNumber(o, "window_valid_ratio", &s.window_valid_ratio, 1, 100);

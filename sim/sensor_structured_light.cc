@@ -5,18 +5,26 @@
 //      the segment surface point -> projector centre (camera origin + b x) and checking
 //      the projector frustum (the projector has the depth camera's intrinsics [design]);
 //   2. SimKinect shift: (dx, dy) ~ N(0, sigma_L^2) with Nguyen's lateral sigma_L(theta)
-//      (SimKinect uses a fixed 0.5 px); bilinear resampling of the exact depth where all
-//      four neighbours are valid, nearest neighbour otherwise (so no blending with 0);
-//   3. Nguyen axial noise on z, grazing dropout (70 -> 85 deg linear), dark-surface
-//      dropout (albedo proxy = linear luminance of the clean render, i.e. albedo times
-//      the scene's shading [design]; threshold dark_albedo_min + slope (z - ref));
+//      (SimKinect uses a fixed 0.5 px); a shift that stays on the pixel's own surface
+//      (tangent-plane test, surface_tolerance_px) keeps the pixel's exact depth; across a
+//      depth edge, bilinear resampling of the exact depth where all four neighbours are
+//      valid, nearest neighbour otherwise (so no blending with 0);
+//   3. Nguyen axial noise on z (with axial_is_total its std is Nguyen's sigma less the
+//      quantisation and disparity-noise parts, so the delivered total is Nguyen's),
+//      grazing dropout (70 -> 85 deg linear), dark-surface dropout from the IR return
+//      rho_ir cos(theta_p) (ir_ref_m / r_p)^2 of the projector's own light (rho_ir =
+//      FrameGroundTruth::ir_reflectance; independent of the visible room light) and the
+//      ambient IR knob;
 //   4. disparity d = f b / z, quantised to 1/8 px;
 //   5. the SimKinect window filter over a fixed dot pattern, as a gather: a dot centre is
 //      accepted when more than n / 1.2 of its window's dots are valid and then more than
 //      n / 1.2 are inliers (|d - mean| w < 0.1, w = 1 / (1.44 r^2), w = 1 at r = 0);
 //      every pixel takes the nearest accepted centre within r^2 <= 9 (ties: first centre
 //      in raster order), exactly what SimKinect's scatter with its fill weights gives;
-//   6. disparity noise N(0, (1/48 px)^2) on the centre's unquantised disparity, then
+//      (inliers judged after removing the centre's exact tangent plane);
+//   6. a pixel on its centre's surface takes its own noise-free disparity plus the
+//      centre's axial noise, otherwise the centre's disparity; then
+//      disparity noise N(0, (1/48 px)^2) on that unquantised disparity, then
 //      re-quantisation to 1/8 px [departure: SimKinect adds it to the cm-rounded depth's
 //      disparity with a +0.5 offset; on our unrounded depth that offset would only bias
 //      the result by half a step]. Depth z = f b / d lies on the 1/8-px lattice.
@@ -80,9 +88,10 @@ const std::vector<T>& IntegralOf(int threads, int W, int H, const F& v, std::vec
 
 struct Scratch {
   std::vector<std::int32_t> edges, dots, vdots, vpix, acc;
-  std::vector<std::int64_t> sum, counts;
+  std::vector<std::int64_t> sum, counts, sumx, sumy;
   std::vector<std::uint8_t> pacc;
   cv::Mat pts, theta, state, dc, dq, src_x, src_y, accepted;  // per-frame working images
+  cv::Mat gu, gv, dg;  // exact disparity gradient (px / px) and the noise-free disparity
 };
 Scratch& ThreadScratch() {
   thread_local Scratch s;
@@ -155,7 +164,7 @@ class StructuredLightPasses {
         scratch_(ThreadScratch()) {}
 
   void ProjectorShadow();     // 1: reason kProjectorShadow
-  void ViewAngles();          // theta at the valid pixels
+  void ViewAngles();          // theta and the disparity gradient at the valid pixels
   void ShiftNoiseDropouts();  // 2-4: state, dc (exact disparity), dq (quantised)
   void WindowFilter();        // 5: src_x / src_y, each pixel's accepted centre (-1: none)
   void PassThroughCentres();  // 5 off: every valid pixel is its own centre
@@ -163,6 +172,16 @@ class StructuredLightPasses {
 
  private:
   std::uint8_t R(int y, int x) const { return reason_.ptr<std::uint8_t>(y)[x]; }
+  // Whether exact-depth pixel (u, v) lies on the tangent plane of valid pixel (x, y)
+  // (StructuredLightParams::surface_tolerance_px).
+  bool SameSurface(int x, int y, int u, int v) const {
+    const float zq = Z0(v, u);
+    if (!(zq > 0)) return false;
+    const double pred = fb_ / Z0(y, x) + gu_.ptr<float>(y)[x] * (u - x) + gv_.ptr<float>(y)[x] * (v - y);
+    return std::fabs(fb_ / zq - pred) <= sl_.surface_tolerance_px;
+  }
+  // kDarkOrSpecular test of valid pixel (x, y) from the projector's irradiance.
+  bool TooDark(int x, int y) const;
   float Z0(int y, int x) const { return z0_.ptr<float>(y)[x]; }
   // Step 2 at (x, y): the shifted source pixel and its (resampled) exact depth; false
   // with st[x] set when the pixel takes a reason instead.
@@ -170,7 +189,8 @@ class StructuredLightPasses {
                     std::uint8_t* st, int* sx, int* sy, double* z) const;
   // Steps 3-4 at (x, y) from the source pixel's angle and albedo.
   void MeasurePixel(int x, std::uint64_t pix, int sx, int sy, double z, const KeyStream& k_axial,
-                    const KeyStream& k_graze, std::uint8_t* st, float* dcr, float* dqr) const;
+                    const KeyStream& k_graze, std::uint8_t* st, float* dcr, float* dqr,
+                    float* dgr) const;
   WindowSums BuildWindowIntegrals(const cv::Mat& dots);
   bool AcceptCentre(int x, int y, int half, const cv::Mat& dots, const WindowSums& sums,
                     const std::vector<float>& wgt) const;
@@ -193,6 +213,9 @@ class StructuredLightPasses {
   cv::Mat& dq_ = scratch_.dq;
   cv::Mat& src_x_ = scratch_.src_x;
   cv::Mat& src_y_ = scratch_.src_y;
+  cv::Mat& gu_ = scratch_.gu;
+  cv::Mat& gv_ = scratch_.gv;
+  cv::Mat& dg_ = scratch_.dg;
 };
 
 void StructuredLightPasses::ProjectorShadow() {
@@ -202,14 +225,20 @@ void StructuredLightPasses::ProjectorShadow() {
   const cv::Mat occ =
       ctx_.renderer->Occluded(cam_, pts, Eigen::Vector3d(sl_.baseline_m, 0, 0), threads_);
   const CameraIntrinsics& in = cam_.intrinsics;
+  // Toe-in rotation about y taking the projector's axis (-b, 0, z_c) to +z.
+  const double toe = sl_.projector_converge_m > 0 ? std::atan2(sl_.baseline_m, sl_.projector_converge_m) : 0.0;
+  const double ct = std::cos(toe), st = std::sin(toe);
+  const double pfx = in.fx / sl_.projector_fov_scale, pfy = in.fy / sl_.projector_fov_scale;
   ForRows(threads_, H, [&](int y) {
     const auto* p = pts.ptr<cv::Vec3f>(y);
     const auto* o = occ.ptr<std::uint8_t>(y);
     auto* r = reason_.ptr<std::uint8_t>(y);
     for (int x = 0; x < W; ++x) {
       if (r[x] != kValidCode) continue;
-      const double X = p[x][0] - sl_.baseline_m, Y = p[x][1], Z = p[x][2];
-      const double up = in.fx * X / Z + in.cx, vp = in.fy * Y / Z + in.cy;
+      const double Xp = p[x][0] - sl_.baseline_m, Y = p[x][1], Zc = p[x][2];
+      const double X = toe != 0.0 ? Xp * ct + Zc * st : Xp;
+      const double Z = toe != 0.0 ? -Xp * st + Zc * ct : Zc;
+      const double up = Z > 0 ? pfx * X / Z + in.cx : -1e9, vp = Z > 0 ? pfy * Y / Z + in.cy : -1e9;
       const double m = sl_.projector_margin_px;
       const bool outside =
           !(up >= -0.5 - m && up < W - 0.5 + m && vp >= -0.5 - m && vp < H - 0.5 + m);
@@ -220,20 +249,51 @@ void StructuredLightPasses::ProjectorShadow() {
 
 // Angle between the surface normal and the viewing ray, per pixel. Only read at pixels
 // whose reason is (still) valid, so only computed there (0 elsewhere).
+// The disparity gradient: on the plane n . X = h through the pixel's point X = z dir,
+// 1 / z = n . (u', v', 1) / h, so d = f b / z is affine in the pixel with
+// (dd/du, dd/dv) = f b (n_x / fx, n_y / fy) / h (pinhole; near-pinhole lenses: approximate).
 void StructuredLightPasses::ViewAngles() {
   const cv::Mat& normals = out_.frame.gt.normals;
   Zeroed(theta_, H_, W_, CV_32F);
+  Zeroed(gu_, H_, W_, CV_32F);
+  Zeroed(gv_, H_, W_, CV_32F);
+  const double fx = cam_.intrinsics.fx, fy = cam_.intrinsics.fy;
   ForRows(threads_, H_, [&](int y) {
     const auto* n = normals.ptr<cv::Vec3f>(y);
     const auto* r = reason_.ptr<std::uint8_t>(y);
     auto* t = theta_.ptr<float>(y);
+    auto* gu = gu_.ptr<float>(y);
+    auto* gv = gv_.ptr<float>(y);
     for (int x = 0; x < W_; ++x) {
       if (r[x] != kValidCode) continue;
-      const Eigen::Vector3f d = ctx_.dirs.Dir(cam_, x, y).normalized();
+      const Eigen::Vector3f dir = ctx_.dirs.Dir(cam_, x, y);
+      const Eigen::Vector3f d = dir.normalized();
       const float c = std::fabs(n[x][0] * d.x() + n[x][1] * d.y() + n[x][2] * d.z());
       t[x] = std::acos(std::min(1.0f, c));
+      const double h = Z0(y, x) * (n[x][0] * dir.x() + n[x][1] * dir.y() + n[x][2] * dir.z());
+      const double a = std::fabs(h) > 1e-9 ? fb_ / h : 0.0;
+      // A surface seen edge-on has no usable tangent plane: a huge gradient (no pixel
+      // shares it) rather than an infinite one.
+      gu[x] = static_cast<float>(std::clamp(a * n[x][0] / fx, -1e6, 1e6));
+      gv[x] = static_cast<float>(std::clamp(a * n[x][1] / fy, -1e6, 1e6));
+      if (!(std::fabs(h) > 1e-9)) gu[x] = gv[x] = 1e6f;
     }
   });
+}
+
+bool StructuredLightPasses::TooDark(int x, int y) const {
+  const Eigen::Vector3f dir = ctx_.dirs.Dir(cam_, x, y);
+  const float z = Z0(y, x);
+  const Eigen::Vector3d to_proj(sl_.baseline_m - dir.x() * z, -dir.y() * z, -z);
+  const double r2 = to_proj.squaredNorm();
+  const cv::Vec3f& n = out_.frame.gt.normals.ptr<cv::Vec3f>(y)[x];
+  const double cos_p = std::fabs(n[0] * to_proj.x() + n[1] * to_proj.y() + n[2] * to_proj.z()) /
+                       std::sqrt(r2);
+  const double irradiance = cos_p * sl_.ir_ref_m * sl_.ir_ref_m / r2;
+  const cv::Mat& ir = out_.frame.gt.ir_reflectance;
+  const double rho = ir.empty() ? 1.0 : ir.ptr<float>(y)[x];
+  return rho * irradiance < sl_.ir_return_min ||
+         irradiance < sl_.ir_min_contrast * sl_.ambient_ir;
 }
 
 bool StructuredLightPasses::LateralShift(int x, int y, std::uint64_t pix, int reach,
@@ -261,6 +321,13 @@ bool StructuredLightPasses::LateralShift(int x, int y, std::uint64_t pix, int re
     st[x] = rs;
     return false;
   }
+  if (rxy == kValidCode && SameSurface(x, y, *sx, *sy)) {
+    // The shift stays on the pixel's surface: the window measures that surface here.
+    *sx = x;
+    *sy = y;
+    *z = Z0(y, x);
+    return true;
+  }
   const int x0 = static_cast<int>(std::floor(cxs)), y0 = static_cast<int>(std::floor(cys));
   const int x1 = std::min(W - 1, x0 + 1), y1 = std::min(H - 1, y0 + 1);
   const double ax = cxs - x0, ay = cys - y0;
@@ -277,25 +344,17 @@ bool StructuredLightPasses::LateralShift(int x, int y, std::uint64_t pix, int re
 
 void StructuredLightPasses::MeasurePixel(int x, std::uint64_t pix, int sx, int sy, double z,
                                          const KeyStream& k_axial, const KeyStream& k_graze,
-                                         std::uint8_t* st, float* dcr, float* dqr) const {
-  const double g0 = sl_.grazing_start_deg * M_PI / 180, g1 = sl_.grazing_end_deg * M_PI / 180;
+                                         std::uint8_t* st, float* dcr, float* dqr,
+                                         float* dgr) const {
   const double th = theta_.ptr<float>(sy)[sx];
+  const double z_clean = z;
   if (fx_.axial_noise) {
-    z += AxialSigmaNguyen(sl_, z, th) * ZigguratNormal(k_axial.Key(pix));
+    z += AxialDrawSigma(sl_, fb_ / sl_.baseline_m, z, th) * ZigguratNormal(k_axial.Key(pix));
   }
-  if (fx_.grazing_dropout && th > g0) {
-    const double prob = std::min(1.0, (th - g0) / (g1 - g0));
-    if (UniformFromKey(k_graze.Key(pix)) < prob) {
-      st[x] = static_cast<std::uint8_t>(DepthInvalid::kGrazingAngle);
-      return;
-    }
-  }
-  if (fx_.dark_dropout) {
-    const float albedo = LinearLuminance(out_.frame.image.color.ptr<std::uint8_t>(sy) + 3 * sx);
-    if (albedo < sl_.dark_albedo_min + sl_.dark_albedo_slope * (z - sl_.dark_ref_m)) {
-      st[x] = static_cast<std::uint8_t>(DepthInvalid::kDarkOrSpecular);
-      return;
-    }
+  (void)k_graze;  // the grazing dropout acts on the output (DisparityNoiseToDepth)
+  if (fx_.dark_dropout && TooDark(sx, sy)) {
+    st[x] = static_cast<std::uint8_t>(DepthInvalid::kDarkOrSpecular);
+    return;
   }
   if (!(z > 0)) {
     st[x] = static_cast<std::uint8_t>(DepthInvalid::kOutOfRange);
@@ -305,7 +364,11 @@ void StructuredLightPasses::MeasurePixel(int x, std::uint64_t pix, int sx, int s
   const double step = sl_.disparity_step_px;
   st[x] = kValidCode;
   dcr[x] = static_cast<float>(d);
-  dqr[x] = static_cast<float>(fx_.quantization ? std::round(d / step) * step : d);
+  dgr[x] = static_cast<float>(fb_ / z_clean);
+  // The window filter judges the noise-free lattice disparity, as SimKinect's does (its
+  // noise comes after the filter): the axial noise rides on the centre's dc.
+  const double d_clean = fb_ / z_clean;
+  dqr[x] = static_cast<float>(fx_.quantization ? std::round(d_clean / step) * step : d_clean);
 }
 
 void StructuredLightPasses::ShiftNoiseDropouts() {
@@ -313,6 +376,7 @@ void StructuredLightPasses::ShiftNoiseDropouts() {
   Zeroed(state_, H, W, CV_8U);
   Zeroed(dc_, H, W, CV_32F);
   Zeroed(dq_, H, W, CV_32F);
+  Zeroed(dg_, H, W, CV_32F);
   const KeyStream k_shift(ctx_.Prefix(SensorStream::kLateralShift));
   const KeyStream k_axial(ctx_.Prefix(SensorStream::kAxialNoise));
   const KeyStream k_graze(ctx_.Prefix(SensorStream::kGrazingDropout));
@@ -337,6 +401,7 @@ void StructuredLightPasses::ShiftNoiseDropouts() {
     auto* st = state_.ptr<std::uint8_t>(y);
     auto* dcr = dc_.ptr<float>(y);
     auto* dqr = dq_.ptr<float>(y);
+    auto* dgr = dg_.ptr<float>(y);
     const auto* ry = reason_.ptr<std::uint8_t>(y);
     for (int x = 0; x < W; ++x) {
       const std::uint64_t pix = static_cast<std::uint64_t>(y) * W + x;
@@ -352,7 +417,7 @@ void StructuredLightPasses::ShiftNoiseDropouts() {
         }
         z = Z0(y, x);
       }
-      MeasurePixel(x, pix, sx, sy, z, k_axial, k_graze, st, dcr, dqr);
+      MeasurePixel(x, pix, sx, sy, z, k_axial, k_graze, st, dcr, dqr, dgr);
     }
   });
 }
@@ -402,6 +467,13 @@ WindowSums StructuredLightPasses::BuildWindowIntegrals(const cv::Mat& dots) {
       return V(xx, yy) ? static_cast<std::int64_t>(static_cast<double>(dq_.ptr<float>(yy)[xx]) * scale)
                        : std::int64_t{0};
     }, scratch_.sum);
+    // Pixel positions of the valid pixels (the window's detrending, AcceptCentre).
+    IntegralOf<std::int64_t>(threads_, W, H, [&](int xx, int yy) {
+      return V(xx, yy) ? std::int64_t{xx} : std::int64_t{0};
+    }, scratch_.sumx);
+    IntegralOf<std::int64_t>(threads_, W, H, [&](int xx, int yy) {
+      return V(xx, yy) ? std::int64_t{yy} : std::int64_t{0};
+    }, scratch_.sumy);
     if (static_cast<std::int64_t>(W) * H < (std::int64_t{1} << 21)) {
       sums.packed_counts = true;
       IntegralOf<std::int64_t>(threads_, W, H, [&](int xx, int yy) {
@@ -420,7 +492,10 @@ WindowSums StructuredLightPasses::BuildWindowIntegrals(const cv::Mat& dots) {
 }
 
 // Whether the valid dot at (x, y) is accepted: more than n / ratio of its window's dots
-// valid, then more than n / ratio of them inliers.
+// valid, then more than n / ratio of them inliers. Inliers are judged on the disparity
+// less the centre's exact tangent plane (gradient gu, gv): a slanted plane is one surface,
+// not an edge [design; SimKinect compares with the plain mean, which rejects every window
+// on a plane slanted past ~70 deg]. Fronto-parallel (zero gradient): SimKinect's test.
 bool StructuredLightPasses::AcceptCentre(int x, int y, int half, const cv::Mat& dots,
                                          const WindowSums& sums,
                                          const std::vector<float>& wgt) const {
@@ -430,6 +505,7 @@ bool StructuredLightPasses::AcceptCentre(int x, int y, int half, const cv::Mat& 
   const int ya = std::max(0, y - half), yb = std::min(H - 1, y + half);
   int n_dots = 0, n_valid = 0, n_pix = 0;
   double sum = 0;
+  std::int64_t sum_x = 0, sum_y = 0;  // positions of the window's valid pixels
   const int xa = std::max(0, x - half), xb = std::min(W - 1, x + half);
   if (sums.exact) {
     if (sums.packed_counts) {
@@ -447,6 +523,8 @@ bool StructuredLightPasses::AcceptCentre(int x, int y, int half, const cv::Mat& 
     }
     if (!(n_valid > n_dots / ratio)) return false;
     sum = static_cast<double>(BoxSum(scratch_.sum, W, xa, xb, ya, yb)) * sums.unit;
+    sum_x = BoxSum(scratch_.sumx, W, xa, xb, ya, yb);
+    sum_y = BoxSum(scratch_.sumy, W, xa, xb, ya, yb);
   } else {
     for (int yy = ya; yy <= yb; ++yy) {
       const auto* dr = dots.ptr<std::uint8_t>(yy);
@@ -458,13 +536,17 @@ bool StructuredLightPasses::AcceptCentre(int x, int y, int half, const cv::Mat& 
         if (v) {
           n_valid += dr[xx];
           sum += qr[xx];
+          sum_x += xx;
+          sum_y += yy;
           ++n_pix;
         }
       }
     }
     if (!(n_valid > n_dots / ratio)) return false;
   }
-  const double mean = sum / n_pix;
+  const double gx = gu_.ptr<float>(y)[x], gy = gv_.ptr<float>(y)[x];
+  const double mean = (sum - gx * static_cast<double>(sum_x - std::int64_t{n_pix} * x) -
+                       gy * static_cast<double>(sum_y - std::int64_t{n_pix} * y)) / n_pix;
   const double need = n_dots / ratio;
   // Rows stop once the decision is known: accepted as soon as n_in > need, rejected
   // once even all the unchecked valid dots could not get it there.
@@ -477,7 +559,8 @@ bool StructuredLightPasses::AcceptCentre(int x, int y, int half, const cv::Mat& 
     for (int xx = xa; xx <= xb; ++xx) {
       if (!dr[xx] || sr[xx] != kValidCode) continue;
       --left;
-      if (std::fabs(qr[xx] - mean) * wr[xx - x] < inl) ++n_in;
+      const double trend = gx * (xx - x) + gy * (yy - y);
+      if (std::fabs(qr[xx] - trend - mean) * wr[xx - x] < inl) ++n_in;
     }
   }
   return n_in > need;
@@ -570,6 +653,8 @@ void StructuredLightPasses::DisparityNoiseToDepth() {
   cv::Mat depth(H, W, CV_32F, cv::Scalar(0));
   cv::Mat disp(H, W, CV_32F, cv::Scalar(0)), disp_exact(H, W, CV_32F, cv::Scalar(0));
   const KeyStream k_dn(ctx_.Prefix(SensorStream::kDisparityNoise));
+  const KeyStream k_graze(ctx_.Prefix(SensorStream::kGrazingDropout));
+  const double g0 = sl_.grazing_start_deg * M_PI / 180, g1 = sl_.grazing_end_deg * M_PI / 180;
   const double zmin = cam_.min_depth_m, zmax = cam_.max_depth_m;
   ForRows(threads_, H, [&](int y) {
     auto* zr = depth.ptr<float>(y);
@@ -588,10 +673,28 @@ void StructuredLightPasses::DisparityNoiseToDepth() {
         rr[x] = s != kValidCode ? s : static_cast<std::uint8_t>(DepthInvalid::kEdgeFilter);
         continue;
       }
-      double d;
+      // The centre's disparity, or on the pixel's own surface its own noise-free
+      // disparity plus the centre's noise (the window measures the surface here).
+      double d = dc_.ptr<float>(cy)[cx];
+      const bool own = (cx != x || cy != y) && str[x] == kValidCode &&
+                       z0r[x] > 0 && SameSurface(x, y, cx, cy);
+      // Grazing dropout [design, after V4R]: the correlation fails on the output pixel
+      // with a probability rising from 0 at grazing_start_deg to 1 at grazing_end_deg
+      // (after the window filter, so it thins a steep plane instead of emptying it).
+      if (fx_.grazing_dropout) {
+        const double th = own || (cx == x && cy == y) ? theta_.ptr<float>(y)[x] : theta_.ptr<float>(cy)[cx];
+        const std::uint64_t pix = static_cast<std::uint64_t>(y) * W + x;
+        if (th > g0 && UniformFromKey(k_graze.Key(pix)) < std::min(1.0, (th - g0) / (g1 - g0))) {
+          rr[x] = static_cast<std::uint8_t>(DepthInvalid::kGrazingAngle);
+          continue;
+        }
+      }
+      if (own) d = dg_.ptr<float>(y)[x] + (d - dg_.ptr<float>(cy)[cx]);
       if (fx_.disparity_noise) {
         const std::uint64_t pix = static_cast<std::uint64_t>(y) * W + x;
-        d = dc_.ptr<float>(cy)[cx] + sl_.disparity_noise_px * ZigguratNormal(k_dn.Key(pix));
+        d += sl_.disparity_noise_px * ZigguratNormal(k_dn.Key(pix));
+        if (fx_.quantization) d = std::round(d / step) * step;
+      } else if (own) {
         if (fx_.quantization) d = std::round(d / step) * step;
       } else {
         d = dq_.ptr<float>(cy)[cx];

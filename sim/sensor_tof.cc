@@ -2,8 +2,9 @@
 //
 // Per pixel: N x N sub-rays (a render at N x the resolution with scaled intrinsics, so
 // sub-ray (i, j) of pixel (u, v) is hi-res pixel (N u + i, N v + j)); each sub-ray that
-// hits a surface adds amplitude A_s = P rho cos(theta) / (r^2 N^2) (rho = linear luminance
-// of the clean render, the albedo proxy [design]) at phase phi_s = 4 pi f r / c to four
+// hits a surface adds amplitude A_s = P rho cos(theta) / (r^2 N^2) (rho = the surface's IR
+// reflectance, FrameGroundTruth::ir_reflectance: the emitter lights the scene, so the
+// return does not depend on the visible room light; ambient IR is ambient_electrons) at phase phi_s = 4 pi f r / c to four
 // taps Q_k = B + sum_s A_s cos(phi_s + k pi / 2), B = ambient + sum_s A_s / contrast.
 // Noise per tap: Poisson (normal approximation, variance Q_k; Q_k is thousands of
 // electrons) + read noise; clipped to [0, full well]. phi = atan2(Q3 - Q1, Q0 - Q2),
@@ -52,10 +53,10 @@ cv::Mat IndirectReturns(const CaptureContext& ctx, const CameraSpec& hi, const F
   const int threads = ctx.options.threads;
   const cv::Mat& hz = hf.image.depth;
   const cv::Mat& hn = hf.gt.normals;
-  const cv::Mat& hc = hf.image.color;
+  const cv::Mat& hc = hf.gt.ir_reflectance;
   const CameraIntrinsics& hin = hi.intrinsics;
   // Pixel-centre sample of every output pixel: point (camera frame), normal turned
-  // towards the camera, albedo proxy.
+  // towards the camera, IR reflectance.
   cv::Mat pts(H, W, CV_32FC3), nrm(H, W, CV_32FC3), rho(H, W, CV_32F);
   ForRows(threads, H, [&](int y) {
     const int sy = y * N + N / 2;
@@ -71,7 +72,7 @@ cv::Mat IndirectReturns(const CaptureContext& ctx, const CameraSpec& hi, const F
       if (n[0] * d.x() + n[1] * d.y() + n[2] * d.z() > 0) n = -n;
       pts.ptr<cv::Vec3f>(y)[x] = z > 0 ? cv::Vec3f(z * d.x(), z * d.y(), z) : cv::Vec3f(0, 0, 0);
       nrm.ptr<cv::Vec3f>(y)[x] = n;
-      rho.ptr<float>(y)[x] = z > 0 ? LinearLuminance(hc.ptr<std::uint8_t>(sy) + 3 * sx) : 0.f;
+      rho.ptr<float>(y)[x] = z > 0 ? hc.ptr<float>(sy)[sx] : 0.f;
     }
   });
   struct Vpl {
@@ -148,7 +149,8 @@ Frame RenderSubRays(const CaptureContext& ctx, int N, CameraSpec* hi) {
   hi->intrinsics.cx = (cam.intrinsics.cx + 0.5) * N - 0.5;
   hi->intrinsics.cy = (cam.intrinsics.cy + 0.5) * N - 0.5;
   RenderOptions ro;
-  ro.color = true;
+  ro.color = false;  // the return is the IR reflectance, not the visible shading
+  ro.ir_reflectance = true;
   ro.depth = true;
   ro.ground_truth = false;
   ro.normals = true;
@@ -181,12 +183,12 @@ struct TofModel {
     PixelSignal s;
     const cv::Mat& hz = hf.image.depth;
     const cv::Mat& hn = hf.gt.normals;
-    const cv::Mat& hc = hf.image.color;
+    const cv::Mat& hc = hf.gt.ir_reflectance;
     for (int j = 0; j < N; ++j) {
       const int sy = y * N + j;
       const float* zrow = hz.ptr<float>(sy);
       const cv::Vec3f* nrow = hn.ptr<cv::Vec3f>(sy);
-      const std::uint8_t* crow = hc.ptr<std::uint8_t>(sy);
+      const float* crow = hc.ptr<float>(sy);
       for (int i = 0; i < N; ++i) {
         const int sx = x * N + i;
         const float z = zrow[sx];
@@ -202,7 +204,7 @@ struct TofModel {
         const double r = z * dn;
         const double cos_t = std::fabs(nrow[sx][0] * d.x() + nrow[sx][1] * d.y() +
                                        nrow[sx][2] * d.z()) / dn;
-        const double rho = LinearLuminance(crow + 3 * sx);
+        const double rho = crow[sx];
         const double a = tp.power * rho * cos_t / (r * r) * inv_n2;
         const double phi = r / k_r;  // 4 pi f r / c
         for (int k = 0; k < 4; ++k) s.signal[k] += a * std::cos(phi + k * M_PI / 2);

@@ -110,7 +110,8 @@ bool StereoMatchParams::IsValid(std::string* error) const {
   if (num_disparities < 0 || num_disparities % 16 != 0)
     return bad("num_disparities must be 0 (automatic) or a positive multiple of 16");
   if (block_size < 1 || block_size % 2 == 0) return bad("block_size must be odd and >= 1");
-  if (p1 < 0 || p2 <= p1) return bad("p2 must be > p1 >= 0");
+  if (p1 < 0 || p2 < 0 || (p2 <= p1 && !(p1 == 0 && p2 == 0)))
+    return bad("p2 must be > p1 >= 0 (or both 0: OpenCV's recommendation)");
   if (uniqueness_ratio < 0) return bad("uniqueness_ratio must be >= 0");
   if (speckle_window_size < 0 || speckle_range < 0) return bad("speckle_* must be >= 0");
   if (pre_filter_cap < 1) return bad("pre_filter_cap must be >= 1");
@@ -125,7 +126,8 @@ StereoMatchParams ParseStereoMatchParams(const JsonCursor& c) {
   const JsonObject o(c, {"min_disparity", "num_disparities", "block_size", "p1", "p2",
                          "disp12_max_diff", "uniqueness_ratio", "speckle_window_size",
                          "speckle_range", "pre_filter_cap", "dots_at_1280x720", "dot_radius_px",
-                         "dot_intensity", "ir_noise_sigma", "pattern_seed", "active", "mode"});
+                         "dot_intensity", "ir_noise_sigma", "pattern_seed", "active", "mode",
+                         "auto_min_disparity"});
   StereoMatchParams p;
   sim_json::ReadInts(o, {{"min_disparity", &p.min_disparity},
                          {"num_disparities", &p.num_disparities},
@@ -143,6 +145,7 @@ StereoMatchParams ParseStereoMatchParams(const JsonCursor& c) {
                             {"ir_noise_sigma", &p.ir_noise_sigma}});
   sim_json::ReadUInt64(o, "pattern_seed", &p.pattern_seed);
   sim_json::ReadBool(o, "active", &p.active);
+  sim_json::ReadBool(o, "auto_min_disparity", &p.auto_min_disparity);
   if (const auto m = o.Optional("mode")) {
     const std::string mode = m->String();
     if (mode == "sgbm") p.mode = StereoMatchParams::Mode::kSgbm;
@@ -202,11 +205,17 @@ StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpe
   const auto t1 = std::chrono::steady_clock::now();
 
   const double fb = in.fx * baseline_m;
+  // The search range covers the sensor's depth range: disparities from f b / z_max
+  // (min_disparity, unless given) to f b / z_min (num_disparities = 0), at most W / 2.
+  int min_disp = params.min_disparity;
+  if (params.auto_min_disparity && std::isfinite(left.max_depth_m) && left.max_depth_m > 0) {
+    min_disp = std::max(0, static_cast<int>(std::floor(fb / left.max_depth_m)) - 1);
+  }
   int num_disp = params.num_disparities;
   if (num_disp == 0) {
-    const double dmax = fb / std::max(left.min_depth_m, 1e-3);
+    const double dmax = fb / std::max(left.min_depth_m, 1e-3) + 1 - min_disp;
     num_disp = static_cast<int>(std::ceil(dmax / 16.0)) * 16;
-    num_disp = std::max(16, std::min({num_disp, 256, (W / 2) / 16 * 16}));
+    num_disp = std::max(16, std::min(num_disp, (W / 2) / 16 * 16));
   }
   int mode = cv::StereoSGBM::MODE_HH;
   switch (params.mode) {
@@ -215,12 +224,25 @@ StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpe
     case StereoMatchParams::Mode::kSgbm3Way: mode = cv::StereoSGBM::MODE_SGBM_3WAY; break;
     case StereoMatchParams::Mode::kHh4: mode = cv::StereoSGBM::MODE_HH4; break;
   }
+  // P1 / P2 = 0: OpenCV's recommendation for the grey (1-channel) pair,
+  // 8 cn block^2 and 32 cn block^2.
+  const int bs2 = params.block_size * params.block_size;
+  const int p1 = params.p1 > 0 ? params.p1 : 8 * bs2;
+  const int p2 = params.p2 > 0 ? params.p2 : 32 * bs2;
   cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
-      params.min_disparity, num_disp, params.block_size, params.p1, params.p2,
+      min_disp, num_disp, params.block_size, p1, p2,
       params.disp12_max_diff, params.pre_filter_cap, params.uniqueness_ratio,
       params.speckle_window_size, params.speckle_range, mode);
-  cv::Mat disp16;
-  sgbm->compute(r.left, r.right, disp16);
+  // SGBM leaves the leftmost min + num disparities columns unmatched (the search would
+  // leave the right image). Pad both images on the left by that much (black): a pixel is
+  // then matched wherever its true match lies inside the right image, as a matcher with
+  // a per-pixel search range does.
+  const int pad = min_disp + num_disp;
+  cv::Mat left_pad, right_pad, disp_pad;
+  cv::copyMakeBorder(r.left, left_pad, 0, 0, pad, 0, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::copyMakeBorder(r.right, right_pad, 0, 0, pad, 0, cv::BORDER_CONSTANT, cv::Scalar(0));
+  sgbm->compute(left_pad, right_pad, disp_pad);
+  const cv::Mat disp16 = disp_pad(cv::Rect(pad, 0, W, H));
   const auto t2 = std::chrono::steady_clock::now();
 
   r.disparity_measured = cv::Mat::zeros(H, W, CV_32F);
@@ -244,7 +266,7 @@ StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpe
         dx[x] = static_cast<float>(fb / ze[x]);
       }
       const float disp = d[x] / 16.0f;
-      if (d[x] > 0 && d[x] > (params.min_disparity - 1) * 16) {
+      if (d[x] > 0 && d[x] > (min_disp - 1) * 16) {
         const float z = static_cast<float>(fb / disp);
         if (z >= zmin && z <= zmax) {
           dm[x] = disp;

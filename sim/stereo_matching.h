@@ -23,8 +23,12 @@ struct JsonCursor;  // core/json_reader.h
 struct StereoMatchParams {
   // OpenCV StereoSGBM (BlenderProc defaults).
   int min_disparity = 0;
-  int num_disparities = 0;  // multiple of 16; 0 = enough for min_depth (f b / min_depth)
+  // true: min_disparity = floor(f b / max_depth) - 1 (the sensor's range bounds the search).
+  bool auto_min_disparity = false;
+  int num_disparities = 0;  // multiple of 16; 0 = enough for min_depth (f b / min_depth), <= W/2
   int block_size = 5;
+  // SGBM smoothness penalties; 0 = OpenCV's recommendation for the grey pair (8 and 32
+  // x block_size^2). BlenderProc's 8*3*7^2 / 32*3*7^2 assume 3 channels and a 7x7 block.
   int p1 = 8 * 3 * 7 * 7;
   int p2 = 32 * 3 * 7 * 7;
   int disp12_max_diff = -1;

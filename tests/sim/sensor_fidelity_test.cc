@@ -1,0 +1,335 @@
+// Sensors against their published figures (issue 18), measured the way the issue measured
+// them: large matte planes (fronto-parallel and tilted), residual std of a plane fit in a
+// central window, dark rooms, the BOP px_count_valid of the written depth.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+#include "core/random.h"
+#include "sim/sensor.h"
+#include "tests/sim/sensor_test_util.h"
+
+namespace testbed {
+namespace {
+
+using sensor_test::BoxLibrary;
+using sensor_test::BoxScene;
+using sensor_test::PlaneScene;
+
+// Std (m) of the depth residual of the plane 1 / z = a + b u + c v (exact for any plane
+// under a pinhole; a z-plane fit is not, on a tilted plane) over valid pixels of the
+// window, residuals turned into depth by z^2. `expected_rms` (optional): the RMS of
+// Nguyen's total sigma over the same pixels (exact z and angle).
+double InversePlaneStd(const SensorFrame& f, const StructuredLightParams* sl, int x0, int y0,
+                       int x1, int y1, int* n_out, double* expected_rms = nullptr) {
+  cv::Mat A(0, 3, CV_64F), b(0, 1, CV_64F);
+  std::vector<double> z2;
+  double exp2 = 0;
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x) {
+      const float z = f.frame.image.depth.at<float>(y, x);
+      if (!(z > 0)) continue;
+      A.push_back(cv::Mat((cv::Mat_<double>(1, 3) << 1, x, y)));
+      b.push_back(1.0 / z);
+      z2.push_back(static_cast<double>(z) * z);
+      if (sl && expected_rms) {
+        const cv::Vec3f n = f.frame.gt.normals.at<cv::Vec3f>(y, x);
+        const Eigen::Vector3d d = Eigen::Vector3d((x - 319.5) / 580.0, (y - 239.5) / 580.0, 1).normalized();
+        const double th = std::acos(std::min(1.0, std::fabs(n[0] * d.x() + n[1] * d.y() + n[2] * d.z())));
+        const double s = AxialSigmaNguyen(*sl, f.depth_exact.at<float>(y, x), th);
+        exp2 += s * s;
+      }
+    }
+  *n_out = A.rows;
+  if (A.rows < 50) return -1;
+  if (expected_rms) *expected_rms = std::sqrt(exp2 / A.rows);
+  cv::Mat sol;
+  cv::solve(A, b, sol, cv::DECOMP_SVD);
+  const cv::Mat res = b - A * sol;
+  double ss = 0;
+  for (int i = 0; i < res.rows; ++i) ss += res.at<double>(i) * res.at<double>(i) * z2[i] * z2[i];
+  return std::sqrt(ss / (res.rows - 3));
+}
+
+int CountReason(const cv::Mat& reason, DepthInvalid r, cv::Rect roi) {
+  return cv::countNonZero(reason(roi) == static_cast<int>(r));
+}
+
+// Camera `dist_m` from the plane's centre, its axis at `tilt_deg` from the plane normal
+// (tilted about the camera x axis: depth changes along the image rows).
+Scene TiltedPlane(double dist_m, double tilt_deg) {
+  Scene s = PlaneScene(dist_m);
+  const double t = tilt_deg * M_PI / 180;
+  s.cameras[0].world_from_cam =
+      LookAt({0, -dist_m * std::sin(t), dist_m * std::cos(t)}, {0, 0, 0}, Eigen::Vector3d::UnitY());
+  return s;
+}
+
+// Item 3: Nguyen's sigma_z is the total (quantisation included): the delivered depth's
+// std matches his curve within 10 % from 1 to 3.5 m.
+TEST(SensorFidelity, KinectTotalNoiseMatchesNguyen) {
+  ModelLibrary lib;
+  Renderer r(lib);
+  const SensorPreset p = LoadSensorPreset("kinect_v1");
+  SensorSimulator sim(r, p);
+  for (double z : {1.0, 2.0, 3.5}) {
+    const Scene s = PlaneScene(z);
+    r.SetScene(s);
+    const SensorFrame f = sim.Capture(s.cameras[0], RenderOptions{}, 1001, 0);
+    int n = 0;
+    const double sd = InversePlaneStd(f, nullptr, 120, 90, 520, 390, &n);
+    const double nguyen = AxialSigmaNguyen(p.structured_light, z, 0.0);
+    std::printf("kinect_v1 z=%.1f m: sigma %.2f mm, Nguyen %.2f mm, ratio %.3f (n %d)\n", z,
+                sd * 1e3, nguyen * 1e3, sd / nguyen, n);
+    EXPECT_GT(n, 100000) << z;
+    EXPECT_NEAR(sd / nguyen, 1.0, 0.10) << "z " << z;
+  }
+}
+
+// Item 2: axial noise versus the plane's tilt at 1.5 m (Nguyen 2012: flat to 60 deg,
+// growing past 70 deg; 5.5 mm at 75 deg, 8.7 mm at 80 deg), and the window filter keeps
+// the steep plane.
+TEST(SensorFidelity, KinectTiltFollowsNguyen) {
+  ModelLibrary lib;
+  Renderer r(lib);
+  const SensorPreset p = LoadSensorPreset("kinect_v1");
+  SensorSimulator sim(r, p);
+  RenderOptions ro;
+  ro.normals = true;
+  ro.color = false;
+  double sigma0 = 0;
+  for (double tilt : {0.0, 30.0, 45.0, 60.0, 75.0, 80.0}) {
+    const Scene s = TiltedPlane(1.5, tilt);
+    r.SetScene(s);
+    const SensorFrame f = sim.Capture(s.cameras[0], ro, 1002, 0);
+    // A band of rows around the centre (the depth changes fast along rows when tilted).
+    const cv::Rect win(160, 225, 320, 30);
+    int n = 0;
+    double expected = 0;
+    const double sd =
+        InversePlaneStd(f, &p.structured_light, win.x, win.y, win.x + win.width, win.y + win.height, &n, &expected);
+    const int edge = CountReason(f.invalid_reason, DepthInvalid::kEdgeFilter, win);
+    const double area = win.area();
+    if (tilt == 0.0) sigma0 = sd;
+    std::printf("tilt %2.0f deg: sigma %.2f mm, Nguyen %.2f mm, ratio %.3f, x tilt0 %.3f, valid %.1f %%, "
+                "edge filter %.1f %%\n",
+                tilt, sd * 1e3, expected * 1e3, sd / expected, sd / sigma0, 100.0 * n / area,
+                100.0 * edge / area);
+    EXPECT_NEAR(sd / expected, 1.0, 0.15) << "tilt " << tilt;
+    if (tilt <= 60) EXPECT_LT(sd / sigma0, 1.15) << "tilt " << tilt;
+    EXPECT_LT(edge, 0.05 * area) << "tilt " << tilt;
+    // Grazing dropout (70 -> 85 deg) thins the plane; the rest survives.
+    EXPECT_GT(n, (tilt < 70 ? 0.95 : 0.2) * area) << "tilt " << tilt;
+  }
+}
+
+// Item 1: an active sensor lights the scene itself: a dark room (ambient 0.2, no lights)
+// gives the same depth as a bright one; ambient IR (sunlight) washes the pattern out.
+TEST(SensorFidelity, ActiveSensorsIndependentOfRoomLight) {
+  ModelLibrary lib;
+  Renderer r(lib);
+  Scene bright = PlaneScene(2.0);
+  Scene dark = bright;
+  dark.ambient = 0.2;
+  RenderOptions ro;
+  ro.color = false;
+  const cv::Rect win(120, 90, 400, 300);
+  for (const char* name : {"kinect_v1", "azure_kinect_nfov"}) {
+    SensorSimulator sim(r, LoadSensorPreset(name));
+    r.SetScene(bright);
+    const SensorFrame a = sim.Capture(bright.cameras[0], ro, 1003, 0);
+    r.SetScene(dark);
+    const SensorFrame b = sim.Capture(dark.cameras[0], ro, 1003, 0);
+    const int dark_px = CountReason(b.invalid_reason, DepthInvalid::kDarkOrSpecular, win);
+    int n = 0;
+    const double sd = sensor_test::PlaneResidualStd(b.frame.image.depth, win.x, win.y,
+                                                    win.x + win.width, win.y + win.height, &n);
+    std::printf("%s dark room: dark_or_specular %d px, valid %d, sigma %.2f mm\n", name, dark_px,
+                n, sd * 1e3);
+    EXPECT_EQ(cv::norm(a.frame.image.depth, b.frame.image.depth, cv::NORM_INF), 0.0) << name;
+    EXPECT_LT(dark_px, 0.01 * win.area()) << name;
+    EXPECT_GT(n, 0.9 * win.area()) << name;
+    EXPECT_LT(sd, 0.017) << name;  // Microsoft's random-error specification (ToF)
+  }
+  // Sunlight: ambient IR 10 x the projector's irradiance at 0.8 m (0.16 of it reaches 2 m).
+  SensorPreset sun = LoadSensorPreset("kinect_v1");
+  sun.structured_light.ambient_ir = 10;
+  r.SetScene(dark);
+  const SensorFrame s = SensorSimulator(r, sun).Capture(dark.cameras[0], ro, 1003, 0);
+  EXPECT_GT(CountReason(s.invalid_reason, DepthInvalid::kDarkOrSpecular, win), 0.99 * win.area());
+}
+
+// Item 1: the IR reflectance is a material property, not the visible colour: a box whose
+// material reflects no IR is dark to the sensor however bright it looks.
+TEST(SensorFidelity, IrReflectancePerMaterial) {
+  ModelLibrary lib = BoxLibrary(0.3f);
+  Model m = *lib.Get(1);
+  for (Material& mat : m.mesh.materials) mat.ir_reflectance = 0.0f;
+  ModelLibrary black;
+  black.Add(std::move(m));
+  Renderer r(black);
+  const Scene s = BoxScene(1.3, 0.3f);
+  r.SetScene(s);
+  RenderOptions ro;
+  ro.color = true;
+  const SensorFrame f = SensorSimulator(r, LoadSensorPreset("kinect_v1")).Capture(s.cameras[0], ro, 1004, 0);
+  // The box top is the image centre: bright in colour, dark in IR.
+  const cv::Rect top(280, 200, 80, 80);
+  EXPECT_GT(cv::mean(f.frame.image.color(top))[1], 100.0);
+  EXPECT_GT(CountReason(f.invalid_reason, DepthInvalid::kDarkOrSpecular, top), 0.95 * top.area());
+}
+
+// Item 8: BOP's px_count_valid counts the mask's pixels with valid depth in the written
+// (sensor) depth; visibility stays the exact first hit.
+TEST(SensorFidelity, PxCountValidOnSensorDepth) {
+  ModelLibrary lib = BoxLibrary(0.3f);
+  Renderer r(lib);
+  const Scene s = BoxScene(1.3, 0.3f);
+  r.SetScene(s);
+  RenderOptions ro;
+  ro.color = false;
+  const SensorFrame f = SensorSimulator(r, LoadSensorPreset("kinect_v1")).Capture(s.cameras[0], ro, 1005, 0);
+  // The renderer's own counts for the same (kinect_v1) camera: the exact depth.
+  const Frame exact = r.Render(SensorSimulator(r, LoadSensorPreset("kinect_v1")).EffectiveCamera(s.cameras[0]), ro);
+  ASSERT_EQ(f.frame.gt.instances.size(), 1u);
+  const InstanceGt& g = f.frame.gt.instances[0];
+  const int want = cv::countNonZero(g.mask & (f.frame.image.depth > 0));
+  std::printf("px_count_valid: sensor %d, exact %d, visib %d\n", g.px_count_valid,
+              exact.gt.instances[0].px_count_valid, g.px_count_visib);
+  EXPECT_EQ(g.px_count_valid, want);
+  EXPECT_LT(g.px_count_valid, exact.gt.instances[0].px_count_valid);  // edges drop out
+  EXPECT_GT(g.px_count_valid, exact.gt.instances[0].px_count_valid * 9 / 10);
+  EXPECT_EQ(g.px_count_visib, exact.gt.instances[0].px_count_visib);
+}
+
+
+// zed_2k faithful stereo at a quarter of its resolution (552 x 310, fx 302 px): a
+// textured plane (scaled with distance, so the image looks alike at every z) slanted so
+// the disparity's fractional part varies. Item 5: no pixel locking (the fraction of
+// disparities within 1/16 px of an integer is near 1/8, not 94-100 %), no bias, an
+// error that follows the z^2 law (sigma_d alike at every z), and the left columns matched
+// wherever the true match lies inside the right image.
+Mesh TexturedQuad(float sx, float sy, std::uint64_t seed) {
+  Mesh m;
+  m.positions = {{-sx / 2, -sy / 2, 0}, {sx / 2, -sy / 2, 0}, {sx / 2, sy / 2, 0}, {-sx / 2, sy / 2, 0}};
+  m.normals.assign(4, Eigen::Vector3f::UnitZ());
+  m.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  m.triangles = {{0, 1, 2}, {0, 2, 3}};
+  m.materials = {Material{}};
+  m.materials[0].base_color = {1, 1, 1};
+  auto tex = std::make_shared<Texture>();
+  tex->width = tex->height = 256;
+  RandomStream rng(seed);
+  for (int i = 0; i < 256 * 256; ++i) {
+    const auto v = static_cast<std::uint8_t>(rng.UniformInt(30, 230));
+    for (int c = 0; c < 3; ++c) tex->rgb.push_back(v);
+  }
+  m.materials[0].texture = tex;
+  return m;
+}
+
+TEST(SensorFidelity, ZedStereoSubPixelAndRange) {
+  const std::vector<double> zs = {1.0, 2.0, 4.0};
+  ModelLibrary lib;
+  for (std::size_t i = 0; i < zs.size(); ++i) {
+    Model m;
+    m.id = static_cast<int>(i) + 1;
+    m.name = "quad_" + std::to_string(i);
+    m.category = "test";
+    m.source = "builtin";
+    m.mesh = TexturedQuad(static_cast<float>(4.0 * zs[i]), static_cast<float>(2.5 * zs[i]), 29);
+    lib.Add(std::move(m));
+  }
+  Renderer r(lib);
+  SensorPreset p = LoadSensorPreset("zed_2k");
+  ASSERT_TRUE(p.faithful);
+  CameraIntrinsics& in = *p.intrinsics;
+  in.width = 552;
+  in.height = 310;
+  in.fx = in.fy = 302.0;
+  in.cx = 275.5;
+  in.cy = 154.5;
+  p.min_depth_m = 0.5;  // the quarter-size camera's search range: f b / 0.5 = 72 px
+  SensorSimulator sim(r, p);
+  const double fb = 302.0 * p.stereo.baseline_m;
+  RenderOptions ro;
+  ro.color = false;
+  std::vector<double> sigma_d;
+  for (std::size_t i = 0; i < zs.size(); ++i) {
+    Scene s;
+    s.support.enabled = false;
+    s.lights.clear();
+    s.ambient = 1.0;
+    ObjectInstance inst;
+    inst.obj_id = static_cast<int>(i) + 1;
+    inst.world_from_obj.linear() = Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    inst.world_from_obj.translation() = Eigen::Vector3d(0, 0, zs[i]);
+    s.instances = {inst};
+    CameraSpec cam;
+    cam.max_depth_m = 50;
+    s.cameras = {cam};
+    r.SetScene(s);
+    const SensorFrame f = sim.Capture(cam, ro, 1006, 0);
+    int n = 0, locked = 0, surface = 0, left_ok = 0, left_n = 0;
+    double sum = 0, sum2 = 0;
+    for (int y = 10; y < 300; ++y)
+      for (int x = 0; x < 552; ++x) {
+        const float de = f.disparity_exact.at<float>(y, x);
+        if (!(de > 0)) continue;
+        const float dm = f.disparity_measured.at<float>(y, x);
+        if (x < 80 && x > de + 8) {  // left band whose match is inside the right image
+          ++left_n;
+          left_ok += dm > 0;
+        }
+        if (x < 100 || x > 540) continue;
+        ++surface;
+        if (!(dm > 0) || std::fabs(dm - de) > 1.0) continue;
+        ++n;
+        const double e = dm - de;
+        sum += e;
+        sum2 += e * e;
+        locked += std::fabs(dm - std::round(dm)) < 1.0 / 16 + 1e-4;
+      }
+    const double bias = sum / n, rms = std::sqrt(sum2 / n);
+    sigma_d.push_back(rms);
+    std::printf("zed_2k/4 z=%.1f m: valid %.1f %%, pixel-locked %.1f %%, bias %.3f px, rms %.3f px "
+                "(%.2f x the cheap model's %.2f px), left band valid %.1f %% of %d\n",
+                zs[i], 100.0 * n / surface, 100.0 * locked / n, bias, rms,
+                rms / p.stereo.sigma_disparity_px, p.stereo.sigma_disparity_px,
+                left_n ? 100.0 * left_ok / left_n : 0.0, left_n);
+    EXPECT_GT(n, 0.8 * surface) << zs[i];
+    // Uniform: 0.125; OpenCV's parabolic refinement keeps some locking (about 0.4 here).
+    EXPECT_LT(static_cast<double>(locked) / n, 0.5) << zs[i];
+    EXPECT_LT(std::fabs(bias), 0.1) << zs[i];
+    if (left_n > 200) EXPECT_GT(left_ok, 0.7 * left_n) << zs[i];
+    (void)fb;
+  }
+  // The z^2 law: the disparity error (px) is alike at every z.
+  for (double s : sigma_d) EXPECT_NEAR(s / sigma_d[0], 1.0, 0.5);
+}
+
+
+// Item 7: structured_light_hq's projector covers the scanner's working volume: a bare
+// plane at 0.5 - 2 m loses (almost) nothing to projector shadow at the image border.
+TEST(SensorFidelity, ScannerProjectorCoversWorkingVolume) {
+  ModelLibrary lib;
+  Renderer r(lib);
+  SensorSimulator sim(r, LoadSensorPreset("structured_light_hq"));
+  RenderOptions ro;
+  ro.color = false;
+  for (double z : {0.5, 0.8, 2.0}) {
+    const Scene s = PlaneScene(z);
+    r.SetScene(s);
+    const SensorFrame f = sim.Capture(s.cameras[0], ro, 1007, 0);
+    const cv::Rect all(0, 0, f.invalid_reason.cols, f.invalid_reason.rows);
+    const int shadow = CountReason(f.invalid_reason, DepthInvalid::kProjectorShadow, all);
+    std::printf("structured_light_hq plane z=%.1f m: projector shadow %.2f %%\n", z,
+                100.0 * shadow / all.area());
+    EXPECT_LT(shadow, 0.005 * all.area()) << z;
+  }
+}
+
+}  // namespace
+}  // namespace testbed
