@@ -20,6 +20,11 @@ target_include_directories(testbed PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(testbed PRIVATE testbed_loop testbed_eval testbed_detectors testbed_sim testbed_scenes testbed_models
   CLI11::CLI11 nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)
 
+# The sensor fidelity table of assets/doc/SENSORS.md (issue 18): bin/sensor_fidelity.
+add_executable(sensor_fidelity sensor_fidelity.cc)
+target_include_directories(sensor_fidelity PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(sensor_fidelity PRIVATE testbed_sim testbed_models opencv_core)
+
 if(TESTBED_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(bench_render bench_render.cc)

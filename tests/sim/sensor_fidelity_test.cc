@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <string>
 
 #include "core/random.h"
 #include "sim/sensor.h"
@@ -152,6 +153,16 @@ TEST(SensorFidelity, ActiveSensorsIndependentOfRoomLight) {
     EXPECT_LT(dark_px, 0.01 * win.area()) << name;
     EXPECT_GT(n, 0.9 * win.area()) << name;
     EXPECT_LT(sd, 0.017) << name;  // Microsoft's random-error specification (ToF)
+    if (std::string(name) == "azure_kinect_nfov") {
+      // Item 6: at the image centre within Toelgyessy et al. 2021's 3 mm upper value at
+      // 2 m (+15 %), and not far below it.
+      int nc = 0;
+      const double sc = InversePlaneStd(b, nullptr, 288, 256, 352, 320, &nc);
+      std::printf("azure_kinect_nfov z=2 m: sigma %.2f mm at the centre (n %d)\n", sc * 1e3, nc);
+      EXPECT_EQ(nc, 64 * 64);
+      EXPECT_LT(sc, 1.15 * 0.003);
+      EXPECT_GT(sc, 0.5 * 0.003);
+    }
   }
   // Sunlight: ambient IR 10 x the projector's irradiance at 0.8 m (0.16 of it reaches 2 m).
   SensorPreset sun = LoadSensorPreset("kinect_v1");
@@ -328,6 +339,40 @@ TEST(SensorFidelity, ScannerProjectorCoversWorkingVolume) {
     std::printf("structured_light_hq plane z=%.1f m: projector shadow %.2f %%\n", z,
                 100.0 * shadow / all.area());
     EXPECT_LT(shadow, 0.005 * all.area()) << z;
+  }
+}
+
+
+// intel_d415 (faithful active stereo) at half its resolution (640 x 360, f 460 px): the
+// dot pattern makes a textureless plane measurable; the error follows Intel's RMS formula
+// z^2 subpixel / (f b) with a subpixel between Intel's best case 0.032 and 0.2 px.
+TEST(SensorFidelity, IntelD415ActiveStereo) {
+  ModelLibrary lib;
+  Renderer r(lib);
+  SensorPreset p = LoadSensorPreset("intel_d415");
+  ASSERT_TRUE(p.faithful && p.stereo_matching && p.stereo_matching->active);
+  CameraIntrinsics& in = *p.intrinsics;
+  in.width = 640;
+  in.height = 360;
+  in.fx = in.fy = 460.0;
+  in.cx = 319.5;
+  in.cy = 179.5;
+  SensorSimulator sim(r, p);
+  RenderOptions ro;
+  ro.color = false;
+  const double fb = 460.0 * 0.0545;
+  for (double z : {0.7, 1.5}) {
+    const Scene s = PlaneScene(z);
+    r.SetScene(s);
+    const SensorFrame f = sim.Capture(s.cameras[0], ro, 1009, 0);
+    int n = 0;
+    const double sd = InversePlaneStd(f, nullptr, 120, 80, 520, 280, &n);
+    const double subpixel = sd * fb / (z * z);
+    std::printf("intel_d415/2 z=%.1f m: sigma %.2f mm, fill %.1f %%, subpixel %.3f px (Intel 0.08)\n", z,
+                sd * 1e3, 100.0 * n / (400 * 200), subpixel);
+    EXPECT_GT(n, 0.9 * 400 * 200) << z;
+    EXPECT_GT(subpixel, 0.032) << z;
+    EXPECT_LT(subpixel, 0.2) << z;
   }
 }
 

@@ -27,7 +27,7 @@ std::string ErrorOf(const std::string& text) {
 TEST(SensorPreset, ShippedPresetsLoad) {
   const auto names = ListSensorPresets();
   for (const char* n : {"ideal", "kinect_v1", "structured_light_hq", "azure_kinect_nfov",
-                        "zed_2k", "realsense_d435"}) {
+                        "zed_2k", "realsense_d435", "intel_d415"}) {
     EXPECT_NE(std::find(names.begin(), names.end(), n), names.end()) << n;
     const SensorPreset p = LoadSensorPreset(n);
     EXPECT_EQ(p.name, n);

@@ -1,0 +1,231 @@
+// sensor_fidelity: the sensor fidelity table of assets/doc/SENSORS.md section 7 (issue 18),
+// measured on hand-made scenes and printed as Markdown: per sensor, simulated vs published
+// value, ratio, source. `build/bin/sensor_fidelity [--seed S]` (default seed 1001, a held-out
+// seed; the tests use 1001-1007 too, the models were tuned on 1-10).
+//
+// Measurements (as issue 18 made them): sigma = residual std of a plane fit (1 / z affine
+// in the pixel, residuals x z^2) in a central window of a matte grey (0.6) plane; tilt series
+// about the camera x axis at 1.5 m; lateral noise = std over rows of the box edge position on
+// the non-shadow side (box top 1.0 m over a wall at 1.3 m); shadow width = median per-row
+// projector-shadow run beside the box; fill rate = valid fraction of the plane's window.
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "sim/sensor.h"
+#include "tests/sim/sensor_test_util.h"
+
+namespace testbed {
+namespace {
+
+using sensor_test::BoxLibrary;
+using sensor_test::BoxScene;
+using sensor_test::PlaneScene;
+
+std::uint64_t g_seed = 1001;
+
+struct Row {
+  std::string sensor, quantity;
+  double sim = 0, published = 0;
+  std::string unit, source;
+  double band = 0.15;  // target |ratio - 1|
+};
+std::vector<Row> g_rows;
+
+void Add(const std::string& sensor, const std::string& q, double sim, double pub,
+         const std::string& unit, const std::string& source, double band = 0.15) {
+  g_rows.push_back({sensor, q, sim, pub, unit, source, band});
+}
+
+// Residual std (m) of 1/z = a + b u + c v over the valid pixels of `win`; *fill = valid
+// fraction of the window.
+double PlaneSigma(const cv::Mat& depth, cv::Rect win, double* fill) {
+  cv::Mat A(0, 3, CV_64F), b(0, 1, CV_64F);
+  std::vector<double> z2;
+  for (int y = win.y; y < win.y + win.height; ++y)
+    for (int x = win.x; x < win.x + win.width; ++x) {
+      const float z = depth.at<float>(y, x);
+      if (!(z > 0)) continue;
+      A.push_back(cv::Mat((cv::Mat_<double>(1, 3) << 1, x, y)));
+      b.push_back(1.0 / z);
+      z2.push_back(static_cast<double>(z) * z);
+    }
+  if (fill) *fill = static_cast<double>(A.rows) / win.area();
+  if (A.rows < 20) return NAN;
+  cv::Mat sol;
+  cv::solve(A, b, sol, cv::DECOMP_SVD);
+  const cv::Mat res = b - A * sol;
+  double ss = 0;
+  for (int i = 0; i < res.rows; ++i) ss += std::pow(res.at<double>(i) * z2[i], 2);
+  return std::sqrt(ss / (res.rows - 3));
+}
+
+cv::Rect Central(const SensorPreset& p, int w, int h) {
+  const int W = p.intrinsics ? p.intrinsics->width : 640, H = p.intrinsics ? p.intrinsics->height : 480;
+  return cv::Rect(W / 2 - w / 2, H / 2 - h / 2, w, h);
+}
+
+SensorFrame CapturePlane(Renderer& r, const SensorPreset& p, const Scene& s) {
+  r.SetScene(s);
+  RenderOptions ro;
+  ro.color = false;
+  return SensorSimulator(r, p).Capture(s.cameras[0], ro, g_seed, 0);
+}
+
+Scene Tilted(double dist, double deg) {
+  Scene s = PlaneScene(dist);
+  const double t = deg * M_PI / 180;
+  s.cameras[0].world_from_cam =
+      LookAt({0, -dist * std::sin(t), dist * std::cos(t)}, {0, 0, 0}, Eigen::Vector3d::UnitY());
+  return s;
+}
+
+void KinectNoise(Renderer& r) {
+  const SensorPreset p = LoadSensorPreset("kinect_v1");
+  const std::string src = "Nguyen et al. 2012, sigma_z = 1.2 + 1.9 (z - 0.4)^2 mm";
+  for (double z : {1.0, 1.5, 2.0, 3.0, 3.5}) {
+    double fill = 0;
+    const double s = PlaneSigma(CapturePlane(r, p, PlaneScene(z)).frame.image.depth,
+                                Central(p, 400, 300), &fill);
+    Add("kinect_v1", "sigma_z at " + std::to_string(z).substr(0, 3) + " m", s * 1e3,
+        AxialSigmaNguyen(p.structured_light, z, 0) * 1e3, "mm", src);
+    if (z == 2.0) Add("kinect_v1", "fill rate, plane at 2 m", fill * 100, 100, "%", "a matte plane in range is fully measured");
+  }
+  for (double deg : {30.0, 45.0, 60.0, 75.0, 80.0}) {
+    const SensorFrame f = CapturePlane(r, p, Tilted(1.5, deg));
+    double fill = 0;
+    const double s = PlaneSigma(f.frame.image.depth, cv::Rect(160, 225, 320, 30), &fill);
+    const double pub = AxialSigmaNguyen(p.structured_light, 1.5, deg * M_PI / 180);
+    Add("kinect_v1", "sigma_z at 1.5 m, " + std::to_string(static_cast<int>(deg)) + " deg (fill " +
+        std::to_string(static_cast<int>(std::lround(fill * 100))) + " %)", s * 1e3, pub * 1e3, "mm",
+        "Nguyen 2012 angle term (flat to 60 deg)");
+  }
+}
+
+// Box edges and shadow: kinect_v1, box top at 1.0 m over a wall at 1.3 m.
+void KinectEdges() {
+  ModelLibrary lib = BoxLibrary(0.3f);
+  Renderer r(lib);
+  const Scene s = BoxScene(1.3, 0.3f);
+  r.SetScene(s);
+  const SensorPreset p = LoadSensorPreset("kinect_v1");
+  RenderOptions ro;
+  ro.color = false;
+  std::vector<double> off, shadow;
+  int lattice_n = 0, lattice_on = 0;
+  for (int k = 0; k < 4; ++k) {  // four independent draws
+    const SensorFrame f = SensorSimulator(r, p).Capture(s.cameras[0], ro, g_seed + k, 0);
+    for (int y = 190; y < 290; ++y) {
+      int xe = -1, xm = -1, sh = 0;
+      for (int x = 320; x < 600; ++x) {
+        if (f.depth_exact.at<float>(y, x) > 0 && f.depth_exact.at<float>(y, x) < 1.15f) xe = x;
+        const float zm = f.frame.image.depth.at<float>(y, x);
+        if (zm > 0 && zm < 1.15f) xm = x;
+      }
+      for (int x = 100; x < 320; ++x)
+        sh += f.invalid_reason.at<std::uint8_t>(y, x) == static_cast<int>(DepthInvalid::kProjectorShadow);
+      if (xe > 0 && xm > 0) off.push_back(xm - xe);
+      shadow.push_back(sh);
+    }
+    const double fb = 580.0 * 0.075;
+    for (int y = 0; y < 480; ++y)
+      for (int x = 0; x < 640; ++x) {
+        const float z = f.frame.image.depth.at<float>(y, x);
+        if (!(z > 0)) continue;
+        ++lattice_n;
+        const double q = 8 * fb / z;
+        lattice_on += std::fabs(q - std::round(q)) < 2e-3;
+      }
+  }
+  double m = 0, v = 0;
+  for (double o : off) m += o;
+  m /= off.size();
+  for (double o : off) v += (o - m) * (o - m);
+  Add("kinect_v1", "lateral noise: edge jitter (std of the edge column)", std::sqrt(v / (off.size() - 1)), 0.8,
+      "px", "Nguyen 2012 sigma_L = 0.8 px (fronto)");
+  Add("kinect_v1", "edge offset (mean measured - true edge column)", m, 0, "px", "0 (no published offset)", -1);
+  std::nth_element(shadow.begin(), shadow.begin() + shadow.size() / 2, shadow.end());
+  Add("kinect_v1", "projector shadow width (box 1.0 m, wall 1.3 m)", shadow[shadow.size() / 2],
+      580.0 * 0.075 * (1 / 1.0 - 1 / 1.3), "px", "geometry f b (1/z1 - 1/z2)", 0.05);
+  Add("kinect_v1", "depths on the 1/8-px disparity lattice", 100.0 * lattice_on / lattice_n, 100, "%",
+      "Konolige & Mihelich (ROS kinect_calibration)", 0.05);
+}
+
+void StereoAndTof(Renderer& r) {
+  const SensorPreset d = LoadSensorPreset("realsense_d435");
+  for (double z : {1.0, 2.0, 3.0}) {
+    const double s = PlaneSigma(CapturePlane(r, d, PlaneScene(z)).frame.image.depth, Central(d, 600, 400), nullptr);
+    Add("realsense_d435", "sigma_z at " + std::to_string(z).substr(0, 3) + " m", s * 1e3,
+        z * z * 0.08 / (650 * 0.05) * 1e3, "mm", "Intel D4xx RMS = z^2 subpixel / (f b), subpixel 0.08");
+  }
+  const SensorPreset i = LoadSensorPreset("intel_d415");
+  for (double z : {0.6, 1.0, 2.0}) {
+    double fill = 0;
+    const double s = PlaneSigma(CapturePlane(r, i, PlaneScene(z)).frame.image.depth, Central(i, 600, 400), &fill);
+    const std::string zs = std::to_string(z).substr(0, 3);
+    Add("intel_d415", "sigma_z at " + zs + " m (textureless plane, dots)", s * 1e3,
+        z * z * 0.08 / (920 * 0.0545) * 1e3, "mm", "Intel D4xx RMS = z^2 subpixel / (f b), subpixel 0.08");
+    Add("intel_d415", "fill rate, plane at " + zs + " m", fill * 100, 100, "%", "a matte plane in range");
+  }
+  const SensorPreset a = LoadSensorPreset("azure_kinect_nfov");
+  for (double z : {1.0, 2.0, 3.0}) {
+    double fill = 0;
+    const double s = PlaneSigma(CapturePlane(r, a, PlaneScene(z)).frame.image.depth, Central(a, 64, 64), &fill);
+    Add("azure_kinect_nfov", "sigma_z at " + std::to_string(z).substr(0, 3) + " m (central 64 px)", s * 1e3, 17,
+        "mm", "Microsoft spec: random error <= 17 mm (an upper bound: ratio <= 1 passes)", -2);
+    if (z == 2.0) {
+      Add("azure_kinect_nfov", "sigma_z at 2 m (central 64 px)", s * 1e3, 3.0, "mm",
+          "Toelgyessy et al. 2021 (3 mm, upper value at 2 m)", -2);
+      Add("azure_kinect_nfov", "fill rate, plane at 2 m", fill * 100, 100, "%", "a matte plane in range");
+    }
+  }
+  const SensorPreset h = LoadSensorPreset("structured_light_hq");
+  for (double z : {0.5, 0.8}) {
+    const SensorFrame f = CapturePlane(r, h, PlaneScene(z));
+    const double sh = 100.0 * cv::countNonZero(f.invalid_reason == static_cast<int>(DepthInvalid::kProjectorShadow)) /
+                      f.invalid_reason.total();
+    Add("structured_light_hq", "plane at " + std::to_string(z).substr(0, 3) + " m: valid (no projector shadow)",
+        100 - sh, 100, "%", "a scanner's projector covers its working volume", 0.05);
+  }
+}
+
+void Print() {
+  std::printf("| sensor | quantity | simulated | published | ratio | target | source |\n|---|---|---|---|---|---|---|\n");
+  for (const Row& r : g_rows) {
+    const double ratio = r.published != 0 ? r.sim / r.published : NAN;
+    std::string target = "-";
+    if (r.band > 0) {
+      const bool ok = std::fabs(ratio - 1) <= r.band;
+      target = std::string(ok ? "ok" : "OUT") + " (+-" + std::to_string(static_cast<int>(std::lround(r.band * 100))) + " %)";
+    } else if (r.band == -2) {
+      target = std::string(ratio <= 1.15 ? "ok" : "OUT") + " (<= 1.15)";
+    }
+    char sim[32], pub[32], rat[32];
+    std::snprintf(sim, sizeof sim, "%.2f %s", r.sim, r.unit.c_str());
+    std::snprintf(pub, sizeof pub, "%.2f %s", r.published, r.unit.c_str());
+    std::snprintf(rat, sizeof rat, std::isfinite(ratio) ? "%.3f" : "-", ratio);
+    std::printf("| %s | %s | %s | %s | %s | %s | %s |\n", r.sensor.c_str(), r.quantity.c_str(), sim, pub, rat,
+                target.c_str(), r.source.c_str());
+  }
+}
+
+}  // namespace
+}  // namespace testbed
+
+int main(int argc, char** argv) {
+  for (int i = 1; i + 1 < argc; ++i)
+    if (std::strcmp(argv[i], "--seed") == 0) testbed::g_seed = std::strtoull(argv[i + 1], nullptr, 10);
+  testbed::ModelLibrary lib;
+  testbed::Renderer r(lib);
+  testbed::KinectNoise(r);
+  testbed::KinectEdges();
+  testbed::StereoAndTof(r);
+  testbed::Print();
+  return 0;
+}
