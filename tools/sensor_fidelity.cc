@@ -1,7 +1,8 @@
 // sensor_fidelity: the sensor fidelity table of assets/doc/SENSORS.md section 7 (issue 18),
 // measured on hand-made scenes and printed as Markdown: per sensor, simulated vs published
 // value, ratio, source. `build/bin/sensor_fidelity [--seed S]` (default seed 1001, a held-out
-// seed; the tests use 1001-1007 too, the models were tuned on 1-10).
+// seed; the tests use 1001-1009 too, the models were tuned on 1-10); --only SENSOR
+// measures one sensor.
 //
 // Measurements (as issue 18 made them): sigma = residual std of a plane fit (1 / z affine
 // in the pixel, residuals x z^2) in a central window of a matte grey (0.6) plane; tilt series
@@ -29,6 +30,8 @@ using sensor_test::BoxScene;
 using sensor_test::PlaneScene;
 
 std::uint64_t g_seed = 1001;
+std::string g_only;  // --only SENSOR: measure that sensor only
+bool Want(const char* sensor) { return g_only.empty() || g_only == sensor; }
 
 struct Row {
   std::string sensor, quantity;
@@ -160,12 +163,14 @@ void KinectEdges() {
 void StereoAndTof(Renderer& r) {
   const SensorPreset d = LoadSensorPreset("realsense_d435");
   for (double z : {1.0, 2.0, 3.0}) {
+    if (!Want("realsense_d435")) break;
     const double s = PlaneSigma(CapturePlane(r, d, PlaneScene(z)).frame.image.depth, Central(d, 600, 400), nullptr);
     Add("realsense_d435", "sigma_z at " + std::to_string(z).substr(0, 3) + " m", s * 1e3,
         z * z * 0.08 / (650 * 0.05) * 1e3, "mm", "Intel D4xx RMS = z^2 subpixel / (f b), subpixel 0.08");
   }
   const SensorPreset i = LoadSensorPreset("intel_d415");
   for (double z : {0.6, 1.0, 2.0}) {
+    if (!Want("intel_d415")) break;
     double fill = 0;
     const double s = PlaneSigma(CapturePlane(r, i, PlaneScene(z)).frame.image.depth, Central(i, 600, 400), &fill);
     const std::string zs = std::to_string(z).substr(0, 3);
@@ -175,6 +180,7 @@ void StereoAndTof(Renderer& r) {
   }
   const SensorPreset a = LoadSensorPreset("azure_kinect_nfov");
   for (double z : {1.0, 2.0, 3.0}) {
+    if (!Want("azure_kinect_nfov")) break;
     double fill = 0;
     const double s = PlaneSigma(CapturePlane(r, a, PlaneScene(z)).frame.image.depth, Central(a, 64, 64), &fill);
     Add("azure_kinect_nfov", "sigma_z at " + std::to_string(z).substr(0, 3) + " m (central 64 px)", s * 1e3, 17,
@@ -187,6 +193,7 @@ void StereoAndTof(Renderer& r) {
   }
   const SensorPreset h = LoadSensorPreset("structured_light_hq");
   for (double z : {0.5, 0.8}) {
+    if (!Want("structured_light_hq")) break;
     const SensorFrame f = CapturePlane(r, h, PlaneScene(z));
     const double sh = 100.0 * cv::countNonZero(f.invalid_reason == static_cast<int>(DepthInvalid::kProjectorShadow)) /
                       f.invalid_reason.total();
@@ -221,10 +228,13 @@ void Print() {
 int main(int argc, char** argv) {
   for (int i = 1; i + 1 < argc; ++i)
     if (std::strcmp(argv[i], "--seed") == 0) testbed::g_seed = std::strtoull(argv[i + 1], nullptr, 10);
+    else if (std::strcmp(argv[i], "--only") == 0) testbed::g_only = argv[i + 1];
   testbed::ModelLibrary lib;
   testbed::Renderer r(lib);
-  testbed::KinectNoise(r);
-  testbed::KinectEdges();
+  if (testbed::Want("kinect_v1")) {
+    testbed::KinectNoise(r);
+    testbed::KinectEdges();
+  }
   testbed::StereoAndTof(r);
   testbed::Print();
   return 0;
