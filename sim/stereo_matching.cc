@@ -100,6 +100,54 @@ cv::Mat IrImage(const cv::Mat& color, const cv::Mat& depth, const CameraIntrinsi
   return out;
 }
 
+// StereoSGBM over the pair: the search range from the sensor's range (min_disparity,
+// num_disparities), P1 / P2, and the left padding; returns the CV_16S disparity (x16) of
+// the unpadded image and the minimum disparity searched.
+cv::Mat MatchPair(const cv::Mat& left_img, const cv::Mat& right_img, const CameraSpec& left,
+                  double fb, const StereoMatchParams& params, int* min_disp_out) {
+  const int W = left.intrinsics.width, H = left.intrinsics.height;
+  // The search range covers the sensor's depth range: disparities from f b / z_max
+  // (min_disparity, unless given) to f b / z_min (num_disparities = 0), at most W / 2.
+  int min_disp = params.min_disparity;
+  if (params.auto_min_disparity && std::isfinite(left.max_depth_m) && left.max_depth_m > 0) {
+    min_disp = std::max(0, static_cast<int>(std::floor(fb / left.max_depth_m)) - 1);
+  }
+  int num_disp = params.num_disparities;
+  if (num_disp == 0) {
+    const double dmax = fb / std::max(left.min_depth_m, 1e-3) + 1 - min_disp;
+    num_disp = static_cast<int>(std::ceil(dmax / 16.0)) * 16;
+    num_disp = std::max(16, std::min(num_disp, (W / 2) / 16 * 16));
+  }
+  int mode = cv::StereoSGBM::MODE_HH;
+  switch (params.mode) {
+    case StereoMatchParams::Mode::kSgbm: mode = cv::StereoSGBM::MODE_SGBM; break;
+    case StereoMatchParams::Mode::kHh: mode = cv::StereoSGBM::MODE_HH; break;
+    case StereoMatchParams::Mode::kSgbm3Way: mode = cv::StereoSGBM::MODE_SGBM_3WAY; break;
+    case StereoMatchParams::Mode::kHh4: mode = cv::StereoSGBM::MODE_HH4; break;
+  }
+  // P1 / P2 = 0: OpenCV's recommendation for the grey (1-channel) pair,
+  // 8 cn block^2 and 32 cn block^2.
+  const int bs2 = params.block_size * params.block_size;
+  const bool recommended = params.p1 == 0 && params.p2 == 0;
+  const int p1 = recommended ? 8 * bs2 : params.p1;
+  const int p2 = recommended ? 32 * bs2 : params.p2;
+  cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
+      min_disp, num_disp, params.block_size, p1, p2,
+      params.disp12_max_diff, params.pre_filter_cap, params.uniqueness_ratio,
+      params.speckle_window_size, params.speckle_range, mode);
+  // SGBM leaves the leftmost min + num disparities columns unmatched (the search would
+  // leave the right image). Pad both images on the left by that much (black): a pixel is
+  // then matched wherever its true match lies inside the right image, as a matcher with
+  // a per-pixel search range does.
+  const int pad = min_disp + num_disp;
+  cv::Mat left_pad, right_pad, disp_pad;
+  cv::copyMakeBorder(left_img, left_pad, 0, 0, pad, 0, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::copyMakeBorder(right_img, right_pad, 0, 0, pad, 0, cv::BORDER_CONSTANT, cv::Scalar(0));
+  sgbm->compute(left_pad, right_pad, disp_pad);
+  *min_disp_out = min_disp;
+  return disp_pad(cv::Rect(pad, 0, W, H)).clone();
+}
+
 }  // namespace
 
 bool StereoMatchParams::IsValid(std::string* error) const {
@@ -205,44 +253,8 @@ StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpe
   const auto t1 = std::chrono::steady_clock::now();
 
   const double fb = in.fx * baseline_m;
-  // The search range covers the sensor's depth range: disparities from f b / z_max
-  // (min_disparity, unless given) to f b / z_min (num_disparities = 0), at most W / 2.
-  int min_disp = params.min_disparity;
-  if (params.auto_min_disparity && std::isfinite(left.max_depth_m) && left.max_depth_m > 0) {
-    min_disp = std::max(0, static_cast<int>(std::floor(fb / left.max_depth_m)) - 1);
-  }
-  int num_disp = params.num_disparities;
-  if (num_disp == 0) {
-    const double dmax = fb / std::max(left.min_depth_m, 1e-3) + 1 - min_disp;
-    num_disp = static_cast<int>(std::ceil(dmax / 16.0)) * 16;
-    num_disp = std::max(16, std::min(num_disp, (W / 2) / 16 * 16));
-  }
-  int mode = cv::StereoSGBM::MODE_HH;
-  switch (params.mode) {
-    case StereoMatchParams::Mode::kSgbm: mode = cv::StereoSGBM::MODE_SGBM; break;
-    case StereoMatchParams::Mode::kHh: mode = cv::StereoSGBM::MODE_HH; break;
-    case StereoMatchParams::Mode::kSgbm3Way: mode = cv::StereoSGBM::MODE_SGBM_3WAY; break;
-    case StereoMatchParams::Mode::kHh4: mode = cv::StereoSGBM::MODE_HH4; break;
-  }
-  // P1 / P2 = 0: OpenCV's recommendation for the grey (1-channel) pair,
-  // 8 cn block^2 and 32 cn block^2.
-  const int bs2 = params.block_size * params.block_size;
-  const int p1 = params.p1 > 0 ? params.p1 : 8 * bs2;
-  const int p2 = params.p2 > 0 ? params.p2 : 32 * bs2;
-  cv::Ptr<cv::StereoSGBM> sgbm = cv::StereoSGBM::create(
-      min_disp, num_disp, params.block_size, p1, p2,
-      params.disp12_max_diff, params.pre_filter_cap, params.uniqueness_ratio,
-      params.speckle_window_size, params.speckle_range, mode);
-  // SGBM leaves the leftmost min + num disparities columns unmatched (the search would
-  // leave the right image). Pad both images on the left by that much (black): a pixel is
-  // then matched wherever its true match lies inside the right image, as a matcher with
-  // a per-pixel search range does.
-  const int pad = min_disp + num_disp;
-  cv::Mat left_pad, right_pad, disp_pad;
-  cv::copyMakeBorder(r.left, left_pad, 0, 0, pad, 0, cv::BORDER_CONSTANT, cv::Scalar(0));
-  cv::copyMakeBorder(r.right, right_pad, 0, 0, pad, 0, cv::BORDER_CONSTANT, cv::Scalar(0));
-  sgbm->compute(left_pad, right_pad, disp_pad);
-  const cv::Mat disp16 = disp_pad(cv::Rect(pad, 0, W, H));
+  int min_disp = 0;
+  const cv::Mat disp16 = MatchPair(r.left, r.right, left, fb, params, &min_disp);
   const auto t2 = std::chrono::steady_clock::now();
 
   r.disparity_measured = cv::Mat::zeros(H, W, CV_32F);
