@@ -23,7 +23,7 @@ target_link_libraries(testbed PRIVATE testbed_loop testbed_eval testbed_detector
 # The sensor fidelity table of assets/doc/SENSORS.md (issue 18): bin/sensor_fidelity.
 add_executable(sensor_fidelity sensor_fidelity.cc)
 target_include_directories(sensor_fidelity PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(sensor_fidelity PRIVATE testbed_sim testbed_models opencv_core)
+target_link_libraries(sensor_fidelity PRIVATE testbed_sim testbed_models opencv_core opencv_imgproc opencv_imgcodecs)
 
 if(TESTBED_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

@@ -2,7 +2,7 @@
 // measured on hand-made scenes and printed as Markdown: per sensor, simulated vs published
 // value, ratio, source. `build/bin/sensor_fidelity [--seed S]` (default seed 1001, a held-out
 // seed; the tests use 1001-1009 too, the models were tuned on 1-10); --only SENSOR
-// measures one sensor.
+// measures one sensor; --png DIR writes colour-mapped depth of the kinect scenes.
 //
 // Measurements (as issue 18 made them): sigma = residual std of a plane fit (1 / z affine
 // in the pixel, residuals x z^2) in a central window of a matte grey (0.6) plane; tilt series
@@ -16,6 +16,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
@@ -31,6 +33,15 @@ using sensor_test::PlaneScene;
 
 std::uint64_t g_seed = 1001;
 std::string g_only;  // --only SENSOR: measure that sensor only
+std::string g_png;   // --png DIR: write colour-mapped depth images of the scenes measured
+void Png(const std::string& name, const cv::Mat& depth, double z0, double z1) {
+  if (g_png.empty()) return;
+  cv::Mat u8, c;
+  depth.convertTo(u8, CV_8U, 255.0 / (z1 - z0), -255.0 * z0 / (z1 - z0));
+  cv::applyColorMap(u8, c, cv::COLORMAP_JET);
+  c.setTo(cv::Scalar(0, 0, 0), depth <= 0);
+  cv::imwrite(g_png + "/" + name + ".png", c);
+}
 bool Want(const char* sensor) { return g_only.empty() || g_only == sensor; }
 
 struct Row {
@@ -102,6 +113,7 @@ void KinectNoise(Renderer& r) {
   }
   for (double deg : {30.0, 45.0, 60.0, 75.0, 80.0}) {
     const SensorFrame f = CapturePlane(r, p, Tilted(1.5, deg));
+    Png("kinect_v1_tilt" + std::to_string(static_cast<int>(deg)), f.frame.image.depth, 0.5, 4.0);
     double fill = 0;
     const double s = PlaneSigma(f.frame.image.depth, cv::Rect(160, 225, 320, 30), &fill);
     const double pub = AxialSigmaNguyen(p.structured_light, 1.5, deg * M_PI / 180);
@@ -124,6 +136,7 @@ void KinectEdges() {
   int lattice_n = 0, lattice_on = 0;
   for (int k = 0; k < 4; ++k) {  // four independent draws
     const SensorFrame f = SensorSimulator(r, p).Capture(s.cameras[0], ro, g_seed + k, 0);
+    if (k == 0) Png("kinect_v1_box", f.frame.image.depth, 0.9, 1.4);
     for (int y = 190; y < 290; ++y) {
       int xe = -1, xm = -1, sh = 0;
       for (int x = 320; x < 600; ++x) {
@@ -229,6 +242,7 @@ int main(int argc, char** argv) {
   for (int i = 1; i + 1 < argc; ++i)
     if (std::strcmp(argv[i], "--seed") == 0) testbed::g_seed = std::strtoull(argv[i + 1], nullptr, 10);
     else if (std::strcmp(argv[i], "--only") == 0) testbed::g_only = argv[i + 1];
+    else if (std::strcmp(argv[i], "--png") == 0) testbed::g_png = argv[i + 1];
   testbed::ModelLibrary lib;
   testbed::Renderer r(lib);
   if (testbed::Want("kinect_v1")) {
