@@ -138,7 +138,11 @@ TEST(SensorFidelity, ActiveSensorsIndependentOfRoomLight) {
   ro.color = false;
   const cv::Rect win(120, 90, 400, 300);
   for (const char* name : {"kinect_v1", "azure_kinect_nfov"}) {
-    SensorSimulator sim(r, LoadSensorPreset(name));
+    SensorPreset preset = LoadSensorPreset(name);
+    // One ToF sub-ray per pixel (9x less rendering): on a plane the sub-rays agree and the
+    // taps' noise is the same (the amplitude is their sum).
+    preset.effects.flying_pixels = false;
+    SensorSimulator sim(r, preset);
     r.SetScene(bright);
     const SensorFrame a = sim.Capture(bright.cameras[0], ro, 1003, 0);
     r.SetScene(dark);
