@@ -520,7 +520,7 @@ FloorOptions ParseFloor(const JsonCursor& v) {
 PlacesOptions ParsePlaces(const JsonCursor& v) {
   JsonObject po(v, {"length", "width", "height", "places", "views_per_place", "distance",
                     "angle_deg", "offset", "poster_width", "poster_height", "poster_centre_z",
-                    "doors", "cabinets", "layout_seed", "wall_color"});
+                    "doors", "cabinets", "layout_seed", "wall_color", "poster_texture", "poster_texture_px"});
   PlacesOptions pl;
   if (auto w = po.Optional("length")) pl.length = w->PositiveDouble();
   if (auto w = po.Optional("width")) {
@@ -543,6 +543,12 @@ PlacesOptions ParsePlaces(const JsonCursor& v) {
   if (auto w = po.Optional("cabinets")) pl.cabinets = IntInRange(*w, 0, 20);
   if (auto w = po.Optional("layout_seed")) pl.layout_seed = static_cast<std::uint64_t>(IntAtLeast(*w, 0));
   if (auto w = po.Optional("wall_color")) pl.wall_color = w->Color();
+  if (auto w = po.Optional("poster_texture")) {
+    pl.poster_texture = NonEmptyString(*w);
+    if (pl.poster_texture != "shapes" && pl.poster_texture != "dead_leaves")
+      w->Fail("must be \"shapes\" or \"dead_leaves\", got \"" + pl.poster_texture + "\"");
+  }
+  if (auto w = po.Optional("poster_texture_px")) pl.poster_texture_px = IntInRange(*w, 64, 4096);
   if (pl.poster_centre_z + 0.5 * pl.poster_height > pl.height) {
     v.Fail("the posters (centre z + height / 2) must be below the ceiling (" + Num(pl.height) + " m)");
   }

@@ -104,6 +104,10 @@ struct PlacesOptions {
   int cabinets = 4;             // along the walls; objects stand on them
   std::uint64_t layout_seed = 1;  // corridor layout (shared by every scene of a run)
   Eigen::Vector3f wall_color{0.82f, 0.80f, 0.74f};
+  // Poster print: "shapes" (25-45 flat shapes on white, 256 texels) or "dead_leaves" (a
+  // printed natural-statistics image, props.cc DeadLeavesTexture, poster_texture_px texels).
+  std::string poster_texture = "shapes";
+  int poster_texture_px = 512;
 };
 
 // Paper 004's walking person (a non-target distractor, props.h): walks a straight line

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "models/procedural.h"
 #include "core/random.h"
@@ -70,6 +71,64 @@ std::shared_ptr<Texture> PosterTexture(std::uint64_t seed, int size) {
   return t;
 }
 
+// A poster printed with a dead-leaves image (Matheron's model, the standard test texture
+// of natural-image statistics, e.g. Cao, Guichard, Hornung 2010): opaque discs and squares
+// of random colour with radii of density r^-3 (scale invariant), each new leaf behind the
+// earlier ones, until the sheet is covered; then a [1 2 1]^2 binomial blur (the print's
+// band limit, ~0.7 texel). size x size RGB. Paper 001's Table I pattern is a printed
+// image with ~850 SIFT points per view, far more than PosterTexture's shapes give.
+std::shared_ptr<Texture> DeadLeavesTexture(std::uint64_t seed, int size) {
+  RandomStream rng(HashKey({0xDEADull, seed}));
+  const double r_min = size / 128.0, r_max = size / 6.0;
+  const double a = 1.0 / (r_min * r_min), b = 1.0 / (r_max * r_max);
+  std::vector<float> rgb(static_cast<std::size_t>(size) * size * 3, 0.f);
+  std::vector<char> covered(static_cast<std::size_t>(size) * size, 0);
+  std::size_t left = covered.size();
+  for (int leaf = 0; leaf < 200000 && left > covered.size() / 1000; ++leaf) {
+    const double r = 1.0 / std::sqrt(a - rng.Uniform(0.0, 1.0) * (a - b));
+    const double cx = rng.Uniform(-r, size + r), cy = rng.Uniform(-r, size + r);
+    const bool disc = rng.UniformInt(0, 1) == 0;
+    const float grey = static_cast<float>(rng.Uniform(0.25, 0.8));
+    float c[3];
+    for (float& ch : c) ch = std::clamp(grey + static_cast<float>(rng.Uniform(-0.15, 0.15)), 0.f, 1.f);
+    const int x0 = std::max(0, static_cast<int>(std::floor(cx - r))), x1 = std::min(size - 1, static_cast<int>(std::ceil(cx + r)));
+    const int y0 = std::max(0, static_cast<int>(std::floor(cy - r))), y1 = std::min(size - 1, static_cast<int>(std::ceil(cy + r)));
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * size + x;
+        const double dx = x + 0.5 - cx, dy = y + 0.5 - cy;
+        if (covered[i] || (disc ? dx * dx + dy * dy > r * r : std::max(std::abs(dx), std::abs(dy)) > r)) continue;
+        covered[i] = 1;
+        --left;
+        for (int k = 0; k < 3; ++k) rgb[3 * i + k] = c[k];
+      }
+  }
+  for (std::size_t i = 0; i < covered.size(); ++i)
+    if (!covered[i]) rgb[3 * i] = rgb[3 * i + 1] = rgb[3 * i + 2] = 0.5f;
+  // Binomial blur along x, then y (clamped borders).
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<float> out(rgb.size());
+    for (int y = 0; y < size; ++y)
+      for (int x = 0; x < size; ++x)
+        for (int k = 0; k < 3; ++k) {
+          auto at = [&](int xx, int yy) {
+            xx = std::clamp(xx, 0, size - 1);
+            yy = std::clamp(yy, 0, size - 1);
+            return rgb[(static_cast<std::size_t>(yy) * size + xx) * 3 + k];
+          };
+          const int dx = pass == 0, dy = pass == 1;
+          out[(static_cast<std::size_t>(y) * size + x) * 3 + k] =
+              0.25f * at(x - dx, y - dy) + 0.5f * at(x, y) + 0.25f * at(x + dx, y + dy);
+        }
+    rgb.swap(out);
+  }
+  auto t = std::make_shared<Texture>();
+  t->width = t->height = size;
+  t->rgb.resize(rgb.size());
+  for (std::size_t i = 0; i < rgb.size(); ++i) t->rgb[i] = static_cast<std::uint8_t>(std::lround(255.f * rgb[i]));
+  return t;
+}
+
 Mesh PosterMesh(const PlacesOptions& o, const PlaceGeometry& pl, int place) {
   // A 1 cm board; its face towards the corridor shows the whole poster upright.
   const float th = 0.01f;
@@ -83,7 +142,9 @@ Mesh PosterMesh(const PlacesOptions& o, const PlaceGeometry& pl, int place) {
   for (Material& m : board.materials) {
     m.name = "poster_" + std::to_string(place);
     m.base_color = Eigen::Vector3f(1, 1, 1);
-    m.texture = PosterTexture(HashKey({o.layout_seed, static_cast<std::uint64_t>(place)}), 256);
+    const std::uint64_t poster_seed = HashKey({o.layout_seed, static_cast<std::uint64_t>(place)});
+    m.texture = o.poster_texture == "dead_leaves" ? DeadLeavesTexture(poster_seed, o.poster_texture_px)
+                                                  : PosterTexture(poster_seed, 256);
   }
   Eigen::Matrix3f R;
   R.col(0) = pl.along.cast<float>();

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -31,6 +32,11 @@ const std::vector<ParamSpec>& RococoParamSpecs() {
       ParamSpec::Int("vocabulary", 20, "rococo3d: words in the vocabulary (k-means)", 2, 1000),
       ParamSpec::Number("phrase_threshold", 0.5, "rococo3d: phrase intersection of a hypothesis", 0, 1),
       ParamSpec::Int("phrase_stride_px", 6, "rococo3d: pixel step of the phrase's points", 1, 64),
+      ParamSpec::Int("word_step_px", 1, "rococo3d: pixel step inside a word's square (paper: every pixel)", 1, 64),
+      ParamSpec::Number("phrase_core", 0.6,
+                        "rococo3d: phrases over the central fraction (width and height) of the reference box and of "
+                        "the query window, the same rule for both (keeps the table and the neighbours out)",
+                        0.1, 1),
       ParamSpec::Int("training_views", 6, "turntable views per object", 1, 360),
       ParamSpec::Number("training_elevation_deg", 35, "turntable elevation", 0, 89),
       ParamSpec::Number("training_distance_m", 1.0, "turntable distance (paper: 523 mm; the Kinect sees from 0.8 m)", 0.3, 5),
@@ -89,6 +95,12 @@ double MedianDepth(const cv::Mat& depth, const cv::Mat& mask) {
   return z[z.size() / 2];
 }
 
+// The central `fraction` (width and height) of `r`.
+cv::Rect Core(const cv::Rect& r, double fraction) {
+  const int w = std::max(1, static_cast<int>(r.width * fraction + 0.5)), h = std::max(1, static_cast<int>(r.height * fraction + 0.5));
+  return cv::Rect(r.x + (r.width - w) / 2, r.y + (r.height - h) / 2, w, h);
+}
+
 double Iou(const cv::Rect& a, const cv::Rect& b) {
   const double i = (a & b).area();
   return i > 0 ? i / (a.area() + b.area() - i) : 0;
@@ -97,7 +109,8 @@ double Iou(const cv::Rect& a, const cv::Rect& b) {
 }  // namespace
 
 struct RococoDetector::Impl {
-  int clusters = 8, stride = 4, candidates = 5, word_bins = 8, vocabulary_size = 20, phrase_stride = 6;
+  int clusters = 8, stride = 4, candidates = 5, word_bins = 8, vocabulary_size = 20, phrase_stride = 6, word_step = 1;
+  double phrase_core = 0.6;
   std::vector<int> distances;
   double radius_scale = 2, ch_threshold = 0.3, texture_threshold = 2.5, radius_m = 0.025, phrase_threshold = 0.5;
   fast3d::DepthScaleFunction depth_scale;
@@ -137,6 +150,8 @@ RococoDetector::RococoDetector(Mode mode, DetectorParams params)
   m.vocabulary_size = static_cast<int>(params_.Int("vocabulary"));
   m.phrase_threshold = params_.Number("phrase_threshold");
   m.phrase_stride = static_cast<int>(params_.Int("phrase_stride_px"));
+  m.word_step = static_cast<int>(params_.Int("word_step_px"));
+  m.phrase_core = params_.Number("phrase_core");
   m.depth_scale.a = params_.Number("depth_scale_a");
   m.depth_scale.b = params_.Number("depth_scale_b");
   if (m.depth_scale.MmPerPixel(100) <= 0)
@@ -214,8 +229,8 @@ void RococoDetector::Train(const ModelLibrary& library, const TrainingRenderer& 
     for (const auto& views : all_views)
       for (const TrainingView& v : views) {
         clouds.push_back(DepthToCloud(v.image));
-        Phrase(clouds.back(), v.mask, cv::Rect(0, 0, v.mask.cols, v.mask.rows), m.phrase_stride, 0, 0, m.radius_m,
-               m.word_bins, m.depth_scale, Vocabulary{}, &raw);
+        Phrase(clouds.back(), v.mask, Core(cv::boundingRect(v.mask), m.phrase_core), m.phrase_stride, 0, 0, m.radius_m,
+               m.word_bins, m.depth_scale, Vocabulary{}, &raw, m.word_step);
       }
     m.vocabulary = LearnVocabulary(raw, m.vocabulary_size, m.seed);
     std::size_t c = 0;
@@ -224,9 +239,9 @@ void RococoDetector::Train(const ModelLibrary& library, const TrainingRenderer& 
       for (const TrainingView& v : all_views[i]) {
         const OrganizedCloud& cloud = clouds[c++];
         if (k >= m.objects[i].views.size()) continue;
-        m.objects[i].views[k++].phrase = Phrase(cloud, v.mask, cv::Rect(0, 0, v.mask.cols, v.mask.rows),
+        m.objects[i].views[k++].phrase = Phrase(cloud, v.mask, Core(cv::boundingRect(v.mask), m.phrase_core),
                                                 m.phrase_stride, 0, 0, m.radius_m, m.word_bins, m.depth_scale,
-                                                m.vocabulary);
+                                                m.vocabulary, nullptr, m.word_step);
       }
     }
   }
@@ -284,6 +299,10 @@ Detections RococoDetector::Detect(const Capture& capture) const {
     const std::vector<Candidate> cands = m.Search(o, features_half, image.depth);
     const auto s1 = Clock::now();
     hypotheses += static_cast<int>(cands.size());
+    // One hypothesis per object: its verified window of the highest score (for rfch and
+    // rococo the first verified one, the candidates being in co-occurrence order; for
+    // rococo3d the score is co-occurrence x phrase intersection, so the shape re-ranks).
+    std::optional<std::pair<Detection, cv::Rect>> best;
     for (const Candidate& c : cands) {
       const cv::Rect full = cv::Rect(2 * c.half_rect.x, 2 * c.half_rect.y, 2 * c.half_rect.width,
                                      2 * c.half_rect.height) & frame;
@@ -297,8 +316,8 @@ Detections RococoDetector::Detect(const Capture& capture) const {
       if (mode_ == Mode::kRococo3d) {
         const cv::Point centre(full.x + full.width / 2, full.y + full.height / 2);
         const float z = image.depth.at<float>(centre);
-        const std::vector<float> p = Phrase(cloud, cv::Mat(), full, m.phrase_stride, z, o.band_m, m.radius_m,
-                                            m.word_bins, m.depth_scale, m.vocabulary);
+        const std::vector<float> p = Phrase(cloud, cv::Mat(), Core(full, m.phrase_core), m.phrase_stride, z, o.band_m,
+                                            m.radius_m, m.word_bins, m.depth_scale, m.vocabulary, nullptr, m.word_step);
         const double pi = p.empty() || r.phrase.empty() ? 0.0 : HistogramIntersection(p, r.phrase);
         if (pi < m.phrase_threshold) {
           ++shape_rejected;
@@ -315,9 +334,9 @@ Detections RococoDetector::Detect(const Capture& capture) const {
       const float z = image.depth.at<float>(centre);
       if (z > 0)
         d.world_position = image.world_from_cam * image.intrinsics.Unproject(Eigen::Vector2d(centre.x, centre.y), double(z));
-      found.emplace_back(std::move(d), full);
-      break;  // one hypothesis per object: the best verified window
+      if (!best || d.score > best->first.score) best.emplace(std::move(d), full);
     }
+    if (best) found.push_back(std::move(*best));
     search_s += std::chrono::duration<double>(s1 - s0).count();
     verify_s += std::chrono::duration<double>(Clock::now() - s1).count();
   }

@@ -47,11 +47,11 @@ double TextureDistance(const std::array<float, 9>& a, const std::array<float, 9>
 }
 
 std::vector<float> DistanceHistogram(const OrganizedCloud& cloud, int u, int v, double radius_m, int bins,
-                                     const fast3d::DepthScaleFunction& ds) {
+                                     const fast3d::DepthScaleFunction& ds, int step_px) {
   if (!cloud.Valid(u, v)) return {};
   const Eigen::Vector3f c = cloud.Point(u, v);
   const int side = static_cast<int>(std::ceil(1000.0 * radius_m / ds.MmPerPixel(1000.0 * c.z())));
-  const int h = std::max(1, side), step = std::max(1, h / 6);
+  const int h = std::max(1, side), step = std::max(1, step_px);
   std::vector<float> hist(static_cast<std::size_t>(bins), 0.f);
   int n = 0;
   for (int y = std::max(0, v - h); y <= std::min(cloud.height - 1, v + h); y += step)
@@ -95,7 +95,8 @@ Vocabulary LearnVocabulary(const cv::Mat& histograms, int size, std::uint64_t se
 
 std::vector<float> Phrase(const OrganizedCloud& cloud, const cv::Mat& mask, cv::Rect region, int stride,
                           double centre_z, double band_m, double radius_m, int bins,
-                          const fast3d::DepthScaleFunction& ds, const Vocabulary& voc, cv::Mat* raw) {
+                          const fast3d::DepthScaleFunction& ds, const Vocabulary& voc, cv::Mat* raw,
+                          int word_step_px) {
   region &= cv::Rect(0, 0, cloud.width, cloud.height);
   std::vector<float> phrase(static_cast<std::size_t>(std::max(1, voc.words.rows)), 0.f);
   int n = 0;
@@ -103,7 +104,7 @@ std::vector<float> Phrase(const OrganizedCloud& cloud, const cv::Mat& mask, cv::
     for (int x = region.x; x < region.x + region.width; x += stride) {
       if (!mask.empty() && !mask.at<unsigned char>(y, x)) continue;
       if (!cloud.Valid(x, y) || (centre_z > 0 && std::abs(cloud.Point(x, y).z() - centre_z) > band_m)) continue;
-      const std::vector<float> h = DistanceHistogram(cloud, x, y, radius_m, bins, ds);
+      const std::vector<float> h = DistanceHistogram(cloud, x, y, radius_m, bins, ds, word_step_px);
       if (h.empty()) continue;
       if (raw) raw->push_back(cv::Mat(1, bins, CV_32F, const_cast<float*>(h.data())).clone());
       if (voc.words.empty()) continue;

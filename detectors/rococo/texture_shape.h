@@ -26,9 +26,11 @@ namespace testbed::rococo {
 std::array<float, 9> HaarTexture(const cv::Mat& gray_window);
 double TextureDistance(const std::array<float, 9>& a, const std::array<float, 9>& b);  // on log(1 + variance)
 
-// Empty when the centre has no depth or the sphere holds fewer than 4 points.
+// Empty when the centre has no depth or the sphere holds fewer than 4 points. Every
+// `step_px`-th pixel of the square (1: every pixel, as the paper; the cost grows with
+// the square's area, i.e. with radius^2).
 std::vector<float> DistanceHistogram(const OrganizedCloud& cloud, int u, int v, double radius_m, int bins,
-                                     const fast3d::DepthScaleFunction& depth_scale);
+                                     const fast3d::DepthScaleFunction& depth_scale, int step_px = 1);
 
 struct Vocabulary {
   cv::Mat words;  // V x bins CV_32F
@@ -41,6 +43,6 @@ Vocabulary LearnVocabulary(const cv::Mat& histograms, int size, std::uint64_t se
 std::vector<float> Phrase(const OrganizedCloud& cloud, const cv::Mat& mask, cv::Rect region, int stride,
                           double centre_z, double depth_band_m, double radius_m, int bins,
                           const fast3d::DepthScaleFunction& depth_scale, const Vocabulary& vocabulary,
-                          cv::Mat* raw_histograms = nullptr);
+                          cv::Mat* raw_histograms = nullptr, int word_step_px = 1);
 
 }  // namespace testbed::rococo
