@@ -47,6 +47,7 @@ void AddPlaceImage(const BopImage& img, const std::vector<const PoseEstimate*>& 
   t->right_place_trans_m.push_back(e_t);
   t->right_place_rot_deg.push_back(e_a);
   t->localised += e_t <= o.trans_m && e_a <= o.rot_deg;
+  t->precise += e_t <= o.precise_trans_m && e_a <= o.precise_rot_deg;
 }
 
 std::optional<PlaceScores> FinishPlaces(const PlaceTotals& t, const PlaceOptions& o) {
@@ -60,6 +61,7 @@ std::optional<PlaceScores> FinishPlaces(const PlaceTotals& t, const PlaceOptions
   s.false_localisations = t.false_localisations;
   s.localisation_rate = double(t.localised) / t.images;
   s.matched_rate = double(t.estimated) / t.images;
+  s.precise_rate = double(t.precise) / t.images;
   if (!t.right_place_trans_m.empty()) {
     s.median_position_error_m = MedianOf(t.right_place_trans_m);
     s.median_angle_error_deg = MedianOf(t.right_place_rot_deg);

@@ -23,13 +23,16 @@ namespace testbed {
 
 struct PlaceOptions {
   double trans_m = 0.10, rot_deg = 10;
+  // "Precise": within the accuracy of the paper's Fig. 8 grid (errors of a few mm) with
+  // margin; tells a match that localises from one that only names the place.
+  double precise_trans_m = 0.02, precise_rot_deg = 2;
   double visib_min = 0.1;
 };
 
 struct PlaceTotals {
   int images = 0;          // images with a GT place
   int estimated = 0;       // of those, with a place estimate
-  int right_place = 0, localised = 0, wrong_place = 0;
+  int right_place = 0, localised = 0, precise = 0, wrong_place = 0;
   int false_localisations = 0;  // place estimates in images without a GT place
   std::vector<double> right_place_trans_m, right_place_rot_deg;
 };
@@ -38,6 +41,7 @@ struct PlaceScores {
   int images = 0, estimated = 0, right_place = 0, localised = 0, wrong_place = 0, false_localisations = 0;
   double localisation_rate = 0;   // localised / images
   double matched_rate = 0;        // images with any place estimate / images (Table I "% matched")
+  double precise_rate = 0;        // right place within precise_trans_m and precise_rot_deg / images
   std::optional<double> median_position_error_m, median_angle_error_deg;  // over right-place estimates
   std::optional<double> mean_position_error_m, mean_angle_error_deg;      // over localised images
 };
