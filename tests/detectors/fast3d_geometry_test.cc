@@ -1,9 +1,10 @@
 // Paper 001's place-localisation stages on generated data: Horn's absolute orientation,
 // the RANSAC around it, the depth-scale calibration, the FAST+3D diagonal check, the
-// plane-rectified patch, and the detector's parameters.
+// plane-rectified patch, the Table I pattern's point counts, and the detector's parameters.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include <opencv2/imgproc.hpp>
@@ -12,7 +13,11 @@
 #include "detectors/fast3d/depth_scale.h"
 #include "detectors/fast3d/features.h"
 #include "detectors/fast3d/horn.h"
+#include "scenes/generators.h"
+#include "scenes/preset.h"
+#include "scenes/props.h"
 #include "sim/depth_cloud.h"
+#include "sim/renderer.h"
 #include "sim/sensor.h"
 
 namespace testbed::fast3d {
@@ -167,6 +172,39 @@ TEST(Fast3dRectification, PlaneAt45DegMatchesFrontoParallelPatch) {
   const cv::Mat d = SiftPatchDescriptors({patches[0], patches[1], patches[2]});
   ASSERT_EQ(d.rows, 3);
   EXPECT_LT(cv::norm(d.row(0), d.row(1)), cv::norm(d.row(0), d.row(2)));
+}
+
+// p001_pattern's frontal view at 1 m (ideal sensor): the FAST+3D and SIFT points of
+// its poster printed with `texture`.
+std::pair<int, int> PatternPoints(const std::string& texture) {
+  ScenePreset preset = FindPreset("p001_pattern");
+  preset.places.poster_texture = texture;
+  preset.places.views_per_place = 1;
+  preset.places.angle_deg = Range{0, 0};
+  ModelLibrary lib = ModelLibrary::Default();
+  AddPropModels(preset, &lib);
+  const Scene scene = GenerateScene(preset, lib, SceneSeed(7, 0));
+  Renderer renderer(lib);
+  renderer.SetScene(scene);
+  const SensorSimulator sim(renderer, SensorPreset{});
+  RenderOptions ro;
+  ro.ground_truth = false;
+  const SensorImage image = sim.Capture(scene.cameras.at(0), ro, 7, 0).frame.image;
+  return {ExtractFast3d(image, Fast3dOptions{}).descriptors.rows, ExtractSift(image, 0).descriptors.rows};
+}
+
+// Table I's pattern had 846 SIFT and 265 FAST+3D points per frontal image; the flat
+// shapes poster gives a fifth of that, the dead-leaves print the paper's order.
+TEST(Fast3dPattern, DeadLeavesPrintGivesThePapersPointCounts) {
+  const auto [fast_shapes, sift_shapes] = PatternPoints("shapes");
+  const auto [fast_leaves, sift_leaves] = PatternPoints("dead_leaves");
+  EXPECT_GT(fast_leaves, 50);  // FAST thresholds are absolute: the count follows the light
+  EXPECT_LT(fast_leaves, 800);
+  EXPECT_GT(sift_leaves, 500);
+  EXPECT_LT(sift_leaves, 3000);
+  EXPECT_GT(fast_leaves, 2 * fast_shapes);
+  EXPECT_GT(sift_leaves, 2 * sift_shapes);
+  EXPECT_GT(sift_leaves, 2 * fast_leaves);  // SIFT finds more points (paper: 3.2x)
 }
 
 TEST(Fast3dParams, BadValuesNameTheKey) {
