@@ -20,6 +20,9 @@ std::vector<Edgelet> ExtractEdgelets(const cv::Mat& gray, const EdgeletOptions& 
     const double len = std::hypot(dx, dy);
     if (len < options.min_segment_px) continue;
     const int pieces = std::max(1, static_cast<int>(std::ceil(len / options.max_length_px)));
+    if (options.min_contrast > 0 &&
+        SegmentContrast(gray, l[0], l[1], l[2], l[3], pieces, options.contrast_offset_px) < options.min_contrast)
+      continue;
     const float ori = static_cast<float>(WrapPi(std::atan2(dy, dx)));
     for (int k = 0; k < pieces; ++k) {
       const double t = (k + 0.5) / pieces;
@@ -31,6 +34,24 @@ std::vector<Edgelet> ExtractEdgelets(const cv::Mat& gray, const EdgeletOptions& 
     }
   }
   return out;
+}
+
+double SegmentContrast(const cv::Mat& gray, double x0, double y0, double x1, double y1, int samples,
+                       double offset_px) {
+  const double dx = x1 - x0, dy = y1 - y0, len = std::hypot(dx, dy);
+  if (len <= 0 || samples < 1) return 0;
+  const double nx = -dy / len * offset_px, ny = dx / len * offset_px;
+  double sum = 0;
+  int count = 0;
+  for (int k = 0; k < samples; ++k) {
+    const double t = (k + 0.5) / samples, x = x0 + t * dx, y = y0 + t * dy;
+    const int ua = static_cast<int>(std::lround(x + nx)), va = static_cast<int>(std::lround(y + ny));
+    const int ub = static_cast<int>(std::lround(x - nx)), vb = static_cast<int>(std::lround(y - ny));
+    if (std::min({ua, ub, va, vb}) < 0 || std::max(ua, ub) >= gray.cols || std::max(va, vb) >= gray.rows) continue;
+    sum += std::abs(int(gray.at<unsigned char>(va, ua)) - int(gray.at<unsigned char>(vb, ub)));
+    ++count;
+  }
+  return count > 0 ? sum / count : 0;
 }
 
 double WrapTwoPi(double a) {

@@ -38,10 +38,20 @@ struct EdgeletOptions {
   double max_length_px = 10;   // paper: 10 px
   double min_segment_px = 5;   // LSD segments shorter than this are dropped
   double lsd_scale = 0.8;      // LSD's own image scale (OpenCV default 0.8)
+  // Not in the paper: a segment is kept when the mean grey-level difference across it
+  // (contrast_offset_px to either side of each edgelet centre) reaches this; 0 keeps all.
+  double min_contrast = 0;
+  double contrast_offset_px = 2;
 };
 
+// Mean absolute grey-level difference across the segment (x0, y0) - (x1, y1), sampled at
+// `samples` points along it, `offset_px` to either side along its normal.
+double SegmentContrast(const cv::Mat& gray, double x0, double y0, double x1, double y1, int samples,
+                       double offset_px);
+
 // Edgelets of an 8-bit grey image: cv::createLineSegmentDetector (LSD_REFINE_STD), each
-// segment cut into ceil(length / max_length_px) equal pieces. `mask` (CV_8U, optional):
+// segment cut into ceil(length / max_length_px) equal pieces; segments of less contrast than
+// options.min_contrast are dropped. `mask` (CV_8U, optional):
 // keep only edgelets whose centre lies on a non-zero pixel.
 std::vector<Edgelet> ExtractEdgelets(const cv::Mat& gray, const EdgeletOptions& options,
                                      const cv::Mat& mask = cv::Mat());

@@ -31,6 +31,8 @@ const std::vector<ParamSpec>& EdgeletsParamSpecs() {
       ParamSpec::Number("edgelet_length_px", 10, "maximum edgelet length along an LSD line, pixels (paper: 10)", 1, 200),
       ParamSpec::Number("min_segment_px", 5, "LSD segments shorter than this are dropped, pixels", 0, 200),
       ParamSpec::Number("lsd_scale", 0.8, "LSD image scale (OpenCV / LSD default 0.8)", 0.1, 1),
+      ParamSpec::Bool("contrast_in_training", true, "min_contrast applies to the training views too (else to test images only)"),
+      ParamSpec::Number("min_contrast", 0, "not in the paper: LSD segments with a smaller mean grey-level difference across them (2 px each side) are dropped, 0-255 (0: keep all)", 0, 255),
       // Constellations and paths (III-A, III-C).
       ParamSpec::Int("n_edgelets", 5, "edgelets per constellation (paper: 5)", 4, 8),
       ParamSpec::Int("paths", 6, "fixed paths used (paper: up to 6)", 1, 100),
@@ -123,6 +125,7 @@ double Iou(const std::array<double, 4>& a, const std::array<double, 4>& b) {
 
 struct EdgeletsDetector::Impl {
   edgelets::TrainOptions train;
+  edgelets::EdgeletOptions test_edgelets;  // train.edgelets, min_contrast always applied
   edgelets::SearchOptions search;
   edgelets::RegionOptions regions;
   edgelets::PlacementOptions placement;
@@ -158,6 +161,9 @@ EdgeletsDetector::EdgeletsDetector(DetectorParams params) : params_(std::move(pa
   m.train.edgelets.max_length_px = p.Number("edgelet_length_px");
   m.train.edgelets.min_segment_px = p.Number("min_segment_px");
   m.train.edgelets.lsd_scale = p.Number("lsd_scale");
+  m.test_edgelets = m.train.edgelets;
+  m.test_edgelets.min_contrast = p.Number("min_contrast");
+  m.train.edgelets.min_contrast = p.Bool("contrast_in_training") ? p.Number("min_contrast") : 0.0;
   m.train.n = static_cast<int>(p.Int("n_edgelets"));
   m.train.paths = static_cast<int>(p.Int("paths"));
   m.train.random_paths = static_cast<int>(p.Int("random_paths"));
@@ -239,6 +245,7 @@ void EdgeletsDetector::Train(const ModelLibrary& library, const TrainingRenderer
     key << "views=" << p.Int("views") << ";radius=" << p.Number("view_radius_m") << ";len=" << p.Number("edgelet_length_px")
         << ";min_seg=" << p.Number("min_segment_px") << ";lsd=" << p.Number("lsd_scale") << ";K=" << k.width << "x" << k.height << "," << k.fx << "," << k.fy << ","
         << k.cx << "," << k.cy << ";format=2";
+    if (impl_->train.edgelets.min_contrast > 0) key << ";contrast=" << impl_->train.edgelets.min_contrast;
     file = (renderer.CachePath(Name(), key.str(), ids) / "views.bin").string();
   }
   impl_->model = edgelets::TrainEdgeletModel(renderer, ids, impl_->train, file, &impl_->loaded_from_cache);
@@ -313,7 +320,7 @@ Detections EdgeletsDetector::Impl::Run(const Capture& capture, CallStats* st) co
   const double cpu0 = ThreadCpuS();
   cv::Mat gray;
   cv::cvtColor(image.color, gray, cv::COLOR_BGR2GRAY);
-  const std::vector<edgelets::Edgelet> e = edgelets::ExtractEdgelets(gray, train.edgelets);
+  const std::vector<edgelets::Edgelet> e = edgelets::ExtractEdgelets(gray, test_edgelets);
   std::vector<char> alive = SearchMask(capture, e, st);
   st->edgelets = static_cast<int>(e.size());
   st->searched = static_cast<int>(std::count(alive.begin(), alive.end(), 1));
