@@ -196,6 +196,7 @@ void ReadSceneStats(const BopReader& reader, const std::string& split, int scene
 struct Totals {
   std::vector<std::pair<double, bool>> outcomes, box_outcomes;
   int tp = 0, fp = 0, recognised = 0, successes = 0, box_tp = 0, box_fp = 0;
+  int within_1cm_10deg = 0;  // paper 000
   double guess_sum = 0;
   double guess_err_sum[4] = {0, 0, 0, 0};  // success e_t, e_a (deg); failure e_t, e_a
   std::vector<double> times;
@@ -243,7 +244,8 @@ std::optional<double> ImageTime(const MeasureOptions& opt, const ImageKey& key,
 // Pose matching per object: ADD(-S) < threshold x diameter (greedy, counted into the PR
 // outcomes); and 7.5 deg / 5 mm (recognition). Sets per GT correct / recognised.
 void MatchPoses(const ImageInput& in, const MeasureOptions& opt, ModelCache& models, Totals* t,
-                TimedImage* timed, std::vector<bool>* gt_correct, std::vector<bool>* gt_recognised) {
+                TimedImage* timed, std::vector<bool>* gt_correct, std::vector<bool>* gt_recognised,
+                std::vector<bool>* gt_1cm) {
   const BopImage& img = *in.img;
   const int n_gt = static_cast<int>(img.gts.size());
   const double rec_rot = opt.recognition_rot_deg * M_PI / 180;
@@ -258,7 +260,8 @@ void MatchPoses(const ImageInput& in, const MeasureOptions& opt, ModelCache& mod
       if (img.gts[g].obj_id == obj) og.push_back(g);
     const ModelPoints* m = og.empty() ? nullptr : models.Get(obj);
     std::vector<double> scores;
-    std::vector<std::vector<double>> add(oe.size()), rec(oe.size());
+    std::vector<std::vector<double>> add(oe.size()), rec(oe.size()), cm1(oe.size());
+    const double cm1_rot = opt.pose_1cm_rot_deg * M_PI / 180;
     for (std::size_t i = 0; i < oe.size(); ++i) {
       scores.push_back(oe[i]->score);
       for (int g : og) {
@@ -266,6 +269,7 @@ void MatchPoses(const ImageInput& in, const MeasureOptions& opt, ModelCache& mod
         if (!m) {
           add[i].push_back(kInf);
           rec[i].push_back(kInf);
+          cm1[i].push_back(kInf);
           continue;
         }
         double e_add = kInf;
@@ -275,6 +279,8 @@ void MatchPoses(const ImageInput& in, const MeasureOptions& opt, ModelCache& mod
         add[i].push_back(e_add / m->diameter);
         const RtError r = MinSymmetryRtError(oe[i]->cam_from_obj, gt, m->symmetries, opt.recognition_trans_m, rec_rot);
         rec[i].push_back(std::max(r.rot_rad / rec_rot, r.trans_m / opt.recognition_trans_m));
+        const RtError r1 = MinSymmetryRtError(oe[i]->cam_from_obj, gt, m->symmetries, opt.pose_1cm_trans_m, cm1_rot);
+        cm1[i].push_back(std::max(r1.rot_rad / cm1_rot, r1.trans_m / opt.pose_1cm_trans_m));
       }
     }
     const std::vector<int> match = GreedyMatch(scores, add, opt.add_threshold);
@@ -293,6 +299,9 @@ void MatchPoses(const ImageInput& in, const MeasureOptions& opt, ModelCache& mod
     const std::vector<int> rmatch = GreedyMatch(scores, rec, 1.0, /*inclusive=*/true);
     for (std::size_t i = 0; i < oe.size(); ++i)
       if (rmatch[i] >= 0 && in.valid[og[rmatch[i]]]) (*gt_recognised)[og[rmatch[i]]] = true;
+    const std::vector<int> cmatch = GreedyMatch(scores, cm1, 1.0, /*inclusive=*/true);
+    for (std::size_t i = 0; i < oe.size(); ++i)
+      if (cmatch[i] >= 0 && in.valid[og[cmatch[i]]]) (*gt_1cm)[og[cmatch[i]]] = true;
   }
 }
 
@@ -571,8 +580,9 @@ bool SplitScorer::ScoreImage(const BopScene& scene, int im_id, const BopImage& i
   TimedImage timed;
   timed.positives = in.n_valid;
   const std::size_t n_gt = img.gts.size();
-  std::vector<bool> gt_correct(n_gt, false), gt_recognised(n_gt, false);
-  MatchPoses(in, opt_, models_, &t_, &timed, &gt_correct, &gt_recognised);
+  std::vector<bool> gt_correct(n_gt, false), gt_recognised(n_gt, false), gt_1cm(n_gt, false);
+  MatchPoses(in, opt_, models_, &t_, &timed, &gt_correct, &gt_recognised, &gt_1cm);
+  for (int g = 0; g < n_gt; ++g) t_.within_1cm_10deg += gt_1cm[g] && in.valid[g];
   // An image without estimates has no time in the results (no row) and no detections
   // to time: it adds only its positives. Budgets come from the known times.
   if (in.time_s) t_.timed_image_times.push_back(*in.time_s);
@@ -617,6 +627,7 @@ MeasureScores SplitScorer::Finish() {
   out.pr_curve = PrecisionRecallCurve(t_.outcomes, out.valid_gts);
   out.auc = AreaUnderPr(out.pr_curve);
   out.recognition_rate = out.valid_gts > 0 ? double(t_.recognised) / out.valid_gts : 0;
+  out.pose_1cm_10deg_rate = out.valid_gts > 0 ? double(t_.within_1cm_10deg) / out.valid_gts : 0;
   out.success_rate = out.images > 0 ? double(t_.successes) / out.images : 0;
   out.guess_score = out.images > 0 ? t_.guess_sum / out.images : 0;
   GuessStats& gs = out.guess_stats;

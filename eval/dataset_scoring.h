@@ -61,6 +61,7 @@ struct MeasureOptions {
   double add_threshold = 0.1;       // x diameter
   double iou_threshold = 0.5;       // PASCAL
   double recognition_rot_deg = 7.5, recognition_trans_m = 0.005;
+  double pose_1cm_rot_deg = 10, pose_1cm_trans_m = 0.01;  // paper 000's 6D bound
   double success_trans_m = 0.03, success_rot_deg = 20;
   std::string targets_file = "test_targets_bop19.json";
   double targets_visib_min = 0.1;   // when the targets file is absent
@@ -113,6 +114,7 @@ struct MeasureScores {
   int estimates = 0;  // estimates of images of the split
   double recall = 0, precision = 0, auc = 0;
   double recognition_rate = 0, success_rate = 0, guess_score = 0;
+  double pose_1cm_10deg_rate = 0;  // valid GTs matched within 10 deg and 1 cm / valid GTs
   GuessStats guess_stats;  // paper 003's one guess per image
   std::optional<double> detection_rate, fppi;  // with 2D boxes only
   // With 2D boxes: boxes matched to a valid GT / (those + unmatched boxes); paper 001's

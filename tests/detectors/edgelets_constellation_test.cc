@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "core/random.h"
 #include "detectors/detector.h"
 #include "detectors/edgelets/constellation.h"
@@ -155,6 +157,30 @@ TEST(EdgeletsLibrary, LookupFindsEveryStoredConstellationWithinTolerance) {
   for (std::uint32_t h : hits) EXPECT_NE(lib.Entry(h).view, 1);
 }
 
+TEST(EdgeletsExtraction, MinContrastDropsFaintSegmentsAndKeepsStrongOnes) {
+  // Two vertical steps on a 160 x 120 grey image: 60 grey levels at x = 40, 12 at x = 120.
+  cv::Mat gray(120, 160, CV_8U, cv::Scalar(100));
+  gray.colRange(40, 80).setTo(160);
+  gray.colRange(120, 160).setTo(172);
+  EXPECT_NEAR(SegmentContrast(gray, 40, 20, 40, 100, 8, 2), 60, 1e-9);
+  EXPECT_NEAR(SegmentContrast(gray, 120, 20, 120, 100, 8, 2), 12, 1e-9);
+  auto columns = [&](double min_contrast) {
+    EdgeletOptions o;
+    o.min_contrast = min_contrast;
+    int near40 = 0, near120 = 0;
+    for (const Edgelet& e : ExtractEdgelets(gray, o)) {
+      near40 += std::abs(e.x - 40) < 3;
+      near120 += std::abs(e.x - 120) < 3;
+    }
+    return std::make_pair(near40, near120);
+  };
+  const auto all = columns(0), strong = columns(30);
+  EXPECT_GT(all.first, 3);
+  EXPECT_GT(all.second, 3);
+  EXPECT_EQ(strong.first, all.first);  // 60 >= 30: kept
+  EXPECT_EQ(strong.second, 0);         // 12 < 30: dropped
+}
+
 TEST(EdgeletsParams, BadValuesAreOneLineErrorsNamingTheKey) {
   auto message = [](const std::string& json) {
     try {
@@ -172,9 +198,11 @@ TEST(EdgeletsParams, BadValuesAreOneLineErrorsNamingTheKey) {
   EXPECT_NE(c.find("'max_link_px'"), std::string::npos) << c;
   const std::string d = message(R"({"paths": 7, "random_paths": 5})");
   EXPECT_NE(d.find("'paths'"), std::string::npos) << d;
+  const std::string f = message(R"({"min_contrast": 300})");
+  EXPECT_NE(f.find("'min_contrast'"), std::string::npos) << f;
   const std::string e = message(R"({"no_such_key": 1})");
   EXPECT_NE(e.find("no_such_key"), std::string::npos) << e;
-  for (const std::string& m : {a, b, c, d, e}) EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+  for (const std::string& m : {a, b, c, d, e, f}) EXPECT_EQ(m.find('\n'), std::string::npos) << m;
   EXPECT_EQ(message("{}"), "");
 }
 

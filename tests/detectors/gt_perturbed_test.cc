@@ -96,6 +96,7 @@ TEST(GtPerturbed, ZeroNoiseGivesAverageRecallOne) {
   EXPECT_NEAR(m.recall, 1.0, 1e-9);
   EXPECT_NEAR(m.precision, 1.0, 1e-9);
   EXPECT_NEAR(m.recognition_rate, 1.0, 1e-9);
+  EXPECT_NEAR(m.pose_1cm_10deg_rate, 1.0, 1e-9);
   EXPECT_NEAR(m.success_rate, 1.0, 1e-9);
   EXPECT_NEAR(m.guess_score, 1.0, 1e-9);
   ASSERT_TRUE(m.detection_rate.has_value());
@@ -133,6 +134,11 @@ TEST(GtPerturbed, TranslationNoiseGivesTheImpliedMssdRecall) {
   EXPECT_LT(expected, 0.95);
   EXPECT_NEAR(s.bop19_average_recall_mssd, expected, 0.1) << s.BriefReport();
   EXPECT_LT(s.bop19_average_recall_mssd, 0.99);
+  // Paper 000's 1 cm / 10 deg (no rotation error): P(|n| < 1 cm) = Chi3Cdf(1) = 0.20, and
+  // the 5 mm / 7.5 deg recognition rate Chi3Cdf(0.5) = 0.03 below it.
+  const MeasureScores m = ComputeMeasures(reader, "test", ests, nullptr);
+  EXPECT_NEAR(m.pose_1cm_10deg_rate, Chi3Cdf(1.0), 0.12);
+  EXPECT_LT(m.recognition_rate, m.pose_1cm_10deg_rate);
 }
 
 TEST(GtPerturbed, MissesAndFalsePositivesMoveRecallAndPrecision) {
