@@ -161,7 +161,7 @@ TEST(EdgeletsExtraction, MinContrastDropsFaintSegmentsAndKeepsStrongOnes) {
   // Two vertical steps on a 160 x 120 grey image: 60 grey levels at x = 40, 12 at x = 120.
   cv::Mat gray(120, 160, CV_8U, cv::Scalar(100));
   gray.colRange(40, 80).setTo(160);
-  gray.colRange(120, 160).setTo(172);
+  gray.colRange(120, 160).setTo(112);
   EXPECT_NEAR(SegmentContrast(gray, 40, 20, 40, 100, 8, 2), 60, 1e-9);
   EXPECT_NEAR(SegmentContrast(gray, 120, 20, 120, 100, 8, 2), 12, 1e-9);
   auto columns = [&](double min_contrast) {
