@@ -6,6 +6,7 @@
 #include <limits>
 #include <mutex>
 #include <stdexcept>
+#include <unordered_map>
 
 #include <pcl/console/print.h>
 #include <pcl/features/3dsc.h>
@@ -18,9 +19,10 @@
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 
+#include <pcl/features/fpfh_omp.h>
+
 #include "core/parallel.h"
 #include "detectors/local_shape/surface.h"
-#include <pcl/features/fpfh_omp.h>
 
 namespace testbed {
 namespace local_shape {
@@ -28,15 +30,41 @@ namespace {
 
 constexpr int kChunk = 64;  // seeds per estimator call (fixed: results independent of threads)
 
+// PCL's k-d tree returning only the neighbours strictly inside the radius (by a relative
+// 1e-4). 3DSC and USC bin a neighbour's distance against radii whose last edge PCL
+// computes as exp(log(r_min) + log(r / r_min)), which in float can fall just below r: a
+// neighbour at the radius then lands in a bin one past the end, reads past the volume
+// table and aborts on `assert(w >= 0)` / `desc >= 0` (PCL 1.13, the stapler model).
+class InsideRadiusTree : public pcl::search::KdTree<pcl::PointXYZ> {
+ public:
+  InsideRadiusTree() : pcl::search::KdTree<pcl::PointXYZ>(false) {}
+  using pcl::search::KdTree<pcl::PointXYZ>::radiusSearch;
+  int radiusSearch(const pcl::PointXYZ& p, double radius, pcl::Indices& k_indices, std::vector<float>& k_sqr_distances,
+                   unsigned int max_nn = 0) const override {
+    pcl::search::KdTree<pcl::PointXYZ>::radiusSearch(p, radius, k_indices, k_sqr_distances, max_nn);
+    const float limit = static_cast<float>(radius * radius * (1 - 2e-4));
+    size_t kept = 0;
+    for (size_t i = 0; i < k_indices.size(); ++i) {
+      if (k_sqr_distances[i] >= limit) continue;
+      k_indices[kept] = k_indices[i];
+      k_sqr_distances[kept++] = k_sqr_distances[i];
+    }
+    k_indices.resize(kept);
+    k_sqr_distances.resize(kept);
+    return static_cast<int>(kept);
+  }
+};
+
 struct PclSurface {
   pcl::PointCloud<pcl::PointXYZ>::Ptr cloud{new pcl::PointCloud<pcl::PointXYZ>};
   pcl::PointCloud<pcl::Normal>::Ptr normals{new pcl::PointCloud<pcl::Normal>};
-  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree{new pcl::search::KdTree<pcl::PointXYZ>(false)};
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree;
   std::vector<pcl::Vertices> triangles;
 };
 
-PclSurface ToPcl(const Mesh& mesh, bool with_triangles) {
+PclSurface ToPcl(const Mesh& mesh, bool with_triangles, bool inside_radius) {
   PclSurface s;
+  s.tree.reset(inside_radius ? new InsideRadiusTree : new pcl::search::KdTree<pcl::PointXYZ>(false));
   s.cloud->resize(mesh.positions.size());
   s.normals->resize(mesh.positions.size());
   for (size_t i = 0; i < mesh.positions.size(); ++i) {
@@ -71,6 +99,19 @@ void CopyRows(const Cloud& features, int first, int n, cv::Mat* out, Get get) {
   }
 }
 
+// FPFH's first feature is an angle theta = atan2(w.n2, u.n2) in [-pi, pi] that PCL bins
+// linearly into 11 bins: a pair with antiparallel normals (the two faces of a thin plate,
+// theta = +-pi) falls into bin 0 or bin 10 by the sign of a rounding error, so a rigid
+// transform moves up to a third of the histogram between them. The angle is circular:
+// bin 0 is added into bin 10 (the 11 theta bins become 10 circular ones).
+void WrapFpfhTheta(int first, int rows, cv::Mat* out) {
+  for (int r = first; r < first + rows; ++r) {
+    float* row = out->ptr<float>(r);
+    row[10] += row[0];
+    row[0] = 0;
+  }
+}
+
 void DescribeChunk(const PclSurface& s, const pcl::IndicesPtr& idx, Descriptor d, double r, int first,
                    cv::Mat* out, int threads = 1) {
   const int n = DescriptorLength(d);
@@ -102,6 +143,7 @@ void DescribeChunk(const PclSurface& s, const pcl::IndicesPtr& idx, Descriptor d
       pcl::PointCloud<pcl::FPFHSignature33> f;
       e.compute(f);
       CopyRows(f, first, n, out, [](const pcl::FPFHSignature33& h) { return h.histogram; });
+      WrapFpfhTheta(first, static_cast<int>(f.size()), out);
       break;
     }
     case Descriptor::kUSC: {
@@ -203,10 +245,46 @@ int DescriptorLength(Descriptor d) {
 
 namespace {
 
+// Greedy thinning in index order: a point is kept when no kept point lies within
+// `min_distance_m` (a hash grid of that edge only speeds up the test). It reads distances
+// only, so a rigid transform of the points keeps the same subset (an axis-aligned voxel
+// grid would not: it broke USC's invariance).
+std::vector<int> ThinByDistance(const std::vector<Eigen::Vector3f>& points, double min_distance_m) {
+  std::unordered_map<std::int64_t, std::vector<int>> grid;
+  auto cell = [&](const Eigen::Vector3f& p) {
+    return Eigen::Vector3i(static_cast<int>(std::floor(p.x() / min_distance_m)),
+                           static_cast<int>(std::floor(p.y() / min_distance_m)),
+                           static_cast<int>(std::floor(p.z() / min_distance_m)));
+  };
+  auto key = [](const Eigen::Vector3i& c) {
+    return (static_cast<std::int64_t>(c.x() & 0x1FFFFF) << 42) | (static_cast<std::int64_t>(c.y() & 0x1FFFFF) << 21) |
+           static_cast<std::int64_t>(c.z() & 0x1FFFFF);
+  };
+  const float d2 = static_cast<float>(min_distance_m * min_distance_m);
+  std::vector<int> kept;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3i c = cell(points[i]);
+    bool near = false;
+    for (int dx = -1; dx <= 1 && !near; ++dx)
+      for (int dy = -1; dy <= 1 && !near; ++dy)
+        for (int dz = -1; dz <= 1 && !near; ++dz) {
+          const auto it = grid.find(key(c + Eigen::Vector3i(dx, dy, dz)));
+          if (it == grid.end()) continue;
+          for (int j : it->second)
+            if ((points[static_cast<size_t>(j)] - points[i]).squaredNorm() < d2) { near = true; break; }
+        }
+    if (near) continue;
+    grid[key(c)].push_back(static_cast<int>(i));
+    kept.push_back(static_cast<int>(i));
+  }
+  return kept;
+}
+
 // 3DSC and USC weight every neighbour by its local density (a radius search per
-// neighbour): they read a search surface thinned to one point per `2 x resolution`
-// voxel, with the seeds themselves first (PCL indexes their normals by input index).
-Mesh ThinnedWithSeedsFirst(const Mesh& mesh, const std::vector<int>& seeds, double voxel_m,
+// neighbour): they read a search surface thinned to points at least `thin_m` apart
+// (ThinByDistance), with the seeds themselves first (PCL indexes their normals by input
+// index).
+Mesh ThinnedWithSeedsFirst(const Mesh& mesh, const std::vector<int>& seeds, double thin_m,
                            std::vector<int>* new_seeds) {
   Mesh out;
   new_seeds->clear();
@@ -215,7 +293,7 @@ Mesh ThinnedWithSeedsFirst(const Mesh& mesh, const std::vector<int>& seeds, doub
     out.positions.push_back(mesh.positions[static_cast<size_t>(i)]);
     out.normals.push_back(mesh.normals[static_cast<size_t>(i)]);
   }
-  for (int i : VoxelSeeds(mesh.positions, voxel_m)) {
+  for (int i : ThinByDistance(mesh.positions, thin_m)) {
     out.positions.push_back(mesh.positions[static_cast<size_t>(i)]);
     out.normals.push_back(mesh.normals[static_cast<size_t>(i)]);
   }
@@ -234,9 +312,12 @@ cv::Mat ComputeDescriptors(const Mesh& mesh_in, const std::vector<int>& seeds_in
   const bool thin = (d == Descriptor::k3DSC || d == Descriptor::kUSC) && thin_voxel_m > 0;
   std::vector<int> seeds = seeds_in;
   Mesh thinned;
-  if (thin) thinned = ThinnedWithSeedsFirst(mesh_in, seeds_in, thin_voxel_m, &seeds);
+  // The thinning distance is moved off round values: bisected model meshes have many
+  // pairs exactly at multiples of their edge, where a rounding error decides.
+  constexpr double kOffRound = 1.01234;
+  if (thin) thinned = ThinnedWithSeedsFirst(mesh_in, seeds_in, kOffRound * thin_voxel_m, &seeds);
   const Mesh& mesh = thin ? thinned : mesh_in;
-  const PclSurface s = ToPcl(mesh, d == Descriptor::kROPS);
+  const PclSurface s = ToPcl(mesh, d == Descriptor::kROPS, d == Descriptor::k3DSC || d == Descriptor::kUSC);
   if (d == Descriptor::kFPFH) {
     // One call: FPFH first computes the simplified histograms of every neighbour of every
     // seed, shared between seeds (OpenMP inside PCL; per-point results, thread-independent).

@@ -33,7 +33,8 @@ int DescriptorLength(Descriptor d);
 // a row of NaN; callers skip such rows (RowIsValid). Deterministic.
 // Seeds are described in fixed chunks on up to `threads` threads (0 = all cores): the
 // rows do not depend on the thread count. 3DSC and USC (a density search per neighbour)
-// read the surface thinned to one point per `thin_voxel_m` voxel (0: the full surface).
+// read the surface thinned to points about `thin_voxel_m` apart (0: the full surface;
+// greedy by distance, so a rigid transform keeps the subset).
 cv::Mat ComputeDescriptors(const Mesh& mesh, const std::vector<int>& seeds, Descriptor d, double radius_m,
                            int threads = 1, double thin_voxel_m = 0);
 

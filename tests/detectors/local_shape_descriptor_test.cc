@@ -31,9 +31,9 @@ Eigen::Isometry3f RandomRigid(RandomStream& rng) {
 }
 
 // 3DSC is left out: PCL draws its reference azimuth at random per point (not invariant by
-// design) and PCL 1.13's 3DSC aborts on an internal assertion on some surfaces. FPFH and
-// USC are left out too: through this wrapper they are NOT invariant here (0 of 18 seeds
-// agree under a rigid transform; an open finding, detectors/local_shape/README.md).
+// design; the paper's 3DSC matches over L azimuth rotations instead). FPFH is invariant
+// once its circular theta bins are wrapped, USC once its density surface is thinned by
+// distance instead of an axis-aligned voxel grid (descriptors.cc).
 TEST(LocalShapeDescriptors, InvariantUnderRigidTransforms) {
   const ModelLibrary lib = ModelLibrary::Builtin();
   const Mesh surface = DenseModelSurface(lib.Get(16)->mesh, 0.004);
@@ -41,9 +41,12 @@ TEST(LocalShapeDescriptors, InvariantUnderRigidTransforms) {
   ASSERT_GE(seeds.size(), 20u);
   seeds.resize(20);
   RandomStream rng(7);
-  for (Descriptor d : {Descriptor::kSI, Descriptor::kSHOT, Descriptor::kROPS}) {
+  for (Descriptor d : {Descriptor::kSI, Descriptor::kFPFH, Descriptor::kUSC, Descriptor::kSHOT, Descriptor::kROPS}) {
     SCOPED_TRACE(DescriptorName(d));
-    const double radius = RadiusMultiplier(d) * 0.0025;
+    // FPFH's cost grows with the square of the support's point count (an SPFH for every
+    // neighbour of every seed, 16 s here at full radius): a third of its radius keeps the
+    // test short; invariance does not depend on the radius.
+    const double radius = RadiusMultiplier(d) * 0.0025 * (d == Descriptor::kFPFH ? 0.35 : 1.0);
     const cv::Mat ref = ComputeDescriptors(surface, seeds, d, radius, 2, 0.005);
     for (int trial = 0; trial < 2; ++trial) {
       const Eigen::Isometry3f t = RandomRigid(rng);
@@ -66,6 +69,27 @@ TEST(LocalShapeDescriptors, InvariantUnderRigidTransforms) {
       EXPECT_GE(same, static_cast<int>(0.9 * valid)) << "trial " << trial;
     }
   }
+}
+
+// PCL 1.13's 3DSC aborted on `assert(desc >= 0)` on the stapler (11) at the paper's 1000
+// seeds: a neighbour at the support radius fell one bin past the last radius edge. The
+// wrapper's search tree returns neighbours strictly inside the radius.
+TEST(LocalShapeDescriptors, ThreeDscDescribesTheStaplerAtThePapersSeedCount) {
+  const ModelLibrary lib = ModelLibrary::Builtin();
+  PipelineOptions o;
+  o.threads = 2;
+  o.descriptor = Descriptor::k3DSC;
+  const ModelData m = LearnModel(*lib.Get(11), o, nullptr);
+  ASSERT_GT(m.descriptors.rows, 900);
+  int valid = 0;
+  for (int r = 0; r < m.descriptors.rows; ++r) {
+    if (!RowIsValid(m.descriptors, r)) continue;
+    ++valid;
+    double min_bin = 0;
+    cv::minMaxLoc(m.descriptors.row(r), &min_bin);
+    ASSERT_GE(min_bin, 0.0) << "row " << r;
+  }
+  EXPECT_GE(valid, static_cast<int>(0.95 * m.descriptors.rows));
 }
 
 TEST(LocalShapeSurface, SceneMeshIsDelaunayOfDepthWithoutLongEdges) {
