@@ -13,6 +13,7 @@ add_library(testbed_models
   textures.cc
   procedural.cc
   sharework_items.cc
+  shape_catalogue.cc
 )
 target_include_directories(testbed_models PUBLIC ${CMAKE_SOURCE_DIR})
 # tiny_gltf.h includes <stb_image.h>, which Debian installs under /usr/include/stb.

@@ -1,6 +1,7 @@
 // The catalogue of built-in models (procedural.h): grocery boxes and cans with printed
 // labels (label_art.h), tools and industrial parts made of primitives (primitives.h).
 #include "models/procedural.h"
+#include "models/shape_catalogue.h"
 #include "models/sharework_items.h"
 
 #include <algorithm>
@@ -398,6 +399,7 @@ std::vector<Model> BuiltinModels() {
                                     cv::Scalar(240, 105, 55), 1717};
     models.push_back(GroceryBox(peach, &flavour));
   }
+  for (Model& m : ShapeCatalogue()) models.push_back(std::move(m));  // paper 002: ids 18-49
   for (Model& m : ShareworkItems()) models.push_back(std::move(m));  // paper 004: ids 50-58
   for (Model& m : models) {
     std::vector<Eigen::Isometry3d> sd = std::move(m.info.symmetries_discrete);

@@ -1,5 +1,5 @@
 #pragma once
-// The catalogue of built-in procedural objects (ids 1..17, then 50..58).
+// The catalogue of built-in procedural objects (ids 1..58).
 //
 // Every built-in model is a pure function of its recipe: no time seeds, only
 // testbed::RandomStream with fixed seeds, so two calls give byte-identical meshes and
@@ -13,6 +13,7 @@
 //   id  17    tea_box_peach: a look-alike of the tea box (3), same geometry and label
 //             but a peach flavour band (front, back) and badges (sides) (paper 003's
 //             wild-berries vs peach ice tea, Fig. 4.7)
+//   ids 18-49 paper 002's shape catalogue in four geometric groups (models/shape_catalogue.h)
 //   ids 50-58 paper 004's shop-floor items at their real sizes (models/sharework_items.h)
 //
 //   std::vector<Model> models = BuiltinModels();

@@ -82,10 +82,10 @@ TEST(ModelInfo, BoundingBox) {
   EXPECT_TRUE(info.size.isApprox(Eigen::Vector3d(5, 7, 13)));
 }
 
-TEST(ModelLibrary, BuiltinHasTwentySixModelsAndLooksUpByName) {
+TEST(ModelLibrary, BuiltinHasFiftyEightModelsAndLooksUpByName) {
   const ModelLibrary lib = ModelLibrary::Builtin();
   const std::vector<int> ids = lib.Ids();
-  ASSERT_EQ(ids.size(), 26u);  // 1-17 and paper 004's items 50-58
+  ASSERT_EQ(ids.size(), 58u);  // 1-17, paper 002's shapes 18-49 and paper 004's items 50-58
   EXPECT_EQ(ids.front(), 1);
   EXPECT_EQ(ids[16], 17);
   EXPECT_EQ(ids.back(), 58);

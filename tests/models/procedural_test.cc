@@ -20,15 +20,16 @@ const std::vector<Model>& Models() {
   return models;
 }
 
-// Ids 1-17, then paper 004's nine shop-floor items 50-58 (models/sharework_items.h).
+// Ids 1-17, paper 002's shape catalogue 18-49 (models/shape_catalogue.h), then paper
+// 004's nine shop-floor items 50-58 (models/sharework_items.h).
 TEST(Procedural, IdsOneToSeventeenThenTheShopFloorItemsUniqueNamesValidMeshes) {
   const auto& models = Models();
-  ASSERT_EQ(models.size(), 26u);
+  ASSERT_EQ(models.size(), 58u);
   std::set<std::string> names;
   for (std::size_t i = 0; i < models.size(); ++i) {
     const Model& m = models[i];
     SCOPED_TRACE(m.name);
-    EXPECT_EQ(m.id, i < 17 ? static_cast<int>(i) + 1 : 50 + static_cast<int>(i - 17));
+    EXPECT_EQ(m.id, static_cast<int>(i) + 1);
     EXPECT_TRUE(names.insert(m.name).second);
     std::string err;
     EXPECT_TRUE(m.mesh.IsValid(&err)) << err;

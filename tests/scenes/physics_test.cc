@@ -143,7 +143,7 @@ TEST(Physics, BuiltinModelsSettle) {
   Scene s;
   RandomStream rng(5);
   for (int id : lib.Ids()) {
-    if (id >= 50) continue;  // the table-top catalogue; paper 004's shop-floor items are up to 1.2 m long
+    if (id > 17) continue;  // the table-top catalogue 1-17 (paper 002's shapes 18-49: local_shape_dataset_test)
     ObjectInstance inst;
     inst.obj_id = id;
     inst.world_from_obj.translation() = Eigen::Vector3d(rng.Uniform(-0.3, 0.3), rng.Uniform(-0.2, 0.2), 0);

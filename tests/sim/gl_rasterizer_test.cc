@@ -385,9 +385,9 @@ TEST(GlRasterizer, AgreesWithEmbreeRayCasterOnRandomScenes) {
 
 TEST(GlRasterizer, AgreesWithEmbreeOnBuiltinTexturedModels) {
   const ModelLibrary lib = ModelLibrary::Builtin();
-  std::vector<int> ids;  // the table-top catalogue (1-17), not paper 004's shop-floor items
+  std::vector<int> ids;  // the table-top catalogue (1-17), not papers 002's / 004's shapes
   for (int id : lib.Ids())
-    if (id < 50) ids.push_back(id);
+    if (id <= 17) ids.push_back(id);
   ASSERT_FALSE(ids.empty());
   GlRasterizer gl(lib);
   Renderer rc(lib);
