@@ -75,6 +75,14 @@ const std::vector<Entry>& Registry() {
                   DetectorInfo::Kind::kPipeline, LocalShapeParamSpecs()},
                  [](DetectorParams p) { return std::make_unique<LocalShapeDetector>(std::move(p)); },
                  nullptr});
+    e.push_back({{"local-shape-matching",
+                  std::string("paper 002 feature-matching benchmark (") + kReferenceNote +
+                      "): local-shape's descriptors matched against the GT-moved target seeds, PRC and AUC",
+                  DetectorInfo::Kind::kReference, LocalShapeParamSpecs()},
+                 nullptr,
+                 [](DetectorParams p, std::shared_ptr<const GroundTruthOracle> o) {
+                   return std::make_unique<LocalShapeMatchingBenchmark>(std::move(p), std::move(o));
+                 }});
     e.push_back({{"null", "detects nothing (the floor of every score)",
                   DetectorInfo::Kind::kPipeline, {}},
                  [](DetectorParams p) { return std::make_unique<NullDetector>(std::move(p)); },

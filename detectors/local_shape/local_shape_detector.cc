@@ -1,6 +1,8 @@
 #include "detectors/local_shape/local_shape_detector.h"
 
 #include <chrono>
+#include <map>
+#include <tuple>
 #include <cstdio>
 #include <mutex>
 #include <sstream>
@@ -9,7 +11,9 @@
 #include "core/parallel.h"
 #include "core/random.h"
 #include "detectors/local_shape/matching.h"
+#include "detectors/local_shape/matching_benchmark.h"
 #include "detectors/local_shape/pipeline.h"
+#include "models/shape_catalogue.h"
 
 namespace testbed {
 
@@ -223,6 +227,121 @@ std::string LocalShapeDetector::StatisticsJson() const {
     << ", \"mean_time_describe_s\": " << t.time_describe_s / n << ", \"mean_time_match_s\": " << t.time_match_s / n
     << ", \"mean_time_ransac_s\": " << t.time_ransac_s / n << ", \"mean_time_icp_s\": " << t.time_icp_s / n
     << ", \"mean_time_total_s\": " << t.time_total_s / n << "}}";
+  return s.str();
+}
+
+// ---- local-shape-matching: the feature-matching benchmark (reference) ----
+
+struct LocalShapeMatchingBenchmark::State {
+  std::map<int, std::string> group_of;  // obj_id -> group name ("other" outside the set)
+  mutable std::mutex mutex;
+  // (scene, image, gt_id) -> that instance's matches: pooled in key order.
+  mutable std::map<std::tuple<int, int, int>, local_shape::ObjectMatches> objects;
+  mutable double time_s = 0;
+};
+
+LocalShapeMatchingBenchmark::LocalShapeMatchingBenchmark(DetectorParams params,
+                                                         std::shared_ptr<const GroundTruthOracle> oracle)
+    : params_(std::move(params)), oracle_(std::move(oracle)), state_(new State) {
+  if (!oracle_) throw std::invalid_argument("detector 'local-shape-matching': needs a ground-truth oracle");
+  learner_ = std::make_unique<LocalShapeDetector>(params_);
+}
+
+LocalShapeMatchingBenchmark::~LocalShapeMatchingBenchmark() = default;
+
+std::string LocalShapeMatchingBenchmark::Description() const {
+  return "paper 002 feature-matching benchmark (" +
+         local_shape::DescriptorLabel(learner_->Internals().options.descriptor) + ", " + kReferenceNote +
+         "): exact ratio matching against the GT-moved target seeds, PRC and AUC";
+}
+
+void LocalShapeMatchingBenchmark::Train(const ModelLibrary& library, const TrainingRenderer& renderer) {
+  learner_->Train(library, renderer);
+  for (int id : library.Ids()) {
+    const std::optional<ShapeGroup> g = PaperShapeGroup(library.Get(id)->name);
+    state_->group_of[id] = g ? ShapeGroupName(*g) : "other";
+  }
+}
+
+Detections LocalShapeMatchingBenchmark::Detect(const Capture& capture) const {
+  const auto t0 = std::chrono::steady_clock::now();
+  const LocalShapeDetector::Impl& m = learner_->Internals();
+  const std::vector<OracleInstance>* gts = oracle_->Find(capture.SceneId(), capture.ImId());
+  if (!gts || gts->empty()) return {};
+  const Mesh mesh = local_shape::SceneMesh(capture.Image(0), m.options);
+  std::vector<std::pair<int, local_shape::ObjectMatches>> found;
+  for (const OracleInstance& g : *gts) {
+    for (const ModelData& md : m.models) {
+      if (md.obj_id != g.obj_id) continue;
+      found.emplace_back(g.gt_id, local_shape::MatchObjectWithGt(md, mesh, g.cam_from_obj, m.options, {}));
+    }
+  }
+  std::lock_guard<std::mutex> lock(state_->mutex);
+  for (auto& [gt_id, om] : found) state_->objects[{capture.SceneId(), capture.ImId(), gt_id}] = std::move(om);
+  state_->time_s += Seconds(t0);
+  return {};
+}
+
+namespace {
+
+struct Pool {
+  std::vector<local_shape::ScoredMatch> matches;
+  int possible = 0, objects = 0;
+  double occlusion = 0, clutter = 0;
+};
+
+std::string PrcJson(const Pool& p) {
+  const local_shape::Prc prc = local_shape::ComputePrc(p.matches, p.possible);
+  std::ostringstream s;
+  s.precision(9);
+  const double n = std::max(1, p.objects);
+  s << "{\"objects\": " << p.objects << ", \"matches\": " << prc.matches << ", \"possible\": " << prc.possible
+    << ", \"correct\": " << prc.correct << ", \"auc\": " << prc.auc
+    << ", \"precision_top_1pct\": " << prc.PrecisionAtTop(0.01)
+    << ", \"precision\": " << (prc.matches > 0 ? static_cast<double>(prc.correct) / prc.matches : 0.0)
+    << ", \"recall\": " << (prc.possible > 0 ? static_cast<double>(prc.correct) / prc.possible : 0.0)
+    << ", \"mean_occlusion\": " << p.occlusion / n << ", \"mean_clutter\": " << p.clutter / n << ", \"prc\": {";
+  // The curve at fixed 1 - precision levels: the highest recall reached at or below it.
+  const int levels[] = {50, 60, 70, 80, 85, 90, 95, 98, 100};
+  for (size_t k = 0; k < std::size(levels); ++k) {
+    double best = 0;
+    for (const local_shape::PrcPoint& c : prc.curve)
+      if (c.one_minus_precision <= levels[k] / 100.0 + 1e-12) best = std::max(best, c.recall);
+    char key[32];
+    std::snprintf(key, sizeof key, "recall_at_1mp_%03d", levels[k]);
+    s << (k ? ", " : "") << "\"" << key << "\": " << best;
+  }
+  s << "}}";
+  return s.str();
+}
+
+}  // namespace
+
+std::string LocalShapeMatchingBenchmark::StatisticsJson() const {
+  std::lock_guard<std::mutex> lock(state_->mutex);
+  Pool all;
+  std::map<std::string, Pool> groups;
+  for (const auto& [key, om] : state_->objects) {
+    const auto it = state_->group_of.find(om.obj_id);
+    Pool* pools[2] = {&all, &groups[it == state_->group_of.end() ? "other" : it->second]};
+    for (Pool* p : pools) {
+      p->matches.insert(p->matches.end(), om.scored.begin(), om.scored.end());
+      p->possible += om.possible;
+      ++p->objects;
+      p->occlusion += om.occlusion;
+      p->clutter += om.clutter;
+    }
+  }
+  std::string prc = PrcJson(all);
+  prc.pop_back();  // the closing brace: groups go inside
+  std::ostringstream s;
+  s << "{\"matching\": " << prc << ", \"groups\": {";
+  bool first = true;
+  for (const auto& [name, pool] : groups) {
+    s << (first ? "" : ", ") << "\"" << name << "\": " << PrcJson(pool);
+    first = false;
+  }
+  s << "}, \"time_detect_s\": " << state_->time_s << "}, \"learner\": " << learner_->StatisticsJson() << "}";
   return s.str();
 }
 

@@ -51,4 +51,34 @@ class LocalShapeDetector : public Detector {
   std::unique_ptr<Impl> impl_;
 };
 
+// "local-shape-matching": paper 002's feature-matching benchmark (4.1) over a closed loop,
+// a REFERENCE (it reads ground truth through a GroundTruthOracle): Train as local-shape;
+// per capture, the scene mesh of image 0, and per target instance of the image the
+// model's seeds matched exactly (L2, nearest / second-nearest ratio) against the target
+// seeds at the GT-moved seed positions (local_shape/matching_benchmark.h). It detects
+// nothing; StatisticsJson pools the ranked matches over every view (in scene / image /
+// gt order, so the figures do not depend on the thread count) into the paper's PRC:
+// {"matching": {"auc", "precision_top_1pct", "precision", "recall", "matches", "possible",
+//   "mean_occlusion", "mean_clutter", "prc": {"recall_at_1mp_NNN": recall where
+//   1 - precision <= NNN / 100}, "groups": {GROUP: the same per geometric group}}}.
+class LocalShapeMatchingBenchmark : public Detector {
+ public:
+  LocalShapeMatchingBenchmark(DetectorParams params, std::shared_ptr<const GroundTruthOracle> oracle);
+  ~LocalShapeMatchingBenchmark() override;
+  std::string Name() const override { return "local-shape-matching"; }
+  std::string Description() const override;
+  bool IsReference() const override { return true; }
+  const DetectorParams& Params() const override { return params_; }
+  void Train(const ModelLibrary& library, const TrainingRenderer& renderer) override;
+  Detections Detect(const Capture& capture) const override;
+  std::string StatisticsJson() const override;
+
+ private:
+  struct State;
+  DetectorParams params_;
+  std::shared_ptr<const GroundTruthOracle> oracle_;
+  std::unique_ptr<LocalShapeDetector> learner_;  // Train and the options
+  std::unique_ptr<State> state_;
+};
+
 }  // namespace testbed
