@@ -3,6 +3,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -132,12 +135,51 @@ std::string RatiosHtml(const ojson& x) {
   return h.str();
 }
 
+// Paper 002's precision / recall curves: columns keyed PREFIX.prc.recall_at_1mp_NNN
+// (recall where 1 - precision <= NNN / 100) are drawn as one line per arm over
+// 1 - precision, one chart per PREFIX, instead of one bar chart each.
+constexpr const char* kCurveTag = ".prc.recall_at_1mp_";
+
+std::vector<Chart> CurveCharts(const ojson& columns, const ojson& arms) {
+  std::map<std::string, ojson> by_prefix;  // prefix -> values
+  for (const ojson& c : columns) {
+    const std::string key = c.value("key", std::string());
+    const std::size_t at = key.find(kCurveTag);
+    if (at == std::string::npos) continue;
+    const double x = std::atof(key.c_str() + at + std::strlen(kCurveTag)) / 100.0;
+    ojson& values = by_prefix.emplace(key.substr(0, at), ojson::array()).first->second;
+    for (const ojson& a : arms) {
+      const ojson s = a.value("stats", ojson::object()).value(key, ojson::object());
+      if (s.value("n", 0) == 0) continue;
+      values.push_back({{"arm", a.value("label", a.value("id", std::string()))},
+                        {"one_minus_precision", x}, {"recall", s.value("mean", 0.0)}});
+    }
+  }
+  std::vector<Chart> charts;
+  int ci = 0;
+  for (const auto& [prefix, values] : by_prefix) {
+    if (values.empty()) continue;
+    const std::string title = prefix + ": recall vs 1 - precision (PRC)";
+    ojson spec = BaseSpec(title, values);
+    spec["mark"] = {{"type", "line"}, {"point", true}};
+    spec["encoding"] = {
+        {"x", {{"field", "one_minus_precision"}, {"type", "quantitative"}, {"title", "1 - precision"},
+               {"scale", {{"domain", {0.5, 1.0}}}}}},
+        {"y", {{"field", "recall"}, {"type", "quantitative"}, {"title", "recall"}}},
+        {"color", {{"field", "arm"}, {"type", "nominal"}, {"sort", nullptr}}},
+        {"tooltip", ojson::array({{{"field", "arm"}}, {{"field", "one_minus_precision"}}, {{"field", "recall"}}})}};
+    charts.push_back({"prc" + std::to_string(ci++), title, spec});
+  }
+  return charts;
+}
+
 // One chart per column: mean bar, min-max rule, a dot per run.
 std::vector<Chart> ExperimentCharts(const ojson& columns, const ojson& arms) {
-  std::vector<Chart> charts;
+  std::vector<Chart> charts = CurveCharts(columns, arms);
   int ci = 0;
   for (const ojson& c : columns) {
     const std::string key = c.value("key", std::string()), label = c.value("label", key);
+    if (key.find(kCurveTag) != std::string::npos) continue;  // drawn by CurveCharts
     const bool percent = c.value("format", std::string()) == "percent";
     ojson values = ojson::array();
     for (const ojson& a : arms) {

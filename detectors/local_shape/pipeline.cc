@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <tuple>
 
 #include "sim/depth_cloud.h"
 
@@ -19,6 +23,29 @@ std::vector<Eigen::Vector3f> Gather(const std::vector<Eigen::Vector3f>& pts, con
   out.reserve(idx.size());
   for (int i : idx) out.push_back(pts[static_cast<size_t>(i)]);
   return out;
+}
+
+// The dense, visible model surface is the same for every descriptor: kept per process
+// (keyed by the model's id, name, vertex count, resolution and views), so the arms of an
+// experiment and the benchmark's learners render each model's view sphere once.
+Mesh ModelSurface(const Model& model, const PipelineOptions& o, const TrainingRenderer* renderer) {
+  static std::mutex mutex;
+  static std::map<std::tuple<int, std::string, size_t, double, int>, std::shared_ptr<const Mesh>> cache;
+  const int views = renderer ? o.model_views : 0;
+  const auto key = std::make_tuple(model.id, model.name, model.mesh.positions.size(), o.model_resolution_m, views);
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    const auto it = cache.find(key);
+    if (it != cache.end()) return *it->second;
+  }
+  Mesh surface = DenseModelSurface(model.mesh, o.model_resolution_m);
+  if (views > 0) {
+    const double radius = std::max(0.4, 2.0 * model.info.diameter);
+    surface = VisibleSurface(surface, renderer->ViewSphere(model.id, views, radius, false));
+  }
+  std::lock_guard<std::mutex> lock(mutex);
+  cache.emplace(key, std::make_shared<const Mesh>(surface));
+  return surface;
 }
 
 }  // namespace
@@ -71,11 +98,7 @@ ModelData LearnModel(const Model& model, const PipelineOptions& o, const Trainin
   const auto t0 = std::chrono::steady_clock::now();
   ModelData m;
   m.obj_id = model.id;
-  m.surface = DenseModelSurface(model.mesh, o.model_resolution_m);
-  if (renderer && o.model_views > 0) {
-    const double radius = std::max(0.4, 2.0 * model.info.diameter);
-    m.surface = VisibleSurface(m.surface, renderer->ViewSphere(model.id, o.model_views, radius, false));
-  }
+  m.surface = ModelSurface(model, o, renderer);
   m.seed_voxel_m = VoxelForSeedCount(m.surface.positions, o.model_seeds);
   m.seeds = VoxelSeeds(m.surface.positions, m.seed_voxel_m);
   m.seed_points = Gather(m.surface.positions, m.seeds);

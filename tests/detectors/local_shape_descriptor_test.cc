@@ -7,9 +7,12 @@
 
 #include <cmath>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
 #include "core/random.h"
+#include "detectors/detector.h"
+#include "detectors/gt_oracle.h"
 #include "detectors/local_shape/matching_benchmark.h"
 #include "detectors/local_shape/pipeline.h"
 #include "tests/detectors/local_shape_test_util.h"
@@ -192,6 +195,47 @@ TEST(LocalShapeMatching, DISABLED_TopOnePercentAboveHalf) {
     best = std::max(best, ComputePrc(pooled, possible).PrecisionAtTop(0.01));
   }
   EXPECT_GT(best, 0.5);
+}
+
+// The benchmark as a reference detector (local-shape-matching): it reads the GT pose from
+// its oracle, detects nothing, and pools the ranked matches into the PRC statistics,
+// grouped by the paper's geometric groups.
+TEST(LocalShapeMatching, ReferenceDetectorPoolsMatchesIntoThePrcPerGroup) {
+  const ModelLibrary full = ModelLibrary::Builtin();
+  ModelLibrary lib;
+  lib.Add(*full.Get(16));  // bracket: geometrically complex
+  Renderer renderer(lib);
+  auto oracle = std::make_shared<GroundTruthOracle>();
+  std::vector<Capture> captures;
+  for (int view = 0; view < 2; ++view) {
+    const Scene s = TableScene({Upright(16, 0, 0, 40 + 110 * view)}, 25 + 8 * view, -40 + 45 * view,
+                               Eigen::Vector3d(0, 0, 0.03));
+    renderer.SetScene(s);
+    const Frame f = renderer.Render(s.cameras[0], RenderOptions());
+    OracleInstance gt;
+    gt.obj_id = 16;
+    gt.cam_from_obj = CamFromObj(s, 0);
+    oracle->Add(0, view, {gt});
+    captures.push_back(Capture::FromSensorImage(0, view, f.image));
+  }
+  std::unique_ptr<Detector> d = MakeReferenceDetector(
+      "local-shape-matching", R"({"descriptor": "si", "model_seeds": 300, "model_views": 10, "threads": 2})", oracle);
+  EXPECT_TRUE(d->IsReference());
+  EXPECT_THROW(MakeDetector("local-shape-matching", "{}"), std::invalid_argument);
+  TrainingRenderer trainer(lib, {});
+  d->Train(lib, trainer);
+  for (const Capture& c : captures) EXPECT_TRUE(d->Detect(c).detections.empty());
+  const nlohmann::json stats = nlohmann::json::parse(d->StatisticsJson());
+  const nlohmann::json& m = stats.at("matching");
+  EXPECT_EQ(m.at("objects").get<int>(), 2);
+  EXPECT_GT(m.at("possible").get<int>(), 60);
+  EXPECT_EQ(m.at("matches").get<int>(), m.at("possible").get<int>());  // one per visible query seed
+  // Better than chance (~2 % of the targets lie within 5 mm of the true point).
+  EXPECT_GT(m.at("precision").get<double>(), 0.04);
+  EXPECT_GE(m.at("auc").get<double>(), 0.0);
+  EXPECT_LE(m.at("prc").at("recall_at_1mp_050").get<double>(), m.at("prc").at("recall_at_1mp_100").get<double>());
+  EXPECT_NEAR(m.at("prc").at("recall_at_1mp_100").get<double>(), m.at("recall").get<double>(), 1e-9);
+  EXPECT_EQ(m.at("groups").at("complex").at("matches").get<int>(), m.at("matches").get<int>());
 }
 
 }  // namespace
