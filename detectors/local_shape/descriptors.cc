@@ -53,6 +53,28 @@ class InsideRadiusTree : public pcl::search::KdTree<pcl::PointXYZ> {
     k_sqr_distances.resize(kept);
     return static_cast<int>(kept);
   }
+  // With `antipode_normals` (3DSC): also drops the neighbours within ~0.3 deg of the query's
+  // -normal direction. PCL bins their elevation acos(-1) -> 180.00001 deg against edges
+  // summed in float (179.99998): one bin past the end, a write past the descriptor (the
+  // stapler's thin parts have vertices exactly below each other; heap corruption).
+  int radiusSearch(const pcl::PointCloud<pcl::PointXYZ>& cloud, pcl::index_t index, double radius,
+                   pcl::Indices& k_indices, std::vector<float>& k_sqr_distances, unsigned int max_nn = 0) const override {
+    const Eigen::Vector3f p = cloud[static_cast<size_t>(index)].getVector3fMap();
+    radiusSearch(cloud[static_cast<size_t>(index)], radius, k_indices, k_sqr_distances, max_nn);
+    if (!antipode_normals || static_cast<size_t>(index) >= antipode_normals->size()) return static_cast<int>(k_indices.size());
+    const Eigen::Vector3f n = (*antipode_normals)[static_cast<size_t>(index)].getNormalVector3fMap();
+    size_t kept = 0;
+    for (size_t i = 0; i < k_indices.size(); ++i) {
+      const Eigen::Vector3f d = (*input_)[static_cast<size_t>(k_indices[i])].getVector3fMap() - p;
+      if (d.squaredNorm() > 0 && d.dot(n) < -(1 - 1e-5f) * d.norm() * n.norm()) continue;
+      k_indices[kept] = k_indices[i];
+      k_sqr_distances[kept++] = k_sqr_distances[i];
+    }
+    k_indices.resize(kept);
+    k_sqr_distances.resize(kept);
+    return static_cast<int>(kept);
+  }
+  pcl::PointCloud<pcl::Normal>::ConstPtr antipode_normals;
 };
 
 struct PclSurface {
@@ -62,9 +84,10 @@ struct PclSurface {
   std::vector<pcl::Vertices> triangles;
 };
 
-PclSurface ToPcl(const Mesh& mesh, bool with_triangles, bool inside_radius) {
+PclSurface ToPcl(const Mesh& mesh, bool with_triangles, bool inside_radius, bool antipode_filter) {
   PclSurface s;
-  s.tree.reset(inside_radius ? new InsideRadiusTree : new pcl::search::KdTree<pcl::PointXYZ>(false));
+  InsideRadiusTree* inside = inside_radius ? new InsideRadiusTree : nullptr;
+  s.tree.reset(inside ? inside : new pcl::search::KdTree<pcl::PointXYZ>(false));
   s.cloud->resize(mesh.positions.size());
   s.normals->resize(mesh.positions.size());
   for (size_t i = 0; i < mesh.positions.size(); ++i) {
@@ -73,6 +96,7 @@ PclSurface ToPcl(const Mesh& mesh, bool with_triangles, bool inside_radius) {
     (*s.normals)[i].curvature = 0;
   }
   s.tree->setInputCloud(s.cloud);
+  if (inside && antipode_filter) inside->antipode_normals = s.normals;
   if (with_triangles) {
     s.triangles.resize(mesh.triangles.size());
     for (size_t t = 0; t < mesh.triangles.size(); ++t)
@@ -317,7 +341,7 @@ cv::Mat ComputeDescriptors(const Mesh& mesh_in, const std::vector<int>& seeds_in
   constexpr double kOffRound = 1.01234;
   if (thin) thinned = ThinnedWithSeedsFirst(mesh_in, seeds_in, kOffRound * thin_voxel_m, &seeds);
   const Mesh& mesh = thin ? thinned : mesh_in;
-  const PclSurface s = ToPcl(mesh, d == Descriptor::kROPS, d == Descriptor::k3DSC || d == Descriptor::kUSC);
+  const PclSurface s = ToPcl(mesh, d == Descriptor::kROPS, d == Descriptor::k3DSC || d == Descriptor::kUSC, d == Descriptor::k3DSC);
   if (d == Descriptor::kFPFH) {
     // One call: FPFH first computes the simplified histograms of every neighbour of every
     // seed, shared between seeds (OpenMP inside PCL; per-point results, thread-independent).
