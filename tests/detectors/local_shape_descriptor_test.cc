@@ -7,9 +7,12 @@
 
 #include <cmath>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
 #include "core/random.h"
+#include "detectors/detector.h"
+#include "detectors/gt_oracle.h"
 #include "detectors/local_shape/matching_benchmark.h"
 #include "detectors/local_shape/pipeline.h"
 #include "tests/detectors/local_shape_test_util.h"
@@ -31,9 +34,9 @@ Eigen::Isometry3f RandomRigid(RandomStream& rng) {
 }
 
 // 3DSC is left out: PCL draws its reference azimuth at random per point (not invariant by
-// design) and PCL 1.13's 3DSC aborts on an internal assertion on some surfaces. FPFH and
-// USC are left out too: through this wrapper they are NOT invariant here (0 of 18 seeds
-// agree under a rigid transform; an open finding, detectors/local_shape/README.md).
+// design; the paper's 3DSC matches over L azimuth rotations instead). FPFH is invariant
+// once its circular theta bins are wrapped, USC once its density surface is thinned by
+// distance instead of an axis-aligned voxel grid (descriptors.cc).
 TEST(LocalShapeDescriptors, InvariantUnderRigidTransforms) {
   const ModelLibrary lib = ModelLibrary::Builtin();
   const Mesh surface = DenseModelSurface(lib.Get(16)->mesh, 0.004);
@@ -41,9 +44,12 @@ TEST(LocalShapeDescriptors, InvariantUnderRigidTransforms) {
   ASSERT_GE(seeds.size(), 20u);
   seeds.resize(20);
   RandomStream rng(7);
-  for (Descriptor d : {Descriptor::kSI, Descriptor::kSHOT, Descriptor::kROPS}) {
+  for (Descriptor d : {Descriptor::kSI, Descriptor::kFPFH, Descriptor::kUSC, Descriptor::kSHOT, Descriptor::kROPS}) {
     SCOPED_TRACE(DescriptorName(d));
-    const double radius = RadiusMultiplier(d) * 0.0025;
+    // FPFH's cost grows with the square of the support's point count (an SPFH for every
+    // neighbour of every seed, 16 s here at full radius): a third of its radius keeps the
+    // test short; invariance does not depend on the radius.
+    const double radius = RadiusMultiplier(d) * 0.0025 * (d == Descriptor::kFPFH ? 0.35 : 1.0);
     const cv::Mat ref = ComputeDescriptors(surface, seeds, d, radius, 2, 0.005);
     for (int trial = 0; trial < 2; ++trial) {
       const Eigen::Isometry3f t = RandomRigid(rng);
@@ -66,6 +72,27 @@ TEST(LocalShapeDescriptors, InvariantUnderRigidTransforms) {
       EXPECT_GE(same, static_cast<int>(0.9 * valid)) << "trial " << trial;
     }
   }
+}
+
+// PCL 1.13's 3DSC aborted on `assert(desc >= 0)` on the stapler (11) at the paper's 1000
+// seeds: a neighbour at the support radius fell one bin past the last radius edge. The
+// wrapper's search tree returns neighbours strictly inside the radius.
+TEST(LocalShapeDescriptors, ThreeDscDescribesTheStaplerAtThePapersSeedCount) {
+  const ModelLibrary lib = ModelLibrary::Builtin();
+  PipelineOptions o;
+  o.threads = 2;
+  o.descriptor = Descriptor::k3DSC;
+  const ModelData m = LearnModel(*lib.Get(11), o, nullptr);
+  ASSERT_GT(m.descriptors.rows, 900);
+  int valid = 0;
+  for (int r = 0; r < m.descriptors.rows; ++r) {
+    if (!RowIsValid(m.descriptors, r)) continue;
+    ++valid;
+    double min_bin = 0;
+    cv::minMaxLoc(m.descriptors.row(r), &min_bin);
+    ASSERT_GE(min_bin, 0.0) << "row " << r;
+  }
+  EXPECT_GE(valid, static_cast<int>(0.95 * m.descriptors.rows));
 }
 
 TEST(LocalShapeSurface, SceneMeshIsDelaunayOfDepthWithoutLongEdges) {
@@ -168,6 +195,47 @@ TEST(LocalShapeMatching, DISABLED_TopOnePercentAboveHalf) {
     best = std::max(best, ComputePrc(pooled, possible).PrecisionAtTop(0.01));
   }
   EXPECT_GT(best, 0.5);
+}
+
+// The benchmark as a reference detector (local-shape-matching): it reads the GT pose from
+// its oracle, detects nothing, and pools the ranked matches into the PRC statistics,
+// grouped by the paper's geometric groups.
+TEST(LocalShapeMatching, ReferenceDetectorPoolsMatchesIntoThePrcPerGroup) {
+  const ModelLibrary full = ModelLibrary::Builtin();
+  ModelLibrary lib;
+  lib.Add(*full.Get(16));  // bracket: geometrically complex
+  Renderer renderer(lib);
+  auto oracle = std::make_shared<GroundTruthOracle>();
+  std::vector<Capture> captures;
+  for (int view = 0; view < 2; ++view) {
+    const Scene s = TableScene({Upright(16, 0, 0, 40 + 110 * view)}, 25 + 8 * view, -40 + 45 * view,
+                               Eigen::Vector3d(0, 0, 0.03));
+    renderer.SetScene(s);
+    const Frame f = renderer.Render(s.cameras[0], RenderOptions());
+    OracleInstance gt;
+    gt.obj_id = 16;
+    gt.cam_from_obj = CamFromObj(s, 0);
+    oracle->Add(0, view, {gt});
+    captures.push_back(Capture::FromSensorImage(0, view, f.image));
+  }
+  std::unique_ptr<Detector> d = MakeReferenceDetector(
+      "local-shape-matching", R"({"descriptor": "si", "model_seeds": 300, "model_views": 10, "threads": 2})", oracle);
+  EXPECT_TRUE(d->IsReference());
+  EXPECT_THROW(MakeDetector("local-shape-matching", "{}"), std::invalid_argument);
+  TrainingRenderer trainer(lib, {});
+  d->Train(lib, trainer);
+  for (const Capture& c : captures) EXPECT_TRUE(d->Detect(c).detections.empty());
+  const nlohmann::json stats = nlohmann::json::parse(d->StatisticsJson());
+  const nlohmann::json& m = stats.at("matching");
+  EXPECT_EQ(m.at("objects").get<int>(), 2);
+  EXPECT_GT(m.at("possible").get<int>(), 60);
+  EXPECT_EQ(m.at("matches").get<int>(), m.at("possible").get<int>());  // one per visible query seed
+  // Better than chance (~2 % of the targets lie within 5 mm of the true point).
+  EXPECT_GT(m.at("precision").get<double>(), 0.04);
+  EXPECT_GE(m.at("auc").get<double>(), 0.0);
+  EXPECT_LE(m.at("prc").at("recall_at_1mp_050").get<double>(), m.at("prc").at("recall_at_1mp_100").get<double>());
+  EXPECT_NEAR(m.at("prc").at("recall_at_1mp_100").get<double>(), m.at("recall").get<double>(), 1e-9);
+  EXPECT_EQ(m.at("groups").at("complex").at("matches").get<int>(), m.at("matches").get<int>());
 }
 
 }  // namespace
