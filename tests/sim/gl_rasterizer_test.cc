@@ -333,6 +333,19 @@ cv::Mat StableMask(const cv::Mat& ids) {
   return lo == hi;
 }
 
+// Pixels whose 3 x 3 neighbourhood holds no depth step above max_step_m (in metres): a
+// pixel centre on the silhouette of a part of an object in front of another part of the
+// same object (same instance id) falls on either side of that edge depending on the
+// renderer's edge rule and float rounding (GL's top-left rule vs Embree's watertight
+// ray-triangle test), like a pixel on the boundary between two instances.
+cv::Mat DepthSmoothMask(const cv::Mat& depth, double max_step_m) {
+  cv::Mat lo, hi;
+  const cv::Mat k = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
+  cv::erode(depth, lo, k, cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+  cv::dilate(depth, hi, k, cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+  return (hi - lo) <= max_step_m;
+}
+
 TEST(GlRasterizer, AgreesWithEmbreeRayCasterOnRandomScenes) {
   ModelLibrary lib = TestLibrary();
   GlRasterizer gl(lib);
@@ -385,9 +398,7 @@ TEST(GlRasterizer, AgreesWithEmbreeRayCasterOnRandomScenes) {
 
 TEST(GlRasterizer, AgreesWithEmbreeOnBuiltinTexturedModels) {
   const ModelLibrary lib = ModelLibrary::Builtin();
-  std::vector<int> ids;  // the table-top catalogue (1-17), not paper 004's shop-floor items
-  for (int id : lib.Ids())
-    if (id < 50) ids.push_back(id);
+  const std::vector<int> ids = lib.Ids();  // the whole catalogue, paper 004's items (50-58) too
   ASSERT_FALSE(ids.empty());
   GlRasterizer gl(lib);
   Renderer rc(lib);
@@ -407,7 +418,10 @@ TEST(GlRasterizer, AgreesWithEmbreeOnBuiltinTexturedModels) {
     rc.SetScene(scene);
     const Frame ref = rc.Render(cam, opt);
     const GlFrame got = gl.Render(scene, cam);
-    const cv::Mat stable = StableMask(ref.gt.instance_ids) & StableMask(got.instance_ids);
+    // Away from instance boundaries and from depth steps inside one instance (the
+    // composite items, e.g. 57's housing in front of its base: 12 mm steps).
+    const cv::Mat stable = StableMask(ref.gt.instance_ids) & StableMask(got.instance_ids) &
+                           DepthSmoothMask(ref.image.depth, 5e-3) & DepthSmoothMask(got.depth, 5e-3);
     int stable_px = 0, agree = 0, depth_px = 0, bad = 0;
     double max_err = 0, color_err = 0;
     for (int y = 0; y < got.depth.rows; ++y) {
