@@ -54,6 +54,7 @@ struct ShareworkDetector::Impl {
   std::string board = "large";
   double sync_max_age_s = 0;
   int mask_dilate_px = 0;
+  std::string debug_dir;  // "" = no stage images
   std::string train_cache;  // "" = default cache root; "none" = no cache
 
   std::unique_ptr<sharework::SegmentClassifier> classifier;

@@ -72,7 +72,7 @@ std::vector<Eigen::Vector3f> Segment::Points(const std::vector<const ForegroundF
 }
 
 std::vector<Segment> SegmentFrames(const std::vector<const ForegroundFrame*>& frames, const SegmentationOptions& o,
-                                   SegmentationTimes* times) {
+                                   SegmentationTimes* times, SegmentationDebug* debug) {
   SegmentationTimes t;
   auto t0 = std::chrono::steady_clock::now();
   VoxelGrid grid(o);
@@ -87,6 +87,7 @@ std::vector<Segment> SegmentFrames(const std::vector<const ForegroundFrame*>& fr
   t.contours = cl.num_contours;
   t.outer_contours = cl.num_outer;
   t.contours_s = Seconds(t0);
+  if (debug) *debug = {gp.image, cl.edges, cl.closed, cl.labels};
   t0 = std::chrono::steady_clock::now();
   std::vector<Segment> all(static_cast<std::size_t>(cl.num_outer));
   for (Segment& s : all) s.members.resize(frames.size());

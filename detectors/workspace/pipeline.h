@@ -48,13 +48,18 @@ struct Segment {
   std::vector<Eigen::Vector3f> PointsOf(const std::vector<const ForegroundFrame*>& frames, std::size_t f) const;
 };
 
+// The intermediate images of one SegmentFrames call (Fig. 8; the detector's debug_dir).
+struct SegmentationDebug {
+  cv::Mat ground, edges, closed, labels;
+};
+
 struct SegmentationTimes {
   double voxel_s = 0, projection_s = 0, contours_s = 0, backprojection_s = 0;
   int occupied_voxels = 0, contours = 0, outer_contours = 0, dropped_small = 0;
 };
 
 std::vector<Segment> SegmentFrames(const std::vector<const ForegroundFrame*>& frames, const SegmentationOptions& o,
-                                   SegmentationTimes* times = nullptr);
+                                   SegmentationTimes* times = nullptr, SegmentationDebug* debug = nullptr);
 
 // The descriptors the strategy classifies: one (concat, concat_voxel) or one per frame
 // with >= 3 points (fusion).

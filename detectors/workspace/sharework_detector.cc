@@ -6,7 +6,9 @@
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <filesystem>
 
 #include "core/parallel.h"
 #include "core/random.h"
@@ -50,7 +52,7 @@ const std::vector<ParamSpec>& ShareworkParamSpecs() {
       ParamSpec::Number("canny_low", 40, "Canny lower threshold (paper: 40)", 0, 1000),
       ParamSpec::Number("canny_high", 80, "Canny upper threshold (paper: 80)", 0, 1000),
       ParamSpec::Int("closing_kernel_px", 2, "elliptic closing kernel size (paper: 2)", 1, 64),
-      ParamSpec::Number("min_contour_area_px", 8, "smallest kept contour, sub-pixels (a one-voxel blob: ~14)", 0, 1e9),
+      ParamSpec::Number("min_contour_area_px", 8, "smallest kept contour region, sub-pixels (a one-voxel blob: ~30)", 0, 1e9),
       ParamSpec::Int("min_segment_points", 50, "smallest kept segment in points (paper: 50)", 1, 10000000),
       ParamSpec::Int("min_voxel_points", 1, "points for a voxel to be occupied", 1, 100000),
       ParamSpec::Number("roi_center_x_m", 0, "ROI centre x (world)", -100, 100),
@@ -76,6 +78,8 @@ const std::vector<ParamSpec>& ShareworkParamSpecs() {
       ParamSpec::String("board", "large", "ChArUco board: large (2.23 x 1.5 m) | a0 (DIN A0)"),
       ParamSpec::Number("sync_max_age_s", 0, "approximate-time sync: oldest frame used vs the pivot (0 = any)", 0,
                         1e6),
+      ParamSpec::String("debug_dir", "", "write each cycle's stage images (foreground masks, ground projection, "
+                        "edges, closed, labels) to this folder (\"\" = off)"),
       ParamSpec::Int("mask_dilate_px", 0, "dilation of the segment masks in the image (0: tuned on seeds 2-6)", 0, 50),
   };
   return specs;
@@ -122,6 +126,7 @@ ShareworkDetector::ShareworkDetector(DetectorParams p) : params_(std::move(p)), 
   m.board = params_.String("board");
   m.sync_max_age_s = params_.Number("sync_max_age_s");
   m.mask_dilate_px = static_cast<int>(params_.Int("mask_dilate_px"));
+  m.debug_dir = params_.String("debug_dir");
   std::string error;
   const int s = static_cast<int>(std::lround(std::sqrt(double(m.seg.subpixels))));
   Require(s * s == m.seg.subpixels, "subpixels", "must be a square number (got " + std::to_string(m.seg.subpixels) + ")");
@@ -268,6 +273,33 @@ Detections DetectionsFromSegments(const ShareworkDetector::Impl& m, const Captur
   return out;
 }
 
+// debug_dir: the cycle's stage images, named scene_image_stage.png (foreground masks per
+// rig camera of the merged set, cropped to the points' bounding box; the ground image,
+// Canny edges, closing and contour labels, one colour per kept contour).
+void WriteDebugImages(const std::string& dir, const Capture& capture, const std::vector<const ForegroundFrame*>& set,
+                      const SegmentationDebug& d) {
+  std::filesystem::create_directories(dir);
+  char prefix[64];
+  std::snprintf(prefix, sizeof prefix, "/%06d_%06d_", capture.SceneId(), capture.ImId());
+  const std::string p = dir + prefix;
+  for (const ForegroundFrame* f : set) {
+    cv::Mat mask = cv::Mat::zeros(f->size, CV_8U);
+    for (int i : f->pixels) mask.data[i] = 255;
+    const cv::Rect r = cv::boundingRect(mask);
+    if (r.area() > 0) cv::imwrite(p + "fg_cam" + std::to_string(f->rig_camera) + ".png", mask(r));
+  }
+  cv::imwrite(p + "ground.png", d.ground);
+  cv::imwrite(p + "edges.png", d.edges);
+  cv::imwrite(p + "closed.png", d.closed);
+  cv::Mat colour(d.labels.size(), CV_8UC3, cv::Scalar(0, 0, 0));
+  for (int y = 0; y < d.labels.rows; ++y)
+    for (int x = 0; x < d.labels.cols; ++x) {
+      const int l = d.labels.at<int>(y, x);
+      if (l >= 0) colour.at<cv::Vec3b>(y, x) = cv::Vec3b(60 + 97 * l % 196, 60 + 53 * l % 196, 255 - 71 * l % 196);
+    }
+  cv::imwrite(p + "labels.png", colour);
+}
+
 }  // namespace
 
 Detections ShareworkDetector::Detect(const Capture& capture) const {
@@ -310,7 +342,9 @@ Detections ShareworkDetector::Detect(const Capture& capture) const {
   const std::vector<const ForegroundFrame*> set = SynchronisedSet(st, pivot, m.sync_max_age_s, &spread);
   stats.sync_spread_max_s = std::max(stats.sync_spread_max_s, spread);
   SegmentationTimes t;
-  const std::vector<Segment> segments = SegmentFrames(set, m.seg, &t);
+  SegmentationDebug debug;
+  const std::vector<Segment> segments = SegmentFrames(set, m.seg, &t, m.debug_dir.empty() ? nullptr : &debug);
+  if (!m.debug_dir.empty()) WriteDebugImages(m.debug_dir, capture, set, debug);
   ++stats.cycles;
   stats.cycle_cameras += static_cast<int>(set.size());
   stats.voxel_s += t.voxel_s;

@@ -75,7 +75,7 @@ std::string TrainingKey(const ShareworkDetector::Impl& m, const TrainingRenderer
                       {"leaf", m.leaf_m}, {"trees", m.forest.trees}, {"depth", m.forest.max_depth},
                       {"placements", m.train_placements}, {"seed", m.seed},
                       {"rig", {m.mount_height_m, m.floor_x_m, m.floor_y_m, m.area_x_m, m.area_y_m}},
-                      {"intrinsics", {k.width, k.height, k.fx, k.fy, k.cx, k.cy}}, {"version", 1}};
+                      {"intrinsics", {k.width, k.height, k.fx, k.fy, k.cx, k.cy}}, {"version", 2}};  // 2: contour regions (FindItemContours)
   return j.dump();
 }
 

@@ -90,6 +90,12 @@ GroundProjection ProjectToGround(const VoxelGrid& grid, const SegmentationOption
   return gp;
 }
 
+// The region of a kept top-level contour is the 8-connected region of (ground image |
+// closed edges) its points lie on, not the contour polygon filled: where two occupied
+// columns touch only at a corner, Canny's non-maximum suppression leaves a one-pixel gap
+// in the edge ring that the 2 x 2 closing does not bridge, findContours then traces an
+// open curve (area ~0, no hole child) and a filled polygon would lose the whole item
+// (three or four items in one merged blob vanished: 82 of 83 FN on tuning seeds 1-6).
 ContourLabels FindItemContours(const GroundProjection& gp, const SegmentationOptions& o) {
   ContourLabels out;
   cv::Canny(gp.image, out.edges, o.canny_low, o.canny_high);
@@ -100,15 +106,27 @@ ContourLabels FindItemContours(const GroundProjection& gp, const SegmentationOpt
   std::vector<cv::Vec4i> hierarchy;
   cv::findContours(out.closed, contours, hierarchy, cv::RETR_TREE, cv::CHAIN_APPROX_SIMPLE);
   out.num_contours = static_cast<int>(contours.size());
-  out.labels = cv::Mat(gp.image.size(), CV_32S, cv::Scalar(-1));
+  cv::Mat regions;
+  const int num_regions = cv::connectedComponents(gp.image | out.closed, regions, 8, CV_32S);
+  std::vector<double> region_area(static_cast<std::size_t>(num_regions), 0);
+  for (int y = 0; y < regions.rows; ++y)
+    for (int x = 0; x < regions.cols; ++x) region_area[static_cast<std::size_t>(regions.at<int>(y, x))] += 1;
+  std::vector<int> label_of_region(static_cast<std::size_t>(num_regions), -1);
   for (std::size_t k = 0; k < contours.size(); ++k) {
     if (hierarchy[k][3] >= 0) continue;  // inner contours: the paper keeps outer ones only
-    const double area = cv::contourArea(contours[k]);
+    const int r = regions.at<int>(contours[k][0]);
+    if (r <= 0 || label_of_region[static_cast<std::size_t>(r)] >= 0) continue;  // region already kept
+    const double area = region_area[static_cast<std::size_t>(r)];
     if (area < o.min_contour_area_px) continue;
-    cv::drawContours(out.labels, contours, static_cast<int>(k), cv::Scalar(out.num_outer), cv::FILLED);
+    label_of_region[static_cast<std::size_t>(r)] = out.num_outer++;
     out.area_px.push_back(area);
-    ++out.num_outer;
   }
+  out.labels = cv::Mat(gp.image.size(), CV_32S, cv::Scalar(-1));
+  for (int y = 0; y < regions.rows; ++y)
+    for (int x = 0; x < regions.cols; ++x) {
+      const int r = regions.at<int>(y, x);
+      if (r > 0) out.labels.at<int>(y, x) = label_of_region[static_cast<std::size_t>(r)];
+    }
   return out;
 }
 

@@ -33,7 +33,7 @@ struct SegmentationOptions {
   int subpixels = 16;                    // sub-pixels per projected voxel (a square number)
   double canny_low = 40, canny_high = 80;
   int closing_kernel_px = 2;             // elliptic structuring element, size in sub-pixels
-  double min_contour_area_px = 8;        // in sub-pixels (a one-voxel blob's ring: ~14)
+  double min_contour_area_px = 8;        // region area in sub-pixels (a one-voxel blob: ~30 with its ring)
   int min_segment_points = 50;
   int min_voxel_points = 1;              // points for a voxel to count as occupied
   // Names the field, its value and the constraint.
@@ -49,7 +49,7 @@ class VoxelGrid {
   // Linear cell index of a point, or -1 outside the box.
   int CellOf(const Eigen::Vector3f& p) const;
   Eigen::Vector3i CellCoords(int cell) const;
-  bool Occupied(int cell) const { return counts_[static_cast<std::size_t>(cell)] >= min_points_; }
+  bool Occupied(int cell) const { return counts_[static_cast<std::size_t>(cell)] >= static_cast<std::uint32_t>(min_points_); }
   // Occupied cells, ascending, each once.
   std::vector<int> OccupiedCells() const;
   int Nx() const { return nx_; }
@@ -75,14 +75,15 @@ struct GroundProjection {
 GroundProjection ProjectToGround(const VoxelGrid& grid, const SegmentationOptions& options);
 
 // The items' outer contours: Canny, closing, findContours(RETR_TREE); top-level contours
-// (no parent in the hierarchy) with area >= min_contour_area_px, filled into `labels`
-// (CV_32S, -1 = none, k = contour k of `contours`).
+// (no parent in the hierarchy); each one's region is the 8-connected region of (image |
+// closed edges) it lies on (the occupied columns it outlines and its edge ring), kept when
+// its area is >= min_contour_area_px, one label per region in `labels` (CV_32S, -1 = none).
 struct ContourLabels {
   cv::Mat edges, closed;  // the intermediate images (Fig. 8)
   cv::Mat labels;
   int num_contours = 0;         // every contour Suzuki-Abe found (all levels)
   int num_outer = 0;            // top-level ones kept
-  std::vector<double> area_px;  // per kept contour
+  std::vector<double> area_px;  // per kept contour: its region's area in sub-pixels
 };
 ContourLabels FindItemContours(const GroundProjection& projection, const SegmentationOptions& options);
 

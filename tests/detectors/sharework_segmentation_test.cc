@@ -153,6 +153,34 @@ TEST(ShareworkSegmentation, ContoursOfHandMadeGrid) {
   EXPECT_EQ(sizes, (std::multiset<int>{60, 120}));
 }
 
+// Occupied columns that touch only at a corner: Canny leaves a one-pixel gap in the edge
+// ring there and findContours traces an open curve of area ~0; the segment must still be
+// the whole connected blob (before the fix the second block's 120 points were lost).
+TEST(ShareworkSegmentation, ColumnsTouchingAtACornerGiveOneSegmentWithAllPoints) {
+  SegmentationOptions o;
+  o.roi_size_m = {1.0, 1.0};
+  VoxelGrid grid(o);
+  std::vector<Eigen::Vector3f> pts;
+  auto fill = [&](int ix, int iy) {  // 30 points in column (ix, iy) of the grid
+    for (int i = 0; i < 30; ++i)
+      pts.emplace_back(-0.5f + 0.1f * ix + 0.03f + 0.002f * (i % 10), -0.5f + 0.1f * iy + 0.03f + 0.002f * (i / 10), 0.05f);
+  };
+  for (int c : {2, 3})
+    for (int r : {2, 3}) fill(c, r);  // block A: columns 2-3 x 2-3
+  for (int c : {4, 5, 6})
+    for (int r : {4, 5}) fill(c, r);  // block B: columns 4-6 x 4-5, touching A at one corner
+  grid.Add(pts);
+  const GroundProjection gp = ProjectToGround(grid, o);
+  const ContourLabels cl = FindItemContours(gp, o);
+  EXPECT_EQ(cl.num_outer, 1);
+  ForegroundFrame f;
+  f.points = pts;
+  const std::vector<const ForegroundFrame*> set = {&f};
+  const std::vector<Segment> segs = SegmentFrames(set, o);
+  ASSERT_EQ(segs.size(), 1u);
+  EXPECT_EQ(segs[0].points, 10 * 30);
+}
+
 TEST(ShareworkSegmentation, OptionsNameTheBrokenField) {
   SegmentationOptions o;
   o.subpixels = 15;
