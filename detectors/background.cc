@@ -1,6 +1,7 @@
 #include "detectors/background.h"
 
 #include <algorithm>
+#include <functional>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -67,10 +68,12 @@ Scene EmptyScene(const Scene& scene) {
   return s;
 }
 
-std::vector<Capture> RenderBackground(const ModelLibrary& library, const Scene& scene, int scene_id,
-                                      const BackgroundOptions& o) {
+void RenderBackgroundStream(const ModelLibrary& library, const Scene& scene, int scene_id,
+                            const BackgroundOptions& o, const std::function<void(Capture&&)>& sink,
+                            int batch_frames) {
   std::string error;
   if (!o.IsValid(&error)) throw std::invalid_argument("BackgroundOptions." + error);
+  if (batch_frames < 1) throw std::invalid_argument("RenderBackgroundStream: batch_frames must be >= 1");
   const std::vector<int> rig = RigCameraIndices(scene, o);
   std::map<std::string, SensorPreset> presets;
   for (int k : rig) {
@@ -81,39 +84,51 @@ std::vector<Capture> RenderBackground(const ModelLibrary& library, const Scene& 
     if (!o.sensor && !presets.count(name)) presets.emplace(name, LoadSensorPreset(name));
   }
   const Scene empty = EmptyScene(scene);
-  const std::size_t cams = rig.size(), n = static_cast<std::size_t>(o.frames) * cams;
-  std::vector<SensorImage> images(n);
+  const std::size_t cams = rig.size();
   RenderOptions ro;
   ro.ground_truth = false;
   ro.threads = 1;
-  std::vector<std::unique_ptr<BackgroundWorker>> workers(ParallelWorkers(n, o.threads));
-  ParallelForWorkers(n, o.threads, [&](std::size_t w, std::size_t i) {
-    if (!workers[w]) workers[w] = std::make_unique<BackgroundWorker>(library);
-    BackgroundWorker& wk = *workers[w];
-    const int f = static_cast<int>(i / cams);
-    // Steady light: one scene for every frame; flicker: the frame's own.
-    const int scene_frame = o.flicker_std > 0 ? f : 0;
-    if (wk.frame != scene_frame) {
-      wk.renderer.SetScene(FlickeredScene(empty, o, f));
-      wk.frame = scene_frame;
+  std::vector<std::unique_ptr<BackgroundWorker>> workers(
+      ParallelWorkers(static_cast<std::size_t>(std::min(o.frames, batch_frames)) * cams, o.threads));
+  // Batches of batch_frames frames rendered in parallel, handed over in frame order: at
+  // most one batch of images is held at a time.
+  for (int f0 = 0; f0 < o.frames; f0 += batch_frames) {
+    const int nf = std::min(batch_frames, o.frames - f0);
+    const std::size_t n = static_cast<std::size_t>(nf) * cams;
+    std::vector<SensorImage> images(n);
+    ParallelForWorkers(n, o.threads, [&](std::size_t w, std::size_t i) {
+      if (!workers[w]) workers[w] = std::make_unique<BackgroundWorker>(library);
+      BackgroundWorker& wk = *workers[w];
+      const int f = f0 + static_cast<int>(i / cams);
+      // Steady light: one scene for every frame; flicker: the frame's own.
+      const int scene_frame = o.flicker_std > 0 ? f : 0;
+      if (wk.frame != scene_frame) {
+        wk.renderer.SetScene(FlickeredScene(empty, o, f));
+        wk.frame = scene_frame;
+      }
+      const CameraSpec& cam = scene.cameras[static_cast<std::size_t>(rig[i % cams])];
+      const SensorPreset& preset = o.sensor ? *o.sensor : presets.at(cam.sensor);
+      SensorFrame sf = SensorSimulator(wk.renderer, preset)
+                           .Capture(cam, ro, HashKey({o.scene_seed, kBackgroundStream, static_cast<std::uint64_t>(f)}),
+                                    rig[i % cams]);
+      images[i] = std::move(sf.frame.image);
+      images[i].timestamp_s = f * o.frame_period_s;
+    });
+    for (int k = 0; k < nf; ++k) {
+      const auto first = images.begin() + static_cast<long>(static_cast<std::size_t>(k) * cams);
+      const auto last = first + static_cast<long>(cams);
+      sink(Capture::FromSensorImages(scene_id, f0 + k, std::vector<SensorImage>(first, last)));
+      std::fill(first, last, SensorImage());  // the capture holds its own copy: free ours
     }
-    const CameraSpec& cam = scene.cameras[static_cast<std::size_t>(rig[i % cams])];
-    const SensorPreset& preset = o.sensor ? *o.sensor : presets.at(cam.sensor);
-    SensorFrame sf = SensorSimulator(wk.renderer, preset)
-                         .Capture(cam, ro, HashKey({o.scene_seed, kBackgroundStream, static_cast<std::uint64_t>(f)}),
-                                  rig[i % cams]);
-    images[i] = std::move(sf.frame.image);
-    images[i].timestamp_s = f * o.frame_period_s;
-  });
-  std::vector<Capture> out;
-  out.reserve(static_cast<std::size_t>(o.frames));
-  for (int f = 0; f < o.frames; ++f) {
-    const auto first = images.begin() + static_cast<long>(static_cast<std::size_t>(f) * cams);
-    const auto last = first + static_cast<long>(cams);
-    out.push_back(Capture::FromSensorImages(scene_id, f, std::vector<SensorImage>(first, last)));
-    std::fill(first, last, SensorImage());  // the capture holds its own copy: free ours
-
   }
+}
+
+std::vector<Capture> RenderBackground(const ModelLibrary& library, const Scene& scene, int scene_id,
+                                      const BackgroundOptions& o) {
+  std::vector<Capture> out;
+  out.reserve(static_cast<std::size_t>(std::max(0, o.frames)));
+  RenderBackgroundStream(library, scene, scene_id, o, [&](Capture&& c) { out.push_back(std::move(c)); },
+                         std::max(1, o.frames));
   return out;
 }
 

@@ -23,6 +23,7 @@
 // 1: camera.frame is the time step) stamp their captures with CaptureTimestamp; captures
 // of still presets keep timestamp 0.
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -64,6 +65,14 @@ Scene EmptyScene(const Scene& scene);
 // props. Throws std::invalid_argument on invalid options or a camera index out of range.
 std::vector<Capture> RenderBackground(const ModelLibrary& library, const Scene& scene, int scene_id,
                                       const BackgroundOptions& options);
+
+// The same frames handed to `sink` one capture at a time, in frame order, rendered in
+// parallel batches of `batch_frames` frames: memory holds one batch, not all frames (paper
+// 004's ~1000 empty 2K four-camera frames are ~19 GB at once). Frame f is the same capture
+// as RenderBackground's frame f for any batch size and thread count.
+void RenderBackgroundStream(const ModelLibrary& library, const Scene& scene, int scene_id,
+                            const BackgroundOptions& options, const std::function<void(Capture&&)>& sink,
+                            int batch_frames = 4);
 
 // True for presets whose captures are frames of a video (rig "trajectory", or rig
 // "shopfloor" with more than one time step).

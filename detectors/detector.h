@@ -49,6 +49,10 @@ inline constexpr const char* kReferenceNote = "reference, not a pipeline";
 // What a detector wants to see of each scene before its objects arrive.
 struct BackgroundRequest {
   int frames = 0;  // empty captures per scene (0: none, LearnBackground is not called)
+  // True: the frames come one at a time (LearnBackground is called `frames` times per
+  // scene, each with one capture, in frame order), so ~1000 large frames need not fit in
+  // memory at once (paper 004); the detector finishes its model before the first Detect.
+  bool streamed = false;
 };
 
 class Detector {

@@ -60,43 +60,60 @@ CameraBackground::~CameraBackground() = default;
 // flicker_window frames a pixel whose allocation changes counts as a flicker
 // observation; its flicker probability is the fraction of such windows.
 BackgroundLearnStats CameraBackground::Learn(const std::vector<cv::Mat>& frames, cv::Rect roi) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  BackgroundLearnStats st;
   if (frames.empty()) throw std::invalid_argument("sharework background: no empty frames to learn from");
-  const cv::Size full = frames[0].size();
+  Begin(frames[0].size(), roi, static_cast<int>(frames.size()));
+  for (const cv::Mat& f : frames) AddFrame(f);
+  return Finish();
+}
+
+void CameraBackground::Begin(cv::Size full, cv::Rect roi, int frames) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (frames < 1) throw std::invalid_argument("sharework background: no empty frames to learn from");
+  full_ = full;
   roi_ = roi.area() > 0 ? (roi & cv::Rect(cv::Point(0, 0), full)) : cv::Rect(cv::Point(0, 0), full);
   size_ = roi_.size();
-  const int n = static_cast<int>(frames.size());
-  const int start = static_cast<int>(options_.flicker_delay_fraction * n);
-  cv::Mat changed_windows = cv::Mat::zeros(size_, CV_16U), window_changed = cv::Mat::zeros(size_, CV_8U);
-  cv::Mat previous, mask;
-  int windows = 0;
-  for (int f = 0; f < n; ++f) {
-    if (frames[f].size() != full) throw std::invalid_argument("sharework background: frames differ in size");
-    impl_->mog->apply(RgChromaticity(frames[f](roi_), options_.min_intensity_sum), mask, -1);
-    if (f < start) continue;
-    if (!previous.empty()) window_changed |= (mask != previous);
-    previous = mask.clone();
-    if ((f - start + 1) % options_.flicker_window == 0) {
-      cv::add(changed_windows, cv::Scalar(1), changed_windows, window_changed);
-      window_changed.setTo(0);
-      previous.release();
-      ++windows;
-    }
+  expected_ = frames;
+  added_ = 0;
+  windows_ = 0;
+  start_ = static_cast<int>(options_.flicker_delay_fraction * frames);
+  changed_windows_ = cv::Mat::zeros(size_, CV_16U);
+  window_changed_ = cv::Mat::zeros(size_, CV_8U);
+  previous_.release();
+}
+
+void CameraBackground::AddFrame(const cv::Mat& frame) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (frame.size() != full_) throw std::invalid_argument("sharework background: frames differ in size");
+  cv::Mat mask;
+  impl_->mog->apply(RgChromaticity(frame(roi_), options_.min_intensity_sum), mask, -1);
+  const int f = added_++;
+  if (f < start_) return;
+  if (!previous_.empty()) window_changed_ |= (mask != previous_);
+  previous_ = mask;
+  if ((f - start_ + 1) % options_.flicker_window == 0) {
+    cv::add(changed_windows_, cv::Scalar(1), changed_windows_, window_changed_);
+    window_changed_.setTo(0);
+    previous_.release();
+    ++windows_;
   }
+}
+
+BackgroundLearnStats CameraBackground::Finish() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  BackgroundLearnStats st;
   flicker_ = cv::Mat::zeros(size_, CV_8U);
-  if (options_.flicker_filter && windows > 0) {
+  if (options_.flicker_filter && windows_ > 0) {
     cv::Mat prob;
-    changed_windows.convertTo(prob, CV_32F, 1.0 / windows);
+    changed_windows_.convertTo(prob, CV_32F, 1.0 / windows_);
     flicker_ = prob >= options_.flicker_threshold;
   }
-  st.frames = n;
+  st.frames = added_;
   st.flicker_pixels = cv::countNonZero(flicker_);
   st.flicker_fraction = double(st.flicker_pixels) / (double(size_.area()) + 1e-12);
-  cv::Mat flicker_full = cv::Mat::zeros(full, CV_8U);
+  cv::Mat flicker_full = cv::Mat::zeros(full_, CV_8U);
   flicker_.copyTo(flicker_full(roi_));
   flicker_ = flicker_full;
-  full_ = full;
+  changed_windows_.release(), window_changed_.release(), previous_.release();
   return st;
 }
 

@@ -9,6 +9,8 @@
 //   CameraBackground bg(options);
 //   bg.Learn(empty_bgr_frames, roi);     // CV_8UC3 BGR, one camera; roi: the image rect
 //                                        // the workspace ROI projects to (empty: all)
+//   // or streamed, one frame at a time (memory flat over ~1000 2K frames):
+//   bg.Begin(image_size, roi, frames); bg.AddFrame(bgr) x frames; bg.Finish();
 //   cv::Mat fg = bg.Foreground(bgr);     // CV_8U 0 / 255 of the full image, flicker
 //                                        // pixels removed, 0 outside the rect
 //
@@ -48,6 +50,14 @@ class CameraBackground {
   explicit CameraBackground(const BackgroundModelOptions& options);
   ~CameraBackground();
   BackgroundLearnStats Learn(const std::vector<cv::Mat>& empty_bgr_frames, cv::Rect roi = {});
+  // Learn in steps: `frames` is the number of AddFrame calls to come (the flicker filter's
+  // delayed start is a fraction of it); Finish computes the flicker mask. Learn(v, roi) ==
+  // Begin(v[0].size(), roi, v.size()), AddFrame(v[i]) for each, Finish().
+  void Begin(cv::Size image_size, cv::Rect roi, int frames);
+  void AddFrame(const cv::Mat& empty_bgr);
+  BackgroundLearnStats Finish();
+  int FramesAdded() const { return added_; }
+  int FramesExpected() const { return expected_; }
   cv::Mat Foreground(const cv::Mat& bgr) const;
   const cv::Mat& FlickerMask() const { return flicker_; }  // CV_8U 255 = flicker, full image
   cv::Size ImageSize() const { return full_; }
@@ -61,6 +71,8 @@ class CameraBackground {
   cv::Size size_;
   cv::Rect roi_;
   cv::Size full_;
+  int added_ = 0, expected_ = 0, start_ = 0, windows_ = 0;
+  cv::Mat changed_windows_, window_changed_, previous_;
   mutable std::mutex mutex_;
 };
 

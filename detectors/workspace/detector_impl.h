@@ -45,6 +45,7 @@ struct ShareworkDetector::Impl {
   sharework::MultiViewStrategy strategy = sharework::MultiViewStrategy::kConcatVoxel;
   double leaf_m = 0.01;
   int background_frames = 10;
+  bool background_stream = true;
   std::uint64_t seed = 0;
   int threads = 0;
   bool classify = true;
@@ -69,6 +70,7 @@ struct ShareworkDetector::Impl {
   };
   struct SceneState {
     std::vector<CameraState> cameras;
+    bool background_done = false;  // every camera's model frozen (Finish)
   };
   std::map<int, SceneState> scenes;
   mutable std::mutex mutex;  // scenes' recent frames and stats (Detect is const)

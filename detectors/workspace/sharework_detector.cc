@@ -38,6 +38,8 @@ const std::vector<ParamSpec>& ShareworkParamSpecs() {
       ParamSpec::Int("background_frames", 10,
                      "empty frames per scene for the background (paper ~1000; each 2K capture holds ~19 MB)", 2,
                      5000),
+      ParamSpec::Bool("background_stream", true,
+                      "background frames handed over one at a time (memory flat; false: all at once)"),
       ParamSpec::Int("mog_history", 1000, "MOG2 history (paper: ~1000 images)", 1, 100000),
       ParamSpec::Number("mog_var_threshold", 16, "MOG2 squared Mahalanobis threshold", 0.1, 1000),
       ParamSpec::Int("mog_mixtures", 5, "MOG2 Gaussians per pixel", 1, 10),
@@ -90,6 +92,7 @@ ShareworkDetector::ShareworkDetector(DetectorParams p) : params_(std::move(p)), 
   m.seed = static_cast<std::uint64_t>(params_.Int("seed"));
   m.threads = static_cast<int>(params_.Int("threads"));
   m.background_frames = static_cast<int>(params_.Int("background_frames"));
+  m.background_stream = params_.Bool("background_stream");
   m.bg.history = static_cast<int>(params_.Int("mog_history"));
   m.bg.var_threshold = params_.Number("mog_var_threshold");
   m.bg.mixtures = static_cast<int>(params_.Int("mog_mixtures"));
@@ -150,43 +153,55 @@ std::string ShareworkDetector::Description() const {
          "ESF + random forest";
 }
 
-BackgroundRequest ShareworkDetector::Background() const { return {impl_->background_frames}; }
+BackgroundRequest ShareworkDetector::Background() const {
+  return {impl_->background_frames, impl_->background_stream};
+}
 
 void ShareworkDetector::Train(const ModelLibrary& library, const TrainingRenderer& renderer) {
   if (impl_->classify) TrainShareworkClassifier(*impl_, params_.CanonicalJson(), library, renderer);
 }
 
 void ShareworkDetector::LearnBackground(int scene_id, const std::vector<Capture>& frames) {
+  // Streamed: one capture per call, background_frames calls; else all frames at once.
+  const int total = impl_->background_stream && frames.size() == 1 ? impl_->background_frames
+                                                                   : static_cast<int>(frames.size());
+  for (const Capture& f : frames) LearnBackgroundFrame(scene_id, f, total);
+}
+
+void ShareworkDetector::LearnBackgroundFrame(int scene_id, const Capture& frame, int total_frames) {
   Impl& m = *impl_;
-  if (frames.empty()) return;
   const auto t0 = std::chrono::steady_clock::now();
-  Impl::SceneState st;
-  const std::size_t cams = frames[0].NumImages();
-  st.cameras.resize(cams);
-  for (std::size_t c = 0; c < cams; ++c) {
-    const SensorImage& img = frames[0].Image(c);
-    Impl::CameraState& cs = st.cameras[c];
-    cs.name = img.camera;
-    cs.given_world_from_cam = cs.used_world_from_cam = img.world_from_cam;
-    cs.background = std::make_unique<CameraBackground>(m.bg);
+  const std::size_t cams = frame.NumImages();
+  auto it = m.scenes.find(scene_id);
+  if (it == m.scenes.end() || it->second.background_done) {  // the scene's first frame
+    Impl::SceneState st;
+    st.cameras.resize(cams);
+    for (std::size_t c = 0; c < cams; ++c) {
+      const SensorImage& img = frame.Image(c);
+      Impl::CameraState& cs = st.cameras[c];
+      cs.name = img.camera;
+      cs.given_world_from_cam = cs.used_world_from_cam = img.world_from_cam;
+      cs.background = std::make_unique<CameraBackground>(m.bg);
+    }
+    if (m.extrinsics == "charuco") CalibrateSceneCameras(m, frame, &st);
+    for (std::size_t c = 0; c < cams; ++c) {
+      const cv::Rect roi = ProjectedRoi(m.seg, frame.Image(c).intrinsics, st.cameras[c].used_world_from_cam);
+      st.cameras[c].background->Begin(frame.Image(c).color.size(), roi, total_frames);
+      m.stats.roi_fraction_sum += double(roi.area()) / (double(frame.Image(c).color.total()) + 1e-12);
+    }
+    it = m.scenes.insert_or_assign(scene_id, std::move(st)).first;
   }
-  if (m.extrinsics == "charuco") CalibrateSceneCameras(m, frames[0], &st);
+  Impl::SceneState& st = it->second;
   // One camera per task: its own MOG2 over the ROI's image rect, frames in time order.
-  ParallelFor(cams, m.threads, [&](std::size_t c) {
-    std::vector<cv::Mat> bgr;
-    for (const Capture& f : frames) bgr.push_back(f.Image(c).color);
-    const cv::Rect roi = ProjectedRoi(m.seg, frames[0].Image(c).intrinsics, st.cameras[c].used_world_from_cam);
-    const BackgroundLearnStats ls = st.cameras[c].background->Learn(bgr, roi);
-    std::lock_guard<std::mutex> lock(m.mutex);
-    m.stats.flicker_fraction_sum += ls.flicker_fraction;
-    m.stats.roi_fraction_sum += double(roi.area()) / (double(frames[0].Image(c).color.total()) + 1e-12);
-  });
-  std::lock_guard<std::mutex> lock(m.mutex);
-  m.stats.background_scenes++;
-  m.stats.background_frames += static_cast<int>(frames.size());
-  m.stats.background_cameras += static_cast<int>(cams);
+  ParallelFor(cams, m.threads, [&](std::size_t c) { st.cameras[c].background->AddFrame(frame.Image(c).color); });
+  m.stats.background_frames++;
+  if (st.cameras.empty() || st.cameras[0].background->FramesAdded() >= total_frames) {
+    for (Impl::CameraState& cs : st.cameras) m.stats.flicker_fraction_sum += cs.background->Finish().flicker_fraction;
+    st.background_done = true;
+    m.stats.background_scenes++;
+    m.stats.background_cameras += static_cast<int>(cams);
+  }
   m.stats.background_learn_s += SecondsSince(t0);
-  m.scenes[scene_id] = std::move(st);
 }
 
 namespace {
@@ -309,7 +324,7 @@ Detections ShareworkDetector::Detect(const Capture& capture) const {
   ShareworkStats& stats = m.stats;
   ++stats.captures;
   auto it = const_cast<Impl&>(m).scenes.find(capture.SceneId());
-  if (it == m.scenes.end()) {
+  if (it == m.scenes.end() || !it->second.background_done) {
     ++stats.captures_without_background;
     return {};
   }

@@ -48,6 +48,9 @@ class ShareworkDetector : public Detector {
   struct Impl;
 
  private:
+  // One background capture of a scene of `total_frames` (the first starts the scene's
+  // models, the last freezes them).
+  void LearnBackgroundFrame(int scene_id, const Capture& frame, int total_frames);
   DetectorParams params_;
   std::unique_ptr<Impl> impl_;
 };

@@ -118,7 +118,8 @@ TEST(ShareworkSync, PivotSchemePairsJitteredStreams) {
 }
 
 // End to end on two of the paper's items at test resolution: the forest trained on the
-// pipeline's own segments names them, and the output does not depend on the threads.
+// pipeline's own segments names them, and the output depends neither on the threads nor
+// on whether the background frames come all at once or streamed one at a time.
 TEST(ShareworkDetector, ClassifiesItsOwnSegmentsAndIsDeterministic) {
   const ModelLibrary full = ModelLibrary::Builtin();
   ModelLibrary lib;
@@ -135,10 +136,18 @@ TEST(ShareworkDetector, ClassifiesItsOwnSegmentsAndIsDeterministic) {
   const Capture capture = RenderCapture(lib, scene);
   std::vector<std::vector<std::pair<int, double>>> runs;
   for (int threads : {1, 2}) {
+    const bool streamed = threads == 2;
     auto d = MakeDetector("sharework", R"({"train_placements": 6, "background_frames": 4, "train_cache": "none", "threads": )" +
                                            std::to_string(threads) + "}");
     d->Train(lib, trainer);
-    d->LearnBackground(0, empty);
+    EXPECT_TRUE(d->Background().streamed);
+    if (streamed) {
+      int handed = 0;
+      RenderBackgroundStream(lib, scene, 0, bo, [&](Capture&& c) { ++handed, d->LearnBackground(0, {std::move(c)}); }, 3);
+      EXPECT_EQ(handed, 4);
+    } else {
+      d->LearnBackground(0, empty);
+    }
     const Detections dets = d->Detect(capture);
     std::vector<std::pair<int, double>> out;
     for (const Detection& det : dets.detections) {

@@ -194,6 +194,17 @@ void LearnSceneBackground(LoopState& s, int scene_id, std::uint64_t scene_seed, 
   bo.threads = s.o.threads;
   // A trajectory is one moving camera: its first pose is the rig.
   if (s.o.preset.rig.type == RigPreset::Type::kTrajectory) bo.cameras = {0};
+  if (want.streamed) {  // one capture at a time: memory holds one render batch
+    double learn_ms = 0;
+    const double t0 = NowMs();
+    RenderBackgroundStream(s.models.scene, scene, scene_id, bo, [&](Capture&& c) {
+      const double t1 = NowMs();
+      s.detector->LearnBackground(scene_id, {std::move(c)});
+      learn_ms += NowMs() - t1;
+    });
+    s.res.t_render += NowMs() - t0 - learn_ms;
+    return;
+  }
   const double t0 = NowMs();
   std::vector<Capture> empty = RenderBackground(s.models.scene, scene, scene_id, bo);
   s.res.t_render += NowMs() - t0;
