@@ -542,7 +542,7 @@ PlacesOptions ParsePlaces(const JsonCursor& v) {
     if (pl.poster_texture != "shapes" && pl.poster_texture != "dead_leaves")
       w->Fail("must be \"shapes\" or \"dead_leaves\", got \"" + pl.poster_texture + "\"");
   }
-  if (auto w = po.Optional("poster_texture_px")) pl.poster_texture_px = IntInRange(*w, 64, 4096);
+  if (auto w = po.Optional("poster_texture_px")) pl.poster_texture_px = w->IntIn(64, 4096);
   if (pl.poster_centre_z + 0.5 * pl.poster_height > pl.height) {
     v.Fail("the posters (centre z + height / 2) must be below the ceiling (" + Num(pl.height) + " m)");
   }

@@ -45,6 +45,7 @@ struct ShareworkDetector::Impl {
   sharework::MultiViewStrategy strategy = sharework::MultiViewStrategy::kConcatVoxel;
   double leaf_m = 0.01;
   int background_frames = 10;
+  bool background_stream = true;
   std::uint64_t seed = 0;
   int threads = 0;
   bool classify = true;
@@ -54,6 +55,7 @@ struct ShareworkDetector::Impl {
   std::string board = "large";
   double sync_max_age_s = 0;
   int mask_dilate_px = 0;
+  std::string debug_dir;  // "" = no stage images
   std::string train_cache;  // "" = default cache root; "none" = no cache
 
   std::unique_ptr<sharework::SegmentClassifier> classifier;
@@ -68,6 +70,7 @@ struct ShareworkDetector::Impl {
   };
   struct SceneState {
     std::vector<CameraState> cameras;
+    bool background_done = false;  // every camera's model frozen (Finish)
   };
   std::map<int, SceneState> scenes;
   mutable std::mutex mutex;  // scenes' recent frames and stats (Detect is const)

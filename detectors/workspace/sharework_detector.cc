@@ -6,7 +6,9 @@
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <filesystem>
 
 #include "core/parallel.h"
 #include "core/random.h"
@@ -36,6 +38,8 @@ const std::vector<ParamSpec>& ShareworkParamSpecs() {
       ParamSpec::Int("background_frames", 10,
                      "empty frames per scene for the background (paper ~1000; each 2K capture holds ~19 MB)", 2,
                      5000),
+      ParamSpec::Bool("background_stream", true,
+                      "background frames handed over one at a time (memory flat; false: all at once)"),
       ParamSpec::Int("mog_history", 1000, "MOG2 history (paper: ~1000 images)", 1, 100000),
       ParamSpec::Number("mog_var_threshold", 16, "MOG2 squared Mahalanobis threshold", 0.1, 1000),
       ParamSpec::Int("mog_mixtures", 5, "MOG2 Gaussians per pixel", 1, 10),
@@ -50,7 +54,7 @@ const std::vector<ParamSpec>& ShareworkParamSpecs() {
       ParamSpec::Number("canny_low", 40, "Canny lower threshold (paper: 40)", 0, 1000),
       ParamSpec::Number("canny_high", 80, "Canny upper threshold (paper: 80)", 0, 1000),
       ParamSpec::Int("closing_kernel_px", 2, "elliptic closing kernel size (paper: 2)", 1, 64),
-      ParamSpec::Number("min_contour_area_px", 8, "smallest kept contour, sub-pixels (a one-voxel blob: ~14)", 0, 1e9),
+      ParamSpec::Number("min_contour_area_px", 8, "smallest kept contour region, sub-pixels (a one-voxel blob: ~30)", 0, 1e9),
       ParamSpec::Int("min_segment_points", 50, "smallest kept segment in points (paper: 50)", 1, 10000000),
       ParamSpec::Int("min_voxel_points", 1, "points for a voxel to be occupied", 1, 100000),
       ParamSpec::Number("roi_center_x_m", 0, "ROI centre x (world)", -100, 100),
@@ -76,6 +80,8 @@ const std::vector<ParamSpec>& ShareworkParamSpecs() {
       ParamSpec::String("board", "large", "ChArUco board: large (2.23 x 1.5 m) | a0 (DIN A0)"),
       ParamSpec::Number("sync_max_age_s", 0, "approximate-time sync: oldest frame used vs the pivot (0 = any)", 0,
                         1e6),
+      ParamSpec::String("debug_dir", "", "write each cycle's stage images (foreground masks, ground projection, "
+                        "edges, closed, labels) to this folder (\"\" = off)"),
       ParamSpec::Int("mask_dilate_px", 0, "dilation of the segment masks in the image (0: tuned on seeds 2-6)", 0, 50),
   };
   return specs;
@@ -86,6 +92,7 @@ ShareworkDetector::ShareworkDetector(DetectorParams p) : params_(std::move(p)), 
   m.seed = static_cast<std::uint64_t>(params_.Int("seed"));
   m.threads = static_cast<int>(params_.Int("threads"));
   m.background_frames = static_cast<int>(params_.Int("background_frames"));
+  m.background_stream = params_.Bool("background_stream");
   m.bg.history = static_cast<int>(params_.Int("mog_history"));
   m.bg.var_threshold = params_.Number("mog_var_threshold");
   m.bg.mixtures = static_cast<int>(params_.Int("mog_mixtures"));
@@ -122,6 +129,7 @@ ShareworkDetector::ShareworkDetector(DetectorParams p) : params_(std::move(p)), 
   m.board = params_.String("board");
   m.sync_max_age_s = params_.Number("sync_max_age_s");
   m.mask_dilate_px = static_cast<int>(params_.Int("mask_dilate_px"));
+  m.debug_dir = params_.String("debug_dir");
   std::string error;
   const int s = static_cast<int>(std::lround(std::sqrt(double(m.seg.subpixels))));
   Require(s * s == m.seg.subpixels, "subpixels", "must be a square number (got " + std::to_string(m.seg.subpixels) + ")");
@@ -145,43 +153,55 @@ std::string ShareworkDetector::Description() const {
          "ESF + random forest";
 }
 
-BackgroundRequest ShareworkDetector::Background() const { return {impl_->background_frames}; }
+BackgroundRequest ShareworkDetector::Background() const {
+  return {impl_->background_frames, impl_->background_stream};
+}
 
 void ShareworkDetector::Train(const ModelLibrary& library, const TrainingRenderer& renderer) {
   if (impl_->classify) TrainShareworkClassifier(*impl_, params_.CanonicalJson(), library, renderer);
 }
 
 void ShareworkDetector::LearnBackground(int scene_id, const std::vector<Capture>& frames) {
+  // Streamed: one capture per call, background_frames calls; else all frames at once.
+  const int total = impl_->background_stream && frames.size() == 1 ? impl_->background_frames
+                                                                   : static_cast<int>(frames.size());
+  for (const Capture& f : frames) LearnBackgroundFrame(scene_id, f, total);
+}
+
+void ShareworkDetector::LearnBackgroundFrame(int scene_id, const Capture& frame, int total_frames) {
   Impl& m = *impl_;
-  if (frames.empty()) return;
   const auto t0 = std::chrono::steady_clock::now();
-  Impl::SceneState st;
-  const std::size_t cams = frames[0].NumImages();
-  st.cameras.resize(cams);
-  for (std::size_t c = 0; c < cams; ++c) {
-    const SensorImage& img = frames[0].Image(c);
-    Impl::CameraState& cs = st.cameras[c];
-    cs.name = img.camera;
-    cs.given_world_from_cam = cs.used_world_from_cam = img.world_from_cam;
-    cs.background = std::make_unique<CameraBackground>(m.bg);
+  const std::size_t cams = frame.NumImages();
+  auto it = m.scenes.find(scene_id);
+  if (it == m.scenes.end() || it->second.background_done) {  // the scene's first frame
+    Impl::SceneState st;
+    st.cameras.resize(cams);
+    for (std::size_t c = 0; c < cams; ++c) {
+      const SensorImage& img = frame.Image(c);
+      Impl::CameraState& cs = st.cameras[c];
+      cs.name = img.camera;
+      cs.given_world_from_cam = cs.used_world_from_cam = img.world_from_cam;
+      cs.background = std::make_unique<CameraBackground>(m.bg);
+    }
+    if (m.extrinsics == "charuco") CalibrateSceneCameras(m, frame, &st);
+    for (std::size_t c = 0; c < cams; ++c) {
+      const cv::Rect roi = ProjectedRoi(m.seg, frame.Image(c).intrinsics, st.cameras[c].used_world_from_cam);
+      st.cameras[c].background->Begin(frame.Image(c).color.size(), roi, total_frames);
+      m.stats.roi_fraction_sum += double(roi.area()) / (double(frame.Image(c).color.total()) + 1e-12);
+    }
+    it = m.scenes.insert_or_assign(scene_id, std::move(st)).first;
   }
-  if (m.extrinsics == "charuco") CalibrateSceneCameras(m, frames[0], &st);
+  Impl::SceneState& st = it->second;
   // One camera per task: its own MOG2 over the ROI's image rect, frames in time order.
-  ParallelFor(cams, m.threads, [&](std::size_t c) {
-    std::vector<cv::Mat> bgr;
-    for (const Capture& f : frames) bgr.push_back(f.Image(c).color);
-    const cv::Rect roi = ProjectedRoi(m.seg, frames[0].Image(c).intrinsics, st.cameras[c].used_world_from_cam);
-    const BackgroundLearnStats ls = st.cameras[c].background->Learn(bgr, roi);
-    std::lock_guard<std::mutex> lock(m.mutex);
-    m.stats.flicker_fraction_sum += ls.flicker_fraction;
-    m.stats.roi_fraction_sum += double(roi.area()) / (double(frames[0].Image(c).color.total()) + 1e-12);
-  });
-  std::lock_guard<std::mutex> lock(m.mutex);
-  m.stats.background_scenes++;
-  m.stats.background_frames += static_cast<int>(frames.size());
-  m.stats.background_cameras += static_cast<int>(cams);
+  ParallelFor(cams, m.threads, [&](std::size_t c) { st.cameras[c].background->AddFrame(frame.Image(c).color); });
+  m.stats.background_frames++;
+  if (st.cameras.empty() || st.cameras[0].background->FramesAdded() >= total_frames) {
+    for (Impl::CameraState& cs : st.cameras) m.stats.flicker_fraction_sum += cs.background->Finish().flicker_fraction;
+    st.background_done = true;
+    m.stats.background_scenes++;
+    m.stats.background_cameras += static_cast<int>(cams);
+  }
   m.stats.background_learn_s += SecondsSince(t0);
-  m.scenes[scene_id] = std::move(st);
 }
 
 namespace {
@@ -268,6 +288,33 @@ Detections DetectionsFromSegments(const ShareworkDetector::Impl& m, const Captur
   return out;
 }
 
+// debug_dir: the cycle's stage images, named scene_image_stage.png (foreground masks per
+// rig camera of the merged set, cropped to the points' bounding box; the ground image,
+// Canny edges, closing and contour labels, one colour per kept contour).
+void WriteDebugImages(const std::string& dir, const Capture& capture, const std::vector<const ForegroundFrame*>& set,
+                      const SegmentationDebug& d) {
+  std::filesystem::create_directories(dir);
+  char prefix[64];
+  std::snprintf(prefix, sizeof prefix, "/%06d_%06d_", capture.SceneId(), capture.ImId());
+  const std::string p = dir + prefix;
+  for (const ForegroundFrame* f : set) {
+    cv::Mat mask = cv::Mat::zeros(f->size, CV_8U);
+    for (int i : f->pixels) mask.data[i] = 255;
+    const cv::Rect r = cv::boundingRect(mask);
+    if (r.area() > 0) cv::imwrite(p + "fg_cam" + std::to_string(f->rig_camera) + ".png", mask(r));
+  }
+  cv::imwrite(p + "ground.png", d.ground);
+  cv::imwrite(p + "edges.png", d.edges);
+  cv::imwrite(p + "closed.png", d.closed);
+  cv::Mat colour(d.labels.size(), CV_8UC3, cv::Scalar(0, 0, 0));
+  for (int y = 0; y < d.labels.rows; ++y)
+    for (int x = 0; x < d.labels.cols; ++x) {
+      const int l = d.labels.at<int>(y, x);
+      if (l >= 0) colour.at<cv::Vec3b>(y, x) = cv::Vec3b(60 + 97 * l % 196, 60 + 53 * l % 196, 255 - 71 * l % 196);
+    }
+  cv::imwrite(p + "labels.png", colour);
+}
+
 }  // namespace
 
 Detections ShareworkDetector::Detect(const Capture& capture) const {
@@ -277,7 +324,7 @@ Detections ShareworkDetector::Detect(const Capture& capture) const {
   ShareworkStats& stats = m.stats;
   ++stats.captures;
   auto it = const_cast<Impl&>(m).scenes.find(capture.SceneId());
-  if (it == m.scenes.end()) {
+  if (it == m.scenes.end() || !it->second.background_done) {
     ++stats.captures_without_background;
     return {};
   }
@@ -310,7 +357,9 @@ Detections ShareworkDetector::Detect(const Capture& capture) const {
   const std::vector<const ForegroundFrame*> set = SynchronisedSet(st, pivot, m.sync_max_age_s, &spread);
   stats.sync_spread_max_s = std::max(stats.sync_spread_max_s, spread);
   SegmentationTimes t;
-  const std::vector<Segment> segments = SegmentFrames(set, m.seg, &t);
+  SegmentationDebug debug;
+  const std::vector<Segment> segments = SegmentFrames(set, m.seg, &t, m.debug_dir.empty() ? nullptr : &debug);
+  if (!m.debug_dir.empty()) WriteDebugImages(m.debug_dir, capture, set, debug);
   ++stats.cycles;
   stats.cycle_cameras += static_cast<int>(set.size());
   stats.voxel_s += t.voxel_s;
