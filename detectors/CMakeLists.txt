@@ -12,8 +12,9 @@ add_library(testbed_detectors
   training_renderer.cc
 )
 # The papers' pipelines, one folder each (detectors/NAME/*.cc): 000 edgelets and vfh,
-# 001 fast3d and rococo, 002 local_shape, 003 tod, 004 workspace.
-foreach(pipeline edgelets vfh fast3d rococo local_shape tod workspace)
+# 001 fast3d and rococo, 002 local_shape, 003 tod, 004 workspace; the field's baselines
+# (issue 16) ppf and linemod.
+foreach(pipeline edgelets vfh fast3d rococo local_shape tod workspace ppf linemod)
   file(GLOB pipeline_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${pipeline}/*.cc)
   target_sources(testbed_detectors PRIVATE ${pipeline_sources})
 endforeach()
@@ -24,4 +25,5 @@ target_link_libraries(testbed_detectors
   PUBLIC testbed_sim testbed_scenes testbed_models
   PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_features2d
           opencv_flann opencv_calib3d opencv_aruco opencv_ml opencv_video
+          opencv_surface_matching opencv_rgbd
           ${PCL_LIBRARIES} Threads::Threads)

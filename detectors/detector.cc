@@ -9,7 +9,9 @@
 #include "detectors/external.h"
 #include "detectors/fast3d/fast3d_detector.h"
 #include "detectors/gt_perturbed.h"
+#include "detectors/linemod/linemod_detector.h"
 #include "detectors/local_shape/local_shape_detector.h"
+#include "detectors/ppf/ppf_detector.h"
 #include "detectors/rococo/rococo_detector.h"
 #include "detectors/tod/tod_detector.h"
 #include "detectors/vfh/vfh_detector.h"
@@ -108,6 +110,25 @@ const std::vector<Entry>& Registry() {
                   "ground-plane Canny/Suzuki contours, ESF + random forest classes",
                   DetectorInfo::Kind::kPipeline, ShareworkParamSpecs()},
                  [](DetectorParams p) { return std::make_unique<ShareworkDetector>(std::move(p)); },
+                 nullptr});
+    // The field's baselines (issue 16): point-pair features and LINEMOD.
+    e.push_back({{"ppf",
+                  "baseline: point-pair features (Drost 2010 + Vidal 2018): normal-aware sampling, spread "
+                  "voting, view-dependent re-scoring, OpenCV ICP",
+                  DetectorInfo::Kind::kPipeline, PpfParamSpecs()},
+                 [](DetectorParams p) { return std::make_unique<PpfDetector>(std::move(p), false); },
+                 nullptr});
+    e.push_back({{"ppf_opencv",
+                  "baseline: OpenCV PPF3DDetector + ICP (surface_matching), mended: gridded model, relative "
+                  "clustering, orthonormal poses, camera-facing ICP",
+                  DetectorInfo::Kind::kPipeline, PpfOpencvParamSpecs()},
+                 [](DetectorParams p) { return std::make_unique<PpfDetector>(std::move(p), true); },
+                 nullptr});
+    e.push_back({{"linemod",
+                  "baseline: OpenCV LINEMOD (rgbd): colour-gradient + depth-normal templates over a view "
+                  "sphere, pose from the best template refined by ICP",
+                  DetectorInfo::Kind::kPipeline, LinemodParamSpecs()},
+                 [](DetectorParams p) { return std::make_unique<LinemodDetector>(std::move(p)); },
                  nullptr});
     std::sort(e.begin(), e.end(),
               [](const Entry& a, const Entry& b) { return a.info.name < b.info.name; });
