@@ -25,6 +25,7 @@ const std::vector<ParamSpec>& LinemodParamSpecs() {
       ParamSpec::Int("views", 162, "training views per object on the upper view sphere (templates)", 1, 100000),
       ParamSpec::Number("view_distance_m", 0.8, "training view distance, metres (LINEMOD templates are scale-specific)", 0.05, 20),
       ParamSpec::String("modalities", "color+depth", "color+depth | color | depth: ColorGradient and / or DepthNormal"),
+      ParamSpec::Int("num_features", 63, "features per template and modality (OpenCV default 63; views with fewer candidates are rejected)", 4, 1000),
       ParamSpec::Int("t_fine", 5, "LINEMOD spread T at pyramid level 0 (OpenCV default 5)", 1, 16),
       ParamSpec::Int("t_coarse", 8, "LINEMOD spread T at pyramid level 1 (OpenCV default 8)", 1, 16),
       ParamSpec::Number("match_threshold", 80, "LINEMOD similarity threshold, percent", 0, 100),
@@ -66,7 +67,7 @@ cv::Mat DepthMm(const cv::Mat& depth_m) {
 
 struct DetectTotals {
   long long calls = 0;
-  double matches = 0, hypotheses = 0, icp_runs = 0, icp_residual_m = 0, detections = 0;
+  double matches = 0, hypotheses = 0, icp_runs = 0, icp_residual = 0, icp_converged = 0, detections = 0;
   double time_prepare_s = 0, time_match_s = 0, time_rescore_s = 0, time_icp_s = 0, time_total_s = 0;
 };
 
@@ -81,7 +82,7 @@ std::string RequireModalities(const std::string& m) {
 
 struct LinemodDetector::Impl {
   std::string modalities;
-  int views = 162, t_fine = 5, t_coarse = 8, matches_per_object = 5, stride = 2, threads = 0;
+  int views = 162, num_features = 63, t_fine = 5, t_coarse = 8, matches_per_object = 5, stride = 2, threads = 0;
   double distance_m = 0.8, match_threshold = 80, sampling_rel = 0.03, table_margin_m = 0.005;
   bool cache = true;
   ppf::VerifyOptions verify;
@@ -96,8 +97,10 @@ struct LinemodDetector::Impl {
 
   cv::Ptr<cv::linemod::Detector> MakeLinemod() const {
     std::vector<cv::Ptr<cv::linemod::Modality>> mods;
-    if (modalities != "depth") mods.push_back(cv::makePtr<cv::linemod::ColorGradient>());
-    if (modalities != "color") mods.push_back(cv::makePtr<cv::linemod::DepthNormal>());
+    const std::size_t nf = static_cast<std::size_t>(num_features);
+    // OpenCV's defaults but for the feature count: ColorGradient(10, 63, 55), DepthNormal(2000, 50, 63, 2).
+    if (modalities != "depth") mods.push_back(cv::makePtr<cv::linemod::ColorGradient>(10.0f, nf, 55.0f));
+    if (modalities != "color") mods.push_back(cv::makePtr<cv::linemod::DepthNormal>(2000, 50, nf, 2));
     return cv::makePtr<cv::linemod::Detector>(mods, std::vector<int>{t_fine, t_coarse});
   }
   std::vector<cv::Mat> Sources(const SensorImage& image, int pad_w, int pad_h) const;
@@ -217,6 +220,7 @@ LinemodDetector::LinemodDetector(DetectorParams params) : params_(std::move(para
   m.modalities = RequireModalities(p.String("modalities"));
   m.views = static_cast<int>(p.Int("views"));
   m.distance_m = p.Number("view_distance_m");
+  m.num_features = static_cast<int>(p.Int("num_features"));
   m.t_fine = static_cast<int>(p.Int("t_fine"));
   m.t_coarse = static_cast<int>(p.Int("t_coarse"));
   m.match_threshold = p.Number("match_threshold");
@@ -321,7 +325,8 @@ Detections LinemodDetector::Detect(const Capture& capture) const {
     found[k] = ppf::Verify(m.models.at(ids[k]), poses, scene, m.verify, &vs[k]);
   });
   for (std::size_t k = 0; k < ids.size(); ++k) {
-    call.hypotheses += hyps[k], call.icp_runs += vs[k].icp_runs, call.icp_residual_m += vs[k].icp_residual_m;
+    call.hypotheses += hyps[k], call.icp_runs += vs[k].icp_runs, call.icp_residual += vs[k].icp_residual;
+    call.icp_converged += vs[k].icp_converged;
     call.time_rescore_s += vs[k].time_rescore_s, call.time_icp_s += vs[k].time_icp_s;
     for (const ppf::Verified& v : found[k]) {
       Detection d;
@@ -338,7 +343,7 @@ Detections LinemodDetector::Detect(const Capture& capture) const {
   DetectTotals& t = m.totals;
   ++t.calls;
   t.matches += call.matches, t.hypotheses += call.hypotheses, t.icp_runs += call.icp_runs;
-  t.icp_residual_m += call.icp_residual_m, t.detections += call.detections;
+  t.icp_residual += call.icp_residual, t.icp_converged += call.icp_converged, t.detections += call.detections;
   t.time_prepare_s += call.time_prepare_s, t.time_match_s += call.time_match_s;
   t.time_rescore_s += call.time_rescore_s, t.time_icp_s += call.time_icp_s, t.time_total_s += call.time_total_s;
   return out;
@@ -358,7 +363,8 @@ std::string LinemodDetector::StatisticsJson() const {
     << ", \"time_train_s\": " << m.time_train_s << "}, \"detect\": {\"calls\": " << t.calls
     << ", \"mean_matches\": " << t.matches / n << ", \"mean_hypotheses\": " << t.hypotheses / n
     << ", \"mean_icp_runs\": " << t.icp_runs / n
-    << ", \"mean_icp_residual_m\": " << (t.icp_runs > 0 ? t.icp_residual_m / t.icp_runs : 0)
+    << ", \"icp_converged_fraction\": " << (t.icp_runs > 0 ? t.icp_converged / t.icp_runs : 0)
+    << ", \"mean_icp_residual\": " << (t.icp_converged > 0 ? t.icp_residual / t.icp_converged : 0)
     << ", \"mean_detections\": " << t.detections / n << ", \"mean_time_prepare_s\": " << t.time_prepare_s / n
     << ", \"mean_time_match_s\": " << t.time_match_s / n << ", \"mean_time_rescore_s\": " << t.time_rescore_s / n
     << ", \"mean_time_icp_s\": " << t.time_icp_s / n << ", \"mean_time_total_s\": " << t.time_total_s / n << "}}";

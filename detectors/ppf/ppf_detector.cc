@@ -31,7 +31,7 @@ std::vector<ParamSpec> CommonSpecs() {
       ParamSpec::Number("cluster_distance_rel", 0.1, "pose clustering translation threshold / diameter (Drost: 0.1)", 0.001, 1),
       ParamSpec::Number("cluster_angle_deg", 12, "pose clustering rotation threshold, degrees (Drost: the angle step)", 0.1, 180),
       ParamSpec::Int("clusters", 20, "best pose clusters per object that are re-scored", 1, 10000),
-      ParamSpec::Int("icp_candidates", 4, "best re-scored clusters per object refined by ICP (0: no ICP)", 0, 1000),
+      ParamSpec::Int("icp_candidates", 3, "best re-scored clusters per object refined by ICP (0: no ICP)", 0, 1000),
       ParamSpec::Int("icp_iterations", 50, "OpenCV ICP iterations per level", 1, 10000),
       ParamSpec::Int("icp_levels", 3, "OpenCV ICP pyramid levels (issue 16: 8 levels diverge, 3 converge)", 1, 10),
       ParamSpec::Number("icp_tolerance", 0.005, "OpenCV ICP relative residual change that stops it", 1e-6, 1),
@@ -61,7 +61,7 @@ std::string Fingerprint(const Model& model) {
 struct DetectTotals {
   long long calls = 0;
   double scene_points = 0, sampled_points = 0, reference_points = 0, votes = 0, clusters = 0, icp_runs = 0,
-         icp_residual_m = 0, detections = 0;
+         icp_residual = 0, icp_converged = 0, detections = 0;
   double time_cloud_s = 0, time_sample_s = 0, time_vote_s = 0, time_cluster_s = 0, time_rescore_s = 0,
          time_icp_s = 0, time_total_s = 0;
 };
@@ -165,7 +165,7 @@ std::vector<Verified> Verify(const ppf::PpfModel& m, const std::vector<Eigen::Is
     double residual = 0;
     if (!RefineIcp(m, scene, v[i].cam_from_obj, o, &refined, &residual)) continue;
     ++st->icp_runs;
-    st->icp_residual_m += residual;
+    if (std::isfinite(residual) && residual < 1) st->icp_residual += residual, ++st->icp_converged;
     const ppf::RescoreResult r = ppf::Rescore(m, refined, scene.depth, scene.normal_image, scene.intrinsics, tau, o.max_normal_deg);
     if (r.score >= v[i].rescore.score) v[i] = {refined, r};
   }
@@ -197,6 +197,8 @@ const std::vector<ParamSpec>& PpfParamSpecs() {
     s.push_back(ParamSpec::Number("normal_cluster_deg", 30, "Vidal's normal-aware sampling: normals further apart than this stay separate points in a voxel (180: plain voxel mean)", 0, 180));
     s.push_back(ParamSpec::Int("ref_step", 5, "every k-th sampled scene point is a reference point (Drost: 1/5)", 1, 1000));
     s.push_back(ParamSpec::Bool("spread", true, "Vidal's neighbour spreading of the feature keys"));
+    s.push_back(ParamSpec::Int("max_key_entries", 256, "a feature key with more model pairs votes with every k-th, weighted k (0: all, Drost); not in the papers", 0, 100000000));
+    s.push_back(ParamSpec::Bool("skip_coplanar", true, "leave out coplanar point pairs (box faces: most of the table, only the plane's orientation; not in Drost / Vidal)"));
     s.push_back(ParamSpec::Bool("cache", true, "load / store the PPF tables under CacheRoot()/ppf/SHA-1"));
     return s;
   }();
@@ -264,6 +266,8 @@ PpfDetector::PpfDetector(DetectorParams params, bool opencv) : params_(std::move
     m.train.normal_cluster_deg = p.Number("normal_cluster_deg");
     m.match.ref_step = static_cast<int>(p.Int("ref_step"));
     m.match.spread = p.Bool("spread");
+    m.match.max_key_entries = static_cast<int>(p.Int("max_key_entries"));
+    m.train.skip_coplanar = p.Bool("skip_coplanar");
     m.cache = p.Bool("cache");
   }
 }
@@ -286,8 +290,8 @@ namespace {
 std::string TrainKey(const Model& model, const ppf::PpfTrainOptions& t) {
   std::ostringstream s;
   s.precision(17);
-  s << "ppf model v1 sampling " << t.sampling_rel << " distance " << t.distance_rel << " angles " << t.num_angles
-    << " normal_cluster " << t.normal_cluster_deg << " diameter " << model.info.diameter << "\n";
+  s << "ppf model v2 sampling " << t.sampling_rel << " distance " << t.distance_rel << " angles " << t.num_angles
+    << " normal_cluster " << t.normal_cluster_deg << " coplanar " << t.skip_coplanar << " diameter " << model.info.diameter << "\n";
   return Sha1Hex(s.str() + Fingerprint(model));
 }
 
@@ -413,7 +417,8 @@ Detections PpfDetector::Detect(const Capture& capture) const {
     call.sampled_points += p.sampled_points, call.reference_points += p.reference_points, call.votes += p.votes;
     call.clusters += p.clusters, call.time_sample_s += p.time_sample_s, call.time_vote_s += p.time_vote_s;
     call.time_cluster_s += p.time_cluster_s, call.time_rescore_s += vs[k].time_rescore_s;
-    call.time_icp_s += vs[k].time_icp_s, call.icp_runs += vs[k].icp_runs, call.icp_residual_m += vs[k].icp_residual_m;
+    call.time_icp_s += vs[k].time_icp_s, call.icp_runs += vs[k].icp_runs, call.icp_residual += vs[k].icp_residual;
+    call.icp_converged += vs[k].icp_converged;
     for (const Verified& v : found[k]) {
       Detection d;
       d.obj_id = m.models[k].obj_id;
@@ -430,7 +435,7 @@ Detections PpfDetector::Detect(const Capture& capture) const {
   ++t.calls;
   t.scene_points += call.scene_points, t.sampled_points += call.sampled_points;
   t.reference_points += call.reference_points, t.votes += call.votes, t.clusters += call.clusters;
-  t.icp_runs += call.icp_runs, t.icp_residual_m += call.icp_residual_m, t.detections += call.detections;
+  t.icp_runs += call.icp_runs, t.icp_residual += call.icp_residual, t.icp_converged += call.icp_converged, t.detections += call.detections;
   t.time_cloud_s += call.time_cloud_s, t.time_sample_s += call.time_sample_s, t.time_vote_s += call.time_vote_s;
   t.time_cluster_s += call.time_cluster_s, t.time_rescore_s += call.time_rescore_s;
   t.time_icp_s += call.time_icp_s, t.time_total_s += call.time_total_s;
@@ -452,7 +457,8 @@ std::string PpfDetector::StatisticsJson() const {
     << ", \"mean_scene_points\": " << t.scene_points / n << ", \"mean_sampled_points\": " << t.sampled_points / n
     << ", \"mean_reference_points\": " << t.reference_points / n << ", \"mean_votes\": " << t.votes / n
     << ", \"mean_clusters\": " << t.clusters / n << ", \"mean_icp_runs\": " << t.icp_runs / n
-    << ", \"mean_icp_residual_m\": " << (t.icp_runs > 0 ? t.icp_residual_m / t.icp_runs : 0)
+    << ", \"icp_converged_fraction\": " << (t.icp_runs > 0 ? t.icp_converged / t.icp_runs : 0)
+    << ", \"mean_icp_residual\": " << (t.icp_converged > 0 ? t.icp_residual / t.icp_converged : 0)
     << ", \"mean_detections\": " << t.detections / n << ", \"mean_time_cloud_s\": " << t.time_cloud_s / n
     << ", \"mean_time_sample_s\": " << t.time_sample_s / n << ", \"mean_time_vote_s\": " << t.time_vote_s / n
     << ", \"mean_time_cluster_s\": " << t.time_cluster_s / n << ", \"mean_time_rescore_s\": " << t.time_rescore_s / n

@@ -85,6 +85,13 @@ int FeatureKeys(const Feature& f, int dist_bins, int angle_bins, bool spread, st
   return n;
 }
 
+// Normals within one angle bin of each other, both within half a bin of perpendicular
+// to the pair's direction (f in bin units: pi / 2 is num_angles / 4 bins).
+bool Coplanar(const Feature& f, int num_angles) {
+  const float quarter = 0.25f * static_cast<float>(num_angles);
+  return f.x[3] < 1.0f && std::abs(f.x[1] - quarter) < 0.5f && std::abs(f.x[2] - quarter) < 0.5f;
+}
+
 // Angle of the point q (in a reference point's aligned frame) about the x axis.
 float HalfPlaneAngle(const Eigen::Vector3f& q) { return std::atan2(q.z(), q.y()); }
 
@@ -109,7 +116,7 @@ bool ReadVec(std::ifstream& f, std::vector<T>* v) {
   return static_cast<bool>(f.read(reinterpret_cast<char*>(v->data()), static_cast<std::streamsize>(n * sizeof(T))));
 }
 
-constexpr char kMagic[8] = {'P', 'P', 'F', 'M', 'O', 'D', '0', '1'};
+constexpr char kMagic[8] = {'P', 'P', 'F', 'M', 'O', 'D', '0', '2'};
 
 }  // namespace
 
@@ -231,6 +238,7 @@ PpfModel TrainPpfModel(int obj_id, const Mesh& mesh, double diameter_m, const Pp
       Feature f;
       if (i == r || !ComputeFeature(m.points[r], m.normals[r], m.points[i], m.normals[i], inv_d, inv_a, max_d, &f))
         continue;
+      if (options.skip_coplanar && Coplanar(f, options.num_angles)) continue;
       std::uint32_t key;
       FeatureKeys(f, dist_bins, angle_bins, false, &key);
       pairs.push_back({key, {static_cast<std::int32_t>(r), HalfPlaneAngle(R * (m.points[i] - m.points[r]))}});
@@ -250,7 +258,8 @@ void SavePpfModel(const PpfModel& m, const std::filesystem::path& file) {
   std::ofstream f(file, std::ios::binary);
   f.write(kMagic, sizeof(kMagic));
   const std::int32_t id = m.obj_id, na = m.options.num_angles;
-  const double head[4] = {m.diameter_m, m.options.sampling_rel, m.options.distance_rel, m.options.normal_cluster_deg};
+  const double head[5] = {m.diameter_m, m.options.sampling_rel, m.options.distance_rel, m.options.normal_cluster_deg,
+                          m.options.skip_coplanar ? 1.0 : 0.0};
   f.write(reinterpret_cast<const char*>(&id), sizeof(id));
   f.write(reinterpret_cast<const char*>(&na), sizeof(na));
   f.write(reinterpret_cast<const char*>(head), sizeof(head));
@@ -265,7 +274,7 @@ bool LoadPpfModel(const std::filesystem::path& file, PpfModel* m) {
   char magic[8];
   if (!f || !f.read(magic, sizeof(magic)) || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) return false;
   std::int32_t id = 0, na = 0;
-  double head[4];
+  double head[5];
   if (!f.read(reinterpret_cast<char*>(&id), sizeof(id)) || !f.read(reinterpret_cast<char*>(&na), sizeof(na)) ||
       !f.read(reinterpret_cast<char*>(head), sizeof(head)))
     return false;
@@ -276,6 +285,7 @@ bool LoadPpfModel(const std::filesystem::path& file, PpfModel* m) {
   out.options.sampling_rel = head[1];
   out.options.distance_rel = head[2];
   out.options.normal_cluster_deg = head[3];
+  out.options.skip_coplanar = head[4] != 0;
   if (!ReadVec(f, &out.points) || !ReadVec(f, &out.normals) || !ReadVec(f, &out.key_offsets) ||
       !ReadVec(f, &out.entries))
     return false;
@@ -295,20 +305,21 @@ struct RefPeak {
 
 // Per-worker scratch of the voting.
 struct VoteScratch {
-  std::vector<std::uint32_t> accumulator;  // model points x num_angles
+  std::vector<float> accumulator;          // model points x num_angles (weighted votes)
   std::vector<std::uint32_t> flags;        // per key: alpha_s bins voted (Vidal)
   std::vector<std::uint32_t> touched;
 };
 
 RefPeak VoteOneReference(const PpfModel& m, const std::vector<Eigen::Vector3f>& pts,
-                         const std::vector<Eigen::Vector3f>& nrm, std::size_t r, bool spread, VoteScratch* s,
+                         const std::vector<Eigen::Vector3f>& nrm, std::size_t r, bool spread, int max_key_entries,
+                         VoteScratch* s,
                          double* votes_cast) {
   const int na = m.options.num_angles, dist_bins = m.DistanceBins(), angle_bins = m.AngleBins();
   const float step = static_cast<float>(2 * kPi / na);
   const float inv_d = static_cast<float>(1.0 / m.DistanceStepM()), inv_a = 1.0f / step;
   const float max_d = static_cast<float>(m.diameter_m);
   const std::size_t nm = m.points.size();
-  s->accumulator.assign(nm * static_cast<std::size_t>(na), 0);
+  s->accumulator.assign(nm * static_cast<std::size_t>(na), 0.f);
   if (s->flags.size() != m.NumKeys()) s->flags.assign(m.NumKeys(), 0);
   const Eigen::Matrix3f Rs = AlignToX(nrm[r]);
   std::uint32_t keys[16];
@@ -316,6 +327,7 @@ RefPeak VoteOneReference(const PpfModel& m, const std::vector<Eigen::Vector3f>& 
   for (std::size_t i = 0; i < pts.size(); ++i) {
     Feature f;
     if (i == r || !ComputeFeature(pts[r], nrm[r], pts[i], nrm[i], inv_d, inv_a, max_d, &f)) continue;
+    if (m.options.skip_coplanar && Coplanar(f, na)) continue;
     const float alpha_s = HalfPlaneAngle(Rs * (pts[i] - pts[r]));
     const int as_bin = std::min(na - 1, static_cast<int>((alpha_s + static_cast<float>(kPi)) * inv_a));
     const int nk = FeatureKeys(f, dist_bins, angle_bins, spread, keys);
@@ -324,13 +336,20 @@ RefPeak VoteOneReference(const PpfModel& m, const std::vector<Eigen::Vector3f>& 
       if (flag & (1u << as_bin)) continue;
       if (flag == 0) s->touched.push_back(keys[k]);
       flag |= 1u << as_bin;
-      for (std::uint32_t e = m.key_offsets[keys[k]]; e < m.key_offsets[keys[k] + 1]; ++e) {
+      const std::uint32_t begin = m.key_offsets[keys[k]], end = m.key_offsets[keys[k] + 1];
+      const std::uint32_t count = end - begin;
+      const std::uint32_t stride =
+          max_key_entries > 0 && count > static_cast<std::uint32_t>(max_key_entries)
+              ? (count + static_cast<std::uint32_t>(max_key_entries) - 1) / static_cast<std::uint32_t>(max_key_entries)
+              : 1;
+      const float weight = static_cast<float>(stride);
+      for (std::uint32_t e = begin + static_cast<std::uint32_t>((i + r) % stride); e < end; e += stride) {
         float theta = alpha_s - m.entries[e].alpha;
         if (theta < 0) theta += static_cast<float>(2 * kPi);
         const int bin = std::min(na - 1, static_cast<int>(theta * inv_a));
-        ++s->accumulator[static_cast<std::size_t>(m.entries[e].ref) * na + bin];
+        s->accumulator[static_cast<std::size_t>(m.entries[e].ref) * na + bin] += weight;
       }
-      cast += m.key_offsets[keys[k] + 1] - m.key_offsets[keys[k]];
+      cast += (count + stride - 1) / stride;
     }
   }
   for (std::uint32_t k : s->touched) s->flags[k] = 0;
@@ -368,7 +387,7 @@ std::vector<PpfHypothesis> MatchPpf(const PpfModel& m, const std::vector<Eigen::
   std::vector<VoteScratch> scratch(ParallelWorkers(refs.size(), o.threads));
   if (!m.points.empty()) {
     ParallelForWorkers(refs.size(), o.threads, [&](std::size_t w, std::size_t k) {
-      peaks[k] = VoteOneReference(m, pts, nrm, refs[k], o.spread, &scratch[w], &cast[k]);
+      peaks[k] = VoteOneReference(m, pts, nrm, refs[k], o.spread, o.max_key_entries, &scratch[w], &cast[k]);
     });
   }
   const auto t1 = std::chrono::steady_clock::now();

@@ -7,7 +7,7 @@
 // Model: area-weighted dense samples of the mesh with interpolated normals, then
 // normal-aware voxel subsampling (Vidal: within one voxel of edge d = sampling_rel x
 // diameter, points whose normals differ by more than `normal_cluster_deg` stay apart).
-// Every ordered pair within the diameter gives F = (|d|, angle(n1, d), angle(n2, d),
+// Every ordered pair within the diameter (optionally not the coplanar ones) gives F = (|d|, angle(n1, d), angle(n2, d),
 // angle(n1, n2)), quantised with distance step distance_rel x diameter and angle step
 // 2 pi / num_angles; the table maps the key to (reference point, alpha_m).
 // Match: per scene reference point (every ref_step-th sampled scene point), every scene
@@ -41,6 +41,10 @@ struct PpfTrainOptions {
   double distance_rel = 0.05;       // feature distance step / diameter (Drost: 0.05)
   int num_angles = 30;              // angle bins over 2 pi (Drost: 30, 12 deg)
   double normal_cluster_deg = 30;   // Vidal's normal-aware sampling; >= 180 disables it
+  // Leave out coplanar pairs (normals within one angle bin, both perpendicular to d
+  // within half a bin): on box faces they are most of the table, carry only the
+  // plane's orientation and make voting seconds per object. Not in Drost or Vidal.
+  bool skip_coplanar = true;
 };
 
 struct PpfEntry {
@@ -81,6 +85,10 @@ bool LoadPpfModel(const std::filesystem::path& file, PpfModel* model);
 struct PpfMatchOptions {
   int ref_step = 5;                   // every k-th scene point is a reference (Drost: 1/5)
   bool spread = true;                 // Vidal's neighbour spreading of the keys
+  // A key with more entries votes with every k-th (k = ceil(entries / cap), offset
+  // rotating with the scene pair), each vote weighted k: an unbiased thinning of the
+  // planar-surface keys that dominate the cost. 0: all entries (Drost). Not in the papers.
+  int max_key_entries = 256;
   double cluster_distance_rel = 0.1;  // pose clustering, x diameter (Drost: 1/10)
   double cluster_angle_deg = 12;      // pose clustering (Drost: the angle step)
   int max_clusters = 20;              // clusters returned, best first

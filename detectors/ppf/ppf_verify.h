@@ -38,13 +38,14 @@ struct Verified {
 };
 
 struct VerifyStats {
-  double icp_runs = 0, icp_residual_m = 0, time_rescore_s = 0, time_icp_s = 0;
+  // icp_residual: sum of OpenCV's ICP residuals below 1 (it reports ~1e9 for failed runs), over icp_converged.
+  double icp_runs = 0, icp_converged = 0, icp_residual = 0, time_rescore_s = 0, time_icp_s = 0;
 };
 
 // ICP of `m`'s camera-facing points at `start` onto the scene points within 0.75 x
 // diameter of their mean. False when either side has fewer than 6 points or ICP fails.
 bool RefineIcp(const PpfModel& m, const SceneCloud& scene, const Eigen::Isometry3d& start, const VerifyOptions& o,
-               Eigen::Isometry3d* refined, double* residual_m);
+               Eigen::Isometry3d* refined, double* residual);
 
 // The first o.clusters hypotheses re-scored, the best o.icp_candidates refined by ICP
 // (kept when the score does not drop), then the separated (> diameter / 2) top_n with

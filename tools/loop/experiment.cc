@@ -145,12 +145,18 @@ ExperimentArm ParseArm(const JsonObject& f, const ArmDefaults& d, const std::str
   } catch (const std::exception& e) {
     FailAt(f, "scene", std::string("the patched preset is invalid: ") + e.what());
   }
-  a.params = d.params;
+  a.detector = StringOr(f, "detector", detector);
+  try {
+    FindDetector(a.detector);
+  } catch (const std::exception& e) {
+    FailAt(f, "detector", e.what());
+  }
+  a.params = a.detector == detector ? d.params : json::object();
   a.params.merge_patch(ObjectOr(f, "params"));
   a.sensor = StringOr(f, "sensor", d.sensor);
   a.scenes = static_cast<int>(IntOr(f, "scenes", d.scenes, 1, 1000000));
   // The cheap validity test: the parameters parse and the detector can be made.
-  if (const std::string problem = ValidityProblem(detector, a.params.dump()); !problem.empty()) {
+  if (const std::string problem = ValidityProblem(a.detector, a.params.dump()); !problem.empty()) {
     FailAt(f, "params", problem);
   }
   if (!a.sensor.empty()) {
@@ -169,7 +175,7 @@ void ParseArms(const JsonObject& top, const ArmDefaults& d, Experiment& x) {
   if (n == 0) arms.Fail("needs at least one arm");
   std::set<std::string> ids;
   for (std::size_t i = 0; i < n; ++i) {
-    const JsonObject f(arms.At(i), {"id", "label", "preset", "scene", "params", "sensor", "scenes"});
+    const JsonObject f(arms.At(i), {"id", "label", "detector", "preset", "scene", "params", "sensor", "scenes"});
     x.arms.push_back(ParseArm(f, d, x.detector, ids));
   }
 }
@@ -276,13 +282,13 @@ json RunArm(RunContext& c, const ExperimentArm& a, int k) {
   const std::string images_key = Sha1Hex(CanonicalJson(a.preset_json.dump()) + "|" + a.sensor + "|" +
                                          std::to_string(a.scenes) + "|" + std::to_string(run_seed));
   const std::string run_key =
-      Sha1Hex(images_key + "|" + x.detector + "|" + params_text + "|" + (x.vsd ? "vsd" : "novsd"));
+      Sha1Hex(images_key + "|" + a.detector + "|" + params_text + "|" + (x.vsd ? "vsd" : "novsd"));
   const fs::path run = c.o.out / a.id / RunName(k);
   if (std::optional<json> kept = KeptRun(c, run, run_key, images_key, a.scenes)) return *kept;
   if (fs::exists(run)) fs::remove_all(run);
   ClosedLoopOptions o;
   o.preset = a.preset;
-  o.detector = x.detector;
+  o.detector = a.detector;
   o.params_text = params_text;
   o.scenes = a.scenes;
   o.seed = run_seed;
@@ -312,7 +318,7 @@ json RunArm(RunContext& c, const ExperimentArm& a, int k) {
 
 // One arm's runs (the columns' values) and their statistics.
 json PoolArm(const Experiment& x, const ExperimentArm& a, const std::vector<json>& all) {
-  json arm = {{"id", a.id}, {"label", a.label}, {"preset", a.preset.name}, {"params", a.params},
+  json arm = {{"id", a.id}, {"label", a.label}, {"detector", a.detector}, {"preset", a.preset.name}, {"params", a.params},
               {"scenes", a.scenes}, {"sensor", a.sensor}};
   json runs_out = json::array();
   for (int k = 0; k < x.runs; ++k) {

@@ -44,7 +44,8 @@ struct ExperimentArm {
   nlohmann::json preset_json;  // after the merge patch
   std::string preset_source;
   ScenePreset preset;
-  nlohmann::json params;  // merged
+  std::string detector;   // the experiment's, or the arm's own (issue 16: one arm per baseline)
+  nlohmann::json params;  // merged (over {} when the arm names another detector)
   std::string sensor;     // empty: each camera's own
   int scenes = 0;
 };
