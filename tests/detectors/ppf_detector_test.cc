@@ -7,8 +7,6 @@
 #include <iostream>
 
 #include "core/random.h"
-#include "sim/bop_dataset.h"
-#include <cstdlib>
 #include "detectors/detector.h"
 #include "detectors/ppf/ppf_detector.h"
 #include "detectors/ppf/ppf_model.h"
@@ -167,41 +165,4 @@ TEST(PpfDetector, CacheIsReusedAndRebuiltOnChangedParameter) {
 }
 
 }  // namespace
-}  // namespace testbed
-namespace testbed {
-TEST(PpfScratch, Profile) {
-  const char* ds = std::getenv("PPF_DS");
-  if (!ds) GTEST_SKIP();
-  const ModelLibrary full = ModelLibrary::Builtin();
-  ModelLibrary lib;
-  for (int id : {1, 2, 3, 5, 7, 10, 12, 15}) lib.Add(*full.Get(id));
-  TrainingRenderOptions ro;
-  ro.cache_root = "/tmp/base_cache";
-  TrainingRenderer trainer(lib, ro);
-  auto det = MakeDetector(std::getenv("PPF_DET"), std::getenv("PPF_PARAMS"));
-  det->Train(lib, trainer);
-  BopReader reader(ds);
-  const BopScene sc = reader.LoadScene("test", 0);
-  const Detections d = det->Detect(Capture::FromBop(reader, sc, 0));
-  std::printf("%zu detections\n%s\n", d.detections.size(), det->StatisticsJson().c_str());
-  for (const Detection& x : d.detections) std::printf("obj %d score %.3f\n", x.obj_id, x.score);
-}
-
-TEST(PpfScratch, KeyStats) {
-  if (!std::getenv("PPF_KEYS")) GTEST_SKIP();
-  const ModelLibrary full = ModelLibrary::Builtin();
-  for (int id : {1, 2, 3, 5, 7, 10, 12, 15}) {
-    const auto model = full.Get(id);
-    const ppf::PpfModel m = ppf::TrainPpfModel(id, model->mesh, model->info.diameter, {});
-    std::uint32_t mx = 0;
-    double sq = 0;
-    for (std::size_t k = 0; k + 1 < m.key_offsets.size(); ++k) {
-      const std::uint32_t c = m.key_offsets[k + 1] - m.key_offsets[k];
-      mx = std::max(mx, c);
-      sq += double(c) * c;
-    }
-    std::printf("id %d diam %.3f points %zu entries %zu max/key %u weighted-mean %.0f\n", id, model->info.diameter,
-                m.points.size(), m.entries.size(), mx, sq / m.entries.size());
-  }
-}
 }  // namespace testbed
