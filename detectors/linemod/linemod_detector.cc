@@ -328,14 +328,7 @@ Detections LinemodDetector::Detect(const Capture& capture) const {
     call.hypotheses += hyps[k], call.icp_runs += vs[k].icp_runs, call.icp_residual += vs[k].icp_residual;
     call.icp_converged += vs[k].icp_converged;
     call.time_rescore_s += vs[k].time_rescore_s, call.time_icp_s += vs[k].time_icp_s;
-    for (const ppf::Verified& v : found[k]) {
-      Detection d;
-      d.obj_id = ids[k];
-      d.score = v.rescore.score;
-      d.cam_from_obj = v.cam_from_obj;
-      d.sensor = image.camera;
-      out.detections.push_back(d);
-    }
+    ppf::AppendDetections(found[k], ids[k], image.camera, &out);
   }
   call.detections = static_cast<double>(out.detections.size());
   call.time_total_s = Seconds(t0);

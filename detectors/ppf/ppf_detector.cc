@@ -419,14 +419,7 @@ Detections PpfDetector::Detect(const Capture& capture) const {
     call.time_cluster_s += p.time_cluster_s, call.time_rescore_s += vs[k].time_rescore_s;
     call.time_icp_s += vs[k].time_icp_s, call.icp_runs += vs[k].icp_runs, call.icp_residual += vs[k].icp_residual;
     call.icp_converged += vs[k].icp_converged;
-    for (const Verified& v : found[k]) {
-      Detection d;
-      d.obj_id = m.models[k].obj_id;
-      d.score = v.rescore.score;
-      d.cam_from_obj = v.cam_from_obj;
-      d.sensor = image.camera;
-      out.detections.push_back(d);
-    }
+    ppf::AppendDetections(found[k], m.models[k].obj_id, image.camera, &out);
   }
   call.detections = static_cast<double>(out.detections.size());
   call.time_total_s = Seconds(t0);

@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 #include <vector>
 
+#include "detectors/detector.h"
 #include "detectors/ppf/ppf_model.h"
 #include "sim/frame.h"
 
@@ -52,6 +53,19 @@ bool RefineIcp(const PpfModel& m, const SceneCloud& scene, const Eigen::Isometry
 // score >= o.score_threshold, best first.
 std::vector<Verified> Verify(const PpfModel& m, const std::vector<Eigen::Isometry3d>& hypotheses,
                              const SceneCloud& scene, const VerifyOptions& o, VerifyStats* stats);
+
+// One Detection per verified pose of model `obj_id` (score: the re-score), seen by `camera`.
+inline void AppendDetections(const std::vector<Verified>& found, int obj_id, const std::string& camera,
+                             Detections* out) {
+  for (const Verified& v : found) {
+    Detection d;
+    d.obj_id = obj_id;
+    d.score = v.rescore.score;
+    d.cam_from_obj = v.cam_from_obj;
+    d.sensor = camera;
+    out->detections.push_back(d);
+  }
+}
 
 }  // namespace ppf
 }  // namespace testbed
