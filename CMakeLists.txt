@@ -23,6 +23,14 @@ if(CCACHE_PROGRAM)
   set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
 endif()
 
+# lld links a PCL-heavy test in 0.5 s of CPU where GNU ld takes 10 s; with about 100 test
+# executables that is minutes of a cold build. GNU ld stays the fallback.
+include(CheckLinkerFlag)
+check_linker_flag(CXX "-fuse-ld=lld" TESTBED_HAVE_LLD)
+if(TESTBED_HAVE_LLD)
+  add_link_options(-fuse-ld=lld)
+endif()
+
 option(TESTBED_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(TESTBED_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
 

@@ -4,6 +4,7 @@
 set -euo pipefail
 PKGS=(
   build-essential cmake pkg-config ccache git time
+  lld                                 # fast linker (about 100 test executables)
   libembree-dev libtbb-dev            # ray casting (sim)
   libopencv-dev libopencv-contrib-dev # images, features (sim, detectors)
   libpng-dev                          # PNG decoding with quiet errors (models/image_decode)
