@@ -4,6 +4,25 @@ target_include_directories(testbed_test_paths PUBLIC ${CMAKE_SOURCE_DIR})
 target_compile_definitions(testbed_test_paths PRIVATE
   TESTBED_SOURCE_DIR_VALUE="${CMAKE_SOURCE_DIR}" TESTBED_BIN_DIR_VALUE="${CMAKE_BINARY_DIR}/bin")
 
+# One precompiled header for every test: GoogleTest, nlohmann/json, Eigen and OpenCV's core
+# are parsed once for the ~100 test executables, not once in each (a third of a test's
+# compile time in CI's cold build). The tests still include what they use.
+add_executable(testbed_test_pch pch_host.cc)
+target_link_libraries(testbed_test_pch PRIVATE GTest::gtest GTest::gtest_main opencv_core
+                      nlohmann_json::nlohmann_json Eigen3::Eigen)
+set(testbed_test_pch_headers <gtest/gtest.h> <nlohmann/json.hpp> <opencv2/core.hpp> <Eigen/Dense>
+    <Eigen/Geometry>)
+target_precompile_headers(testbed_test_pch PRIVATE ${testbed_test_pch_headers})
+# The detectors' tests compile with PCL's usage requirements (-fPIC, Qt and Boost defines),
+# which a header precompiled without them does not match: they get their own.
+add_executable(testbed_test_pch_pcl pch_host.cc)
+target_link_libraries(testbed_test_pch_pcl PRIVATE GTest::gtest GTest::gtest_main opencv_core
+                      nlohmann_json::nlohmann_json Eigen3::Eigen ${PCL_LIBRARIES})
+target_include_directories(testbed_test_pch_pcl SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_precompile_headers(testbed_test_pch_pcl PRIVATE ${testbed_test_pch_headers})
+set_target_properties(testbed_test_pch testbed_test_pch_pcl PROPERTIES
+                      RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+
 # One GoogleTest executable per *_test.cc file; each module folder links its library.
 # Extra arguments are system include folders (PCL's, for the detectors' tests). A test
 # named *_cli_test runs the testbed binary, so it builds it first.
@@ -12,6 +31,11 @@ function(testbed_add_tests folder libs)
   foreach(src ${srcs})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
+    if(ARGN)
+      target_precompile_headers(${name} REUSE_FROM testbed_test_pch_pcl)
+    else()
+      target_precompile_headers(${name} REUSE_FROM testbed_test_pch)
+    endif()
     target_link_libraries(${name} PRIVATE ${libs} testbed_test_paths GTest::gtest GTest::gtest_main)
     set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
     if(ARGN)

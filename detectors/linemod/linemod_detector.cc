@@ -21,7 +21,8 @@
 namespace testbed {
 
 const std::vector<ParamSpec>& LinemodParamSpecs() {
-  static const std::vector<ParamSpec> specs = {
+  static const std::vector<ParamSpec> specs = [] {
+    std::vector<ParamSpec> s = {
       ParamSpec::Int("views", 162, "training views per object on the upper view sphere (templates)", 1, 100000),
       ParamSpec::Number("view_distance_m", 0.8, "training view distance, metres (LINEMOD templates are scale-specific)", 0.05, 20),
       ParamSpec::String("modalities", "color+depth", "color+depth | color | depth: ColorGradient and / or DepthNormal"),
@@ -33,17 +34,12 @@ const std::vector<ParamSpec>& LinemodParamSpecs() {
       ParamSpec::Number("model_sampling_rel", 0.03, "model points for re-scoring and ICP: voxel / diameter", 0.005, 0.5),
       ParamSpec::Int("scene_stride_px", 2, "depth pixel stride of the ICP scene cloud", 1, 16),
       ParamSpec::Number("table_margin_m", 0.005, "ICP scene: drop points below this world height; 0 keeps them", 0, 0.1),
-      ParamSpec::Int("icp_candidates", 3, "best re-scored matches per object refined by ICP (0: no ICP)", 0, 1000),
-      ParamSpec::Int("icp_iterations", 50, "OpenCV ICP iterations per level", 1, 10000),
-      ParamSpec::Int("icp_levels", 3, "OpenCV ICP pyramid levels", 1, 10),
-      ParamSpec::Number("icp_tolerance", 0.005, "OpenCV ICP relative residual change that stops it", 1e-6, 1),
-      ParamSpec::Number("rescore_tau_rel", 0.03, "re-scoring: depth agreement threshold / diameter", 0.001, 1),
-      ParamSpec::Number("rescore_normal_deg", 25, "re-scoring: an inlier's observed normal within this angle of the model's, degrees", 0, 180),
-      ParamSpec::Number("score_threshold", 0.45, "keep poses whose score (inliers - violations) / facing points is at least this", -1, 1),
-      ParamSpec::Int("top_n", 1, "poses per object at most", 1, 100),
-      ParamSpec::Bool("cache", true, "load / store the templates under CacheRoot()/linemod/SHA-1"),
-      ParamSpec::Int("threads", 0, "threads per Detect (0 = all cores); results do not depend on it", 0, 1024),
-  };
+    };
+    for (ParamSpec& v : ppf::VerifyParamSpecs()) s.push_back(std::move(v));
+    s.push_back(ParamSpec::Bool("cache", true, "load / store the templates under CacheRoot()/linemod/SHA-1"));
+    s.push_back(ParamSpec::Int("threads", 0, "threads per Detect (0 = all cores); results do not depend on it", 0, 1024));
+    return s;
+  }();
   return specs;
 }
 
@@ -228,15 +224,7 @@ LinemodDetector::LinemodDetector(DetectorParams params) : params_(std::move(para
   m.sampling_rel = p.Number("model_sampling_rel");
   m.stride = static_cast<int>(p.Int("scene_stride_px"));
   m.table_margin_m = p.Number("table_margin_m");
-  m.verify.clusters = m.matches_per_object;
-  m.verify.icp_candidates = static_cast<int>(p.Int("icp_candidates"));
-  m.verify.icp_iterations = static_cast<int>(p.Int("icp_iterations"));
-  m.verify.icp_levels = static_cast<int>(p.Int("icp_levels"));
-  m.verify.icp_tolerance = p.Number("icp_tolerance");
-  m.verify.tau_rel = p.Number("rescore_tau_rel");
-  m.verify.score_threshold = p.Number("score_threshold");
-  m.verify.max_normal_deg = p.Number("rescore_normal_deg");
-  m.verify.top_n = static_cast<int>(p.Int("top_n"));
+  m.verify = ppf::VerifyOptionsFrom(p, m.matches_per_object);
   m.cache = p.Bool("cache");
   m.threads = static_cast<int>(p.Int("threads"));
 }

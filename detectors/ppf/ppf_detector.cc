@@ -22,7 +22,7 @@ namespace testbed {
 namespace {
 
 std::vector<ParamSpec> CommonSpecs() {
-  return {
+  std::vector<ParamSpec> s = {
       ParamSpec::Number("sampling_rel", 0.05, "model (and scene) sampling step / model diameter (Drost: 0.05)", 0.01, 0.5),
       ParamSpec::Number("distance_rel", 0.05, "feature distance step / model diameter (Drost: 0.05)", 0.01, 0.5),
       ParamSpec::Int("num_angles", 30, "angle bins over 2 pi for the features and alpha (Drost: 30 = 12 deg)", 4, 32),
@@ -31,16 +31,10 @@ std::vector<ParamSpec> CommonSpecs() {
       ParamSpec::Number("cluster_distance_rel", 0.1, "pose clustering translation threshold / diameter (Drost: 0.1)", 0.001, 1),
       ParamSpec::Number("cluster_angle_deg", 12, "pose clustering rotation threshold, degrees (Drost: the angle step)", 0.1, 180),
       ParamSpec::Int("clusters", 20, "best pose clusters per object that are re-scored", 1, 10000),
-      ParamSpec::Int("icp_candidates", 3, "best re-scored clusters per object refined by ICP (0: no ICP)", 0, 1000),
-      ParamSpec::Int("icp_iterations", 50, "OpenCV ICP iterations per level", 1, 10000),
-      ParamSpec::Int("icp_levels", 3, "OpenCV ICP pyramid levels (issue 16: 8 levels diverge, 3 converge)", 1, 10),
-      ParamSpec::Number("icp_tolerance", 0.005, "OpenCV ICP relative residual change that stops it", 1e-6, 1),
-      ParamSpec::Number("rescore_tau_rel", 0.03, "re-scoring: depth agreement threshold / diameter", 0.001, 1),
-      ParamSpec::Number("rescore_normal_deg", 25, "re-scoring: an inlier's observed normal within this angle of the model's, degrees", 0, 180),
-      ParamSpec::Number("score_threshold", 0.45, "keep poses whose score (inliers - violations) / facing points is at least this", -1, 1),
-      ParamSpec::Int("top_n", 1, "poses per object at most (separated by half a diameter)", 1, 100),
-      ParamSpec::Int("threads", 0, "threads per Detect / Train (0 = all cores); results do not depend on it", 0, 1024),
   };
+  for (ParamSpec& v : ppf::VerifyParamSpecs()) s.push_back(std::move(v));
+  s.push_back(ParamSpec::Int("threads", 0, "threads per Detect / Train (0 = all cores); results do not depend on it", 0, 1024));
+  return s;
 }
 
 double Seconds(std::chrono::steady_clock::time_point t0) {
@@ -149,6 +143,33 @@ bool RefineIcp(const ppf::PpfModel& m, const SceneCloud& scene, const Eigen::Iso
 
 // Re-scores the hypotheses, refines the best by ICP, keeps the separated top_n that
 // pass the threshold, best first.
+std::vector<ParamSpec> VerifyParamSpecs() {
+  return {
+      ParamSpec::Int("icp_candidates", 3, "best re-scored hypotheses per object refined by ICP (0: no ICP)", 0, 1000),
+      ParamSpec::Int("icp_iterations", 50, "OpenCV ICP iterations per level", 1, 10000),
+      ParamSpec::Int("icp_levels", 3, "OpenCV ICP pyramid levels (issue 16: 8 levels diverge, 3 converge)", 1, 10),
+      ParamSpec::Number("icp_tolerance", 0.005, "OpenCV ICP relative residual change that stops it", 1e-6, 1),
+      ParamSpec::Number("rescore_tau_rel", 0.03, "re-scoring: depth agreement threshold / diameter", 0.001, 1),
+      ParamSpec::Number("rescore_normal_deg", 25, "re-scoring: an inlier's observed normal within this angle of the model's, degrees", 0, 180),
+      ParamSpec::Number("score_threshold", 0.45, "keep poses whose score (inliers - violations) / facing points is at least this", -1, 1),
+      ParamSpec::Int("top_n", 1, "poses per object at most (separated by half a diameter)", 1, 100),
+  };
+}
+
+VerifyOptions VerifyOptionsFrom(const DetectorParams& p, int clusters) {
+  VerifyOptions o;
+  o.clusters = clusters;
+  o.icp_candidates = static_cast<int>(p.Int("icp_candidates"));
+  o.icp_iterations = static_cast<int>(p.Int("icp_iterations"));
+  o.icp_levels = static_cast<int>(p.Int("icp_levels"));
+  o.icp_tolerance = p.Number("icp_tolerance");
+  o.tau_rel = p.Number("rescore_tau_rel");
+  o.score_threshold = p.Number("score_threshold");
+  o.max_normal_deg = p.Number("rescore_normal_deg");
+  o.top_n = static_cast<int>(p.Int("top_n"));
+  return o;
+}
+
 std::vector<Verified> Verify(const ppf::PpfModel& m, const std::vector<Eigen::Isometry3d>& hyps,
                              const SceneCloud& scene, const VerifyOptions& o, VerifyStats* st) {
   const double tau = o.tau_rel * m.diameter_m;
@@ -246,15 +267,8 @@ PpfDetector::PpfDetector(DetectorParams params, bool opencv) : params_(std::move
   m.table_margin_m = p.Number("table_margin_m");
   m.match.cluster_distance_rel = p.Number("cluster_distance_rel");
   m.match.cluster_angle_deg = p.Number("cluster_angle_deg");
-  m.match.max_clusters = m.verify.clusters = static_cast<int>(p.Int("clusters"));
-  m.verify.icp_candidates = static_cast<int>(p.Int("icp_candidates"));
-  m.verify.icp_iterations = static_cast<int>(p.Int("icp_iterations"));
-  m.verify.icp_levels = static_cast<int>(p.Int("icp_levels"));
-  m.verify.icp_tolerance = p.Number("icp_tolerance");
-  m.verify.tau_rel = p.Number("rescore_tau_rel");
-  m.verify.score_threshold = p.Number("score_threshold");
-  m.verify.max_normal_deg = p.Number("rescore_normal_deg");
-  m.verify.top_n = static_cast<int>(p.Int("top_n"));
+  m.match.max_clusters = static_cast<int>(p.Int("clusters"));
+  m.verify = ppf::VerifyOptionsFrom(p, m.match.max_clusters);
   m.threads = static_cast<int>(p.Int("threads"));
   if (opencv) {
     m.train.normal_cluster_deg = 30;

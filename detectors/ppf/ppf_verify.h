@@ -33,6 +33,12 @@ struct VerifyOptions {
   double icp_tolerance = 0.005, tau_rel = 0.03, score_threshold = 0.45, max_normal_deg = 25;
 };
 
+// The verification's parameters, shared by the depth baselines' ParamSpecs: icp_candidates,
+// icp_iterations, icp_levels, icp_tolerance, rescore_tau_rel, rescore_normal_deg,
+// score_threshold, top_n. VerifyOptionsFrom reads them back; `clusters` is the caller's.
+std::vector<ParamSpec> VerifyParamSpecs();
+VerifyOptions VerifyOptionsFrom(const DetectorParams& p, int clusters);
+
 struct Verified {
   Eigen::Isometry3d cam_from_obj = Eigen::Isometry3d::Identity();
   RescoreResult rescore;
