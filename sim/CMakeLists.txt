@@ -5,6 +5,7 @@ add_library(testbed_sim
   bop_writer.cc          # BOP dataset writer
   bop_reader.cc          # BOP dataset reader
   bop_common.cc          # BOP JSON text, id keys, COCO RLE (shared by writer and reader)
+  png_encode.cc          # PNG encoder on libdeflate (the writer's images)
   depth_cloud.cc         # depth image to organised point cloud with normals
   occlusion_targeting.cc # layouts with targets' visib_fract in a range
   scene_stats.cc         # per-frame statistics: visibility, clutter (Canny), distances
@@ -19,8 +20,10 @@ add_library(testbed_sim
   sensor_stereo.cc       # cheap stereo depth model (faithful: stereo_matching.cc)
 )
 target_include_directories(testbed_sim PUBLIC ${CMAKE_SOURCE_DIR})
+# libdeflate: whole-buffer DEFLATE for the PNG encoder (png_encode.cc).
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 target_link_libraries(testbed_sim
   PUBLIC testbed_models testbed_scenes opencv_core
-  PRIVATE embree TBB::tbb PkgConfig::OSMESA nlohmann_json::nlohmann_json
+  PRIVATE embree TBB::tbb PkgConfig::OSMESA PkgConfig::LIBDEFLATE nlohmann_json::nlohmann_json
           opencv_imgproc opencv_imgcodecs opencv_calib3d Threads::Threads)
 

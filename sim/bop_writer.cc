@@ -15,11 +15,12 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <tbb/parallel_for.h>
 
+#include "core/parallel.h"
 #include "models/model_io.h"
 #include "sim/bop_common.h"
 #include "sim/bop_dataset.h"
+#include "sim/png_encode.h"
 
 namespace testbed {
 
@@ -39,6 +40,13 @@ void WriteImage(const fs::path& path, const cv::Mat& image, const std::vector<in
   }
   if (!ok) throw std::runtime_error(path.string() + ": image write failed");
 }
+
+// The PNG settings of each kind of image: one filter per kind (rgb: Sub, depth: Up, both
+// smaller than cv::imwrite's files at level 1 on rendered frames), masks and label images
+// unfiltered with zlib's run-length strategy (they are runs of equal bytes).
+PngEncodeOptions RgbPng(int level) { return {level, PngFilter::kSub, false}; }
+PngEncodeOptions DepthPng(int level) { return {level, PngFilter::kUp, false}; }
+PngEncodeOptions LabelPng(int level) { return {level, PngFilter::kNone, true}; }
 
 // COCO box of a mask ([x, y, w, h] with +1, BOP's pycoco_utils.bbox_from_binary_mask).
 std::array<int, 4> CocoBox(const cv::Mat& mask) {
@@ -154,7 +162,6 @@ struct SceneWriter::Impl {
   std::map<std::pair<int, int>, int> target_counts;  // (im_id, obj_id) -> count
   bool finished = false;
 
-  std::vector<int> PngParams() const { return {cv::IMWRITE_PNG_COMPRESSION, options.png_compression}; }
 
   // AddFrame / AddSensorFrame (sensor may be null): CheckFrame, the records and image
   // jobs of the frame, the jobs run in parallel, then Commit.
@@ -220,7 +227,7 @@ void SceneWriter::Impl::CheckFrame(int im_id, const Frame& frame, const Scene& s
 
 void SceneWriter::Impl::AddImageJobs(const std::string& name, const std::string& rgb_rel,
                                      const Frame& frame, Jobs& jobs) const {
-  const std::vector<int> png = PngParams();
+  const int level = options.png_compression;
   if (!frame.image.color.empty()) {
     const fs::path p = partial_dir / rgb_rel;
     const cv::Mat color = frame.image.color;
@@ -228,14 +235,14 @@ void SceneWriter::Impl::AddImageJobs(const std::string& name, const std::string&
       const std::vector<int> jpg = {cv::IMWRITE_JPEG_QUALITY, options.jpg_quality};
       jobs.push_back([p, color, jpg] { WriteImage(p, color, jpg); });
     } else {
-      jobs.push_back([p, color, png] { WriteImage(p, color, png); });
+      jobs.push_back([p, color, level] { WritePngFile(p, color, RgbPng(level)); });
     }
   }
   if (!frame.image.depth.empty()) {
     const fs::path p = partial_dir / "depth" / (name + ".png");
     const cv::Mat depth = frame.image.depth;
     const double depth_scale = options.depth_scale;
-    jobs.push_back([p, depth, depth_scale, png] { WriteImage(p, DepthToPng16(depth, depth_scale), png); });
+    jobs.push_back([p, depth, depth_scale, level] { WritePngFile(p, DepthToPng16(depth, depth_scale), DepthPng(level)); });
   }
 }
 
@@ -265,11 +272,11 @@ void SceneWriter::Impl::AddInstance(std::size_t k, int im_id, const std::string&
   }
   cv::Mat full = g.mask.empty() ? visib : g.mask;
   if (options.write_masks) {
-    const std::vector<int> png = PngParams();
+    const int level = options.png_compression;
     const std::string mname = name + "_" + Im6(static_cast<int>(k)) + ".png";
     const fs::path pm = partial_dir / "mask" / mname, pv = partial_dir / "mask_visib" / mname;
-    jobs.push_back([pm, full, png] { WriteImage(pm, cv::Mat(full != 0), png); });  // 0/255
-    jobs.push_back([pv, visib, png] { WriteImage(pv, cv::Mat(visib != 0), png); });
+    jobs.push_back([pm, full, level] { WritePngFile(pm, cv::Mat(full != 0), LabelPng(level)); });  // 0/255
+    jobs.push_back([pv, visib, level] { WritePngFile(pv, cv::Mat(visib != 0), LabelPng(level)); });
   }
   // COCO annotation, as bop_toolkit's calc_gt_coco.py (amodal box from the mask).
   const int area = cv::countNonZero(visib);
@@ -294,13 +301,13 @@ void SceneWriter::Impl::AddInstance(std::size_t k, int im_id, const std::string&
 void SceneWriter::Impl::AddSensorLayers(const std::string& name, const Frame& frame,
                                         const SensorFrame& sensor, FrameRecords& rec,
                                         Jobs& jobs) const {
-  const std::vector<int> png = PngParams();
+  const int level = options.png_compression;
   if (!sensor.invalid_reason.empty()) {
     std::error_code ec;
     fs::create_directories(partial_dir / "depth_invalid", ec);
     const fs::path p = partial_dir / "depth_invalid" / (name + ".png");
     const cv::Mat reason = sensor.invalid_reason;
-    jobs.push_back([p, reason, png] { WriteImage(p, reason, png); });
+    jobs.push_back([p, reason, level] { WritePngFile(p, reason, LabelPng(level)); });
     rec.invalid_counts = InvalidCounts(reason);
   }
   if (!sensor.depth_exact.empty() && !frame.image.depth.empty() &&
@@ -310,7 +317,7 @@ void SceneWriter::Impl::AddSensorLayers(const std::string& name, const Frame& fr
     const fs::path p = partial_dir / "depth_exact" / (name + ".png");
     const cv::Mat exact = sensor.depth_exact;
     const double depth_scale = options.depth_scale;
-    jobs.push_back([p, exact, depth_scale, png] { WriteImage(p, DepthToPng16(exact, depth_scale), png); });
+    jobs.push_back([p, exact, depth_scale, level] { WritePngFile(p, DepthToPng16(exact, depth_scale), DepthPng(level)); });
   }
 }
 
@@ -349,9 +356,9 @@ void SceneWriter::Impl::Add(int im_id, const Frame& frame, const Scene& scene,
     AddInstance(k, im_id, name, frame, scene, rec, jobs);
   }
   if (sensor) AddSensorLayers(name, frame, *sensor, rec, jobs);
-  // Encode and write every image of the frame in parallel (TBB rethrows the first
-  // failure, e.g. an I/O error, here; nothing is committed then).
-  tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t i) { jobs[i](); });
+  // Encode and write every image of the frame in parallel (the first failure, e.g. an I/O
+  // error, is rethrown here; nothing is committed then).
+  ParallelFor(jobs.size(), 0, [&](std::size_t i) { jobs[i](); });
   Commit(im_id, rec, scene);
 }
 

@@ -14,6 +14,8 @@
 #include <sstream>
 
 #include "core/random.h"
+#include "models/image_decode.h"
+#include "sim/png_encode.h"
 #include "sim/renderer.h"
 #include "tests/test_util.h"
 
@@ -554,7 +556,8 @@ TEST(BopDataset, MalformedFilesNameFileFieldAndConstraint) {
   if (!std::getenv("BOP_TEST_KEEP")) fs::remove_all(root);
 }
 
-// Measures PNG compression levels on a rendered frame (the default is level 1).
+// Measures PNG compression levels of the writer's encoder on a rendered frame (the
+// default is level 1).
 TEST(BopDataset, PngCompressionLevelsTradeSizeForTime) {
   const ModelLibrary lib = TestLibrary();
   Scene scene = TestScene(7);
@@ -573,11 +576,11 @@ TEST(BopDataset, PngCompressionLevelsTradeSizeForTime) {
   f.image.depth.convertTo(d16, CV_16U, 10000.0);
   std::size_t prev_size = SIZE_MAX;
   for (int level : {0, 1, 3, 6, 9}) {
-    std::vector<unsigned char> rgb, depth;
+    std::vector<std::uint8_t> rgb, depth;
     const auto t0 = std::chrono::steady_clock::now();
     for (int rep = 0; rep < 3; ++rep) {
-      cv::imencode(".png", f.image.color, rgb, {cv::IMWRITE_PNG_COMPRESSION, level});
-      cv::imencode(".png", d16, depth, {cv::IMWRITE_PNG_COMPRESSION, level});
+      rgb = EncodePng(f.image.color, {level, PngFilter::kSub, false});
+      depth = EncodePng(d16, {level, PngFilter::kUp, false});
     }
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / 3;
@@ -600,6 +603,68 @@ TEST(BopDataset, OptionsAreValidated) {
   EXPECT_FALSE(o.IsValid(&err));
   EXPECT_NE(err.find("depth_scale"), std::string::npos);
   EXPECT_THROW(BopWriter(TempDir("opts"), o), std::invalid_argument);
+}
+
+// The writer's PNGs (libdeflate / run-length, sim/png_encode.h) decode to exactly what the
+// files cv::imwrite wrote before decode to: rgb, 16-bit depth, depth_exact, masks and
+// depth_invalid, read back with the project's reader.
+TEST(BopDataset, WrittenPngsDecodeAsImwriteFiles) {
+  const ModelLibrary lib = TestLibrary();
+  const Scene scene = TestScene(4);
+  const std::vector<Frame> frames = RenderFrames(lib, scene);
+  const fs::path root = TempDir("png_before_after");
+  BopWriterOptions opt;
+  BopWriter w(root, opt);
+  w.WriteCamera(scene.cameras[0].intrinsics, opt.depth_scale);
+  SceneWriter sw = w.BeginScene("test", 0);
+  SensorFrame sf;
+  sf.frame = frames[0];
+  sf.depth_exact = frames[0].image.depth.clone();
+  sf.frame.image.depth = frames[0].image.depth * 1.01;  // "measured": differs, so depth_exact/ is written
+  sf.invalid_reason = cv::Mat(sf.frame.image.depth.size(), CV_8U);
+  RandomStream rng(6);
+  for (int y = 0; y < sf.invalid_reason.rows; ++y) {
+    for (int x = 0; x < sf.invalid_reason.cols; ++x) {
+      sf.invalid_reason.at<std::uint8_t>(y, x) = sf.frame.image.depth.at<float>(y, x) > 0 ? 0 : static_cast<std::uint8_t>(rng.UniformInt(1, 4));
+    }
+  }
+  sw.AddSensorFrame(0, sf, scene);
+  const fs::path dir = sw.PartialDir();
+  // What the old writer handed cv::imwrite: depth_mm / depth_scale rounded, 0 invalid.
+  const auto depth16 = [&](const cv::Mat& depth_m) {
+    cv::Mat d(depth_m.size(), CV_16U);
+    for (int y = 0; y < d.rows; ++y) {
+      for (int x = 0; x < d.cols; ++x) {
+        const float z = depth_m.at<float>(y, x);
+        d.at<std::uint16_t>(y, x) = z > 0 ? static_cast<std::uint16_t>(std::min(65535.0, std::round(z * 1000.0 / opt.depth_scale))) : 0;
+      }
+    }
+    return d;
+  };
+  const auto expect_same = [&](const fs::path& file, const cv::Mat& before_input) {
+    std::vector<unsigned char> before;
+    ASSERT_TRUE(cv::imencode(".png", before_input, before, {cv::IMWRITE_PNG_COMPRESSION, opt.png_compression}));
+    const cv::Mat old_pixels = DecodeImage(before.data(), before.size(), cv::IMREAD_UNCHANGED, "before");
+    const cv::Mat new_pixels = ReadImageFile(file, cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(new_pixels.type(), old_pixels.type()) << file;
+    ASSERT_EQ(new_pixels.size(), old_pixels.size()) << file;
+    EXPECT_EQ(cv::norm(new_pixels, old_pixels, cv::NORM_INF), 0.0) << file;
+  };
+  expect_same(dir / "rgb" / "000000.png", sf.frame.image.color);
+  expect_same(dir / "depth" / "000000.png", depth16(sf.frame.image.depth));
+  expect_same(dir / "depth_exact" / "000000.png", depth16(sf.depth_exact));
+  expect_same(dir / "depth_invalid" / "000000.png", sf.invalid_reason);
+  int masks = 0;
+  for (std::size_t k = 0; k < sf.frame.gt.instances.size(); ++k) {
+    const InstanceGt& g = sf.frame.gt.instances[k];
+    const std::string name = "000000_" + std::string(6 - std::to_string(k).size(), '0') + std::to_string(k) + ".png";
+    expect_same(dir / "mask" / name, cv::Mat(g.mask != 0));
+    expect_same(dir / "mask_visib" / name, cv::Mat(g.mask_visib != 0));
+    masks += cv::countNonZero(g.mask_visib) > 0;
+  }
+  EXPECT_GT(masks, 2);
+  sw.Finish();
+  fs::remove_all(root);
 }
 
 TEST(BopDataset, JpgRgbOption) {
