@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <stdexcept>
@@ -175,25 +176,52 @@ std::vector<int> ModelIdsOnDisk(const fs::path& root) {
 
 // ------------------------------------------------------------------ RLE
 
+namespace {
+
+// First index in [i, n) whose byte is non-zero (n if none), 8 bytes at a time.
+std::size_t FindNonZeroByte(const std::uint8_t* p, std::size_t i, std::size_t n) {
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t v;
+    std::memcpy(&v, p + i, 8);
+    if (v != 0) break;
+  }
+  while (i < n && p[i] == 0) ++i;
+  return i;
+}
+
+// First index in [i, n) whose byte is zero (n if none), 8 bytes at a time.
+std::size_t FindZeroByte(const std::uint8_t* p, std::size_t i, std::size_t n) {
+  constexpr std::uint64_t kOnes = 0x0101010101010101ull, kHighs = 0x8080808080808080ull;
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t v;
+    std::memcpy(&v, p + i, 8);
+    if (((v - kOnes) & ~v & kHighs) != 0) break;  // some byte of v is zero
+  }
+  while (i < n && p[i] != 0) ++i;
+  return i;
+}
+
+}  // namespace
+
 CocoRle EncodeRle(const cv::Mat& mask) {
   CV_Assert(mask.type() == CV_8U);
   CocoRle rle;
   rle.height = mask.rows;
   rle.width = mask.cols;
-  bool last = false;  // runs start with zeros
-  int run = 0;
-  for (int x = 0; x < mask.cols; ++x) {
-    for (int y = 0; y < mask.rows; ++y) {
-      const bool v = mask.at<std::uint8_t>(y, x) != 0;
-      if (v != last) {
-        rle.counts.push_back(run);
-        run = 0;
-        last = v;
-      }
-      ++run;
-    }
+  if (mask.empty()) return rle;
+  // Column-major runs: the columns of `mask` are the rows of its transpose.
+  cv::Mat columns;
+  cv::transpose(mask, columns);
+  const std::uint8_t* p = columns.ptr<std::uint8_t>(0);  // continuous
+  const std::size_t n = columns.total();
+  bool set = false;  // runs start with zeros
+  std::size_t start = 0;
+  while (start < n) {
+    const std::size_t end = set ? FindZeroByte(p, start, n) : FindNonZeroByte(p, start, n);
+    rle.counts.push_back(static_cast<int>(end - start));
+    start = end;
+    set = !set;
   }
-  if (mask.total() > 0) rle.counts.push_back(run);
   return rle;
 }
 

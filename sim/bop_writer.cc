@@ -50,10 +50,8 @@ PngEncodeOptions LabelPng(int level) { return {level, PngFilter::kNone, true}; }
 
 // COCO box of a mask ([x, y, w, h] with +1, BOP's pycoco_utils.bbox_from_binary_mask).
 std::array<int, 4> CocoBox(const cv::Mat& mask) {
-  cv::Mat nz;
-  cv::findNonZero(mask, nz);
-  if (nz.empty()) return {-1, -1, -1, -1};
-  const cv::Rect r = cv::boundingRect(nz);
+  const cv::Rect r = cv::boundingRect(mask);  // of the non-zero pixels of a CV_8U image
+  if (r.area() == 0) return {-1, -1, -1, -1};
   return {r.x, r.y, r.width, r.height};
 }
 

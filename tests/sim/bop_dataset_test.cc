@@ -331,6 +331,44 @@ TEST(BopDataset, RleMatchesPycocoUtilsConvention) {
   EXPECT_THROW(DecodeRle(bad), std::invalid_argument);
 }
 
+// The word-at-a-time run search equals a pixel-by-pixel column-major scan, for any
+// non-zero values, widths that are not multiples of 8 and runs crossing columns.
+TEST(BopDataset, RleEqualsPixelByPixelScan) {
+  const auto reference = [](const cv::Mat& m) {
+    std::vector<int> counts;
+    bool last = false;
+    int run = 0;
+    for (int x = 0; x < m.cols; ++x) {
+      for (int y = 0; y < m.rows; ++y) {
+        const bool v = m.at<std::uint8_t>(y, x) != 0;
+        if (v != last) {
+          counts.push_back(run);
+          run = 0;
+          last = v;
+        }
+        ++run;
+      }
+    }
+    counts.push_back(run);
+    return counts;
+  };
+  RandomStream rng(17);
+  for (int t = 0; t < 40; ++t) {
+    const int w = rng.UniformInt(1, 200), h = rng.UniformInt(1, 150);
+    cv::Mat m = cv::Mat::zeros(h, w, CV_8U);
+    if (t % 4 == 1) m.setTo(cv::Scalar(7));  // all set: counts {0, w * h}
+    for (int k = 0; k < rng.UniformInt(0, 4); ++k) {
+      const cv::Point c(rng.UniformInt(0, w - 1), rng.UniformInt(0, h - 1));
+      cv::circle(m, c, rng.UniformInt(0, 40), cv::Scalar(rng.UniformInt(0, 255)), cv::FILLED);
+    }
+    if (t % 5 == 2) {  // isolated pixels
+      for (int k = 0; k < 30; ++k) m.at<std::uint8_t>(rng.UniformInt(0, h - 1), rng.UniformInt(0, w - 1)) = 1;
+    }
+    const cv::Mat roi = t % 3 == 0 && w > 2 ? m.colRange(1, w - 1) : m;  // non-continuous input
+    EXPECT_EQ(EncodeRle(roi).counts, reference(roi)) << w << "x" << h << " trial " << t;
+  }
+}
+
 // A hand-built frame: truncated and invisible instances, far depth, a distractor.
 TEST(BopDataset, HandBuiltFrameEdgeCases) {
   ModelLibrary lib = TestLibrary();
