@@ -42,7 +42,19 @@ OcclusionTargetingResult GenerateWithOcclusion(const ScenePreset& preset, const 
     renderer.SetScene(scene);
     std::vector<double> visib;
     int pairs = 0, in = 0;
+    // A candidate that can no longer beat the best one (every remaining pair in range would
+    // not be enough: "best" needs a strictly larger fraction) is dropped without rendering
+    // its remaining views; the choice is the same as with every view rendered.
+    int targets = 0;
+    for (const ObjectInstance& inst : scene.instances) targets += inst.is_target ? 1 : 0;
+    const int total_pairs = targets * static_cast<int>(scene.cameras.size());
+    bool dropped = false;
     for (const CameraSpec& cam : scene.cameras) {
+      if (best.fraction_in_range >= 0 && total_pairs > 0 &&
+          static_cast<double>(in + total_pairs - pairs) / total_pairs <= best.fraction_in_range) {
+        dropped = true;
+        break;
+      }
       const Frame f = renderer.Render(cam, ropt);
       for (const InstanceGt& g : f.gt.instances) {
         if (!g.is_target) continue;
@@ -56,7 +68,7 @@ OcclusionTargetingResult GenerateWithOcclusion(const ScenePreset& preset, const 
     }
     const double frac = pairs > 0 ? static_cast<double>(in) / pairs : 0.0;
     best.attempts = a + 1;
-    if (frac > best.fraction_in_range) {
+    if (!dropped && frac > best.fraction_in_range) {
       best.scene = std::move(scene);
       best.chosen = a;
       best.fraction_in_range = frac;

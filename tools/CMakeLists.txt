@@ -10,6 +10,7 @@ add_executable(testbed
   cmd_detect.cc
   cmd_eval.cc
   cmd_bench.cc
+  cmd_bench_speed.cc
   cmd_sweep.cc
   cmd_experiment.cc
   cmd_report.cc

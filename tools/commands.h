@@ -11,6 +11,7 @@ int RunMerge(int argc, char** argv);     // testbed merge DIR... --out DIR
 int RunDetect(int argc, char** argv);    // testbed detect --detector D --dataset DIR --out R.csv
 int RunEval(int argc, char** argv);      // testbed eval --dataset DIR --results R.csv --out S.json
 int RunBench(int argc, char** argv);     // testbed bench --preset P --detector D ...
+int RunBenchSpeed(int argc, char** argv);  // testbed bench-speed [--case P:S] --runs R
 int RunSweep(int argc, char** argv);     // testbed sweep --preset P --detector D --vary K=a:b:s ...
 int RunExperiment(int argc, char** argv);  // testbed experiment NAME --out DIR
 int RunReport(int argc, char** argv);    // testbed report DIR

@@ -22,6 +22,7 @@ const Command kCommands[] = {
     {"detect", testbed::RunDetect, "run a detector over a BOP dataset, write BOP results"},
     {"eval", testbed::RunEval, "score results against a dataset's ground truth"},
     {"bench", testbed::RunBench, "closed loop in memory: generate, detect, evaluate, report"},
+    {"bench-speed", testbed::RunBenchSpeed, "generation speed table: frames/s, time shares, ratio to raw Embree"},
     {"sweep", testbed::RunSweep, "stress test: bench over a grid of knobs, curves, breaking point"},
     {"experiment", testbed::RunExperiment, "regenerate a paper experiment: arms x runs, pooled table, report"},
     {"report", testbed::RunReport, "HTML report from a bench / sweep / eval output folder"},

@@ -6,6 +6,7 @@ add_library(testbed_loop STATIC
   scene_capture.cc      # one scene generated, rendered, sensed and written
   dataset_files.cc      # targets file, stats.json, preset knobs
   generate.cc           # a BOP dataset of generated scenes
+  speed_bench.cc        # the generation speed table of `testbed bench-speed`
   run_identity.cc       # run identities, the folder-claiming rule of generate and merge
   closed_loop.cc        # generate -> detect -> score of bench / sweep / experiment
   sweep_knobs.cc        # the knobs of a sweep: valid keys, one knob applied, measured stats

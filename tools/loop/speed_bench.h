@@ -1,0 +1,56 @@
+#pragma once
+// The generation speed table of issue 21, regenerated: for each (preset, sensor) case,
+// `runs` runs of GenerateDataset (the library behind `testbed generate`, full BOP output)
+// into fresh folders, their frames/s and time shares (the generate_timing line), medians
+// over the runs, and the raw Embree depth time (Renderer::RawDepth, rtcIntersect16 packets,
+// hit distance only) of the case's first camera measured in the same run, so the frame
+// time is also given as a ratio to the ray caster's floor. `testbed bench-speed` prints it.
+//
+//   SpeedBenchOptions o;                       // defaults: the issue's four cases
+//   o.work_dir = "/tmp/speed";  o.runs = 3;
+//   nlohmann::json table = RunSpeedBench(o);   // {"cases": [{...}, ...], ...}
+//
+// Every figure is wall clock on the machine as it is: run it on an idle machine (a busy
+// one changes frames/s, and less the shares and ratios).
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace testbed {
+
+struct SpeedCase {
+  std::string preset;  // name (assets/scenes/NAME.json) or file
+  std::string sensor;  // sensor model for every camera; "" = each camera's own
+};
+
+// The rows of issue 21's table.
+std::vector<SpeedCase> DefaultSpeedCases();
+
+struct SpeedBenchOptions {
+  std::vector<SpeedCase> cases = DefaultSpeedCases();
+  int scenes = 10;        // per run
+  int runs = 3;           // medians over these
+  std::uint64_t seed = 1; // scene i of every run: SceneSeed(seed, i)
+  int threads = 0;        // 0 = all cores
+  int png_level = 1;
+  int raw_repeats = 10;   // RawDepth calls per run (median)
+  std::filesystem::path work_dir;  // datasets go to work_dir/CASE_RUN and are removed after
+  bool keep_datasets = false;
+  // Called after each run with (case index, run index, that run's generate_timing).
+  std::function<void(std::size_t, int, const nlohmann::json&)> on_run;
+  // False with *error naming the field, its value and the constraint.
+  bool IsValid(std::string* error) const;
+};
+
+// {"scenes", "runs", "seed", "threads", "png_level", "cases": [{"preset", "sensor",
+//   "frames_per_s" (median), "frame_ms" (median of 1000 / frames_per_s), "share" (median of
+//   each part), "raw_embree_depth_ms" (median), "ratio_to_raw" (frame_ms / raw ms),
+//   "runs": [generate_timing of each run]}]}. Throws std::invalid_argument on bad options
+//   and what GenerateDataset throws.
+nlohmann::json RunSpeedBench(const SpeedBenchOptions& options);
+
+}  // namespace testbed
