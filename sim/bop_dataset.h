@@ -36,9 +36,9 @@
 namespace testbed {
 
 struct BopWriterOptions {
-  // cv::IMWRITE_PNG_COMPRESSION for rgb (png), depth and masks; 0 (none) .. 9 (smallest).
-  // Measured on a 640 x 480 textured frame (rgb + depth): level 1 146 KB in 12 ms,
-  // 3 128 KB / 19 ms, 6 103 KB / 62 ms, 9 93 KB / 385 ms; 1 is the speed / size knee.
+  // Deflate level of every PNG (rgb, depth, masks; sim/png_encode.h), 0 (stored) .. 9
+  // (smallest), the scale of cv::IMWRITE_PNG_COMPRESSION. tests/sim/bop_dataset_test.cc
+  // PngCompressionLevelsTradeSizeForTime prints size and time per level; 1 is the knee.
   int png_compression = 1;
   bool rgb_jpg = false;  // rgb/*.jpg instead of rgb/*.png
   int jpg_quality = 95;  // 1 .. 100

@@ -1,7 +1,7 @@
 // BOP dataset writer (sim/bop_dataset.h; the files: assets/datasets/README.md). A frame is
-// checked, its images are encoded in parallel (one file per task, so the bytes do not
-// depend on the schedule), then its annotations are committed; Finish writes the scene's
-// JSON files and publishes the folder.
+// checked, its images are encoded in parallel by sim/png_encode.h (one file per task, so
+// the bytes do not depend on the schedule), then its annotations are committed; Finish
+// writes the scene's JSON files and publishes the folder.
 #include <algorithm>
 #include <array>
 #include <cmath>

@@ -7,6 +7,7 @@ PKGS=(
   libembree-dev libtbb-dev            # ray casting (sim)
   libopencv-dev libopencv-contrib-dev # images, features (sim, detectors)
   libpng-dev                          # PNG decoding with quiet errors (models/image_decode)
+  libdeflate-dev zlib1g-dev           # PNG encoding of the BOP writer (sim/png_encode)
   libassimp-dev                       # OBJ/PLY/STL/FBX/DAE loading (models)
   libtinygltf-dev libstb-dev          # glTF 2.0 loading/export (models)
   libosmesa6-dev                      # offscreen GL rasteriser (sim cross-check)
