@@ -36,6 +36,20 @@ void PrintTable(const nlohmann::json& table) {
   }
 }
 
+void PrintGrowth(const nlohmann::json& g) {
+  std::printf("cost growth (%s): frame = Render with colour, depth, ground truth\n", g["preset"].get<std::string>().c_str());
+  for (const nlohmann::json& p : g["instances"]) {
+    std::printf("  %5d instances: %8.2f ms (raw %.2f ms, %.2fx), SetScene %.1f ms, %zu unique triangles\n",
+                p["count"].get<int>(), p["render_ms"].get<double>(), p["raw_ms"].get<double>(),
+                p["ratio_to_raw"].get<double>(), p["set_scene_ms"].get<double>(), p["triangles"].get<std::size_t>());
+  }
+  for (const nlohmann::json& p : g["resolution"]) {
+    std::printf("  %4d x %4d: %8.2f ms (raw %.2f ms, %.2fx), %.1f ns/pixel\n", p["width"].get<int>(),
+                p["height"].get<int>(), p["render_ms"].get<double>(), p["raw_ms"].get<double>(),
+                p["ratio_to_raw"].get<double>(), p["ns_per_pixel"].get<double>());
+  }
+}
+
 }  // namespace
 
 int RunBenchSpeed(int argc, char** argv) {
@@ -58,6 +72,13 @@ int RunBenchSpeed(int argc, char** argv) {
   app.add_option("--work-dir", work_dir, "datasets are written here and removed (default: a temp folder)");
   app.add_flag("--keep", o.keep_datasets, "keep the datasets");
   app.add_option("--json", json_file, "also write the JSON to this file");
+  bool growth = false, skip_generate = false;
+  CostGrowthOptions g;
+  app.add_flag("--growth", growth,
+               "also the cost growth of one frame: instances 10 / 100 / 1000 (copies of scene 0's), "
+               "resolution VGA / 720p / 1080p");
+  app.add_option("--growth-preset", g.preset, "preset of the cost growth (default tabletop_basic)");
+  app.add_flag("--skip-generate", skip_generate, "only the cost growth (with --growth)");
   AddThreadsFlag(app, o.threads);
   if (int rc = ParseFlags(app, argc, argv); rc >= 0) return rc;
   if (!case_args.empty()) {
@@ -70,8 +91,15 @@ int RunBenchSpeed(int argc, char** argv) {
     std::fprintf(stderr, "%s %s run %d: %.2f frames/s\n", o.cases[k].preset.c_str(), o.cases[k].sensor.c_str(),
                  r + 1, t.value("frames_per_s", 0.0));
   };
-  const nlohmann::json table = RunSpeedBench(o);
-  PrintTable(table);
+  if (skip_generate && !growth) throw std::invalid_argument("--skip-generate needs --growth");
+  nlohmann::json table = skip_generate ? nlohmann::json::object() : RunSpeedBench(o);
+  if (!skip_generate) PrintTable(table);
+  if (growth) {
+    g.seed = o.seed;
+    g.threads = o.threads;
+    table["cost_growth"] = RunCostGrowth(g);
+    PrintGrowth(table["cost_growth"]);
+  }
   std::printf("%s\n", nlohmann::json{{"bench_speed", table}}.dump().c_str());
   if (!json_file.empty()) {
     std::ofstream f(json_file);

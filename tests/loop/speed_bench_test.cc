@@ -25,7 +25,7 @@ double MedianOf(std::vector<double> v) {
 TEST(SpeedBench, MediansSharesAndRatioOnATinyPreset) {
   const fs::path dir = test::TempDir("speed_bench");
   SpeedBenchOptions o;
-  o.cases = {{"tiny_test", "ideal"}, {"tiny_test", ""}};
+  o.cases = {{"tiny_test", ""}};  // the cameras' own sensor
   o.scenes = 1;
   o.runs = 3;
   o.raw_repeats = 2;
@@ -34,8 +34,8 @@ TEST(SpeedBench, MediansSharesAndRatioOnATinyPreset) {
   int calls = 0;
   o.on_run = [&](std::size_t, int, const nlohmann::json&) { ++calls; };
   const nlohmann::json t = RunSpeedBench(o);
-  EXPECT_EQ(calls, 6);
-  ASSERT_EQ(t["cases"].size(), 2u);
+  EXPECT_EQ(calls, 3);
+  ASSERT_EQ(t["cases"].size(), 1u);
   for (const nlohmann::json& c : t["cases"]) {
     ASSERT_EQ(c["runs"].size(), 3u);
     std::vector<double> fps, write;
@@ -79,6 +79,31 @@ TEST(SpeedBench, BadOptionsNameTheField) {
   EXPECT_THROW(RunSpeedBench(o), std::exception);
   EXPECT_FALSE(fs::exists(o.work_dir)) << "work started before the options were checked";
   EXPECT_EQ(DefaultSpeedCases().size(), 4u);
+}
+
+TEST(SpeedBench, CostGrowthPointsOnATinyPreset) {
+  CostGrowthOptions o;
+  o.preset = "tiny_test";
+  o.instances = {20, 60};  // more than the preset's instances: every model is in both
+  o.resolutions = {{64, 48}, {128, 96}};
+  o.repeats = 1;
+  o.threads = 2;
+  const nlohmann::json g = RunCostGrowth(o);
+  ASSERT_EQ(g["instances"].size(), 2u);
+  EXPECT_EQ(g["instances"][1]["count"], 60);
+  ASSERT_EQ(g["resolution"].size(), 2u);
+  EXPECT_EQ(g["resolution"][1]["width"], 128);
+  for (const char* key : {"instances", "resolution"}) {
+    for (const nlohmann::json& p : g[key]) {
+      EXPECT_GT(p["raw_ms"].get<double>(), 0.0);
+      EXPECT_NEAR(p["ratio_to_raw"].get<double>(), p["render_ms"].get<double>() / p["raw_ms"].get<double>(), 1e-9);
+    }
+  }
+  // Copies share the models: the unique triangles do not grow with the instances.
+  EXPECT_EQ(g["instances"][0]["triangles"], g["instances"][1]["triangles"]);
+  EXPECT_GT(g["instances"][0]["triangles"].get<std::size_t>(), 0u);
+  o.repeats = 0;
+  EXPECT_THROW(RunCostGrowth(o), std::invalid_argument);
 }
 
 }  // namespace

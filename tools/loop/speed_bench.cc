@@ -2,6 +2,7 @@
 #include "tools/loop/speed_bench.h"
 
 #include <map>
+#include <memory>
 #include <stdexcept>
 
 #include "core/random.h"
@@ -18,28 +19,37 @@ namespace {
 
 double Median(std::vector<double> v) { return Summarize(std::move(v)).median_ms; }
 
-// Median ms of `repeats` RawDepth calls on the first camera of the case's scene 0, as
-// its sensor renders it (resolution, intrinsics).
-double RawDepthMs(const SpeedCase& c, const ScenePreset& preset, std::uint64_t seed, int threads,
-                  int repeats) {
-  ModelLibrary lib = ModelLibrary::Default();
-  AddPropModels(preset, &lib);
-  const Scene scene = GenerateScene(preset, lib, SceneSeed(seed, 0));
-  if (scene.cameras.empty()) throw std::runtime_error(preset.name + ": scene 0 has no camera");
-  CameraSpec cam = scene.cameras[0];
-  if (!c.sensor.empty()) cam.sensor = c.sensor;
-  cam = ApplyPresetToCamera(cam, LoadSensorPreset(cam.sensor));
-  Renderer renderer(lib);
-  renderer.SetScene(scene);
-  renderer.RawDepth(cam, threads);  // warm-up: BVH commit, caches
-  std::vector<double> ms;
-  for (int r = 0; r < repeats; ++r) {
-    const double t0 = NowMs();
-    renderer.RawDepth(cam, threads);
-    ms.push_back(NowMs() - t0);
+// The raw Embree baseline of a case: its scene 0 in a renderer, and its first camera as
+// its sensor renders it (resolution, intrinsics). Built once per case.
+struct RawBaseline {
+  ModelLibrary lib;
+  std::unique_ptr<Renderer> renderer;
+  CameraSpec cam;
+
+  RawBaseline(const SpeedCase& c, const ScenePreset& preset, std::uint64_t seed, int threads)
+      : lib(ModelLibrary::Default()) {
+    AddPropModels(preset, &lib);
+    const Scene scene = GenerateScene(preset, lib, SceneSeed(seed, 0));
+    if (scene.cameras.empty()) throw std::runtime_error(preset.name + ": scene 0 has no camera");
+    cam = scene.cameras[0];
+    if (!c.sensor.empty()) cam.sensor = c.sensor;
+    cam = ApplyPresetToCamera(cam, LoadSensorPreset(cam.sensor));
+    renderer = std::make_unique<Renderer>(lib);
+    renderer->SetScene(scene);
+    renderer->RawDepth(cam, threads);  // warm-up: BVH commit, caches
   }
-  return Median(ms);
-}
+
+  // Median ms of `repeats` RawDepth calls.
+  double Ms(int repeats, int threads) const {
+    std::vector<double> ms;
+    for (int r = 0; r < repeats; ++r) {
+      const double t0 = NowMs();
+      renderer->RawDepth(cam, threads);
+      ms.push_back(NowMs() - t0);
+    }
+    return Median(ms);
+  }
+};
 
 std::string CaseName(const SpeedCase& c) { return c.preset + "_" + (c.sensor.empty() ? "own" : c.sensor); }
 
@@ -58,8 +68,9 @@ nlohmann::json RunCase(const SpeedBenchOptions& o, std::size_t index) {
   nlohmann::json runs = nlohmann::json::array();
   std::vector<double> fps, frame_ms, raw_ms;
   std::map<std::string, std::vector<double>> shares;
+  const RawBaseline baseline(c, g.preset, o.seed, o.threads);
   for (int r = 0; r < o.runs; ++r) {
-    raw_ms.push_back(RawDepthMs(c, g.preset, o.seed, o.threads, o.raw_repeats));
+    raw_ms.push_back(baseline.Ms(o.raw_repeats, o.threads));
     g.out = o.work_dir / (CaseName(c) + "_" + std::to_string(r));
     std::filesystem::remove_all(g.out);
     const GenerateResult res = GenerateDataset(g);
@@ -83,7 +94,113 @@ nlohmann::json RunCase(const SpeedBenchOptions& o, std::size_t index) {
           {"runs", runs}};
 }
 
+// Median ms of `repeats` calls of f.
+template <typename F>
+double MedianMs(int repeats, F&& f) {
+  std::vector<double> ms;
+  for (int r = 0; r < repeats; ++r) {
+    const double t0 = NowMs();
+    f();
+    ms.push_back(NowMs() - t0);
+  }
+  return Median(ms);
+}
+
+// `base` with its instances copied to `count` (cycling over the originals' models).
+Scene WithInstances(const Scene& base, int count, std::uint64_t seed) {
+  Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
+  for (const ObjectInstance& inst : base.instances) {
+    lo = lo.cwiseMin(inst.world_from_obj.translation().head<2>());
+    hi = hi.cwiseMax(inst.world_from_obj.translation().head<2>());
+  }
+  const Eigen::Vector2d centre = 0.5 * (lo + hi), half = 0.75 * (hi - lo) + Eigen::Vector2d(0.05, 0.05);
+  Scene scene = base;
+  scene.instances.clear();
+  RandomStream rng(HashKey({seed, 0xC057ull, static_cast<std::uint64_t>(count)}));
+  for (int k = 0; k < count; ++k) {
+    ObjectInstance inst = base.instances[static_cast<std::size_t>(k) % base.instances.size()];
+    if (k >= static_cast<int>(base.instances.size())) {
+      const Eigen::Vector3d t = inst.world_from_obj.translation();
+      inst.world_from_obj.linear() =
+          Eigen::AngleAxisd(rng.Uniform(0, 6.283185307179586), Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+          inst.world_from_obj.linear();
+      inst.world_from_obj.translation() = Eigen::Vector3d(centre.x() + rng.Uniform(-half.x(), half.x()),
+                                                          centre.y() + rng.Uniform(-half.y(), half.y()), t.z());
+    }
+    scene.instances.push_back(inst);
+  }
+  return scene;
+}
+
+// Render (full) and RawDepth medians, and their ratio.
+nlohmann::json FramePoint(const Renderer& renderer, const CameraSpec& cam, int repeats, int threads) {
+  RenderOptions ropt;
+  ropt.threads = threads;
+  renderer.Render(cam, ropt);  // warm-up
+  const double render = MedianMs(repeats, [&] { renderer.Render(cam, ropt); });
+  const double raw = MedianMs(repeats, [&] { renderer.RawDepth(cam, threads); });
+  return {{"render_ms", render}, {"raw_ms", raw}, {"ratio_to_raw", raw > 0 ? render / raw : 0.0}};
+}
+
 }  // namespace
+
+bool CostGrowthOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  for (int n : instances) {
+    if (n < 1) return fail("instances: " + std::to_string(n) + ": must be >= 1");
+  }
+  for (const auto& [w, h] : resolutions) {
+    if (w < 1 || h < 1) return fail("resolutions: " + std::to_string(w) + "x" + std::to_string(h) + ": must be >= 1x1");
+  }
+  if (repeats < 1) return fail("repeats = " + std::to_string(repeats) + ": must be >= 1");
+  if (threads < 0) return fail("threads = " + std::to_string(threads) + ": must be >= 0");
+  return true;
+}
+
+nlohmann::json RunCostGrowth(const CostGrowthOptions& o) {
+  if (std::string error; !o.IsValid(&error)) throw std::invalid_argument("CostGrowthOptions." + error);
+  const ScenePreset preset = FindPreset(o.preset);
+  ModelLibrary lib = ModelLibrary::Default();
+  AddPropModels(preset, &lib);
+  const Scene base = GenerateScene(preset, lib, SceneSeed(o.seed, 0));
+  if (base.cameras.empty() || base.instances.empty()) {
+    throw std::runtime_error(preset.name + ": scene 0 needs a camera and an instance");
+  }
+  const CameraSpec cam0 = base.cameras[0];
+  Renderer renderer(lib);
+  nlohmann::json by_count = nlohmann::json::array(), by_resolution = nlohmann::json::array();
+  for (int n : o.instances) {
+    const Scene scene = WithInstances(base, n, o.seed);
+    const double set_ms = MedianMs(1, [&] { renderer.SetScene(scene); });
+    nlohmann::json p = FramePoint(renderer, cam0, o.repeats, o.threads);
+    const BuildStats stats = renderer.Stats();
+    p["count"] = n;
+    p["set_scene_ms"] = set_ms;
+    p["triangles"] = stats.triangles;
+    p["bvh_bytes"] = stats.bvh_bytes;
+    by_count.push_back(p);
+  }
+  renderer.SetScene(base);
+  for (const auto& [w, h] : o.resolutions) {
+    CameraSpec cam = cam0;
+    const double scale = static_cast<double>(w) / cam0.intrinsics.width;
+    cam.intrinsics.fx *= scale;
+    cam.intrinsics.fy *= scale;
+    cam.intrinsics.width = w;
+    cam.intrinsics.height = h;
+    cam.intrinsics.cx = 0.5 * (w - 1);
+    cam.intrinsics.cy = 0.5 * (h - 1);
+    nlohmann::json p = FramePoint(renderer, cam, o.repeats, o.threads);
+    p["width"] = w;
+    p["height"] = h;
+    p["ns_per_pixel"] = p["render_ms"].get<double>() * 1e6 / (static_cast<double>(w) * h);
+    by_resolution.push_back(p);
+  }
+  return {{"preset", preset.name}, {"instances", by_count}, {"resolution", by_resolution}};
+}
 
 std::vector<SpeedCase> DefaultSpeedCases() {
   return {{"tabletop_basic", "ideal"},

@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -52,5 +53,25 @@ struct SpeedBenchOptions {
 //   "runs": [generate_timing of each run]}]}. Throws std::invalid_argument on bad options
 //   and what GenerateDataset throws.
 nlohmann::json RunSpeedBench(const SpeedBenchOptions& options);
+
+// Cost growth of one frame (Renderer::Render with colour, depth and ground truth, and
+// RawDepth) on scene 0 of `preset`: its instances copied (same models, random positions
+// and yaw over the area the originals span, 1.5x wider) to each count of `instances`, at
+// the preset's resolution; and the original scene at each of `resolutions` (same field
+// of view: focal lengths scaled with the width, principal point at the centre).
+struct CostGrowthOptions {
+  std::string preset = "tabletop_basic";
+  std::vector<int> instances = {10, 100, 1000};
+  std::vector<std::pair<int, int>> resolutions = {{640, 480}, {1280, 720}, {1920, 1080}};
+  int repeats = 5;  // renders per point (median)
+  std::uint64_t seed = 1;
+  int threads = 0;
+  bool IsValid(std::string* error) const;
+};
+
+// {"preset", "instances": [{"count", "render_ms", "raw_ms", "ratio_to_raw",
+//   "set_scene_ms", "triangles", "bvh_bytes"}], "resolution": [{"width", "height",
+//   "render_ms", "raw_ms", "ratio_to_raw", "ns_per_pixel"}]} (medians).
+nlohmann::json RunCostGrowth(const CostGrowthOptions& options);
 
 }  // namespace testbed
