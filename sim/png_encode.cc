@@ -178,7 +178,6 @@ struct Scratch {
   std::vector<std::uint8_t> filtered, raw, prev, out;
 };
 
-
 // The PNG bytes of `image` in scratch.out (the returned size; scratch.out may be larger).
 std::size_t EncodeInto(const cv::Mat& image, const PngEncodeOptions& options, Scratch& scratch) {
   if (image.empty()) throw std::invalid_argument("EncodePng: empty image");

@@ -9,7 +9,8 @@
 //   std::vector<std::uint8_t> bytes = EncodePng(mask, {1, PngFilter::kNone});
 //   WritePngFile("mask/000000_000000.png", mask, {1, PngFilter::kNone});
 //
-// Thread-safe: each thread keeps its own compressors. Include only from .cc files.
+// Thread-safe: each thread keeps its own compressors and scratch buffers (as large as the
+// largest image it encoded: about 2x its raw size). Include only from .cc files.
 #include <cstdint>
 #include <filesystem>
 #include <vector>
