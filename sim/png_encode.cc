@@ -196,7 +196,14 @@ std::size_t EncodeInto(const cv::Mat& image, const PngEncodeOptions& options, Sc
   if (filtered.size() < filtered_size) filtered.resize(filtered_size);
   raw.resize(row_bytes);
   prev.assign(row_bytes, 0);
+  const bool plain_copy = options.filter == PngFilter::kNone && image.type() == CV_8UC1;
   for (int y = 0; y < image.rows; ++y) {
+    if (plain_copy) {  // masks, labels: the rows as they are, one copy
+      std::uint8_t* row = &filtered[(row_bytes + 1) * static_cast<std::size_t>(y)];
+      row[0] = static_cast<std::uint8_t>(PngFilter::kNone);
+      std::memcpy(row + 1, image.ptr<std::uint8_t>(y), row_bytes);
+      continue;
+    }
     RawRow(image, y, raw.data());
     FilterRow(options.filter, raw.data(), prev.data(), row_bytes, bpp,
               &filtered[(row_bytes + 1) * static_cast<std::size_t>(y)]);

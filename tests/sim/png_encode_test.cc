@@ -77,6 +77,13 @@ TEST(PngEncode, RoundTripsEveryTypeFilterAndLevel) {
           }
         }
       }
+      if (image.cols > 2) {  // a view into a wider image: rows are not contiguous
+        const cv::Mat roi = image.colRange(1, image.cols - 1);
+        for (PngFilter filter : filters) {
+          const std::vector<std::uint8_t> png = EncodePng(roi, {1, filter, filter == PngFilter::kNone});
+          ASSERT_TRUE(Same(DecodeImage(png.data(), png.size(), cv::IMREAD_UNCHANGED, "roi"), roi));
+        }
+      }
     }
   }
   EXPECT_EQ(cases, 6 * 4 * 5 * 2 * 4);
