@@ -21,4 +21,8 @@ constexpr int kMaxPhysicsSteps = 1000000;
 // Layout attempts per scene (occlusion targeting).
 constexpr int kMaxLayoutAttempts = 10000;
 
+// Elements (vertices, faces, ...) of one mesh file, and the length of one PLY list.
+constexpr unsigned long long kMaxMeshElements = 200000000ULL;
+constexpr unsigned kMaxMeshListLength = 65535;
+
 }  // namespace testbed::limits

@@ -3,7 +3,7 @@ add_library(testbed_models
   mesh.cc
   model_io.cc
   assimp_reader.cc
-  ply_check.cc
+  ply_reader.cc
   gltf_io.cc
   manifest.cc
   model_info.cc

@@ -60,7 +60,7 @@ const aiScene* ReadAssimpScene(Assimp::Importer& importer, const fs::path& file,
     importer.SetPropertyFloat(AI_CONFIG_PP_GSN_MAX_SMOOTHING_ANGLE, 60.f);
     flags |= aiProcess_RemoveComponent;
   }
-  if (ext == ".ply") CheckPlyFile(file);  // what assimp would crash on
+  if (ext == ".ply") LoadPly(file, 1.0);  // refuses what assimp would crash on
   const aiScene* scene = importer.ReadFile(file.string(), flags);
   if (!scene || !scene->mRootNode) {
     Fail(file, std::string("cannot read mesh: ") + importer.GetErrorString());
@@ -113,7 +113,6 @@ std::shared_ptr<const Texture> EmbeddedTexture(const aiTexture* emb, const fs::p
 // relative to the model; a PLY's "comment TextureFile" stands in for a missing map).
 Material AssimpMaterial(const aiScene* scene, const aiMaterial* am, const fs::path& file,
                         const std::string& ply_texture, TextureCache* textures) {
-  const fs::path dir = file.parent_path();
   Material m;
   aiString name;
   if (am->Get(AI_MATKEY_NAME, name) == AI_SUCCESS) m.name = name.C_Str();
@@ -137,15 +136,7 @@ Material AssimpMaterial(const aiScene* scene, const aiMaterial* am, const fs::pa
   if (const aiTexture* emb = scene->GetEmbeddedTexture(tp.c_str())) {
     m.texture = EmbeddedTexture(emb, file, tp);
   } else {
-    std::string rel = tp;
-    std::replace(rel.begin(), rel.end(), '\\', '/');
-    fs::path tf = fs::path(rel).is_absolute() ? fs::path(rel) : dir / rel;
-    if (!fs::exists(tf)) tf = dir / fs::path(rel).filename();
-    if (!fs::exists(tf)) {
-      Fail(file, "material '" + m.name + "' names texture '" + tp +
-                     "' which does not exist (looked for " + (dir / rel).string() + ")");
-    }
-    m.texture = textures->Get(tf);
+    m.texture = textures->Get(TextureBeside(file, tp, m.name));
   }
   // A texture is modulated by the diffuse colour; many exporters write a grey diffuse
   // next to a map, which would darken it. Keep only explicit non-default colours.

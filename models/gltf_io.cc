@@ -9,6 +9,7 @@
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/limits.h"
 #include "models/image_decode.h"
 #include "models/model_io.h"
 #include "models/model_io_internal.h"
@@ -91,17 +92,32 @@ void ReadAccessor(const tinygltf::Model& model, int accessor_index, int want_com
                    std::to_string(comps));
   }
   if (acc.sparse.isSparse) Fail(file, what + ": sparse accessors are not supported");
-  out_flat->assign(acc.count * comps, T(0));
-  if (acc.bufferView < 0) return;  // all zeros per spec
-  const tinygltf::BufferView& bv = model.bufferViews.at(acc.bufferView);
-  const tinygltf::Buffer& buf = model.buffers.at(bv.buffer);
+  // Sizes from the file's own declarations, checked before any allocation: a count of
+  // 4294967296 over a 144-byte view once allocated 16 GB (the fuzzer's glTF input 4225).
+  if (acc.count == 0 || acc.count > limits::kMaxMeshElements)
+    Fail(file, what + ": accessor count " + std::to_string(acc.count) + " outside 1.." +
+                   std::to_string(limits::kMaxMeshElements));
+  if (acc.bufferView < 0 || acc.bufferView >= static_cast<int>(model.bufferViews.size()))
+    Fail(file, what + ": accessor has no valid bufferView (zero-filled accessors are not supported)");
+  const tinygltf::BufferView& bv = model.bufferViews[static_cast<std::size_t>(acc.bufferView)];
+  if (bv.buffer < 0 || bv.buffer >= static_cast<int>(model.buffers.size()))
+    Fail(file, what + ": bufferView names buffer " + std::to_string(bv.buffer) + ", which does not exist");
+  const tinygltf::Buffer& buf = model.buffers[static_cast<std::size_t>(bv.buffer)];
+  if (bv.byteOffset > buf.data.size() || bv.byteLength > buf.data.size() - bv.byteOffset)
+    Fail(file, what + ": bufferView " + std::to_string(acc.bufferView) + " (offset " + std::to_string(bv.byteOffset) +
+                   ", length " + std::to_string(bv.byteLength) + ") lies outside buffer " + std::to_string(bv.buffer) +
+                   " of " + std::to_string(buf.data.size()) + " bytes");
   const int csize = tinygltf::GetComponentSizeInBytes(static_cast<std::uint32_t>(acc.componentType));
   if (csize <= 0) Fail(file, what + ": bad component type");
-  const std::size_t stride = acc.ByteStride(bv) > 0 ? acc.ByteStride(bv) : csize * comps;
+  const int declared_stride = acc.ByteStride(bv);
+  if (declared_stride < 0 || declared_stride > 252) Fail(file, what + ": bad byteStride");
+  const std::size_t elem = static_cast<std::size_t>(csize) * comps;
+  const std::size_t stride = declared_stride > 0 ? static_cast<std::size_t>(declared_stride) : elem;
+  if (acc.byteOffset > bv.byteLength || stride * (acc.count - 1) + elem > bv.byteLength - acc.byteOffset)
+    Fail(file, what + ": accessor of " + std::to_string(acc.count) + " elements reads past the end of bufferView " +
+                   std::to_string(acc.bufferView) + " (" + std::to_string(bv.byteLength) + " bytes)");
   const std::size_t start = bv.byteOffset + acc.byteOffset;
-  if (acc.count > 0 && start + stride * (acc.count - 1) + csize * comps > buf.data.size()) {
-    Fail(file, what + ": accessor reads past the end of buffer " + std::to_string(bv.buffer));
-  }
+  out_flat->assign(acc.count * comps, T(0));
   for (std::size_t i = 0; i < acc.count; ++i) {
     const unsigned char* p = buf.data.data() + start + stride * i;
     for (int c = 0; c < comps; ++c) {
@@ -338,12 +354,15 @@ std::vector<int> GltfReader::Roots() {
 void GltfReader::AddScene() {
   std::vector<std::pair<int, Eigen::Matrix4d>> stack;
   for (int r : Roots()) stack.emplace_back(r, Eigen::Matrix4d::Identity());
-  int guard = 0;
+  std::vector<bool> visited(model_.nodes.size(), false);
   while (!stack.empty()) {
     auto [ni, parent] = stack.back();
     stack.pop_back();
     if (ni < 0 || ni >= static_cast<int>(model_.nodes.size())) Fail(file_, "node index " + std::to_string(ni) + " out of range");
-    if (++guard > 1000000) Fail(file_, "node graph has a cycle");
+    // Each node once (glTF nodes form disjoint trees): a cycle, or a node shared by many
+    // parents, would multiply the mesh without bound.
+    if (visited[static_cast<std::size_t>(ni)]) Fail(file_, "node " + std::to_string(ni) + " is reached twice (the node graph must be a tree)");
+    visited[static_cast<std::size_t>(ni)] = true;
     const tinygltf::Node& node = model_.nodes[ni];
     const Eigen::Matrix4d world = parent * NodeMatrix(node);
     if (node.mesh >= 0) AddMesh(node.mesh, world);

@@ -106,6 +106,19 @@ void RepairNormals(Mesh* mesh) {
 }
 
 
+fs::path TextureBeside(const fs::path& model, const std::string& name, const std::string& material) {
+  const fs::path dir = model.parent_path();
+  std::string rel = name;
+  std::replace(rel.begin(), rel.end(), '\\', '/');
+  fs::path tf = fs::path(rel).is_absolute() ? fs::path(rel) : dir / rel;
+  if (!fs::exists(tf)) tf = dir / fs::path(rel).filename();
+  if (!fs::exists(tf)) {
+    Fail(model, "material '" + material + "' names texture '" + name + "' which does not exist (looked for " +
+                    (dir / rel).string() + ")");
+  }
+  return tf;
+}
+
 void EnsureParent(const fs::path& file) {
   if (file.has_parent_path()) {
     std::error_code ec;
@@ -186,7 +199,8 @@ Mesh LoadMesh(const fs::path& file, double scale) {
   if (!(scale != 0) || !std::isfinite(scale)) Fail(file, "scale must be finite and non-zero");
   const std::string ext = Lower(file.extension().string());
   Mesh m = (ext == ".gltf" || ext == ".glb") ? models_internal::LoadWithTinyGltf(file, scale)
-                                              : models_internal::LoadWithAssimp(file, scale);
+            : ext == ".ply"                     ? models_internal::LoadPly(file, scale)
+                                                : models_internal::LoadWithAssimp(file, scale);
   CompactMaterials(&m);
   std::string err;
   if (!m.IsValid(&err)) Fail(file, "loaded mesh is invalid: " + err);

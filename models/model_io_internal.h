@@ -33,14 +33,17 @@ void RepairNormals(Mesh* mesh);
 void EnsureParent(const std::filesystem::path& file);
 void CheckMesh(const Mesh& mesh, const std::filesystem::path& file);
 
-// A PLY file's structure before assimp reads it: header, element counts within limits,
-// a body as long as the header says, face indices below the vertex count, finite
-// positions. Fails (Fail) naming the header line or the element and record.
-void CheckPlyFile(const std::filesystem::path& file);
+// A texture named by a model file (relative to its folder, or by file name beside it);
+// fails naming the model and `material` when it does not exist.
+std::filesystem::path TextureBeside(const std::filesystem::path& model, const std::string& name,
+                                    const std::string& material);
 
 // The readers behind LoadMesh (positions times `scale`).
 Mesh LoadWithAssimp(const std::filesystem::path& file, double scale);
 Mesh LoadWithTinyGltf(const std::filesystem::path& file, double scale);
+// The native PLY reader (ply_reader.cc): validates the whole file, then returns what
+// LoadWithAssimp returns for it (differences in ply_reader.cc's opening comment).
+Mesh LoadPly(const std::filesystem::path& file, double scale);
 
 }  // namespace models_internal
 }  // namespace testbed
