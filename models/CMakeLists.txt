@@ -23,8 +23,9 @@ if(STB_INCLUDE_DIR)
   target_include_directories(testbed_models SYSTEM PRIVATE ${STB_INCLUDE_DIR})
 endif()
 find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
 target_link_libraries(testbed_models
   PUBLIC testbed_core Eigen3::Eigen
-  PRIVATE PNG::PNG
+  PRIVATE PNG::PNG JPEG::JPEG
   PRIVATE TinyGLTF::TinyGLTF assimp::assimp nlohmann_json::nlohmann_json
           opencv_core opencv_imgproc opencv_imgcodecs)

@@ -4,6 +4,9 @@
 #include "models/image_decode.h"
 
 #include <png.h>
+// jpeglib.h needs size_t and FILE declared first.
+#include <cstdio>
+#include <jpeglib.h>
 
 #include <csetjmp>
 #include <cstring>
@@ -12,7 +15,10 @@
 #include <stdexcept>
 #include <vector>
 
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+
+#include "core/limits.h"
 
 namespace testbed {
 namespace {
@@ -36,6 +42,16 @@ void ReadPngBytes(png_structp png, png_bytep out, png_size_t n) {
   if (s->size - s->pos < n) png_error(png, "the data ends early (truncated)");
   std::memcpy(out, s->data + s->pos, n);
   s->pos += n;
+}
+
+// "W x H is above the limit" for an image beyond core/limits.h, else empty.
+std::string SizeProblem(unsigned long long w, unsigned long long h) {
+  if (w <= static_cast<unsigned long long>(limits::kMaxImageSide) &&
+      h <= static_cast<unsigned long long>(limits::kMaxImageSide) &&
+      w * h <= static_cast<unsigned long long>(limits::kMaxImagePixels))
+    return "";
+  return std::to_string(w) + " x " + std::to_string(h) + " pixels, above the limit of " +
+         std::to_string(limits::kMaxImageSide) + " a side and 8192 x 8192 in all";
 }
 
 // The type cv::imread gives a PNG of this colour type, bit depth and transparency.
@@ -79,6 +95,11 @@ bool DecodePngInto(PngSource* src, int flags, cv::Mat* out) {
   if (info && setjmp(png_jmpbuf(png)) == 0) {
     png_set_read_fn(png, src, ReadPngBytes);
     png_read_info(png, info);
+    const std::string big = SizeProblem(png_get_image_width(png, info), png_get_image_height(png, info));
+    if (!big.empty()) {
+      src->error = big;
+      png_longjmp(png, 1);
+    }
     const int color_type = png_get_color_type(png, info), bit_depth = png_get_bit_depth(png, info);
     const bool has_trns = png_get_valid(png, info, PNG_INFO_tRNS) != 0;
     const int type = OutputType(color_type, bit_depth, has_trns, flags);
@@ -97,6 +118,114 @@ bool DecodePngInto(PngSource* src, int flags, cv::Mat* out) {
   return ok;
 }
 
+// ---------------------------------------------------------------------------------------
+// JPEG through libjpeg(-turbo), the library OpenCV 4.6's JpegDecoder uses, with its
+// parameters (grfmt_jpeg.cpp: JCS_EXT_BGR for colour, JCS_GRAYSCALE for grey) and its EXIF
+// orientation, so pixels are cv::imread's; and an error manager that prints nothing:
+// libjpeg's warnings on corrupt data ("Corrupt JPEG data: ...", "Premature end of JPEG
+// file") went to stderr, and imread returned the image with filler rows. Here they are an
+// error. 4-component (CMYK) and reduced-size reads are left to cv::imdecode.
+struct QuietJpegError {
+  jpeg_error_mgr pub;
+  std::jmp_buf jump;
+  char message[JMSG_LENGTH_MAX];
+};
+
+void OnJpegError(j_common_ptr cinfo) {
+  auto* e = reinterpret_cast<QuietJpegError*>(cinfo->err);
+  e->pub.format_message(cinfo, e->message);
+  std::longjmp(e->jump, 1);
+}
+// A warning (corrupt data, a premature end: the rest of the image would be filler) is an
+// error too; traces are ignored. Nothing is printed.
+void OnJpegEmit(j_common_ptr cinfo, int level) {
+  if (level < 0) OnJpegError(cinfo);
+}
+void OnJpegOutput(j_common_ptr) {}
+
+// The EXIF orientation (1..8) in an APP1 marker, 1 when there is none (TIFF IFD0 tag 0x0112).
+int ExifOrientation(const jpeg_decompress_struct& cinfo) {
+  for (jpeg_saved_marker_ptr m = cinfo.marker_list; m; m = m->next) {
+    if (m->marker != JPEG_APP0 + 1 || m->data_length < 14 || std::memcmp(m->data, "Exif\0\0", 6) != 0) continue;
+    const unsigned char* t = m->data + 6;
+    const std::size_t n = m->data_length - 6;
+    const bool le = t[0] == 'I';
+    auto u16 = [&](std::size_t at) { return at + 2 > n ? 0u : le ? t[at] | (t[at + 1] << 8u) : (t[at] << 8u) | t[at + 1]; };
+    auto u32 = [&](std::size_t at) { return at + 4 > n ? 0ul : (static_cast<unsigned long>(u16(le ? at + 2 : at)) << 16) | u16(le ? at : at + 2); };
+    const std::size_t ifd = u32(4);
+    const unsigned count = u16(ifd);
+    for (unsigned k = 0; k < count; ++k) {
+      const std::size_t e = ifd + 2 + 12 * static_cast<std::size_t>(k);
+      if (u16(e) == 0x0112) {
+        const unsigned o = u16(e + 8);
+        return o >= 1 && o <= 8 ? static_cast<int>(o) : 1;
+      }
+    }
+  }
+  return 1;
+}
+
+// OpenCV's ApplyExifOrientation (loadsave.cpp).
+void ApplyOrientation(int orientation, cv::Mat* img) {
+  switch (orientation) {
+    case 2: cv::flip(*img, *img, 1); break;
+    case 3: cv::flip(*img, *img, -1); break;
+    case 4: cv::flip(*img, *img, 0); break;
+    case 5: cv::transpose(*img, *img); break;
+    case 6: cv::transpose(*img, *img); cv::flip(*img, *img, 1); break;
+    case 7: cv::transpose(*img, *img); cv::flip(*img, *img, -1); break;
+    case 8: cv::transpose(*img, *img); cv::flip(*img, *img, 0); break;
+    default: break;
+  }
+}
+
+// 1: decoded into `out`; 0: failed with `error` set; -1: a JPEG this path leaves to OpenCV
+// (4 components: CMYK / YCCK). No C++ object with a destructor lives across setjmp.
+int DecodeJpegInto(const unsigned char* data, std::size_t size, int flags, cv::Mat* out, std::string* error,
+                   int* orientation) {
+  jpeg_decompress_struct cinfo;
+  QuietJpegError jerr;
+  cinfo.err = jpeg_std_error(&jerr.pub);
+  jerr.pub.error_exit = OnJpegError;
+  jerr.pub.emit_message = OnJpegEmit;
+  jerr.pub.output_message = OnJpegOutput;
+  jerr.message[0] = '\0';
+  int result = 0;
+  if (setjmp(jerr.jump) == 0) {
+    jpeg_create_decompress(&cinfo);
+    jpeg_mem_src(&cinfo, data, static_cast<unsigned long>(size));
+    jpeg_save_markers(&cinfo, JPEG_APP0 + 1, 0xffff);
+    jpeg_read_header(&cinfo, TRUE);
+    if (cinfo.num_components == 4) {
+      result = -1;
+    } else {
+      const int type = OutputType(cinfo.num_components > 1 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY, 8, false, flags);
+      const bool color = CV_MAT_CN(type) > 1;
+      cinfo.out_color_space = color ? JCS_EXT_BGR : JCS_GRAYSCALE;
+      cinfo.out_color_components = color ? 3 : 1;
+      jpeg_calc_output_dimensions(&cinfo);
+      const std::string big = SizeProblem(cinfo.output_width, cinfo.output_height);
+      if (!big.empty()) {
+        std::snprintf(jerr.message, sizeof jerr.message, "%s", big.c_str());
+        std::longjmp(jerr.jump, 1);
+      }
+      *orientation = ExifOrientation(cinfo);
+      jpeg_start_decompress(&cinfo);
+      out->create(static_cast<int>(cinfo.output_height), static_cast<int>(cinfo.output_width), type);
+      for (int y = 0; y < out->rows; ++y) {
+        JSAMPROW row = out->ptr(y);
+        jpeg_read_scanlines(&cinfo, &row, 1);
+      }
+      jpeg_finish_decompress(&cinfo);
+      result = 1;
+    }
+  } else {
+    *error = jerr.message[0] ? jerr.message : "libjpeg error";
+  }
+  jpeg_destroy_decompress(&cinfo);
+  return result;
+}
+
 }  // namespace
 
 cv::Mat DecodeImage(const unsigned char* data, std::size_t size, int flags, const std::string& source) {
@@ -108,6 +237,18 @@ cv::Mat DecodeImage(const unsigned char* data, std::size_t size, int flags, cons
       throw std::runtime_error(source + ": cannot decode image (PNG: " + src.error + ")");
     }
     return out;
+  }
+  const int reduced = cv::IMREAD_REDUCED_GRAYSCALE_2 | cv::IMREAD_REDUCED_GRAYSCALE_4 | cv::IMREAD_REDUCED_GRAYSCALE_8;
+  if (size >= 3 && data[0] == 0xFF && data[1] == 0xD8 && data[2] == 0xFF && (flags < 0 || (flags & reduced) == 0)) {
+    cv::Mat out;
+    std::string error;
+    int orientation = 1;
+    const int r = DecodeJpegInto(data, size, flags, &out, &error, &orientation);
+    if (r == 0) throw std::runtime_error(source + ": cannot decode image (JPEG: " + error + ")");
+    if (r == 1) {
+      if ((flags & cv::IMREAD_IGNORE_ORIENTATION) == 0 && flags != cv::IMREAD_UNCHANGED) ApplyOrientation(orientation, &out);
+      return out;
+    }
   }
   cv::Mat img;
   if (size > 0) {

@@ -5,7 +5,11 @@
 // PNG goes through libpng directly, with the same transforms cv::imread applies for each
 // flag (so the pixels equal cv::imread's), but with libpng's error and warning handlers
 // replaced: a broken file is a std::runtime_error naming it and libpng's reason, and
-// nothing is printed to stderr. Other formats (JPEG, ...) are decoded by OpenCV.
+// nothing is printed to stderr. JPEG likewise goes through libjpeg with OpenCV's parameters
+// and a silent error manager; a warning on corrupt or truncated data is an error too (imread
+// printed it and returned filler rows). Other formats, CMYK JPEGs and IMREAD_REDUCED_* reads
+// are decoded by OpenCV. PNG and JPEG images beyond core/limits.h (16384 px a side,
+// 8192 x 8192 pixels) are refused before their pixels are allocated.
 //
 //   cv::Mat depth = ReadImageFile("test/000000/depth/000000.png", cv::IMREAD_ANYDEPTH);
 //
