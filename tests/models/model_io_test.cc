@@ -2,11 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <chrono>
 #include <fstream>
 
 #include "models/model_io.h"
 #include "models/model_library.h"
 #include "models/procedural.h"
+#include "tests/test_paths.h"
 #include "tests/test_util.h"
 
 namespace testbed {
@@ -174,6 +176,53 @@ TEST(ModelIo, StlThroughAssimpGetsSmoothNormalsAndScale) {
   const Eigen::Vector3f c(0.0025f, 0.0025f, 0.0025f);
   for (std::size_t i = 0; i < m.positions.size(); ++i) EXPECT_GT(m.normals[i].dot(m.positions[i] - c), 0.f);
   fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace testbed
+
+namespace testbed {
+namespace {
+
+std::string GltfError(const std::filesystem::path& f) {
+  try {
+    LoadMesh(f);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// The fuzzer's glTF input 4225 (an index accessor of count 4294967296 over a 144-byte
+// view) took 31.7 s allocating 16 GB; sizes now come from the file's own declarations,
+// checked before any allocation. Node graphs that are not trees are refused too.
+TEST(ModelIo, GltfDeclaredSizesAreCheckedFirst) {
+  namespace fs = std::filesystem;
+  const fs::path fixture = fs::path(TESTBED_SOURCE_DIR) / "tests/models/data/fuzz_gltf_slow.gltf";
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string e = GltfError(fixture);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
+  EXPECT_NE(e.find("fuzz_gltf_slow.gltf: "), std::string::npos) << e;
+  EXPECT_NE(e.find("accessor count 4294967296 outside 1..200000000"), std::string::npos) << e;
+  const std::string text = test::ReadFile(fixture);
+  const fs::path d = test::TempDir("gltf_sizes");
+  auto variant = [&](const std::string& from, const std::string& to, bool repaired = false) {
+    std::string t = text;
+    if (repaired) t.replace(t.find("4294967296"), 10, "36");
+    const std::size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    t.replace(at, from.size(), to);
+    const fs::path f = d / "v.gltf";
+    std::ofstream(f, std::ios::binary) << t;
+    return GltfError(f);
+  };
+  EXPECT_EQ(variant("4294967296", "36"), "");  // the repaired file loads
+  EXPECT_NE(variant("4294967296", "37").find("reads past the end of bufferView 2 (144 bytes)"), std::string::npos);
+  const std::string outside = variant("\"byteOffset\": 576", "\"byteOffset\": 700", true);
+  EXPECT_NE(outside.find("lies outside buffer 0 of 720 bytes"), std::string::npos) << outside;
+  const std::string cycle = variant("\"mesh\": 0\n", "\"mesh\": 0, \"children\": [0]\n", true);
+  EXPECT_NE(cycle.find("node 0 is reached twice"), std::string::npos) << cycle;
+  std::filesystem::remove_all(d);
 }
 
 }  // namespace
