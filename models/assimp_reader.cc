@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -51,9 +53,12 @@ class TextureCache {
   std::map<std::string, std::shared_ptr<const Texture>> cache_;
 };
 
-const aiScene* ReadAssimpScene(Assimp::Importer& importer, const fs::path& file, const std::string& ext) {
-  unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
-                   aiProcess_GenSmoothNormals;
+const aiScene* ReadAssimpScene(Assimp::Importer& importer, const fs::path& file, const std::string& ext,
+                               bool assimp_join) {
+  // Vertices are joined by JoinIdentical below unless `assimp_join` (13 of the 27 s a
+  // 2M-triangle OBJ took were assimp's JoinIdenticalVertices).
+  unsigned flags = aiProcess_Triangulate | aiProcess_GenSmoothNormals |
+                   (assimp_join ? aiProcess_JoinIdenticalVertices : 0u);
   if (ext == ".stl") {
     // STL facet normals are flat (often zero): regenerate, splitting at sharp edges.
     importer.SetPropertyInteger(AI_CONFIG_PP_RVC_FLAGS, aiComponent_NORMALS);
@@ -144,6 +149,23 @@ Material AssimpMaterial(const aiScene* scene, const aiMaterial* am, const fs::pa
   return m;
 }
 
+// The vertices of `am` the faces use, joined as assimp's JoinIdenticalVertices does
+// (JoinVertices in model_io_internal.h), over every attribute it compares.
+JoinedVertices JoinIdentical(const aiMesh* am) {
+  std::vector<VertexChannel> ch = {{&am->mVertices[0].x, 3, 3}};
+  if (am->mNormals) ch.push_back({&am->mNormals[0].x, 3, 3});
+  if (am->mTangents) ch.push_back({&am->mTangents[0].x, 3, 3});
+  if (am->mBitangents) ch.push_back({&am->mBitangents[0].x, 3, 3});
+  for (unsigned k = 0; k < AI_MAX_NUMBER_OF_TEXTURECOORDS; ++k)
+    if (am->mTextureCoords[k]) ch.push_back({&am->mTextureCoords[k][0].x, 3, 3});
+  for (unsigned k = 0; k < AI_MAX_NUMBER_OF_COLOR_SETS; ++k)
+    if (am->mColors[k]) ch.push_back({&am->mColors[k][0].r, 4, 4});
+  std::vector<char> used(am->mNumVertices, 0);
+  for (unsigned f = 0; f < am->mNumFaces; ++f)
+    for (unsigned k = 0; k < am->mFaces[f].mNumIndices; ++k) used[am->mFaces[f].mIndices[k]] = 1;
+  return JoinVertices(ch, used);
+}
+
 // What every mesh of the file gets an array of, when any mesh has it.
 struct VertexChannels {
   bool uv = false, color = false;
@@ -152,11 +174,15 @@ struct VertexChannels {
 // Appends one assimp mesh under the node transform `w` (vertices, triangles and their
 // material into `face_material`); returns its material index.
 int AppendAssimpMesh(const aiMesh* am, const Eigen::Matrix4f& w, double scale, VertexChannels any,
-                     Mesh* out, std::vector<int>* face_material) {
+                     bool assimp_join, Mesh* out, std::vector<int>* face_material) {
   const Eigen::Matrix3f lin = w.topLeftCorner<3, 3>();
   const Eigen::Matrix3f nrm = lin.inverse().transpose();
   const int base = static_cast<int>(out->positions.size());
-  for (unsigned v = 0; v < am->mNumVertices; ++v) {
+  JoinedVertices joined;
+  if (!assimp_join) joined = JoinIdentical(am);
+  const std::size_t count = assimp_join ? am->mNumVertices : joined.first.size();
+  for (std::size_t i = 0; i < count; ++i) {
+    const unsigned v = assimp_join ? static_cast<unsigned>(i) : joined.first[i];
     const aiVector3D& p = am->mVertices[v];
     Eigen::Vector3f q = lin * Eigen::Vector3f(p.x, p.y, p.z) + w.topRightCorner<3, 1>();
     out->positions.push_back(q * static_cast<float>(scale));
@@ -188,9 +214,11 @@ int AppendAssimpMesh(const aiMesh* am, const Eigen::Matrix4f& w, double scale, V
   for (unsigned f = 0; f < am->mNumFaces; ++f) {
     const aiFace& face = am->mFaces[f];
     if (face.mNumIndices != 3) continue;  // points / lines
-    out->triangles.emplace_back(base + static_cast<int>(face.mIndices[0]),
-                                base + static_cast<int>(face.mIndices[1]),
-                                base + static_cast<int>(face.mIndices[2]));
+    auto index = [&](unsigned k) {
+      const unsigned v = face.mIndices[k];
+      return base + (assimp_join ? static_cast<int>(v) : joined.remap[v]);
+    };
+    out->triangles.emplace_back(index(0), index(1), index(2));
     face_material->push_back(mat);
   }
   return mat;
@@ -198,10 +226,10 @@ int AppendAssimpMesh(const aiMesh* am, const Eigen::Matrix4f& w, double scale, V
 
 }  // namespace
 
-Mesh LoadWithAssimp(const fs::path& file, double scale) {
+Mesh LoadWithAssimp(const fs::path& file, double scale, bool assimp_join) {
   Assimp::Importer importer;
   const std::string ext = Lower(file.extension().string());
-  const aiScene* scene = ReadAssimpScene(importer, file, ext);
+  const aiScene* scene = ReadAssimpScene(importer, file, ext, assimp_join);
   TextureCache textures;
   Mesh out;
   // Materials: one per assimp material.
@@ -235,7 +263,7 @@ Mesh LoadWithAssimp(const fs::path& file, double scale) {
       for (int c = 0; c < 4; ++c) w(r, c) = it.world[r][c];
     for (unsigned k = 0; k < it.node->mNumMeshes; ++k) {
       const aiMesh* am = scene->mMeshes[it.node->mMeshes[k]];
-      if (AppendAssimpMesh(am, w, scale, any, &out, &face_material) != 0) multi_material = true;
+      if (AppendAssimpMesh(am, w, scale, any, assimp_join, &out, &face_material) != 0) multi_material = true;
     }
   }
   if (multi_material) out.face_material = std::move(face_material);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -117,6 +118,62 @@ fs::path TextureBeside(const fs::path& model, const std::string& name, const std
                     (dir / rel).string() + ")");
   }
   return tf;
+}
+
+JoinedVertices JoinVertices(const std::vector<VertexChannel>& ch, const std::vector<char>& used) {
+  const std::size_t n = used.size();
+  auto at = [&](const VertexChannel& c, std::size_t v) { return c.data + v * c.stride; };
+  auto position_hash = [&](std::size_t v) {
+    std::uint64_t h = 1469598103934665603ull;
+    for (int k = 0; k < 3; ++k) {
+      const float f = at(ch[0], v)[k] + 0.f;  // -0 and +0 alike (they compare equal)
+      std::uint32_t u;
+      std::memcpy(&u, &f, 4);
+      h = (h ^ u) * 1099511628211ull;
+    }
+    return h ^ (h >> 29);
+  };
+  auto same_position = [&](std::size_t a, std::size_t b) { return std::equal(at(ch[0], a), at(ch[0], a) + 3, at(ch[0], b)); };
+  auto close = [&](std::size_t a, std::size_t b) {  // assimp's areVerticesEqual: '>' lets NaN pass
+    for (std::size_t c = 1; c < ch.size(); ++c) {
+      float d2 = 0.f;
+      for (int k = 0; k < ch[c].comps; ++k) {
+        const float d = at(ch[c], a)[k] - at(ch[c], b)[k];
+        d2 += d * d;
+      }
+      if (d2 > 1e-5f * 1e-5f) return false;
+    }
+    return true;
+  };
+  std::size_t cap = 16;
+  while (cap < 2 * n) cap *= 2;
+  std::vector<int> table(cap, -1);      // slot -> first joined vertex at a position
+  std::vector<int> next_at_position;    // joined vertex -> the next one at its position
+  JoinedVertices j;
+  j.remap.assign(n, -1);
+  for (std::size_t v = 0; v < n; ++v) {
+    if (!used[v]) continue;
+    std::size_t slot = position_hash(v) & (cap - 1);
+    while (table[slot] >= 0 && !same_position(v, j.first[static_cast<std::size_t>(table[slot])]))
+      slot = (slot + 1) & (cap - 1);
+    int match = -1, last = -1;
+    for (int u = table[slot]; u >= 0; u = next_at_position[static_cast<std::size_t>(u)]) {
+      last = u;
+      if (close(v, j.first[static_cast<std::size_t>(u)])) {
+        match = u;
+        break;
+      }
+    }
+    if (match < 0) {
+      match = static_cast<int>(j.first.size());
+      j.first.push_back(static_cast<unsigned>(v));
+      next_at_position.push_back(-1);
+      if (last >= 0) next_at_position[static_cast<std::size_t>(last)] = match;
+      else table[slot] = match;
+    }
+    j.remap[v] = match;
+  }
+  return j;
 }
 
 void EnsureParent(const fs::path& file) {

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <opencv2/core.hpp>
 #include <string>
+#include <vector>
 
 #include "models/mesh.h"
 
@@ -38,8 +39,27 @@ void CheckMesh(const Mesh& mesh, const std::filesystem::path& file);
 std::filesystem::path TextureBeside(const std::filesystem::path& model, const std::string& name,
                                     const std::string& material);
 
+// assimp's JoinIdenticalVertices (JoinVerticesProcess.cpp), which took 13 of the 27 s a
+// 2M-triangle OBJ took, as a hash: the `used` vertices in order, each joined into the first
+// earlier one at exactly the same position (assimp: within a few float steps) whose other
+// channels each differ by a squared distance of at most 1e-10 (assimp's 1e-5 epsilon).
+// Channel 0 is the position (3 floats); vertex v's values of a channel start at
+// data + v * stride.
+struct VertexChannel {
+  const float* data;
+  int comps;
+  std::size_t stride;
+};
+struct JoinedVertices {
+  std::vector<unsigned> first;  // per joined vertex: its first file vertex
+  std::vector<int> remap;       // per file vertex: its joined vertex (-1: unused)
+};
+JoinedVertices JoinVertices(const std::vector<VertexChannel>& channels, const std::vector<char>& used);
+
 // The readers behind LoadMesh (positions times `scale`).
-Mesh LoadWithAssimp(const std::filesystem::path& file, double scale);
+// `assimp_join`: assimp's own JoinIdenticalVertices (slow; for comparison) instead of the
+// exact hash join.
+Mesh LoadWithAssimp(const std::filesystem::path& file, double scale, bool assimp_join = false);
 Mesh LoadWithTinyGltf(const std::filesystem::path& file, double scale);
 // The native PLY reader (ply_reader.cc): validates the whole file, then returns what
 // LoadWithAssimp returns for it (differences in ply_reader.cc's opening comment).

@@ -15,8 +15,8 @@
 // uses it, averaged over vertices at the same position). Differences, documented in
 // assets/models/README.md: polygons of 5+ vertices are split as a fan from their first
 // vertex (assimp clips ears), ASCII numbers are rounded correctly (assimp's fast_atof can be
-// one float step off), vertices are joined only when exactly equal (assimp: within 1e-5),
-// and face "texcoord" lists and "tristrips" elements are refused.
+// one float step off), vertices are joined only at exactly the same position (assimp:
+// within a few float steps; other attributes within its 1e-5), and face "texcoord" lists and "tristrips" elements are refused.
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -253,6 +253,7 @@ class Body {
   void SetRecord(const Element& e, std::uint64_t r) {
     element_ = &e;
     record_ = r;
+    in_record_ = true;
     if (format_ != Format::kAscii) return;
     while (true) {  // the record's line: the next one that is not blank
       if (p_ >= end_) Fail("the file ends (truncated)");
@@ -288,9 +289,29 @@ class Body {
     return Decode(b, size, kind);
   }
 
+  // Fails naming the element (and its record, once one is read).
   [[noreturn]] void Fail(const std::string& what) const {
+    if (!element_) models_internal::Fail(file_, "PLY body: " + what);
+    if (!in_record_) models_internal::Fail(file_, "PLY element '" + element_->name + "': " + what);
     models_internal::Fail(file_, "PLY element '" + element_->name + "' record " + std::to_string(record_) +
                                      " of " + std::to_string(element_->count) + ": " + what);
+  }
+  // The element whose records follow (for messages before its first record). Fails when
+  // the rest of the body cannot hold its records (before anything is allocated for them):
+  // binary records take their scalars' bytes (a list its length and, for face indices,
+  // three values), ASCII ones a character and a separator per property.
+  void SetElement(const Element& e) {
+    element_ = &e;
+    in_record_ = false;
+    std::uint64_t min_bytes = 0;
+    for (const Property& p : e.props) {
+      if (format_ == Format::kAscii) min_bytes += 2;
+      else min_bytes += p.list ? p.count_size + (p.role == kIndices ? 3 * p.size : 0) : p.size;
+    }
+    const std::uint64_t left = static_cast<std::uint64_t>(end_ - p_);
+    if (min_bytes > 0 && e.count > left / min_bytes)
+      Fail("the file ends (truncated): " + std::to_string(e.count) + " records need at least " +
+           std::to_string(e.count * min_bytes) + " bytes, " + std::to_string(left) + " are left");
   }
 
  private:
@@ -364,6 +385,7 @@ class Body {
   const fs::path& file_;
   const Element* element_ = nullptr;
   std::uint64_t record_ = 0;
+  bool in_record_ = false;
   const char* line_ = nullptr;
   const char* line_end_ = nullptr;
 };
@@ -394,6 +416,7 @@ struct Vertices {
 
 Vertices ReadVertices(const Element& e, Body& body) {
   Vertices v;
+  body.SetElement(e);
   bool has[kRoleCount] = {};
   for (const Property& p : e.props)
     if (p.role >= 0) has[p.role] = true;
@@ -461,6 +484,7 @@ void AppendQuad(const Vertices& v, const int q[4], std::vector<Eigen::Vector3i>*
 
 std::vector<Eigen::Vector3i> ReadFaces(const Element& e, const Vertices& v, Body& body) {
   const std::uint64_t nv = v.attr.size() / static_cast<std::size_t>(v.stride);
+  body.SetElement(e);
   bool have_indices = false;
   for (const Property& p : e.props) have_indices |= p.role == kIndices;
   if (!have_indices && e.count > 0) body.Fail("faces need a 'vertex_indices' list");
@@ -535,48 +559,29 @@ void GenerateNormals(const std::vector<Eigen::Vector3i>& tris, Vertices* v) {
   }
 }
 
-std::uint64_t RowHash(const float* row, int stride) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (int k = 0; k < stride; ++k) {
-    const float f = row[k] + 0.f;  // -0 and +0 hash alike (they compare equal)
-    std::uint32_t u;
-    std::memcpy(&u, &f, 4);
-    h = (h ^ u) * 1099511628211ull;
-  }
-  return h ^ (h >> 29);
-}
-
-// The mesh of the vertices the triangles use, in file order, equal rows joined into the
-// first (assimp's JoinIdenticalVertices), positions times `scale`.
+// The mesh of the vertices the triangles use, in file order, joined as assimp's
+// JoinIdenticalVertices joins them (JoinVertices), positions times `scale`.
 Mesh JoinedMesh(const Vertices& v, std::vector<Eigen::Vector3i> tris, double scale) {
   const std::size_t n = v.attr.size() / static_cast<std::size_t>(v.stride);
+  const std::size_t stride = static_cast<std::size_t>(v.stride);
   std::vector<char> used(n, 0);
   for (const auto& t : tris)
     for (int k = 0; k < 3; ++k) used[static_cast<std::size_t>(t[k])] = 1;
-  std::size_t cap = 16;
-  while (cap < 2 * n) cap *= 2;
-  std::vector<int> table(cap, -1);  // slot -> first file vertex of its row
-  std::vector<int> remap(n, -1);
+  std::vector<VertexChannel> ch = {{v.attr.data(), 3, stride}, {v.attr.data() + 3, 3, stride}};
+  if (v.uv) ch.push_back({v.attr.data() + v.uv_at, 2, stride});
+  if (v.color) ch.push_back({v.attr.data() + v.color_at, 4, stride});
+  const JoinedVertices j = JoinVertices(ch, used);
   Mesh m;
-  m.positions.reserve(n);
-  m.normals.reserve(n);
-  if (v.uv) m.uvs.reserve(n);
-  if (v.color) m.colors.reserve(n);
+  const std::size_t count = j.first.size();
+  m.positions.reserve(count);
+  m.normals.reserve(count);
+  if (v.uv) m.uvs.reserve(count);
+  if (v.color) m.colors.reserve(count);
   const float s = static_cast<float>(scale);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!used[i]) continue;
+  for (const unsigned i : j.first) {
     const float* row = v.Row(i);
-    std::size_t slot = RowHash(row, v.stride) & (cap - 1);
-    while (table[slot] >= 0 && !std::equal(row, row + v.stride, v.Row(static_cast<std::size_t>(table[slot]))))
-      slot = (slot + 1) & (cap - 1);
-    if (table[slot] >= 0) {
-      remap[i] = remap[static_cast<std::size_t>(table[slot])];
-      continue;
-    }
-    table[slot] = static_cast<int>(i);
-    remap[i] = static_cast<int>(m.positions.size());
     m.positions.push_back(V3(row[0], row[1], row[2]) * s);
-    V3 nn(row[3], row[4], row[5]);
+    const V3 nn(row[3], row[4], row[5]);
     m.normals.push_back(scale < 0 ? V3(-nn) : nn);
     if (v.uv) m.uvs.emplace_back(row[v.uv_at], row[v.uv_at + 1]);
     if (v.color) {
@@ -584,7 +589,7 @@ Mesh JoinedMesh(const Vertices& v, std::vector<Eigen::Vector3i> tris, double sca
     }
   }
   for (auto& t : tris)
-    for (int k = 0; k < 3; ++k) t[k] = remap[static_cast<std::size_t>(t[k])];
+    for (int k = 0; k < 3; ++k) t[k] = j.remap[static_cast<std::size_t>(t[k])];
   m.triangles = std::move(tris);
   return m;
 }
@@ -619,7 +624,8 @@ Mesh LoadPly(const fs::path& file, double scale) {
       if (!have_vertex && e.count > 0) Fail(file, "PLY faces come before the vertices");
       std::vector<Eigen::Vector3i> t = ReadFaces(e, v, body);
       tris.insert(tris.end(), t.begin(), t.end());
-    } else {
+    } else if (!e.props.empty()) {
+      body.SetElement(e);
       for (std::uint64_t r = 0; r < e.count; ++r) {  // other elements: checked and skipped
         body.SetRecord(e, r);
         for (const Property& p : e.props) {

@@ -66,7 +66,7 @@ TEST(PlyCheck, BrokenFilesNameTheProblem) {
     const char* expect;
   };
   const Case cases[] = {
-      {"truncated.ply", BinaryTetra(4, -1, 60), "element 'face' record 0 of 4: the file ends (truncated)"},
+      {"truncated.ply", BinaryTetra(4, -1, 60), "element 'face': the file ends (truncated): 4 records need at least 52 bytes, 12 are left"},
       {"index.ply", BinaryTetra(4, 7), "vertex index 7 outside 0..4"},
       {"claims.ply", BinaryTetra(1000), "the file ends (truncated)"},
       {"nan.ply", BinaryTetra(4, -1, -1, std::numeric_limits<float>::quiet_NaN()), "x is not finite"},

@@ -66,7 +66,7 @@ void ExpectSameMesh(const Mesh& a, const Mesh& b, float tol, const std::string& 
 
 void CompareFile(const fs::path& f, float tol = 0.f) {
   const Mesh native = LoadMesh(f, 0.001);
-  const Mesh assimp = models_internal::LoadWithAssimp(f, 0.001);
+  const Mesh assimp = models_internal::LoadWithAssimp(f, 0.001, /*assimp_join=*/true);
   ExpectSameMesh(native, assimp, tol * 0.001f, f.filename().string());
 }
 
@@ -103,7 +103,8 @@ TEST(PlyReader, MatchesAssimpOnDatasetModels) {
   fs::remove_all(d);
 }
 
-// Hand-made files: quads (one concave), no normals, an unused vertex, duplicate vertices,
+// Hand-made files: quads (one concave), no normals, an unused vertex, duplicate and
+// near-duplicate vertices (joined within assimp's epsilon),
 // ushort / uint list types, float and ushort colours, s / t coordinates.
 TEST(PlyReader, MatchesAssimpOnFixtures) {
   const fs::path d = test::TempDir("ply_native_fixtures");
@@ -118,7 +119,7 @@ TEST(PlyReader, MatchesAssimpOnFixtures) {
                           "property ushort red\nproperty ushort green\nproperty ushort blue\n"
                           "element face 2\nproperty list ushort uint vertex_index\nend_header\n"
                           "0 0 0 0 0 1 65535 0 0\n1 0 0 0 0 1 0 65535 0\n0 1 0 0 0 1 0 0 65535\n"
-                          "0 0 0 0 0 1 65535 0 0\n1 0 0 0 0 1 0 65535 0\n0 -1 0 0 0 1 9 9 9\n"
+                          "0 0 0 0 0 1 65535 0 0\n1 0 0 0 0 0.9999999 0 65535 0\n0 -1 0 0 0 1 9 9 9\n"
                           "3 0 1 2\n3 3 5 4\n"},
       {"st.ply", head + "element vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
                         "property float s\nproperty float t\nproperty float red\nproperty float green\n"
@@ -148,6 +149,17 @@ TEST(PlyReader, MatchesAssimpOnFixtures) {
   fs::remove_all(d);
 }
 
+// OBJ / STL (still assimp's): the exact hash join that replaced assimp's
+// JoinIdenticalVertices gives the mesh assimp's join gave, on the real models shipped.
+TEST(PlyReader, AssimpMeshesJoinAsAssimpDid) {
+  for (const char* rel : {"stanford/bunny/stanford-bunny.obj", "ycb/061_foam_brick/textured.obj",
+                          "ycb/025_mug/textured.obj", "tless/obj_19.stl", "tless/obj_06.stl"}) {
+    const Mesh ours = models_internal::LoadWithAssimp(Real(rel), 0.001);
+    const Mesh theirs = models_internal::LoadWithAssimp(Real(rel), 0.001, /*assimp_join=*/true);
+    ExpectSameMesh(ours, theirs, 0.f, rel);
+  }
+}
+
 // The fuzzer's input that segfaulted assimp (FuzzReaders.Ply past 5000 inputs): a form
 // feed between a property's type and name in a binary file's header.
 TEST(PlyReader, FuzzCrashInputIsOneLineError) {
@@ -168,7 +180,7 @@ TEST(PlyReader, FuzzCrashInputIsOneLineError) {
 //   TESTBED_LARGE_MESH_WRITE=/tmp/big.ply tests/ply_reader_test --gtest_filter=*LargeMesh*
 // (or big.obj), then time one load with
 //   /usr/bin/time -v env TESTBED_LARGE_MESH_READ=/tmp/big.ply tests/ply_reader_test --gtest_filter=*LargeMesh*
-// (TESTBED_LARGE_MESH_ASSIMP=1 reads it through assimp instead).
+// (TESTBED_LARGE_MESH_ASSIMP=1 reads it through assimp, =2 with assimp's own vertex join).
 TEST(PlyReader, LargeMeshTiming) {
   const char* w = std::getenv("TESTBED_LARGE_MESH_WRITE");
   const char* r = std::getenv("TESTBED_LARGE_MESH_READ");
@@ -198,7 +210,8 @@ TEST(PlyReader, LargeMeshTiming) {
     return;
   }
   const auto t0 = std::chrono::steady_clock::now();
-  const Mesh m = std::getenv("TESTBED_LARGE_MESH_ASSIMP") ? models_internal::LoadWithAssimp(r, 0.001) : LoadMesh(r, 0.001);
+  const Mesh m = std::getenv("TESTBED_LARGE_MESH_ASSIMP") ? models_internal::LoadWithAssimp(r, 0.001, std::getenv("TESTBED_LARGE_MESH_ASSIMP")[0] == '2')
+                                                          : LoadMesh(r, 0.001);
   std::printf("%s: %zu vertices, %zu triangles in %.2f s\n", r, m.positions.size(), m.triangles.size(),
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   EXPECT_GT(m.triangles.size(), 0u);
