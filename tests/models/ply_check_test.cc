@@ -1,4 +1,5 @@
-// Broken PLY files are one-line errors naming the problem, never a crash (issue 19, item 2:
+// Broken PLY files are one-line errors naming the problem, never a crash (issue 19, item 2,
+// now from the native reader, models/ply_reader.cc:
 // a truncated binary body segfaulted in assimp, face indices past the vertex count aborted
 // it, and a body shorter than its header loaded as fewer vertices).
 #include <gtest/gtest.h>
@@ -79,6 +80,21 @@ TEST(PlyCheck, BrokenFilesNameTheProblem) {
        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
        "end_header\n0 zero 0\n",
        "'zero' is not a number"},
+      // The fuzzer's first input that crashed the native reader: no property named x (a
+      // message about the element before its first record dereferenced no record).
+      {"noxyz.ply",
+       "ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty float \\u0000x\nproperty float y\n"
+       "property float z\nend_header\n0123456789ab",
+       "PLY element 'vertex': vertices need properties x, y and z"},
+      {"count.ply", "ply\nformat ascii 1.0\nelement vertex 200000000\nproperty float x\nproperty float y\n"
+                    "property float z\nend_header\n0 0 0\n",
+       "200000000 records need at least 1200000000 bytes, 6 are left"},
+      {"formfeed.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float\fx\nend_header\n0\n",
+       "PLY header line 4: control character 0x0C"},
+      {"texcoord.ply",
+       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+       "element face 1\nproperty list uchar int vertex_indices\nproperty list uchar float texcoord\nend_header\n",
+       "face 'texcoord' lists are not supported"},
   };
   for (const Case& c : cases) {
     const std::string e = ErrorLoading(d, c.name, c.bytes);

@@ -8,7 +8,8 @@
 //
 // CI runs a short version (kDefaultIterations per reader). Run it longer with
 //   TESTBED_FUZZ_ITERATIONS=100000 ./build/tests/fuzz_readers_test
-// and one reader with --gtest_filter=FuzzReaders.Ply. The input being read is always in
+// and one reader with --gtest_filter=FuzzReaders.Ply; TESTBED_FUZZ_FIRST=N skips reading
+// the inputs below N (to split a long run). The input being read is always in
 // $TMPDIR/fuzz_readers_test_PID_fuzz_READER/last_input (kept when the process dies or a
 // check fails), and input k of a reader is the same on every machine.
 #include <gtest/gtest.h>
@@ -40,6 +41,13 @@ namespace {
 
 constexpr int kDefaultIterations = 400;
 constexpr double kSlowInputS = 5.0;
+
+// TESTBED_FUZZ_FIRST=N: inputs below N are generated (the stream stays the same) but not
+// read, so a long run can be split: FIRST=50000 ITERATIONS=100000 reads inputs 50000-99999.
+int FirstInput() {
+  if (const char* v = std::getenv("TESTBED_FUZZ_FIRST")) return std::max(0, std::atoi(v));
+  return 0;
+}
 
 int Iterations(int default_count) {
   if (const char* v = std::getenv("TESTBED_FUZZ_ITERATIONS")) return std::max(1, std::atoi(v));
@@ -110,8 +118,10 @@ FuzzStats Fuzz(const std::string& reader, const std::vector<std::string>& seeds,
   std::uint64_t name_key = 1469598103934665603ull;  // FNV-1a of the reader's name
   for (unsigned char c : reader) name_key = (name_key ^ c) * 1099511628211ull;
   RandomStream rng(HashKey({0xF022ull, name_key}));
+  const int first = FirstInput();
   for (int k = 0; k < iterations; ++k) {
     const std::string text = Mutate(seeds[static_cast<std::size_t>(k) % seeds.size()], rng);
+    if (k < first) continue;
     { std::ofstream(input, std::ios::binary) << text; }
     { std::ofstream(dir / "last_input", std::ios::binary) << text; }
     const auto t0 = std::chrono::steady_clock::now();
@@ -126,8 +136,8 @@ FuzzStats Fuzz(const std::string& reader, const std::vector<std::string>& seeds,
     EXPECT_LT(s, kSlowInputS) << reader << " input " << k << " took " << s << " s";
     if (::testing::Test::HasFailure()) break;  // keep last_input for reproduction
   }
-  std::printf("%s: %d inputs, %d read, %d refused with an error\n", reader.c_str(), iterations,
-              stats.accepted, stats.refused);
+  std::printf("%s: inputs %d-%d, %d read, %d refused with an error\n", reader.c_str(), std::min(first, iterations),
+              iterations - 1, stats.accepted, stats.refused);
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
   return stats;
 }
