@@ -151,13 +151,22 @@ TEST(PlyReader, MatchesAssimpOnFixtures) {
 
 // OBJ / STL (still assimp's): the exact hash join that replaced assimp's
 // JoinIdenticalVertices gives the mesh assimp's join gave, on the real models shipped.
+// TESTBED_ALL_REAL_MODELS=1 compares every shipped OBJ and STL model (about a minute).
 TEST(PlyReader, AssimpMeshesJoinAsAssimpDid) {
-  for (const char* rel : {"stanford/bunny/stanford-bunny.obj", "ycb/061_foam_brick/textured.obj",
-                          "ycb/025_mug/textured.obj", "tless/obj_19.stl", "tless/obj_06.stl"}) {
+  std::vector<std::string> models = {"stanford/bunny/stanford-bunny.obj", "ycb/061_foam_brick/textured.obj",
+                                     "ycb/025_mug/textured.obj", "tless/obj_19.stl", "tless/obj_06.stl"};
+  if (std::getenv("TESTBED_ALL_REAL_MODELS")) {
+    models.clear();
+    for (const auto& e : fs::recursive_directory_iterator(Real("")))
+      if (e.path().extension() == ".obj" || e.path().extension() == ".stl")
+        models.push_back(fs::relative(e.path(), Real("")).string());
+  }
+  for (const std::string& rel : models) {
     const Mesh ours = models_internal::LoadWithAssimp(Real(rel), 0.001);
     const Mesh theirs = models_internal::LoadWithAssimp(Real(rel), 0.001, /*assimp_join=*/true);
     ExpectSameMesh(ours, theirs, 0.f, rel);
   }
+  std::printf("%zu models compared\n", models.size());
 }
 
 // The fuzzer's input that segfaulted assimp (FuzzReaders.Ply past 5000 inputs): a form
