@@ -15,7 +15,9 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -202,8 +204,40 @@ TEST(FuzzReaders, ModelManifest) {
   fs::remove_all(dir);
 }
 
+// Hand-made PLY seeds for what SavePly does not write: quads and a pentagon, no normals,
+// s / t coordinates, ushort colours, ushort / uint lists, an extra element; big-endian.
+std::vector<std::string> ExtraPlySeeds() {
+  const std::string ascii =
+      "ply\nformat ascii 1.0\nelement vertex 6\nproperty double x\nproperty double y\nproperty double z\n"
+      "property float s\nproperty float t\nproperty ushort red\nproperty ushort green\nproperty ushort blue\n"
+      "element face 3\nproperty list ushort uint vertex_index\nelement edge 1\nproperty int vertex1\n"
+      "property int vertex2\nend_header\n0 0 0 0 0 65535 0 0\n1 0 0 1 0 0 65535 0\n1 1 0 1 1 0 0 65535\n"
+      "0 1 0 0 1 9 9 9\n0.2 0.2 0 .2 .2 1 2 3\n0 0 1 0 0 4 5 6\n4 0 1 2 3\n4 0 1 4 3\n5 0 1 2 3 5\n0 1\n";
+  std::string be = "ply\nformat binary_big_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+                   "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nelement face 2\n"
+                   "property list uchar short vertex_indices\nend_header\n";
+  const float v[4][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  for (const auto& p : v) {
+    for (float c : p) {
+      std::uint32_t u;
+      std::memcpy(&u, &c, 4);
+      for (int k = 3; k >= 0; --k) be.push_back(static_cast<char>((u >> (8 * k)) & 0xFF));
+    }
+    be += "\x10\x80\xF0";
+  }
+  be += std::string("\x03\x00\x00\x00\x01\x00\x02\x04\x00\x00\x00\x01\x00\x02\x00\x03", 16);
+  return {ascii, be};
+}
+
 TEST(FuzzReaders, Ply) {
-  const std::vector<std::string> seeds = {MeshSeed("ply", false), MeshSeed("ply", true)};
+  std::vector<std::string> seeds = {MeshSeed("ply", false), MeshSeed("ply", true)};
+  const fs::path d = test::TempDir("fuzz_ply_seeds");
+  for (const std::string& s : ExtraPlySeeds()) {
+    { std::ofstream(d / "seed.ply", std::ios::binary) << s; }
+    EXPECT_NO_THROW(LoadMesh(d / "seed.ply")) << "seed " << seeds.size() << " does not load";
+    seeds.push_back(s);
+  }
+  fs::remove_all(d);
   const FuzzStats st =
       Fuzz("ply", seeds, "mesh.ply", [](const fs::path& p) { LoadMesh(p); }, Iterations(kDefaultIterations));
   EXPECT_GT(st.refused, 0);
