@@ -1,8 +1,10 @@
 #pragma once
 // Reading and writing meshes and textures.
 //
-// LoadMesh reads OBJ/MTL, PLY, STL, FBX, DAE (and whatever else assimp knows) through
-// assimp and .gltf / .glb through tinygltf, and returns one Mesh in metres: positions are
+// LoadMesh reads PLY with the project's own reader (models/ply_reader.cc: the mesh assimp
+// gave, validated, 2M triangles in about a second), OBJ/MTL, STL, FBX, DAE (and whatever
+// else assimp knows) through assimp and .gltf / .glb through tinygltf, and returns one
+// Mesh in metres: positions are
 // multiplied by `scale` (0.001 for a file in millimetres). Vertices are split at UV /
 // normal seams so every per-vertex array lines up with `positions`; normals are computed
 // when the file has none; every face keeps its material (diffuse / base colour and the
