@@ -3,6 +3,8 @@
 // by libpng (issue 19, item 11).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -12,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "models/image_decode.h"
+#include "tests/test_paths.h"
 #include "tests/test_util.h"
 
 namespace fs = std::filesystem;
@@ -104,6 +107,18 @@ TEST(ImageDecode, JpegPixelsEqualImread) {
     }
   }
   fs::remove_all(d);
+  // The shipped JPEG textures (YCB), what the datasets' textures are made of: three here,
+  // all ten with TESTBED_ALL_REAL_MODELS=1.
+  std::vector<fs::path> real;
+  for (const auto& e : fs::recursive_directory_iterator(fs::path(TESTBED_SOURCE_DIR) / "assets/models/real"))
+    if (e.path().extension() == ".jpg") real.push_back(e.path());
+  std::sort(real.begin(), real.end());
+  ASSERT_GE(real.size(), 10u);
+  if (!std::getenv("TESTBED_ALL_REAL_MODELS")) real.resize(3);
+  for (const fs::path& f : real) {
+    for (int flag : {cv::IMREAD_UNCHANGED, cv::IMREAD_COLOR})
+      EXPECT_TRUE(Same(ReadImageFile(f, flag), cv::imread(f.string(), flag))) << f << " flag " << flag;
+  }
 }
 
 TEST(ImageDecode, BrokenFilesAreOneQuietError) {
