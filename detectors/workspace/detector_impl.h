@@ -33,6 +33,7 @@ struct ShareworkStats {
   int captures = 0, captures_without_background = 0, frames_prefiltered = 0, cycles = 0;
   long long foreground_points = 0, segment_points = 0;
   int segments = 0, segments_dropped_small = 0, masks_empty = 0, cycle_cameras = 0;
+  int segments_dropped_border = 0, segments_dropped_ceiling = 0, segments_dropped_floating = 0;
   double mog_s = 0, cloud_s = 0, voxel_s = 0, projection_s = 0, contours_s = 0, backprojection_s = 0,
          classify_s = 0, masks_s = 0, total_s = 0, sync_spread_max_s = 0;
 };

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 namespace testbed::sharework {
 
@@ -10,6 +11,58 @@ namespace {
 double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
+
+// Why a segment is dropped (SegmentationOptions' rules), from its points' voxels.
+struct SegmentExtent {
+  bool border = false;   // a column in the grid's outer ring
+  bool ceiling = false;  // a voxel in the top layer
+  float min_z_m = std::numeric_limits<float>::infinity();
+};
+
+// Contour labels onto every frame's points; segments of >= min_segment_points that pass
+// the rejection rules, centroids computed.
+std::vector<Segment> BackProject(const std::vector<const ForegroundFrame*>& frames, const VoxelGrid& grid,
+                                 const GroundProjection& gp, const ContourLabels& cl, const SegmentationOptions& o,
+                                 SegmentationTimes* t) {
+  std::vector<Segment> all(static_cast<std::size_t>(cl.num_outer));
+  std::vector<SegmentExtent> extent(all.size());
+  for (Segment& s : all) s.members.resize(frames.size());
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const std::vector<int> label = LabelPoints(grid, gp, cl, frames[f]->points);
+    for (std::size_t i = 0; i < label.size(); ++i) {
+      if (label[i] < 0) continue;
+      const Eigen::Vector3f& p = frames[f]->points[i];
+      Segment& s = all[static_cast<std::size_t>(label[i])];
+      s.members[f].push_back(static_cast<int>(i));
+      s.centroid_m += p.cast<double>();
+      ++s.points;
+      SegmentExtent& e = extent[static_cast<std::size_t>(label[i])];
+      const Eigen::Vector3i c = grid.CellCoords(grid.CellOf(p));
+      e.border = e.border || c.x() == 0 || c.y() == 0 || c.x() == grid.Nx() - 1 || c.y() == grid.Ny() - 1;
+      e.ceiling = e.ceiling || c.z() == grid.Nz() - 1;
+      e.min_z_m = std::min(e.min_z_m, p.z());
+    }
+  }
+  std::vector<Segment> kept;
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    Segment& s = all[k];
+    const SegmentExtent& e = extent[k];
+    if (s.points < o.min_segment_points) {
+      ++t->dropped_small;
+    } else if (o.reject_roi_border && e.border) {
+      ++t->dropped_border;
+    } else if (o.reject_roi_ceiling && e.ceiling) {
+      ++t->dropped_ceiling;
+    } else if (e.min_z_m > o.max_base_height_m) {
+      ++t->dropped_floating;
+    } else {
+      s.centroid_m /= s.points;
+      kept.push_back(std::move(s));
+    }
+  }
+  return kept;
+}
+
 }  // namespace
 
 ForegroundFrame ForegroundPoints(const cv::Mat& mask, const cv::Mat& depth, const CameraIntrinsics& k,
@@ -89,27 +142,7 @@ std::vector<Segment> SegmentFrames(const std::vector<const ForegroundFrame*>& fr
   t.contours_s = Seconds(t0);
   if (debug) *debug = {gp.image, cl.edges, cl.closed, cl.labels};
   t0 = std::chrono::steady_clock::now();
-  std::vector<Segment> all(static_cast<std::size_t>(cl.num_outer));
-  for (Segment& s : all) s.members.resize(frames.size());
-  for (std::size_t f = 0; f < frames.size(); ++f) {
-    const std::vector<int> label = LabelPoints(grid, gp, cl, frames[f]->points);
-    for (std::size_t i = 0; i < label.size(); ++i) {
-      if (label[i] < 0) continue;
-      Segment& s = all[static_cast<std::size_t>(label[i])];
-      s.members[f].push_back(static_cast<int>(i));
-      s.centroid_m += frames[f]->points[i].cast<double>();
-      ++s.points;
-    }
-  }
-  std::vector<Segment> kept;
-  for (Segment& s : all) {
-    if (s.points < o.min_segment_points) {
-      ++t.dropped_small;
-      continue;
-    }
-    s.centroid_m /= s.points;
-    kept.push_back(std::move(s));
-  }
+  std::vector<Segment> kept = BackProject(frames, grid, gp, cl, o, &t);
   t.backprojection_s = Seconds(t0);
   if (times) *times = t;
   return kept;

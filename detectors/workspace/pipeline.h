@@ -56,6 +56,7 @@ struct SegmentationDebug {
 struct SegmentationTimes {
   double voxel_s = 0, projection_s = 0, contours_s = 0, backprojection_s = 0;
   int occupied_voxels = 0, contours = 0, outer_contours = 0, dropped_small = 0;
+  int dropped_border = 0, dropped_ceiling = 0, dropped_floating = 0;  // SegmentationOptions' rejection rules
 };
 
 std::vector<Segment> SegmentFrames(const std::vector<const ForegroundFrame*>& frames, const SegmentationOptions& o,

@@ -63,6 +63,13 @@ const std::vector<ParamSpec>& ShareworkParamSpecs() {
       ParamSpec::Number("roi_size_y_m", 2.0, "ROI size y", 0.05, 100),
       ParamSpec::Number("z_min_m", 0.01, "projection height range: lowest z above the table top", -10, 10),
       ParamSpec::Number("z_max_m", 1.0, "projection height range: highest z", -10, 10),
+      ParamSpec::Bool("reject_roi_border", true,
+                      "drop segments crossing the ROI's side walls (objects reaching in from outside: the person)"),
+      ParamSpec::Bool("reject_roi_ceiling", true,
+                      "drop segments reaching the top voxel layer (taller than the projection height)"),
+      ParamSpec::Number("max_base_height_m", 0.10,
+                        "drop segments whose lowest point is higher above the table top (not resting on it)", -10,
+                        10),
       ParamSpec::Bool("classify", true, "classify segments (else obj_id = the first trained class, score 1)"),
       ParamSpec::String("multiview", "concat_voxel", "multi-view strategy: fusion | concat | concat_voxel"),
       ParamSpec::Number("classify_leaf_m", 0.01, "voxel filter leaf for concat_voxel", 0.001, 0.5),
@@ -113,6 +120,9 @@ ShareworkDetector::ShareworkDetector(DetectorParams p) : params_(std::move(p)), 
   m.seg.roi_size_m = {params_.Number("roi_size_x_m"), params_.Number("roi_size_y_m")};
   m.seg.z_min_m = params_.Number("z_min_m");
   m.seg.z_max_m = params_.Number("z_max_m");
+  m.seg.reject_roi_border = params_.Bool("reject_roi_border");
+  m.seg.reject_roi_ceiling = params_.Bool("reject_roi_ceiling");
+  m.seg.max_base_height_m = params_.Number("max_base_height_m");
   m.classify = params_.Bool("classify");
   m.leaf_m = params_.Number("classify_leaf_m");
   m.forest.trees = static_cast<int>(params_.Int("trees"));
@@ -135,6 +145,7 @@ ShareworkDetector::ShareworkDetector(DetectorParams p) : params_(std::move(p)), 
   Require(s * s == m.seg.subpixels, "subpixels", "must be a square number (got " + std::to_string(m.seg.subpixels) + ")");
   Require(m.seg.z_max_m > m.seg.z_min_m, "z_max_m", "must be > z_min_m");
   Require(m.seg.canny_high >= m.seg.canny_low, "canny_high", "must be >= canny_low");
+  Require(m.seg.max_base_height_m > m.seg.z_min_m, "max_base_height_m", "must be > z_min_m (else every segment is dropped)");
   Require(m.seg.IsValid(&error), "voxel_size_m", error);
   try {
     m.strategy = ParseMultiViewStrategy(params_.String("multiview"));
@@ -367,6 +378,9 @@ Detections ShareworkDetector::Detect(const Capture& capture) const {
   stats.contours_s += t.contours_s;
   stats.backprojection_s += t.backprojection_s;
   stats.segments_dropped_small += t.dropped_small;
+  stats.segments_dropped_border += t.dropped_border;
+  stats.segments_dropped_ceiling += t.dropped_ceiling;
+  stats.segments_dropped_floating += t.dropped_floating;
   stats.segments += static_cast<int>(segments.size());
   return DetectionsFromSegments(m, capture, rig_of, set, segments, t_start);
 }
@@ -397,6 +411,9 @@ std::string ShareworkDetector::StatisticsJson() const {
                  {"cycles", s.cycles}, {"mean_cameras_per_cycle", per(s.cycle_cameras, s.cycles)},
                  {"segments", s.segments}, {"segments_per_cycle", per(s.segments, s.cycles)},
                  {"segments_dropped_small", s.segments_dropped_small},
+                 {"segments_dropped_roi_border", s.segments_dropped_border},
+                 {"segments_dropped_roi_ceiling", s.segments_dropped_ceiling},
+                 {"segments_dropped_not_on_table", s.segments_dropped_floating},
                  {"mean_points_per_segment", per(double(s.segment_points), s.segments)},
                  {"mean_foreground_points_per_frame", per(double(s.foreground_points), s.frames_prefiltered)},
                  {"masks_empty", s.masks_empty}, {"sync_spread_max_s", s.sync_spread_max_s}};

@@ -76,6 +76,13 @@ std::string TrainingKey(const ShareworkDetector::Impl& m, const TrainingRenderer
                       {"placements", m.train_placements}, {"seed", m.seed},
                       {"rig", {m.mount_height_m, m.floor_x_m, m.floor_y_m, m.area_x_m, m.area_y_m}},
                       {"intrinsics", {k.width, k.height, k.fx, k.fy, k.cx, k.cy}}, {"version", 2}};  // 2: contour regions (FindItemContours)
+  // The rejection rules enter the key only when changed: with the defaults no training
+  // segment is dropped (the placements rest on the table, inside the ROI, under 1 m), so
+  // the version-2 caches stay valid (train.placements_without_segment shows it).
+  const SegmentationOptions defaults;
+  if (m.seg.reject_roi_border != defaults.reject_roi_border || m.seg.reject_roi_ceiling != defaults.reject_roi_ceiling ||
+      m.seg.max_base_height_m != defaults.max_base_height_m)
+    j["reject"] = {m.seg.reject_roi_border, m.seg.reject_roi_ceiling, m.seg.max_base_height_m};
   return j.dump();
 }
 

@@ -36,6 +36,19 @@ struct SegmentationOptions {
   double min_contour_area_px = 8;        // region area in sub-pixels (a one-voxel blob: ~30 with its ring)
   int min_segment_points = 50;
   int min_voxel_points = 1;              // points for a voxel to count as occupied
+  // Items rest on the table inside the ROI (not in the paper, which leaves such segments
+  // to the classifier: "temporarily static objects ... will be sorted out by the
+  // classification"; our forest has no "other" class). A segment is dropped when it
+  //   reject_roi_border:  has a column in the grid's outer ring (it crosses the ROI's side
+  //                       walls: an object that extends beyond the workspace, e.g. the
+  //                       walking person's arm and torso reaching in),
+  //   reject_roi_ceiling: has a voxel in the top layer (taller than the projection height:
+  //                       a standing person),
+  //   max_base_height_m:  has its lowest point higher than this above the table top (it
+  //                       does not rest on the table: a hand or arm over it).
+  bool reject_roi_border = true;
+  bool reject_roi_ceiling = true;
+  double max_base_height_m = 0.10;
   // Names the field, its value and the constraint.
   bool IsValid(std::string* error) const;
 };

@@ -134,7 +134,8 @@ TEST(ShareworkSegmentation, ContoursOfHandMadeGrid) {
   auto fill = [&](float x, float y, int n) {
     for (int i = 0; i < n; ++i) pts.emplace_back(x + 0.001f * (i % 10), y + 0.001f * (i / 10), 0.05f);
   };
-  fill(-0.45f, -0.45f, 30), fill(-0.35f, -0.45f, 30), fill(-0.45f, -0.35f, 30), fill(-0.35f, -0.35f, 30);
+  // (A off the grid's outer ring: segments there cross the ROI wall and are dropped.)
+  fill(-0.35f, -0.35f, 30), fill(-0.25f, -0.35f, 30), fill(-0.35f, -0.25f, 30), fill(-0.25f, -0.25f, 30);
   fill(0.05f, 0.05f, 60);
   fill(0.35f, -0.45f, 10);
   grid.Add(pts);
@@ -179,6 +180,39 @@ TEST(ShareworkSegmentation, ColumnsTouchingAtACornerGiveOneSegmentWithAllPoints)
   const std::vector<Segment> segs = SegmentFrames(set, o);
   ASSERT_EQ(segs.size(), 1u);
   EXPECT_EQ(segs[0].points, 10 * 30);
+}
+
+// The rejection rules (SegmentationOptions): an object reaching into the ROI across its
+// side wall (the walking person's arm and torso), one reaching the top voxel layer (a
+// standing person) and one hovering over the table (a hand) are dropped; an item resting
+// on the table is kept, and with the rules off all four are segments.
+TEST(ShareworkSegmentation, SegmentsOfAPersonReachingInAreDropped) {
+  SegmentationOptions o;
+  o.roi_size_m = {1.0, 1.0};  // grid x, y from -0.5 (10 x 10 columns), z from 0.01 (10 layers)
+  std::vector<Eigen::Vector3f> pts;
+  auto column = [&](int ix, int iy, float z0, float z1) {  // 60 points in column (ix, iy), z0..z1
+    for (int i = 0; i < 60; ++i)
+      pts.emplace_back(-0.45f + 0.1f * ix + 0.001f * (i % 10), -0.45f + 0.1f * iy, z0 + (z1 - z0) * i / 59.0f);
+  };
+  column(4, 4, 0.02f, 0.15f);  // item on the table: kept
+  column(0, 7, 0.30f, 0.50f);  // arm across the side wall x = -0.5 (column 0), over the table
+  column(1, 7, 0.30f, 0.50f);
+  column(7, 1, 0.02f, 0.98f);  // a standing person inside the ROI: reaches the top layer
+  column(7, 7, 0.25f, 0.35f);  // a hand hovering 25 cm over the table
+  ForegroundFrame f;
+  f.points = pts;
+  const std::vector<const ForegroundFrame*> set = {&f};
+  SegmentationTimes t;
+  const std::vector<Segment> segs = SegmentFrames(set, o, &t);
+  ASSERT_EQ(segs.size(), 1u);
+  EXPECT_EQ(segs[0].points, 60);
+  EXPECT_NEAR(segs[0].centroid_m.x(), -0.05, 0.01);
+  EXPECT_EQ(t.dropped_border, 1);
+  EXPECT_EQ(t.dropped_ceiling, 1);
+  EXPECT_EQ(t.dropped_floating, 1);
+  o.reject_roi_border = o.reject_roi_ceiling = false;
+  o.max_base_height_m = 10;
+  EXPECT_EQ(SegmentFrames(set, o).size(), 4u);
 }
 
 TEST(ShareworkSegmentation, OptionsNameTheBrokenField) {

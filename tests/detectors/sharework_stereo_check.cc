@@ -3,9 +3,12 @@
 //   g++ -O2 -std=c++17 -I.. -I/usr/include/eigen3 -I/usr/include/opencv4 -I/usr/include/bullet \
 //     ../tests/detectors/sharework_stereo_check.cc -o stereo_check sim/libtestbed_sim.a scenes/libtestbed_scenes.a \
 //     models/libtestbed_models.a core/libtestbed_core.a -lopencv_core -lopencv_imgproc -lopencv_calib3d \
-//     -lopencv_imgcodecs -lembree3 -ltbb -lassimp -lcrypto -lpthread -ltinygltf -lBulletDynamics -lBulletCollision -lLinearMath
-//   ./stereo_check ../assets/scenes/shopfloor_items.json 80
+//     -lopencv_imgcodecs -lembree3 -ltbb -lassimp -lcrypto -lpthread -ltinygltf -lBulletDynamics -lBulletCollision -lLinearMath -lpng -ljpeg -lz
+//   ./stereo_check ../assets/scenes/shopfloor_items.json [hh]
 // Before/after of zed_2k faithful stereo on shop-floor frames: time, fill rate, sigma_z.
+// Variant "zed_2k": the sensor file's own matcher (assets/sensors/zed_2k.json: MODE_SGBM_3WAY,
+// P1/P2, image noise, disparities from its 1.8-20 m range); with "hh" also the old
+// MODE_HH over 256 disparities (min depth 0.3 m, no image noise) on the same frames.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -15,6 +18,8 @@
 #include "scenes/generators.h"
 #include "scenes/preset.h"
 #include "sim/renderer.h"
+#include "sim/sensor.h"
+#include <string>
 #include "sim/stereo_matching.h"
 #include "scenes/props.h"
 using namespace testbed;
@@ -23,16 +28,18 @@ int main(int argc, char** argv) {
   ModelLibrary lib = ModelLibrary::Default();
   AddPropModels(preset, &lib);
   Renderer r(lib);
-  for (int variant = 0; variant < 2; ++variant) {
-    StereoMatchParams p;  // today: MODE_HH, auto disparities (256 at 0.3 m min depth)
-    if (variant == 1) { p.mode = StereoMatchParams::Mode::kSgbm3Way; p.num_disparities = std::atoi(argv[2]); }
+  const SensorPreset zed = LoadSensorPreset("zed_2k");
+  const bool with_hh = argc > 2 && std::string(argv[2]) == "hh";
+  for (int variant = with_hh ? 0 : 1; variant < 2; ++variant) {
+    StereoMatchParams p;  // before: MODE_HH, auto disparities (256 at 0.3 m min depth)
+    if (variant == 1) p = zed.stereo_matching.value_or(StereoMatchParams{});
     double wall = 0, cpu = 0, match = 0; long valid = 0, surf = 0; double se = 0; long n = 0; long valid_r = 0, surf_r = 0;
     for (int s = 0; s < 2; ++s) {
       const Scene scene = GenerateScene(preset, lib, SceneSeed(77, s));
       r.SetScene(SceneAtFrame(scene, 0));
       for (int c = 0; c < 2; ++c) {
         CameraSpec cam = scene.cameras[c];
-        cam.min_depth_m = 0.3; cam.max_depth_m = 20;
+        cam.min_depth_m = variant ? zed.min_depth_m : 0.3; cam.max_depth_m = variant ? zed.max_depth_m : 20;
         const auto t0 = std::chrono::steady_clock::now(); const std::clock_t c0 = std::clock();
         const StereoMatchResult m = RenderAndMatchStereo(r, cam, 0.12, p, 1, s * 4 + c);
         wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -45,6 +52,6 @@ int main(int argc, char** argv) {
       }
     }
     std::printf("%s: match %.2f s/frame (wall incl. render %.2f s, cpu %.2f s), fill rate %.4f (columns >= 256: %.4f), sigma_z %.4f m (|e|<0.5 m, %ld px)\n",
-                variant ? "sgbm_3way" : "hh_auto", match / 4, wall / 4, cpu / 4, double(valid) / surf, double(valid_r) / surf_r, std::sqrt(se / n), n);
+                variant ? "zed_2k (sensor file)" : "hh_256", match / 4, wall / 4, cpu / 4, double(valid) / surf, double(valid_r) / surf_r, std::sqrt(se / n), n);
   }
 }
