@@ -8,7 +8,7 @@
 // Before/after of zed_2k faithful stereo on shop-floor frames: time, fill rate, sigma_z.
 // Variant "zed_2k": the sensor file's own matcher (assets/sensors/zed_2k.json: MODE_SGBM_3WAY,
 // P1/P2, image noise, disparities from its 1.8-20 m range); with "hh" also the old
-// MODE_HH over 256 disparities (min depth 0.3 m, no image noise) on the same frames.
+// MODE_HH over 256 disparities (min depth 0.3 m) on the same noisy pairs.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -31,8 +31,10 @@ int main(int argc, char** argv) {
   const SensorPreset zed = LoadSensorPreset("zed_2k");
   const bool with_hh = argc > 2 && std::string(argv[2]) == "hh";
   for (int variant = with_hh ? 0 : 1; variant < 2; ++variant) {
-    StereoMatchParams p;  // before: MODE_HH, auto disparities (256 at 0.3 m min depth)
-    if (variant == 1) p = zed.stereo_matching.value_or(StereoMatchParams{});
+    // Both variants match the same noisy pair (the sensor file's image noise and P1/P2);
+    // before (the 8.6 s): MODE_HH over 256 disparities from 0.
+    StereoMatchParams p = zed.stereo_matching.value_or(StereoMatchParams{});
+    if (variant == 0) p.mode = StereoMatchParams::Mode::kHh, p.auto_min_disparity = false, p.min_disparity = 0, p.num_disparities = 256;
     double wall = 0, cpu = 0, match = 0; long valid = 0, surf = 0; double se = 0; long n = 0; long valid_r = 0, surf_r = 0;
     for (int s = 0; s < 2; ++s) {
       const Scene scene = GenerateScene(preset, lib, SceneSeed(77, s));
