@@ -36,6 +36,7 @@ TEST(ShareworkParams, BadValuesNameTheKey) {
   ExpectThrowNaming(R"({"z_min_m": 0.5, "z_max_m": 0.2})", "z_max_m");
   ExpectThrowNaming(R"({"canny_low": 90, "canny_high": 80})", "canny_high");
   ExpectThrowNaming(R"({"flicker_window": 1})", "flicker_window");
+  ExpectThrowNaming(R"({"max_base_height_m": 0.005})", "max_base_height_m");
   const auto d = MakeDetector("sharework", "{}");
   EXPECT_EQ(d->Params().Number("voxel_size_m"), 0.10);
   EXPECT_EQ(d->Params().Int("subpixels"), 16);
