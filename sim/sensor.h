@@ -81,9 +81,11 @@ struct StructuredLightParams {
   double disparity_step_px = 0.125;  // 1/8 px sub-pixel lattice
   // Nguyen et al. 2012 axial noise sigma_z = a + b (z - c)^2 (+ angle term above 60 deg).
   double axial_a = 0.0012, axial_b = 0.0019, axial_c = 0.4;
-  // Lateral noise sigma_L = lateral_a + lateral_b theta / (pi/2 - theta) px: the std of
-  // the SimKinect per-pixel shift (bilinear resampling of depth).
-  double lateral_a = 0.8, lateral_b = 0.035;
+  // Per-pixel shift std lateral_a + lateral_b theta / (pi/2 - theta) px (Nguyen's form of
+  // sigma_L): the SimKinect shift (bilinear resampling of depth). lateral_a 0.5 px is
+  // SimKinect's own shift; the window over the dot pattern adds the rest of the edge
+  // jitter, so the delivered total is Nguyen's 0.8 px (SENSORS.md section 7, issue 18).
+  double lateral_a = 0.5, lateral_b = 0.035;
   double grazing_start_deg = 70, grazing_end_deg = 85;  // dropout probability 0 -> 1
   // Nguyen's sigma_z was fitted to measured depth: it is the TOTAL, disparity
   // quantisation and noise included. With axial_is_total the axial draw has std

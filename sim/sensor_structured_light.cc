@@ -16,12 +16,15 @@
 //      FrameGroundTruth::ir_reflectance; independent of the visible room light) and the
 //      ambient IR knob;
 //   4. disparity d = f b / z, quantised to 1/8 px;
-//   5. the SimKinect window filter over a fixed dot pattern, as a gather: a dot centre is
-//      accepted when more than n / 1.2 of its window's dots are valid and then more than
-//      n / 1.2 are inliers (|d - mean| w < 0.1, w = 1 / (1.44 r^2), w = 1 at r = 0);
-//      every pixel takes the nearest accepted centre within r^2 <= 9 (ties: first centre
-//      in raster order), exactly what SimKinect's scatter with its fill weights gives;
-//      (inliers judged after removing the centre's exact tangent plane);
+//   5. the SimKinect window filter over a fixed dot pattern, as a gather: every valid
+//      pixel is a window centre (as in SimKinect and a real correlator; the window counts
+//      its dots) and is accepted when more than n / 1.2 of its window's dots are valid and
+//      then more than n / 1.2 are inliers (|d - d_c - trend| w < 0.1, w = 1 / (1.44 r^2),
+//      w = 1 at r = 0; d_c the centre's own disparity, trend its exact tangent plane:
+//      SimKinect uses the window's mean, which erodes every depth edge, see AcceptCentre);
+//      every pixel takes the nearest accepted centre within r^2 <= 9 (equidistant: one on
+//      the pixel's own surface first, else the first in raster order), what SimKinect's
+//      scatter with its fill weights gives; a pixel in projector shadow stays a shadow;
 //   6. a pixel on its centre's surface takes its own noise-free disparity plus the
 //      centre's axial noise, otherwise the centre's disparity; then
 //      disparity noise N(0, (1/48 px)^2) on that unquantised disparity, then
@@ -29,7 +32,6 @@
 //      disparity with a +0.5 offset; on our unrounded depth that offset would only bias
 //      the result by half a step]. Depth z = f b / d lies on the 1/8-px lattice.
 #include <algorithm>
-#include <climits>
 #include <cmath>
 #include <map>
 #include <mutex>
@@ -87,8 +89,8 @@ const std::vector<T>& IntegralOf(int threads, int W, int H, const F& v, std::vec
 }
 
 struct Scratch {
-  std::vector<std::int32_t> edges, dots, vdots, vpix, acc;
-  std::vector<std::int64_t> sum, counts, sumx, sumy;
+  std::vector<std::int32_t> edges, dots, vdots, acc;
+  std::vector<std::int64_t> counts;
   std::vector<std::uint8_t> pacc;
   cv::Mat pts, theta, state, dc, dq, src_x, src_y, accepted;  // per-frame working images
   cv::Mat gu, gv, dg;  // exact disparity gradient (px / px) and the noise-free disparity
@@ -143,12 +145,9 @@ std::vector<Offset> FillOffsets(double fill_radius2, int* radius) {
   return offs;
 }
 
-// How the window filter sums: from integral images (exact_sums; the counts packed in one
-// integral when they fit) in units of 2^e_min, or directly.
+// How the window filter counts: the two counts packed in one integral when they fit.
 struct WindowSums {
-  bool exact = false;
   bool packed_counts = false;
-  double unit = 1;
 };
 
 // The passes of one structured-light capture (steps 1-6 of the file comment). Working
@@ -422,80 +421,35 @@ void StructuredLightPasses::ShiftNoiseDropouts() {
   });
 }
 
-// Window counts and sums from integral images. The disparity sum is exact: every valid
-// dq is an integer multiple of 2^e_min (e_min: the smallest float ulp among them), and
-// when all are below 2^(e_min + 40) every partial sum of a window (<= 961 terms) is an
-// integer below 2^50 units, exact in double in any order, so the integer sum times
-// 2^e_min equals the original row-major double sum bit for bit. Otherwise the original
-// direct summation is used.
+// Window counts from integral images: dots and valid dots (packed into one integral when
+// the image has fewer than 2^21 pixels; separate ones otherwise).
 WindowSums StructuredLightPasses::BuildWindowIntegrals(const cv::Mat& dots) {
   const int W = W_, H = H_;
-  int e_min = INT_MAX, e_max = INT_MIN;
-  {
-    std::vector<int> row_min(H, INT_MAX), row_max(H, INT_MIN);
-    ForRows(threads_, H, [&](int y) {
-      const auto* sr = state_.ptr<std::uint8_t>(y);
-      const float* qr = dq_.ptr<float>(y);
-      int lo = INT_MAX, hi = INT_MIN;
-      for (int x = 0; x < W; ++x) {
-        if (sr[x] != kValidCode || qr[x] == 0.0f) continue;
-        int e;
-        std::frexp(qr[x], &e);  // |q| in [2^(e-1), 2^e); a multiple of 2^(e-24)
-        lo = std::min(lo, e - 24);
-        hi = std::max(hi, e);
-        if (!std::isfinite(qr[x])) hi = INT_MAX;
-      }
-      row_min[y] = lo;
-      row_max[y] = hi;
-    });
-    for (int y = 0; y < H; ++y) {
-      e_min = std::min(e_min, row_min[y]);
-      e_max = std::max(e_max, row_max[y]);
-    }
-  }
+  const auto D = [&](int xx, int yy) { return static_cast<std::int32_t>(dots.ptr<std::uint8_t>(yy)[xx]); };
+  const auto V = [&](int xx, int yy) { return state_.ptr<std::uint8_t>(yy)[xx] == kValidCode; };
   WindowSums sums;
-  sums.exact = e_max == INT_MIN || (e_max != INT_MAX && e_max - e_min <= 40);
-  // Integral images: dots, valid dots, valid pixels, sum of dq / 2^e_min.
-  if (sums.exact) {
-    const int e0 = e_max == INT_MIN ? 0 : e_min;
-    const double scale = std::ldexp(1.0, -e0);
-    const auto D = [&](int xx, int yy) { return static_cast<std::int32_t>(dots.ptr<std::uint8_t>(yy)[xx]); };
-    const auto V = [&](int xx, int yy) { return state_.ptr<std::uint8_t>(yy)[xx] == kValidCode; };
-    // One pass for the three counts (packed, each < 2^21 for images up to 2^21 pixels)
-    // when they fit, plus the sum; separate integrals otherwise.
+  if (static_cast<std::int64_t>(W) * H < (std::int64_t{1} << 21)) {
+    sums.packed_counts = true;
     IntegralOf<std::int64_t>(threads_, W, H, [&](int xx, int yy) {
-      return V(xx, yy) ? static_cast<std::int64_t>(static_cast<double>(dq_.ptr<float>(yy)[xx]) * scale)
-                       : std::int64_t{0};
-    }, scratch_.sum);
-    // Pixel positions of the valid pixels (the window's detrending, AcceptCentre).
-    IntegralOf<std::int64_t>(threads_, W, H, [&](int xx, int yy) {
-      return V(xx, yy) ? std::int64_t{xx} : std::int64_t{0};
-    }, scratch_.sumx);
-    IntegralOf<std::int64_t>(threads_, W, H, [&](int xx, int yy) {
-      return V(xx, yy) ? std::int64_t{yy} : std::int64_t{0};
-    }, scratch_.sumy);
-    if (static_cast<std::int64_t>(W) * H < (std::int64_t{1} << 21)) {
-      sums.packed_counts = true;
-      IntegralOf<std::int64_t>(threads_, W, H, [&](int xx, int yy) {
-        const std::int64_t d = D(xx, yy), v = V(xx, yy);
-        return d | (v ? d : 0) << 21 | v << 42;
-      }, scratch_.counts);
-    } else {
-      IntegralOf<std::int32_t>(threads_, W, H, D, scratch_.dots);
-      IntegralOf<std::int32_t>(threads_, W, H, [&](int xx, int yy) { return V(xx, yy) ? D(xx, yy) : 0; }, scratch_.vdots);
-      IntegralOf<std::int32_t>(threads_, W, H, [&](int xx, int yy) { return static_cast<std::int32_t>(V(xx, yy)); }, scratch_.vpix);
-    }
-    e_min = e0;
+      const std::int64_t d = D(xx, yy), v = V(xx, yy);
+      return d | (v ? d : 0) << 21;
+    }, scratch_.counts);
+  } else {
+    IntegralOf<std::int32_t>(threads_, W, H, D, scratch_.dots);
+    IntegralOf<std::int32_t>(threads_, W, H, [&](int xx, int yy) { return V(xx, yy) ? D(xx, yy) : 0; }, scratch_.vdots);
   }
-  sums.unit = std::ldexp(1.0, e_min == INT_MAX ? 0 : e_min);
   return sums;
 }
 
-// Whether the valid dot at (x, y) is accepted: more than n / ratio of its window's dots
-// valid, then more than n / ratio of them inliers. Inliers are judged on the disparity
-// less the centre's exact tangent plane (gradient gu, gv): a slanted plane is one surface,
-// not an edge [design; SimKinect compares with the plain mean, which rejects every window
-// on a plane slanted past ~70 deg]. Fronto-parallel (zero gradient): SimKinect's test.
+// Whether the valid pixel (x, y) is accepted as a window centre (every pixel is one, as
+// in SimKinect and in a real correlator; the counts are of the window's dots): more than
+// n / ratio of its window's dots valid, then more than n / ratio of them inliers,
+// |d - d_c - trend| w < window_inlier_px with d_c the centre's own disparity and trend the
+// centre's exact tangent plane (gradient gu, gv). A window straddling a depth edge is
+// judged against the surface it is centred on [design; SimKinect compares with the
+// window's plain mean, which a 10 px disparity jump in 1 / 9 of the window moves by
+// 1.1 px, so every centre within ~5 px of an edge fails and the edge erodes; the plain
+// mean also rejects every window on a plane slanted past ~70 deg].
 bool StructuredLightPasses::AcceptCentre(int x, int y, int half, const cv::Mat& dots,
                                          const WindowSums& sums,
                                          const std::vector<float>& wgt) const {
@@ -503,50 +457,22 @@ bool StructuredLightPasses::AcceptCentre(int x, int y, int half, const cv::Mat& 
   const int ws = 2 * half + 1;
   const double ratio = sl_.window_valid_ratio, inl = sl_.window_inlier_px;
   const int ya = std::max(0, y - half), yb = std::min(H - 1, y + half);
-  int n_dots = 0, n_valid = 0, n_pix = 0;
-  double sum = 0;
-  std::int64_t sum_x = 0, sum_y = 0;  // positions of the window's valid pixels
   const int xa = std::max(0, x - half), xb = std::min(W - 1, x + half);
-  if (sums.exact) {
-    if (sums.packed_counts) {
-      // Box sums of packed fields: every field of every corner is < 2^21 and the box
-      // values are non-negative, so the fields do not interfere.
-      const std::int64_t c = BoxSum(scratch_.counts, W, xa, xb, ya, yb);
-      constexpr std::int64_t kMask = (std::int64_t{1} << 21) - 1;
-      n_dots = static_cast<int>(c & kMask);
-      n_valid = static_cast<int>((c >> 21) & kMask);
-      n_pix = static_cast<int>(c >> 42);
-    } else {
-      n_dots = BoxSum(scratch_.dots, W, xa, xb, ya, yb);
-      n_valid = BoxSum(scratch_.vdots, W, xa, xb, ya, yb);
-      n_pix = BoxSum(scratch_.vpix, W, xa, xb, ya, yb);
-    }
-    if (!(n_valid > n_dots / ratio)) return false;
-    sum = static_cast<double>(BoxSum(scratch_.sum, W, xa, xb, ya, yb)) * sums.unit;
-    sum_x = BoxSum(scratch_.sumx, W, xa, xb, ya, yb);
-    sum_y = BoxSum(scratch_.sumy, W, xa, xb, ya, yb);
+  int n_dots = 0, n_valid = 0;
+  if (sums.packed_counts) {
+    // Box sums of packed fields: every field of every corner is < 2^21 and the box
+    // values are non-negative, so the fields do not interfere.
+    const std::int64_t c = BoxSum(scratch_.counts, W, xa, xb, ya, yb);
+    constexpr std::int64_t kMask = (std::int64_t{1} << 21) - 1;
+    n_dots = static_cast<int>(c & kMask);
+    n_valid = static_cast<int>((c >> 21) & kMask);
   } else {
-    for (int yy = ya; yy <= yb; ++yy) {
-      const auto* dr = dots.ptr<std::uint8_t>(yy);
-      const auto* sr = state_.ptr<std::uint8_t>(yy);
-      const float* qr = dq_.ptr<float>(yy);
-      for (int xx = xa; xx <= xb; ++xx) {
-        const bool v = sr[xx] == kValidCode;
-        n_dots += dr[xx];
-        if (v) {
-          n_valid += dr[xx];
-          sum += qr[xx];
-          sum_x += xx;
-          sum_y += yy;
-          ++n_pix;
-        }
-      }
-    }
-    if (!(n_valid > n_dots / ratio)) return false;
+    n_dots = BoxSum(scratch_.dots, W, xa, xb, ya, yb);
+    n_valid = BoxSum(scratch_.vdots, W, xa, xb, ya, yb);
   }
+  if (!(n_valid > n_dots / ratio)) return false;
   const double gx = gu_.ptr<float>(y)[x], gy = gv_.ptr<float>(y)[x];
-  const double mean = (sum - gx * static_cast<double>(sum_x - std::int64_t{n_pix} * x) -
-                       gy * static_cast<double>(sum_y - std::int64_t{n_pix} * y)) / n_pix;
+  const double qc = dq_.ptr<float>(y)[x];
   const double need = n_dots / ratio;
   // Rows stop once the decision is known: accepted as soon as n_in > need, rejected
   // once even all the unchecked valid dots could not get it there.
@@ -560,7 +486,7 @@ bool StructuredLightPasses::AcceptCentre(int x, int y, int half, const cv::Mat& 
       if (!dr[xx] || sr[xx] != kValidCode) continue;
       --left;
       const double trend = gx * (xx - x) + gy * (yy - y);
-      if (std::fabs(qr[xx] - trend - mean) * wr[xx - x] < inl) ++n_in;
+      if (std::fabs(qr[xx] - trend - qc) * wr[xx - x] < inl) ++n_in;
     }
   }
   return n_in > need;
@@ -600,13 +526,21 @@ void StructuredLightPasses::NearestCentres(const cv::Mat& accepted) {
         continue;
       }
       const std::uint8_t* c = prow + x;
-      for (std::size_t k = 0; k < n_offs; ++k) {
-        if (c[lin[k]]) {
-          sxr[x] = static_cast<std::int16_t>(x + offs[k].dx);
-          syr[x] = static_cast<std::int16_t>(y + offs[k].dy);
-          break;
+      std::size_t k = 0;
+      while (k < n_offs && !c[lin[k]]) ++k;
+      if (k == n_offs) continue;
+      // Equidistant centres: one on the pixel's own surface first (else the first in
+      // raster order), so a depth edge is not pulled towards the raster's first side.
+      if (k > 0 && R(y, x) == kValidCode && !SameSurface(x, y, x + offs[k].dx, y + offs[k].dy)) {
+        for (std::size_t t = k + 1; t < n_offs && offs[t].r2 == offs[k].r2; ++t) {
+          if (c[lin[t]] && SameSurface(x, y, x + offs[t].dx, y + offs[t].dy)) {
+            k = t;
+            break;
+          }
         }
       }
+      sxr[x] = static_cast<std::int16_t>(x + offs[k].dx);
+      syr[x] = static_cast<std::int16_t>(y + offs[k].dy);
     }
   });
 }
@@ -621,11 +555,10 @@ void StructuredLightPasses::WindowFilter() {
   const WindowSums sums = BuildWindowIntegrals(dots);
   cv::Mat& accepted = Zeroed(scratch_.accepted, H_, W_, CV_8U);
   ForRows(threads_, H_, [&](int y) {
-    const auto* drow = dots.ptr<std::uint8_t>(y);
     const auto* strow = state_.ptr<std::uint8_t>(y);
     auto* acc = accepted.ptr<std::uint8_t>(y);
     for (int x = 0; x < W_; ++x) {
-      if (!drow[x] || strow[x] != kValidCode) continue;
+      if (strow[x] != kValidCode) continue;
       if (AcceptCentre(x, y, half, dots, sums, wgt)) acc[x] = 1;
     }
   });
@@ -668,7 +601,9 @@ void StructuredLightPasses::DisparityNoiseToDepth() {
     for (int x = 0; x < W; ++x) {
       er[x] = z0r[x] > 0 ? static_cast<float>(fb / z0r[x]) : 0.0f;
       const int cx = sxr[x], cy = syr[x];
-      if (cx < 0) {
+      // A pixel the projector does not light (after the shift) has no pattern of its own
+      // to correlate: it stays a shadow, whatever centre is near (shadow width = geometry).
+      if (cx < 0 || str[x] == static_cast<std::uint8_t>(DepthInvalid::kProjectorShadow)) {
         const std::uint8_t s = str[x];
         rr[x] = s != kValidCode ? s : static_cast<std::uint8_t>(DepthInvalid::kEdgeFilter);
         continue;

@@ -126,6 +126,52 @@ TEST(SensorFidelity, KinectTiltFollowsNguyen) {
   }
 }
 
+// Item 4: the box's non-shadow (right) edge, box top 1.0 m over a wall at 1.3 m, as Nguyen
+// 2012 measured lateral noise (a plank before a plane, the edge column per row): over 100
+// rows x 4 draws the edge column's std is Nguyen's 0.8 px within 15 %, its mean sits at the
+// true edge (within half a pixel; it was 2.3 px inside), and the shadow on the other side
+// keeps its geometric width f b (1 / z1 - 1 / z2) within 5 %.
+TEST(SensorFidelity, KinectEdgeJitterMatchesNguyenLateral) {
+  ModelLibrary lib = BoxLibrary(0.3f);
+  Renderer r(lib);
+  const Scene s = BoxScene(1.3, 0.3f);
+  r.SetScene(s);
+  const SensorPreset p = LoadSensorPreset("kinect_v1");
+  RenderOptions ro;
+  ro.color = false;
+  std::vector<double> off, shadow;
+  for (int k = 0; k < 4; ++k) {
+    const SensorFrame f = SensorSimulator(r, p).Capture(s.cameras[0], ro, 1001 + k, 0);
+    for (int y = 190; y < 290; ++y) {
+      int xe = -1, xm = -1, sh = 0;
+      for (int x = 320; x < 600; ++x) {
+        const float ze = f.depth_exact.at<float>(y, x), zm = f.frame.image.depth.at<float>(y, x);
+        if (ze > 0 && ze < 1.15f) xe = x;
+        if (zm > 0 && zm < 1.15f) xm = x;
+      }
+      for (int x = 100; x < 320; ++x)
+        sh += f.invalid_reason.at<std::uint8_t>(y, x) == static_cast<int>(DepthInvalid::kProjectorShadow);
+      ASSERT_GT(xe, 0);
+      if (xm > 0) off.push_back(xm - xe);
+      shadow.push_back(sh);
+    }
+  }
+  ASSERT_GT(off.size(), 390u);
+  double m = 0, v = 0, sh_mean = 0;
+  for (double o : off) m += o;
+  m /= off.size();
+  for (double o : off) v += (o - m) * (o - m);
+  const double jitter = std::sqrt(v / (off.size() - 1));
+  for (double w : shadow) sh_mean += w;
+  sh_mean /= shadow.size();
+  const double geo = 580.0 * 0.075 * (1 / 1.0 - 1 / 1.3);
+  std::printf("kinect_v1 edge: jitter %.3f px (Nguyen 0.8), offset %+.3f px, shadow %.2f px (geometry %.2f)\n",
+              jitter, m, sh_mean, geo);
+  EXPECT_NEAR(jitter / 0.8, 1.0, 0.15);
+  EXPECT_LT(std::fabs(m), 0.5);
+  EXPECT_NEAR(sh_mean / geo, 1.0, 0.05);
+}
+
 // Item 1: an active sensor lights the scene itself: a dark room (ambient 0.2, no lights)
 // gives the same depth as a bright one; ambient IR (sunlight) washes the pattern out.
 TEST(SensorFidelity, ActiveSensorsIndependentOfRoomLight) {
