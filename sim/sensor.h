@@ -144,6 +144,11 @@ struct TofParams {
   int multipath_grid = 8;                 // 8 x 8 = 64 VPLs
   double multipath_ambiguous_ratio = 0.3;
   bool multipath_visibility = true;       // shadow ray pixel -> VPL (off: all visible)
+  // Near field: the 3^L x 3^L pixels around every pixel are gathered patch by patch (the
+  // 3 x 3 pixels from their sub-rays, then rings of 3, 9, 27 .. px blocks, 2 x 2 samples
+  // each; no shadow ray) instead of through the VPLs, whose cells are too coarse for a
+  // concave corner's 1 / d^2 kernel (issue 18); 0 = VPLs only.
+  int multipath_near_levels = 4;
 };
 
 // Stereo (SENSORS.md section 3), cheap mode parameters. Faithful mode uses
@@ -226,6 +231,7 @@ struct SensorFrame {
   cv::Mat invalid_reason; // CV_8U DepthInvalid, kValid where depth > 0
   cv::Mat disparity_exact, disparity_measured;  // CV_32F px, stereo / SL; else empty
   cv::Mat right_color;    // faithful stereo: the right image; else empty
+  cv::Mat multipath_ratio;  // ToF with multipath: indirect / direct amplitude (CV_32F); else empty
 };
 
 // Motion of the camera during the colour exposure (for the colour camera's motion blur,

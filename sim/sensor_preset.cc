@@ -106,7 +106,7 @@ void ParseTof(const JsonCursor& c, TofParams& t) {
       c, {"modulation_hz", "contrast", "power", "ambient_electrons", "read_noise_electrons",
           "full_well_electrons", "amplitude_threshold", "supersample", "edge_filter",
           "edge_max_delta_m", "edge_noise_sigmas", "multipath", "multipath_grid",
-          "multipath_ambiguous_ratio", "multipath_visibility"});
+          "multipath_ambiguous_ratio", "multipath_visibility", "multipath_near_levels"});
   ReadNumber(o, "modulation_hz", &t.modulation_hz, 1e5, 1e10);
   ReadNumber(o, "contrast", &t.contrast, 0, 1, true);
   ReadNumber(o, "power", &t.power, 0, 1e15, true);
@@ -122,6 +122,7 @@ void ParseTof(const JsonCursor& c, TofParams& t) {
   ReadInt(o, "multipath_grid", &t.multipath_grid, 1, 64);
   ReadNumber(o, "multipath_ambiguous_ratio", &t.multipath_ambiguous_ratio, 0, 1e6, true);
   ReadBool(o, "multipath_visibility", &t.multipath_visibility);
+  ReadInt(o, "multipath_near_levels", &t.multipath_near_levels, 0, 6);
 }
 
 void ParseStereo(const JsonCursor& c, StereoParams& s) {

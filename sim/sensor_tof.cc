@@ -33,6 +33,12 @@
 // (kMultipath, Azure Kinect's "ambiguous depth" [design threshold 0.3]). Indirect light is
 // computed per pixel (its centre sub-ray), not per sub-ray: it varies slowly. Light that
 // leaves the image (surfaces outside the field of view) is not counted [limitation].
+// Near field (issue 18; NearFieldReturns): the 3^L x 3^L pixels around each pixel are
+// gathered patch by patch instead of through the VPLs, whose clamp removed the corner's
+// own light (the line of a right-angle corner receives rho / 2 of its direct light from
+// the other wall, the form factor of a half-plane; the VPLs alone gave a few %). On the
+// test corner: 1.10x the numerical integral on the line, 0.9-1.0x within 30 px of it,
+// 0.7x at 100 px (VPL far field).
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -42,6 +48,95 @@
 namespace testbed {
 namespace sensor_internal {
 namespace {
+
+// Pixel-centre samples of the output pixels (camera frame): point, normal turned towards
+// the camera, IR reflectance (0 where no surface).
+struct PixelSamples {
+  cv::Mat pts, nrm, rho;
+};
+
+// Near field of the one-bounce model (file comment): pixel i gathers from the patches
+// around it, where a concave corner's 1 / d^2 kernel puts its weight and the far-field
+// VPLs (cells of W / G pixels, clamped at their area) miss it: ring 0 (i's pixel and its 8
+// neighbours) from the N x N sub-rays; ring k = 1 .. L-1 the 3 x 3 grid of 3^k x 3^k pixel
+// blocks around i less its centre block (= the rings inside), each block from 2 x 2
+// samples at its quarters' centres (one midpoint underestimates the convex kernel by ~20 %
+// on a corner). So the square of 3^L pixels around i is covered exactly once (the VPLs
+// count only the part of their cell outside it). Each sample is the patch of its solid
+// angle, as a VPL. No shadow ray [limitation: screen-space; exact for a concave corner].
+// Adds to `acc` (re, im, amplitude sum).
+void NearFieldReturns(const CaptureContext& ctx, const PixelSamples& ps, const PixelSamples& sub,
+                      int N, double inv_2kr, cv::Mat& acc) {
+  const TofParams& tp = ctx.preset->tof;
+  const CameraIntrinsics& in = ctx.cam.intrinsics;
+  const int W = in.width, H = in.height, L = tp.multipath_near_levels;
+  ForRows(ctx.options.threads, H, [&](int y) {
+    auto* a = acc.ptr<cv::Vec3d>(y);
+    for (int x = 0; x < W; ++x) {
+      const cv::Vec3f pi = ps.pts.ptr<cv::Vec3f>(y)[x];
+      if (!(pi[2] > 0)) continue;
+      const Eigen::Vector3d xi(pi[0], pi[1], pi[2]);
+      const cv::Vec3f ni = ps.nrm.ptr<cv::Vec3f>(y)[x];
+      const double ri = xi.norm(), rho_i = ps.rho.ptr<float>(y)[x];
+      // One patch: the sample's point, normal, reflectance and solid angle (pixels^2 of
+      // the output image).
+      const auto add = [&](const PixelSamples& src, int u, int v, double pixels2) {
+        const cv::Vec3f pj = src.pts.ptr<cv::Vec3f>(v)[u];
+        if (!(pj[2] > 0)) return;
+        const Eigen::Vector3d xj(pj[0], pj[1], pj[2]);
+        const Eigen::Vector3d d = xj - xi;
+        const double d2 = d.squaredNorm();
+        if (!(d2 > 1e-12)) return;
+        const double dist = std::sqrt(d2);
+        const cv::Vec3f nj = src.nrm.ptr<cv::Vec3f>(v)[u];
+        const double ci = (ni[0] * d.x() + ni[1] * d.y() + ni[2] * d.z()) / dist;
+        const double cj = -(nj[0] * d.x() + nj[1] * d.y() + nj[2] * d.z()) / dist;
+        if (!(ci > 0 && cj > 0)) return;
+        const double rj = xj.norm(), dn = rj / pj[2];
+        const double omega = pixels2 / (in.fx * in.fy * dn * dn * dn);
+        const double cos_view = std::max(0.1, std::fabs(nj[0] * xj.x() + nj[1] * xj.y() + nj[2] * xj.z()) / rj);
+        const double area = omega * rj * rj / cos_view;
+        const double amp = tp.power * rho_i * src.rho.ptr<float>(v)[u] * omega / M_PI * ci * cj / std::max(d2, area);
+        const double phase = (rj + dist + ri) * inv_2kr;
+        a[x][0] += amp * std::cos(phase);
+        a[x][1] += amp * std::sin(phase);
+        a[x][2] += amp;
+      };
+      // Ring 0 (the pixel and its 8 neighbours) from the N x N sub-rays, where the kernel
+      // is steepest; the pixel's own centre sub-ray is the receiver.
+      const double sub2 = 1.0 / (static_cast<double>(N) * N);
+      for (int v = std::max(0, y - 1) * N; v < std::min(H, y + 2) * N; ++v)
+        for (int u = std::max(0, x - 1) * N; u < std::min(W, x + 2) * N; ++u)
+          if (u != x * N + N / 2 || v != y * N + N / 2) add(sub, u, v, sub2);
+      int s = 3;
+      for (int k = 1; k < L; ++k, s *= 3) {
+        for (int b = -1; b <= 1; ++b) {
+          for (int c = -1; c <= 1; ++c) {
+            if (b == 0 && c == 0) continue;
+            // 2 x 2 samples a block (its quarters' centres): a block's midpoint alone
+            // underestimates the convex 1 / d^2 kernel over it.
+            const int q = s / 4 + 1;
+            for (int qb : {-q, q})
+              for (int qc : {-q, q}) {
+                const int u = x + c * s + qc, v = y + b * s + qb;
+                if (u < 0 || v < 0 || u >= W || v >= H) continue;
+                add(ps, u, v, 0.25 * s * s);
+              }
+          }
+        }
+      }
+    }
+  });
+}
+
+// Fraction of the image cell [x0, x1) x [y0, y1) outside the near-field square of pixel
+// (x, y) (side 3^L, centred on the pixel): the share of a VPL that the near field does not
+// already count.
+double OutsideNearField(double x0, double x1, double y0, double y1, int x, int y, double half) {
+  const double ox = std::max(0.0, std::min(x1, x + 0.5 + half) - std::max(x0, x + 0.5 - half));
+  const double oy = std::max(0.0, std::min(y1, y + 0.5 + half) - std::max(y0, y + 0.5 - half));
+  return 1.0 - ox * oy / ((x1 - x0) * (y1 - y0));
+}
 
 // Per output pixel: the indirect phasor (re, im) and amplitude sum (CV_64FC3) of the
 // one-bounce multipath model above. `hi` / `hf`: the N x N sub-ray camera and render.
@@ -57,7 +152,13 @@ cv::Mat IndirectReturns(const CaptureContext& ctx, const CameraSpec& hi, const F
   const CameraIntrinsics& hin = hi.intrinsics;
   // Pixel-centre sample of every output pixel: point (camera frame), normal turned
   // towards the camera, IR reflectance.
-  cv::Mat pts(H, W, CV_32FC3), nrm(H, W, CV_32FC3), rho(H, W, CV_32F);
+  PixelSamples ps;
+  ps.pts.create(H, W, CV_32FC3);
+  ps.nrm.create(H, W, CV_32FC3);
+  ps.rho.create(H, W, CV_32F);
+  cv::Mat& pts = ps.pts;
+  cv::Mat& nrm = ps.nrm;
+  cv::Mat& rho = ps.rho;
   ForRows(threads, H, [&](int y) {
     const int sy = y * N + N / 2;
     for (int x = 0; x < W; ++x) {
@@ -75,9 +176,29 @@ cv::Mat IndirectReturns(const CaptureContext& ctx, const CameraSpec& hi, const F
       rho.ptr<float>(y)[x] = z > 0 ? hc.ptr<float>(sy)[sx] : 0.f;
     }
   });
+  // The sub-rays as samples too (the near field's ring 0).
+  PixelSamples sub;
+  if (tp.multipath_near_levels > 0) {
+    sub.pts.create(hz.rows, hz.cols, CV_32FC3);
+    sub.nrm.create(hz.rows, hz.cols, CV_32FC3);
+    sub.rho.create(hz.rows, hz.cols, CV_32F);
+    ForRows(threads, hz.rows, [&](int sy) {
+      for (int sx = 0; sx < hz.cols; ++sx) {
+        const float z = hz.ptr<float>(sy)[sx];
+        const Eigen::Vector3f d((static_cast<float>(sx) - static_cast<float>(hin.cx)) / static_cast<float>(hin.fx),
+                                (static_cast<float>(sy) - static_cast<float>(hin.cy)) / static_cast<float>(hin.fy), 1.0f);
+        cv::Vec3f n = hn.ptr<cv::Vec3f>(sy)[sx];
+        if (n[0] * d.x() + n[1] * d.y() + n[2] * d.z() > 0) n = -n;
+        sub.pts.ptr<cv::Vec3f>(sy)[sx] = z > 0 ? cv::Vec3f(z * d.x(), z * d.y(), z) : cv::Vec3f(0, 0, 0);
+        sub.nrm.ptr<cv::Vec3f>(sy)[sx] = n;
+        sub.rho.ptr<float>(sy)[sx] = z > 0 ? hc.ptr<float>(sy)[sx] : 0.f;
+      }
+    });
+  }
   struct Vpl {
     Eigen::Vector3d p, n;
     double r = 0, weight = 0, area = 0;  // weight = rho_j Omega_cell / pi
+    double x0 = 0, x1 = 0, y0 = 0, y1 = 0;  // its image cell (pixel edges)
   };
   const int G = tp.multipath_grid;
   const double cell_pixels = static_cast<double>(W) * H / (static_cast<double>(G) * G);
@@ -91,6 +212,10 @@ cv::Mat IndirectReturns(const CaptureContext& ctx, const CameraSpec& hi, const F
       const cv::Vec3f p = pts.at<cv::Vec3f>(v, u);
       if (!(p[2] > 0)) continue;
       Vpl l;
+      l.x0 = gx * static_cast<double>(W) / G - 0.5;
+      l.x1 = (gx + 1) * static_cast<double>(W) / G - 0.5;
+      l.y0 = gy * static_cast<double>(H) / G - 0.5;
+      l.y1 = (gy + 1) * static_cast<double>(H) / G - 0.5;
       l.p = Eigen::Vector3d(p[0], p[1], p[2]);
       const cv::Vec3f n = nrm.at<cv::Vec3f>(v, u);
       l.n = Eigen::Vector3d(n[0], n[1], n[2]);
@@ -105,6 +230,11 @@ cv::Mat IndirectReturns(const CaptureContext& ctx, const CameraSpec& hi, const F
   }
   cv::Mat acc(H, W, CV_64FC3, cv::Scalar(0, 0, 0));
   const double inv_2kr = 1.0 / (2.0 * k_r);  // phase per metre of path: 2 pi f / c
+  double near_half = 0;  // half the side of the near-field square (px)
+  if (tp.multipath_near_levels > 0) {
+    NearFieldReturns(ctx, ps, sub, N, inv_2kr, acc);
+    near_half = 0.5 * std::pow(3.0, tp.multipath_near_levels);
+  }
   for (const Vpl& l : vpls) {  // VPLs in a fixed order: sums independent of threads
     cv::Mat occ;
     if (tp.multipath_visibility) occ = ctx.renderer->Occluded(ctx.cam, pts, l.p, threads);
@@ -124,7 +254,9 @@ cv::Mat IndirectReturns(const CaptureContext& ctx, const CameraSpec& hi, const F
         const double ci = (nr[x][0] * d.x() + nr[x][1] * d.y() + nr[x][2] * d.z()) / dist;
         const double cj = -l.n.dot(d) / dist;
         if (!(ci > 0 && cj > 0)) continue;
-        const double amp = tp.power * rr[x] * l.weight * ci * cj / std::max(d2, l.area);
+        const double far = near_half > 0 ? OutsideNearField(l.x0, l.x1, l.y0, l.y1, x, y, near_half) : 1.0;
+        if (!(far > 0)) continue;
+        const double amp = far * tp.power * rr[x] * l.weight * ci * cj / std::max(d2, l.area);
         const double phase = (l.r + dist + xi.norm()) * inv_2kr;
         a[x][0] += amp * std::cos(phase);
         a[x][1] += amp * std::sin(phase);
@@ -215,7 +347,8 @@ struct TofModel {
   }
 
   // Pixel (x, y): its reason, and where valid its depth *z and noise estimate *sigma.
-  DepthInvalid Measure(int x, int y, int W, float* z_out, float* sigma_out) const {
+  // *ratio_out (multipath on): indirect / direct amplitude of the noise-free signal.
+  DepthInvalid Measure(int x, int y, int W, float* z_out, float* sigma_out, float* ratio_out) const {
     PixelSignal s = SumSubRays(x, y);
     if (!s.any_hit) return DepthInvalid::kNoSurface;
     double* signal = s.signal;
@@ -230,6 +363,7 @@ struct TofModel {
       signal[3] += ind[1];
       s.amp_sum += ind[2];
       indirect_amp = std::hypot(ind[0], ind[1]);
+      *ratio_out = static_cast<float>(direct_amp > 0 ? indirect_amp / direct_amp : 0.0);
     }
     const double B = tp.ambient_electrons + s.amp_sum / tp.contrast;
     double q[4];
@@ -318,14 +452,17 @@ void ApplyTimeOfFlight(const CaptureContext& ctx, SensorFrame& out) {
   cv::Mat depth(H, W, CV_32F, cv::Scalar(0));
   cv::Mat sigma(H, W, CV_32F, cv::Scalar(0));  // per-pixel noise estimate (m)
   cv::Mat& reason = out.invalid_reason;
+  cv::Mat ratio(H, W, CV_32F, cv::Scalar(0));
   ForRows(threads, H, [&](int y) {
     auto* zr = depth.ptr<float>(y);
     auto* sr = sigma.ptr<float>(y);
     auto* rr = reason.ptr<std::uint8_t>(y);
+    auto* mr = ratio.ptr<float>(y);
     for (int x = 0; x < W; ++x) {
-      rr[x] = static_cast<std::uint8_t>(model.Measure(x, y, W, &zr[x], &sr[x]));
+      rr[x] = static_cast<std::uint8_t>(model.Measure(x, y, W, &zr[x], &sr[x], &mr[x]));
     }
   });
+  if (tp.multipath) out.multipath_ratio = ratio;
   if (tp.edge_filter) depth = EdgeFilter(tp, depth, sigma, threads, reason);
   out.frame.image.depth = depth;
 }

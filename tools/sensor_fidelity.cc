@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <chrono>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -215,6 +216,98 @@ void StereoAndTof(Renderer& r) {
   }
 }
 
+// Azure Kinect multipath at a concave corner (two 2 x 2 m walls of IR reflectance rho, seen
+// from 1.7 m along the bisector), tap noise and edge filter off so that multipath on minus
+// off is the indirect light alone. Physics check: on the corner line the other wall is a
+// half-plane at right angles, form factor 1/2, lit as this one (symmetric view), so
+// indirect / direct = rho / 2 there (less the finite walls' share; computed in
+// CornerLineRatio): measured as the ambiguity threshold at which the line's pixels flip.
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+void AzureMultipath() {
+  ModelLibrary lib = sensor_test::CornerLibrary();
+  Renderer r(lib);
+  Scene s;
+  s.support.enabled = false;
+  s.lights.clear();
+  s.ambient = 1.0;
+  ObjectInstance inst;
+  inst.obj_id = 1;
+  s.instances = {inst};
+  CameraSpec cam;
+  cam.world_from_cam = LookAt({1.2, 1.2, 1.0}, {0, 0, 1.0}, Eigen::Vector3d::UnitZ());
+  cam.max_depth_m = 20;
+  r.SetScene(s);
+  SensorPreset p = LoadSensorPreset("azure_kinect_nfov");
+  p.effects.tof_noise = false;
+  p.tof.edge_filter = false;
+  RenderOptions ro;
+  ro.color = false;
+  p.tof.multipath = false;
+  auto t0 = std::chrono::steady_clock::now();
+  const SensorFrame off = SensorSimulator(r, p).Capture(cam, ro, g_seed, 0);
+  const double t_off = Seconds(t0);
+  p.tof.multipath = true;
+  p.tof.multipath_ambiguous_ratio = 1e6;
+  t0 = std::chrono::steady_clock::now();
+  const SensorFrame on = SensorSimulator(r, p).Capture(cam, ro, g_seed, 0);
+  const double t_on = Seconds(t0);
+  std::fprintf(stderr, "azure corner capture: %.2f s without multipath, %.2f s with\n", t_off, t_on);
+  // The corner line is the image column where the exact depth peaks (the farthest point).
+  const int W = off.depth_exact.cols, H = off.depth_exact.rows;
+  std::vector<double> line_bias, away_bias;
+  for (int y = H / 2 - 100; y < H / 2 + 100; ++y) {
+    int xc = 0;
+    for (int x = 1; x < W; ++x)
+      if (off.depth_exact.at<float>(y, x) > off.depth_exact.at<float>(y, xc)) xc = x;
+    const float a = on.frame.image.depth.at<float>(y, xc), b = off.frame.image.depth.at<float>(y, xc);
+    if (a > 0 && b > 0) line_bias.push_back((a - b) * 1e3);
+    const float a2 = on.frame.image.depth.at<float>(y, xc - 150), b2 = off.frame.image.depth.at<float>(y, xc - 150);
+    if (a2 > 0 && b2 > 0) away_bias.push_back((a2 - b2) * 1e3);
+  }
+  // Indirect / direct on the corner line: the model against the numerical integral at the
+  // same pixel-centre points.
+  const CameraSpec ec = ApplyPresetToCamera(cam, p);
+  std::vector<double> ratio_sim, ratio_int;
+  for (int y = H / 2 - 100; y < H / 2 + 100; y += 20) {
+    int xc = 0;
+    for (int x = 1; x < W; ++x)
+      if (off.depth_exact.at<float>(y, x) > off.depth_exact.at<float>(y, xc)) xc = x;
+    const double z = off.depth_exact.at<float>(y, xc);
+    const CameraIntrinsics& in = ec.intrinsics;
+    const Eigen::Vector3d xw = ec.world_from_cam * Eigen::Vector3d(z * (xc - in.cx) / in.fx, z * (y - in.cy) / in.fy, z);
+    if (std::getenv("SF_DEBUG") && y == H / 2) {
+      for (int dx : {0, 1, 2, 4, 10, 30, 100}) {
+        const int xx = xc - dx;
+        const double zz = off.depth_exact.at<float>(y, xx);
+        const Eigen::Vector3d pw = ec.world_from_cam * Eigen::Vector3d(zz * (xx - in.cx) / in.fx, zz * (y - in.cy) / in.fy, zz);
+        std::fprintf(stderr, "dx %d: model %.4f integral %.4f (point %.4f %.4f %.4f)\n", dx, on.multipath_ratio.at<float>(y, xx),
+                     sensor_test::CornerIndirectRatio(pw, ec.world_from_cam.translation(), std::pow(0.8, 2.2)), pw.x(), pw.y(), pw.z());
+      }
+    }
+    ratio_sim.push_back(on.multipath_ratio.at<float>(y, xc));
+    ratio_int.push_back(sensor_test::CornerIndirectRatio(xw, ec.world_from_cam.translation(), std::pow(0.8, 2.2)));
+  }
+  const auto mean = [](const std::vector<double>& v) {
+    double m = 0;
+    for (double x : v) m += x;
+    return v.empty() ? NAN : m / v.size();
+  };
+  Add("azure_kinect_nfov", "multipath: indirect / direct amplitude on a concave corner's line", mean(ratio_sim),
+      mean(ratio_int), "", "physics: the other wall's form factor x irradiance (rho / 2 for an infinite corner), numerical integral");
+  p.tof.multipath_ambiguous_ratio = LoadSensorPreset("azure_kinect_nfov").tof.multipath_ambiguous_ratio;
+  const SensorFrame flagged = SensorSimulator(r, p).Capture(cam, ro, g_seed, 0);
+  Add("azure_kinect_nfov", "multipath: pixels flagged `multipath` (ambiguous ratio " +
+      std::to_string(p.tof.multipath_ambiguous_ratio).substr(0, 4) + ")",
+      100.0 * cv::countNonZero(flagged.invalid_reason == static_cast<int>(DepthInvalid::kMultipath)) / flagged.invalid_reason.total(),
+      0, "%", "[design] threshold; the corner's band", -1);
+  Add("azure_kinect_nfov", "multipath: range bias on a concave corner's line (rho 0.61, 1.7 m)", mean(line_bias), 0,
+      "mm", "positive (longer indirect paths); no published figure at this geometry", -1);
+  Add("azure_kinect_nfov", "multipath: range bias 150 px from the corner line", mean(away_bias), 0, "mm",
+      "positive; grows with the path difference", -1);
+}
+
 void Print() {
   std::printf("| sensor | quantity | simulated | published | ratio | target | source |\n|---|---|---|---|---|---|---|\n");
   for (const Row& r : g_rows) {
@@ -250,6 +343,7 @@ int main(int argc, char** argv) {
     testbed::KinectEdges();
   }
   testbed::StereoAndTof(r);
+  if (testbed::Want("azure_kinect_nfov")) testbed::AzureMultipath();
   testbed::Print();
   return 0;
 }

@@ -172,6 +172,81 @@ TEST(SensorFidelity, KinectEdgeJitterMatchesNguyenLateral) {
   EXPECT_NEAR(sh_mean / geo, 1.0, 0.05);
 }
 
+// Item 6 (multipath half): azure_kinect_nfov with multipath on, a concave corner of two
+// 2 x 2 m walls (IR reflectance 0.8^2.2) seen from 1.7 m along its bisector. On the corner
+// line the indirect / direct amplitude matches the one-bounce integral (about rho / 2, the
+// form factor of a perpendicular half-plane) within 15 %; the range error (multipath on
+// minus off, tap noise off) is positive next to the line and larger 75 px away (longer
+// paths); with the preset's ambiguity threshold the line's pixels are flagged
+// `multipath`, all flagged pixels within 30 px of the line (where the other wall is
+// close). At half the preset's resolution (320 x 288) to keep the test short.
+TEST(SensorFidelity, AzureMultipathConcaveCorner) {
+  ModelLibrary lib = sensor_test::CornerLibrary();
+  Renderer r(lib);
+  Scene s;
+  s.support.enabled = false;
+  s.lights.clear();
+  s.ambient = 1.0;
+  ObjectInstance inst;
+  inst.obj_id = 1;
+  s.instances = {inst};
+  CameraSpec cam;
+  cam.world_from_cam = LookAt({1.2, 1.2, 1.0}, {0, 0, 1.0}, Eigen::Vector3d::UnitZ());
+  cam.max_depth_m = 20;
+  r.SetScene(s);
+  SensorPreset p = LoadSensorPreset("azure_kinect_nfov");
+  p.effects.tof_noise = false;
+  p.tof.edge_filter = false;
+  p.tof.multipath_grid = 2;  // the far field matters little on the line; 4 shadow passes
+  // Half resolution (the physics does not depend on it; the near field is 4x cheaper).
+  CameraIntrinsics& hin = *p.intrinsics;
+  hin.width /= 2;
+  hin.height /= 2;
+  hin.fx /= 2;
+  hin.fy /= 2;
+  hin.cx = (hin.cx + 0.5) / 2 - 0.5;
+  hin.cy = (hin.cy + 0.5) / 2 - 0.5;
+  RenderOptions ro;
+  ro.color = false;
+  const SensorFrame off = SensorSimulator(r, p).Capture(cam, ro, 1001, 0);
+  p.tof.multipath = true;
+  const SensorFrame on = SensorSimulator(r, p).Capture(cam, ro, 1001, 0);
+  ASSERT_FALSE(on.multipath_ratio.empty());
+  const CameraSpec ec = ApplyPresetToCamera(cam, p);
+  const CameraIntrinsics& in = ec.intrinsics;
+  const int W = in.width, H = in.height;
+  double ratio_sim = 0, ratio_int = 0, bias_line = 0, bias_away = 0;
+  int n = 0, n_flag = 0, flag_far = 0;
+  for (int y = H / 2 - 50; y < H / 2 + 50; y += 12) {
+    int xc = 0;
+    for (int x = 1; x < W; ++x)
+      if (off.depth_exact.at<float>(y, x) > off.depth_exact.at<float>(y, xc)) xc = x;
+    const double z = off.depth_exact.at<float>(y, xc);
+    const Eigen::Vector3d xw = ec.world_from_cam * Eigen::Vector3d(z * (xc - in.cx) / in.fx, z * (y - in.cy) / in.fy, z);
+    ratio_sim += on.multipath_ratio.at<float>(y, xc);
+    ratio_int += sensor_test::CornerIndirectRatio(xw, ec.world_from_cam.translation(), std::pow(0.8, 2.2));
+    // The line's own pixels are flagged: the first pixel beside it with depth in both.
+    int xl = xc;
+    while (xl > xc - 30 && !(on.frame.image.depth.at<float>(y, xl) > 0 && off.frame.image.depth.at<float>(y, xl) > 0)) --xl;
+    bias_line += on.frame.image.depth.at<float>(y, xl) - off.frame.image.depth.at<float>(y, xl);
+    bias_away += on.frame.image.depth.at<float>(y, xc - 75) - off.frame.image.depth.at<float>(y, xc - 75);
+    for (int x = 0; x < W; ++x) {
+      if (on.invalid_reason.at<std::uint8_t>(y, x) != static_cast<int>(DepthInvalid::kMultipath)) continue;
+      ++n_flag;
+      flag_far += std::abs(x - xc) > 30;
+    }
+    ++n;
+  }
+  std::printf("corner line: indirect/direct %.3f (integral %.3f), bias %.2f mm beside the line, %.2f mm 75 px away; "
+              "%d flagged on the sampled rows (%d beyond 30 px)\n",
+              ratio_sim / n, ratio_int / n, bias_line / n * 1e3, bias_away / n * 1e3, n_flag, flag_far);
+  EXPECT_NEAR(ratio_sim / ratio_int, 1.0, 0.15);
+  EXPECT_GT(bias_line / n, 2e-4);
+  EXPECT_GT(bias_away, 2 * bias_line);  // the path difference grows away from the line
+  EXPECT_GT(n_flag, n);
+  EXPECT_EQ(flag_far, 0);
+}
+
 // Item 1: an active sensor lights the scene itself: a dark room (ambient 0.2, no lights)
 // gives the same depth as a bright one; ambient IR (sunlight) washes the pattern out.
 TEST(SensorFidelity, ActiveSensorsIndependentOfRoomLight) {

@@ -15,6 +15,7 @@ namespace {
 
 using sensor_test::BoxLibrary;
 using sensor_test::BoxScene;
+using sensor_test::CornerLibrary;
 using sensor_test::PlaneResidualStd;
 using sensor_test::PlaneScene;
 
@@ -107,37 +108,6 @@ TEST(SensorTof, DarkSurfaceBelowAmplitudeThreshold) {
   EXPECT_EQ(f.invalid_reason.at<std::uint8_t>(288, 320),
             static_cast<std::uint8_t>(DepthInvalid::kDarkOrSpecular));
   EXPECT_EQ(f.frame.image.depth.at<float>(288, 320), 0.0f);
-}
-
-// Two 2 x 2 m grey walls meeting at a right angle along the world z axis (x = 0 and
-// y = 0, both for x, y >= 0): a concave corner. Normals face the inside.
-ModelLibrary CornerLibrary() {
-  Mesh m;
-  const auto quad = [&](const Eigen::Vector3f& a, const Eigen::Vector3f& b,
-                        const Eigen::Vector3f& c, const Eigen::Vector3f& d,
-                        const Eigen::Vector3f& n) {
-    const int base = static_cast<int>(m.positions.size());
-    for (const auto& p : {a, b, c, d}) {
-      m.positions.push_back(p);
-      m.normals.push_back(n);
-    }
-    m.triangles.emplace_back(base, base + 1, base + 2);
-    m.triangles.emplace_back(base, base + 2, base + 3);
-  };
-  quad({0, 0, 0}, {0, 2, 0}, {0, 2, 2}, {0, 0, 2}, {1, 0, 0});
-  quad({0, 0, 0}, {0, 0, 2}, {2, 0, 2}, {2, 0, 0}, {0, 1, 0});
-  Material mat;
-  mat.base_color = {0.8f, 0.8f, 0.8f};
-  m.materials = {mat};
-  ModelLibrary lib;
-  Model model;
-  model.id = 1;
-  model.name = "corner";
-  model.category = "test";
-  model.source = "builtin";
-  model.mesh = std::move(m);
-  lib.Add(std::move(model));
-  return lib;
 }
 
 // Multipath on minus off, tap noise off (so the difference is the indirect light alone),
