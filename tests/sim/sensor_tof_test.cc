@@ -110,6 +110,18 @@ TEST(SensorTof, DarkSurfaceBelowAmplitudeThreshold) {
   EXPECT_EQ(f.frame.image.depth.at<float>(288, 320), 0.0f);
 }
 
+// The preset at half its resolution (the multipath tests: 4x cheaper, same physics).
+SensorPreset HalfRes(SensorPreset p) {
+  CameraIntrinsics& in = *p.intrinsics;
+  in.width /= 2;
+  in.height /= 2;
+  in.fx /= 2;
+  in.fy /= 2;
+  in.cx = (in.cx + 0.5) / 2 - 0.5;
+  in.cy = (in.cy + 0.5) / 2 - 0.5;
+  return p;
+}
+
 // Multipath on minus off, tap noise off (so the difference is the indirect light alone),
 // over pixels valid in both: mean, share of positive differences, max |difference|, and
 // how many pixels the ambiguity test removed.
@@ -144,7 +156,7 @@ MultipathDiff MultipathEffect(const Renderer& r, const CameraSpec& cam, SensorPr
 }
 
 TEST(SensorTof, MultipathBiasesConcaveCornerNotLonePlane) {
-  const SensorPreset p = LoadSensorPreset("azure_kinect_nfov");
+  const SensorPreset p = HalfRes(LoadSensorPreset("azure_kinect_nfov"));
   EXPECT_FALSE(p.tof.multipath);  // off in the preset (SENSORS.md: [design])
   // The corner, seen from 1.7 m along its bisector.
   ModelLibrary lib = CornerLibrary();
@@ -163,7 +175,7 @@ TEST(SensorTof, MultipathBiasesConcaveCornerNotLonePlane) {
   const MultipathDiff c = MultipathEffect(r, cam, p);
   std::printf("corner: mean bias %.2f mm, %.1f %% positive, max %.2f mm, %d px, ambiguous %d\n",
               c.mean * 1e3, 100 * c.positive, c.max_abs * 1e3, c.n, c.ambiguous);
-  EXPECT_GT(c.n, 100000);
+  EXPECT_GT(c.n, 25000);
   EXPECT_GT(c.mean, 0.003);       // longer indirect paths: farther
   EXPECT_GT(c.positive, 0.95);
   EXPECT_LT(c.mean, 0.10);
@@ -175,7 +187,7 @@ TEST(SensorTof, MultipathBiasesConcaveCornerNotLonePlane) {
   const MultipathDiff f = MultipathEffect(rp, plane.cameras[0], p);
   std::printf("plane: mean bias %.4f mm, max %.4f mm, %d px, ambiguous %d\n", f.mean * 1e3,
               f.max_abs * 1e3, f.n, f.ambiguous);
-  EXPECT_GT(f.n, 300000);
+  EXPECT_GT(f.n, 75000);
   EXPECT_LT(f.max_abs, 1e-4);
   EXPECT_EQ(f.ambiguous, 0);
 }
@@ -196,7 +208,7 @@ TEST(SensorTof, MultipathAmbiguityAndStreams) {
   CameraSpec cam;
   cam.world_from_cam = LookAt({1.2, 1.2, 1.0}, {0, 0, 1.0}, Eigen::Vector3d::UnitZ());
   r.SetScene(s);
-  SensorPreset p = LoadSensorPreset("azure_kinect_nfov");
+  SensorPreset p = HalfRes(LoadSensorPreset("azure_kinect_nfov"));
   p.tof.multipath = true;
   p.tof.multipath_grid = 4;
   const SensorFrame def = SensorSimulator(r, p).Capture(cam, RenderOptions{}, 1, 0);
@@ -205,21 +217,21 @@ TEST(SensorTof, MultipathAmbiguityAndStreams) {
   const int amb_def = cv::countNonZero(def.invalid_reason == static_cast<int>(DepthInvalid::kMultipath));
   const int amb_tight = cv::countNonZero(tight.invalid_reason == static_cast<int>(DepthInvalid::kMultipath));
   std::printf("ambiguous pixels: %d (ratio 0.3), %d (ratio 0.02)\n", amb_def, amb_tight);
-  EXPECT_GT(amb_tight, amb_def + 10000);
-  EXPECT_LT(amb_def, 640 * 576 / 4);
+  EXPECT_GT(amb_tight, amb_def + 2500);
+  EXPECT_LT(amb_def, 320 * 288 / 4);
   EXPECT_EQ(std::string(DepthInvalidName(DepthInvalid::kMultipath)), "multipath");
 
   ModelLibrary none;
   Renderer rp(none);
   const Scene plane = PlaneScene(1.5, 0.8f);
   rp.SetScene(plane);
-  SensorPreset q = LoadSensorPreset("azure_kinect_nfov");
+  SensorPreset q = HalfRes(LoadSensorPreset("azure_kinect_nfov"));
   const SensorFrame a = SensorSimulator(rp, q).Capture(plane.cameras[0], RenderOptions{}, 8, 0);
   q.tof.multipath = true;
   q.tof.multipath_grid = 2;
   const SensorFrame b = SensorSimulator(rp, q).Capture(plane.cameras[0], RenderOptions{}, 8, 0);
   EXPECT_LT(cv::norm(a.frame.image.depth, b.frame.image.depth, cv::NORM_INF), 1e-4);
-  EXPECT_GT(cv::countNonZero(a.frame.image.depth > 0), 300000);
+  EXPECT_GT(cv::countNonZero(a.frame.image.depth > 0), 75000);
 }
 
 }  // namespace
