@@ -183,14 +183,46 @@ void StereoAndTof(Renderer& r) {
         z * z * 0.08 / (650 * 0.05) * 1e3, "mm", "Intel D4xx RMS = z^2 subpixel / (f b), subpixel 0.08");
   }
   const SensorPreset i = LoadSensorPreset("intel_d415");
-  for (double z : {0.6, 1.0, 2.0}) {
+  // intel_d415: SGBM's parabolic sub-pixel fit locks towards integers, so on a
+  // fronto-parallel plane (one disparity everywhere) sigma depends on that disparity's
+  // fraction (x0.93 at fraction 0.07, x2.6 at 0.57: the old 0.6 m row). Intel's RMS is an
+  // average over targets; the plane is tilted 10 deg about the camera x axis so the window
+  // sweeps 2-10 px of disparity (all fractions), and the formula is RMS'd over the same
+  // pixels (their exact z).
+  std::vector<double> d415_z = {0.6, 1.0, 2.0};
+  if (const char* e = std::getenv("SF_D415_Z")) d415_z = {std::atof(e)};
+  const double d415_tilt = std::getenv("SF_D415_TILT") ? std::atof(std::getenv("SF_D415_TILT")) : 10.0;
+  for (double z : d415_z) {
     if (!Want("intel_d415")) break;
     double fill = 0;
-    const double s = PlaneSigma(CapturePlane(r, i, PlaneScene(z)).frame.image.depth, Central(i, 600, 400), &fill);
-    const std::string zs = std::to_string(z).substr(0, 3);
-    Add("intel_d415", "sigma_z at " + zs + " m (textureless plane, dots)", s * 1e3,
-        z * z * 0.08 / (920 * 0.0545) * 1e3, "mm", "Intel D4xx RMS = z^2 subpixel / (f b), subpixel 0.08");
+    const SensorFrame f = CapturePlane(r, i, Tilted(z, d415_tilt));
+    const cv::Rect win = Central(i, 600, 400);
+    const double s = PlaneSigma(f.frame.image.depth, win, &fill);
+    double e2 = 0;
+    int ne = 0;
+    for (int y = win.y; y < win.y + win.height; ++y)
+      for (int x = win.x; x < win.x + win.width; ++x) {
+        const double ze = f.depth_exact.at<float>(y, x);
+        if (!(ze > 0) || !(f.frame.image.depth.at<float>(y, x) > 0)) continue;
+        e2 += std::pow(ze * ze * 0.08 / (920 * 0.0545), 2);
+        ++ne;
+      }
+    const std::string zs = std::to_string(z).substr(0, std::getenv("SF_D415_Z") ? 6 : 3);
+    Add("intel_d415", "sigma_z at " + zs + " m (textureless plane tilted " + std::to_string(static_cast<int>(d415_tilt)) +
+        " deg, dots)", s * 1e3, std::sqrt(e2 / std::max(1, ne)) * 1e3, "mm",
+        "Intel D4xx RMS = z^2 subpixel / (f b), subpixel 0.08");
     Add("intel_d415", "fill rate, plane at " + zs + " m", fill * 100, 100, "%", "a matte plane in range");
+  }
+  // The locking itself: fronto-parallel planes near 0.6 m whose disparity fb / z has the
+  // fraction 0.07 and 0.57.
+  for (double frac : {0.07, 0.57}) {
+    if (!Want("intel_d415") || std::getenv("SF_D415_Z")) break;
+    const double fb = 920 * 0.0545, z = fb / (83 + frac);
+    const double s = PlaneSigma(CapturePlane(r, i, PlaneScene(z)).frame.image.depth, Central(i, 600, 400), nullptr);
+    char q[96];
+    std::snprintf(q, sizeof q, "sigma_z at %.4f m fronto-parallel (disparity 83 + %.2f px)", z, frac);
+    Add("intel_d415", q, s * 1e3, z * z * 0.08 / fb * 1e3, "mm",
+        "Intel formula; shows SGBM's pixel locking (the fraction sets sigma)", -1);
   }
   const SensorPreset a = LoadSensorPreset("azure_kinect_nfov");
   for (double z : {1.0, 2.0, 3.0}) {
@@ -277,15 +309,6 @@ void AzureMultipath() {
     const double z = off.depth_exact.at<float>(y, xc);
     const CameraIntrinsics& in = ec.intrinsics;
     const Eigen::Vector3d xw = ec.world_from_cam * Eigen::Vector3d(z * (xc - in.cx) / in.fx, z * (y - in.cy) / in.fy, z);
-    if (std::getenv("SF_DEBUG") && y == H / 2) {
-      for (int dx : {0, 1, 2, 4, 10, 30, 100}) {
-        const int xx = xc - dx;
-        const double zz = off.depth_exact.at<float>(y, xx);
-        const Eigen::Vector3d pw = ec.world_from_cam * Eigen::Vector3d(zz * (xx - in.cx) / in.fx, zz * (y - in.cy) / in.fy, zz);
-        std::fprintf(stderr, "dx %d: model %.4f integral %.4f (point %.4f %.4f %.4f)\n", dx, on.multipath_ratio.at<float>(y, xx),
-                     sensor_test::CornerIndirectRatio(pw, ec.world_from_cam.translation(), std::pow(0.8, 2.2)), pw.x(), pw.y(), pw.z());
-      }
-    }
     ratio_sim.push_back(on.multipath_ratio.at<float>(y, xc));
     ratio_int.push_back(sensor_test::CornerIndirectRatio(xw, ec.world_from_cam.translation(), std::pow(0.8, 2.2)));
   }
@@ -302,10 +325,46 @@ void AzureMultipath() {
       std::to_string(p.tof.multipath_ambiguous_ratio).substr(0, 4) + ")",
       100.0 * cv::countNonZero(flagged.invalid_reason == static_cast<int>(DepthInvalid::kMultipath)) / flagged.invalid_reason.total(),
       0, "%", "[design] threshold; the corner's band", -1);
-  Add("azure_kinect_nfov", "multipath: range bias on a concave corner's line (rho 0.61, 1.7 m)", mean(line_bias), 0,
+  Add("azure_kinect_nfov", "multipath: range bias on a concave corner's line (rho 0.61, 1.7 m, ambiguity test off)", mean(line_bias), 0,
       "mm", "positive (longer indirect paths); no published figure at this geometry", -1);
   Add("azure_kinect_nfov", "multipath: range bias 150 px from the corner line", mean(away_bias), 0, "mm",
       "positive; grows with the path difference", -1);
+}
+
+// Azure Kinect flying pixels at the box's right edge (box top 1.0 m over the floor at
+// 1.3 m, turned 2 deg about the vertical so the edge sweeps every sub-pixel position): a
+// pixel mixes the two surfaces when its N x N sub-rays are split by the edge, i.e. for
+// (N - 1) / N of the edge positions, plus the slant's span over the pixel's sub-ray rows,
+// (N - 1) / N tan 2 deg (physics check); tap noise off. Then the share the
+// preset's edge filter removes (no published figure).
+void AzureFlyingPixels() {
+  ModelLibrary lib = BoxLibrary(0.3f);
+  Renderer r(lib);
+  Scene s = BoxScene(1.3, 0.3f);
+  s.instances[0].world_from_obj.linear() = Eigen::AngleAxisd(2 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  r.SetScene(s);
+  SensorPreset p = LoadSensorPreset("azure_kinect_nfov");
+  p.effects.tof_noise = false;
+  RenderOptions ro;
+  ro.color = false;
+  const SensorFrame filt = SensorSimulator(r, p).Capture(s.cameras[0], ro, g_seed, 0);
+  p.tof.edge_filter = false;
+  const SensorFrame raw = SensorSimulator(r, p).Capture(s.cameras[0], ro, g_seed, 0);
+  const int cx = static_cast<int>(p.intrinsics->cx), cy = static_cast<int>(p.intrinsics->cy);
+  int mixed = 0, kept = 0, rows = 0;
+  for (int y = cy - 40; y <= cy + 40; ++y, ++rows)
+    for (int x = cx; x < cx + 120; ++x) {
+      const float z = raw.frame.image.depth.at<float>(y, x);
+      if (!(z > 1.02f && z < 1.28f)) continue;
+      ++mixed;
+      kept += filt.frame.image.depth.at<float>(y, x) > 0;
+    }
+  const int N = p.tof.supersample;
+  Add("azure_kinect_nfov", "flying pixels per edge row (box edge 1.0 / 1.3 m, edge filter off)",
+      static_cast<double>(mixed) / rows, (N - 1.0) / N * (1 + std::tan(2 * M_PI / 180)), "",
+      "physics: N x N sub-rays split by the edge, (N - 1) / N (1 + tan 2 deg: the slant's span)", 0.05);
+  Add("azure_kinect_nfov", "flying pixels the edge filter keeps", 100.0 * kept / std::max(1, mixed), 0, "%",
+      "libfreenect2-style filter [design]; no published figure", -1);
 }
 
 void Print() {
@@ -343,7 +402,10 @@ int main(int argc, char** argv) {
     testbed::KinectEdges();
   }
   testbed::StereoAndTof(r);
-  if (testbed::Want("azure_kinect_nfov")) testbed::AzureMultipath();
+  if (testbed::Want("azure_kinect_nfov")) {
+    testbed::AzureFlyingPixels();
+    testbed::AzureMultipath();
+  }
   testbed::Print();
   return 0;
 }
