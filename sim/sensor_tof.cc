@@ -138,6 +138,37 @@ double OutsideNearField(double x0, double x1, double y0, double y1, int x, int y
   return 1.0 - ox * oy / ((x1 - x0) * (y1 - y0));
 }
 
+// Samples of the sub-ray render `hf` (camera `hi`, N x N sub-rays a pixel): point (camera
+// frame), normal turned towards the camera, IR reflectance; `centres`: one per output
+// pixel (its centre sub-ray), else every sub-ray.
+PixelSamples SamplesOf(const CameraSpec& hi, const Frame& hf, int N, bool centres, int threads) {
+  const cv::Mat& hz = hf.image.depth;
+  const cv::Mat& hn = hf.gt.normals;
+  const cv::Mat& hc = hf.gt.ir_reflectance;
+  const CameraIntrinsics& hin = hi.intrinsics;
+  const int step = centres ? N : 1, off = centres ? N / 2 : 0;
+  const int W = hz.cols / step, H = hz.rows / step;
+  PixelSamples ps;
+  ps.pts.create(H, W, CV_32FC3);
+  ps.nrm.create(H, W, CV_32FC3);
+  ps.rho.create(H, W, CV_32F);
+  ForRows(threads, H, [&](int y) {
+    const int sy = y * step + off;
+    for (int x = 0; x < W; ++x) {
+      const int sx = x * step + off;
+      const float z = hz.ptr<float>(sy)[sx];
+      const Eigen::Vector3f d((static_cast<float>(sx) - static_cast<float>(hin.cx)) / static_cast<float>(hin.fx),
+                              (static_cast<float>(sy) - static_cast<float>(hin.cy)) / static_cast<float>(hin.fy), 1.0f);
+      cv::Vec3f n = hn.ptr<cv::Vec3f>(sy)[sx];
+      if (n[0] * d.x() + n[1] * d.y() + n[2] * d.z() > 0) n = -n;
+      ps.pts.ptr<cv::Vec3f>(y)[x] = z > 0 ? cv::Vec3f(z * d.x(), z * d.y(), z) : cv::Vec3f(0, 0, 0);
+      ps.nrm.ptr<cv::Vec3f>(y)[x] = n;
+      ps.rho.ptr<float>(y)[x] = z > 0 ? hc.ptr<float>(sy)[sx] : 0.f;
+    }
+  });
+  return ps;
+}
+
 // Per output pixel: the indirect phasor (re, im) and amplitude sum (CV_64FC3) of the
 // one-bounce multipath model above. `hi` / `hf`: the N x N sub-ray camera and render.
 cv::Mat IndirectReturns(const CaptureContext& ctx, const CameraSpec& hi, const Frame& hf,
@@ -146,55 +177,13 @@ cv::Mat IndirectReturns(const CaptureContext& ctx, const CameraSpec& hi, const F
   const CameraIntrinsics& in = ctx.cam.intrinsics;
   const int W = in.width, H = in.height;
   const int threads = ctx.options.threads;
-  const cv::Mat& hz = hf.image.depth;
-  const cv::Mat& hn = hf.gt.normals;
-  const cv::Mat& hc = hf.gt.ir_reflectance;
-  const CameraIntrinsics& hin = hi.intrinsics;
-  // Pixel-centre sample of every output pixel: point (camera frame), normal turned
-  // towards the camera, IR reflectance.
-  PixelSamples ps;
-  ps.pts.create(H, W, CV_32FC3);
-  ps.nrm.create(H, W, CV_32FC3);
-  ps.rho.create(H, W, CV_32F);
-  cv::Mat& pts = ps.pts;
-  cv::Mat& nrm = ps.nrm;
-  cv::Mat& rho = ps.rho;
-  ForRows(threads, H, [&](int y) {
-    const int sy = y * N + N / 2;
-    for (int x = 0; x < W; ++x) {
-      const int sx = x * N + N / 2;
-      const float z = hz.ptr<float>(sy)[sx];
-      const Eigen::Vector3f d((static_cast<float>(sx) - static_cast<float>(hin.cx)) /
-                                  static_cast<float>(hin.fx),
-                              (static_cast<float>(sy) - static_cast<float>(hin.cy)) /
-                                  static_cast<float>(hin.fy),
-                              1.0f);
-      cv::Vec3f n = hn.ptr<cv::Vec3f>(sy)[sx];
-      if (n[0] * d.x() + n[1] * d.y() + n[2] * d.z() > 0) n = -n;
-      pts.ptr<cv::Vec3f>(y)[x] = z > 0 ? cv::Vec3f(z * d.x(), z * d.y(), z) : cv::Vec3f(0, 0, 0);
-      nrm.ptr<cv::Vec3f>(y)[x] = n;
-      rho.ptr<float>(y)[x] = z > 0 ? hc.ptr<float>(sy)[sx] : 0.f;
-    }
-  });
-  // The sub-rays as samples too (the near field's ring 0).
+  // Pixel-centre sample of every output pixel; the sub-rays too (the near field's ring 0).
+  PixelSamples ps = SamplesOf(hi, hf, N, true, threads);
+  const cv::Mat& pts = ps.pts;
+  const cv::Mat& nrm = ps.nrm;
+  const cv::Mat& rho = ps.rho;
   PixelSamples sub;
-  if (tp.multipath_near_levels > 0) {
-    sub.pts.create(hz.rows, hz.cols, CV_32FC3);
-    sub.nrm.create(hz.rows, hz.cols, CV_32FC3);
-    sub.rho.create(hz.rows, hz.cols, CV_32F);
-    ForRows(threads, hz.rows, [&](int sy) {
-      for (int sx = 0; sx < hz.cols; ++sx) {
-        const float z = hz.ptr<float>(sy)[sx];
-        const Eigen::Vector3f d((static_cast<float>(sx) - static_cast<float>(hin.cx)) / static_cast<float>(hin.fx),
-                                (static_cast<float>(sy) - static_cast<float>(hin.cy)) / static_cast<float>(hin.fy), 1.0f);
-        cv::Vec3f n = hn.ptr<cv::Vec3f>(sy)[sx];
-        if (n[0] * d.x() + n[1] * d.y() + n[2] * d.z() > 0) n = -n;
-        sub.pts.ptr<cv::Vec3f>(sy)[sx] = z > 0 ? cv::Vec3f(z * d.x(), z * d.y(), z) : cv::Vec3f(0, 0, 0);
-        sub.nrm.ptr<cv::Vec3f>(sy)[sx] = n;
-        sub.rho.ptr<float>(sy)[sx] = z > 0 ? hc.ptr<float>(sy)[sx] : 0.f;
-      }
-    });
-  }
+  if (tp.multipath_near_levels > 0) sub = SamplesOf(hi, hf, N, false, threads);
   struct Vpl {
     Eigen::Vector3d p, n;
     double r = 0, weight = 0, area = 0;  // weight = rho_j Omega_cell / pi

@@ -8,7 +8,12 @@
 // in the pixel, residuals x z^2) in a central window of a matte grey (0.6) plane; tilt series
 // about the camera x axis at 1.5 m; lateral noise = std over rows of the box edge position on
 // the non-shadow side (box top 1.0 m over a wall at 1.3 m); shadow width = median per-row
-// projector-shadow run beside the box; fill rate = valid fraction of the plane's window.
+// projector-shadow run beside the box; fill rate = valid fraction of the plane's window;
+// intel_d415 on a plane tilted 10 deg (SGBM's sub-pixel locking: fronto-parallel sigma
+// depends on the disparity's fraction, two fronto rows show it); azure_kinect_nfov flying
+// pixels per edge row against the sub-ray geometry, and multipath on a concave corner
+// (indirect / direct on the line against a numerical one-bounce integral, flagged share,
+// range bias). SF_D415_Z=z / SF_D415_TILT=deg measure intel_d415 at one distance / tilt.
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
