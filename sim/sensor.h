@@ -81,9 +81,11 @@ struct StructuredLightParams {
   double disparity_step_px = 0.125;  // 1/8 px sub-pixel lattice
   // Nguyen et al. 2012 axial noise sigma_z = a + b (z - c)^2 (+ angle term above 60 deg).
   double axial_a = 0.0012, axial_b = 0.0019, axial_c = 0.4;
-  // Lateral noise sigma_L = lateral_a + lateral_b theta / (pi/2 - theta) px: the std of
-  // the SimKinect per-pixel shift (bilinear resampling of depth).
-  double lateral_a = 0.8, lateral_b = 0.035;
+  // Per-pixel shift std lateral_a + lateral_b theta / (pi/2 - theta) px (Nguyen's form of
+  // sigma_L): the SimKinect shift (bilinear resampling of depth). lateral_a 0.5 px is
+  // SimKinect's own shift; the window over the dot pattern adds the rest of the edge
+  // jitter, so the delivered total is Nguyen's 0.8 px (SENSORS.md section 7, issue 18).
+  double lateral_a = 0.5, lateral_b = 0.035;
   double grazing_start_deg = 70, grazing_end_deg = 85;  // dropout probability 0 -> 1
   // Nguyen's sigma_z was fitted to measured depth: it is the TOTAL, disparity
   // quantisation and noise included. With axial_is_total the axial draw has std
@@ -142,6 +144,11 @@ struct TofParams {
   int multipath_grid = 8;                 // 8 x 8 = 64 VPLs
   double multipath_ambiguous_ratio = 0.3;
   bool multipath_visibility = true;       // shadow ray pixel -> VPL (off: all visible)
+  // Near field: the 3^L x 3^L pixels around every pixel are gathered patch by patch (the
+  // 3 x 3 pixels from their sub-rays, then rings of 3, 9, 27 .. px blocks, 2 x 2 samples
+  // each; no shadow ray) instead of through the VPLs, whose cells are too coarse for a
+  // concave corner's 1 / d^2 kernel (issue 18); 0 = VPLs only.
+  int multipath_near_levels = 4;
 };
 
 // Stereo (SENSORS.md section 3), cheap mode parameters. Faithful mode uses
@@ -224,6 +231,7 @@ struct SensorFrame {
   cv::Mat invalid_reason; // CV_8U DepthInvalid, kValid where depth > 0
   cv::Mat disparity_exact, disparity_measured;  // CV_32F px, stereo / SL; else empty
   cv::Mat right_color;    // faithful stereo: the right image; else empty
+  cv::Mat multipath_ratio;  // ToF with multipath: indirect / direct amplitude (CV_32F); else empty
 };
 
 // Motion of the camera during the colour exposure (for the colour camera's motion blur,

@@ -8,13 +8,19 @@
 // in the pixel, residuals x z^2) in a central window of a matte grey (0.6) plane; tilt series
 // about the camera x axis at 1.5 m; lateral noise = std over rows of the box edge position on
 // the non-shadow side (box top 1.0 m over a wall at 1.3 m); shadow width = median per-row
-// projector-shadow run beside the box; fill rate = valid fraction of the plane's window.
+// projector-shadow run beside the box; fill rate = valid fraction of the plane's window;
+// intel_d415 on a plane tilted 10 deg (SGBM's sub-pixel locking: fronto-parallel sigma
+// depends on the disparity's fraction, two fronto rows show it); azure_kinect_nfov flying
+// pixels per edge row against the sub-ray geometry, and multipath on a concave corner
+// (indirect / direct on the line against a numerical one-bounce integral, flagged share,
+// range bias). SF_D415_Z=z / SF_D415_TILT=deg measure intel_d415 at one distance / tilt.
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <chrono>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -182,14 +188,46 @@ void StereoAndTof(Renderer& r) {
         z * z * 0.08 / (650 * 0.05) * 1e3, "mm", "Intel D4xx RMS = z^2 subpixel / (f b), subpixel 0.08");
   }
   const SensorPreset i = LoadSensorPreset("intel_d415");
-  for (double z : {0.6, 1.0, 2.0}) {
+  // intel_d415: SGBM's parabolic sub-pixel fit locks towards integers, so on a
+  // fronto-parallel plane (one disparity everywhere) sigma depends on that disparity's
+  // fraction (x0.93 at fraction 0.07, x2.6 at 0.57: the old 0.6 m row). Intel's RMS is an
+  // average over targets; the plane is tilted 10 deg about the camera x axis so the window
+  // sweeps 2-10 px of disparity (all fractions), and the formula is RMS'd over the same
+  // pixels (their exact z).
+  std::vector<double> d415_z = {0.6, 1.0, 2.0};
+  if (const char* e = std::getenv("SF_D415_Z")) d415_z = {std::atof(e)};
+  const double d415_tilt = std::getenv("SF_D415_TILT") ? std::atof(std::getenv("SF_D415_TILT")) : 10.0;
+  for (double z : d415_z) {
     if (!Want("intel_d415")) break;
     double fill = 0;
-    const double s = PlaneSigma(CapturePlane(r, i, PlaneScene(z)).frame.image.depth, Central(i, 600, 400), &fill);
-    const std::string zs = std::to_string(z).substr(0, 3);
-    Add("intel_d415", "sigma_z at " + zs + " m (textureless plane, dots)", s * 1e3,
-        z * z * 0.08 / (920 * 0.0545) * 1e3, "mm", "Intel D4xx RMS = z^2 subpixel / (f b), subpixel 0.08");
+    const SensorFrame f = CapturePlane(r, i, Tilted(z, d415_tilt));
+    const cv::Rect win = Central(i, 600, 400);
+    const double s = PlaneSigma(f.frame.image.depth, win, &fill);
+    double e2 = 0;
+    int ne = 0;
+    for (int y = win.y; y < win.y + win.height; ++y)
+      for (int x = win.x; x < win.x + win.width; ++x) {
+        const double ze = f.depth_exact.at<float>(y, x);
+        if (!(ze > 0) || !(f.frame.image.depth.at<float>(y, x) > 0)) continue;
+        e2 += std::pow(ze * ze * 0.08 / (920 * 0.0545), 2);
+        ++ne;
+      }
+    const std::string zs = std::to_string(z).substr(0, std::getenv("SF_D415_Z") ? 6 : 3);
+    Add("intel_d415", "sigma_z at " + zs + " m (textureless plane tilted " + std::to_string(static_cast<int>(d415_tilt)) +
+        " deg, dots)", s * 1e3, std::sqrt(e2 / std::max(1, ne)) * 1e3, "mm",
+        "Intel D4xx RMS = z^2 subpixel / (f b), subpixel 0.08");
     Add("intel_d415", "fill rate, plane at " + zs + " m", fill * 100, 100, "%", "a matte plane in range");
+  }
+  // The locking itself: fronto-parallel planes near 0.6 m whose disparity fb / z has the
+  // fraction 0.07 and 0.57.
+  for (double frac : {0.07, 0.57}) {
+    if (!Want("intel_d415") || std::getenv("SF_D415_Z")) break;
+    const double fb = 920 * 0.0545, z = fb / (83 + frac);
+    const double s = PlaneSigma(CapturePlane(r, i, PlaneScene(z)).frame.image.depth, Central(i, 600, 400), nullptr);
+    char q[96];
+    std::snprintf(q, sizeof q, "sigma_z at %.4f m fronto-parallel (disparity 83 + %.2f px)", z, frac);
+    Add("intel_d415", q, s * 1e3, z * z * 0.08 / fb * 1e3, "mm",
+        "Intel formula; shows SGBM's pixel locking (the fraction sets sigma)", -1);
   }
   const SensorPreset a = LoadSensorPreset("azure_kinect_nfov");
   for (double z : {1.0, 2.0, 3.0}) {
@@ -213,6 +251,125 @@ void StereoAndTof(Renderer& r) {
     Add("structured_light_hq", "plane at " + std::to_string(z).substr(0, 3) + " m: valid (no projector shadow)",
         100 - sh, 100, "%", "a scanner's projector covers its working volume", 0.05);
   }
+}
+
+// Azure Kinect multipath at a concave corner (two 2 x 2 m walls of IR reflectance rho, seen
+// from 1.7 m along the bisector), tap noise and edge filter off so that multipath on minus
+// off is the indirect light alone. Physics check: on the corner line the other wall is a
+// half-plane at right angles, form factor 1/2, lit as this one (symmetric view), so
+// indirect / direct = rho / 2 there (less the finite walls' share; computed in
+// CornerLineRatio): measured as the ambiguity threshold at which the line's pixels flip.
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+void AzureMultipath() {
+  ModelLibrary lib = sensor_test::CornerLibrary();
+  Renderer r(lib);
+  Scene s;
+  s.support.enabled = false;
+  s.lights.clear();
+  s.ambient = 1.0;
+  ObjectInstance inst;
+  inst.obj_id = 1;
+  s.instances = {inst};
+  CameraSpec cam;
+  cam.world_from_cam = LookAt({1.2, 1.2, 1.0}, {0, 0, 1.0}, Eigen::Vector3d::UnitZ());
+  cam.max_depth_m = 20;
+  r.SetScene(s);
+  SensorPreset p = LoadSensorPreset("azure_kinect_nfov");
+  p.effects.tof_noise = false;
+  p.tof.edge_filter = false;
+  RenderOptions ro;
+  ro.color = false;
+  p.tof.multipath = false;
+  auto t0 = std::chrono::steady_clock::now();
+  const SensorFrame off = SensorSimulator(r, p).Capture(cam, ro, g_seed, 0);
+  const double t_off = Seconds(t0);
+  p.tof.multipath = true;
+  p.tof.multipath_ambiguous_ratio = 1e6;
+  t0 = std::chrono::steady_clock::now();
+  const SensorFrame on = SensorSimulator(r, p).Capture(cam, ro, g_seed, 0);
+  const double t_on = Seconds(t0);
+  std::fprintf(stderr, "azure corner capture: %.2f s without multipath, %.2f s with\n", t_off, t_on);
+  // The corner line is the image column where the exact depth peaks (the farthest point).
+  const int W = off.depth_exact.cols, H = off.depth_exact.rows;
+  std::vector<double> line_bias, away_bias;
+  for (int y = H / 2 - 100; y < H / 2 + 100; ++y) {
+    int xc = 0;
+    for (int x = 1; x < W; ++x)
+      if (off.depth_exact.at<float>(y, x) > off.depth_exact.at<float>(y, xc)) xc = x;
+    const float a = on.frame.image.depth.at<float>(y, xc), b = off.frame.image.depth.at<float>(y, xc);
+    if (a > 0 && b > 0) line_bias.push_back((a - b) * 1e3);
+    const float a2 = on.frame.image.depth.at<float>(y, xc - 150), b2 = off.frame.image.depth.at<float>(y, xc - 150);
+    if (a2 > 0 && b2 > 0) away_bias.push_back((a2 - b2) * 1e3);
+  }
+  // Indirect / direct on the corner line: the model against the numerical integral at the
+  // same pixel-centre points.
+  const CameraSpec ec = ApplyPresetToCamera(cam, p);
+  std::vector<double> ratio_sim, ratio_int;
+  for (int y = H / 2 - 100; y < H / 2 + 100; y += 20) {
+    int xc = 0;
+    for (int x = 1; x < W; ++x)
+      if (off.depth_exact.at<float>(y, x) > off.depth_exact.at<float>(y, xc)) xc = x;
+    const double z = off.depth_exact.at<float>(y, xc);
+    const CameraIntrinsics& in = ec.intrinsics;
+    const Eigen::Vector3d xw = ec.world_from_cam * Eigen::Vector3d(z * (xc - in.cx) / in.fx, z * (y - in.cy) / in.fy, z);
+    ratio_sim.push_back(on.multipath_ratio.at<float>(y, xc));
+    ratio_int.push_back(sensor_test::CornerIndirectRatio(xw, ec.world_from_cam.translation(), std::pow(0.8, 2.2)));
+  }
+  const auto mean = [](const std::vector<double>& v) {
+    double m = 0;
+    for (double x : v) m += x;
+    return v.empty() ? NAN : m / v.size();
+  };
+  Add("azure_kinect_nfov", "multipath: indirect / direct amplitude on a concave corner's line", mean(ratio_sim),
+      mean(ratio_int), "", "physics: the other wall's form factor x irradiance (rho / 2 for an infinite corner), numerical integral");
+  p.tof.multipath_ambiguous_ratio = LoadSensorPreset("azure_kinect_nfov").tof.multipath_ambiguous_ratio;
+  const SensorFrame flagged = SensorSimulator(r, p).Capture(cam, ro, g_seed, 0);
+  Add("azure_kinect_nfov", "multipath: pixels flagged `multipath` (ambiguous ratio " +
+      std::to_string(p.tof.multipath_ambiguous_ratio).substr(0, 4) + ")",
+      100.0 * cv::countNonZero(flagged.invalid_reason == static_cast<int>(DepthInvalid::kMultipath)) / flagged.invalid_reason.total(),
+      0, "%", "[design] threshold; the corner's band", -1);
+  Add("azure_kinect_nfov", "multipath: range bias on a concave corner's line (rho 0.61, 1.7 m, ambiguity test off)", mean(line_bias), 0,
+      "mm", "positive (longer indirect paths); no published figure at this geometry", -1);
+  Add("azure_kinect_nfov", "multipath: range bias 150 px from the corner line", mean(away_bias), 0, "mm",
+      "positive; grows with the path difference", -1);
+}
+
+// Azure Kinect flying pixels at the box's right edge (box top 1.0 m over the floor at
+// 1.3 m, turned 2 deg about the vertical so the edge sweeps every sub-pixel position): a
+// pixel mixes the two surfaces when its N x N sub-rays are split by the edge, i.e. for
+// (N - 1) / N of the edge positions, plus the slant's span over the pixel's sub-ray rows,
+// (N - 1) / N tan 2 deg (physics check); tap noise off. Then the share the
+// preset's edge filter removes (no published figure).
+void AzureFlyingPixels() {
+  ModelLibrary lib = BoxLibrary(0.3f);
+  Renderer r(lib);
+  Scene s = BoxScene(1.3, 0.3f);
+  s.instances[0].world_from_obj.linear() = Eigen::AngleAxisd(2 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  r.SetScene(s);
+  SensorPreset p = LoadSensorPreset("azure_kinect_nfov");
+  p.effects.tof_noise = false;
+  RenderOptions ro;
+  ro.color = false;
+  const SensorFrame filt = SensorSimulator(r, p).Capture(s.cameras[0], ro, g_seed, 0);
+  p.tof.edge_filter = false;
+  const SensorFrame raw = SensorSimulator(r, p).Capture(s.cameras[0], ro, g_seed, 0);
+  const int cx = static_cast<int>(p.intrinsics->cx), cy = static_cast<int>(p.intrinsics->cy);
+  int mixed = 0, kept = 0, rows = 0;
+  for (int y = cy - 40; y <= cy + 40; ++y, ++rows)
+    for (int x = cx; x < cx + 120; ++x) {
+      const float z = raw.frame.image.depth.at<float>(y, x);
+      if (!(z > 1.02f && z < 1.28f)) continue;
+      ++mixed;
+      kept += filt.frame.image.depth.at<float>(y, x) > 0;
+    }
+  const int N = p.tof.supersample;
+  Add("azure_kinect_nfov", "flying pixels per edge row (box edge 1.0 / 1.3 m, edge filter off)",
+      static_cast<double>(mixed) / rows, (N - 1.0) / N * (1 + std::tan(2 * M_PI / 180)), "",
+      "physics: N x N sub-rays split by the edge, (N - 1) / N (1 + tan 2 deg: the slant's span)", 0.05);
+  Add("azure_kinect_nfov", "flying pixels the edge filter keeps", 100.0 * kept / std::max(1, mixed), 0, "%",
+      "libfreenect2-style filter [design]; no published figure", -1);
 }
 
 void Print() {
@@ -250,6 +407,10 @@ int main(int argc, char** argv) {
     testbed::KinectEdges();
   }
   testbed::StereoAndTof(r);
+  if (testbed::Want("azure_kinect_nfov")) {
+    testbed::AzureFlyingPixels();
+    testbed::AzureMultipath();
+  }
   testbed::Print();
   return 0;
 }
