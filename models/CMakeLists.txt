@@ -4,6 +4,7 @@ add_library(testbed_models
   model_io.cc
   assimp_reader.cc
   ply_reader.cc
+  obj_reader.cc
   gltf_io.cc
   manifest.cc
   model_info.cc

@@ -257,6 +257,7 @@ Mesh LoadMesh(const fs::path& file, double scale) {
   const std::string ext = Lower(file.extension().string());
   Mesh m = (ext == ".gltf" || ext == ".glb") ? models_internal::LoadWithTinyGltf(file, scale)
             : ext == ".ply"                     ? models_internal::LoadPly(file, scale)
+            : ext == ".obj"                     ? models_internal::LoadObj(file, scale)
                                                 : models_internal::LoadWithAssimp(file, scale);
   CompactMaterials(&m);
   std::string err;

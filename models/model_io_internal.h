@@ -64,6 +64,12 @@ Mesh LoadWithTinyGltf(const std::filesystem::path& file, double scale);
 // The native PLY reader (ply_reader.cc): validates the whole file, then returns what
 // LoadWithAssimp returns for it (differences in ply_reader.cc's opening comment).
 Mesh LoadPly(const std::filesystem::path& file, double scale);
+// The native OBJ / MTL reader (obj_reader.cc): validates the whole file, then returns what
+// LoadWithAssimp returns for it (differences in obj_reader.cc's opening comment).
+Mesh LoadObj(const std::filesystem::path& file, double scale);
+// assimp's split of a quad (TriangulateProcess.cpp): the corner its two triangles fan from
+// (the first whose angle exceeds 180 degrees, else 0).
+int QuadSplitCorner(const Eigen::Vector3f q[4]);
 
 }  // namespace models_internal
 }  // namespace testbed

@@ -462,22 +462,9 @@ V3 Position(const Vertices& v, int i) { return Eigen::Map<const V3>(v.Row(static
 
 // assimp's split of a quad (TriangulateProcess.cpp): a fan from its concave corner, if any.
 void AppendQuad(const Vertices& v, const int q[4], std::vector<Eigen::Vector3i>* tris) {
-  int start = 0;
-  for (int i = 0; i < 4; ++i) {
-    const V3 c = Position(v, q[i]);
-    V3 left = Position(v, q[(i + 3) % 4]) - c;
-    V3 diag = Position(v, q[(i + 2) % 4]) - c;
-    V3 right = Position(v, q[(i + 1) % 4]) - c;
-    left /= std::sqrt(left.x() * left.x() + left.y() * left.y() + left.z() * left.z());
-    diag /= std::sqrt(diag.x() * diag.x() + diag.y() * diag.y() + diag.z() * diag.z());
-    right /= std::sqrt(right.x() * right.x() + right.y() * right.y() + right.z() * right.z());
-    const float angle = std::acos(left.x() * diag.x() + left.y() * diag.y() + left.z() * diag.z()) +
-                        std::acos(right.x() * diag.x() + right.y() * diag.y() + right.z() * diag.z());
-    if (angle > static_cast<float>(M_PI)) {
-      start = i;
-      break;
-    }
-  }
+  V3 c[4];
+  for (int i = 0; i < 4; ++i) c[i] = Position(v, q[i]);
+  const int start = QuadSplitCorner(c);
   tris->emplace_back(q[start], q[(start + 1) % 4], q[(start + 2) % 4]);
   tris->emplace_back(q[start], q[(start + 2) % 4], q[(start + 3) % 4]);
 }
@@ -607,6 +594,22 @@ std::string ReadWholeFile(const fs::path& file) {
 }
 
 }  // namespace
+
+int QuadSplitCorner(const Eigen::Vector3f q[4]) {
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3f c = q[i];
+    Eigen::Vector3f left = q[(i + 3) % 4] - c;
+    Eigen::Vector3f diag = q[(i + 2) % 4] - c;
+    Eigen::Vector3f right = q[(i + 1) % 4] - c;
+    left /= std::sqrt(left.x() * left.x() + left.y() * left.y() + left.z() * left.z());
+    diag /= std::sqrt(diag.x() * diag.x() + diag.y() * diag.y() + diag.z() * diag.z());
+    right /= std::sqrt(right.x() * right.x() + right.y() * right.y() + right.z() * right.z());
+    const float angle = std::acos(left.x() * diag.x() + left.y() * diag.y() + left.z() * diag.z()) +
+                        std::acos(right.x() * diag.x() + right.y() * diag.y() + right.z() * diag.z());
+    if (angle > static_cast<float>(M_PI)) return i;
+  }
+  return 0;
+}
 
 Mesh LoadPly(const fs::path& file, double scale) {
   const std::string data = ReadWholeFile(file);

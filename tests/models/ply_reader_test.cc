@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include "models/model_io.h"
@@ -25,6 +26,12 @@ namespace testbed {
 namespace {
 
 namespace fs = std::filesystem;
+
+std::string ToText(const Eigen::Vector3f& v) {
+  std::ostringstream o;
+  o << v.transpose();
+  return o.str();
+}
 
 // Exact for binary files; `tol` for ASCII ones (assimp's fast_atof is not always
 // correctly rounded).
@@ -44,7 +51,8 @@ void ExpectSameMesh(const Mesh& a, const Mesh& b, float tol, const std::string& 
       ++bad;
       ADD_FAILURE() << what << ": vertex " << i << " native p " << a.positions[i].transpose() << " n "
                     << a.normals[i].transpose() << " / assimp p " << b.positions[i].transpose() << " n "
-                    << b.normals[i].transpose();
+                    << b.normals[i].transpose()
+                    << (a.colors.empty() ? std::string() : " c " + ToText(a.colors[i]) + " / " + ToText(b.colors[i]));
     }
   }
   for (std::size_t f = 0; f < a.triangles.size(); ++f) {
@@ -167,6 +175,115 @@ TEST(PlyReader, AssimpMeshesJoinAsAssimpDid) {
     ExpectSameMesh(ours, theirs, 0.f, rel);
   }
   std::printf("%zu models compared\n", models.size());
+}
+
+// The native OBJ reader (models/obj_reader.cc) against assimp's, before LoadMesh compacts
+// materials: positions, normals, uvs, colours, triangles, face materials and materials alike.
+void CompareObj(const fs::path& f, float tol = 0.f) {
+  const Mesh native = models_internal::LoadObj(f, 0.001);
+  const Mesh assimp = models_internal::LoadWithAssimp(f, 0.001, /*assimp_join=*/true);
+  ExpectSameMesh(native, assimp, tol, f.filename().string());
+}
+
+// Every shipped OBJ model (TESTBED_ALL_REAL_MODELS=1; by default the bunny, without normals,
+// and two YCB models with vt / vn and a map_Kd texture), bit for bit.
+TEST(ObjReader, MatchesAssimpOnShippedModels) {
+  std::vector<std::string> models = {"stanford/bunny/stanford-bunny.obj", "ycb/061_foam_brick/textured.obj",
+                                     "ycb/025_mug/textured.obj"};
+  if (std::getenv("TESTBED_ALL_REAL_MODELS")) {
+    models.clear();
+    for (const auto& e : fs::recursive_directory_iterator(Real("")))
+      if (e.path().extension() == ".obj") models.push_back(fs::relative(e.path(), Real("")).string());
+  }
+  for (const std::string& rel : models) CompareObj(Real(rel));
+  std::printf("%zu OBJ models compared\n", models.size());
+}
+
+// Hand-made files for the awkward cases: quads (one concave), negative indices, v//vn,
+// v/vt, no normals, o / g / s lines (a re-entered object, a repeated group), usemtl runs
+// (back to an earlier material, an unknown name), faces before any usemtl after mtllib,
+// Kd and map_Kd (with an option), homogeneous and coloured v, a continued line, CRLF, a BOM,
+// numbers assimp's fast_atof rounds its own way; and what SaveObj writes (multi-material,
+// coloured, textured).
+TEST(ObjReader, MatchesAssimpOnFixtures) {
+  const fs::path d = test::TempDir("obj_native_fixtures");
+  Texture tex;
+  tex.width = 2;
+  tex.height = 2;
+  tex.rgb = {255, 0, 0, 0, 255, 0, 0, 0, 255, 9, 9, 9};
+  SaveTexture(tex, d / "t.png");
+  std::ofstream(d / "lib.mtl") << "# lib\nnewmtl red\nKd 1 0 0\nKa 0 0 0\n\nnewmtl grey tex\nKd 0.8 0.8 0.8\n"
+                                  "map_Kd -clamp on t.png\nnewmtl dark\nKd 0.2 0.3 0.4\nmap_Kd t.png \n";
+  const std::vector<std::pair<std::string, std::string>> files = {
+      {"quads.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.2 0.2 0\nv 5 5 5\nv 0 0 1\n"
+                    "f 1 2 3 4\nf 1 2 5 4\nf 1 2 7\nf -7 -6 -1\n"},
+      {"normals.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvn 0 0 1\nvn 0 0.6 0.8\n"
+                      "f 1//1 2//1 3//2\nf 2//1 4//1 3//2\nf -3//-1 -2//-1 -1//-2\n"},
+      {"uv.obj", "v 0 0 0\r\nv 1.2345678 0 0\r\nv 0 1,5 0\r\nv 1e-3 1E+1 -0\r\nvt 0 0\r\nvt 1 0 0.5\r\n"
+                 "vt 0.33333334 0.1\r\nf 1/1 2/2 3/3\r\nf 2/1 4/2 3/3\r\n"},
+      {"continued.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 \\\n3\n"},
+      {"groups.obj", "mtllib lib.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nv 0 0 1\nv 2 1 1 2\n"
+                     "f 1 2 3\no first\ns 1\nusemtl red\nf 2 4 3\ng part one\nusemtl grey tex\nf 1 2 5\n"
+                     "usemtl red\nf 1 5 3\ns off\no second\nusemtl nowhere\nf 2 4 5\no first\nf 3 4 5\n"
+                     "g part one\nf 1 3 6\ng other\nusemtl dark\nf 4 5 6\n"},
+      {"colors.obj", "v 0 0 0 0 0 0\nv 1 0 0 0.5 0.25 1\nv 0 1 0 2 -1 0\nv 1 1 0 1 1 1\n"
+                     "f 1 2 3\nf 2 4 3\n"},
+  };
+  for (const auto& [name, text] : files) {
+    std::ofstream(d / name, std::ios::binary) << text;
+    CompareObj(d / name);
+  }
+  // A UTF-8 byte order mark is skipped (assimp 5.2 dropped the line it starts).
+  std::ofstream(d / "bom.obj", std::ios::binary) << "\xEF\xBB\xBFv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  EXPECT_EQ(LoadMesh(d / "bom.obj").positions.size(), 3u);
+  Mesh box = MakeBox(Eigen::Vector3f(0.1f, 0.05f, 0.02f));
+  box.colors.assign(box.positions.size(), Eigen::Vector3f(0.2f, 0.5f, 0.9f));
+  box.materials.push_back(box.materials[0]);
+  box.materials[1].name = "second";
+  box.materials[1].base_color = Eigen::Vector3f(0.3f, 0.6f, 0.1f);
+  box.materials[0].texture = std::make_shared<Texture>(tex);
+  box.uvs.assign(box.positions.size(), Eigen::Vector2f(0.25f, 0.75f));
+  box.face_material.assign(box.triangles.size(), 0);
+  for (std::size_t f = 0; f < box.face_material.size(); f += 3) box.face_material[f] = 1;
+  SaveObj(box, d / "saved.obj");
+  CompareObj(d / "saved.obj");
+  fs::remove_all(d);
+}
+
+// What the native reader refuses, each as one line naming the file and line.
+TEST(ObjReader, RefusesBadFilesWithTheirLine) {
+  const fs::path d = test::TempDir("obj_native_bad");
+  const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {tri + "f 1 2 4\n", "OBJ line 4: v index 4 above the 3 in the file"},
+      {tri + "f 1 2 0\n", "OBJ line 4: face: index 0"},
+      {tri + "f 1 2 -4\n", "OBJ line 4: face: v index -4 before the first v"},
+      {tri + "vn 0 0 1\nf 1//1 2//2 3//1\n", "OBJ line 5: vn index 2 above the 1 in the file"},
+      {tri + "f 1 2\n", "OBJ line 4: a face of 2 corners"},
+      {"v 0 0 nan\n" + tri, "OBJ line 1: v: 'nan' is not a finite number"},
+      {"v 0 0 1e39\n" + tri, "OBJ line 1: v: '1e39' is not a finite number"},
+      {"v 0 0 0 1 2\n", "OBJ line 1: v needs 3, 4 or 6 numbers, got 5"},
+      {tri + "vt 0\n", "OBJ line 4: vt needs 2 or 3 numbers, got 1"},
+      {tri + "f 1 2 3x\n", "OBJ line 4: face: '3x' is not an index"},
+      {tri + "f 1/1/1/1 2 3\n", "OBJ line 4: face: '1/1/1/1' has more than 3 indices"},
+      {tri + "vt 0 0\nf 1/1 2/1 3\n", "OBJ line 5: face: some corners have texture"},
+      {"v 0 0 0\nv 1\f0 0\n", "OBJ line 2: control character 0x0C"},
+      {tri, "mesh has no triangles"},
+      {"v 0 0 0 1 1 1\nv 0 1 0\n", "OBJ line 2: v lines with and without colours"},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const fs::path f = d / ("bad" + std::to_string(i) + ".obj");
+    std::ofstream(f, std::ios::binary) << cases[i].first;
+    try {
+      LoadMesh(f);
+      ADD_FAILURE() << "loaded case " << i;
+    } catch (const std::runtime_error& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find(f.filename().string() + ": " + cases[i].second), std::string::npos) << i << ": " << m;
+      EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+    }
+  }
+  fs::remove_all(d);
 }
 
 // The fuzzer's input that segfaulted assimp (FuzzReaders.Ply past 5000 inputs): a form
