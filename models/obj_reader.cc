@@ -50,8 +50,9 @@ using V3 = Eigen::Vector3f;
 constexpr unsigned kNoMaterial = ~0u;
 
 // Words of a line, split at spaces and tabs.
-std::vector<std::string_view> SplitWords(std::string_view line) {
-  std::vector<std::string_view> w;
+void SplitWords(std::string_view line, std::vector<std::string_view>* out) {
+  std::vector<std::string_view>& w = *out;
+  w.clear();
   std::size_t i = 0;
   while (i < line.size()) {
     while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
@@ -59,6 +60,10 @@ std::vector<std::string_view> SplitWords(std::string_view line) {
     while (i < line.size() && line[i] != ' ' && line[i] != '\t') ++i;
     if (i > b) w.push_back(line.substr(b, i - b));
   }
+}
+std::vector<std::string_view> SplitWords(std::string_view line) {
+  std::vector<std::string_view> w;
+  SplitWords(line, &w);
   return w;
 }
 
@@ -75,32 +80,38 @@ class LineReader {
   LineReader(const fs::path& file, const char* kind) : in_(file, std::ios::binary), file_(file), kind_(kind) {
     if (!in_) models_internal::Fail(file, "cannot open for reading");
   }
+  // The next line (valid until the next call); false at the end of the file.
   bool Next(std::string_view* out) {
     line_.clear();
-    std::string part;
-    bool any = false;
-    while (std::getline(in_, part)) {
-      any = true;
+    bool continued = false;
+    std::string_view p;
+    while (Physical(&p)) {
       ++line_no_;
-      if (!part.empty() && part.back() == '\r') part.pop_back();
-      if (line_no_ == 1 && part.compare(0, 3, "\xEF\xBB\xBF") == 0) part.erase(0, 3);
-      for (unsigned char c : part) {
+      if (!p.empty() && p.back() == '\r') p.remove_suffix(1);
+      if (line_no_ == 1 && p.substr(0, 3) == "\xEF\xBB\xBF") p.remove_prefix(3);
+      for (unsigned char c : p) {
         if (c < 0x20 && c != '\t') {
           char hex[8];
           std::snprintf(hex, sizeof hex, "0x%02X", c);
           Fail(std::string("control character ") + hex);
         }
       }
-      if (!part.empty() && part.back() == '\\') {
-        part.back() = ' ';
-        line_ += part;
+      if (!p.empty() && p.back() == '\\') {
+        line_.append(p.data(), p.size() - 1);
+        line_ += ' ';
+        continued = true;
         continue;
       }
-      line_ += part;
-      break;
+      if (!continued) {
+        *out = p;
+        return true;
+      }
+      line_.append(p.data(), p.size());
+      *out = line_;
+      return true;
     }
     *out = line_;
-    return any;
+    return continued;
   }
   [[noreturn]] void Fail(const std::string& what) const {
     models_internal::Fail(file_, std::string(kind_) + " line " + std::to_string(line_no_) + ": " + what);
@@ -108,10 +119,45 @@ class LineReader {
   long long line_no() const { return line_no_; }
 
  private:
+  // The next line of the file as stored (without its '\n').
+  bool Physical(std::string_view* out) {
+    partial_.clear();
+    bool have = false;
+    while (true) {
+      if (pos_ == end_) {
+        in_.read(buf_.data(), static_cast<std::streamsize>(buf_.size()));
+        end_ = static_cast<std::size_t>(in_.gcount());
+        pos_ = 0;
+        if (end_ == 0) {
+          *out = partial_;
+          return have;
+        }
+      }
+      const char* b = buf_.data() + pos_;
+      const char* nl = static_cast<const char*>(std::memchr(b, '\n', end_ - pos_));
+      if (!nl) {
+        partial_.append(b, end_ - pos_);
+        pos_ = end_;
+        have = true;
+        continue;
+      }
+      std::string_view v(b, static_cast<std::size_t>(nl - b));
+      pos_ += v.size() + 1;
+      if (have) {
+        partial_.append(v.data(), v.size());
+        v = partial_;
+      }
+      *out = v;
+      return true;
+    }
+  }
+
   std::ifstream in_;
   const fs::path& file_;
   const char* kind_;
-  std::string line_;
+  std::vector<char> buf_ = std::vector<char>(1 << 20);
+  std::size_t pos_ = 0, end_ = 0;
+  std::string line_, partial_;
   long long line_no_ = 0;
 };
 
@@ -133,7 +179,8 @@ bool AssimpAtof(std::string_view w, float* out, bool allow_non_finite = false) {
       if (std::tolower(static_cast<unsigned char>(w[i + k])) != s[k]) return false;
     return true;
   };
-  if (word("nan", 3) || word("inf", 3)) {  // assimp: NaN / infinity (and "infinity")
+  const char c0 = i < w.size() ? static_cast<char>(w[i] | 0x20) : '\0';
+  if ((c0 == 'n' || c0 == 'i') && (word("nan", 3) || word("inf", 3))) {  // assimp: NaN / infinity (and "infinity")
     const bool inf = word("inf", 3);
     i += word("infinity", 8) ? 8 : 3;
     *out = inf ? (neg ? -1.f : 1.f) * std::numeric_limits<float>::infinity() : std::numeric_limits<float>::quiet_NaN();
@@ -193,12 +240,48 @@ struct Corner {
   int v, vt, vn;  // -1: none
 };
 
+struct TupleHash {
+  std::size_t operator()(const Corner& c) const {
+    std::uint64_t h = 1469598103934665603ull;
+    for (int x : {c.v, c.vt, c.vn}) h = (h ^ static_cast<std::uint32_t>(x)) * 1099511628211ull;
+    return static_cast<std::size_t>(h ^ (h >> 29));
+  }
+};
+
+// A mesh's face corners as rows: corners with the same indices share one (first use first;
+// they are one vertex to assimp's join too).
 struct ObjMesh {
   unsigned material = kNoMaterial;
-  std::vector<Corner> corners;
+  std::vector<int> corner_row;
+  std::vector<Corner> rows;
+  std::vector<int> table;  // open addressing: row of a corner tuple, -1 empty
   std::vector<std::uint32_t> face_end;  // per face: one past its last corner
   bool has_normals = false;
   bool has_uv = false;
+
+  void AddCorner(const Corner& c) {
+    if (2 * (rows.size() + 1) > table.size()) {
+      std::vector<int> t(std::max<std::size_t>(64, 2 * table.size()), -1);
+      for (std::size_t r = 0; r < rows.size(); ++r) {
+        std::size_t slot = TupleHash()(rows[r]) & (t.size() - 1);
+        while (t[slot] >= 0) slot = (slot + 1) & (t.size() - 1);
+        t[slot] = static_cast<int>(r);
+      }
+      table.swap(t);
+    }
+    std::size_t slot = TupleHash()(c) & (table.size() - 1);
+    while (table[slot] >= 0) {
+      const Corner& o = rows[static_cast<std::size_t>(table[slot])];
+      if (o.v == c.v && o.vt == c.vt && o.vn == c.vn) {
+        corner_row.push_back(table[slot]);
+        return;
+      }
+      slot = (slot + 1) & (table.size() - 1);
+    }
+    table[slot] = static_cast<int>(rows.size());
+    corner_row.push_back(static_cast<int>(rows.size()));
+    rows.push_back(c);
+  }
 };
 
 ObjMaterial Named(const std::string& name) {
@@ -301,7 +384,8 @@ class ObjParser {
   ObjModel Parse() {
     std::string_view line;
     while (lines_.Next(&line)) {
-      const std::vector<std::string_view> w = SplitWords(line.substr(0, line.find('#')));
+      SplitWords(line.substr(0, line.find('#')), &words_);
+      const std::vector<std::string_view>& w = words_;
       if (w.empty()) continue;
       const std::string_view k = w[0];
       if (k == "v") Vertex(w);
@@ -427,11 +511,11 @@ class ObjParser {
       if (parts == 3 && !part[2].empty()) k.vn = Index(part[2], 2);
       with[1] += k.vt >= 0;
       with[2] += k.vn >= 0;
-      mesh.corners.push_back(k);
+      mesh.AddCorner(k);
     }
     if ((with[1] != 0 && with[1] != static_cast<int>(n)) || (with[2] != 0 && with[2] != static_cast<int>(n)))
       lines_.Fail("face: some corners have texture or normal indices and some do not");
-    mesh.face_end.push_back(static_cast<std::uint32_t>(mesh.corners.size()));
+    mesh.face_end.push_back(static_cast<std::uint32_t>(mesh.corner_row.size()));
     mesh.has_uv |= with[1] > 0;
     mesh.has_normals |= with[2] > 0;
   }
@@ -475,6 +559,7 @@ class ObjParser {
   const fs::path& file_;
   LineReader lines_;
   ObjModel m_;
+  std::vector<std::string_view> words_;
   long long max_index_[3] = {-1, -1, -1};
   long long max_line_[3] = {0, 0, 0};
 };
@@ -492,7 +577,7 @@ std::vector<Eigen::Vector3i> Triangulate(const ObjModel& m, const ObjMesh& mesh)
     const std::uint32_t n = e - b;
     if (n == 4) {
       V3 q[4];
-      for (int k = 0; k < 4; ++k) q[k] = Vec(m.v, mesh.corners[b + static_cast<std::uint32_t>(k)].v);
+      for (int k = 0; k < 4; ++k) q[k] = Vec(m.v, mesh.rows[static_cast<std::size_t>(mesh.corner_row[b + static_cast<std::uint32_t>(k)])].v);
       const int s = QuadSplitCorner(q);
       tris.emplace_back(f + s, f + (s + 1) % 4, f + (s + 2) % 4);
       tris.emplace_back(f + s, f + (s + 2) % 4, f + (s + 3) % 4);
@@ -504,31 +589,24 @@ std::vector<Eigen::Vector3i> Triangulate(const ObjModel& m, const ObjMesh& mesh)
   return tris;
 }
 
-struct TupleHash {
-  std::size_t operator()(const Corner& c) const {
-    std::uint64_t h = 1469598103934665603ull;
-    for (int x : {c.v, c.vt, c.vn}) h = (h ^ static_cast<std::uint32_t>(x)) * 1099511628211ull;
-    return static_cast<std::size_t>(h ^ (h >> 29));
-  }
-};
-struct TupleEq {
-  bool operator()(const Corner& a, const Corner& b) const { return a.v == b.v && a.vt == b.vt && a.vn == b.vn; }
-};
-
 // assimp's generated normals (GenVertexNormalsProcess, 175 degree limit) for a mesh without
 // them: each corner takes the unit normal of the last triangle using it; the corners at one
 // position get the normalised sum of theirs (in corner order). Per file vertex.
+int CornerVertex(const ObjMesh& mesh, int c) {
+  return mesh.rows[static_cast<std::size_t>(mesh.corner_row[static_cast<std::size_t>(c)])].v;
+}
+
 std::vector<V3> GeneratedNormals(const ObjModel& m, const ObjMesh& mesh, const std::vector<Eigen::Vector3i>& tris) {
   auto normalize_safe = [](V3 a) {
     const float len = std::sqrt(a.x() * a.x() + a.y() * a.y() + a.z() * a.z());
     if (len > 0.f) a *= 1.f / len;
     return a;
   };
-  std::vector<V3> corner_normal(mesh.corners.size(), V3::Zero());
+  std::vector<V3> corner_normal(mesh.corner_row.size(), V3::Zero());
   for (const Eigen::Vector3i& t : tris) {
-    const V3 p0 = Vec(m.v, mesh.corners[static_cast<std::size_t>(t[0])].v);
-    const V3 a = Vec(m.v, mesh.corners[static_cast<std::size_t>(t[1])].v) - p0;
-    const V3 b = Vec(m.v, mesh.corners[static_cast<std::size_t>(t[2])].v) - p0;
+    const V3 p0 = Vec(m.v, CornerVertex(mesh, t[0]));
+    const V3 a = Vec(m.v, CornerVertex(mesh, t[1])) - p0;
+    const V3 b = Vec(m.v, CornerVertex(mesh, t[2])) - p0;
     const V3 c(a.y() * b.z() - a.z() * b.y(), a.z() * b.x() - a.x() * b.z(), a.x() * b.y() - a.y() * b.x());
     const V3 n = normalize_safe(c);
     for (int k = 0; k < 3; ++k) corner_normal[static_cast<std::size_t>(t[k])] = n;
@@ -547,20 +625,20 @@ std::vector<V3> GeneratedNormals(const ObjModel& m, const ObjMesh& mesh, const s
     }
   };
   std::unordered_map<V3, int, PosHash> slot_of;
-  std::unordered_map<int, int> vertex_slot;
+  std::vector<int> vertex_slot(m.v.size() / 3, -1);
   std::vector<V3> sum;
-  for (std::size_t c = 0; c < mesh.corners.size(); ++c) {
-    const int v = mesh.corners[c].v;
-    auto it = vertex_slot.find(v);
-    if (it == vertex_slot.end()) {
-      const auto ins = slot_of.emplace(Vec(m.v, v), static_cast<int>(sum.size()));
+  for (std::size_t c = 0; c < mesh.corner_row.size(); ++c) {
+    const std::size_t v = static_cast<std::size_t>(CornerVertex(mesh, static_cast<int>(c)));
+    if (vertex_slot[v] < 0) {
+      const auto ins = slot_of.emplace(Vec(m.v, static_cast<int>(v)), static_cast<int>(sum.size()));
       if (ins.second) sum.push_back(V3::Zero());
-      it = vertex_slot.emplace(v, ins.first->second).first;
+      vertex_slot[v] = ins.first->second;
     }
-    sum[static_cast<std::size_t>(it->second)] += corner_normal[c];
+    sum[static_cast<std::size_t>(vertex_slot[v])] += corner_normal[c];
   }
   std::vector<V3> out(m.v.size() / 3, V3::Zero());
-  for (const auto& [v, s] : vertex_slot) out[static_cast<std::size_t>(v)] = normalize_safe(sum[static_cast<std::size_t>(s)]);
+  for (std::size_t v = 0; v < vertex_slot.size(); ++v)
+    if (vertex_slot[v] >= 0) out[v] = normalize_safe(sum[static_cast<std::size_t>(vertex_slot[v])]);
   return out;
 }
 
@@ -570,15 +648,8 @@ void AppendMesh(const ObjModel& m, const ObjMesh& mesh, double scale, bool any_u
   std::vector<Eigen::Vector3i> tris = Triangulate(m, mesh);
   std::vector<V3> generated;
   if (!mesh.has_normals) generated = GeneratedNormals(m, mesh, tris);
-  // Corners with the same indices are the same vertex: one row each, first use first.
-  std::unordered_map<Corner, int, TupleHash, TupleEq> row_of;
-  std::vector<int> corner_row(mesh.corners.size());
-  std::vector<Corner> rows;
-  for (std::size_t c = 0; c < mesh.corners.size(); ++c) {
-    const auto ins = row_of.emplace(mesh.corners[c], static_cast<int>(rows.size()));
-    if (ins.second) rows.push_back(mesh.corners[c]);
-    corner_row[c] = ins.first->second;
-  }
+  const std::vector<Corner>& rows = mesh.rows;
+  const std::vector<int>& corner_row = mesh.corner_row;
   const bool uv = mesh.has_uv, color = m.any_color;
   const std::size_t stride = 6 + (uv ? 3 : 0) + (color ? 4 : 0);
   std::vector<float> attr(rows.size() * stride, 0.f);
@@ -604,6 +675,14 @@ void AppendMesh(const ObjModel& m, const ObjMesh& mesh, double scale, bool any_u
   const Eigen::Matrix3f lin = w.topLeftCorner<3, 3>();
   const Eigen::Matrix3f nrm = lin.inverse().transpose();
   const int base = static_cast<int>(out->positions.size());
+  if (out->triangles.empty()) {  // the first mesh (reserving for each would be quadratic)
+    out->positions.reserve(j.first.size());
+    out->normals.reserve(j.first.size());
+    if (any_uv) out->uvs.reserve(j.first.size());
+    if (color) out->colors.reserve(j.first.size());
+    out->triangles.reserve(tris.size());
+    face_material->reserve(tris.size());
+  }
   for (const unsigned r : j.first) {
     const float* a = attr.data() + r * stride;
     const V3 q = lin * V3(a[0], a[1], a[2]) + w.topRightCorner<3, 1>();
