@@ -1,5 +1,6 @@
-// The assimp reader behind LoadMesh (OBJ/MTL, PLY, STL, FBX, DAE, ...): materials and
-// textures (embedded or beside the model), the node graph with its transforms.
+// The assimp reader behind LoadMesh (STL, FBX, DAE, ...; OBJ and PLY have native readers,
+// obj_reader.cc and ply_reader.cc, compared with this one in tests/models/ply_reader_test.cc):
+// materials and textures (embedded or beside the model), the node graph with its transforms.
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>

@@ -48,6 +48,7 @@ namespace fs = std::filesystem;
 using V3 = Eigen::Vector3f;
 
 constexpr unsigned kNoMaterial = ~0u;
+constexpr std::size_t kMaxCorners = 1000000000;  // of one mesh (int indices)
 
 // Words of a line, split at spaces and tabs.
 void SplitWords(std::string_view line, std::vector<std::string_view>* out) {
@@ -261,7 +262,7 @@ struct ObjMesh {
 
   void AddCorner(const Corner& c) {
     if (2 * (rows.size() + 1) > table.size()) {
-      std::vector<int> t(std::max<std::size_t>(64, 2 * table.size()), -1);
+      std::vector<int> t(std::max<std::size_t>(8, 2 * table.size()), -1);
       for (std::size_t r = 0; r < rows.size(); ++r) {
         std::size_t slot = TupleHash()(rows[r]) & (t.size() - 1);
         while (t[slot] >= 0) slot = (slot + 1) & (t.size() - 1);
@@ -297,7 +298,7 @@ struct ObjModel {
   std::vector<ObjMaterial> materials{Named("DefaultMaterial")};
   std::map<std::string, unsigned> material_index;
   std::vector<std::vector<int>> objects;  // per object: its mesh ids
-  std::vector<std::string> object_names;
+  std::unordered_map<std::string, int> object_index;  // the first object of a name
   std::vector<ObjMesh> meshes;
   int current_object = -1, current_mesh = -1, current_material = -1;
   std::string active_group;
@@ -323,7 +324,7 @@ void CreateMesh(ObjModel* m) {
 
 void CreateObject(ObjModel* m, const std::string& name) {
   m->objects.emplace_back();
-  m->object_names.push_back(name);
+  m->object_index.emplace(name, static_cast<int>(m->objects.size()) - 1);
   m->current_object = static_cast<int>(m->objects.size()) - 1;
   CreateMesh(m);
   if (m->current_material >= 0) m->meshes.back().material = static_cast<unsigned>(m->current_material);
@@ -489,7 +490,8 @@ class ObjParser {
     if (m_.current_object < 0) CreateObject(&m_, "defaultobject");
     if (m_.current_mesh < 0) CreateMesh(&m_);
     ObjMesh& mesh = m_.meshes[static_cast<std::size_t>(m_.current_mesh)];
-    if (mesh.face_end.size() >= limits::kMaxMeshElements) lines_.Fail("more than 200000000 faces");
+    if (mesh.face_end.size() >= limits::kMaxMeshElements || mesh.corner_row.size() + n > kMaxCorners)
+      lines_.Fail("more than 200000000 faces or 1000000000 corners in one mesh");
     int with[3] = {0, 0, 0};
     for (std::size_t c = 1; c <= n; ++c) {
       Corner k{-1, -1, -1};
@@ -545,8 +547,8 @@ class ObjParser {
 
   void Object(const std::string& name) {
     if (name.empty()) return;
-    const auto it = std::find(m_.object_names.begin(), m_.object_names.end(), name);
-    if (it != m_.object_names.end()) m_.current_object = static_cast<int>(it - m_.object_names.begin());
+    const auto it = m_.object_index.find(name);
+    if (it != m_.object_index.end()) m_.current_object = it->second;
     else CreateObject(&m_, name);
   }
 
@@ -596,7 +598,10 @@ int CornerVertex(const ObjMesh& mesh, int c) {
   return mesh.rows[static_cast<std::size_t>(mesh.corner_row[static_cast<std::size_t>(c)])].v;
 }
 
-std::vector<V3> GeneratedNormals(const ObjModel& m, const ObjMesh& mesh, const std::vector<Eigen::Vector3i>& tris) {
+// Returns one normal per row; `vertex_slot` (one entry per file vertex, all -1) is scratch
+// shared by the meshes and left all -1 (so many small meshes cost what their corners cost).
+std::vector<V3> GeneratedNormals(const ObjModel& m, const ObjMesh& mesh, const std::vector<Eigen::Vector3i>& tris,
+                                 std::vector<int>* scratch) {
   auto normalize_safe = [](V3 a) {
     const float len = std::sqrt(a.x() * a.x() + a.y() * a.y() + a.z() * a.z());
     if (len > 0.f) a *= 1.f / len;
@@ -625,7 +630,8 @@ std::vector<V3> GeneratedNormals(const ObjModel& m, const ObjMesh& mesh, const s
     }
   };
   std::unordered_map<V3, int, PosHash> slot_of;
-  std::vector<int> vertex_slot(m.v.size() / 3, -1);
+  std::vector<int>& vertex_slot = *scratch;
+  if (vertex_slot.size() != m.v.size() / 3) vertex_slot.assign(m.v.size() / 3, -1);
   std::vector<V3> sum;
   for (std::size_t c = 0; c < mesh.corner_row.size(); ++c) {
     const std::size_t v = static_cast<std::size_t>(CornerVertex(mesh, static_cast<int>(c)));
@@ -636,18 +642,19 @@ std::vector<V3> GeneratedNormals(const ObjModel& m, const ObjMesh& mesh, const s
     }
     sum[static_cast<std::size_t>(vertex_slot[v])] += corner_normal[c];
   }
-  std::vector<V3> out(m.v.size() / 3, V3::Zero());
-  for (std::size_t v = 0; v < vertex_slot.size(); ++v)
-    if (vertex_slot[v] >= 0) out[v] = normalize_safe(sum[static_cast<std::size_t>(vertex_slot[v])]);
+  std::vector<V3> out(mesh.rows.size());
+  for (std::size_t r = 0; r < mesh.rows.size(); ++r)
+    out[r] = normalize_safe(sum[static_cast<std::size_t>(vertex_slot[static_cast<std::size_t>(mesh.rows[r].v)])]);
+  for (const Corner& r : mesh.rows) vertex_slot[static_cast<std::size_t>(r.v)] = -1;
   return out;
 }
 
 // Appends one mesh as AppendAssimpMesh appended assimp's (identity node transform).
-void AppendMesh(const ObjModel& m, const ObjMesh& mesh, double scale, bool any_uv, Mesh* out,
-                std::vector<int>* face_material, bool* multi_material) {
+void AppendMesh(const ObjModel& m, const ObjMesh& mesh, double scale, bool any_uv, std::vector<int>* scratch,
+                Mesh* out, std::vector<int>* face_material, bool* multi_material) {
   std::vector<Eigen::Vector3i> tris = Triangulate(m, mesh);
   std::vector<V3> generated;
-  if (!mesh.has_normals) generated = GeneratedNormals(m, mesh, tris);
+  if (!mesh.has_normals) generated = GeneratedNormals(m, mesh, tris, scratch);
   const std::vector<Corner>& rows = mesh.rows;
   const std::vector<int>& corner_row = mesh.corner_row;
   const bool uv = mesh.has_uv, color = m.any_color;
@@ -658,7 +665,7 @@ void AppendMesh(const ObjModel& m, const ObjMesh& mesh, double scale, bool any_u
     const Corner& k = rows[r];
     auto put = [](float* at, const V3& x) { std::copy(x.data(), x.data() + 3, at); };
     put(a, Vec(m.v, k.v));
-    if (!mesh.has_normals) put(a + 3, generated[static_cast<std::size_t>(k.v)]);
+    if (!mesh.has_normals) put(a + 3, generated[r]);
     else if (k.vn >= 0) put(a + 3, Vec(m.vn, k.vn));
     if (uv && k.vt >= 0) put(a + 6, Vec(m.vt, k.vt));
     if (color) {
@@ -731,12 +738,12 @@ Mesh LoadObj(const fs::path& file, double scale) {
   bool any_uv = false;
   for (const auto& obj : m.objects)
     for (const int id : obj) any_uv |= m.meshes[static_cast<std::size_t>(id)].has_uv && !m.vt.empty();
-  std::vector<int> face_material;
+  std::vector<int> face_material, scratch;
   bool multi_material = false;
   for (std::size_t o = m.objects.size(); o-- > 0;) {  // the node stack pops the last object first
     for (const int id : m.objects[o]) {
       const ObjMesh& mesh = m.meshes[static_cast<std::size_t>(id)];
-      if (!mesh.face_end.empty()) AppendMesh(m, mesh, scale, any_uv, &out, &face_material, &multi_material);
+      if (!mesh.face_end.empty()) AppendMesh(m, mesh, scale, any_uv, &scratch, &out, &face_material, &multi_material);
     }
   }
   if (out.triangles.empty()) Fail(file, "mesh has no triangles");

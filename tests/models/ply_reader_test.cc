@@ -2,7 +2,9 @@
 // for the same file (issue 19, item 12), on the files the testbed writes for its datasets
 // (real models through SavePly, binary and ASCII, plain / coloured / textured) and on
 // hand-made fixtures (quads, no normals, unused and duplicate vertices, big-endian, other
-// integer and colour types); and the fuzzer's crash input is a one-line error.
+// integer and colour types); and the fuzzer's crash input is a one-line error. Likewise the
+// native OBJ reader (models/obj_reader.cc, ObjReader.*): the same mesh as assimp's on the
+// shipped OBJ models and on fixtures, one-line errors naming the line for bad files.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -157,7 +159,7 @@ TEST(PlyReader, MatchesAssimpOnFixtures) {
   fs::remove_all(d);
 }
 
-// OBJ / STL (still assimp's): the exact hash join that replaced assimp's
+// OBJ / STL through assimp (STL's reader; OBJ's reference): the exact hash join that replaced assimp's
 // JoinIdenticalVertices gives the mesh assimp's join gave, on the real models shipped.
 // TESTBED_ALL_REAL_MODELS=1 compares every shipped OBJ and STL model (about a minute).
 TEST(PlyReader, AssimpMeshesJoinAsAssimpDid) {
@@ -247,6 +249,28 @@ TEST(ObjReader, MatchesAssimpOnFixtures) {
   for (std::size_t f = 0; f < box.face_material.size(); f += 3) box.face_material[f] = 1;
   SaveObj(box, d / "saved.obj");
   CompareObj(d / "saved.obj");
+  fs::remove_all(d);
+}
+
+// A file of many tiny meshes (40000 objects, each its own material run, no normals) costs
+// what its lines cost: no per-mesh work over all vertices or objects.
+TEST(ObjReader, ManySmallMeshesLoadInLinearTime) {
+  const fs::path d = test::TempDir("obj_native_many");
+  const int n = 40000;
+  std::string text;
+  for (int i = 0; i < n; ++i) text += "v " + std::to_string(i) + " 0 0\nv " + std::to_string(i) + " 1 0\nv " + std::to_string(i) + " 0 1\n";
+  for (int i = 0; i < n; ++i) {
+    text += "o part" + std::to_string(i) + "\nusemtl m" + std::to_string(i % 2) + "\nf " + std::to_string(3 * i + 1) + " " +
+            std::to_string(3 * i + 2) + " " + std::to_string(3 * i + 3) + "\n";
+  }
+  std::ofstream(d / "many.obj") << text;
+  const auto t0 = std::chrono::steady_clock::now();
+  const Mesh m = LoadMesh(d / "many.obj");
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(m.triangles.size(), static_cast<std::size_t>(n));
+  EXPECT_EQ(m.materials.size(), 2u);
+  EXPECT_LT(s, 3.0);
+  std::printf("%d meshes in %.3f s\n", n, s);
   fs::remove_all(d);
 }
 

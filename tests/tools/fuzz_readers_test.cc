@@ -9,7 +9,7 @@
 // CI runs a short version (kDefaultIterations per reader). Run it longer with
 //   TESTBED_FUZZ_ITERATIONS=100000 ./build/tests/fuzz_readers_test
 // and one reader with --gtest_filter=FuzzReaders.Ply; TESTBED_FUZZ_FIRST=N skips reading
-// the inputs below N (to split a long run). The input being read is always in
+// the inputs below N (to split a long run); TESTBED_FUZZ_PRINT=1 prints each refusal. The input being read is always in
 // $TMPDIR/fuzz_readers_test_PID_fuzz_READER/last_input (kept when the process dies or a
 // check fails), and input k of a reader is the same on every machine.
 #include <gtest/gtest.h>
@@ -132,6 +132,7 @@ FuzzStats Fuzz(const std::string& reader, const std::vector<std::string>& seeds,
       ++stats.accepted;
     } catch (const std::exception& e) {
       ++stats.refused;
+      if (std::getenv("TESTBED_FUZZ_PRINT")) std::printf("%s %d: %s\n", reader.c_str(), k, e.what());
       EXPECT_GT(std::string(e.what()).size(), 0u) << reader << " input " << k << ": empty message";
     }
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -243,10 +244,42 @@ TEST(FuzzReaders, Ply) {
   EXPECT_GT(st.refused, 0);
 }
 
+// OBJ: what SaveObj writes, and a hand-written file of the statements the native reader
+// (models/obj_reader.cc) handles: objects and groups, usemtl runs, quads and a pentagon,
+// negative and v/vt/vn indices, homogeneous v, a continued line.
+const char kObjSeed[] =
+    "mtllib none.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0 1\nv 0.5 0.5 1\nvt 0 0\nvt 1 0 0\nvt 1 1\n"
+    "vn 0 0 1\nvn 0 0.6 0.8\no a\ns 1\nusemtl red\nf 1/1/1 2/2/1 3/3/2 4/1/2\ng part one\nf -5//-1 -4//-1 -1//-2\n"
+    "usemtl blue\nf 1 2 3 4 5\no a\nf 2 3 \\\n 5\nl 1 2\n# end\n";
+
 TEST(FuzzReaders, Obj) {
-  const FuzzStats st = Fuzz("obj", {MeshSeed("obj")}, "mesh.obj", [](const fs::path& p) { LoadMesh(p); },
+  const FuzzStats st = Fuzz("obj", {MeshSeed("obj"), kObjSeed}, "mesh.obj", [](const fs::path& p) { LoadMesh(p); },
                             Iterations(kDefaultIterations));
-  EXPECT_GT(st.accepted + st.refused, 0);
+  EXPECT_GT(st.accepted, 0);
+  EXPECT_GT(st.refused, 0);
+}
+
+// The MTL beside an OBJ (newmtl, Kd, map_Kd with options; a texture that may be missing).
+TEST(FuzzReaders, Mtl) {
+  const std::string seed =
+      "# lib\nnewmtl red\nKd 1 0 0\nKa 0 0 0\nd 1\nillum 2\n\nnewmtl tex\nKd 0.8 0.8 0.8\n"
+      "map_Kd -clamp on -s 1 1 1 t.png\nnewmtl red\nKd 0.5\n";
+  const FuzzStats st = Fuzz("mtl", {seed}, "mesh.mtl",
+                            [](const fs::path& p) {
+                              const fs::path obj = p.parent_path() / "mesh.obj";
+                              if (!fs::exists(obj)) {
+                                std::ofstream(obj) << "mtllib mesh.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\n"
+                                                      "usemtl red\nf 1/1 2/1 3/1\nusemtl tex\nf 3/1 2/1 1/1\n";
+                                Texture t;
+                                t.width = t.height = 2;
+                                t.rgb.assign(12, 200);
+                                SaveTexture(t, p.parent_path() / "t.png");
+                              }
+                              LoadMesh(obj);
+                            },
+                            Iterations(kDefaultIterations));
+  EXPECT_GT(st.accepted, 0);
+  EXPECT_GT(st.refused, 0);
 }
 
 TEST(FuzzReaders, Gltf) {
