@@ -14,13 +14,16 @@
 // material list (DefaultMaterial, then the MTL's, then names 'usemtl' found nowhere) with
 // Kd and map_Kd; numbers parsed as assimp's fast_atof parses them (so positions are the
 // same floats); quads split at their concave corner (QuadSplitCorner, as assimp does);
-// meshes without normals get assimp's generated ones (GenerateAssimpNormals). Differences
+// meshes without normals get assimp's generated ones (GeneratedNormals, with assimp's SpatialSort). Differences
 // (assets/models/README.md): polygons of 5+ corners are a fan (assimp clips ears); 'l' and
 // 'p' lines are ignored (assimp kept their vertices, unused by any triangle); what assimp
 // dropped or coerced is refused: out-of-range vt / vn indices (assimp dropped the mesh's
 // uvs / normals), non-finite numbers (assimp: 0 for vt, kept for v), faces of 1-2 corners,
 // 'v' lines of 5 or 7+ numbers, v lines with and without colours in one file (assimp gave
-// vertex i the i-th colour read); positions are joined for normals only when exactly equal.
+// vertex i the i-th colour read).
+#include <assimp/SpatialSort.h>
+#include <assimp/vector3.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -591,70 +594,63 @@ std::vector<Eigen::Vector3i> Triangulate(const ObjModel& m, const ObjMesh& mesh)
   return tris;
 }
 
-// assimp's generated normals (GenVertexNormalsProcess, 175 degree limit) for a mesh without
-// them: each corner takes the unit normal of the last triangle using it; the corners at one
-// position get the normalised sum of theirs (in corner order). Per file vertex.
 int CornerVertex(const ObjMesh& mesh, int c) {
   return mesh.rows[static_cast<std::size_t>(mesh.corner_row[static_cast<std::size_t>(c)])].v;
 }
 
-// Returns one normal per row; `vertex_slot` (one entry per file vertex, all -1) is scratch
-// shared by the meshes and left all -1 (so many small meshes cost what their corners cost).
-std::vector<V3> GeneratedNormals(const ObjModel& m, const ObjMesh& mesh, const std::vector<Eigen::Vector3i>& tris,
-                                 std::vector<int>* scratch) {
-  auto normalize_safe = [](V3 a) {
-    const float len = std::sqrt(a.x() * a.x() + a.y() * a.y() + a.z() * a.z());
-    if (len > 0.f) a *= 1.f / len;
-    return a;
-  };
-  std::vector<V3> corner_normal(mesh.corner_row.size(), V3::Zero());
+// assimp's generated normals (GenVertexNormalsProcess, 175 degree limit) for a mesh without
+// them, computed as assimp computes them on its unjoined corners: each corner takes the unit
+// normal of the last triangle using it; the corners within assimp's position epsilon of a
+// corner (its SpatialSort, in that sort's order, so that the float sums are the same) get the
+// normalised sum of theirs. One normal per row (all corners of a row share a position).
+std::vector<V3> GeneratedNormals(const ObjModel& m, const ObjMesh& mesh, const std::vector<Eigen::Vector3i>& tris) {
+  const std::size_t n = mesh.corner_row.size();
+  std::vector<aiVector3D> pos(n), face(n);
+  aiVector3D lo(1e10f, 1e10f, 1e10f), hi(-1e10f, -1e10f, -1e10f);  // ArrayBounds' start
+  for (std::size_t c = 0; c < n; ++c) {
+    const V3 p = Vec(m.v, CornerVertex(mesh, static_cast<int>(c)));
+    pos[c] = aiVector3D(p.x(), p.y(), p.z());
+    lo = aiVector3D(std::min(lo.x, pos[c].x), std::min(lo.y, pos[c].y), std::min(lo.z, pos[c].z));
+    hi = aiVector3D(std::max(hi.x, pos[c].x), std::max(hi.y, pos[c].y), std::max(hi.z, pos[c].z));
+  }
   for (const Eigen::Vector3i& t : tris) {
-    const V3 p0 = Vec(m.v, CornerVertex(mesh, t[0]));
-    const V3 a = Vec(m.v, CornerVertex(mesh, t[1])) - p0;
-    const V3 b = Vec(m.v, CornerVertex(mesh, t[2])) - p0;
-    const V3 c(a.y() * b.z() - a.z() * b.y(), a.z() * b.x() - a.x() * b.z(), a.x() * b.y() - a.y() * b.x());
-    const V3 n = normalize_safe(c);
-    for (int k = 0; k < 3; ++k) corner_normal[static_cast<std::size_t>(t[k])] = n;
+    const aiVector3D& p1 = pos[static_cast<std::size_t>(t[0])];
+    aiVector3D nn = (pos[static_cast<std::size_t>(t[1])] - p1) ^ (pos[static_cast<std::size_t>(t[2])] - p1);
+    nn.NormalizeSafe();
+    for (int k = 0; k < 3; ++k) face[static_cast<std::size_t>(t[k])] = nn;
   }
-  // One sum per distinct position (exact equality, -0 == +0), kept per file vertex.
-  struct PosHash {
-    std::size_t operator()(const V3& p) const {
-      std::uint64_t h = 1469598103934665603ull;
-      for (int k = 0; k < 3; ++k) {
-        const float f = p[k] + 0.f;
-        std::uint32_t u;
-        std::memcpy(&u, &f, 4);
-        h = (h ^ u) * 1099511628211ull;
-      }
-      return static_cast<std::size_t>(h ^ (h >> 29));
+  const float epsilon = (hi - lo).Length() * 1e-4f;  // ComputePositionEpsilon
+  const Assimp::SpatialSort sorter(pos.data(), static_cast<unsigned>(n), sizeof(aiVector3D));
+  std::vector<char> had(n, 0);
+  std::vector<unsigned> found;
+  std::vector<aiVector3D> smooth(n);
+  for (std::size_t c = 0; c < n; ++c) {
+    if (had[c]) continue;
+    sorter.FindPositions(pos[c], epsilon, found);
+    aiVector3D sum;
+    for (const unsigned f : found)
+      if (face[f].x == face[f].x) sum += face[f];  // skips NaN, as assimp does
+    sum.NormalizeSafe();
+    for (const unsigned f : found) {
+      smooth[f] = sum;
+      had[f] = 1;
     }
-  };
-  std::unordered_map<V3, int, PosHash> slot_of;
-  std::vector<int>& vertex_slot = *scratch;
-  if (vertex_slot.size() != m.v.size() / 3) vertex_slot.assign(m.v.size() / 3, -1);
-  std::vector<V3> sum;
-  for (std::size_t c = 0; c < mesh.corner_row.size(); ++c) {
-    const std::size_t v = static_cast<std::size_t>(CornerVertex(mesh, static_cast<int>(c)));
-    if (vertex_slot[v] < 0) {
-      const auto ins = slot_of.emplace(Vec(m.v, static_cast<int>(v)), static_cast<int>(sum.size()));
-      if (ins.second) sum.push_back(V3::Zero());
-      vertex_slot[v] = ins.first->second;
-    }
-    sum[static_cast<std::size_t>(vertex_slot[v])] += corner_normal[c];
   }
-  std::vector<V3> out(mesh.rows.size());
-  for (std::size_t r = 0; r < mesh.rows.size(); ++r)
-    out[r] = normalize_safe(sum[static_cast<std::size_t>(vertex_slot[static_cast<std::size_t>(mesh.rows[r].v)])]);
-  for (const Corner& r : mesh.rows) vertex_slot[static_cast<std::size_t>(r.v)] = -1;
+  std::vector<V3> out(mesh.rows.size(), V3::Zero());
+  std::vector<char> seen(mesh.rows.size(), 0);
+  for (std::size_t c = 0; c < n; ++c) {
+    const std::size_t r = static_cast<std::size_t>(mesh.corner_row[c]);
+    if (!seen[r]) out[r] = V3(smooth[c].x, smooth[c].y, smooth[c].z);
+    seen[r] = 1;
+  }
   return out;
 }
 
 // Appends one mesh as AppendAssimpMesh appended assimp's (identity node transform).
-void AppendMesh(const ObjModel& m, const ObjMesh& mesh, double scale, bool any_uv, std::vector<int>* scratch,
-                Mesh* out, std::vector<int>* face_material, bool* multi_material) {
+void AppendMesh(const ObjModel& m, const ObjMesh& mesh, double scale, bool any_uv, Mesh* out, std::vector<int>* face_material, bool* multi_material) {
   std::vector<Eigen::Vector3i> tris = Triangulate(m, mesh);
   std::vector<V3> generated;
-  if (!mesh.has_normals) generated = GeneratedNormals(m, mesh, tris, scratch);
+  if (!mesh.has_normals) generated = GeneratedNormals(m, mesh, tris);
   const std::vector<Corner>& rows = mesh.rows;
   const std::vector<int>& corner_row = mesh.corner_row;
   const bool uv = mesh.has_uv, color = m.any_color;
@@ -738,12 +734,12 @@ Mesh LoadObj(const fs::path& file, double scale) {
   bool any_uv = false;
   for (const auto& obj : m.objects)
     for (const int id : obj) any_uv |= m.meshes[static_cast<std::size_t>(id)].has_uv && !m.vt.empty();
-  std::vector<int> face_material, scratch;
+  std::vector<int> face_material;
   bool multi_material = false;
   for (std::size_t o = m.objects.size(); o-- > 0;) {  // the node stack pops the last object first
     for (const int id : m.objects[o]) {
       const ObjMesh& mesh = m.meshes[static_cast<std::size_t>(id)];
-      if (!mesh.face_end.empty()) AppendMesh(m, mesh, scale, any_uv, &scratch, &out, &face_material, &multi_material);
+      if (!mesh.face_end.empty()) AppendMesh(m, mesh, scale, any_uv, &out, &face_material, &multi_material);
     }
   }
   if (out.triangles.empty()) Fail(file, "mesh has no triangles");

@@ -185,6 +185,15 @@ void CompareObj(const fs::path& f, float tol = 0.f) {
   const Mesh native = models_internal::LoadObj(f, 0.001);
   const Mesh assimp = models_internal::LoadWithAssimp(f, 0.001, /*assimp_join=*/true);
   ExpectSameMesh(native, assimp, tol, f.filename().string());
+  if (tol > 0.f) return;
+  // Bit for bit (ExpectSameMesh allows 1e-6 on normals; -0 and +0 differ in a file's bytes).
+  auto same_bytes = [](const auto& a, const auto& b) {
+    return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(a[0])) == 0);
+  };
+  EXPECT_TRUE(same_bytes(native.positions, assimp.positions)) << f.filename();
+  EXPECT_TRUE(same_bytes(native.normals, assimp.normals)) << f.filename();
+  EXPECT_TRUE(same_bytes(native.uvs, assimp.uvs)) << f.filename();
+  EXPECT_TRUE(same_bytes(native.colors, assimp.colors)) << f.filename();
 }
 
 // Every shipped OBJ model (TESTBED_ALL_REAL_MODELS=1; by default the bunny, without normals,
