@@ -621,12 +621,14 @@ std::vector<V3> GeneratedNormals(const ObjModel& m, const ObjMesh& mesh, const s
   }
   const float epsilon = (hi - lo).Length() * 1e-4f;  // ComputePositionEpsilon
   const Assimp::SpatialSort sorter(pos.data(), static_cast<unsigned>(n), sizeof(aiVector3D));
+  std::vector<aiVector3D>().swap(pos);  // the sorter holds the positions (memory of big meshes)
   std::vector<char> had(n, 0);
   std::vector<unsigned> found;
   std::vector<aiVector3D> smooth(n);
   for (std::size_t c = 0; c < n; ++c) {
     if (had[c]) continue;
-    sorter.FindPositions(pos[c], epsilon, found);
+    const V3 p = Vec(m.v, CornerVertex(mesh, static_cast<int>(c)));
+    sorter.FindPositions(aiVector3D(p.x(), p.y(), p.z()), epsilon, found);
     aiVector3D sum;
     for (const unsigned f : found)
       if (face[f].x == face[f].x) sum += face[f];  // skips NaN, as assimp does
