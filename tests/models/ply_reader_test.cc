@@ -214,8 +214,7 @@ TEST(ObjReader, MatchesAssimpOnShippedModels) {
 // v/vt, no normals, o / g / s lines (a re-entered object, a repeated group), usemtl runs
 // (back to an earlier material, an unknown name), faces before any usemtl after mtllib,
 // Kd and map_Kd (with an option), homogeneous and coloured v, a continued line, CRLF, a BOM,
-// numbers assimp's fast_atof rounds its own way; and what SaveObj writes (multi-material,
-// coloured, textured).
+// numbers assimp's fast_atof rounds its own way.
 TEST(ObjReader, MatchesAssimpOnFixtures) {
   const fs::path d = test::TempDir("obj_native_fixtures");
   Texture tex;
@@ -247,6 +246,16 @@ TEST(ObjReader, MatchesAssimpOnFixtures) {
   // A UTF-8 byte order mark is skipped (assimp 5.2 dropped the line it starts).
   std::ofstream(d / "bom.obj", std::ios::binary) << "\xEF\xBB\xBFv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
   EXPECT_EQ(LoadMesh(d / "bom.obj").positions.size(), 3u);
+  fs::remove_all(d);
+}
+
+// What SaveObj writes: two materials (one textured), colours on every v, vt and vn.
+TEST(ObjReader, MatchesAssimpOnWhatSaveObjWrites) {
+  const fs::path d = test::TempDir("obj_native_saved");
+  Texture tex;
+  tex.width = 2;
+  tex.height = 1;
+  tex.rgb = {255, 0, 0, 9, 9, 9};
   Mesh box = MakeBox(Eigen::Vector3f(0.1f, 0.05f, 0.02f));
   box.colors.assign(box.positions.size(), Eigen::Vector3f(0.2f, 0.5f, 0.9f));
   box.materials.push_back(box.materials[0]);
