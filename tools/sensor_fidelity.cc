@@ -265,17 +265,8 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
 void AzureMultipath() {
   ModelLibrary lib = sensor_test::CornerLibrary();
   Renderer r(lib);
-  Scene s;
-  s.support.enabled = false;
-  s.lights.clear();
-  s.ambient = 1.0;
-  ObjectInstance inst;
-  inst.obj_id = 1;
-  s.instances = {inst};
-  CameraSpec cam;
-  cam.world_from_cam = LookAt({1.2, 1.2, 1.0}, {0, 0, 1.0}, Eigen::Vector3d::UnitZ());
-  cam.max_depth_m = 20;
-  r.SetScene(s);
+  const CameraSpec cam = sensor_test::CornerCamera();
+  r.SetScene(sensor_test::CornerScene());
   SensorPreset p = LoadSensorPreset("azure_kinect_nfov");
   p.effects.tof_noise = false;
   p.tof.edge_filter = false;

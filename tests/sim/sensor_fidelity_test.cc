@@ -119,7 +119,9 @@ TEST(SensorFidelity, KinectTiltFollowsNguyen) {
                 tilt, sd * 1e3, expected * 1e3, sd / expected, sd / sigma0, 100.0 * n / area,
                 100.0 * edge / area);
     EXPECT_NEAR(sd / expected, 1.0, 0.15) << "tilt " << tilt;
-    if (tilt <= 60) EXPECT_LT(sd / sigma0, 1.15) << "tilt " << tilt;
+    if (tilt <= 60) {
+      EXPECT_LT(sd / sigma0, 1.15) << "tilt " << tilt;
+    }
     EXPECT_LT(edge, 0.05 * area) << "tilt " << tilt;
     // Grazing dropout (70 -> 85 deg) thins the plane; the rest survives.
     EXPECT_GT(n, (tilt < 70 ? 0.95 : 0.2) * area) << "tilt " << tilt;
@@ -183,17 +185,8 @@ TEST(SensorFidelity, KinectEdgeJitterMatchesNguyenLateral) {
 TEST(SensorFidelity, AzureMultipathConcaveCorner) {
   ModelLibrary lib = sensor_test::CornerLibrary();
   Renderer r(lib);
-  Scene s;
-  s.support.enabled = false;
-  s.lights.clear();
-  s.ambient = 1.0;
-  ObjectInstance inst;
-  inst.obj_id = 1;
-  s.instances = {inst};
-  CameraSpec cam;
-  cam.world_from_cam = LookAt({1.2, 1.2, 1.0}, {0, 0, 1.0}, Eigen::Vector3d::UnitZ());
-  cam.max_depth_m = 20;
-  r.SetScene(s);
+  const CameraSpec cam = sensor_test::CornerCamera();
+  r.SetScene(sensor_test::CornerScene());
   SensorPreset p = LoadSensorPreset("azure_kinect_nfov");
   p.effects.tof_noise = false;
   p.tof.edge_filter = false;
@@ -439,7 +432,9 @@ TEST(SensorFidelity, ZedStereoSubPixelAndRange) {
     // Uniform: 0.125; OpenCV's parabolic refinement keeps some locking (about 0.4 here).
     EXPECT_LT(static_cast<double>(locked) / n, 0.5) << zs[i];
     EXPECT_LT(std::fabs(bias), 0.1) << zs[i];
-    if (left_n > 200) EXPECT_GT(left_ok, 0.7 * left_n) << zs[i];
+    if (left_n > 200) {
+      EXPECT_GT(left_ok, 0.7 * left_n) << zs[i];
+    }
     (void)fb;
   }
   // The z^2 law: the disparity error (px) is alike at every z.

@@ -87,6 +87,25 @@ inline ModelLibrary CornerLibrary() {
   return lib;
 }
 
+// CornerLibrary's corner alone under ambient light 1 (no support, no lights), and the
+// camera that looks at it from 1.7 m along its bisector, 1 m above the floor.
+inline Scene CornerScene() {
+  Scene s;
+  s.support.enabled = false;
+  s.lights.clear();
+  s.ambient = 1.0;
+  ObjectInstance inst;
+  inst.obj_id = 1;
+  s.instances = {inst};
+  return s;
+}
+inline CameraSpec CornerCamera() {
+  CameraSpec cam;
+  cam.world_from_cam = LookAt({1.2, 1.2, 1.0}, {0, 0, 1.0}, Eigen::Vector3d::UnitZ());
+  cam.max_depth_m = 20;
+  return cam;
+}
+
 // The one-bounce indirect / direct irradiance ratio at the point `xi` (world) of one wall
 // of CornerLibrary's corner, lit by a point emitter at `emitter` (world): the other wall
 // (2 x 2 m, IR reflectance rho) as a Lambertian reflector of the emitter's irradiance

@@ -15,7 +15,9 @@ namespace {
 
 using sensor_test::BoxLibrary;
 using sensor_test::BoxScene;
+using sensor_test::CornerCamera;
 using sensor_test::CornerLibrary;
+using sensor_test::CornerScene;
 using sensor_test::PlaneResidualStd;
 using sensor_test::PlaneScene;
 
@@ -161,17 +163,8 @@ TEST(SensorTof, MultipathBiasesConcaveCornerNotLonePlane) {
   // The corner, seen from 1.7 m along its bisector.
   ModelLibrary lib = CornerLibrary();
   Renderer r(lib);
-  Scene s;
-  s.support.enabled = false;
-  s.lights.clear();
-  s.ambient = 1.0;
-  ObjectInstance inst;
-  inst.obj_id = 1;
-  s.instances = {inst};
-  CameraSpec cam;
-  cam.world_from_cam = LookAt({1.2, 1.2, 1.0}, {0, 0, 1.0}, Eigen::Vector3d::UnitZ());
-  cam.max_depth_m = 20;
-  r.SetScene(s);
+  const CameraSpec cam = CornerCamera();
+  r.SetScene(CornerScene());
   const MultipathDiff c = MultipathEffect(r, cam, p);
   std::printf("corner: mean bias %.2f mm, %.1f %% positive, max %.2f mm, %d px, ambiguous %d\n",
               c.mean * 1e3, 100 * c.positive, c.max_abs * 1e3, c.n, c.ambiguous);
@@ -198,16 +191,8 @@ TEST(SensorTof, MultipathAmbiguityAndStreams) {
   // as it was: on a lone plane (no indirect light) the noisy depths are identical.
   ModelLibrary lib = CornerLibrary();
   Renderer r(lib);
-  Scene s;
-  s.support.enabled = false;
-  s.lights.clear();
-  s.ambient = 1.0;
-  ObjectInstance inst;
-  inst.obj_id = 1;
-  s.instances = {inst};
-  CameraSpec cam;
-  cam.world_from_cam = LookAt({1.2, 1.2, 1.0}, {0, 0, 1.0}, Eigen::Vector3d::UnitZ());
-  r.SetScene(s);
+  const CameraSpec cam = CornerCamera();  // everything within 10 m: max_depth_m is moot
+  r.SetScene(CornerScene());
   SensorPreset p = HalfRes(LoadSensorPreset("azure_kinect_nfov"));
   p.tof.multipath = true;
   p.tof.multipath_grid = 4;
