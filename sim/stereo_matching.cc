@@ -8,7 +8,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
+#include <vector>
 
+#include "core/parallel.h"
 #include "core/random.h"
 #include "sim/renderer.h"
 #include "sim/sim_json.h"
@@ -148,7 +150,106 @@ cv::Mat MatchPair(const cv::Mat& left_img, const cv::Mat& right_img, const Camer
   return disp_pad(cv::Rect(pad, 0, W, H)).clone();
 }
 
+
+// Sub-pixel offset in [-0.5, 0.5] of the peak through scores (cm, c0, cp) at -1, 0, +1
+// (c0 the largest): a parabola, or an equiangular line fit (a symmetric V, less biased
+// for a correlation peak that is sharper than a parabola).
+double PeakOffset(double cm, double c0, double cp, StereoMatchParams::Subpixel mode) {
+  double delta = 0;
+  if (mode == StereoMatchParams::Subpixel::kZnccParabola) {
+    const double den = cm - 2 * c0 + cp;
+    delta = den < 0 ? (cm - cp) / (2 * den) : 0.0;
+  } else {
+    const double den = 2 * (c0 - std::min(cm, cp));
+    delta = den > 0 ? (cp - cm) / den : 0.0;
+  }
+  return std::clamp(delta, -0.5, 0.5);
+}
+
+// One row of the ZNCC stage: scores at d0-1, d0, d0+1 (d0 moved by one towards a higher
+// neighbour at most once), the peak fit, into out (px). Returns the pixels refined.
+int RefineRow(int y, const cv::Mat& lf, const cv::Mat& rf, const cv::Mat& lsum, const cv::Mat& lsum2,
+              const cv::Mat& rsum, const cv::Mat& rsum2, const std::int16_t* d16, int r,
+              const StereoMatchParams& p, float* out) {
+  const int W = lf.cols, H = lf.rows;
+  if (y - r < 0 || y + r >= H) return 0;
+  const double n = (2.0 * r + 1) * (2.0 * r + 1);
+  const float* ls = lsum.ptr<float>(y);
+  const float* ls2 = lsum2.ptr<float>(y);
+  const float* rs = rsum.ptr<float>(y);
+  const float* rs2 = rsum2.ptr<float>(y);
+  int refined = 0;
+  for (int x = r; x + r < W; ++x) {
+    if (d16[x] <= 0) continue;
+    int d0 = static_cast<int>(std::lround(d16[x] / 16.0));
+    const double var_l = n * ls2[x] - static_cast<double>(ls[x]) * ls[x];
+    if (!(var_l > 0)) continue;
+    double c[3] = {0, 0, 0};
+    bool ok = false;
+    for (int attempt = 0; attempt < 2; ++attempt) {
+      if (d0 - 1 < 1 || x - d0 - 1 - r < 0) break;
+      // sum L R at d0-1, d0, d0+1: integers below 2^24, exact in float in any order.
+      float s[3] = {0.f, 0.f, 0.f};
+      for (int wy = -r; wy <= r; ++wy) {
+        const float* lrow = lf.ptr<float>(y + wy) + x;
+        const float* rrow = rf.ptr<float>(y + wy) + x - d0;
+        for (int k = -r; k <= r; ++k) {
+          const float a = lrow[k];
+          s[0] += a * rrow[k + 1];
+          s[1] += a * rrow[k];
+          s[2] += a * rrow[k - 1];
+        }
+      }
+      ok = true;
+      for (int j = 0; j < 3; ++j) {
+        const int xr = x - (d0 - 1 + j);
+        const double var_r = n * rs2[xr] - static_cast<double>(rs[xr]) * rs[xr];
+        if (!(var_r > 0)) { ok = false; break; }
+        c[j] = (n * static_cast<double>(s[j]) - static_cast<double>(ls[x]) * rs[xr]) / std::sqrt(var_l * var_r);
+      }
+      if (!ok) break;
+      if (c[1] >= c[0] && c[1] >= c[2]) break;
+      ok = false;
+      d0 += c[2] > c[0] ? 1 : -1;
+    }
+    // A weak peak (a window of little texture: noise decides) or one more than 1 px from
+    // SGBM's (a different match) keeps SGBM's aggregated value.
+    if (!ok || c[1] < p.subpixel_min_score) continue;
+    const double fit = d0 + PeakOffset(c[0], c[1], c[2], p.subpixel);
+    if (std::fabs(fit - d16[x] / 16.0) > 1.0) continue;
+    out[x] = static_cast<float>(fit);
+    ++refined;
+  }
+  return refined;
+}
 }  // namespace
+
+int RefineSubpixelZncc(const cv::Mat& left, const cv::Mat& right, const cv::Mat& disparity_x16,
+                       const StereoMatchParams& params, cv::Mat* disparity_px) {
+  CV_Assert(left.type() == CV_8U && right.type() == CV_8U && disparity_x16.type() == CV_16S &&
+            left.size() == right.size() && left.size() == disparity_x16.size());
+  disparity_x16.convertTo(*disparity_px, CV_32F, 1.0 / 16.0);
+  cv::max(*disparity_px, 0.0, *disparity_px);
+  if (params.subpixel == StereoMatchParams::Subpixel::kSgbm) return 0;
+  const int win = params.subpixel_window, r = win / 2;
+  cv::Mat lf, rf, lsum, lsum2, rsum, rsum2;
+  left.convertTo(lf, CV_32F);
+  right.convertTo(rf, CV_32F);
+  const cv::Size ks(win, win);
+  cv::boxFilter(left, lsum, CV_32F, ks, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+  cv::sqrBoxFilter(left, lsum2, CV_32F, ks, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+  cv::boxFilter(right, rsum, CV_32F, ks, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+  cv::sqrBoxFilter(right, rsum2, CV_32F, ks, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+  std::vector<int> count(left.rows, 0);
+  ParallelFor(left.rows, 0, [&](std::size_t i) {
+    const int y = static_cast<int>(i);
+    count[i] = RefineRow(y, lf, rf, lsum, lsum2, rsum, rsum2, disparity_x16.ptr<std::int16_t>(y), r,
+                         params, disparity_px->ptr<float>(y));
+  });
+  int total = 0;
+  for (int c : count) total += c;
+  return total;
+}
 
 bool StereoMatchParams::IsValid(std::string* error) const {
   const auto bad = [&](const std::string& m) {
@@ -167,6 +268,10 @@ bool StereoMatchParams::IsValid(std::string* error) const {
   if (!(dot_radius_px > 0)) return bad("dot_radius_px must be > 0");
   if (!(dot_intensity >= 0)) return bad("dot_intensity must be >= 0");
   if (!(ir_noise_sigma >= 0)) return bad("ir_noise_sigma must be >= 0");
+  if (subpixel_window < 3 || subpixel_window > 15 || subpixel_window % 2 == 0)
+    return bad("subpixel_window must be odd and in [3, 15]");
+  if (!(subpixel_min_score >= -1 && subpixel_min_score <= 1))
+    return bad("subpixel_min_score must be in [-1, 1]");
   return true;
 }
 
@@ -175,7 +280,8 @@ StereoMatchParams ParseStereoMatchParams(const JsonCursor& c) {
                          "disp12_max_diff", "uniqueness_ratio", "speckle_window_size",
                          "speckle_range", "pre_filter_cap", "dots_at_1280x720", "dot_radius_px",
                          "dot_intensity", "ir_noise_sigma", "pattern_seed", "active", "mode",
-                         "auto_min_disparity"});
+                         "auto_min_disparity", "subpixel", "subpixel_window",
+                         "subpixel_min_score"});
   StereoMatchParams p;
   sim_json::ReadInts(o, {{"min_disparity", &p.min_disparity},
                          {"num_disparities", &p.num_disparities},
@@ -187,10 +293,12 @@ StereoMatchParams ParseStereoMatchParams(const JsonCursor& c) {
                          {"speckle_window_size", &p.speckle_window_size},
                          {"speckle_range", &p.speckle_range},
                          {"pre_filter_cap", &p.pre_filter_cap},
-                         {"dots_at_1280x720", &p.dots_at_1280x720}});
+                         {"dots_at_1280x720", &p.dots_at_1280x720},
+                         {"subpixel_window", &p.subpixel_window}});
   sim_json::ReadNumbers(o, {{"dot_radius_px", &p.dot_radius_px},
                             {"dot_intensity", &p.dot_intensity},
-                            {"ir_noise_sigma", &p.ir_noise_sigma}});
+                            {"ir_noise_sigma", &p.ir_noise_sigma},
+                            {"subpixel_min_score", &p.subpixel_min_score}});
   sim_json::ReadUInt64(o, "pattern_seed", &p.pattern_seed);
   sim_json::ReadBool(o, "active", &p.active);
   sim_json::ReadBool(o, "auto_min_disparity", &p.auto_min_disparity);
@@ -201,6 +309,13 @@ StereoMatchParams ParseStereoMatchParams(const JsonCursor& c) {
     else if (mode == "sgbm_3way") p.mode = StereoMatchParams::Mode::kSgbm3Way;
     else if (mode == "hh4") p.mode = StereoMatchParams::Mode::kHh4;
     else m->Fail("must be sgbm, hh, sgbm_3way or hh4, got \"" + mode + "\"");
+  }
+  if (const auto m = o.Optional("subpixel")) {
+    const std::string sp = m->String();
+    if (sp == "sgbm") p.subpixel = StereoMatchParams::Subpixel::kSgbm;
+    else if (sp == "zncc_parabola") p.subpixel = StereoMatchParams::Subpixel::kZnccParabola;
+    else if (sp == "zncc_equiangular") p.subpixel = StereoMatchParams::Subpixel::kZnccEquiangular;
+    else m->Fail("must be sgbm, zncc_parabola or zncc_equiangular, got \"" + sp + "\"");
   }
   std::string err;
   if (!p.IsValid(&err)) sim_json::FailInvalid(c, err);
@@ -256,6 +371,9 @@ StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpe
   int min_disp = 0;
   const cv::Mat disp16 = MatchPair(r.left, r.right, left, fb, params, &min_disp);
   const auto t2 = std::chrono::steady_clock::now();
+  cv::Mat disp_px;
+  r.subpixel_refined = RefineSubpixelZncc(r.left, r.right, disp16, params, &disp_px);
+  const auto t3 = std::chrono::steady_clock::now();
 
   r.disparity_measured = cv::Mat::zeros(H, W, CV_32F);
   r.depth_measured = cv::Mat::zeros(H, W, CV_32F);
@@ -265,6 +383,7 @@ StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpe
   const float zmin = static_cast<float>(left.min_depth_m), zmax = static_cast<float>(left.max_depth_m);
   for (int y = 0; y < H; ++y) {
     const std::int16_t* d = disp16.ptr<std::int16_t>(y);
+    const float* dp = disp_px.ptr<float>(y);
     const float* ze = fl.image.depth.ptr<float>(y);
     float* dm = r.disparity_measured.ptr<float>(y);
     float* zm = r.depth_measured.ptr<float>(y);
@@ -277,7 +396,7 @@ StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpe
         zx[x] = ze[x];
         dx[x] = static_cast<float>(fb / ze[x]);
       }
-      const float disp = d[x] / 16.0f;
+      const float disp = dp[x];
       if (d[x] > 0 && d[x] > (min_disp - 1) * 16) {
         const float z = static_cast<float>(fb / disp);
         if (z >= zmin && z <= zmax) {
@@ -294,6 +413,7 @@ StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpe
   }
   r.render_ms = Ms(t0, t1);
   r.match_ms = Ms(t1, t2);
+  r.subpixel_ms = params.subpixel == StereoMatchParams::Subpixel::kSgbm ? 0.0 : Ms(t2, t3);
   return r;
 }
 

@@ -46,10 +46,22 @@ struct StereoMatchParams {
   std::uint64_t pattern_seed = 0xD075u;  // fixed per preset: the pattern never changes
   // IR image noise: N(0, ir_noise_sigma^2) on [0,1] grey values, per camera and pixel.
   double ir_noise_sigma = 0.0;
+  // Sub-pixel stage after SGBM. kSgbm: OpenCV's own parabola on the aggregated cost (it
+  // locks towards whole pixels). kZnccParabola / kZnccEquiangular: per valid pixel, ZNCC
+  // of a subpixel_window^2 window between the pair at the integer disparities d-1, d, d+1
+  // around SGBM's rounded d, then a parabola / an equiangular (symmetric V) line fit
+  // through the three scores (as a D4xx ASIC refines sub-pixel).
+  enum class Subpixel { kSgbm, kZnccParabola, kZnccEquiangular };
+  Subpixel subpixel = Subpixel::kSgbm;
+  int subpixel_window = 11;  // odd, 3..15 (11: chosen on seeds 1-10, see SENSORS.md 7)
+  // A pixel whose ZNCC peak is below this (little texture: noise decides), or whose fit
+  // lies more than 1 px from SGBM's disparity, keeps SGBM's value.
+  double subpixel_min_score = 0.3;
   bool IsValid(std::string* error) const;
 };
 
-// Strict parse; keys are the field names above (mode: "sgbm"|"hh"|"sgbm_3way"|"hh4").
+// Strict parse; keys are the field names above (mode: "sgbm"|"hh"|"sgbm_3way"|"hh4";
+// subpixel: "sgbm"|"zncc_parabola"|"zncc_equiangular").
 // Errors: JsonError "WHERE: /key: constraint".
 StereoMatchParams ParseStereoMatchParams(const std::string& json_object_text,
                                          const std::string& where);
@@ -64,9 +76,19 @@ struct StereoMatchResult {
   cv::Mat depth_exact;          // CV_32F metres, exact left depth
   cv::Mat invalid_reason;       // CV_8U: 0 valid, 1 no surface, 6 stereo mismatch
   double render_ms = 0, match_ms = 0;
+  double subpixel_ms = 0;     // the sub-pixel stage (0 for kSgbm); match_ms excludes it
+  int subpixel_refined = 0;   // pixels the ZNCC stage refined (the rest keep SGBM's value)
 };
 
 // Renderer must have the scene set. left.intrinsics are used for both cameras.
+// The ZNCC sub-pixel stage alone (params.subpixel kZncc*): from SGBM's CV_16S disparity
+// (x16, <= 0 = invalid) of the CV_8U pair, *disparity_px (CV_32F px, 0 = invalid) with
+// every valid pixel refined where the window fits both images and the ZNCC has an interior
+// peak at d0 or d0 +- 1 (the rest keep SGBM's value). Returns the number refined.
+// Deterministic for any thread count (integer window sums, exact in float).
+int RefineSubpixelZncc(const cv::Mat& left, const cv::Mat& right, const cv::Mat& disparity_x16,
+                       const StereoMatchParams& params, cv::Mat* disparity_px);
+
 StereoMatchResult RenderAndMatchStereo(const Renderer& renderer, const CameraSpec& left,
                                        double baseline_m, const StereoMatchParams& params,
                                        std::uint64_t seed, int frame_index);

@@ -501,5 +501,40 @@ TEST(SensorFidelity, IntelD415ActiveStereo) {
   }
 }
 
+// intel_d415 at full resolution on a plane at 1 m tilted 10 deg about the camera x axis
+// (the window sweeps ~5 px of disparity, every sub-pixel fraction): with the ZNCC sub-pixel
+// stage sigma is within 15 % of Intel's RMS formula z^2 0.08 / (f b), RMS'd over the
+// same pixels' exact z (SENSORS.md 7; OpenCV's own sub-pixel fit gives 2.3x).
+TEST(SensorFidelity, IntelD415SubpixelFollowsIntelRms) {
+  ModelLibrary lib;
+  Renderer r(lib);
+  const SensorPreset p = LoadSensorPreset("intel_d415");
+  ASSERT_TRUE(p.stereo_matching && p.stereo_matching->subpixel == StereoMatchParams::Subpixel::kZnccParabola);
+  const double z = 1.0, t = 10 * M_PI / 180, fb = 920.0 * 0.0545;
+  Scene s = PlaneScene(z);
+  s.cameras[0].world_from_cam = LookAt({0, -z * std::sin(t), z * std::cos(t)}, {0, 0, 0}, Eigen::Vector3d::UnitY());
+  r.SetScene(s);
+  RenderOptions ro;
+  ro.color = false;
+  const SensorFrame f = SensorSimulator(r, p).Capture(s.cameras[0], ro, 1002, 0);
+  int n = 0;
+  const int x0 = 340, y0 = 160, x1 = 940, y1 = 560;
+  const double sd = InversePlaneStd(f, nullptr, x0, y0, x1, y1, &n);
+  double e2 = 0;
+  int ne = 0;
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x) {
+      const double ze = f.depth_exact.at<float>(y, x);
+      if (!(ze > 0) || !(f.frame.image.depth.at<float>(y, x) > 0)) continue;
+      e2 += std::pow(ze * ze * 0.08 / fb, 2);
+      ++ne;
+    }
+  const double intel = std::sqrt(e2 / std::max(1, ne));
+  std::printf("intel_d415 tilted 10 deg z=1 m: sigma %.3f mm, Intel %.3f mm, ratio %.3f, fill %.2f %%\n", sd * 1e3,
+              intel * 1e3, sd / intel, 100.0 * n / ((x1 - x0) * (y1 - y0)));
+  EXPECT_GT(n, 0.98 * (x1 - x0) * (y1 - y0));
+  EXPECT_NEAR(sd / intel, 1.0, 0.15);
+}
+
 }  // namespace
 }  // namespace testbed

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <vector>
 
 #include "models/model_library.h"
@@ -201,6 +202,56 @@ TEST(StereoMatching, DeterministicAndParsedStrictly) {
   EXPECT_NE(message(R"({"num_disparities": 20})").find("zed: /num_disparities: "), std::string::npos);
   EXPECT_NE(message(R"({"mode": "bm"})").find("zed: /mode: "), std::string::npos);
   EXPECT_NE(message(R"({"active": 1})").find("zed: /active: "), std::string::npos);
+  EXPECT_NE(message(R"({"subpixel": "gauss"})").find("zed: /subpixel: "), std::string::npos);
+  EXPECT_NE(message(R"({"subpixel_window": 8})").find("subpixel_window"), std::string::npos);
+  EXPECT_NE(message(R"({"subpixel_min_score": 2})").find("subpixel_min_score"), std::string::npos);
+  EXPECT_EQ(ParseStereoMatchParams(R"({"subpixel": "zncc_equiangular"})", "zed").subpixel,
+            StereoMatchParams::Subpixel::kZnccEquiangular);
+}
+
+// The ZNCC sub-pixel stage on a synthetic pair: a random texture and its copy shifted by
+// 20 + frac px (bilinear); from the rounded disparity it recovers frac for every fraction
+// (no locking: mean error < 0.05 px, RMS < 0.1 px) and is bit-identical run to run.
+TEST(StereoMatching, ZnccSubpixelRecoversFraction) {
+  RandomStream rng(5);
+  cv::Mat tex(120, 240, CV_32F);
+  for (int y = 0; y < tex.rows; ++y)
+    for (int x = 0; x < tex.cols; ++x) tex.at<float>(y, x) = static_cast<float>(rng.Uniform(0, 255));
+  cv::GaussianBlur(tex, tex, cv::Size(0, 0), 1.0);
+  StereoMatchParams p;
+  p.subpixel = StereoMatchParams::Subpixel::kZnccParabola;
+  for (double frac : {0.0, 0.25, 0.5, 0.75}) {
+    const double d_true = 20 + frac;
+    cv::Mat mx(tex.size(), CV_32F), my(tex.size(), CV_32F);
+    for (int y = 0; y < tex.rows; ++y)
+      for (int x = 0; x < tex.cols; ++x) {
+        mx.at<float>(y, x) = static_cast<float>(x + d_true);  // right(x) = left(x + d)
+        my.at<float>(y, x) = static_cast<float>(y);
+      }
+    cv::Mat left, right;
+    tex.convertTo(left, CV_8U);
+    cv::Mat rf;
+    cv::remap(tex, rf, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    rf.convertTo(right, CV_8U);
+    const cv::Mat d16(tex.size(), CV_16S, cv::Scalar(static_cast<int>(std::lround(d_true)) * 16));
+    cv::Mat disp, again;
+    const int n = RefineSubpixelZncc(left, right, d16, p, &disp);
+    RefineSubpixelZncc(left, right, d16, p, &again);
+    EXPECT_EQ(cv::countNonZero(disp != again), 0);
+    double sum = 0, sum2 = 0;
+    int m = 0;
+    for (int y = 10; y < 110; ++y)
+      for (int x = 40; x < 200; ++x) {
+        const double e = disp.at<float>(y, x) - d_true;
+        sum += e;
+        sum2 += e * e;
+        ++m;
+      }
+    std::printf("zncc frac %.2f: refined %d, mean error %.4f px, rms %.4f px\n", frac, n, sum / m, std::sqrt(sum2 / m));
+    EXPECT_GT(n, m);
+    EXPECT_LT(std::fabs(sum / m), 0.05) << frac;
+    EXPECT_LT(std::sqrt(sum2 / m), 0.1) << frac;
+  }
 }
 
 }  // namespace
