@@ -188,9 +188,9 @@ void StereoAndTof(Renderer& r) {
         z * z * 0.08 / (650 * 0.05) * 1e3, "mm", "Intel D4xx RMS = z^2 subpixel / (f b), subpixel 0.08");
   }
   const SensorPreset i = LoadSensorPreset("intel_d415");
-  // intel_d415: SGBM's parabolic sub-pixel fit locks towards integers, so on a
-  // fronto-parallel plane (one disparity everywhere) sigma depends on that disparity's
-  // fraction (x0.93 at fraction 0.07, x2.6 at 0.57: the old 0.6 m row). Intel's RMS is an
+  // intel_d415: OpenCV SGBM's parabolic sub-pixel fit locks towards integers, so on a
+  // fronto-parallel plane (one disparity everywhere) sigma depended on that disparity's
+  // fraction (x0.93 at fraction 0.07, x2.6 at 0.57) until the ZNCC sub-pixel stage. Intel's RMS is an
   // average over targets; the plane is tilted 10 deg about the camera x axis so the window
   // sweeps 2-10 px of disparity (all fractions), and the formula is RMS'd over the same
   // pixels (their exact z).
@@ -218,8 +218,8 @@ void StereoAndTof(Renderer& r) {
         "Intel D4xx RMS = z^2 subpixel / (f b), subpixel 0.08");
     Add("intel_d415", "fill rate, plane at " + zs + " m", fill * 100, 100, "%", "a matte plane in range");
   }
-  // The locking itself: fronto-parallel planes near 0.6 m whose disparity fb / z has the
-  // fraction 0.07 and 0.57.
+  // The locking check: fronto-parallel planes near 0.6 m whose disparity fb / z has the
+  // fraction 0.07 and 0.57 (alike when there is no locking).
   for (double frac : {0.07, 0.57}) {
     if (!Want("intel_d415") || std::getenv("SF_D415_Z")) break;
     const double fb = 920 * 0.0545, z = fb / (83 + frac);
@@ -227,7 +227,7 @@ void StereoAndTof(Renderer& r) {
     char q[96];
     std::snprintf(q, sizeof q, "sigma_z at %.4f m fronto-parallel (disparity 83 + %.2f px)", z, frac);
     Add("intel_d415", q, s * 1e3, z * z * 0.08 / fb * 1e3, "mm",
-        "Intel formula; shows SGBM's pixel locking (the fraction sets sigma)", -1);
+        "Intel formula; OpenCV SGBM's own sub-pixel fit locked (x0.93 vs x2.6), the ZNCC stage does not", -1);
   }
   const SensorPreset a = LoadSensorPreset("azure_kinect_nfov");
   for (double z : {1.0, 2.0, 3.0}) {

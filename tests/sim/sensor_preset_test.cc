@@ -88,6 +88,10 @@ TEST(SensorPreset, SubConfigsAreParsedOnceAtLoad) {
             "bad.json: /color/bit_depth: bit_depth must be in [8, 12]");
   EXPECT_EQ(ErrorOf(R"({"type": "stereo", "stereo_matching": {"block_size": 4}})"),
             "bad.json: /stereo_matching/block_size: block_size must be odd and >= 1");
+  EXPECT_EQ(ErrorOf(R"({"type": "stereo", "stereo_matching": {"subpixel": "zncc"}})"),
+            "bad.json: /stereo_matching/subpixel: must be sgbm, zncc_parabola or zncc_equiangular, got \"zncc\"");
+  EXPECT_EQ(ErrorOf(R"({"type": "stereo", "stereo_matching": {"subpixel_window": 17}})"),
+            "bad.json: /stereo_matching/subpixel_window: subpixel_window must be odd and in [3, 15]");
   EXPECT_EQ(ErrorOf(R"({"color": [1]})"), "bad.json: /color: must be an object, got an array");
 }
 
