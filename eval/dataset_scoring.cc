@@ -582,7 +582,7 @@ bool SplitScorer::ScoreImage(const BopScene& scene, int im_id, const BopImage& i
   const std::size_t n_gt = img.gts.size();
   std::vector<bool> gt_correct(n_gt, false), gt_recognised(n_gt, false), gt_1cm(n_gt, false);
   MatchPoses(in, opt_, models_, &t_, &timed, &gt_correct, &gt_recognised, &gt_1cm);
-  for (int g = 0; g < n_gt; ++g) t_.within_1cm_10deg += gt_1cm[g] && in.valid[g];
+  for (std::size_t g = 0; g < n_gt; ++g) t_.within_1cm_10deg += gt_1cm[g] && in.valid[g];
   // An image without estimates has no time in the results (no row) and no detections
   // to time: it adds only its positives. Budgets come from the known times.
   if (in.time_s) t_.timed_image_times.push_back(*in.time_s);

@@ -52,11 +52,6 @@ double Iou(const std::array<double, 4>& a, const cv::Rect& b) {
   return inter / (a[2] * a[3] + double(b.area()) - inter);
 }
 
-double RotationErrorDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
-  const double c = std::clamp(((a.transpose() * b).trace() - 1) / 2, -1.0, 1.0);
-  return std::acos(c) * 180 / M_PI;
-}
-
 class EdgeletsDetect : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {

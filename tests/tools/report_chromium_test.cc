@@ -105,7 +105,9 @@ TEST(ReportChromium, EveryChartRendersAnSvg) {
   const fs::path shot = run / "report.png";
   RunCommand(chromium + flags + "--window-size=1200,3000 --screenshot=" + shot.string() + " '" + url + "' 2>/dev/null");
   EXPECT_TRUE(fs::exists(shot));
-  if (fs::exists(shot)) EXPECT_GT(fs::file_size(shot), 50000u);
+  if (fs::exists(shot)) {
+    EXPECT_GT(fs::file_size(shot), 50000u);
+  }
 }
 
 }  // namespace
