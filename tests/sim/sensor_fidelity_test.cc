@@ -191,14 +191,7 @@ TEST(SensorFidelity, AzureMultipathConcaveCorner) {
   p.effects.tof_noise = false;
   p.tof.edge_filter = false;
   p.tof.multipath_grid = 2;  // the far field matters little on the line; 4 shadow passes
-  // Half resolution (the physics does not depend on it; the near field is 4x cheaper).
-  CameraIntrinsics& hin = *p.intrinsics;
-  hin.width /= 2;
-  hin.height /= 2;
-  hin.fx /= 2;
-  hin.fy /= 2;
-  hin.cx = (hin.cx + 0.5) / 2 - 0.5;
-  hin.cy = (hin.cy + 0.5) / 2 - 0.5;
+  p = sensor_test::HalfRes(p);  // the physics does not depend on it; the near field is 4x cheaper
   RenderOptions ro;
   ro.color = false;
   const SensorFrame off = SensorSimulator(r, p).Capture(cam, ro, 1001, 0);

@@ -87,6 +87,18 @@ inline ModelLibrary CornerLibrary() {
   return lib;
 }
 
+// The preset at half its resolution (4x cheaper, same physics; the multipath tests).
+inline SensorPreset HalfRes(SensorPreset p) {
+  CameraIntrinsics& in = *p.intrinsics;
+  in.width /= 2;
+  in.height /= 2;
+  in.fx /= 2;
+  in.fy /= 2;
+  in.cx = (in.cx + 0.5) / 2 - 0.5;
+  in.cy = (in.cy + 0.5) / 2 - 0.5;
+  return p;
+}
+
 // CornerLibrary's corner alone under ambient light 1 (no support, no lights), and the
 // camera that looks at it from 1.7 m along its bisector, 1 m above the floor.
 inline Scene CornerScene() {

@@ -18,6 +18,7 @@ using sensor_test::BoxScene;
 using sensor_test::CornerCamera;
 using sensor_test::CornerLibrary;
 using sensor_test::CornerScene;
+using sensor_test::HalfRes;
 using sensor_test::PlaneResidualStd;
 using sensor_test::PlaneScene;
 
@@ -110,18 +111,6 @@ TEST(SensorTof, DarkSurfaceBelowAmplitudeThreshold) {
   EXPECT_EQ(f.invalid_reason.at<std::uint8_t>(288, 320),
             static_cast<std::uint8_t>(DepthInvalid::kDarkOrSpecular));
   EXPECT_EQ(f.frame.image.depth.at<float>(288, 320), 0.0f);
-}
-
-// The preset at half its resolution (the multipath tests: 4x cheaper, same physics).
-SensorPreset HalfRes(SensorPreset p) {
-  CameraIntrinsics& in = *p.intrinsics;
-  in.width /= 2;
-  in.height /= 2;
-  in.fx /= 2;
-  in.fy /= 2;
-  in.cx = (in.cx + 0.5) / 2 - 0.5;
-  in.cy = (in.cy + 0.5) / 2 - 0.5;
-  return p;
 }
 
 // Multipath on minus off, tap noise off (so the difference is the indirect light alone),
