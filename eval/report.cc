@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <nlohmann/json.hpp>
@@ -117,8 +118,47 @@ std::vector<std::string> NumericKeys(const ojson& groups) {
 
 
 // Line over breakdown bins: one line per rate measure.
+// obj_id -> model name, for a dataset the testbed generated (its ids are the model
+// library's); empty for any other dataset, whose ids the library does not name.
+using ObjectNames = std::map<int, std::string>;
+ObjectNames ObjectNamesOf(const fs::path& dataset_dir, const ojson& bench) {
+  ObjectNames names;
+  if (!fs::exists(dataset_dir / "run_identity.json") && !bench.contains("preset")) return names;
+  try {
+    for (const ModelEntry& e : ModelLibrary::Default().Entries()) names[e.id] = e.name;
+  } catch (const std::exception&) {
+    names.clear();  // an unreadable manifest: ids stay unnamed (the run's own files name it)
+  }
+  return names;
+}
+
+// A breakdown's bins as (key, label), in display order: the file's order, except that
+// the "object" group sorts by obj_id as a number (1, 2, 10, not 1, 10, 2) and its labels
+// carry the model name when known ("3 drill").
+std::vector<std::pair<std::string, std::string>> BinsOf(const ojson& g, const std::string& group,
+                                                        const ObjectNames& names) {
+  std::vector<std::pair<std::string, std::string>> bins;
+  for (const auto& kv : g.items()) bins.emplace_back(kv.key(), kv.key());
+  if (group != "object") return bins;
+  auto id_of = [](const std::string& k) {
+    char* end = nullptr;
+    const long v = std::strtol(k.c_str(), &end, 10);
+    return (end && *end == '\0' && !k.empty()) ? v : std::numeric_limits<long>::max();
+  };
+  std::stable_sort(bins.begin(), bins.end(), [&](const auto& a, const auto& b) {
+    return id_of(a.first) < id_of(b.first);
+  });
+  for (auto& [key, label] : bins) {
+    const long id = id_of(key);
+    auto it = id <= std::numeric_limits<int>::max() ? names.find(static_cast<int>(id)) : names.end();
+    if (it != names.end()) label = key + " " + it->second;
+  }
+  return bins;
+}
+
 std::optional<Chart> BreakdownChart(const ojson& scores, const std::string& group, const std::string& id,
-                                    const std::string& title, const std::string& x_title) {
+                                    const std::string& title, const std::string& x_title,
+                                    const ObjectNames& names = {}) {
   auto b = scores.find("breakdowns");
   if (b == scores.end() || !b->is_object()) return std::nullopt;
   auto g = b->find(group);
@@ -131,16 +171,17 @@ std::optional<Chart> BreakdownChart(const ojson& scores, const std::string& grou
   if (keys.empty()) return std::nullopt;
   ojson values = ojson::array();
   ojson order = ojson::array();
-  for (const auto& kv : g->items()) {
-    order.push_back(kv.key());
-    if (!kv.value().is_object()) continue;
+  for (const auto& [key, label] : BinsOf(*g, group, names)) {
+    order.push_back(label);
+    const ojson& bin = (*g)[key];
+    if (!bin.is_object()) continue;
     for (const std::string& k : keys) {
-      auto v = kv.value().find(k);
-      if (v == kv.value().end() || !v->is_number()) continue;
-      ojson row{{"bin", kv.key()}, {"measure", LabelOf(k)}, {"value", v->get<double>()}};
+      auto v = bin.find(k);
+      if (v == bin.end() || !v->is_number()) continue;
+      ojson row{{"bin", label}, {"measure", LabelOf(k)}, {"value", v->get<double>()}};
       for (const char* n : {"targets", "images", "gts"}) {
-        auto c = kv.value().find(n);
-        if (c != kv.value().end() && c->is_number()) row[n] = c->get<double>();
+        auto c = bin.find(n);
+        if (c != bin.end() && c->is_number()) row[n] = c->get<double>();
       }
       values.push_back(row);
     }
@@ -149,7 +190,7 @@ std::optional<Chart> BreakdownChart(const ojson& scores, const std::string& grou
   c.spec["mark"] = {{"type", "line"}, {"point", true}, {"tooltip", true}};
   ojson x = Axis("bin", "ordinal", x_title);
   x["sort"] = order;
-  x["axis"] = {{"labelAngle", 0}};
+  x["axis"] = {{"labelAngle", group == "object" && !names.empty() ? -40 : 0}};
   c.spec["encoding"] = {{"x", x},
                         {"y", {{"field", "value"}, {"type", "quantitative"}, {"title", "rate"},
                                {"scale", {{"domain", {0, 1}}}}}},
@@ -200,6 +241,7 @@ std::string RunTitle(const ojson& bench, const fs::path& run_dir) {
 
 std::string CellOf(const ojson& v) {
   if (v.is_string()) return Html(v.get<std::string>());
+  if ((v.is_array() || v.is_object()) && v.empty()) return "none";
   if (v.is_number_float()) return Num(v.get<double>(), 4);
   if (v.is_array() && !v.empty() && v[0].is_number()) {
     return "list of " + std::to_string(v.size()) + " numbers";
@@ -617,17 +659,23 @@ std::vector<ImageTime> RunImageTimes(const ojson& bench, const fs::path& bench_f
 
 // Histogram and line of the per-image times.
 void AddTimeCharts(const std::vector<ImageTime>& times, std::vector<Chart>* charts) {
+  // Milliseconds unless the median image takes a second or more; the axis says which.
+  std::vector<double> sorted;
+  for (const ImageTime& t : times) sorted.push_back(t.time_s);
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const bool in_s = sorted[sorted.size() / 2] >= 1.0;
+  const std::string field = in_s ? "time_s" : "time_ms", unit = in_s ? "s" : "ms";
   ojson values = ojson::array();
   for (std::size_t i = 0; i < times.size(); ++i) {
-    ojson row{{"image", static_cast<int>(i)}, {"time_ms", times[i].time_s * 1000.0}};
+    ojson row{{"image", static_cast<int>(i)}, {field, in_s ? times[i].time_s : times[i].time_s * 1000.0}};
     if (times[i].scene_id >= 0) row["scene_id"] = times[i].scene_id;
     if (times[i].im_id >= 0) row["im_id"] = times[i].im_id;
     values.push_back(row);
   }
   Chart h{"time_hist", "Time per image (histogram)", BaseSpec("Time per image (histogram)", values)};
   h.spec["mark"] = {{"type", "bar"}, {"tooltip", true}};
-  h.spec["encoding"] = {{"x", {{"field", "time_ms"}, {"type", "quantitative"}, {"bin", {{"maxbins", 30}}},
-                               {"title", "time per image (ms)"}}},
+  h.spec["encoding"] = {{"x", {{"field", field}, {"type", "quantitative"}, {"bin", {{"maxbins", 30}}},
+                               {"title", "time per image (" + unit + ")"}}},
                         {"y", {{"aggregate", "count"}, {"type", "quantitative"}, {"title", "images"}}}};
   charts->push_back(h);
   Chart l{"time_line", "Time per image (in image order)", BaseSpec("Time per image (in image order)", values)};
@@ -635,12 +683,13 @@ void AddTimeCharts(const std::vector<ImageTime>& times, std::vector<Chart>* char
   l.spec["encoding"] = {{"x", {{"field", "image"}, {"type", "quantitative"}, {"title", "image (order of the run)"},
                                {"axis", {{"tickCount", std::min<int>(10, std::max<int>(1, static_cast<int>(times.size()) - 1))},
                                          {"format", "d"}}}}},
-                        {"y", Axis("time_ms", "quantitative", "time (ms)")}};
+                        {"y", Axis(field, "quantitative", "time (" + unit + ")")}};
   charts->push_back(l);
 }
 
 // Curves, breakdowns and times of a run.
-std::vector<Chart> RunCharts(const ojson& scores, const std::vector<ImageTime>& times, ReportSummary* summary) {
+std::vector<Chart> RunCharts(const ojson& scores, const std::vector<ImageTime>& times, const ObjectNames& names,
+                             ReportSummary* summary) {
   std::vector<Chart> charts;
   if (auto c = CurveChart(scores, "pr_curve", "recall", "precision", "pr", "Precision vs recall", "recall",
                           "precision", false)) {
@@ -658,7 +707,7 @@ std::vector<Chart> RunCharts(const ojson& scores, const std::vector<ImageTime>& 
   if (auto c = BreakdownChart(scores, "distance", "distance", "Recall vs distance", "camera distance")) {
     charts.push_back(*c);
   }
-  if (auto c = BreakdownChart(scores, "object", "object", "Recall per object", "obj_id")) {
+  if (auto c = BreakdownChart(scores, "object", "object", "Recall per object", "object", names)) {
     c->spec["mark"] = {{"type", "bar"}, {"tooltip", true}};
     c->spec["encoding"]["xOffset"] = {{"field", "measure"}};
     charts.push_back(*c);
@@ -833,44 +882,66 @@ std::string HeadlineHtml(const ojson& scores) {
   return h.str();
 }
 
+// One collapsed section per bulky value (parameters, stage times, statistics, id lists):
+// the summary line names it and says how big it is; the JSON opens on a click.
+std::string DetailsOf(const std::string& name, const ojson& v) {
+  std::string size = v.is_object() ? std::to_string(v.size()) + " keys" : std::to_string(v.size()) + " entries";
+  return "<details class=\"raw\" data-key=\"" + Html(name) + "\"><summary>" + Html(name) + " <span class=\"sub\">(" +
+         size + ")</span></summary><pre>" + Html(v.dump(2)) + "</pre></details>\n";
+}
+
+bool IsBulky(const ojson& v) { return v.is_object() || (v.is_array() && !v.empty()); }
+
+// The run's identity as a short table (scalars), then its files' bulky values collapsed.
 std::string RunInfoHtml(const ojson& bench, const ojson& scores) {
-  std::ostringstream h;
+  std::ostringstream h, details;
   h << "<h2>Run</h2>\n<table class=\"info\" id=\"run-info\">\n";
   if (bench.empty()) {
     h << "<tr><th>bench.json</th><td>absent (an eval output folder)</td></tr>\n";
   } else {
     for (const auto& kv : bench.items()) {
-      h << "<tr><th>" << Html(kv.key()) << "</th><td>" << CellOf(kv.value()) << "</td></tr>\n";
+      if (IsBulky(kv.value())) {
+        details << DetailsOf("bench.json " + kv.key(), kv.value());
+      } else {
+        h << "<tr><th>" << Html(kv.key()) << "</th><td>" << CellOf(kv.value()) << "</td></tr>\n";
+      }
     }
   }
   for (const auto& kv : scores.items()) {
     if (kv.key() == "breakdowns" || kv.value().is_number() || kv.value().is_array()) continue;
-    h << "<tr><th>SCORES.json " << Html(kv.key()) << "</th><td>" << CellOf(kv.value()) << "</td></tr>\n";
+    if (IsBulky(kv.value())) {
+      details << DetailsOf("SCORES.json " + kv.key(), kv.value());
+    } else {
+      h << "<tr><th>SCORES.json " << Html(kv.key()) << "</th><td>" << CellOf(kv.value()) << "</td></tr>\n";
+    }
   }
   std::time_t now = std::time(nullptr);
   char when[32];
   std::strftime(when, sizeof(when), "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&now));
   h << "<tr><th>report written</th><td>" << when << "</td></tr>\n</table>\n";
+  const std::string d = details.str();
+  if (!d.empty()) h << "<h2>Raw values</h2>\n<div id=\"raw\">\n" << d << "</div>\n";
   return h.str();
 }
 
-std::string PerObjectHtml(const ojson& scores) {
+std::string PerObjectHtml(const ojson& scores, const ObjectNames& names) {
   auto b = scores.find("breakdowns");
   if (b == scores.end() || !b->is_object()) return "";
   auto g = b->find("object");
   if (g == b->end() || !g->is_object() || g->empty()) return "";
   std::ostringstream h;
   const std::vector<std::string> keys = NumericKeys(*g);
-  h << "<h2>Per object</h2>\n<table id=\"per-object\">\n<tr><th>obj_id</th>";
+  h << "<h2>Per object</h2>\n<table id=\"per-object\">\n<tr><th>object</th>";
   for (const std::string& k : keys) h << "<th>" << Html(LabelOf(k)) << "</th>";
   h << "</tr>\n";
-  for (const auto& kv : g->items()) {
-    h << "<tr><td>" << Html(kv.key()) << "</td>";
+  for (const auto& [key, label] : BinsOf(*g, "object", names)) {
+    const ojson& bin = (*g)[key];
+    h << "<tr data-obj=\"" << Html(key) << "\"><td>" << Html(label) << "</td>";
     for (const std::string& k : keys) {
       h << "<td class=\"n\">";
-      if (kv.value().is_object()) {
-        auto v = kv.value().find(k);
-        if (v != kv.value().end() && v->is_number()) h << FormatMeasure(k, v->get<double>());
+      if (bin.is_object()) {
+        auto v = bin.find(k);
+        if (v != bin.end() && v->is_number()) h << FormatMeasure(k, v->get<double>());
       }
       h << "</td>";
     }
@@ -930,7 +1001,8 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
     summary.notes.push_back("no results file (" + results_file.string() + "): no overlays");
   }
   const std::vector<ImageTime> times = RunImageTimes(bench, bench_file, estimates);
-  const std::vector<Chart> charts = RunCharts(scores, times, &summary);
+  const ObjectNames names = ObjectNamesOf(dataset_dir, bench);
+  const std::vector<Chart> charts = RunCharts(scores, times, names, &summary);
   std::vector<OverlayFigure> figures;
   if (options.overlay_images > 0 && have_results) {
     figures = RunOverlays(dataset_dir, out_dir, options, estimates, &summary);
@@ -945,10 +1017,13 @@ ReportSummary WriteReport(const fs::path& run_dir, const ReportOptions& options)
   std::string detector;
   if (auto it = bench.find("detector"); it != bench.end() && it->is_string()) detector = it->get<std::string>();
   if (detector == "gt-perturbed") h << ReferenceNote("its scores check the scoring and the noise model");
-  h << HeadlineHtml(scores) << RunInfoHtml(bench, scores);
+  // What a reader looks at first (cards, plots, per object, overlays), then the run's
+  // identity and its raw values, collapsed.
+  h << HeadlineHtml(scores);
   h << "<h2>Plots</h2>\n";
   if (charts.empty()) h << "<p>No curves, breakdowns or times in this run.</p>\n";
-  h << ChartsHtml(charts) << PerObjectHtml(scores) << OverlaysHtml(figures) << NotesHtml(summary.notes);
+  h << ChartsHtml(charts) << PerObjectHtml(scores, names) << OverlaysHtml(figures) << RunInfoHtml(bench, scores)
+    << NotesHtml(summary.notes);
   h << "<script>" << EmbedScript() << "</script>\n</body>\n</html>\n";
 
   summary.index_html = out_dir / "index.html";

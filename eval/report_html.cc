@@ -22,12 +22,15 @@ h1{font-size:1.6em;margin-bottom:4px}h2{margin-top:32px;border-bottom:1px solid 
 .cards{display:flex;flex-wrap:wrap;gap:10px}
 .card{border:1px solid #ddd;border-radius:8px;padding:10px 14px;min-width:120px;background:#fafafa}
 .card .v{font-size:1.5em;font-weight:600}.card .k{color:#666;font-size:.85em}
-table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #ddd;padding:4px 8px;text-align:left;vertical-align:top}
+table{border-collapse:collapse;margin:8px 0;max-width:100%}td,th{border:1px solid #ddd;padding:4px 8px;text-align:left;vertical-align:top;overflow-wrap:anywhere}
+table.info{table-layout:fixed;width:100%}table.info th{width:16em}
 th{background:#f2f2f2}td.n{text-align:right;font-variant-numeric:tabular-nums}
-pre{margin:0;font-size:.85em}
+pre{margin:0;font-size:.85em;white-space:pre-wrap;overflow-wrap:anywhere}
+details.raw{margin:4px 0;border:1px solid #e4e4e4;border-radius:6px;padding:4px 10px}details.raw summary{cursor:pointer;font-weight:600}
+details.raw pre{max-height:32em;overflow:auto;margin-top:6px}
 .charts{display:flex;flex-wrap:wrap;gap:16px}.chart{min-width:460px;min-height:300px}
 .chart.failed{color:#b00}
-figure{display:inline-block;margin:8px;vertical-align:top}figure img{max-width:520px;border:1px solid #ccc}
+figure{display:inline-block;margin:8px;vertical-align:top;max-width:100%}figure img{max-width:min(520px,100%);border:1px solid #ccc}
 figcaption{font-size:.85em;color:#555;max-width:520px}
 .legend span{display:inline-block;padding:0 6px;margin-right:8px;border-radius:3px;color:#fff}
 )css";
@@ -35,12 +38,18 @@ figcaption{font-size:.85em;color:#555;max-width:520px}
 const char* const kEmbedScript = R"js(
 (function () {
   var charts = document.querySelectorAll('div.chart[data-spec]');
+  var done = [];
   charts.forEach(function (div) {
     var spec = JSON.parse(document.getElementById(div.getAttribute('data-spec')).textContent);
-    vegaEmbed(div, spec, {renderer: 'svg', actions: false}).catch(function (err) {
+    done.push(vegaEmbed(div, spec, {renderer: 'svg', actions: false}).catch(function (err) {
       div.classList.add('failed');
       div.textContent = 'plot failed: ' + err;
-    });
+    }));
+  });
+  // Once every plot is drawn: how far the page is wider than the window (0 = it fits).
+  Promise.all(done).then(function () {
+    var d = document.documentElement;
+    document.body.setAttribute('data-overflow-px', String(Math.max(0, d.scrollWidth - d.clientWidth)));
   });
 })();
 )js";

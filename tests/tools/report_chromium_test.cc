@@ -59,7 +59,7 @@ fs::path MakeRunFolder() {
   scores["breakdowns"]["visibility"] = {{"0.0-0.5", {{"recall", 0.4}}}, {"0.5-1.0", {{"recall", 0.9}}}};
   scores["breakdowns"]["clutter"] = {{"low", {{"recall", 0.9}}}, {"high", {{"recall", 0.6}}}};
   scores["breakdowns"]["distance"] = {{"near", {{"recall", 0.9}}}, {"far", {{"recall", 0.7}}}};
-  scores["breakdowns"]["object"] = {{"1", {{"recall", 0.8}}}, {"2", {{"recall", 0.6}}}};
+  scores["breakdowns"]["object"] = {{"1", {{"recall", 0.8}}}, {"10", {{"recall", 0.5}}}, {"2", {{"recall", 0.6}}}};
   std::ofstream(dir / "SCORES.json") << scores.dump(2);
   std::ofstream(dir / "bench.json") << json{{"preset", "tabletop_basic"}, {"detector", "gt-perturbed"},
                                             {"seed", 3}, {"time_per_image_s", {0.018, 0.02, 0.025}},
@@ -100,6 +100,33 @@ TEST(ReportChromium, EveryChartRendersAnSvg) {
   }
   // The overlays are inline images the page shows.
   EXPECT_EQ(static_cast<int>(s.overlays.size()), 3);
+
+  // What a reader sees first: the cards, then the plots, then per object; the run's raw
+  // values come last and collapsed (no <details open>), the image ids among them.
+  const std::size_t headline = dom.find("id=\"headline\""), plots = dom.find("<h2>Plots</h2>"),
+                    per_object = dom.find("id=\"per-object\""), run_info = dom.find("id=\"run-info\""),
+                    raw = dom.find("id=\"raw\"");
+  ASSERT_NE(headline, std::string::npos);
+  ASSERT_NE(raw, std::string::npos) << "no collapsed raw values";
+  EXPECT_LT(headline, plots);
+  EXPECT_LT(plots, per_object);
+  EXPECT_LT(per_object, run_info);
+  EXPECT_LT(run_info, raw);
+  EXPECT_EQ(dom.find("<details open"), std::string::npos);
+  EXPECT_NE(dom.find("data-key=\"bench.json time_per_image_s\""), std::string::npos);
+  EXPECT_EQ(dom.find("0.018,", headline), dom.find("0.018,", raw)) << "raw times above the raw section";
+  // Objects sort as numbers and carry their names (the dataset is the testbed's).
+  const std::size_t o1 = dom.find("data-obj=\"1\""), o2 = dom.find("data-obj=\"2\""),
+                    o10 = dom.find("data-obj=\"10\"");
+  ASSERT_NE(o10, std::string::npos);
+  EXPECT_LT(o1, o2);
+  EXPECT_LT(o2, o10);
+  EXPECT_NE(dom.find(">1 cereal_box<", o1), std::string::npos);
+  // Times of 18-25 ms are drawn in ms, and the axis says so.
+  EXPECT_NE(dom.find("time per image (ms)"), std::string::npos);
+  // The page fits the window: nothing scrolls sideways in headless Chromium's default
+  // 800 px window (the narrower case; the screenshot below is 1200 px).
+  EXPECT_NE(dom.find("data-overflow-px=\"0\""), std::string::npos) << "the page is wider than an 800 px window";
 
   // A screenshot is produced (what a person would look at).
   const fs::path shot = run / "report.png";
