@@ -14,6 +14,7 @@ add_library(testbed_eval
   report_optimize.cc
   report_html.cc
   report_experiment.cc
+  dataset_view.cc
   sweep.cc
 )
 target_include_directories(testbed_eval PUBLIC ${CMAKE_SOURCE_DIR})

@@ -118,18 +118,9 @@ std::vector<std::string> NumericKeys(const ojson& groups) {
 
 
 // Line over breakdown bins: one line per rate measure.
-// obj_id -> model name, for a dataset the testbed generated (its ids are the model
-// library's); empty for any other dataset, whose ids the library does not name.
 using ObjectNames = std::map<int, std::string>;
 ObjectNames ObjectNamesOf(const fs::path& dataset_dir, const ojson& bench) {
-  ObjectNames names;
-  if (!fs::exists(dataset_dir / "run_identity.json") && !bench.contains("preset")) return names;
-  try {
-    for (const ModelEntry& e : ModelLibrary::Default().Entries()) names[e.id] = e.name;
-  } catch (const std::exception&) {
-    names.clear();  // an unreadable manifest: ids stay unnamed (the run's own files name it)
-  }
-  return names;
+  return LibraryObjectNames(dataset_dir, bench.contains("preset"));
 }
 
 // A breakdown's bins as (key, label), in display order: the file's order, except that

@@ -1,6 +1,8 @@
 // Pieces shared by the HTML report pages (see report_html.h).
 #include "eval/report_html.h"
 
+#include "models/model_library.h"
+
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -57,6 +59,22 @@ const char* const kEmbedScript = R"js(
 }  // namespace
 
 const char* EmbedScript() { return kEmbedScript; }
+
+std::map<int, std::string> LibraryObjectNames(const std::filesystem::path& dataset_dir, bool testbed_run) {
+  std::map<int, std::string> names;
+  if (!testbed_run && !std::filesystem::exists(dataset_dir / "run_identity.json")) return names;
+  try {
+    for (const ModelEntry& e : ModelLibrary::Default().Entries()) names[e.id] = e.name;
+  } catch (const std::exception&) {
+    names.clear();  // an unreadable manifest: ids stay unnamed
+  }
+  return names;
+}
+
+std::string ObjectLabel(int obj_id, const std::map<int, std::string>& names) {
+  auto it = names.find(obj_id);
+  return it == names.end() ? std::to_string(obj_id) : std::to_string(obj_id) + " " + it->second;
+}
 
 std::string ReferenceNote(const std::string& clause) {
   return "<div class=\"note reference\" id=\"reference-note\"><b>gt-perturbed: reference detector, not a "

@@ -9,6 +9,7 @@
 //        << "<script>" << EmbedScript() << "</script></body></html>";
 // Internal to eval/: include it from eval/*.cc only.
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,12 @@ std::string PageHead(const std::string& title, const VegaScripts& scripts);
 std::string ReferenceNote(const std::string& clause);
 // <h2>Notes</h2> and the list of notes; "" without notes.
 std::string NotesHtml(const std::vector<std::string>& notes);
+// obj_id -> model name for a dataset the testbed generated (`testbed_run`, or DIR holds
+// run_identity.json): its ids are the model library's. Empty for any other dataset,
+// whose ids the library does not name, and when the library cannot be read.
+std::map<int, std::string> LibraryObjectNames(const std::filesystem::path& dataset_dir, bool testbed_run);
+// "3 drill" when `names` knows obj_id 3, else "3".
+std::string ObjectLabel(int obj_id, const std::map<int, std::string>& names);
 // The script that embeds every div.chart[data-spec] (put it last in <body>).
 const char* EmbedScript();
 

@@ -9,6 +9,7 @@ add_library(testbed_sim
   depth_cloud.cc         # depth image to organised point cloud with normals
   occlusion_targeting.cc # layouts with targets' visib_fract in a range
   scene_stats.cc         # per-frame statistics: visibility, clutter (Canny), distances
+  false_colour.cc        # depth / invalid-reason / id pictures for people (previews, viewer)
   lens.cc                # Brown-Conrady distortion, ray tables
   color_camera.cc        # colour camera noise pipeline (SENSORS.md 4)
   stereo_matching.cc     # faithful stereo: IR pair + dot pattern + StereoSGBM

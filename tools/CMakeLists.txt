@@ -14,6 +14,7 @@ add_executable(testbed
   cmd_sweep.cc
   cmd_experiment.cc
   cmd_report.cc
+  cmd_view.cc
   cmd_runs.cc
   cmd_optimize.cc
 )

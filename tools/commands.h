@@ -15,6 +15,7 @@ int RunBenchSpeed(int argc, char** argv);  // testbed bench-speed [--case P:S] -
 int RunSweep(int argc, char** argv);     // testbed sweep --preset P --detector D --vary K=a:b:s ...
 int RunExperiment(int argc, char** argv);  // testbed experiment NAME --out DIR
 int RunReport(int argc, char** argv);    // testbed report DIR
+int RunView(int argc, char** argv);      // testbed view DATASET [--results R.csv]
 int RunRuns(int argc, char** argv);      // testbed runs list|show|compare
 int RunOptimize(int argc, char** argv);  // testbed optimize init|enqueue|work|status
 

@@ -26,6 +26,7 @@ const Command kCommands[] = {
     {"sweep", testbed::RunSweep, "stress test: bench over a grid of knobs, curves, breaking point"},
     {"experiment", testbed::RunExperiment, "regenerate a paper experiment: arms x runs, pooled table, report"},
     {"report", testbed::RunReport, "HTML report from a bench / sweep / eval output folder"},
+    {"view", testbed::RunView, "HTML page to browse a BOP dataset: masks, boxes, axes, depth, invalid reasons"},
     {"runs", testbed::RunRuns, "the experiment database: list, show, compare runs"},
     {"optimize", testbed::RunOptimize, "parameter optimisation on a fixed validation set (studies, workers)"},
 };

@@ -1,6 +1,7 @@
 // HTML report from a fixture run folder: a generated BOP dataset, perturbed GT
 // estimates, hand-written bench.json / SCORES.json.
 #include "eval/report.h"
+#include "eval/dataset_view.h"
 
 #include <gtest/gtest.h>
 
@@ -232,6 +233,53 @@ TEST(Report, ErrorsNameTheFile) {
   o = {};
   o.overlay_images = -1;
   EXPECT_THROW(WriteReport(dir, o), std::invalid_argument);
+}
+
+// testbed view: counts of what the page shows, and one-line errors naming the file with
+// nothing left at the output path.
+TEST(DatasetView, CountsAndErrorsNameTheFile) {
+  const fs::path dir = eval_test::TempDir("dataset_view");
+  eval_test::GenerateDataset(dir / "data", 2, 5);
+  DatasetViewOptions o;
+  o.out_file = dir / "v.html";
+  o.max_images = 4;
+  const DatasetViewSummary s = WriteDatasetView(dir / "data", o);
+  EXPECT_EQ(s.images_total, 6);
+  EXPECT_EQ(s.images_shown, 4);
+  const std::string html = ReadAll(o.out_file);
+  EXPECT_FALSE(s.obj_ids.empty());
+  EXPECT_TRUE(std::is_sorted(s.obj_ids.begin(), s.obj_ids.end()));
+  EXPECT_NE(html.find("data-images=\"4\""), std::string::npos);
+  int rows = 0;
+  for (std::size_t p = html.find("<tr class=\"inst\""); p != std::string::npos; p = html.find("<tr class=\"inst\"", p + 1)) {
+    ++rows;
+  }
+  EXPECT_EQ(rows, s.instances_shown);
+  EXPECT_GT(rows, 4);
+  o.scene_id = 1;
+  EXPECT_EQ(WriteDatasetView(dir / "data", o).images_total, 3);
+
+  auto error_of = [&](const fs::path& dataset, const DatasetViewOptions& opt) -> std::string {
+    fs::remove(opt.out_file);
+    try {
+      WriteDatasetView(dataset, opt);
+    } catch (const std::exception& e) {
+      EXPECT_FALSE(fs::exists(opt.out_file)) << "a page was left behind";
+      return e.what();
+    }
+    return "";
+  };
+  o.scene_id = 7;
+  EXPECT_NE(error_of(dir / "data", o).find("no complete scene 7"), std::string::npos);
+  o.scene_id = -1;
+  EXPECT_NE(error_of(dir / "missing", o).find("missing: not a BOP dataset folder"), std::string::npos);
+  std::ofstream(dir / "bad.csv") << "scene_id,im_id,obj_id,score,R,t,time\n0,0,1,0.5,1 0 0,1 2 3,0.1\n";
+  o.results_file = dir / "bad.csv";
+  EXPECT_NE(error_of(dir / "data", o).find("bad.csv"), std::string::npos);
+  o = {};
+  o.out_file = dir / "v.html";
+  o.max_images = 0;
+  EXPECT_NE(error_of(dir / "data", o).find("max_images"), std::string::npos);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "eval/dataset_view.h"
 #include "eval/report.h"
 #include "tests/eval/eval_test_util.h"
 
@@ -135,6 +136,52 @@ TEST(ReportChromium, EveryChartRendersAnSvg) {
   if (fs::exists(shot)) {
     EXPECT_GT(fs::file_size(shot), 50000u);
   }
+}
+
+std::size_t Count(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+  return n;
+}
+
+// testbed view's page: every shown instance has its layers and table row, the estimates
+// panel is there, the chart draws, and the object filter (carried in the URL) hides
+// exactly the other objects' rows.
+TEST(DatasetViewChromium, LayersEstimatesAndObjectFilter) {
+  const std::string chromium = FindChromium();
+  if (chromium.empty()) GTEST_SKIP() << "chromium not installed (tools/install_deps.sh installs it)";
+  const fs::path run = MakeRunFolder();
+  DatasetViewOptions o;
+  o.out_file = run / "view" / "index.html";
+  o.results_file = run / "results.csv";
+  const DatasetViewSummary s = WriteDatasetView(run / "dataset", o);
+  const BopReader reader(run / "dataset");
+  const BopScene scene = reader.LoadScene("test", 0);
+  int gts = 0, gts_obj1 = 0;
+  for (const auto& [im_id, image] : scene.images) {
+    gts += static_cast<int>(image.gts.size());
+    for (const BopGt& gt : image.gts) gts_obj1 += gt.obj_id == 1;
+  }
+  ASSERT_EQ(s.images_shown, 3);
+  EXPECT_EQ(s.instances_shown, gts);
+  EXPECT_GT(gts_obj1, 0);
+  EXPECT_EQ(s.estimates_shown, std::min(gts, 3 * o.max_estimates));
+
+  const fs::path profile = run / "chromium-profile-view";
+  const std::string flags =
+      " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking"
+      " --disable-component-update --disable-sync --user-data-dir=" + profile.string() +
+      " --virtual-time-budget=5000 ";
+  const std::string url = "file://" + fs::absolute(s.html).string() + "#obj=1";
+  const std::string dom = RunCommand(chromium + flags + "--dump-dom '" + url + "' 2>/dev/null");
+  ASSERT_NE(dom.find("</html>"), std::string::npos) << "chromium printed no DOM";
+  EXPECT_NE(dom.find("role-mark"), std::string::npos) << "the visib_fract chart drew nothing";
+  EXPECT_EQ(Count(dom, "class=\"mask\""), static_cast<std::size_t>(gts));
+  EXPECT_GE(Count(dom, "class=\"sil\""), static_cast<std::size_t>(gts) / 2);
+  EXPECT_EQ(Count(dom, "<tr class=\"inst\""), static_cast<std::size_t>(gts_obj1)) << "rows of object 1 shown";
+  EXPECT_EQ(Count(dom, "<tr class=\"inst hidden\""), static_cast<std::size_t>(gts - gts_obj1)) << "others hidden";
+  EXPECT_EQ(Count(dom, "class=\"panel est\""), 3u);
+  EXPECT_NE(dom.find("data-overflow-px=\"0\""), std::string::npos) << "the page is wider than the window";
 }
 
 }  // namespace
