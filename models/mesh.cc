@@ -1,6 +1,8 @@
 #include "models/mesh.h"
 
 #include <cmath>
+#include <cstdint>
+#include <unordered_map>
 #include <sstream>
 
 namespace testbed {
@@ -195,6 +197,39 @@ bool Mesh::IsValid(std::string* error) const {
     }
   }
   return true;
+}
+
+Mesh SubdivideMidpoint(const Mesh& mesh) {
+  Mesh out = mesh;
+  out.triangles.clear();
+  out.triangles.reserve(mesh.triangles.size() * 4);
+  out.face_material.clear();
+  if (!mesh.face_material.empty()) out.face_material.reserve(mesh.face_material.size() * 4);
+  std::unordered_map<std::uint64_t, int> midpoint;
+  midpoint.reserve(mesh.triangles.size() * 2);
+  auto mid = [&](int a, int b) {
+    const std::uint64_t key = (static_cast<std::uint64_t>(std::min(a, b)) << 32) | static_cast<std::uint32_t>(std::max(a, b));
+    auto [it, fresh] = midpoint.emplace(key, static_cast<int>(out.positions.size()));
+    if (!fresh) return it->second;
+    out.positions.push_back(0.5f * (mesh.positions[a] + mesh.positions[b]));
+    if (!mesh.normals.empty()) {
+      const Eigen::Vector3f n = mesh.normals[a] + mesh.normals[b];
+      out.normals.push_back(n.squaredNorm() > 0 ? n.normalized() : mesh.normals[a]);
+    }
+    if (!mesh.uvs.empty()) out.uvs.push_back(0.5f * (mesh.uvs[a] + mesh.uvs[b]));
+    if (!mesh.colors.empty()) out.colors.push_back(0.5f * (mesh.colors[a] + mesh.colors[b]));
+    return it->second;
+  };
+  for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
+    const Eigen::Vector3i& t = mesh.triangles[f];
+    const int ab = mid(t[0], t[1]), bc = mid(t[1], t[2]), ca = mid(t[2], t[0]);
+    out.triangles.emplace_back(t[0], ab, ca);
+    out.triangles.emplace_back(ab, t[1], bc);
+    out.triangles.emplace_back(ca, bc, t[2]);
+    out.triangles.emplace_back(ab, bc, ca);
+    if (!mesh.face_material.empty()) out.face_material.insert(out.face_material.end(), 4, mesh.face_material[f]);
+  }
+  return out;
 }
 
 }  // namespace testbed

@@ -65,4 +65,10 @@ struct Mesh {
   bool IsValid(std::string* error) const;
 };
 
+// One level of midpoint subdivision: every triangle becomes four through its edge
+// midpoints (shared between the edge's two triangles); normals, uvs and colours are
+// interpolated (normals renormalised), materials kept. The surface is the same (flat
+// subdivision), so an image of it is too: 4x the triangles, the same picture.
+Mesh SubdivideMidpoint(const Mesh& mesh);
+
 }  // namespace testbed

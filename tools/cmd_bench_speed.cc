@@ -43,6 +43,14 @@ void PrintGrowth(const nlohmann::json& g) {
                 p["count"].get<int>(), p["render_ms"].get<double>(), p["raw_ms"].get<double>(),
                 p["ratio_to_raw"].get<double>(), p["set_scene_ms"].get<double>(), p["triangles"].get<std::size_t>());
   }
+  for (const nlohmann::json& p : g["unique_triangles"]) {
+    std::printf("  %10ld unique triangles (%zu instances): %8.2f ms (raw %.2f ms, %.2fx; %.2fx the original "
+                "scene's frame), BVH build %.0f ms, %.0f MB BVH, %.0f MB resident\n",
+                p["unique_triangles"].get<long>(), p["instances"].get<std::size_t>(),
+                p["render_ms"].get<double>(), p["raw_ms"].get<double>(), p["ratio_to_raw"].get<double>(),
+                p["ratio_to_original"].get<double>(), p["set_scene_ms"].get<double>(),
+                p["bvh_bytes"].get<double>() / 1e6, p["rss_bytes"].get<double>() / 1e6);
+  }
   for (const nlohmann::json& p : g["resolution"]) {
     std::printf("  %4d x %4d: %8.2f ms (raw %.2f ms, %.2fx), %.1f ns/pixel\n", p["width"].get<int>(),
                 p["height"].get<int>(), p["render_ms"].get<double>(), p["raw_ms"].get<double>(),
@@ -76,7 +84,11 @@ int RunBenchSpeed(int argc, char** argv) {
   CostGrowthOptions g;
   app.add_flag("--growth", growth,
                "also the cost growth of one frame: instances 10 / 100 / 1000 (copies of scene 0's), "
-               "resolution VGA / 720p / 1080p");
+               "unique triangles 300k / 3M / 30M (scene 0's models midpoint-subdivided: same instances and picture), "
+               "resolution VGA / 720p / 1080p / 4K; BVH build time, BVH and resident memory at each point");
+  app.add_option("--growth-instances", g.instances, "instance counts of the cost growth")->expected(1, 20);
+  app.add_option("--growth-unique-triangles", g.unique_triangles, "unique-triangle targets of the cost growth")
+      ->expected(1, 20);
   app.add_option("--growth-preset", g.preset, "preset of the cost growth (default tabletop_basic)");
   app.add_flag("--skip-generate", skip_generate, "only the cost growth (with --growth)");
   AddThreadsFlag(app, o.threads);

@@ -1,11 +1,16 @@
 // The generation speed table (see speed_bench.h).
 #include "tools/loop/speed_bench.h"
 
+#include <unistd.h>
+
+#include <cstdio>
 #include <map>
 #include <memory>
+#include <set>
 #include <stdexcept>
 
 #include "core/random.h"
+#include "models/mesh.h"
 #include "models/model_library.h"
 #include "scenes/generators.h"
 #include "scenes/props.h"
@@ -132,6 +137,62 @@ Scene WithInstances(const Scene& base, int count, std::uint64_t seed) {
   return scene;
 }
 
+// Resident memory of this process now (/proc/self/statm), bytes; 0 where unknown.
+long ResidentBytes() {
+  long pages = 0, resident = 0;
+  if (std::FILE* f = std::fopen("/proc/self/statm", "r")) {
+    if (std::fscanf(f, "%ld %ld", &pages, &resident) != 2) resident = 0;
+    std::fclose(f);
+  }
+  return resident * ::sysconf(_SC_PAGESIZE);
+}
+
+// Distinct triangles of the models `scene` places (each model once).
+long UniqueTriangles(const Scene& scene, const ModelLibrary& lib) {
+  std::set<int> ids;
+  for (const ObjectInstance& inst : scene.instances) ids.insert(inst.obj_id);
+  long n = 0;
+  for (int id : ids) n += static_cast<long>(lib.Get(id)->mesh.triangles.size());
+  return n;
+}
+
+// `base` with every model it places replaced by a copy (ids from 100000 up) whose mesh is
+// midpoint-subdivided until the scene's distinct triangles reach `target`: the same
+// instances, the same surfaces and picture, `target` triangles for Embree. Levels go up
+// one model at a time, the model with the fewest triangles first.
+Scene WithSubdividedModels(const Scene& base, long target, ModelLibrary* lib) {
+  std::map<int, int> level;
+  for (const ObjectInstance& inst : base.instances) level[inst.obj_id] = 0;
+  auto tris = [&](int id, int l) { return static_cast<long>(lib->Get(id)->mesh.triangles.size()) << (2 * l); };
+  auto total = [&] {
+    long n = 0;
+    for (const auto& [id, l] : level) n += tris(id, l);
+    return n;
+  };
+  while (total() < target) {
+    int pick = level.begin()->first;
+    for (const auto& [id, l] : level) {
+      if (tris(id, l) < tris(pick, level[pick])) pick = id;
+    }
+    ++level[pick];
+  }
+  Scene scene = base;
+  for (const auto& [id, l] : level) {
+    const int nid = 100000 + id * 16 + l;
+    if (lib->Contains(nid)) continue;
+    Model m = *lib->Get(id);
+    for (int k = 0; k < l; ++k) m.mesh = SubdivideMidpoint(m.mesh);
+    m.id = nid;
+    m.name += "_subdivided" + std::to_string(l);
+    lib->Add(std::move(m));
+  }
+  for (ObjectInstance& inst : scene.instances) {
+    const int l = level.at(inst.obj_id);
+    inst.obj_id = 100000 + inst.obj_id * 16 + l;
+  }
+  return scene;
+}
+
 // Render (full) and RawDepth medians, and their ratio.
 nlohmann::json FramePoint(const Renderer& renderer, const CameraSpec& cam, int repeats, int threads) {
   RenderOptions ropt;
@@ -140,6 +201,29 @@ nlohmann::json FramePoint(const Renderer& renderer, const CameraSpec& cam, int r
   const double render = MedianMs(repeats, [&] { renderer.Render(cam, ropt); });
   const double raw = MedianMs(repeats, [&] { renderer.RawDepth(cam, threads); });
   return {{"render_ms", render}, {"raw_ms", raw}, {"ratio_to_raw", raw > 0 ? render / raw : 0.0}};
+}
+
+// The unique-triangle points of RunCostGrowth, with the original scene's frame first.
+nlohmann::json UniqueTrianglePoints(const CostGrowthOptions& o, const Scene& base, const CameraSpec& cam,
+                                    ModelLibrary* lib, Renderer* renderer) {
+  renderer->SetScene(base);
+  const double base_ms = FramePoint(*renderer, cam, o.repeats, o.threads)["render_ms"].get<double>();
+  nlohmann::json points = nlohmann::json::array();
+  for (long target : o.unique_triangles) {
+    const Scene scene = WithSubdividedModels(base, target, lib);
+    const double set_ms = MedianMs(1, [&] { renderer->SetScene(scene); });
+    nlohmann::json p = FramePoint(*renderer, cam, o.repeats, o.threads);
+    p["target"] = target;
+    p["unique_triangles"] = UniqueTriangles(scene, *lib);
+    p["instances"] = scene.instances.size();
+    p["set_scene_ms"] = set_ms;
+    p["bvh_bytes"] = renderer->Stats().bvh_bytes;
+    p["rss_bytes"] = ResidentBytes();
+    p["original_render_ms"] = base_ms;
+    p["ratio_to_original"] = base_ms > 0 ? p["render_ms"].get<double>() / base_ms : 0.0;
+    points.push_back(p);
+  }
+  return points;
 }
 
 }  // namespace
@@ -151,6 +235,9 @@ bool CostGrowthOptions::IsValid(std::string* error) const {
   };
   for (int n : instances) {
     if (n < 1) return fail("instances: " + std::to_string(n) + ": must be >= 1");
+  }
+  for (long n : unique_triangles) {
+    if (n < 1) return fail("unique_triangles: " + std::to_string(n) + ": must be >= 1");
   }
   for (const auto& [w, h] : resolutions) {
     if (w < 1 || h < 1) return fail("resolutions: " + std::to_string(w) + "x" + std::to_string(h) + ": must be >= 1x1");
@@ -181,8 +268,10 @@ nlohmann::json RunCostGrowth(const CostGrowthOptions& o) {
     p["set_scene_ms"] = set_ms;
     p["triangles"] = stats.triangles;
     p["bvh_bytes"] = stats.bvh_bytes;
+    p["rss_bytes"] = ResidentBytes();
     by_count.push_back(p);
   }
+  nlohmann::json by_unique = UniqueTrianglePoints(o, base, cam0, &lib, &renderer);
   renderer.SetScene(base);
   for (const auto& [w, h] : o.resolutions) {
     CameraSpec cam = cam0;
@@ -199,7 +288,10 @@ nlohmann::json RunCostGrowth(const CostGrowthOptions& o) {
     p["ns_per_pixel"] = p["render_ms"].get<double>() * 1e6 / (static_cast<double>(w) * h);
     by_resolution.push_back(p);
   }
-  return {{"preset", preset.name}, {"instances", by_count}, {"resolution", by_resolution}};
+  return {{"preset", preset.name},
+          {"instances", by_count},
+          {"unique_triangles", by_unique},
+          {"resolution", by_resolution}};
 }
 
 std::vector<SpeedCase> DefaultSpeedCases() {

@@ -57,12 +57,18 @@ nlohmann::json RunSpeedBench(const SpeedBenchOptions& options);
 // Cost growth of one frame (Renderer::Render with colour, depth and ground truth, and
 // RawDepth) on scene 0 of `preset`: its instances copied (same models, random positions
 // and yaw over the area the originals span, 1.5x wider) to each count of `instances`, at
-// the preset's resolution; and the original scene at each of `resolutions` (same field
-// of view: focal lengths scaled with the width, principal point at the centre).
+// the preset's resolution; the unique geometry grown to each of `unique_triangles` (every
+// model of scene 0 replaced by a midpoint-subdivided copy: the same instances, surfaces
+// and picture, with that many distinct triangles for Embree; the ratio is to the
+// original scene's frame); and the original scene at each of
+// `resolutions` (same field of view: focal lengths scaled with the width, principal point
+// at the centre). BVH build time (SetScene), BVH bytes and the process's resident memory
+// are recorded at every point.
 struct CostGrowthOptions {
   std::string preset = "tabletop_basic";
   std::vector<int> instances = {10, 100, 1000};
-  std::vector<std::pair<int, int>> resolutions = {{640, 480}, {1280, 720}, {1920, 1080}};
+  std::vector<long> unique_triangles = {300000, 3000000, 30000000};
+  std::vector<std::pair<int, int>> resolutions = {{640, 480}, {1280, 720}, {1920, 1080}, {3840, 2160}};
   int repeats = 5;  // renders per point (median)
   std::uint64_t seed = 1;
   int threads = 0;
@@ -70,8 +76,10 @@ struct CostGrowthOptions {
 };
 
 // {"preset", "instances": [{"count", "render_ms", "raw_ms", "ratio_to_raw",
-//   "set_scene_ms", "triangles", "bvh_bytes"}], "resolution": [{"width", "height",
-//   "render_ms", "raw_ms", "ratio_to_raw", "ns_per_pixel"}]} (medians).
+//   "set_scene_ms", "triangles", "bvh_bytes", "rss_bytes"}], "unique_triangles": [{"target",
+//   "unique_triangles", "instances", "render_ms", "raw_ms", "ratio_to_raw", "set_scene_ms",
+//   "bvh_bytes", "rss_bytes", "original_render_ms", "ratio_to_original"}], "resolution": [{"width", "height", "render_ms", "raw_ms",
+//   "ratio_to_raw", "ns_per_pixel"}]} (medians).
 nlohmann::json RunCostGrowth(const CostGrowthOptions& options);
 
 }  // namespace testbed
