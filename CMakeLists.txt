@@ -76,3 +76,19 @@ if(TESTBED_BUILD_TESTS)
   include(GoogleTest)
   add_subdirectory(tests)
 endif()
+
+# The Python module (python/README.md): only where pybind11 and the Python 3 headers are.
+# Debian's interpreter first: python3-numpy / python3-torch are installed for it.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
+if(Python3_FOUND)
+  find_package(pybind11 CONFIG QUIET)
+endif()
+if(Python3_FOUND AND pybind11_FOUND)
+  add_subdirectory(python)
+else()
+  message(STATUS "python: pybind11 or the Python 3 headers not found: the Python module is skipped "
+                 "(Debian: pybind11-dev python3-dev)")
+endif()

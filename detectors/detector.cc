@@ -1,6 +1,11 @@
 #include "detectors/detector.h"
+#include "detectors/plugin.h"
+
+#include <dlfcn.h>
 
 #include <algorithm>
+#include <mutex>
+#include <deque>
 #include <functional>
 #include <tuple>
 #include <stdexcept>
@@ -145,20 +150,64 @@ const std::vector<Entry>& Registry() {
   return entries;
 }
 
-const Entry& Find(const std::string& name) {
-  std::string list;
+// Detectors registered at run time (plug-ins), in registration order. Entries are never
+// removed, so references into the deque stay valid.
+struct PluginEntries {
+  std::mutex mutex;
+  std::deque<Entry> entries;
+};
+PluginEntries& Plugins() {
+  static PluginEntries plugins;
+  return plugins;
+}
+
+const Entry* FindOrNull(const std::string& name) {
   for (const Entry& e : Registry()) {
-    if (e.info.name == name) return e;
-    list += (list.empty() ? "" : ", ") + e.info.name;
+    if (e.info.name == name) return &e;
   }
+  PluginEntries& p = Plugins();
+  std::lock_guard<std::mutex> lock(p.mutex);
+  for (const Entry& e : p.entries) {
+    if (e.info.name == name) return &e;
+  }
+  return nullptr;
+}
+
+const Entry& Find(const std::string& name) {
+  if (const Entry* e = FindOrNull(name)) return *e;
+  std::string list;
+  for (const DetectorInfo& info : RegisteredDetectors()) list += (list.empty() ? "" : ", ") + info.name;
   throw std::invalid_argument("unknown detector '" + name + "' (available: " + list + ")");
 }
 
 }  // namespace
 
+bool RegisterDetector(DetectorInfo info, DetectorFactory make) {
+  if (info.kind != DetectorInfo::Kind::kPipeline || !make)
+    throw std::invalid_argument("RegisterDetector '" + info.name + "': only pipelines with a factory");
+  if (FindOrNull(info.name)) throw std::invalid_argument("RegisterDetector: detector '" + info.name + "' exists");
+  PluginEntries& p = Plugins();
+  std::lock_guard<std::mutex> lock(p.mutex);
+  p.entries.push_back({std::move(info), std::move(make), nullptr});
+  return true;
+}
+
+void LoadDetectorPlugin(const std::string& path) {
+  if (!dlopen(path.c_str(), RTLD_NOW | RTLD_GLOBAL)) {
+    const char* why = dlerror();
+    throw std::invalid_argument("--plugin " + path + ": " + (why ? why : "cannot load"));
+  }
+}
+
 std::vector<DetectorInfo> RegisteredDetectors() {
   std::vector<DetectorInfo> out;
   for (const Entry& e : Registry()) out.push_back(e.info);
+  {
+    PluginEntries& p = Plugins();
+    std::lock_guard<std::mutex> lock(p.mutex);
+    for (const Entry& e : p.entries) out.push_back(e.info);
+  }
+  std::sort(out.begin(), out.end(), [](const DetectorInfo& a, const DetectorInfo& b) { return a.name < b.name; });
   return out;
 }
 

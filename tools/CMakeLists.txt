@@ -18,6 +18,8 @@ add_executable(testbed
   cmd_optimize.cc
 )
 target_include_directories(testbed PRIVATE ${CMAKE_SOURCE_DIR})
+# Detector plug-ins (detectors/plugin.h) resolve testbed's symbols from this executable.
+set_target_properties(testbed PROPERTIES ENABLE_EXPORTS ON)
 target_link_libraries(testbed PRIVATE testbed_loop testbed_eval testbed_detectors testbed_sim testbed_scenes testbed_models
   CLI11::CLI11 nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs)
 

@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "detectors/detector.h"
+#include "detectors/plugin.h"
 #include "eval/bop_scoring.h"
 #include "eval/experiment_db.h"
 #include "eval/measures.h"
@@ -38,6 +39,7 @@ int RunBench(int argc, char** argv) {
   int scenes = 1, threads = 0;
   std::uint64_t seed = 0;
   bool no_report = false, no_vsd = false;
+  std::vector<std::string> plugins;
   app.add_option("--preset", preset_name, "preset name (assets/scenes/NAME.json) or JSON file")->required();
   app.add_option("--detector", detector_name, "detector name (testbed detect --help lists them)")->required();
   app.add_option("--scenes", scenes, "number of scenes")->check(CLI::Range(1, 100000000));
@@ -53,8 +55,11 @@ int RunBench(int argc, char** argv) {
   app.add_option("--db", db_file, "experiment database (default DIR/../experiments.sqlite)");
   app.add_flag("--no-report", no_report, "skip the HTML report");
   app.add_flag("--no-vsd", no_vsd, "skip VSD in the scores");
+  app.add_option("--plugin", plugins,
+                 "shared library registering out-of-tree detectors (python/README.md); repeatable");
   AddThreadsFlag(app, threads);
   if (int rc = ParseFlags(app, argc, argv); rc >= 0) return rc;
+  for (const std::string& plugin : plugins) LoadDetectorPlugin(plugin);
 
   // Validate everything before any work.
   const DetectorInfo& info = FindDetector(detector_name);

@@ -1,9 +1,12 @@
 // testbed: the one command-line entry point. `testbed <command> --help` for each command.
+#include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <string>
 
+#include "detectors/plugin.h"
 #include "tools/commands.h"
 
 namespace {
@@ -30,6 +33,18 @@ const Command kCommands[] = {
     {"optimize", testbed::RunOptimize, "parameter optimisation on a fixed validation set (studies, workers)"},
 };
 
+// TESTBED_PLUGINS=a.so:b.so: detector plug-ins for every command (bench also has --plugin).
+void LoadEnvPlugins() {
+  const char* env = std::getenv("TESTBED_PLUGINS");
+  if (!env) return;
+  std::string list = env;
+  for (std::size_t start = 0; start <= list.size();) {
+    const std::size_t end = std::min(list.find(':', start), list.size());
+    if (end > start) testbed::LoadDetectorPlugin(list.substr(start, end - start));
+    start = end + 1;
+  }
+}
+
 void PrintUsage() {
   std::printf(
       "testbed: simulation-backed synthetic testbed for 3D object detection\n\n"
@@ -49,6 +64,7 @@ int main(int argc, char** argv) {
   for (const Command& c : kCommands) {
     if (std::strcmp(argv[1], c.name) != 0) continue;
     try {
+      LoadEnvPlugins();
       return c.run(argc - 1, argv + 1);
     } catch (const std::exception& e) {
       std::string msg = e.what();

@@ -9,12 +9,15 @@
 #include "tools/loop/timing.h"
 
 namespace testbed {
-namespace {
+
+std::uint64_t SensorNoiseSeed(std::uint64_t scene_seed) { return HashKey({scene_seed, 0x5E45ull}); }
 
 // Pass 1: the layout, the renderer left on it.
-CapturedScene GenerateLayout(const ScenePreset& preset, const ModelLibrary& library, Renderer& renderer,
-                             std::uint64_t scene_seed, const SceneCaptureOptions& options,
-                             SceneCaptureTiming& timing, std::vector<std::string>* warnings) {
+CapturedScene GenerateSceneLayout(const ScenePreset& preset, const ModelLibrary& library, Renderer& renderer,
+                                  std::uint64_t scene_seed, const SceneCaptureOptions& options,
+                                  SceneCaptureTiming* timing_or_null, std::vector<std::string>* warnings) {
+  SceneCaptureTiming own_timing;
+  SceneCaptureTiming& timing = timing_or_null ? *timing_or_null : own_timing;
   const double t0 = NowMs();
   CapturedScene out;
   GenerateTiming gtiming;
@@ -37,6 +40,8 @@ CapturedScene GenerateLayout(const ScenePreset& preset, const ModelLibrary& libr
   timing.physics_ms += gtiming.physics_s * 1000;
   return out;
 }
+
+namespace {
 
 // Pass 2: every camera rendered, sensed, measured and written to its slot.
 void CaptureFrames(const CapturedScene& captured, Renderer& renderer, std::uint64_t scene_seed,
@@ -64,7 +69,7 @@ void CaptureFrames(const CapturedScene& captured, Renderer& renderer, std::uint6
     const Scene& seen = moving ? frame_scene : scene;
     const double t0 = NowMs();
     const SensorSimulator simulator(renderer, options.sensor_model(scene.cameras[k].sensor));
-    const SensorFrame sframe = simulator.Capture(scene.cameras[k], ropt, HashKey({scene_seed, 0x5E45ull}), im_id);
+    const SensorFrame sframe = simulator.Capture(scene.cameras[k], ropt, SensorNoiseSeed(scene_seed), im_id);
     double t1 = NowMs();
     const double capture_ms = t1 - t0;
     if (k == 0 && options.timing_probe) {
@@ -119,7 +124,7 @@ CapturedScene GenerateAndCaptureScene(const ScenePreset& preset, const ModelLibr
   if (!options.sensor_model) throw std::invalid_argument("SceneCaptureOptions.sensor_model: required");
   SceneCaptureTiming own_timing;
   SceneCaptureTiming& t = timing ? *timing : own_timing;
-  CapturedScene captured = GenerateLayout(preset, library, renderer, scene_seed, options, t, warnings);
+  CapturedScene captured = GenerateSceneLayout(preset, library, renderer, scene_seed, options, &t, warnings);
   std::vector<SceneWriter> writers;
   for (const std::string& split : options.splits) writers.push_back(writer.BeginScene(split, scene_id));
   std::vector<std::vector<FrameStats>> frame_stats(writers.size());

@@ -80,6 +80,16 @@ struct CapturedScene {
   std::vector<std::filesystem::path> final_dirs;  // one scene folder per slot
 };
 
+// Pass 1 alone (the Python module's scenes and frames, python/): the layout of scene
+// `scene_seed`, the renderer left on it (a moving scene: on its time step 0). `timing` may
+// be null.
+CapturedScene GenerateSceneLayout(const ScenePreset& preset, const ModelLibrary& library, Renderer& renderer,
+                                  std::uint64_t scene_seed, const SceneCaptureOptions& options,
+                                  SceneCaptureTiming* timing, std::vector<std::string>* warnings);
+// The seed of a scene's sensor noise (pass 2: camera k is captured with this seed and frame
+// index k / slots).
+std::uint64_t SensorNoiseSeed(std::uint64_t scene_seed);
+
 // Runs the three passes above for scene `scene_id` of `preset`. `library` holds every model
 // the preset's scenes use (targets, distractors, props) and `renderer` was built over it.
 // Throws what the generator, renderer, sensor models and writer throw.
