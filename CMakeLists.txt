@@ -69,12 +69,18 @@ add_subdirectory(sim)
 add_subdirectory(detectors)
 add_subdirectory(eval)
 add_subdirectory(tools)
+include(cmake/install.cmake)  # cmake --install: libraries, headers, testbed, assets, testbedConfig.cmake
 
 if(TESTBED_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
   add_subdirectory(tests)
+  # The CMake package: install, build an out-of-tree detector plug-in, run it (tests/package/).
+  add_test(NAME package.out_of_tree_detector
+           COMMAND ${CMAKE_SOURCE_DIR}/tests/package/package_test.sh ${CMAKE_COMMAND} ${CMAKE_BINARY_DIR}
+                   ${CMAKE_SOURCE_DIR})
+  set_tests_properties(package.out_of_tree_detector PROPERTIES TIMEOUT 120)
 endif()
 
 # The Python module (python/README.md): only where pybind11 and the Python 3 headers are.

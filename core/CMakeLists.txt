@@ -7,7 +7,7 @@ add_library(testbed_core
   parallel.cc
   sha1.cc
 )
-target_include_directories(testbed_core PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(testbed_core PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}> $<INSTALL_INTERFACE:include/testbed>)
 target_link_libraries(testbed_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE TBB::tbb OpenSSL::Crypto)

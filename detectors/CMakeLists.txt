@@ -20,7 +20,7 @@ foreach(pipeline edgelets vfh fast3d rococo local_shape tod workspace ppf linemo
 endforeach()
 target_include_directories(testbed_detectors SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(testbed_detectors PRIVATE ${PCL_DEFINITIONS})
-target_include_directories(testbed_detectors PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(testbed_detectors PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}> $<INSTALL_INTERFACE:include/testbed>)
 target_link_libraries(testbed_detectors
   PUBLIC testbed_sim testbed_scenes testbed_models
   PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_features2d

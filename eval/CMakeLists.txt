@@ -16,7 +16,7 @@ add_library(testbed_eval
   report_experiment.cc
   sweep.cc
 )
-target_include_directories(testbed_eval PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(testbed_eval PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}> $<INSTALL_INTERFACE:include/testbed>)
 target_link_libraries(testbed_eval
   PUBLIC testbed_sim testbed_models testbed_core
   PRIVATE nlohmann_json::nlohmann_json opencv_core TBB::tbb

@@ -17,7 +17,7 @@ add_library(testbed_models
   sharework_items.cc
   shape_catalogue.cc
 )
-target_include_directories(testbed_models PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(testbed_models PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}> $<INSTALL_INTERFACE:include/testbed>)
 # tiny_gltf.h includes <stb_image.h>, which Debian installs under /usr/include/stb.
 find_path(STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb)
 if(STB_INCLUDE_DIR)

@@ -19,8 +19,8 @@ endforeach()
 
 set(TESTBED_PYTHON_INSTALL_DIR lib/python3/dist-packages CACHE STRING
     "where `cmake --install` puts the testbed Python package (relative to the prefix)")
-install(TARGETS testbed_python LIBRARY DESTINATION ${TESTBED_PYTHON_INSTALL_DIR}/testbed)
-install(FILES ${TESTBED_PY_FILES} DESTINATION ${TESTBED_PYTHON_INSTALL_DIR}/testbed)
+install(TARGETS testbed_python LIBRARY DESTINATION ${TESTBED_PYTHON_INSTALL_DIR}/testbed COMPONENT python)
+install(FILES ${TESTBED_PY_FILES} DESTINATION ${TESTBED_PYTHON_INSTALL_DIR}/testbed COMPONENT python)
 
 # Tests: pytest (Debian's python3-pytest) under ctest, with the build tree on PYTHONPATH.
 if(TESTBED_BUILD_TESTS)

@@ -12,7 +12,7 @@ add_library(testbed_scenes
   props.cc
   places.cc
 )
-target_include_directories(testbed_scenes PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(testbed_scenes PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}> $<INSTALL_INTERFACE:include/testbed>)
 target_include_directories(testbed_scenes SYSTEM PRIVATE ${BULLET_INCLUDE_DIRS})
 target_link_libraries(testbed_scenes
   PUBLIC testbed_models Eigen3::Eigen

@@ -19,7 +19,7 @@ add_library(testbed_sim
   sensor_tof.cc          # time-of-flight depth model
   sensor_stereo.cc       # cheap stereo depth model (faithful: stereo_matching.cc)
 )
-target_include_directories(testbed_sim PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(testbed_sim PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}> $<INSTALL_INTERFACE:include/testbed>)
 # libdeflate: whole-buffer DEFLATE for the PNG encoder (png_encode.cc).
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 target_link_libraries(testbed_sim

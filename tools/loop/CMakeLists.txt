@@ -19,7 +19,7 @@ add_library(testbed_loop STATIC
   render_scene.cc       # one scene file rendered from every camera
   previews.cc           # preview PNGs (false-colour depth, instance ids)
 )
-target_include_directories(testbed_loop PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(testbed_loop PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}> $<INSTALL_INTERFACE:include/testbed>)
 set_source_files_properties(run_identity.cc PROPERTIES COMPILE_DEFINITIONS
                             TESTBED_VERSION="${PROJECT_VERSION}")
 target_link_libraries(testbed_loop

@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# The CMake package end to end (ctest package.out_of_tree_detector; python/README.md):
+# install this build into a temporary prefix, configure and build tests/package/plugin (a
+# detector in "its own repository") against it with find_package(testbed), run it through
+# the installed `testbed bench --plugin`, and check that its scores appear.
+# Usage: package_test.sh CMAKE BUILD_DIR SOURCE_DIR
+set -euo pipefail
+cmake_bin=$1 build=$2 src=$3
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+SECONDS=0
+"$cmake_bin" --install "$build" --prefix "$tmp/prefix" --component Unspecified >/dev/null
+"$cmake_bin" -S "$src/tests/package/plugin" -B "$tmp/build" -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_PREFIX_PATH="$tmp/prefix" >/dev/null
+"$cmake_bin" --build "$tmp/build" >/dev/null
+plugin="$tmp/build/libtiny_detector.so"
+test -f "$plugin"
+echo "install + configure + build: ${SECONDS} s"
+
+# Without the plug-in the name is unknown; with it, bench runs it and scores it.
+unset TESTBED_ASSETS TESTBED_PLUGINS
+echo '{"min_height_m": 0.005}' >"$tmp/params.json"
+if "$tmp/prefix/bin/testbed" bench --detector tiny-centroid --preset tiny_test --out "$tmp/runs/none" \
+     2>"$tmp/err.txt"; then
+  echo "FAIL: bench without --plugin accepted tiny-centroid"; exit 1
+fi
+grep -q "unknown detector 'tiny-centroid'" "$tmp/err.txt" || { cat "$tmp/err.txt"; exit 1; }
+"$tmp/prefix/bin/testbed" bench --plugin "$plugin" --detector tiny-centroid --params "$tmp/params.json" \
+  --preset tiny_test --scenes 2 --seed 1001 --out "$tmp/runs/run" --no-report --no-vsd >"$tmp/out.txt"
+cat "$tmp/out.txt"
+python3 - "$tmp/runs/run" <<'PY'
+import json, sys
+run = sys.argv[1]
+scores = json.load(open(f"{run}/SCORES.json"))
+bench = json.load(open(f"{run}/bench.json"))
+assert bench["detector"] == "tiny-centroid", bench["detector"]
+assert scores["images"] == 2, scores["images"]
+assert scores["counts"]["estimates"] > 0, scores["counts"]
+for key in ("recall", "precision", "bop19_average_recall"):
+    assert key in scores, key
+lines = open(f"{run}/results.csv").read().split("\n")
+assert lines[0] == "scene_id,im_id,obj_id,score,R,t,time" and len(lines) > 2
+print("package test: tiny-centroid scored", scores["counts"]["estimates"], "estimates on", scores["images"], "images")
+PY
+# A program linking the installed static libraries.
+"$tmp/build/tiny_render" tiny_test
+# TESTBED_PLUGINS loads it for every command.
+TESTBED_PLUGINS="$plugin" "$tmp/prefix/bin/testbed" detect --help >/dev/null
+echo "package test: ok in ${SECONDS} s"
