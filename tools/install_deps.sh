@@ -16,6 +16,8 @@ PKGS=(
   libbullet-dev                       # physics settling (scenes)
   libpcl-dev libssl-dev               # point clouds (detectors/tod learning), SHA-1 cache keys
   libgtest-dev libgmock-dev libbenchmark-dev
+  pybind11-dev python3-dev python3-numpy python3-pytest  # the Python module (python/), 16 s
+  python3-torch                       # on-the-fly PyTorch data (python/testbed/torch_data.py), 46 s
 )
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; fi
