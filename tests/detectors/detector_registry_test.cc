@@ -9,6 +9,7 @@
 #include "detectors/capture.h"
 #include "detectors/detector.h"
 #include "detectors/external.h"
+#include "detectors/plugin.h"
 #include "detectors/training_renderer.h"
 #include "models/model_library.h"
 
@@ -157,6 +158,50 @@ TEST(TrainingRenderer, ViewsSeeTheModelAtTheirPose) {
     EXPECT_EQ(cv::countNonZero(v.image.depth > 0), cv::countNonZero(v.mask));
   }
   EXPECT_EQ(tr.Turntable(id, 3, 30, 0.5).size(), 3u);
+}
+
+// Out-of-tree detectors (detectors/plugin.h): registered at run time, listed in order,
+// made like any pipeline; names are unique; only pipelines; a plug-in that does not load
+// is a one-line error naming --plugin.
+class PluginProbe : public Detector {
+ public:
+  explicit PluginProbe(DetectorParams p) : params_(std::move(p)) {}
+  std::string Name() const override { return "aaa-plugin-probe"; }
+  std::string Description() const override { return "test"; }
+  const DetectorParams& Params() const override { return params_; }
+  void Train(const ModelLibrary&, const TrainingRenderer&) override {}
+  Detections Detect(const Capture&) const override { return {}; }
+
+ private:
+  DetectorParams params_;
+};
+
+TEST(DetectorRegistry, RegistersPluginsAtRunTime) {
+  const auto make = [](DetectorParams p) { return std::make_unique<PluginProbe>(std::move(p)); };
+  const DetectorInfo info{"aaa-plugin-probe", "test", DetectorInfo::Kind::kPipeline,
+                          {ParamSpec::Number("k", 2, "a knob", 0, 10)}};
+  EXPECT_THROW(FindDetector("aaa-plugin-probe"), std::invalid_argument);
+  EXPECT_TRUE(RegisterDetector(info, make));
+  const std::vector<DetectorInfo> all = RegisteredDetectors();
+  ASSERT_FALSE(all.empty());
+  EXPECT_EQ(all.front().name, "aaa-plugin-probe");  // sorted with the built-in ones
+  for (std::size_t i = 1; i < all.size(); ++i) EXPECT_LT(all[i - 1].name, all[i].name);
+  EXPECT_EQ(MakeDetector("aaa-plugin-probe", R"({"k": 3})")->Params().Number("k"), 3);
+  EXPECT_NE(ErrorOf("aaa-plugin-probe", R"({"k": 11})").find("k"), std::string::npos);
+  EXPECT_THROW(RegisterDetector(info, make), std::invalid_argument);  // taken
+  DetectorInfo builtin = info;
+  builtin.name = "null";
+  EXPECT_THROW(RegisterDetector(builtin, make), std::invalid_argument);
+  DetectorInfo reference = info;
+  reference.name = "aaa-plugin-reference";
+  reference.kind = DetectorInfo::Kind::kReference;
+  EXPECT_THROW(RegisterDetector(reference, make), std::invalid_argument);
+  try {
+    LoadDetectorPlugin("/no/such/libplugin.so");
+    ADD_FAILURE() << "loaded a missing plug-in";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("--plugin /no/such/libplugin.so: ", 0), 0u) << e.what();
+  }
 }
 
 }  // namespace
