@@ -76,11 +76,6 @@ if(TESTBED_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
   add_subdirectory(tests)
-  # The CMake package: install, build an out-of-tree detector plug-in, run it (tests/package/).
-  add_test(NAME package.out_of_tree_detector
-           COMMAND ${CMAKE_SOURCE_DIR}/tests/package/package_test.sh ${CMAKE_COMMAND} ${CMAKE_BINARY_DIR}
-                   ${CMAKE_SOURCE_DIR})
-  set_tests_properties(package.out_of_tree_detector PROPERTIES TIMEOUT 120)
 endif()
 
 # The Python module (python/README.md): only where pybind11 and the Python 3 headers are.
@@ -97,4 +92,15 @@ if(Python3_FOUND AND pybind11_FOUND)
 else()
   message(STATUS "python: pybind11 or the Python 3 headers not found: the Python module is skipped "
                  "(Debian: pybind11-dev python3-dev)")
+endif()
+
+if(TESTBED_BUILD_TESTS)
+  # The CMake package: install, build an out-of-tree detector plug-in, run it (tests/package/).
+  if(NOT Python3_EXECUTABLE)
+    set(Python3_EXECUTABLE python3)
+  endif()
+  add_test(NAME package.out_of_tree_detector
+           COMMAND ${CMAKE_SOURCE_DIR}/tests/package/package_test.sh ${CMAKE_COMMAND} ${CMAKE_BINARY_DIR}
+                   ${CMAKE_SOURCE_DIR} ${Python3_EXECUTABLE})
+  set_tests_properties(package.out_of_tree_detector PROPERTIES TIMEOUT 120)
 endif()

@@ -37,5 +37,9 @@ if(TESTBED_BUILD_TESTS)
                        ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
                        ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_${t}.py)
     endforeach()
+    # The training-loop example stays runnable (2 steps in the main process).
+    add_test(NAME python.train_loop_example
+             COMMAND ${CMAKE_COMMAND} -E env ${py_env} ${Python3_EXECUTABLE}
+                     ${CMAKE_CURRENT_SOURCE_DIR}/examples/train_loop.py --steps 2 --batch 2 --workers 0)
   endif()
 endif()

@@ -3,9 +3,9 @@
 # install this build into a temporary prefix, configure and build tests/package/plugin (a
 # detector in "its own repository") against it with find_package(testbed), run it through
 # the installed `testbed bench --plugin`, and check that its scores appear.
-# Usage: package_test.sh CMAKE BUILD_DIR SOURCE_DIR
+# Usage: package_test.sh CMAKE BUILD_DIR SOURCE_DIR [PYTHON3]
 set -euo pipefail
-cmake_bin=$1 build=$2 src=$3
+cmake_bin=$1 build=$2 src=$3 python=${4:-python3}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 SECONDS=0
@@ -28,7 +28,7 @@ grep -q "unknown detector 'tiny-centroid'" "$tmp/err.txt" || { cat "$tmp/err.txt
 "$tmp/prefix/bin/testbed" bench --plugin "$plugin" --detector tiny-centroid --params "$tmp/params.json" \
   --preset tiny_test --scenes 2 --seed 1001 --out "$tmp/runs/run" --no-report --no-vsd >"$tmp/out.txt"
 cat "$tmp/out.txt"
-python3 - "$tmp/runs/run" <<'PY'
+"$python" - "$tmp/runs/run" <<'PY'
 import json, sys
 run = sys.argv[1]
 scores = json.load(open(f"{run}/SCORES.json"))
@@ -44,6 +44,12 @@ print("package test: tiny-centroid scored", scores["counts"]["estimates"], "esti
 PY
 # A program linking the installed static libraries.
 "$tmp/build/tiny_render" tiny_test
+# The Python package, when this build has it.
+if ls "$build"/python/testbed/_testbed*.so >/dev/null 2>&1; then
+  "$cmake_bin" --install "$build" --prefix "$tmp/prefix" --component python >/dev/null
+  PYTHONPATH="$tmp/prefix/lib/python3/dist-packages" "$python" -c \
+    "import testbed, sys; assert testbed.__file__.startswith(sys.argv[1]); print('installed python module:', len(testbed.models()), 'models')" "$tmp/prefix"
+fi
 # TESTBED_PLUGINS loads it for every command.
 TESTBED_PLUGINS="$plugin" "$tmp/prefix/bin/testbed" detect --help >/dev/null
 echo "package test: ok in ${SECONDS} s"
