@@ -60,6 +60,24 @@ def test_generator_frames_equal_generate_images(generated):
             np.testing.assert_array_equal(f["masks_visib"][k], reader.mask_visib(bop, 0, g["gt_id"]))
 
 
+def test_rig_with_occlusion_targeting_equals_generate(tmp_path):
+    """kinect_rig_example: occlusion targeting (visib_fract) and two rig sensors, split per sensor."""
+    out = tmp_path / "rig"
+    r = run_cli("generate", "--preset", "kinect_rig_example", "--scenes", "1", "--seed", "3", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    gen = testbed.Generator("kinect_rig_example", seed=3)
+    frames = gen.frames(0)
+    assert [(f["split"], f["im_id"]) for f in frames] == [
+        ("test_depth", 0), ("test_rgb", 0), ("test_depth", 1), ("test_rgb", 1)]
+    reader = testbed.BopReader(out)
+    for split in ("test_depth", "test_rgb"):
+        assert gen.scene(0).to_json().strip() == (out / split / "000000" / "scene.json").read_text().strip()
+        bop = reader.load_scene(split, 0)
+        for f in (f for f in frames if f["split"] == split):
+            assert np.max(np.abs(f["depth"] - reader.depth(bop, f["im_id"]))) <= 0.5e-4 + 1e-6
+            np.testing.assert_array_equal(f["rgb"], reader.rgb(bop, f["im_id"]))
+
+
 def test_render_returns_every_layer_without_copies():
     gen = testbed.Generator("tiny_test", seed=3)
     scene = gen.scene(0)
