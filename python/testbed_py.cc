@@ -32,6 +32,7 @@
 #include "sim/bop_dataset.h"
 #include "sim/renderer.h"
 #include "sim/sensor.h"
+#include "tools/loop/generate.h"
 #include "tools/loop/scene_capture.h"
 
 namespace py = pybind11;
@@ -242,11 +243,10 @@ class PyGenerator {
  public:
   PyGenerator(const std::string& preset, std::uint64_t seed, const std::string& sensor, int threads)
       : preset_(FindPreset(preset)), seed_(seed), sensor_(sensor), threads_(threads), renderer_(preset) {
-    if (!preset_.camera.rig_sensors.empty() && !sensor.empty())
-      throw std::invalid_argument("--sensor: preset " + preset_.name +
-                                  " has a multi-sensor rig (camera.rig_sensors); each rig sensor names its own "
-                                  "sensor model");
-    if (!sensor.empty()) renderer_.SensorModel(sensor);  // fails now on a bad sensor
+    GenerateOptions o;  // generate's own check of the sensor, with its messages
+    o.preset = preset_;
+    o.sensor = sensor;
+    if (std::string error; !o.IsValid(&error)) throw std::invalid_argument(error);
   }
   Scene MakeScene(int index) {
     py::gil_scoped_release release;
@@ -387,10 +387,17 @@ const SensorFrame& FrameOf(const py::object& frame_or_dict) {
 
 // ------------------------------------------------------------------ errors
 
+// "PATH: cannot open file: no such file", "PATH: not a BOP dataset folder (no such
+// directory)", "PATH: cannot open for reading" (PATH absent), ...
 bool NamesMissingFile(const std::string& what) {
   std::string lower = what;
   std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
-  return lower.find("no such file") != std::string::npos;
+  if (lower.find("no such file") != std::string::npos || lower.find("no such directory") != std::string::npos)
+    return true;
+  const std::size_t colon = what.find(": ");
+  std::error_code ec;
+  return colon != std::string::npos && colon > 0 && lower.find("cannot open") != std::string::npos &&
+         !std::filesystem::exists(what.substr(0, colon), ec);
 }
 
 void TranslateExceptions(std::exception_ptr p) {

@@ -148,6 +148,14 @@ def test_errors_are_python_exceptions_with_the_cli_message(tmp_path):
     with pytest.raises(FileNotFoundError) as e:
         testbed.Scene.load(tmp_path / "missing.json")
     assert str(e.value) == f"{tmp_path / 'missing.json'}: cannot open file: no such file"
+    r = run_cli("generate", "--preset", "tiny_test", "--sensor", "no_such_sensor", "--out", str(tmp_path / "y"))
+    with pytest.raises(ValueError) as e:
+        testbed.Generator("tiny_test", sensor="no_such_sensor")
+    assert str(e.value) == r.stderr.strip().split("error: ", 1)[1]
+    with pytest.raises(FileNotFoundError, match="no such directory"):
+        testbed.BopReader(tmp_path / "no_dataset")
+    with pytest.raises(FileNotFoundError, match="cannot open"):
+        testbed.score(tmp_path, tmp_path / "missing.csv")
     with pytest.raises(ValueError, match="unknown model id 99999"):
         testbed.model_info(99999)
     with pytest.raises(RuntimeError, match="^mine.json: /instances: required key missing$"):
