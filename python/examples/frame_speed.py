@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """A 640 x 480 RGB-D frame with every ground-truth layer (ids, masks, normals, object
 coordinates, invalid-depth reasons, poses, visib_fract) into numpy, against the same
-Capture timed inside C++ (Renderer.time_capture_ms); median of 5 each, per sensor model.
+Capture timed inside C++ (Renderer.time_capture_ms), interleaved; median of 5 each, per sensor model.
 
     PYTHONPATH=build/python python3 python/examples/frame_speed.py --seed 1001
 """
@@ -25,12 +25,12 @@ def main():
     cam = scene.cameras[0]
     for sensor in a.sensors.split(","):
         r.capture(cam, sensor=sensor)  # warm up (BVHs, sensor model)
-        py_ms = []
-        for _ in range(a.repeat):
+        py_ms, cpp_ms = [], []
+        for _ in range(a.repeat):  # interleaved, so a change of the machine's load hits both
             t0 = time.perf_counter()
             f = r.capture(cam, sensor=sensor)
             py_ms.append((time.perf_counter() - t0) * 1000)
-        cpp_ms = r.time_capture_ms(cam, sensor=sensor, repeat=a.repeat)
+            cpp_ms += r.time_capture_ms(cam, sensor=sensor, repeat=1)
         h, w = f["depth"].shape
         print(f"{sensor:18s} {w}x{h}: python {statistics.median(py_ms):7.1f} ms, C++ {statistics.median(cpp_ms):7.1f} ms, "
               f"ratio {statistics.median(py_ms) / statistics.median(cpp_ms):.3f}")

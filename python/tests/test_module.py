@@ -204,13 +204,13 @@ def test_python_frame_costs_at_most_a_little_more_than_cpp():
     cam = scene.cameras[0]
     assert (cam.width, cam.height) == (640, 480)
     r.capture(cam)  # warm up
-    py_ms = []
-    for _ in range(5):
+    py_ms, cpp_ms = [], []
+    for _ in range(5):  # interleaved: a change of the machine's load hits both
         t0 = time.perf_counter()
         f = r.capture(cam)
         py_ms.append((time.perf_counter() - t0) * 1000)
         assert f["rgb"].shape == (480, 640, 3)
-    cpp_ms = r.time_capture_ms(cam, repeat=5)
+        cpp_ms += r.time_capture_ms(cam, repeat=1)
     ratio = float(np.median(py_ms) / np.median(cpp_ms))
     print(f"python {np.median(py_ms):.1f} ms, C++ {np.median(cpp_ms):.1f} ms, ratio {ratio:.3f}")
     assert ratio < 1.5
