@@ -29,7 +29,7 @@ if(TESTBED_BUILD_TESTS)
   if(TESTBED_PYTEST_MISSING)
     message(STATUS "python: pytest or numpy missing for ${Python3_EXECUTABLE}: Python tests skipped")
   else()
-    set(py_env PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR} TESTBED_BIN=$<TARGET_FILE:testbed>
+    set(py_env PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR} PYTHONDONTWRITEBYTECODE=1 TESTBED_BIN=$<TARGET_FILE:testbed>
                TESTBED_SOURCE_DIR=${CMAKE_SOURCE_DIR})
     foreach(t module torch_data)
       add_test(NAME python.${t}

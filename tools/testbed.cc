@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <stdexcept>
 #include <string>
 
 #include "detectors/plugin.h"
@@ -40,7 +41,13 @@ void LoadEnvPlugins() {
   std::string list = env;
   for (std::size_t start = 0; start <= list.size();) {
     const std::size_t end = std::min(list.find(':', start), list.size());
-    if (end > start) testbed::LoadDetectorPlugin(list.substr(start, end - start));
+    if (end > start) {
+      try {
+        testbed::LoadDetectorPlugin(list.substr(start, end - start));
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(std::string("TESTBED_PLUGINS: ") + e.what());
+      }
+    }
     start = end + 1;
   }
 }

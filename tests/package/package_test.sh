@@ -12,7 +12,7 @@ SECONDS=0
 "$cmake_bin" --install "$build" --prefix "$tmp/prefix" --component Unspecified >/dev/null
 "$cmake_bin" -S "$src/tests/package/plugin" -B "$tmp/build" -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_PREFIX_PATH="$tmp/prefix" >/dev/null
-"$cmake_bin" --build "$tmp/build" >/dev/null
+"$cmake_bin" --build "$tmp/build" --parallel 2 >/dev/null
 plugin="$tmp/build/libtiny_detector.so"
 test -f "$plugin"
 echo "install + configure + build: ${SECONDS} s"
@@ -52,4 +52,8 @@ if ls "$build"/python/testbed/_testbed*.so >/dev/null 2>&1; then
 fi
 # TESTBED_PLUGINS loads it for every command.
 TESTBED_PLUGINS="$plugin" "$tmp/prefix/bin/testbed" detect --help >/dev/null
+if TESTBED_PLUGINS="$tmp/missing.so" "$tmp/prefix/bin/testbed" detect --help >/dev/null 2>"$tmp/err2.txt"; then
+  echo "FAIL: a missing plug-in was accepted"; exit 1
+fi
+grep -q "error: TESTBED_PLUGINS: --plugin $tmp/missing.so: " "$tmp/err2.txt" || { cat "$tmp/err2.txt"; exit 1; }
 echo "package test: ok in ${SECONDS} s"
