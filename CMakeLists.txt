@@ -69,10 +69,38 @@ add_subdirectory(sim)
 add_subdirectory(detectors)
 add_subdirectory(eval)
 add_subdirectory(tools)
+include(cmake/install.cmake)  # cmake --install: libraries, headers, testbed, assets, testbedConfig.cmake
 
 if(TESTBED_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
   add_subdirectory(tests)
+endif()
+
+# The Python module (python/README.md): only where pybind11 and the Python 3 headers are.
+# Debian's interpreter first: python3-numpy / python3-torch are installed for it.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
+if(Python3_FOUND)
+  find_package(pybind11 CONFIG QUIET)
+endif()
+if(Python3_FOUND AND pybind11_FOUND)
+  add_subdirectory(python)
+else()
+  message(STATUS "python: pybind11 or the Python 3 headers not found: the Python module is skipped "
+                 "(Debian: pybind11-dev python3-dev)")
+endif()
+
+if(TESTBED_BUILD_TESTS)
+  # The CMake package: install, build an out-of-tree detector plug-in, run it (tests/package/).
+  if(NOT Python3_EXECUTABLE)
+    set(Python3_EXECUTABLE python3)
+  endif()
+  add_test(NAME package.out_of_tree_detector
+           COMMAND ${CMAKE_SOURCE_DIR}/tests/package/package_test.sh ${CMAKE_COMMAND} ${CMAKE_BINARY_DIR}
+                   ${CMAKE_SOURCE_DIR} ${Python3_EXECUTABLE})
+  set_tests_properties(package.out_of_tree_detector PROPERTIES TIMEOUT 120)
 endif()
