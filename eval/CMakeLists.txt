@@ -10,6 +10,7 @@ add_library(testbed_eval
   scores_json.cc
   score_registry.cc
   experiment_db.cc
+  experiment_db_pg.cc
   report.cc
   report_optimize.cc
   report_html.cc
@@ -21,3 +22,13 @@ target_link_libraries(testbed_eval
   PUBLIC testbed_sim testbed_models testbed_core
   PRIVATE nlohmann_json::nlohmann_json opencv_core TBB::tbb
           SQLite::SQLite3 opencv_imgproc opencv_imgcodecs)
+# The experiment database's PostgreSQL backend (postgresql:// URLs): only with libpq
+# (Debian libpq-dev); without it a URL is a one-line error naming the package.
+find_package(PostgreSQL QUIET)
+if(PostgreSQL_FOUND)
+  target_compile_definitions(testbed_eval PRIVATE TESTBED_HAVE_LIBPQ=1)
+  target_link_libraries(testbed_eval PRIVATE PostgreSQL::PostgreSQL)
+  message(STATUS "experiment database: PostgreSQL backend on (libpq ${PostgreSQL_VERSION_STRING})")
+else()
+  message(STATUS "experiment database: PostgreSQL backend off (libpq not found: apt-get install libpq-dev)")
+endif()

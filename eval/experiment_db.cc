@@ -1,4 +1,5 @@
-// The experiment database over SQLite (see experiment_db.h).
+// The experiment database over SQLite or PostgreSQL (see experiment_db.h; the backend
+// interface is eval/experiment_db_sql.h, PostgreSQL's side eval/experiment_db_pg.cc).
 #include "eval/experiment_db.h"
 
 #include <unistd.h>
@@ -7,6 +8,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -15,11 +17,13 @@
 #include <ctime>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <set>
 #include <sstream>
 #include <type_traits>
 
 #include "core/json_reader.h"
+#include "eval/experiment_db_sql.h"
 #include "eval/results_io.h"
 #include "sim/bop_dataset.h"
 
@@ -40,24 +44,83 @@ std::string UtcNow() {
 
 // --------------------------------------------------------------------------- SQLite
 
-class Stmt {
+class SqliteStatement : public db_sql::Statement {
  public:
-  Stmt(sqlite3* db, const std::string& sql, const std::string& db_name) : db_(db), name_(db_name) {
+  SqliteStatement(sqlite3* db, const std::string& sql, const std::string& db_name) : db_(db), name_(db_name) {
     if (sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt_, nullptr) != SQLITE_OK) {
       throw ExperimentDbError(name_ + ": SQL prepare failed: " + sqlite3_errmsg(db) + " in: " + sql);
     }
   }
-  ~Stmt() { sqlite3_finalize(stmt_); }
-  Stmt(const Stmt&) = delete;
-  Stmt& operator=(const Stmt&) = delete;
+  ~SqliteStatement() override { sqlite3_finalize(stmt_); }
 
-  Stmt& Bind(int i, std::int64_t v) { return Check(sqlite3_bind_int64(stmt_, i, v)); }
-  Stmt& Bind(int i, int v) { return Check(sqlite3_bind_int64(stmt_, i, v)); }
-  Stmt& Bind(int i, double v) { return Check(sqlite3_bind_double(stmt_, i, v)); }
-  Stmt& Bind(int i, const std::string& v) {
-    return Check(sqlite3_bind_text(stmt_, i, v.c_str(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+  void BindInt(int i, std::int64_t v) override { Check(sqlite3_bind_int64(stmt_, i, v)); }
+  void BindDouble(int i, double v) override { Check(sqlite3_bind_double(stmt_, i, v)); }
+  void BindText(int i, const std::string& v) override {
+    Check(sqlite3_bind_text(stmt_, i, v.c_str(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
   }
-  Stmt& BindNull(int i) { return Check(sqlite3_bind_null(stmt_, i)); }
+  void BindNull(int i) override { Check(sqlite3_bind_null(stmt_, i)); }
+  bool Step() override {
+    const int rc = sqlite3_step(stmt_);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    throw ExperimentDbError(name_ + ": " + sqlite3_errmsg(db_));
+  }
+  void Reset() override { sqlite3_reset(stmt_); }
+  bool IsNull(int c) const override { return sqlite3_column_type(stmt_, c) == SQLITE_NULL; }
+  std::int64_t Int(int c) const override { return sqlite3_column_int64(stmt_, c); }
+  double Double(int c) const override { return sqlite3_column_double(stmt_, c); }
+  std::string Text(int c) const override {
+    const unsigned char* p = sqlite3_column_text(stmt_, c);
+    return p ? std::string(reinterpret_cast<const char*>(p), sqlite3_column_bytes(stmt_, c)) : std::string();
+  }
+
+ private:
+  void Check(int rc) {
+    if (rc != SQLITE_OK) throw ExperimentDbError(name_ + ": SQL bind failed: " + sqlite3_errmsg(db_));
+  }
+  sqlite3* db_;
+  sqlite3_stmt* stmt_ = nullptr;
+  std::string name_;
+};
+
+class SqliteConnection : public db_sql::Connection {
+ public:
+  SqliteConnection(sqlite3* db, const std::string& name) : db_(db), name_(name) {}
+  ~SqliteConnection() override {
+    if (db_) sqlite3_close_v2(db_);
+  }
+  void Exec(const std::string& sql) override {
+    char* err = nullptr;
+    if (sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
+      const std::string msg = err ? err : sqlite3_errmsg(db_);
+      sqlite3_free(err);
+      throw ExperimentDbError(name_ + ": " + msg);
+    }
+  }
+  std::unique_ptr<db_sql::Statement> Prepare(const std::string& sql) override {
+    return std::make_unique<SqliteStatement>(db_, sql, name_);
+  }
+  void Begin() override { Exec("BEGIN IMMEDIATE"); }
+  void Rollback() noexcept override { sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr); }
+  std::int64_t Changes() const override { return sqlite3_changes(db_); }
+  const char* NowEpochSql() const override { return "((julianday('now') - 2440587.5) * 86400.0)"; }
+  const char* ForUpdateSql(bool) const override { return ""; }
+
+ private:
+  sqlite3* db_;
+  std::string name_;
+};
+
+// A statement of either backend, with chained binds (values and optionals).
+class Stmt {
+ public:
+  explicit Stmt(std::unique_ptr<db_sql::Statement> s) : s_(std::move(s)) {}
+
+  Stmt& Bind(int i, std::int64_t v) { return s_->BindInt(i, v), *this; }
+  Stmt& Bind(int i, int v) { return s_->BindInt(i, v), *this; }
+  Stmt& Bind(int i, double v) { return s_->BindDouble(i, v), *this; }
+  Stmt& Bind(int i, const std::string& v) { return s_->BindText(i, v), *this; }
+  Stmt& BindNull(int i) { return s_->BindNull(i), *this; }
   template <typename T>
   Stmt& Bind(int i, const std::optional<T>& v) {
     return v ? Bind(i, *v) : BindNull(i);
@@ -66,38 +129,27 @@ class Stmt {
   Stmt& BindText(int i, const std::string& v) { return v.empty() ? BindNull(i) : Bind(i, v); }
 
   // true while a row is available.
-  bool Step() {
-    const int rc = sqlite3_step(stmt_);
-    if (rc == SQLITE_ROW) return true;
-    if (rc == SQLITE_DONE) return false;
-    throw ExperimentDbError(name_ + ": " + sqlite3_errmsg(db_));
-  }
+  bool Step() { return s_->Step(); }
   // Steps to the end and resets, so the statement can be bound and run again.
   void Run() {
     while (Step()) {
     }
     Reset();
   }
-  void Reset() { sqlite3_reset(stmt_); }
-  bool IsNull(int c) const { return sqlite3_column_type(stmt_, c) == SQLITE_NULL; }
-  std::int64_t Int(int c) const { return sqlite3_column_int64(stmt_, c); }
-  double Double(int c) const { return sqlite3_column_double(stmt_, c); }
-  std::string Text(int c) const {
-    const unsigned char* p = sqlite3_column_text(stmt_, c);
-    return p ? std::string(reinterpret_cast<const char*>(p), sqlite3_column_bytes(stmt_, c)) : std::string();
-  }
+  void Reset() { s_->Reset(); }
+  bool IsNull(int c) const { return s_->IsNull(c); }
+  std::int64_t Int(int c) const { return s_->Int(c); }
+  double Double(int c) const { return s_->Double(c); }
+  std::string Text(int c) const { return s_->Text(c); }
   std::optional<std::int64_t> OptInt(int c) const {
     return IsNull(c) ? std::nullopt : std::optional<std::int64_t>(Int(c));
   }
+  std::optional<double> OptDouble(int c) const {
+    return IsNull(c) ? std::nullopt : std::optional<double>(Double(c));
+  }
 
  private:
-  Stmt& Check(int rc) {
-    if (rc != SQLITE_OK) throw ExperimentDbError(name_ + ": SQL bind failed: " + sqlite3_errmsg(db_));
-    return *this;
-  }
-  sqlite3* db_;
-  sqlite3_stmt* stmt_ = nullptr;
-  std::string name_;
+  std::unique_ptr<db_sql::Statement> s_;
 };
 
 // Schema migrations: kMigrations[i] takes a database from version i to i + 1.
@@ -217,6 +269,15 @@ CREATE INDEX runs_detector ON runs(detector);
 CREATE INDEX runs_preset ON runs(preset);
 CREATE INDEX runs_params ON runs(params_id);
 )sql",
+    // 2 -> 3: leases. A claimed set is running until lease_until (seconds since 1970, the
+    // database's clock); its worker renews the lease while it runs; a set whose lease
+    // ran out (its worker died) is claimed again. worker names the claim, attempts counts
+    // the claims. Sets left running by an older testbed (no lease) are claimable.
+    R"sql(
+ALTER TABLE param_sets ADD COLUMN lease_until REAL;
+ALTER TABLE param_sets ADD COLUMN worker TEXT;
+ALTER TABLE param_sets ADD COLUMN attempts INTEGER NOT NULL DEFAULT 0;
+)sql",
 };
 constexpr int kNumMigrations = sizeof(kMigrations) / sizeof(kMigrations[0]);
 static_assert(kNumMigrations == kExperimentDbSchemaVersion, "one migration per schema version");
@@ -250,10 +311,14 @@ ParamSet ReadParamSet(const Stmt& s) {
   p.updated_utc = s.Text(8);
   p.study = s.Text(9);
   if (!s.IsNull(10)) p.objective = s.Double(10);
+  p.worker = s.Text(11);
+  p.attempts = static_cast<int>(s.Int(12));
+  p.lease_until_s = s.OptDouble(13);
   return p;
 }
 const char* const kParamColumns =
-    "id, detector, params_json, hash, status, note, run_id, created_utc, updated_utc, study, objective";
+    "id, detector, params_json, hash, status, note, run_id, created_utc, updated_utc, study, objective, "
+    "worker, attempts, lease_until";
 
 const char* const kStudyColumns = "name, detector, validation_json, objective, goal, dataset_dir, dir, created_utc";
 
@@ -355,27 +420,19 @@ std::filesystem::path DefaultExperimentDbPath() {
 
 struct ExperimentDb::Impl {
   std::filesystem::path path;
-  std::string name;  // path as a string, for messages
-  sqlite3* db = nullptr;
+  std::string name;  // path (a URL without its password), for messages
+  std::unique_ptr<db_sql::Connection> conn;
   int schema_version = 0;
 
-  ~Impl() {
-    if (db) sqlite3_close_v2(db);
-  }
-  void Exec(const std::string& sql) {
-    char* err = nullptr;
-    if (sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
-      const std::string msg = err ? err : sqlite3_errmsg(db);
-      sqlite3_free(err);
-      throw ExperimentDbError(name + ": " + msg);
-    }
-  }
-  Stmt Prepare(const std::string& sql) { return Stmt(db, sql, name); }
+  void Exec(const std::string& sql) { conn->Exec(sql); }
+  Stmt Prepare(const std::string& sql) { return Stmt(conn->Prepare(sql)); }
+  std::int64_t Changes() const { return conn->Changes(); }
+  std::string Now() const { return conn->NowEpochSql(); }
 
-  // BEGIN IMMEDIATE ... COMMIT, rolled back on an exception.
+  // BEGIN (SQLite: IMMEDIATE) ... COMMIT, rolled back on an exception.
   template <typename F>
   auto Transaction(F&& f) -> decltype(f()) {
-    Exec("BEGIN IMMEDIATE");
+    conn->Begin();
     try {
       if constexpr (std::is_void_v<decltype(f())>) {
         f();
@@ -386,7 +443,7 @@ struct ExperimentDb::Impl {
         return r;
       }
     } catch (...) {
-      sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
+      conn->Rollback();
       throw;
     }
   }
@@ -410,8 +467,8 @@ struct ExperimentDb::Impl {
       }
     }
     const std::string now = UtcNow();
-    Prepare("INSERT OR IGNORE INTO param_sets (detector, params_json, hash, status, created_utc, "
-            "updated_utc, study) VALUES (?, ?, ?, ?, ?, ?, ?)")
+    Prepare("INSERT INTO param_sets (detector, params_json, hash, status, created_utc, "
+            "updated_utc, study) VALUES (?, ?, ?, ?, ?, ?, ?) ON CONFLICT DO NOTHING")
         .Bind(1, detector)
         .Bind(2, canonical)
         .Bind(3, hash)
@@ -420,37 +477,43 @@ struct ExperimentDb::Impl {
         .Bind(6, now)
         .Bind(7, study)
         .Run();
-    if (inserted) *inserted = sqlite3_changes(db) > 0;
+    if (inserted) *inserted = Changes() > 0;
     Stmt s = Prepare("SELECT id FROM param_sets WHERE study = ? AND detector = ? AND hash = ?");
     s.Bind(1, study).Bind(2, detector).Bind(3, hash);
     if (!s.Step()) throw ExperimentDbError(name + ": parameter set vanished after insert");
     return s.Int(0);
   }
 
-  void SetStatus(std::int64_t id, ParamStatus status, const std::string* note,
-                 std::optional<std::int64_t> run_id, std::optional<double> objective = std::nullopt) {
-    Transaction([&] {
-      Stmt s = Prepare("UPDATE param_sets SET status = ?, note = COALESCE(?, note), "
-                       "run_id = COALESCE(?, run_id), updated_utc = ?, objective = COALESCE(?, objective) "
-                       "WHERE id = ?");
-      s.Bind(1, std::string(ParamStatusName(status)));
-      if (note) {
-        s.Bind(2, *note);
-      } else {
-        s.BindNull(2);
-      }
-      s.Bind(3, run_id).Bind(4, UtcNow());
-      if (objective && std::isfinite(*objective)) {
-        s.Bind(5, *objective);
-      } else {
-        s.BindNull(5);
-      }
-      s.Bind(6, id).Run();
-      if (sqlite3_changes(db) == 0) {
-        throw ExperimentDbError(name + ": parameter set " + std::to_string(id) + " does not exist");
-      }
-    });
+  // The set's status (its lease given up); `claim` non-empty: only while that claim
+  // holds it (false when it does not, nothing written).
+  bool SetStatus(std::int64_t id, ParamStatus status, const std::string* note, std::optional<std::int64_t> run_id,
+                 std::optional<double> objective = std::nullopt, const std::string& claim = "") {
+    Stmt s = Prepare(std::string("UPDATE param_sets SET status = ?, note = COALESCE(?, note), "
+                                 "run_id = COALESCE(?, run_id), updated_utc = ?, objective = COALESCE(?, objective), "
+                                 "lease_until = NULL WHERE id = ?") +
+                     (claim.empty() ? "" : " AND status = 'running' AND worker = ?"));
+    s.Bind(1, std::string(ParamStatusName(status)));
+    if (note) {
+      s.Bind(2, *note);
+    } else {
+      s.BindNull(2);
+    }
+    s.Bind(3, run_id).Bind(4, UtcNow());
+    if (objective && std::isfinite(*objective)) {
+      s.Bind(5, *objective);
+    } else {
+      s.BindNull(5);
+    }
+    s.Bind(6, id);
+    if (!claim.empty()) s.Bind(7, claim);
+    s.Run();
+    if (Changes() > 0) return true;
+    if (claim.empty()) throw ExperimentDbError(name + ": parameter set " + std::to_string(id) + " does not exist");
+    return false;
   }
+
+  // The run, its scores and image rows (inside the caller's transaction); its id.
+  std::int64_t InsertRun(const RunRecord& run, const json& scores);
 };
 
 ExperimentDb::ExperimentDb(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -461,139 +524,208 @@ ExperimentDb::~ExperimentDb() = default;
 const std::filesystem::path& ExperimentDb::Path() const { return impl_->path; }
 int ExperimentDb::SchemaVersion() const { return impl_->schema_version; }
 
-ExperimentDb ExperimentDb::Open(const std::filesystem::path& path, const ExperimentDbOptions& options) {
-  auto impl = std::make_unique<Impl>();
-  impl->path = path;
-  impl->name = path.string();
+namespace {
+
+// The URL without its password ("postgresql://u:secret@h/db" -> "postgresql://u:***@h/db").
+std::string RedactedUrl(const std::string& url) {
+  const auto scheme = url.find("://");
+  const auto at = url.find('@', scheme == std::string::npos ? 0 : scheme + 3);
+  if (scheme == std::string::npos || at == std::string::npos) return url;
+  const auto colon = url.find(':', scheme + 3);
+  if (colon == std::string::npos || colon > at) return url;
+  return url.substr(0, colon + 1) + "***" + url.substr(at);
+}
+
+// The SQLite file: checked, opened, migrated.
+std::unique_ptr<db_sql::Connection> OpenSqlite(const std::filesystem::path& path, const std::string& name,
+                                               const ExperimentDbOptions& options) {
   const bool exists = std::filesystem::exists(path);
   if (!exists && !options.create) {
-    throw ExperimentDbError(impl->name + ": no such experiment database (pass --db, or set TESTBED_DB)");
+    throw ExperimentDbError(name + ": no such experiment database (pass --db, or set TESTBED_DB)");
   }
   if (exists && std::filesystem::is_directory(path)) {
-    throw ExperimentDbError(impl->name + ": is a directory, not an experiment database");
+    throw ExperimentDbError(name + ": is a directory, not an experiment database");
   }
   if (exists && !options.create && std::filesystem::file_size(path) == 0) {
-    throw ExperimentDbError(impl->name + ": an empty file, not an experiment database");
+    throw ExperimentDbError(name + ": an empty file, not an experiment database");
   }
-  if (exists && ::access(impl->name.c_str(), W_OK) != 0) {
-    throw ExperimentDbError(impl->name + ": read-only (the experiment database must be writable: "
+  if (exists && ::access(name.c_str(), W_OK) != 0) {
+    throw ExperimentDbError(name + ": read-only (the experiment database must be writable: "
                             "chmod u+w, or pass another --db)");
   }
   if (!exists && path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
   const int flags = SQLITE_OPEN_READWRITE | (options.create ? SQLITE_OPEN_CREATE : 0) | SQLITE_OPEN_NOMUTEX;
-  if (sqlite3_open_v2(impl->name.c_str(), &impl->db, flags, nullptr) != SQLITE_OK) {
-    const std::string msg = impl->db ? sqlite3_errmsg(impl->db) : "out of memory";
-    throw ExperimentDbError(impl->name + ": cannot open: " + msg);
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(name.c_str(), &db, flags, nullptr) != SQLITE_OK) {
+    const std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
+    sqlite3_close_v2(db);
+    throw ExperimentDbError(name + ": cannot open: " + msg);
   }
-  sqlite3_busy_timeout(impl->db, options.busy_timeout_ms);
+  auto conn = std::make_unique<SqliteConnection>(db, name);
+  sqlite3_busy_timeout(db, options.busy_timeout_ms);
   try {
     // journal_mode=WAL needs a lock itself; the busy handler covers it.
-    impl->Exec("PRAGMA journal_mode=WAL");
+    conn->Exec("PRAGMA journal_mode=WAL");
     // Foreign keys stay off through the migrations (version 2 rebuilds tables: dropping
     // the old runs table must not cascade to scores); on afterwards.
-    impl->Exec("PRAGMA foreign_keys=OFF");
-    impl->Exec("PRAGMA synchronous=NORMAL");
+    conn->Exec("PRAGMA foreign_keys=OFF");
+    conn->Exec("PRAGMA synchronous=NORMAL");
   } catch (const ExperimentDbError& e) {
     throw ExperimentDbError(std::string(e.what()) + " (not an SQLite database?)");
   }
-  impl->Transaction([&] {
-    impl->Exec("CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL)");
+  conn->Begin();
+  try {
+    conn->Exec("CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL)");
     int version = 0;
     {
-      Stmt s = impl->Prepare("SELECT MAX(version) FROM schema_version");
+      Stmt s(conn->Prepare("SELECT MAX(version) FROM schema_version"));
       if (s.Step() && !s.IsNull(0)) version = static_cast<int>(s.Int(0));
     }
     if (version > kExperimentDbSchemaVersion) {
-      throw ExperimentDbError(impl->name + ": schema version " + std::to_string(version) +
-                              " is newer than this build's " +
+      throw ExperimentDbError(name + ": schema version " + std::to_string(version) + " is newer than this build's " +
                               std::to_string(kExperimentDbSchemaVersion) + " (update the testbed)");
     }
     for (int v = version; v < kExperimentDbSchemaVersion; ++v) {
-      impl->Exec(kMigrations[v]);
-      impl->Prepare("INSERT INTO schema_version (version) VALUES (?)").Bind(1, v + 1).Run();
+      conn->Exec(kMigrations[v]);
+      Stmt(conn->Prepare("INSERT INTO schema_version (version) VALUES (?)")).Bind(1, v + 1).Run();
     }
-    impl->schema_version = kExperimentDbSchemaVersion;
-  });
-  impl->Exec("PRAGMA foreign_keys=ON");
+    conn->Exec("COMMIT");
+  } catch (...) {
+    conn->Rollback();
+    throw;
+  }
+  conn->Exec("PRAGMA foreign_keys=ON");
+  return conn;
+}
+
+}  // namespace
+
+bool IsExperimentDbUrl(const std::string& location) {
+  return location.rfind("postgresql://", 0) == 0 || location.rfind("postgres://", 0) == 0;
+}
+
+bool ExperimentDbHasPostgres() { return db_sql::PostgresAvailable(); }
+
+ExperimentDb ExperimentDb::Open(const std::filesystem::path& path, const ExperimentDbOptions& options) {
+  auto impl = std::make_unique<Impl>();
+  impl->path = path;
+  const std::string location = path.string();
+  if (IsExperimentDbUrl(location)) {
+    impl->name = RedactedUrl(location);
+    impl->conn = db_sql::OpenPostgres(location, impl->name, options.create);
+  } else {
+    impl->name = location;
+    impl->conn = OpenSqlite(path, impl->name, options);
+  }
+  impl->schema_version = kExperimentDbSchemaVersion;
   return ExperimentDb(std::move(impl));
 }
 
-std::int64_t ExperimentDb::AddRun(const RunRecord& run) {
+namespace {
+
+// The run's scores_json parsed (an object), or ExperimentDbError.
+json RunScores(const RunRecord& run, const std::string& db_name) {
   json scores;
   try {
     scores = json::parse(run.scores_json);
   } catch (const json::exception& e) {
-    throw ExperimentDbError(impl_->name + ": scores of the run are not valid JSON: " + e.what());
+    throw ExperimentDbError(db_name + ": scores of the run are not valid JSON: " + e.what());
   }
-  if (!scores.is_object()) throw ExperimentDbError(impl_->name + ": scores of the run must be a JSON object");
+  if (!scores.is_object()) throw ExperimentDbError(db_name + ": scores of the run must be a JSON object");
+  return scores;
+}
+
+}  // namespace
+
+std::int64_t ExperimentDb::Impl::InsertRun(const RunRecord& run, const json& scores) {
   std::map<std::string, double> flat;
   Flatten(scores, "", &flat);
+  std::optional<std::int64_t> params_id = run.params_id;
+  if (params_id) {
+    Stmt s = Prepare("SELECT id FROM param_sets WHERE id = ?");
+    s.Bind(1, *params_id);
+    if (!s.Step()) {
+      throw ExperimentDbError(name + ": parameter set " + std::to_string(*params_id) + " does not exist");
+    }
+  } else if (!run.params_json.empty()) {
+    params_id = ParamSetId(run.detector, run.params_json, ParamStatus::kDone);
+  }
+  Stmt ins = Prepare(
+      "INSERT INTO runs (created_utc, kind, preset, detector, seed, scenes, images, params_id, "
+      "run_dir, git, note, scores_json, bench_json) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?) RETURNING id");
+  ins.Bind(1, run.created_utc.empty() ? UtcNow() : run.created_utc)
+      .Bind(2, std::string(RunKindName(run.kind)))
+      .BindText(3, run.preset)
+      .BindText(4, run.detector)
+      .Bind(5, run.seed)
+      .Bind(6, run.scenes)
+      .Bind(7, run.images)
+      .Bind(8, params_id)
+      .BindText(9, run.run_dir)
+      .BindText(10, run.git)
+      .BindText(11, run.note)
+      .Bind(12, scores.dump())
+      .BindText(13, run.bench_json);
+  if (!ins.Step()) throw ExperimentDbError(name + ": the run's insert returned no id");
+  const std::int64_t id = ins.Int(0);
+  ins.Run();
+  {
+    Stmt s = Prepare("INSERT INTO scores (run_id, key, value) VALUES (?, ?, ?)");
+    for (const auto& [key, value] : flat) {
+      s.Bind(1, id).Bind(2, key).Bind(3, value).Run();
+    }
+  }
+  Stmt s = Prepare(
+      "INSERT INTO image_results (run_id, scene_id, im_id, time_s, n_estimates, max_score, mean_score) "
+      "VALUES (?,?,?,?,?,?,?) ON CONFLICT (run_id, scene_id, im_id) DO UPDATE SET time_s = excluded.time_s, "
+      "n_estimates = excluded.n_estimates, max_score = excluded.max_score, mean_score = excluded.mean_score");
+  for (const ImageResultRow& r : run.images_results) {
+    s.Bind(1, id).Bind(2, r.scene_id).Bind(3, r.im_id);
+    if (r.time_s >= 0) {
+      s.Bind(4, r.time_s);
+    } else {
+      s.BindNull(4);
+    }
+    s.Bind(5, r.n_estimates).Bind(6, r.max_score).Bind(7, r.mean_score).Run();
+  }
+  return id;
+}
 
-  return impl_->Transaction([&] {
-    std::optional<std::int64_t> params_id = run.params_id;
-    if (params_id) {
-      Stmt s = impl_->Prepare("SELECT id FROM param_sets WHERE id = ?");
-      s.Bind(1, *params_id);
-      if (!s.Step()) {
-        throw ExperimentDbError(impl_->name + ": parameter set " + std::to_string(*params_id) + " does not exist");
-      }
-    } else if (!run.params_json.empty()) {
-      params_id = impl_->ParamSetId(run.detector, run.params_json, ParamStatus::kDone);
-    }
-    Stmt ins = impl_->Prepare(
-        "INSERT INTO runs (created_utc, kind, preset, detector, seed, scenes, images, params_id, "
-        "run_dir, git, note, scores_json, bench_json) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?)");
-    ins.Bind(1, run.created_utc.empty() ? UtcNow() : run.created_utc)
-        .Bind(2, std::string(RunKindName(run.kind)))
-        .BindText(3, run.preset)
-        .BindText(4, run.detector)
-        .Bind(5, run.seed)
-        .Bind(6, run.scenes)
-        .Bind(7, run.images)
-        .Bind(8, params_id)
-        .BindText(9, run.run_dir)
-        .BindText(10, run.git)
-        .BindText(11, run.note)
-        .Bind(12, scores.dump())
-        .BindText(13, run.bench_json);
-    ins.Run();
-    const std::int64_t id = sqlite3_last_insert_rowid(impl_->db);
-    {
-      Stmt s = impl_->Prepare("INSERT INTO scores (run_id, key, value) VALUES (?, ?, ?)");
-      for (const auto& [key, value] : flat) {
-        s.Bind(1, id).Bind(2, key).Bind(3, value).Run();
-      }
-    }
-    {
-      Stmt s = impl_->Prepare(
-          "INSERT OR REPLACE INTO image_results (run_id, scene_id, im_id, time_s, n_estimates, "
-          "max_score, mean_score) VALUES (?,?,?,?,?,?,?)");
-      for (const ImageResultRow& r : run.images_results) {
-        s.Bind(1, id).Bind(2, r.scene_id).Bind(3, r.im_id);
-        if (r.time_s >= 0) {
-          s.Bind(4, r.time_s);
-        } else {
-          s.BindNull(4);
-        }
-        s.Bind(5, r.n_estimates).Bind(6, r.max_score).Bind(7, r.mean_score).Run();
-      }
-    }
-    return id;
+std::int64_t ExperimentDb::AddRun(const RunRecord& run) {
+  const json scores = RunScores(run, impl_->name);
+  return impl_->Transaction([&] { return impl_->InsertRun(run, scores); });
+}
+
+std::optional<std::int64_t> ExperimentDb::FinishClaim(const ParamSet& claim, const RunRecord& run,
+                                                      std::optional<double> objective) {
+  const json scores = RunScores(run, impl_->name);
+  if (claim.worker.empty()) throw ExperimentDbError(impl_->name + ": FinishClaim needs a set from ClaimNext");
+  return impl_->Transaction([&]() -> std::optional<std::int64_t> {
+    Stmt held = impl_->Prepare(std::string("SELECT id FROM param_sets WHERE id = ? AND status = 'running' AND "
+                                           "worker = ?") +
+                               impl_->conn->ForUpdateSql(false));
+    held.Bind(1, claim.id).Bind(2, claim.worker);
+    if (!held.Step()) return std::nullopt;  // the lease ran out and another worker took it, or it is done
+    held.Reset();
+    RunRecord linked = run;
+    linked.params_id = claim.id;
+    const std::int64_t run_id = impl_->InsertRun(linked, scores);
+    impl_->SetStatus(claim.id, ParamStatus::kDone, nullptr, run_id, objective, claim.worker);
+    return run_id;
   });
 }
 
 std::vector<RunRow> ExperimentDb::ListRuns(const RunFilter& filter) const {
   std::string sql = std::string("SELECT ") + kRunColumns +
-                    " FROM runs r LEFT JOIN param_sets p ON p.id = r.params_id WHERE 1";
-  if (!filter.detector.empty()) sql += " AND r.detector = ?1";
-  if (!filter.preset.empty()) sql += " AND r.preset = ?2";
-  if (filter.kind) sql += " AND r.kind = ?3";
+                    " FROM runs r LEFT JOIN param_sets p ON p.id = r.params_id WHERE 1 = 1";
+  std::vector<std::string> args;
+  if (!filter.detector.empty()) sql += " AND r.detector = ?", args.push_back(filter.detector);
+  if (!filter.preset.empty()) sql += " AND r.preset = ?", args.push_back(filter.preset);
+  if (filter.kind) sql += " AND r.kind = ?", args.push_back(RunKindName(*filter.kind));
   sql += " ORDER BY r.id DESC";
   if (filter.limit > 0) sql += " LIMIT " + std::to_string(filter.limit);
   Stmt s = impl_->Prepare(sql);
-  if (!filter.detector.empty()) s.Bind(1, filter.detector);
-  if (!filter.preset.empty()) s.Bind(2, filter.preset);
-  if (filter.kind) s.Bind(3, std::string(RunKindName(*filter.kind)));
+  for (std::size_t i = 0; i < args.size(); ++i) s.Bind(static_cast<int>(i + 1), args[i]);
   std::vector<RunRow> out;
   while (s.Step()) out.push_back(ReadRun(s));
   std::reverse(out.begin(), out.end());
@@ -660,39 +792,92 @@ std::int64_t ExperimentDb::Enqueue(const std::string& detector, const std::strin
   });
 }
 
+namespace {
+
+// "host/pid/N/nonce": one claim of this process, unique across machines.
+std::string NewClaimName() {
+  static std::atomic<long long> counter{0};
+  static const std::string process = [] {
+    char host[256] = "host";
+    gethostname(host, sizeof(host) - 1);
+    host[sizeof(host) - 1] = 0;
+    std::random_device rd;
+    char nonce[24];
+    std::snprintf(nonce, sizeof(nonce), "%08x", rd());
+    return std::string(host) + "/" + std::to_string(getpid()) + "/" + nonce;
+  }();
+  return process + "/" + std::to_string(++counter);
+}
+
+}  // namespace
+
 std::optional<ParamSet> ExperimentDb::ClaimNext(const std::string& detector, const std::string& study) {
+  return ClaimNext(detector, study, ClaimOptions{});
+}
+
+std::optional<ParamSet> ExperimentDb::ClaimNext(const std::string& detector, const std::string& study,
+                                                const ClaimOptions& options) {
+  if (!(options.lease_s > 0)) throw ExperimentDbError(impl_->name + ": ClaimNext: lease_s must be > 0");
+  const std::string now = impl_->Now();
+  // Queued sets, and running ones whose lease ran out (their worker died): the oldest,
+  // skipping rows another transaction is claiming (PostgreSQL; SQLite's write lock
+  // serialises claimers), set running under a fresh lease in the same statement.
+  std::string pick = "SELECT id FROM param_sets WHERE (status = 'queued' OR (status = 'running' AND "
+                     "(lease_until IS NULL OR lease_until < " + now + ")))";
+  std::vector<std::string> args;
+  if (!detector.empty()) pick += " AND detector = ?", args.push_back(detector);
+  if (!study.empty()) pick += " AND study = ?", args.push_back(study);
+  pick += std::string(" ORDER BY id LIMIT 1") + impl_->conn->ForUpdateSql(true);
+  const std::string sql = "UPDATE param_sets SET status = 'running', worker = ?, attempts = attempts + 1, "
+                          "lease_until = " + now + " + ?, updated_utc = ? WHERE id = (" + pick + ") RETURNING " +
+                          kParamColumns;
+  const std::string claim = options.worker.empty() ? NewClaimName() : options.worker + "/" + NewClaimName();
   return impl_->Transaction([&]() -> std::optional<ParamSet> {
-    std::string sql = std::string("SELECT ") + kParamColumns +
-                      " FROM param_sets WHERE status = 'queued'";
-    if (!detector.empty()) sql += " AND detector = ?1";
-    if (!study.empty()) sql += " AND study = ?2";
-    sql += " ORDER BY id LIMIT 1";
     Stmt s = impl_->Prepare(sql);
-    if (!detector.empty()) s.Bind(1, detector);
-    if (!study.empty()) s.Bind(2, study);
+    s.Bind(1, claim).Bind(2, options.lease_s).Bind(3, UtcNow());
+    for (std::size_t i = 0; i < args.size(); ++i) s.Bind(static_cast<int>(i + 4), args[i]);
     if (!s.Step()) return std::nullopt;
     ParamSet p = ReadParamSet(s);
-    p.status = ParamStatus::kRunning;
-    p.updated_utc = UtcNow();
-    impl_->Prepare("UPDATE param_sets SET status = 'running', updated_utc = ? WHERE id = ?")
-        .Bind(1, p.updated_utc)
-        .Bind(2, p.id)
-        .Run();
+    s.Run();
     return p;
   });
 }
 
+bool ExperimentDb::RenewLease(const ParamSet& claim, double lease_s) {
+  return impl_->Transaction([&] {
+    impl_->Prepare("UPDATE param_sets SET lease_until = " + impl_->Now() +
+                   " + ? WHERE id = ? AND status = 'running' AND worker = ?")
+        .Bind(1, lease_s)
+        .Bind(2, claim.id)
+        .Bind(3, claim.worker)
+        .Run();
+    return impl_->Changes() > 0;
+  });
+}
+
+std::optional<double> ExperimentDb::SecondsToLeaseEnd(const std::string& detector, const std::string& study) const {
+  std::string sql = "SELECT COUNT(*), MIN(COALESCE(lease_until, 0)) - " + impl_->Now() +
+                    " FROM param_sets WHERE status = 'running'";
+  std::vector<std::string> args;
+  if (!detector.empty()) sql += " AND detector = ?", args.push_back(detector);
+  if (!study.empty()) sql += " AND study = ?", args.push_back(study);
+  Stmt s = impl_->Prepare(sql);
+  for (std::size_t i = 0; i < args.size(); ++i) s.Bind(static_cast<int>(i + 1), args[i]);
+  if (!s.Step() || s.Int(0) == 0) return std::nullopt;
+  return s.Double(1);
+}
+
 void ExperimentDb::MarkDone(std::int64_t param_id, std::optional<std::int64_t> run_id,
                             std::optional<double> objective) {
-  impl_->SetStatus(param_id, ParamStatus::kDone, nullptr, run_id, objective);
+  impl_->Transaction([&] { impl_->SetStatus(param_id, ParamStatus::kDone, nullptr, run_id, objective); });
 }
 
 void ExperimentDb::Requeue(std::int64_t param_id) {
-  impl_->SetStatus(param_id, ParamStatus::kQueued, nullptr, std::nullopt);
+  impl_->Transaction([&] { impl_->SetStatus(param_id, ParamStatus::kQueued, nullptr, std::nullopt); });
 }
 
 void ExperimentDb::MarkInvalid(std::int64_t param_id, const std::string& reason) {
-  impl_->SetStatus(param_id, ParamStatus::kInvalid, &reason, std::nullopt);
+  impl_->Transaction([&] { impl_->SetStatus(param_id, ParamStatus::kInvalid, &reason, std::nullopt); });
 }
 
 ParamSet ExperimentDb::GetParamSet(std::int64_t param_id) const {
@@ -713,15 +898,14 @@ std::vector<ParamSet> ExperimentDb::ListParamSets(const std::string& detector,
 }
 
 std::vector<ParamSet> ExperimentDb::ListParamSets(const ParamSetFilter& filter) const {
-  std::string sql = std::string("SELECT ") + kParamColumns + " FROM param_sets WHERE 1";
-  if (!filter.detector.empty()) sql += " AND detector = ?1";
-  if (filter.status) sql += " AND status = ?2";
-  if (!filter.study.empty()) sql += " AND study = ?3";
+  std::string sql = std::string("SELECT ") + kParamColumns + " FROM param_sets WHERE 1 = 1";
+  std::vector<std::string> args;
+  if (!filter.detector.empty()) sql += " AND detector = ?", args.push_back(filter.detector);
+  if (filter.status) sql += " AND status = ?", args.push_back(ParamStatusName(*filter.status));
+  if (!filter.study.empty()) sql += " AND study = ?", args.push_back(filter.study);
   sql += " ORDER BY id";
   Stmt s = impl_->Prepare(sql);
-  if (!filter.detector.empty()) s.Bind(1, filter.detector);
-  if (filter.status) s.Bind(2, std::string(ParamStatusName(*filter.status)));
-  if (!filter.study.empty()) s.Bind(3, filter.study);
+  for (std::size_t i = 0; i < args.size(); ++i) s.Bind(static_cast<int>(i + 1), args[i]);
   std::vector<ParamSet> out;
   while (s.Step()) out.push_back(ReadParamSet(s));
   return out;

@@ -1,10 +1,11 @@
 #pragma once
-// The experiment database: one SQLite file that records every bench / eval / sweep /
+// The experiment database: one SQLite file (one machine) or a PostgreSQL database (studies
+// across machines; a postgresql:// URL) that records every bench / eval / sweep /
 // optimize / experiment run (what ran, with which parameters, its scores and per-image
 // results), the parameter-optimisation studies and the queue of parameter sets that
 // their workers (`testbed optimize work`) go through.
 //
-// Tables (schema version 2; `schema_version` records it and Open() migrates older files):
+// Tables (schema version 3; `schema_version` records it and Open() migrates older files):
 //   runs          id, created_utc, kind (bench|eval|sweep|optimize|experiment), preset,
 //                 detector, seed, scenes, images, params_id -> param_sets, run_dir, git
 //                 (free text, as the run folder gives it; never computed here), note,
@@ -18,18 +19,33 @@
 //                 sorted keys, compact), hash (SHA-1 of params_json), status
 //                 queued|running|done|invalid, note, run_id, objective (the study's
 //                 objective once done; NULL when the score is absent), created_utc,
-//                 updated_utc; UNIQUE(study, detector, hash): a set is queued, done or
-//                 invalid once per study
+//                 updated_utc, lease_until (seconds since 1970 on the database's clock:
+//                 a running set whose lease ran out is claimed again), worker (the
+//                 claim: "host/pid/nonce/N"), attempts (claims so far);
+//                 UNIQUE(study, detector, hash): a set is queued, done or invalid once
+//                 per study
 //   scores        run_id, key, value: every number of SCORES.json, breakdowns flattened
 //                 with dots ("bop19_average_recall", "breakdowns.object.3.recall",
 //                 "detector_stats.inliers_refine_mean")
 //   image_results run_id, scene_id, im_id, time_s, n_estimates, max_score, mean_score
 // Version 1 files (no studies, no study / objective columns, kinds bench|eval|sweep)
-// are migrated in place: every row is kept, old sets get study ''.
+// are migrated in place: every row is kept, old sets get study ''. Version 2 files gain
+// the lease columns (a set left running by an older testbed is claimable).
 //
-// Concurrency: WAL journal and a busy timeout (default 30 s), every write in one
-// BEGIN IMMEDIATE transaction, so several processes (bench shards, an optimiser's
-// workers) can write the same file; ClaimNext hands each queued set to exactly one.
+// Backends (Open's argument): a file path is SQLite, the embedded default, for ONE
+// machine: several processes on it may share the file, but not machines over a network
+// file system (SQLite's locks do not hold there: the file corrupts). A URL
+// postgresql://user@host:port/dbname (any libpq connection URI; postgres:// too) is a
+// PostgreSQL server, for studies whose workers run on several machines; its tables are
+// made on first use. Built only when CMake found libpq (ExperimentDbHasPostgres()).
+//
+// Concurrency: every write is one transaction (SQLite: WAL journal, busy timeout
+// (default 30 s), BEGIN IMMEDIATE; PostgreSQL: row locks). ClaimNext is one statement
+// in one transaction (UPDATE ... WHERE id = (SELECT ... FOR UPDATE SKIP LOCKED LIMIT 1)
+// RETURNING ...): of several workers each gets another set. A claim is a lease: the
+// worker renews it while it runs (RenewLease); a set whose worker died is claimed again
+// once its lease has run out; FinishClaim records the run and marks the set done only
+// while the claim still holds it, so a finished set is written once.
 //
 //   ExperimentDb db = ExperimentDb::Open("experiments.sqlite");
 //   std::int64_t id = RecordRun("experiments.sqlite", "out/bench_ppf");  // from a run folder
@@ -62,7 +78,7 @@ class ExperimentDbError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-inline constexpr int kExperimentDbSchemaVersion = 2;
+inline constexpr int kExperimentDbSchemaVersion = 3;
 
 enum class RunKind { kBench, kEval, kSweep, kOptimize, kExperiment };
 // "bench", "eval", "sweep", "optimize" (a parameter set of a study on its validation
@@ -138,6 +154,14 @@ struct ParamSet {
   std::optional<std::int64_t> run_id;
   std::optional<double> objective;  // the study's objective once done
   std::string created_utc, updated_utc;
+  std::string worker;                   // the claim that last took it ("" never claimed)
+  int attempts = 0;                     // times it was claimed
+  std::optional<double> lease_until_s;  // running: its lease's end (s since 1970, db clock)
+};
+
+struct ClaimOptions {
+  double lease_s = 600;  // the claim holds the set this long unless renewed
+  std::string worker;    // prefix of the claim's name (e.g. a Slurm job id); may be empty
 };
 
 struct ParamSetFilter {
@@ -172,8 +196,10 @@ struct ExperimentDbOptions {
 class ExperimentDb {
  public:
   // Opens (creating when allowed) and migrates the schema to kExperimentDbSchemaVersion.
-  // Throws ExperimentDbError "<path>: ..." (missing file with create = false, not a
-  // database, a schema newer than this build).
+  // `path`: an SQLite file, or a postgresql:// URL (the server's database must exist;
+  // its tables are made when missing and create is set). Throws ExperimentDbError
+  // "<path>: ..." (missing file with create = false, not a database, a schema newer
+  // than this build, a server that cannot be reached; a URL's password is not shown).
   static ExperimentDb Open(const std::filesystem::path& path, const ExperimentDbOptions& options = {});
 
   ExperimentDb(ExperimentDb&&) noexcept;
@@ -207,10 +233,24 @@ class ExperimentDb {
   // exist and be of `detector`.
   std::int64_t Enqueue(const std::string& detector, const std::string& params_json,
                        const std::string& study = "", bool* inserted = nullptr);
-  // The oldest queued set (of `detector` / `study`, or any when empty), atomically set
-  // running: of several processes claiming at once each gets another set. nullopt when
-  // the queue is empty.
+  // The oldest queued set, or running set whose lease ran out (of `detector` / `study`,
+  // or any when empty), atomically set running under a new claim (ParamSet::worker) and
+  // a lease of options.lease_s: of several processes claiming at once each gets another
+  // set. nullopt when there is none.
   std::optional<ParamSet> ClaimNext(const std::string& detector = "", const std::string& study = "");
+  std::optional<ParamSet> ClaimNext(const std::string& detector, const std::string& study,
+                                    const ClaimOptions& options);
+  // Extends the claim's lease to now + lease_s; false when the claim no longer holds the
+  // set (its lease ran out and another worker took it, or it was finished / requeued).
+  bool RenewLease(const ParamSet& claim, double lease_s);
+  // In one transaction, while `claim` (from ClaimNext) still holds the set: the run added
+  // (linked to the set) and the set marked done with its objective. nullopt, nothing
+  // written, when the claim was lost.
+  std::optional<std::int64_t> FinishClaim(const ParamSet& claim, const RunRecord& run,
+                                          std::optional<double> objective);
+  // Running sets (of detector / study): nullopt when none; else seconds until the
+  // soonest lease runs out (<= 0: claimable now).
+  std::optional<double> SecondsToLeaseEnd(const std::string& detector = "", const std::string& study = "") const;
   void MarkDone(std::int64_t param_id, std::optional<std::int64_t> run_id = std::nullopt,
                 std::optional<double> objective = std::nullopt);
   void MarkInvalid(std::int64_t param_id, const std::string& reason);
@@ -232,9 +272,13 @@ class ExperimentDb {
   std::unique_ptr<Impl> impl_;
 };
 
-// Where commands keep the database unless told: env TESTBED_DB, else
-// ./experiments.sqlite.
+// Where commands keep the database unless told: env TESTBED_DB (a file or a
+// postgresql:// URL), else ./experiment.sqlite.
 std::filesystem::path DefaultExperimentDbPath();
+// `location` is a PostgreSQL URL (postgresql:// or postgres://), not a file path.
+bool IsExperimentDbUrl(const std::string& location);
+// This build has the PostgreSQL backend (libpq found at configure time).
+bool ExperimentDbHasPostgres();
 
 // Adds pose estimates to per-image rows keyed by (scene_id, im_id) (a row is made for an
 // image that has none): n_estimates, max_score, mean_score, and time_s from the

@@ -27,7 +27,8 @@
 //       detector's defaults, run id; invalid ones with their reason.
 //   testbed optimize requeue --study S
 //       sets left running by a killed worker back to queued (no worker may be running).
-// The database is --db, else env TESTBED_DB, else ./experiments.sqlite.
+// The database is --db, else env TESTBED_DB, else ./experiments.sqlite: an SQLite file
+// (one machine) or postgresql://user@host:port/dbname (workers on several machines).
 #include <cstdio>
 #include <iostream>
 #include <map>
@@ -105,6 +106,10 @@ void PrintWorkerEvent(const Study& st, const WorkerEvent& e) {
       break;
     case WorkerEvent::Kind::kRunFailed:
       std::printf("set %lld: run failed, marked invalid: %s\n", static_cast<long long>(e.set_id), e.reason.c_str());
+      break;
+    case WorkerEvent::Kind::kLeaseLost:
+      std::printf("set %lld: lease lost (another worker took the set over); this result is not recorded\n",
+                  static_cast<long long>(e.set_id));
       break;
     case WorkerEvent::Kind::kDone:
       std::printf("set %lld: %s %s (run %lld, %.2f s) %s%s\n", static_cast<long long>(e.set_id),
@@ -206,7 +211,7 @@ int RunOptimize(int argc, char** argv) {
       ->capture_default_str();
   init->add_flag("--minimize", ia.minimize, "lower objective is better (automatic for fppi and times)");
   init->add_option("--dir", ia.dir, "study folder: validation/dataset, runs/, study.json")->required();
-  init->add_option("--db", db, "experiment database file (created if missing)");
+  init->add_option("--db", db, "experiment database: an SQLite file (created if missing) or a postgresql:// URL");
   AddThreadsFlag(*init, ia.threads);
 
   std::string study;
@@ -215,7 +220,7 @@ int RunOptimize(int argc, char** argv) {
   enqueue->add_option("--study", study, "study name")->required();
   enqueue->add_option("--params", params_args, "base set: JSON object text or a file (repeatable; default {})");
   enqueue->add_option("--grid", grid_args, "KEY=a:b:step or KEY=v1,v2,... (repeatable: a cartesian grid)");
-  enqueue->add_option("--db", db, "experiment database file");
+  enqueue->add_option("--db", db, "experiment database: an SQLite file or a postgresql:// URL");
 
   StudyWorkerOptions wa;
   bool idle_exit = false;
@@ -235,20 +240,25 @@ int RunOptimize(int argc, char** argv) {
       ->check(CLI::Range(0.01, 86400.0))
       ->excludes(idle);
   work->add_flag("--vsd", wa.vsd, "compute VSD even when the objective does not need it");
-  work->add_option("--db", db, "experiment database file");
+  work->add_option("--lease-s", wa.lease_s,
+                   "a claimed set's lease (renewed while it runs): a killed worker's set is claimed again "
+                   "this long after its last renewal")
+      ->check(CLI::Range(0.5, 86400.0))
+      ->capture_default_str();
+  work->add_option("--db", db, "experiment database: an SQLite file or a postgresql:// URL");
   AddThreadsFlag(*work, wa.threads);
 
   bool as_json = false;
   CLI::App* status = app.add_subcommand("status", "the sets of a study, best first");
   status->add_option("--study", study, "study name")->required();
-  status->add_option("--db", db, "experiment database file");
+  status->add_option("--db", db, "experiment database: an SQLite file or a postgresql:// URL");
   status->add_flag("--json", as_json, "print JSON instead of a table");
 
   CLI::App* requeue = app.add_subcommand(
       "requeue", "put a study's running sets back in the queue (after a worker was killed; run it only "
                  "while no worker of the study is running)");
   requeue->add_option("--study", study, "study name")->required();
-  requeue->add_option("--db", db, "experiment database file");
+  requeue->add_option("--db", db, "experiment database: an SQLite file or a postgresql:// URL");
 
   if (int rc = ParseFlags(app, argc, argv); rc >= 0) return rc;
   if (requeue->parsed()) return Requeue(study, db);

@@ -16,6 +16,7 @@ PKGS=(
   libbullet-dev                       # physics settling (scenes)
   libpcl-dev libssl-dev               # point clouds (detectors/tod learning), SHA-1 cache keys
   libgtest-dev libgmock-dev libbenchmark-dev
+  libpq-dev postgresql                # PostgreSQL experiment database (eval/experiment_db_pg.cc), its test server
 )
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; fi

@@ -2,6 +2,9 @@
 // schema's own SQL) is migrated in place with every row kept; studies; the per-study
 // queue (a set once per study), objectives, ranking; runs linked to a claimed set.
 #include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
 #include <sqlite3.h>
 #include <unistd.h>
 
@@ -135,7 +138,7 @@ TEST(ExperimentDbV2, MigratesVersion1FileKeepingEveryRow) {
   ASSERT_EQ(Count(db_path, "SELECT MAX(version) FROM schema_version"), 1);
   {
     ExperimentDb db = ExperimentDb::Open(db_path);
-    EXPECT_EQ(db.SchemaVersion(), 2);
+    EXPECT_EQ(db.SchemaVersion(), kExperimentDbSchemaVersion);  // 1 -> 2 -> 3
     const std::vector<RunRow> runs = db.ListRuns();
     ASSERT_EQ(runs.size(), 2u);
     EXPECT_EQ(runs[0].kind, RunKind::kBench);
@@ -180,7 +183,7 @@ TEST(ExperimentDbV2, MigratesVersion1FileKeepingEveryRow) {
     EXPECT_TRUE(inserted);
     EXPECT_NE(in_study, 1);  // the same params are another set in a study
   }
-  EXPECT_EQ(Count(db_path, "SELECT MAX(version) FROM schema_version"), 2);
+  EXPECT_EQ(Count(db_path, "SELECT MAX(version) FROM schema_version"), kExperimentDbSchemaVersion);
   EXPECT_EQ(Count(db_path, "SELECT COUNT(*) FROM scores WHERE run_id = 2"), 3);
   // The rebuilt tables keep their foreign keys: scores of a deleted run go with it.
   Exec(db_path, "PRAGMA foreign_keys=ON; DELETE FROM runs WHERE id = 1;");
@@ -189,8 +192,8 @@ TEST(ExperimentDbV2, MigratesVersion1FileKeepingEveryRow) {
   EXPECT_EQ(Count(db_path, "SELECT COUNT(*) FROM image_results WHERE run_id = 2"), 1);
   // Reopening migrates nothing more.
   ExperimentDb again = ExperimentDb::Open(db_path);
-  EXPECT_EQ(again.SchemaVersion(), 2);
-  EXPECT_EQ(Count(db_path, "SELECT COUNT(*) FROM schema_version"), 2);
+  EXPECT_EQ(again.SchemaVersion(), kExperimentDbSchemaVersion);
+  EXPECT_EQ(Count(db_path, "SELECT COUNT(*) FROM schema_version"), kExperimentDbSchemaVersion);  // a row each
 }
 
 TEST(ExperimentDbV2, StudiesAndPerStudyQueue) {
@@ -286,6 +289,55 @@ TEST(ExperimentDbV2, StudiesAndPerStudyQueue) {
   // A set given up on goes back to the queue.
   db.Requeue(a4);
   EXPECT_EQ(db.GetParamSet(a4).status, ParamStatus::kQueued);
+}
+
+// Schema version 3 on SQLite: the same leases as PostgreSQL (tests/tools/
+// experiment_db_pg_cli_test.cc): a set whose lease ran out is claimed again, the lost
+// claim can neither renew nor write, the new one finishes it once.
+TEST(ExperimentDbV3, LeaseExpiresAndRequeuesLostClaimCannotWrite) {
+  const fs::path dir = TempDir("lease");
+  ExperimentDb db = ExperimentDb::Open(dir / "exp.sqlite");
+  db.CreateStudy(MakeStudy("a"));
+  const std::int64_t a1 = db.Enqueue("gt-perturbed", R"({"t": 1})", "a");
+  const std::int64_t a2 = db.Enqueue("gt-perturbed", R"({"t": 2})", "a");
+  ClaimOptions o;
+  o.lease_s = 0.4;
+  o.worker = "w1";
+  const std::optional<ParamSet> c1 = db.ClaimNext("", "a", o);
+  ASSERT_TRUE(c1);
+  EXPECT_EQ(c1->id, a1);
+  EXPECT_EQ(c1->attempts, 1);
+  EXPECT_EQ(c1->worker.rfind("w1/", 0), 0u) << c1->worker;
+  ASSERT_TRUE(c1->lease_until_s);
+  ExperimentDb other = ExperimentDb::Open(dir / "exp.sqlite");
+  o.worker.clear();
+  const std::optional<ParamSet> c2 = other.ClaimNext("", "a", o);
+  ASSERT_TRUE(c2);
+  EXPECT_EQ(c2->id, a2);
+  EXPECT_TRUE(other.RenewLease(*c2, 60));
+  EXPECT_FALSE(other.ClaimNext("", "a", o));
+  const std::optional<double> to_end = db.SecondsToLeaseEnd("", "a");
+  ASSERT_TRUE(to_end);
+  EXPECT_LE(*to_end, 0.4 + 0.05);
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  const std::optional<ParamSet> again = other.ClaimNext("", "a", o);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->id, a1);
+  EXPECT_EQ(again->attempts, 2);
+  EXPECT_FALSE(db.RenewLease(*c1, 60));
+  RunRecord run;
+  run.kind = RunKind::kOptimize;
+  run.detector = "gt-perturbed";
+  run.scores_json = R"({"recall": 0.5})";
+  EXPECT_FALSE(db.FinishClaim(*c1, run, 0.5));
+  const std::optional<std::int64_t> rid = other.FinishClaim(*again, run, 0.5);
+  ASSERT_TRUE(rid);
+  EXPECT_FALSE(other.FinishClaim(*again, run, 0.5));
+  EXPECT_EQ(db.GetParamSet(a1).status, ParamStatus::kDone);
+  EXPECT_EQ(db.GetParamSet(a1).run_id, rid);
+  EXPECT_FALSE(db.GetParamSet(a1).lease_until_s);
+  EXPECT_EQ(db.ListRuns().size(), 1u);
+  EXPECT_FALSE(db.SecondsToLeaseEnd("", "b"));  // nothing running there
 }
 
 }  // namespace

@@ -3,8 +3,11 @@
 
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
+#include <mutex>
 #include <sstream>
 #include <thread>
 
@@ -167,8 +170,17 @@ void RecordSet(WorkerContext& c, const ParamSet& p, const fs::path& run_dir, con
   rec.scores_json = r.scores.dump();
   rec.bench_json = r.bench.dump();
   rec.images_results = r.image_results;
-  const std::int64_t run_id = c.db.AddRun(rec);
-  c.db.MarkDone(p.id, run_id, objective);
+  const std::optional<std::int64_t> finished = c.db.FinishClaim(p, rec, objective);
+  if (!finished) {
+    // This worker's lease ran out (it stalled past --lease-s) and another took the set
+    // over: the other's result is the one recorded.
+    WorkerEvent e;
+    e.kind = WorkerEvent::Kind::kLeaseLost;
+    e.set_id = p.id;
+    Emit(c, e);
+    return;
+  }
+  const std::int64_t run_id = *finished;
   ++c.res.ran;
   c.res.ran_ids.push_back(p.id);
   WorkerEvent e;
@@ -221,6 +233,44 @@ void EvaluateSet(WorkerContext& c, const ParamSet& p, WorkerBar& bar) {
   RecordSet(c, p, run_dir, r);
 }
 
+// Renews the lease of the set being evaluated every lease_s / 3 from a thread of its own
+// (with its own database connection: ExperimentDb is one per thread), so a set that runs
+// longer than the lease is not taken over while its worker is alive.
+class LeaseKeeper {
+ public:
+  LeaseKeeper(const std::string& db, const ParamSet& claim, double lease_s)
+      : thread_([this, db, claim, lease_s] { Loop(db, claim, lease_s); }) {}
+  ~LeaseKeeper() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+
+ private:
+  void Loop(const std::string& db_arg, const ParamSet& claim, double lease_s) {
+    std::optional<ExperimentDb> db;
+    std::unique_lock<std::mutex> lock(mu_);
+    const auto period = std::chrono::duration<double>(lease_s / 3);
+    while (!cv_.wait_for(lock, period, [this] { return stop_; })) {
+      try {
+        if (!db) db.emplace(OpenStudyDb(db_arg, false));
+        if (!db->RenewLease(claim, lease_s)) return;  // lost: FinishClaim will say so
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "warning: set %lld: lease renewal failed: %s\n", static_cast<long long>(claim.id),
+                     e.what());
+        db.reset();  // reconnect next time
+      }
+    }
+  }
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool stop_ = false;
+  std::thread thread_;
+};
+
 // An empty queue: refilled with neighbours when searching. True when there is work again.
 bool RefillQueue(WorkerContext& c, const DetectorInfo& info, const NeighbourOptions& nopt) {
   if (!c.a.search) return false;
@@ -237,6 +287,7 @@ bool RefillQueue(WorkerContext& c, const DetectorInfo& info, const NeighbourOpti
 
 fs::path StudyDbPath(const std::string& db) {
   fs::path p = db.empty() ? DefaultExperimentDbPath() : fs::path(db);
+  if (IsExperimentDbUrl(p.string())) return p;  // a PostgreSQL server
   return fs::absolute(p).lexically_normal();
 }
 
@@ -445,15 +496,26 @@ StudyWorkerResult RunStudyWorker(const StudyWorkerOptions& a,
   WorkerContext c{a, db, st, preset, library, vsd, res, on_event};
   WorkerBar bar(db, st, a.max);
   const double t0 = NowMs();
+  ClaimOptions claim;
+  claim.lease_s = a.lease_s;
+  if (const char* job = std::getenv("SLURM_JOB_ID")) claim.worker = std::string("slurm-") + job;
   while (a.max == 0 || res.ran < a.max) {
-    std::optional<ParamSet> p = db.ClaimNext(st.detector, st.name);
+    std::optional<ParamSet> p = db.ClaimNext(st.detector, st.name, claim);
     if (p) {
+      LeaseKeeper keeper(StudyDbPath(a.db).string(), *p, a.lease_s);
       EvaluateSet(c, *p, bar);
       continue;
     }
     if (RefillQueue(c, info, nopt)) continue;
-    if (a.poll_s <= 0) break;
-    std::this_thread::sleep_for(std::chrono::duration<double>(a.poll_s));
+    double wait_s = a.poll_s;
+    if (wait_s <= 0) {
+      // Nothing queued: stay while other workers' sets run (one whose worker dies is taken
+      // over when its lease runs out; with --search their results queue neighbours).
+      const std::optional<double> lease_end_s = db.SecondsToLeaseEnd(st.detector, st.name);
+      if (!lease_end_s) break;
+      wait_s = std::min(2.0, std::max(0.05, *lease_end_s + 0.05));
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(wait_s));
   }
   bar.Done();
   res.wall_s = (NowMs() - t0) / 1000;

@@ -13,13 +13,16 @@
 //   StudyWorkerResult wr = RunStudyWorker(wo, [](const Study& st, const WorkerEvent& e) { ... print ... });
 //
 // The worker claims the next queued set (atomically: several workers on one database never
-// run a set twice), runs the cheap validity tests (parameters parse, the detector can be
+// run a set twice; the claim is a lease the worker renews while it runs, so the set of a
+// worker that died is claimed again when the lease runs out), runs the cheap validity tests (parameters parse, the detector can be
 // constructed; a failing set is marked invalid with the reason and skipped), evaluates a
 // valid one on the study's validation set (closed loop with reuse_dataset; run folder
 // DIR/runs/set_NNNNNN, run kind "optimize"), records the run linked to the set with its
 // objective, and marks it done. With `search` an empty queue is refilled with the
 // neighbours of the `top` best done sets (QueueNeighbours); it stops after `max`
-// experiments, or when nothing new is left (poll_s > 0: waits for new sets instead).
+// experiments, or when nothing new is left and no other worker's set is running (poll_s >
+// 0: waits for new sets instead). A run is recorded and its set marked done in one
+// transaction, only while this worker's claim holds the set (written once).
 // The database is `db`, else env TESTBED_DB, else ./experiments.sqlite.
 #include <cstdint>
 #include <filesystem>
@@ -36,7 +39,8 @@
 
 namespace testbed {
 
-// The database file of a study command (absolute; "" = DefaultExperimentDbPath()).
+// The database of a study command: a file (absolute) or a postgresql:// URL (as given);
+// "" = DefaultExperimentDbPath().
 std::filesystem::path StudyDbPath(const std::string& db);
 ExperimentDb OpenStudyDb(const std::string& db, bool create);
 
@@ -96,12 +100,17 @@ struct StudyWorkerOptions {
   int max = 0, top = 3, threads = 0;
   bool search = false, vsd = false;
   double poll_s = 0;
+  // A claimed set's lease: renewed every lease_s / 3 while it runs; a set whose worker
+  // died is claimed again lease_s after its last renewal.
+  double lease_s = 300;
   std::vector<std::string> search_keys, freeze, candidates;
 };
 
 // What the worker did, as it happens (the command prints one line per event).
 struct WorkerEvent {
-  enum class Kind { kSearch, kInvalid, kRunFailed, kDone };
+  // kLeaseLost: this worker's lease ran out and another worker took the set over (its
+  // result is not recorded by this one).
+  enum class Kind { kSearch, kInvalid, kRunFailed, kDone, kLeaseLost };
   Kind kind = Kind::kDone;
   std::int64_t set_id = 0;
   std::string reason;                  // kInvalid / kRunFailed

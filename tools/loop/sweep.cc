@@ -54,7 +54,7 @@ void TakeStudyParams(const SweepOptions& o, SweepBase& base) {
   std::optional<Study> study;
   fs::path study_db;
   for (const fs::path& c : candidates) {
-    if (!fs::is_regular_file(c)) continue;
+    if (!IsExperimentDbUrl(c.string()) && !fs::is_regular_file(c)) continue;
     ExperimentDbOptions dbo;
     dbo.create = false;
     if ((study = ExperimentDb::Open(c, dbo).FindStudy(name))) {
