@@ -17,6 +17,7 @@ PKGS=(
   libpcl-dev libssl-dev               # point clouds (detectors/tod learning), SHA-1 cache keys
   libgtest-dev libgmock-dev libbenchmark-dev
   libpq-dev postgresql                # PostgreSQL experiment database (eval/experiment_db_pg.cc), its test server
+  slurm-wlm munge                     # a one-node Slurm cluster for tests/tools/slurm_cluster_cli_test.cc
 )
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; fi
