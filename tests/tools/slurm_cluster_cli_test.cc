@@ -1,26 +1,32 @@
 // tools/cluster/ on a real one-node Slurm 22.05 cluster from Debian's packages (slurm-wlm,
 // munge), brought up by tools/cluster/slurm_local_cluster.sh in a temp folder (generated
 // slurm.conf with this node's CPUs and memory; munged, slurmctld, slurmd): submit_slurm.sh
-// submits slurm_generate.sbatch as an 8-task array with the merge as a dependent job;
+// submits slurm_generate.sbatch as a 4-task array with the merge as a dependent job;
 // one task is scancelled while it runs; the merge (afterany) then fails naming that shard;
 // the same command again submits only that shard and merges; the merged dataset equals
 // the unsharded run byte for byte (diff -r, the generate_*_of_*.json timing summaries
 // aside). Logs go beside the output, never into the submit folder; a task larger than
 // every node is refused up front. Skipped, saying why, only where Slurm is not installed
-// or cannot be started (not root).
+// or cannot be started (not root). And an optimiser study as a Slurm array of workers
+// (slurm_optimize.sbatch) on a real PostgreSQL server (PgTestServer): one task scancelled
+// while it holds a set; every set still runs to completion exactly once.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
 
 #include <nlohmann/json.hpp>
+#include "eval/experiment_db.h"
 #include "tests/cli_test_util.h"
 #include "tests/test_paths.h"
+#include "tests/tools/pg_test_server.h"
 
 namespace fs = std::filesystem;
 using cli_test::Result;
@@ -105,7 +111,7 @@ TEST(SlurmCluster, CancelledTaskResubmittedMergeEqualsUnshardedRun) {
   // Submitted from a folder of its own: no log may land there.
   fs::create_directories(root / "submit");
   const auto submit = [&](const std::string& flags) {
-    return slurm.Run("cd " + (root / "submit").string() + " && bash " + kCluster + "submit_slurm.sh --shards 8 --out " +
+    return slurm.Run("cd " + (root / "submit").string() + " && bash " + kCluster + "submit_slurm.sh --shards 4 --out " +
                      (root / "merged").string() + " --testbed " + kTestbed + flags + " -- " + run);
   };
   r = submit("");
@@ -133,7 +139,7 @@ TEST(SlurmCluster, CancelledTaskResubmittedMergeEqualsUnshardedRun) {
   EXPECT_EQ(JobState(slurm, merge), "FAILED");  // afterany: it ran, found the shard missing
   const fs::path logs = root / "merged.shards" / "logs";
   const Result mlog = Shell("cat " + (logs / ("merge_" + merge + ".log")).string());
-  EXPECT_NE(mlog.out.find("shard(s) " + shard + " of 8 did not finish"), std::string::npos) << mlog.out;
+  EXPECT_NE(mlog.out.find("shard(s) " + shard + " of 4 did not finish"), std::string::npos) << mlog.out;
   EXPECT_TRUE(fs::exists(logs / ("generate_" + array + "_" + shard + ".log")));
   EXPECT_TRUE(fs::is_empty(root / "submit"));
 
@@ -153,4 +159,74 @@ TEST(SlurmCluster, CancelledTaskResubmittedMergeEqualsUnshardedRun) {
   // Gone, or a zombie waiting to be reaped.
   EXPECT_NE(Shell("ps -o stat= -p " + ctld_pid + " | grep -qv Z").code, 0) << "slurmctld " << ctld_pid << " runs";
   fs::remove_all(root);
+}
+
+TEST(SlurmCluster, OptimiserStudyWorkersOnPostgresCancelledTaskSetRunsOnce) {
+  using namespace testbed;
+  if (Shell("command -v slurmctld || test -x /usr/sbin/slurmctld").code != 0) {
+    GTEST_SKIP() << "Slurm not installed (apt-get install slurm-wlm munge; tools/install_deps.sh)";
+  }
+  if (geteuid() != 0) GTEST_SKIP() << "a local Slurm cluster needs root (slurmd starts jobs as their user)";
+  if (!ExperimentDbHasPostgres()) GTEST_SKIP() << "this build has no PostgreSQL backend (libpq)";
+  PgTestServer pg;
+  if (!pg.Installed()) GTEST_SKIP() << pg.Error();
+  ASSERT_TRUE(pg.Start()) << pg.Error();
+  const fs::path root = cli_test::MakeTempRoot("testbed_slurm_opt");
+  LocalSlurm slurm(root / "cluster");
+  if (slurm.Code() == 3) GTEST_SKIP() << slurm.Out();
+  ASSERT_EQ(slurm.Code(), 0) << slurm.Out();
+
+  const std::string db = " --db '" + pg.Url() + "'";
+  Result r = Shell(kTestbed + " optimize init --study so --preset tiny_test --detector gt-perturbed --scenes 1 --seed 3 "
+                              "--score recall --threads 1 --dir " + (root / "so").string() + db);
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = Shell(kTestbed + " optimize enqueue --study so --grid trans_noise_m=0.001:0.005:0.001" + db);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const fs::path logs = root / "logs";
+  fs::create_directories(logs);
+  r = slurm.Run("STUDY=so DB='" + pg.Url() + "' LEASE_S=2 TESTBED=" + kTestbed +
+                " sbatch --parsable --export=ALL --array=0-2 --output=" + logs.string() + "/%x_%A_%a.log " + kCluster +
+                "slurm_optimize.sbatch");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string array = r.out.substr(0, r.out.find_first_of(";\n"));
+
+  // The first worker seen holding a set is scancelled (its claim names its array task).
+  ExperimentDb watch = ExperimentDb::Open(pg.Url());
+  std::optional<ParamSet> victim;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!victim && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
+    ParamSetFilter f;
+    f.study = "so";
+    f.status = ParamStatus::kRunning;
+    for (const ParamSet& p : watch.ListParamSets(f)) {
+      if (p.worker.rfind("slurm-", 0) == 0) victim = p;
+    }
+    if (!victim) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_TRUE(victim) << "no worker task claimed a set";
+  const std::string job = victim->worker.substr(6, victim->worker.find('/') - 6);
+  const Result cancel = slurm.Run("scancel " + job + " && squeue -h -r -o '%i %A %t'");
+  ASSERT_EQ(cancel.code, 0) << cancel.out;
+  std::printf("cancelled job %s (claim %s); queue then:\n%s", job.c_str(), victim->worker.c_str(), cancel.out.c_str());
+  ASSERT_TRUE(WaitGone(slurm, array, 120)) << "the workers never ended";
+  EXPECT_EQ(JobState(slurm, job), "CANCELLED");
+
+  ParamSetFilter f;
+  f.study = "so";
+  const std::vector<ParamSet> sets = watch.ListParamSets(f);
+  ASSERT_EQ(sets.size(), 5u);
+  std::map<std::int64_t, int> runs_of_set;
+  RunFilter rf;
+  rf.kind = RunKind::kOptimize;
+  for (const RunRow& run : watch.ListRuns(rf)) {
+    if (run.params_id && run.study == "so") ++runs_of_set[*run.params_id];
+  }
+  for (const ParamSet& p : sets) {
+    EXPECT_EQ(p.status, ParamStatus::kDone) << "set " << p.id << Shell("cat " + logs.string() + "/*.log").out;
+    EXPECT_EQ(runs_of_set[p.id], 1) << "set " << p.id;
+    EXPECT_EQ(p.attempts, p.id == victim->id ? 2 : 1) << "set " << p.id;
+    EXPECT_NE(p.worker.rfind("slurm-" + job + "/", 0), 0u) << "set " << p.id << " finished by the cancelled task";
+  }
+  slurm.Stop();
+  if (!HasFailure()) fs::remove_all(root);
 }

@@ -498,7 +498,14 @@ StudyWorkerResult RunStudyWorker(const StudyWorkerOptions& a,
   const double t0 = NowMs();
   ClaimOptions claim;
   claim.lease_s = a.lease_s;
-  if (const char* job = std::getenv("SLURM_JOB_ID")) claim.worker = std::string("slurm-") + job;
+  // A Slurm task names its claims: "slurm-ARRAY_TASK" (as squeue shows it) or "slurm-JOB".
+  const char* array_job = std::getenv("SLURM_ARRAY_JOB_ID");
+  const char* array_task = std::getenv("SLURM_ARRAY_TASK_ID");
+  if (array_job && array_task) {
+    claim.worker = std::string("slurm-") + array_job + "_" + array_task;
+  } else if (const char* job = std::getenv("SLURM_JOB_ID")) {
+    claim.worker = std::string("slurm-") + job;
+  }
   while (a.max == 0 || res.ran < a.max) {
     std::optional<ParamSet> p = db.ClaimNext(st.detector, st.name, claim);
     if (p) {
