@@ -87,7 +87,9 @@ class PgTestServer {
     return dirs.back();
   }
   static std::string Tail(const std::string& s) { return s.size() > 600 ? s.substr(s.size() - 600) : s; }
-  std::string AsUser() const { return geteuid() == 0 ? "runuser -u nobody -- " : ""; }
+  // As root: as `nobody`, from the server's folder (initdb fails in a working directory
+  // it cannot read, e.g. a checkout under /root).
+  std::string AsUser() const { return geteuid() == 0 ? "cd " + dir_ + " && runuser -u nobody -- " : ""; }
   bool Fail(const std::string& why) {
     error_ = why;
     return false;
