@@ -18,6 +18,8 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev
   pybind11-dev python3-dev python3-numpy python3-pytest  # the Python module (python/), 16 s
   python3-torch                       # on-the-fly PyTorch data (python/testbed/torch_data.py), 46 s
+  libpq-dev postgresql                # PostgreSQL experiment database (eval/experiment_db_pg.cc), its test server
+  slurm-wlm munge                     # a one-node Slurm cluster for tests/tools/slurm_cluster_cli_test.cc
 )
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; fi
