@@ -240,6 +240,9 @@ int GltfReader::MaterialOf(int gm) {
                                      LinearToSrgb(static_cast<float>(f[1])),
                                      LinearToSrgb(static_cast<float>(f[2])));
     }
+    // tinygltf fills the glTF defaults (metallic 1, roughness 1) when absent.
+    m.metallic = static_cast<float>(std::clamp(mat.pbrMetallicRoughness.metallicFactor, 0.0, 1.0));
+    m.roughness = static_cast<float>(std::clamp(mat.pbrMetallicRoughness.roughnessFactor, 0.0, 1.0));
     const int ti = mat.pbrMetallicRoughness.baseColorTexture.index;
     if (ti >= 0) {
       const tinygltf::Texture& tex = model_.textures.at(ti);

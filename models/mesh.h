@@ -38,6 +38,13 @@ struct Material {
   // Near-infrared reflectance in [0, 1] seen by active depth sensors (structured light,
   // ToF); < 0: the linear luminance of the albedo (base colour x texture).
   float ir_reflectance = -1.0f;
+  // Physically based parameters (glTF 2.0 pbrMetallicRoughness) for the photoreal colour
+  // mode, in [0, 1]; < 0: not given, drawn per scene from the kind's range.
+  float metallic = -1.0f;
+  float roughness = -1.0f;
+  // "cardboard", "painted_metal", "bare_metal", "plastic", "rubber", "wood"
+  // (MaterialKindOf, models/textures.h); "": from the model's category.
+  std::string kind;
 };
 
 struct Mesh {

@@ -238,6 +238,7 @@ struct ObjMaterial {
   std::string name;
   V3 diffuse = V3::Constant(0.6f);  // ObjFile::Material's default
   std::string texture;              // map_Kd
+  float shininess = -1.0f;          // Ns (Phong exponent), < 0: not given
 };
 
 struct Corner {
@@ -374,6 +375,10 @@ void ReadMtl(const fs::path& mtl, ObjModel* m) {
       for (std::size_t k = 0; k < 3; ++k)
         if (!AssimpAtof(w[std::min(k + 1, w.size() - 1)], &c[k])) lines.Fail("Kd: not a finite number");
       m->materials[static_cast<std::size_t>(current)].diffuse = V3(c[0], c[1], c[2]);
+    } else if (current >= 0 && w[0] == "Ns" && w.size() >= 2) {
+      float ns = 0.0f;
+      if (!AssimpAtof(w[1], &ns)) lines.Fail("Ns: not a finite number");
+      m->materials[static_cast<std::size_t>(current)].shininess = std::max(0.0f, ns);
     } else if (current >= 0 && w[0] == "map_Kd") {
       m->materials[static_cast<std::size_t>(current)].texture =
           TextureName(line.substr(static_cast<std::size_t>(w[0].data() - line.data()) + 6));
@@ -715,6 +720,9 @@ Material ToMaterial(const ObjMaterial& om, const fs::path& file,
   Material m;
   m.name = om.name;
   m.base_color = om.diffuse.cwiseMax(0.f).cwiseMin(1.f);
+  // Phong exponent to GGX: alpha = sqrt(2 / (Ns + 2)) (Walter et al. 2007), roughness =
+  // sqrt(alpha) (glTF's roughness squared is alpha).
+  if (om.shininess >= 0.0f) m.roughness = std::sqrt(std::sqrt(2.0f / (om.shininess + 2.0f)));
   const std::string tp = Trim(om.texture);
   if (tp.empty()) return m;
   const fs::path tex = TextureBeside(file, tp, m.name);

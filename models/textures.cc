@@ -169,4 +169,108 @@ Texture ProceduralTexture(const std::string& kind, int size_px, std::uint64_t se
   return models_internal::TextureFromRgbMat(img);
 }
 
+namespace {
+
+// Level k + 1 from level k: each texel the mean of a 2 x 2 block (wrapping for odd sizes),
+// rounded to the nearest byte.
+Texture HalfSize(const Texture& t) {
+  Texture h;
+  h.width = std::max(1, (t.width + 1) / 2);
+  h.height = std::max(1, (t.height + 1) / 2);
+  h.rgb.resize(static_cast<std::size_t>(h.width) * h.height * 3);
+  for (int y = 0; y < h.height; ++y) {
+    const int y0 = (2 * y) % t.height, y1 = (2 * y + 1) % t.height;
+    for (int x = 0; x < h.width; ++x) {
+      const int x0 = (2 * x) % t.width, x1 = (2 * x + 1) % t.width;
+      for (int c = 0; c < 3; ++c) {
+        const auto at = [&](int xi, int yi) {
+          return static_cast<int>(t.rgb[(static_cast<std::size_t>(yi) * t.width + xi) * 3 + c]);
+        };
+        const int sum = at(x0, y0) + at(x1, y0) + at(x0, y1) + at(x1, y1);
+        h.rgb[(static_cast<std::size_t>(y) * h.width + x) * 3 + c] =
+            static_cast<std::uint8_t>((sum + 2) / 4);
+      }
+    }
+  }
+  return h;
+}
+
+}  // namespace
+
+MipPyramid BuildMipPyramid(std::shared_ptr<const Texture> texture) {
+  MipPyramid m;
+  m.base = std::move(texture);
+  if (!m.base || m.base->empty() ||
+      m.base->rgb.size() < static_cast<std::size_t>(m.base->width) * m.base->height * 3) {
+    m.base.reset();
+    return m;
+  }
+  const Texture* prev = m.base.get();
+  while (prev->width > 1 || prev->height > 1) {
+    m.coarser.push_back(HalfSize(*prev));
+    prev = &m.coarser.back();
+  }
+  return m;
+}
+
+Eigen::Vector3f SampleBilinear(const Texture& tex, float u, float v) {
+  if (!std::isfinite(u) || !std::isfinite(v)) return Eigen::Vector3f(1.f, 1.f, 1.f);
+  const int w = tex.width, h = tex.height;
+  const float x = u * static_cast<float>(w) - 0.5f;
+  const float y = (1.f - v) * static_cast<float>(h) - 0.5f;
+  const float fx = std::floor(x), fy = std::floor(y);
+  const float ax = x - fx, ay = y - fy;
+  const auto wrap = [](long i, int n) {
+    if (i >= 0 && i < n) return static_cast<int>(i);
+    const long r = i % n;
+    return static_cast<int>(r < 0 ? r + n : r);
+  };
+  const long ix = static_cast<long>(fx), iy = static_cast<long>(fy);
+  const int x0 = wrap(ix, w), x1 = wrap(ix + 1, w), y0 = wrap(iy, h), y1 = wrap(iy + 1, h);
+  const std::uint8_t* r0 = tex.rgb.data() + static_cast<std::size_t>(y0) * w * 3;
+  const std::uint8_t* r1 = tex.rgb.data() + static_cast<std::size_t>(y1) * w * 3;
+  Eigen::Vector3f out;
+  for (int c = 0; c < 3; ++c) {
+    const float p00 = r0[3 * x0 + c], p10 = r0[3 * x1 + c];
+    const float p01 = r1[3 * x0 + c], p11 = r1[3 * x1 + c];
+    out[c] = ((1.f - ay) * ((1.f - ax) * p00 + ax * p10) +
+              ay * ((1.f - ax) * p01 + ax * p11)) / 255.f;
+  }
+  return out;
+}
+
+Eigen::Vector3f SampleTrilinear(const MipPyramid& mips, float u, float v,
+                                float footprint_texels) {
+  if (!mips.base) return Eigen::Vector3f(1.f, 1.f, 1.f);
+  if (!(footprint_texels > 1.0f)) return SampleBilinear(*mips.base, u, v);
+  const int last = mips.Levels() - 1;
+  const float lod = std::min(static_cast<float>(last), std::log2(footprint_texels));
+  const int k0 = std::min(last, static_cast<int>(lod));
+  const float a = lod - static_cast<float>(k0);
+  const Eigen::Vector3f c0 = SampleBilinear(mips.Level(k0), u, v);
+  if (k0 == last || a <= 0.0f) return c0;
+  return (1.0f - a) * c0 + a * SampleBilinear(mips.Level(k0 + 1), u, v);
+}
+
+MaterialKindRange MaterialKindOf(const std::string& kind) {
+  if (kind == "cardboard") return {0.0f, 0.0f, 0.75f, 0.95f};
+  if (kind == "painted_metal") return {0.0f, 0.15f, 0.25f, 0.5f};
+  if (kind == "bare_metal") return {0.85f, 1.0f, 0.15f, 0.45f};
+  if (kind == "plastic") return {0.0f, 0.0f, 0.25f, 0.6f};
+  if (kind == "rubber") return {0.0f, 0.0f, 0.7f, 0.95f};
+  if (kind == "wood") return {0.0f, 0.0f, 0.55f, 0.8f};
+  throw std::invalid_argument("unknown material kind \"" + kind +
+                              "\" (valid: cardboard, painted_metal, bare_metal, plastic, "
+                              "rubber, wood)");
+}
+
+std::string MaterialKindOfCategory(const std::string& category) {
+  if (category == "box" || category == "flat_or_box") return "cardboard";
+  if (category == "can" || category == "cylindrical") return "painted_metal";
+  if (category == "sharework" || category == "metal") return "bare_metal";
+  if (category == "convex" || category == "rubber") return "rubber";
+  if (category == "wood") return "wood";
+  return "plastic";
+}
+
 }  // namespace testbed

@@ -1,6 +1,8 @@
 # sim: Embree ray caster, exact ground truth, OSMesa rasteriser, BOP dataset I/O.
 add_library(testbed_sim
   renderer.cc            # Embree renderer + ground truth
+  path_tracer.cc         # photoreal colour: path tracer, metallic-roughness BSDF, lights
+  denoise.cc             # edge-avoiding a-trous denoiser of photoreal renders
   gl_rasterizer.cc       # OSMesa cross-check / preview rasteriser
   bop_writer.cc          # BOP dataset writer
   bop_reader.cc          # BOP dataset reader

@@ -60,6 +60,10 @@
 
 #include "models/model_io.h"
 #include "models/procedural.h"
+#include "models/textures.h"
+#include "core/random.h"
+#include "sim/denoise.h"
+#include "sim/path_tracer.h"
 
 namespace testbed {
 namespace {
@@ -169,35 +173,6 @@ bool FillPacketTable(const CameraRays& cam, int x0, int y0, int xbeg, int ybeg, 
   return any;
 }
 
-// Bilinear texture lookup with wrap-around: the same arithmetic as Texture::Sample
-// (texel centres at (i + 0.5) / width, v up), inlined for the shading loop. `tex` must
-// be non-empty with a full rgb buffer.
-inline Eigen::Vector3f SampleTexture(const Texture& tex, float u, float v) {
-  if (!std::isfinite(u) || !std::isfinite(v)) return Eigen::Vector3f(1.f, 1.f, 1.f);
-  const int w = tex.width, h = tex.height;
-  const float x = u * static_cast<float>(w) - 0.5f;
-  const float y = (1.f - v) * static_cast<float>(h) - 0.5f;
-  const float fx = std::floor(x), fy = std::floor(y);
-  const float ax = x - fx, ay = y - fy;
-  const auto wrap = [](long i, int n) {
-    if (i >= 0 && i < n) return static_cast<int>(i);
-    const long r = i % n;
-    return static_cast<int>(r < 0 ? r + n : r);
-  };
-  const long ix = static_cast<long>(fx), iy = static_cast<long>(fy);
-  const int x0 = wrap(ix, w), x1 = wrap(ix + 1, w), y0 = wrap(iy, h), y1 = wrap(iy + 1, h);
-  const std::uint8_t* r0 = tex.rgb.data() + static_cast<std::size_t>(y0) * w * 3;
-  const std::uint8_t* r1 = tex.rgb.data() + static_cast<std::size_t>(y1) * w * 3;
-  Eigen::Vector3f out;
-  for (int c = 0; c < 3; ++c) {
-    const float p00 = r0[3 * x0 + c], p10 = r0[3 * x1 + c];
-    const float p01 = r1[3 * x0 + c], p11 = r1[3 * x1 + c];
-    out[c] = ((1.f - ay) * ((1.f - ax) * p00 + ax * p10) +
-              ay * ((1.f - ax) * p01 + ax * p11)) / 255.f;
-  }
-  return out;
-}
-
 inline bool UsableTexture(const Texture* t) {
   return t && !t->empty() &&
          t->rgb.size() >= static_cast<std::size_t>(t->width) * t->height * 3;
@@ -286,6 +261,10 @@ struct ModelData {
   Eigen::AlignedBox3f box;
   bool has_normals = false, has_uvs = false, has_colors = false;
   double build_ms = 0;
+  // Texture filtering: per material its mip pyramid (null: untextured), per triangle
+  // sqrt(uv area / object area) (uv units per metre; empty without UVs).
+  std::vector<const MipPyramid*> material_mips;
+  std::vector<float> uv_per_m;
 
   std::size_t BufferBytes() const {
     return vertices.capacity() * sizeof(float) + indices.capacity() * sizeof(std::uint32_t);
@@ -306,6 +285,16 @@ struct SurfacePoint {
   Eigen::Vector3f p_world;
   Eigen::Vector3f albedo;    // sRGB [0, 1]
   float ir = -1.0f;          // Material::ir_reflectance (< 0: from the albedo)
+  int inst = -1;             // instance index, -1 = the support plane
+  int material = 0;          // index into the instance's mesh materials
+};
+
+// One hit of a ray o + t d (d need not be unit): what Surface needs.
+struct HitRecord {
+  Eigen::Vector3f org, dir;
+  float t;
+  unsigned inst, prim;
+  float u, v;
 };
 
 }  // namespace
@@ -317,6 +306,7 @@ struct Renderer::Impl {
 
   std::map<int, std::unique_ptr<ModelData>> models;  // built model BVHs, by obj_id
   std::map<std::string, std::shared_ptr<const Texture>> texture_cache;
+  std::map<const Texture*, std::unique_ptr<MipPyramid>> mip_cache;  // by texture
 
   // Current scene.
   bool has_scene = false;
@@ -325,6 +315,7 @@ struct Renderer::Impl {
   std::vector<InstanceData> instances;
   unsigned support_geom_id = kInvalidId;
   std::shared_ptr<const Texture> support_texture;
+  const MipPyramid* support_mips = nullptr;
   BuildStats stats;
 
   mutable std::mutex arena_mutex;
@@ -430,6 +421,8 @@ struct Renderer::Impl {
                                     std::to_string(mat));
       }
     }
+    for (const Material& m : mesh.materials) md->material_mips.push_back(Mips(m.texture));
+    if (md->has_uvs) UvDensities(mesh, &md->uv_per_m);
     md->scene = rtcNewScene(device);
     rtcSetSceneBuildQuality(md->scene, RTC_BUILD_QUALITY_HIGH);
     if (nt > 0) {
@@ -451,6 +444,31 @@ struct Renderer::Impl {
     auto& ref = *md;
     models.emplace(obj_id, std::move(md));
     return ref;
+  }
+
+  // The mip pyramid of `t` (built once per texture); null for a null / unusable texture.
+  const MipPyramid* Mips(const std::shared_ptr<const Texture>& t) {
+    if (!UsableTexture(t.get())) return nullptr;
+    auto it = mip_cache.find(t.get());
+    if (it == mip_cache.end()) {
+      it = mip_cache.emplace(t.get(), std::make_unique<MipPyramid>(BuildMipPyramid(t))).first;
+    }
+    return it->second.get();
+  }
+
+  // Per triangle sqrt(uv area / object-space area): uv units per metre.
+  static void UvDensities(const Mesh& mesh, std::vector<float>* out) {
+    out->resize(mesh.triangles.size());
+    for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
+      const Eigen::Vector3i& tri = mesh.triangles[f];
+      const Eigen::Vector3f e1 = mesh.positions[tri[1]] - mesh.positions[tri[0]];
+      const Eigen::Vector3f e2 = mesh.positions[tri[2]] - mesh.positions[tri[0]];
+      const Eigen::Vector2f d1 = mesh.uvs[tri[1]] - mesh.uvs[tri[0]];
+      const Eigen::Vector2f d2 = mesh.uvs[tri[2]] - mesh.uvs[tri[0]];
+      const float area = e1.cross(e2).norm();
+      const float uv_area = std::abs(d1.x() * d2.y() - d1.y() * d2.x());
+      (*out)[f] = area > 0 && std::isfinite(uv_area) ? std::sqrt(uv_area / area) : 0.0f;
+    }
   }
 
   std::shared_ptr<const Texture> SupportTexture(const std::string& name) {
@@ -484,73 +502,115 @@ struct Renderer::Impl {
                    const RayTable* table) const;
   struct PrimaryTracer;
   struct AmodalGt;
+  struct PtAdapter;
+  // The photoreal colour of `camera` (CV_8UC3 BGR): path tracing, optional denoising.
+  cv::Mat PhotorealColor(const CameraSpec& camera, const CameraRays& cam,
+                         const RenderOptions& options) const;
 
-  // Shading inputs of the hit in lane i of `rh` (which must be a hit).
-  SurfacePoint Surface(const RTCRayHit16& rh, int i, bool need_ng, Eigen::Vector3f* p_obj) const {
+  // Shading inputs of the hit in lane i of `rh` (which must be a hit); footprint_per_t:
+  // the pixel spacing per unit of the ray parameter t (0: no mip-mapping).
+  SurfacePoint Surface(const RTCRayHit16& rh, int i, bool need_ng, Eigen::Vector3f* p_obj,
+                       float footprint_per_t) const {
+    const HitRecord h{Eigen::Vector3f(rh.ray.org_x[i], rh.ray.org_y[i], rh.ray.org_z[i]),
+                      Eigen::Vector3f(rh.ray.dir_x[i], rh.ray.dir_y[i], rh.ray.dir_z[i]),
+                      rh.ray.tfar[i], rh.hit.instID[0][i], rh.hit.primID[i], rh.hit.u[i],
+                      rh.hit.v[i]};
+    return Surface(h, need_ng, p_obj, footprint_per_t * h.t);
+  }
+
+  // Shading inputs of hit `h`; footprint_m: the pixel's footprint at the hit measured
+  // across the ray (metres; 0: level 0 only). The texture level comes from it divided
+  // by |cos| of the geometric normal and the ray, in texels.
+  SurfacePoint Surface(const HitRecord& h, bool need_ng, Eigen::Vector3f* p_obj,
+                       float footprint_m) const {
     SurfacePoint s;
-    const Eigen::Vector3f org(rh.ray.org_x[i], rh.ray.org_y[i], rh.ray.org_z[i]);
-    const Eigen::Vector3f dir(rh.ray.dir_x[i], rh.ray.dir_y[i], rh.ray.dir_z[i]);
-    const float t = rh.ray.tfar[i];
-    s.p_world = org + t * dir;
-    const unsigned inst_id = rh.hit.instID[0][i];
-    if (inst_id == kInvalidId) {  // the support plane
+    const Eigen::Vector3f& dir = h.dir;
+    s.p_world = h.org + h.t * dir;
+    const auto grazing = [&](const Eigen::Vector3f& ng) {
+      const float c = std::abs(ng.dot(dir)) / std::max(1e-20f, dir.norm());
+      return footprint_m / std::max(c, 1e-3f);
+    };
+    if (h.inst == kInvalidId) {  // the support plane
       s.n_world = Eigen::Vector3f::UnitZ();
       s.ng_world = s.n_world;
       const SupportPlane& sp = scene.support;
       s.albedo = sp.color;
-      if (UsableTexture(support_texture.get())) {
+      if (support_mips) {
         const float scale = static_cast<float>(sp.texture_scale > 0 ? sp.texture_scale : 1.0);
-        s.albedo = s.albedo.cwiseProduct(
-            SampleTexture(*support_texture, s.p_world.x() / scale, s.p_world.y() / scale));
+        const Texture& t0 = *support_mips->base;
+        const float texels = footprint_m > 0 ? grazing(s.ng_world) / scale *
+                                                   std::sqrt(float(t0.width) * t0.height)
+                                             : 0.0f;
+        s.albedo = s.albedo.cwiseProduct(SampleTrilinear(
+            *support_mips, s.p_world.x() / scale, s.p_world.y() / scale, texels));
       }
       if (p_obj) p_obj->setZero();
     } else {
-      const InstanceData& inst = instances[inst_id];
-      const ModelData& md = *inst.model;
-      const Mesh& mesh = md.model->mesh;
-      const unsigned prim = rh.hit.primID[i];
-      const Eigen::Vector3i& tri = mesh.triangles[prim];
-      const float bu = rh.hit.u[i], bv = rh.hit.v[i], bw = 1.0f - bu - bv;
-      const Eigen::Vector3f& p0 = mesh.positions[tri[0]];
-      const Eigen::Vector3f& p1 = mesh.positions[tri[1]];
-      const Eigen::Vector3f& p2 = mesh.positions[tri[2]];
-      Eigen::Vector3f ng = Eigen::Vector3f::UnitZ();
-      if (need_ng || !md.has_normals) {
-        ng = (p1 - p0).cross(p2 - p0);
-        const float ngn = ng.norm();
-        ng = ngn > 0 ? Eigen::Vector3f(ng / ngn) : Eigen::Vector3f::UnitZ();
-      }
-      Eigen::Vector3f n = ng;
-      if (md.has_normals) {
-        n = bw * mesh.normals[tri[0]] + bu * mesh.normals[tri[1]] + bv * mesh.normals[tri[2]];
-        const float nn = n.norm();
-        if (nn > 1e-12f) {
-          n /= nn;
-        } else {
-          ng = (p1 - p0).cross(p2 - p0).normalized();
-          n = ng;
-        }
-      }
-      s.n_world = inst.world_R_obj * n;
-      s.ng_world = need_ng ? Eigen::Vector3f(inst.world_R_obj * ng) : s.n_world;
-      const Material& mat = mesh.materials[mesh.MaterialOf(prim)];
-      s.albedo = mat.base_color;
-      s.ir = mat.ir_reflectance;
-      if (md.has_uvs && UsableTexture(mat.texture.get())) {
-        const Eigen::Vector2f uv =
-            bw * mesh.uvs[tri[0]] + bu * mesh.uvs[tri[1]] + bv * mesh.uvs[tri[2]];
-        s.albedo = s.albedo.cwiseProduct(SampleTexture(*mat.texture, uv.x(), uv.y()));
-      }
-      if (md.has_colors) {
-        const Eigen::Vector3f c =
-            bw * mesh.colors[tri[0]] + bu * mesh.colors[tri[1]] + bv * mesh.colors[tri[2]];
-        s.albedo = s.albedo.cwiseProduct(c);
-      }
-      if (p_obj) *p_obj = bw * p0 + bu * p1 + bv * p2;
+      SurfaceOfInstance(h, need_ng, p_obj, footprint_m, &s);
     }
     if (s.ng_world.dot(dir) > 0) s.ng_world = -s.ng_world;
     if (s.n_world.dot(dir) > 0) s.n_world = -s.n_world;
     return s;
+  }
+
+  void SurfaceOfInstance(const HitRecord& h, bool need_ng, Eigen::Vector3f* p_obj,
+                         float footprint_m, SurfacePoint* out) const {
+    SurfacePoint& s = *out;
+    const InstanceData& inst = instances[h.inst];
+    const ModelData& md = *inst.model;
+    const Mesh& mesh = md.model->mesh;
+    const unsigned prim = h.prim;
+    const Eigen::Vector3i& tri = mesh.triangles[prim];
+    const float bu = h.u, bv = h.v, bw = 1.0f - bu - bv;
+    const Eigen::Vector3f& p0 = mesh.positions[tri[0]];
+    const Eigen::Vector3f& p1 = mesh.positions[tri[1]];
+    const Eigen::Vector3f& p2 = mesh.positions[tri[2]];
+    const int mat_index = mesh.MaterialOf(prim);
+    const MipPyramid* mips = md.has_uvs ? md.material_mips[mat_index] : nullptr;
+    const bool mip = mips && footprint_m > 0;
+    Eigen::Vector3f ng = Eigen::Vector3f::UnitZ();
+    if (need_ng || mip || !md.has_normals) {
+      ng = (p1 - p0).cross(p2 - p0);
+      const float ngn = ng.norm();
+      ng = ngn > 0 ? Eigen::Vector3f(ng / ngn) : Eigen::Vector3f::UnitZ();
+    }
+    Eigen::Vector3f n = ng;
+    if (md.has_normals) {
+      n = bw * mesh.normals[tri[0]] + bu * mesh.normals[tri[1]] + bv * mesh.normals[tri[2]];
+      const float nn = n.norm();
+      if (nn > 1e-12f) {
+        n /= nn;
+      } else {
+        ng = (p1 - p0).cross(p2 - p0).normalized();
+        n = ng;
+      }
+    }
+    s.n_world = inst.world_R_obj * n;
+    const Eigen::Vector3f ng_w = inst.world_R_obj * ng;
+    s.ng_world = need_ng ? ng_w : s.n_world;
+    const Material& mat = mesh.materials[mat_index];
+    s.albedo = mat.base_color;
+    s.ir = mat.ir_reflectance;
+    s.inst = static_cast<int>(h.inst);
+    s.material = mat_index;
+    if (mips) {
+      const Eigen::Vector2f uv =
+          bw * mesh.uvs[tri[0]] + bu * mesh.uvs[tri[1]] + bv * mesh.uvs[tri[2]];
+      float texels = 0.0f;
+      if (mip) {
+        const float c = std::abs(ng_w.dot(h.dir)) / std::max(1e-20f, h.dir.norm());
+        const Texture& t0 = *mips->base;
+        texels = footprint_m / std::max(c, 1e-3f) * md.uv_per_m[prim] *
+                 std::sqrt(float(t0.width) * t0.height);
+      }
+      s.albedo = s.albedo.cwiseProduct(SampleTrilinear(*mips, uv.x(), uv.y(), texels));
+    }
+    if (md.has_colors) {
+      const Eigen::Vector3f c =
+          bw * mesh.colors[tri[0]] + bu * mesh.colors[tri[1]] + bv * mesh.colors[tri[2]];
+      s.albedo = s.albedo.cwiseProduct(c);
+    }
+    if (p_obj) *p_obj = bw * p0 + bu * p1 + bv * p2;
   }
 };
 
@@ -579,6 +639,7 @@ void Renderer::SetScene(const Scene& scene) {
   im.ReleaseSceneObjects();
   im.scene = scene;
   im.support_texture = support_texture;
+  im.support_mips = im.Mips(support_texture);
   im.top = rtcNewScene(im.device);
   rtcSetSceneBuildQuality(im.top, RTC_BUILD_QUALITY_MEDIUM);
   im.instances.resize(scene.instances.size());
@@ -864,6 +925,7 @@ struct Renderer::Impl::PrimaryTracer {
   std::uint8_t bg[3];
   std::vector<LightF> lights;
   float ambient;
+  float footprint_per_t = 0.0f;  // pixel spacing per unit depth (1 / f), 0: no mips
 
   void Tile(int x0, int y0, int x1, int y1) const {
     PacketLanes p;
@@ -908,7 +970,7 @@ struct Renderer::Impl::PrimaryTracer {
       if (!p.hit[i]) continue;
       const int x = px + (i & 3), y = py + (i >> 2);
       Eigen::Vector3f p_obj;
-      p.sp[i] = im.Surface(p.rh, i, shadows, want_oc ? &p_obj : nullptr);
+      p.sp[i] = im.Surface(p.rh, i, shadows, want_oc ? &p_obj : nullptr, footprint_per_t);
       if (want_normals) {
         const Eigen::Vector3f n = cam_R_world * p.sp[i].n_world;
         out.normals.at<cv::Vec3f>(y, x) = cv::Vec3f(n.x(), n.y(), n.z());
@@ -1239,10 +1301,15 @@ Frame Renderer::Impl::RenderRays(const CameraSpec& camera, const RenderOptions& 
   if (options.object_coords) layers.ocoords.create(H, W, CV_32FC3);
   if (options.ir_reflectance) layers.ir.create(H, W, CV_32F);
 
-  PrimaryTracer tracer{*this, cam, options, layers};
-  tracer.shadows = options.color && (options.shadows || scene.shadows) && !scene.lights.empty();
+  // Photoreal: the pixel-centre pass computes everything but the colour.
+  const bool photoreal =
+      options.color && options.color_mode == RenderOptions::ColorMode::kPhotoreal;
+  RenderOptions primary = options;
+  if (photoreal) primary.color = false;
+  PrimaryTracer tracer{*this, cam, primary, layers};
+  tracer.shadows = primary.color && (options.shadows || scene.shadows) && !scene.lights.empty();
   tracer.need_surface =
-      options.color || options.normals || options.object_coords || options.ir_reflectance;
+      primary.color || options.normals || options.object_coords || options.ir_reflectance;
   tracer.min_depth_m = static_cast<float>(camera.min_depth_m);
   tracer.max_depth_m = static_cast<float>(camera.max_depth_m);
   tracer.cam_R_world = cam.world_R_cam.transpose();
@@ -1251,10 +1318,15 @@ Frame Renderer::Impl::RenderRays(const CameraSpec& camera, const RenderOptions& 
   tracer.bg[2] = ToByte(scene.background.x());
   tracer.lights = LightsOf(scene);
   tracer.ambient = static_cast<float>(scene.ambient);
+  if (options.mipmaps) {
+    tracer.footprint_per_t = static_cast<float>(
+        1.0 / std::sqrt(camera.intrinsics.fx * camera.intrinsics.fy));
+  }
   Arena(options.threads).execute([&] {
     ForEachTile(W, H, [&](int x0, int y0, int x1, int y1) { tracer.Tile(x0, y0, x1, y1); });
   });
 
+  if (photoreal) layers.color = PhotorealColor(camera, cam, options);
   if (options.depth) frame.image.depth = layers.depth;
   if (options.color) frame.image.color = layers.color;
   frame.gt.normals = layers.normals;
@@ -1265,6 +1337,238 @@ Frame Renderer::Impl::RenderRays(const CameraSpec& camera, const RenderOptions& 
   AmodalGt gt{*this, camera, cam, table, layers, frame, W, H, {}, {}};
   gt.Run(options.threads);
   return frame;
+}
+
+// ---- Photoreal colour (sim/path_tracer.h): the Embree scene as the path tracer sees it.
+
+namespace {
+
+std::uint64_t NameKey(const std::string& name) {  // FNV-1a: stable across platforms
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : name) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
+// Metallic / roughness of a material: its own values, else drawn from its kind's range
+// with `key` (per scene, model and material).
+std::pair<float, float> DrawMaterial(const Material& m, const std::string& category,
+                                     std::uint64_t key) {
+  const MaterialKindRange r = MaterialKindOf(m.kind.empty() ? MaterialKindOfCategory(category)
+                                                            : m.kind);
+  const float u1 = static_cast<float>(UniformFromKey(HashKey({key, 1})));
+  const float u2 = static_cast<float>(UniformFromKey(HashKey({key, 2})));
+  const float metallic =
+      m.metallic >= 0 ? m.metallic : r.metallic_min + u1 * (r.metallic_max - r.metallic_min);
+  const float roughness = m.roughness >= 0
+                              ? m.roughness
+                              : r.roughness_min + u2 * (r.roughness_max - r.roughness_min);
+  return {metallic, roughness};
+}
+
+// A square light of side `size_m` at `position` facing `target`.
+pt::Light SquareLight(const Eigen::Vector3f& position, const Eigen::Vector3f& target,
+                      float size_m) {
+  pt::Light l;
+  l.kind = pt::Light::Kind::kRect;
+  l.position = position;
+  const Eigen::Vector3f n = (target - position).normalized();  // emitting side
+  const Eigen::Vector3f a =
+      std::abs(n.z()) < 0.9f ? Eigen::Vector3f::UnitZ() : Eigen::Vector3f::UnitX();
+  Eigen::Vector3f u = a.cross(n).normalized();
+  Eigen::Vector3f v = n.cross(u);
+  // edge_u x edge_v must point along n.
+  if (u.cross(v).dot(n) < 0) std::swap(u, v);
+  l.edge_u = 0.5f * size_m * u;
+  l.edge_v = 0.5f * size_m * v;
+  return l;
+}
+
+}  // namespace
+
+struct Renderer::Impl::PtAdapter final : pt::Scene {
+  const Impl& im;
+  const CameraRays& cam;
+  std::vector<std::vector<std::pair<float, float>>> params;  // [instance][material]
+  std::pair<float, float> support_params{0.0f, 0.7f};
+
+  PtAdapter(const Impl& impl, const CameraRays& c, std::uint64_t material_seed)
+      : im(impl), cam(c) {
+    const std::uint64_t scene_key = HashKey({material_seed, NameKey(im.scene.name)});
+    params.resize(im.instances.size());
+    for (std::size_t k = 0; k < im.instances.size(); ++k) {
+      const Model& model = *im.instances[k].model->model;
+      for (std::size_t m = 0; m < model.mesh.materials.size(); ++m) {
+        params[k].push_back(DrawMaterial(model.mesh.materials[m], model.category,
+                                         HashKey({scene_key, static_cast<std::uint64_t>(model.id), m})));
+      }
+    }
+    Material plane;
+    plane.kind = im.scene.support.texture == "wood" ? "wood" : "rubber";
+    support_params = DrawMaterial(plane, "", HashKey({scene_key, 0x5A99ull}));
+  }
+
+  bool Intersect(const Eigen::Vector3f& o, const Eigen::Vector3f& d, float footprint_per_m,
+                 pt::Hit* hit) const override {
+    RTCRayHit rh;
+    rh.ray.org_x = o.x();
+    rh.ray.org_y = o.y();
+    rh.ray.org_z = o.z();
+    rh.ray.dir_x = d.x();
+    rh.ray.dir_y = d.y();
+    rh.ray.dir_z = d.z();
+    rh.ray.tnear = 0.0f;
+    rh.ray.tfar = std::numeric_limits<float>::infinity();
+    rh.ray.time = 0.0f;
+    rh.ray.mask = 0xFFFFFFFFu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = kInvalidId;
+    rh.hit.instID[0] = kInvalidId;
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    rtcIntersect1(im.top, &ctx, &rh);
+    if (rh.hit.geomID == kInvalidId) return false;
+    const HitRecord h{o, d, rh.ray.tfar, rh.hit.instID[0], rh.hit.primID, rh.hit.u, rh.hit.v};
+    const SurfacePoint sp = im.Surface(h, true, nullptr, footprint_per_m * h.t);
+    hit->p = sp.p_world;
+    hit->n = sp.n_world;
+    hit->ng = sp.ng_world;
+    hit->t = h.t;
+    for (int c = 0; c < 3; ++c) hit->bsdf.base_color[c] = pt::SrgbToLinear(sp.albedo[c]);
+    const auto& mr = sp.inst < 0 ? support_params : params[sp.inst][sp.material];
+    hit->bsdf.metallic = mr.first;
+    hit->bsdf.roughness = mr.second;
+    return true;
+  }
+
+  bool Occluded(const Eigen::Vector3f& o, const Eigen::Vector3f& d,
+                float t_max) const override {
+    RTCRay r;
+    r.org_x = o.x();
+    r.org_y = o.y();
+    r.org_z = o.z();
+    r.dir_x = d.x();
+    r.dir_y = d.y();
+    r.dir_z = d.z();
+    r.tnear = 0.0f;
+    r.tfar = t_max;
+    r.time = 0.0f;
+    r.mask = 0xFFFFFFFFu;
+    r.id = 0;
+    r.flags = 0;
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    rtcOccluded1(im.top, &ctx, &r);
+    return r.tfar < 0.0f;  // -inf when blocked
+  }
+
+  Eigen::Vector3f CameraRay(float x, float y, Eigen::Vector3f* origin) const override {
+    *origin = cam.origin;
+    Eigen::Vector3f d((x - cam.cx) / cam.fx, (y - cam.cy) / cam.fy, 1.0f);
+    if (cam.table) {  // the pixel's table ray, offset by the sub-pixel jitter
+      const RayTable& t = *cam.table;
+      const int xi = std::clamp(static_cast<int>(std::lround(x)), 0, t.width - 1);
+      const int yi = std::clamp(static_cast<int>(std::lround(y)), 0, t.height - 1);
+      d = t.Dir(xi, yi) + Eigen::Vector3f((x - xi) / cam.fx, (y - yi) / cam.fy, 0.0f);
+    }
+    return (cam.world_R_cam * d).normalized();
+  }
+};
+
+namespace {
+
+// The path tracer's lights: the scene's (a directional light of intensity I gives
+// irradiance pi I, so a white Lambert surface facing it has radiance I as in fast mode;
+// a point light matches that at the table centre, or becomes a square light), or random
+// ones when the scene has none.
+std::vector<pt::Light> PtLights(const Scene& scene, const PhotorealOptions& o) {
+  std::vector<pt::Light> out;
+  const float size = static_cast<float>(o.light_size_m);
+  for (const Light& l : scene.lights) {
+    const float i = static_cast<float>(l.intensity) * pt::kPi;
+    if (l.type == Light::Type::kDirectional) {
+      pt::Light p;
+      p.kind = pt::Light::Kind::kDirectional;
+      const Eigen::Vector3d d = l.direction.norm() > 0 ? Eigen::Vector3d(-l.direction.normalized())
+                                                       : Eigen::Vector3d::UnitZ();
+      p.to_light = d.cast<float>();
+      p.radiance = Eigen::Vector3f::Constant(i);
+      out.push_back(p);
+      continue;
+    }
+    const Eigen::Vector3f pos = l.position.cast<float>();
+    const float r2 = std::max(1e-6f, pos.squaredNorm());
+    pt::Light p;
+    if (size > 0) {
+      p = SquareLight(pos, Eigen::Vector3f::Zero(), size);
+      p.radiance = Eigen::Vector3f::Constant(i * r2 / (size * size));
+    } else {
+      p.kind = pt::Light::Kind::kPoint;
+      p.position = pos;
+      p.radiance = Eigen::Vector3f::Constant(i * r2);
+    }
+    out.push_back(p);
+  }
+  if (!scene.lights.empty()) return out;
+  // None: 1-3 square lights above the table, random colour temperature and intensity.
+  RandomStream rng(HashKey({o.material_seed, NameKey(scene.name), 0x11647ull}));
+  const int n = rng.UniformInt(1, 3);
+  for (int k = 0; k < n; ++k) {
+    const double az = rng.Uniform(0, 2 * M_PI), el = rng.Uniform(35, 75) * M_PI / 180;
+    const double dist = rng.Uniform(1.2, 2.0);
+    const Eigen::Vector3f pos(static_cast<float>(dist * std::cos(el) * std::cos(az)),
+                              static_cast<float>(dist * std::cos(el) * std::sin(az)),
+                              static_cast<float>(dist * std::sin(el)));
+    const float side = static_cast<float>(rng.Uniform(0.2, 0.5));
+    pt::Light p = SquareLight(pos, Eigen::Vector3f::Zero(), side);
+    const float e = static_cast<float>(rng.Uniform(0.5, 1.0)) * pt::kPi / n;  // irradiance
+    p.radiance = pt::ColorTemperature(static_cast<float>(rng.Uniform(2700, 6500))) *
+                 (e * pos.squaredNorm() / (side * side));
+    out.push_back(p);
+  }
+  return out;
+}
+
+}  // namespace
+
+cv::Mat Renderer::Impl::PhotorealColor(const CameraSpec& camera, const CameraRays& cam,
+                                       const RenderOptions& options) const {
+  const PhotorealOptions& po = options.photoreal;
+  const int W = camera.intrinsics.width, H = camera.intrinsics.height;
+  const PtAdapter adapter(*this, cam, po.material_seed);
+  const std::vector<pt::Light> lights = PtLights(scene, po);
+  pt::Environment env;
+  env.kind = po.environment == PhotorealOptions::Environment::kStudio ? pt::Environment::Kind::kStudio
+             : po.environment == PhotorealOptions::Environment::kUniform
+                 ? pt::Environment::Kind::kUniform
+                 : pt::Environment::Kind::kSky;
+  env.scale = Eigen::Vector3f::Constant(static_cast<float>(scene.ambient * po.environment_scale));
+  pt::Settings st;
+  st.spp = po.spp;
+  st.max_bounces = po.max_bounces;
+  st.seed = po.seed;
+  st.footprint_per_m = options.mipmaps ? static_cast<float>(1.0 / std::sqrt(
+                                             camera.intrinsics.fx * camera.intrinsics.fy))
+                                       : 0.0f;
+  for (int c = 0; c < 3; ++c) st.background[c] = pt::SrgbToLinear(scene.background[c]);
+  pt::Buffers buf;
+  buf.Resize(W, H);
+  Arena(options.threads).execute([&] {
+    ForEachTile(W, H, [&](int x0, int y0, int x1, int y1) {
+      pt::TraceTile(adapter, lights, env, st, x0, y0, x1, y1, &buf);
+    });
+  });
+  const std::vector<float> rgb =
+      po.denoise ? DenoiseATrous(buf, DenoiseParams{}, options.threads) : buf.color;
+  cv::Mat out(H, W, CV_8UC3);
+  for (int y = 0; y < H; ++y) {
+    auto* row = out.ptr<std::uint8_t>(y);
+    for (int x = 0; x < W; ++x) {
+      const float* c = &rgb[3 * (static_cast<std::size_t>(y) * W + x)];
+      for (int k = 0; k < 3; ++k) row[3 * x + 2 - k] = ToByte(pt::LinearToSrgb(c[k]));
+    }
+  }
+  return out;
 }
 
 }  // namespace testbed

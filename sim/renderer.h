@@ -12,6 +12,7 @@
 //   Frame f = renderer.Render(scene.cameras[0], RenderOptions{});
 //
 // Output is a pure function of (scene, camera, options): identical for any thread count.
+#include <cstdint>
 #include <memory>
 
 #include "models/model_library.h"
@@ -21,6 +22,22 @@
 
 namespace testbed {
 
+// The photoreal colour mode's knobs (sim/path_tracer.h; "color_mode": "photoreal" in a
+// sensor preset, assets/sensors/README.md).
+struct PhotorealOptions {
+  enum class Environment { kSky, kStudio, kUniform };
+  int spp = 4;            // samples per pixel (stratified)
+  int max_bounces = 4;    // surface interactions after the first hit
+  bool denoise = true;    // edge-avoiding a-trous filter (sim/denoise.h)
+  std::uint64_t seed = 0;           // sample streams: (seed, pixel, sample)
+  std::uint64_t material_seed = 0;  // per-scene material draw (with the scene name)
+  Environment environment = Environment::kSky;
+  double environment_scale = 1.0;   // environment radiance = this x Scene::ambient
+  // Point lights become squares of this side facing the table centre (soft shadows);
+  // 0: ideal points.
+  double light_size_m = 0.25;
+};
+
 struct RenderOptions {
   bool color = true;
   bool depth = true;
@@ -29,6 +46,16 @@ struct RenderOptions {
   bool object_coords = false;  // FrameGroundTruth::object_coords
   bool ir_reflectance = false; // FrameGroundTruth::ir_reflectance (active sensors)
   bool shadows = false;        // shadow rays (also on when Scene::shadows is set)
+  // Trilinear mip-mapped texture filtering, the level from the pixel footprint (depth /
+  // focal length / |cos|); false: bilinear on the full-resolution texture (aliases at
+  // grazing angles and in the distance; kept for comparisons).
+  bool mipmaps = true;
+  // kFast: Lambert + ambient at the pixel centre. kPhotoreal: the path tracer on the same
+  // scene (sim/path_tracer.h); depth, ids, normals, masks and all ground truth still come
+  // from the pixel-centre pass and are byte-identical to kFast.
+  enum class ColorMode { kFast, kPhotoreal };
+  ColorMode color_mode = ColorMode::kFast;
+  PhotorealOptions photoreal;
   int threads = 0;             // 0 = all cores
 };
 

@@ -256,6 +256,12 @@ SensorFrame SensorSimulator::Capture(const CameraSpec& camera, const RenderOptio
   ro.normals = true;
   ro.color = options.color;
   ro.ir_reflectance = options.ir_reflectance || preset_.type == SensorType::kStructuredLight;
+  if (preset_.photoreal) {
+    ro.color_mode = RenderOptions::ColorMode::kPhotoreal;
+    ro.photoreal = preset_.photoreal_options;
+    ro.photoreal.seed = HashKey({seed, static_cast<std::uint64_t>(frame_index), ctx.sensor_id,
+                                 preset_.photoreal_options.seed, 0x9E07ull});
+  }
   SensorFrame out;
   out.frame = RenderWith(renderer_, cam, ro, ctx.dirs);
   ExactReasons(out.frame, out.depth_exact, out.invalid_reason);

@@ -28,6 +28,7 @@
 #include "scenes/scene.h"
 #include "sim/color_camera.h"
 #include "sim/frame.h"
+#include "sim/renderer.h"
 #include "sim/lens.h"
 #include "sim/renderer.h"
 #include "sim/stereo_matching.h"
@@ -196,6 +197,10 @@ struct SensorPreset {
   std::optional<ColorCameraParams> color;
   std::optional<Distortion> distortion;
   std::optional<StereoMatchParams> stereo_matching;
+  // "color_mode": fast (Lambert) or photoreal (path tracer) colour; "photoreal": its knobs
+  // (seed: drawn per capture from the capture seed, frame and sensor).
+  bool photoreal = false;
+  PhotorealOptions photoreal_options;
 
   bool IsIdeal() const { return type == SensorType::kIdeal; }
 };

@@ -151,6 +151,41 @@ void ParseEffects(const JsonCursor& c, SensorEffects& e) {
   ReadBool(o, "distortion", &e.distortion);
 }
 
+// "color_mode" and "photoreal" (sim/renderer.h PhotorealOptions).
+void ParseColorMode(const JsonObject& root, SensorPreset& p) {
+  if (const auto v = root.Optional("color_mode")) {
+    const std::string m = v->String();
+    if (m != "fast" && m != "photoreal") {
+      v->Fail("must be \"fast\" or \"photoreal\", got \"" + m + "\"");
+    }
+    p.photoreal = m == "photoreal";
+  }
+  const auto c = root.Optional("photoreal");
+  if (!c) return;
+  const JsonObject o(*c, {"spp", "max_bounces", "denoise", "seed", "material_seed",
+                          "environment", "environment_scale", "light_size_m"});
+  PhotorealOptions& q = p.photoreal_options;
+  ReadInt(o, "spp", &q.spp, 1, 4096);
+  ReadInt(o, "max_bounces", &q.max_bounces, 0, 64);
+  ReadBool(o, "denoise", &q.denoise);
+  sim_json::ReadUInt64(o, "seed", &q.seed);
+  sim_json::ReadUInt64(o, "material_seed", &q.material_seed);
+  if (const auto e = o.Optional("environment")) {
+    const std::string k = e->String();
+    if (k == "sky") {
+      q.environment = PhotorealOptions::Environment::kSky;
+    } else if (k == "studio") {
+      q.environment = PhotorealOptions::Environment::kStudio;
+    } else if (k == "uniform") {
+      q.environment = PhotorealOptions::Environment::kUniform;
+    } else {
+      e->Fail("must be one of sky, studio, uniform, got \"" + k + "\"");
+    }
+  }
+  ReadNumber(o, "environment_scale", &q.environment_scale, 0, 1e6);
+  ReadNumber(o, "light_size_m", &q.light_size_m, 0, 100);
+}
+
 // The colour camera, lens and stereo matcher objects, each parsed once by its owner.
 void ParseSubConfigs(const JsonObject& root, SensorPreset& p) {
   if (const auto c = root.Optional("color")) {
@@ -174,7 +209,7 @@ SensorPreset ParseSensorPreset(const std::string& text, const std::string& where
   const JsonCursor c{&j, where, ""};
   const JsonObject root(c, {"description", "name", "type", "intrinsics", "range_m", "faithful",
                             "structured_light", "tof", "stereo", "effects", "color",
-                            "distortion", "stereo_matching"});
+                            "distortion", "stereo_matching", "color_mode", "photoreal"});
   SensorPreset p;
   if (const auto v = root.Optional("description")) v->String();
   sim_json::ReadString(root, "name", &p.name);
@@ -187,6 +222,7 @@ SensorPreset ParseSensorPreset(const std::string& text, const std::string& where
   if (const auto v = root.Optional("stereo")) ParseStereo(*v, p.stereo);
   if (const auto v = root.Optional("effects")) ParseEffects(*v, p.effects);
   ParseSubConfigs(root, p);
+  ParseColorMode(root, p);
   if (p.faithful && p.type != SensorType::kStereo) {
     root.Required("faithful").Fail("only stereo presets have a faithful mode");
   }

@@ -8,6 +8,7 @@
 //   BM_RawEmbreeDepth/2  Renderer::RawDepth: rtcIntersect16 packets, hit distance only
 //   BM_RenderDepth/2     Render with depth only (color = ground_truth = false)
 //   BM_RenderFull/2      depth + ids + normals + textured colour + GT masks
+//   BM_RenderPhotoreal/N photoreal colour, N spp, denoised, 2 threads (+ depth, GT masks)
 //   BM_BuildBvh/10, /100 a fresh Renderer + SetScene with N instances of the 10 models
 //   BM_SensorKinectV1/2, /1  kinect_v1 Capture (depth + RGB + GT) against the ideal
 //                        Capture, interleaved: ratio_vs_ideal (target <= 1.6),
@@ -295,6 +296,16 @@ void BM_RenderFull(benchmark::State& state) {
   RenderCase(state, opt);
 }
 
+// The photoreal colour mode at 640 x 480 with denoising (Arg = spp), GT included.
+void BM_RenderPhotoreal(benchmark::State& state) {
+  testbed::RenderOptions opt;
+  opt.color_mode = testbed::RenderOptions::ColorMode::kPhotoreal;
+  opt.photoreal.spp = static_cast<int>(state.range(0));
+  opt.photoreal.denoise = true;
+  opt.threads = 2;
+  RenderCase(state, opt);
+}
+
 void BM_BuildBvh(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   const testbed::Scene scene = World().MakeScene(n);
@@ -327,6 +338,7 @@ void BM_BuildBvh(benchmark::State& state) {
 BENCHMARK(BM_RawEmbreeDepth)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RenderDepth)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RenderFull)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RenderPhotoreal)->Arg(1)->Arg(2)->Arg(4)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BuildBvh)->Arg(10)->Arg(100)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // 640x480 kinect_v1 frame (depth + RGB + GT through SensorSimulator::Capture) against the
