@@ -10,7 +10,9 @@ namespace testbed {
 namespace {
 
 constexpr float kEps = 1e-4f;
-constexpr float kKernel[5] = {1.0f / 16, 1.0f / 4, 3.0f / 8, 1.0f / 4, 1.0f / 16};
+// 3 x 3 linear B-spline taps per level (the 5 x 5 B3 kernel costs 2.8 x as much for a
+// similar result once five levels reach 31 px; the 640 x 480 frame budget decides).
+constexpr float kKernel[3] = {0.25f, 0.5f, 0.25f};
 
 inline float Lum(const float* c) { return 0.2126f * c[0] + 0.7152f * c[1] + 0.0722f * c[2]; }
 
@@ -51,10 +53,10 @@ void Pass(const Guides& g, const DenoiseParams& p, int step, float level_scale,
       const float inv_z = 1.0f / (p.sigma_depth * zp * static_cast<float>(step));
       const float inv_l = 1.0f / (g.sigma_l[i] * level_scale + kEps);
       float sum[3] = {0, 0, 0}, wsum = 0;
-      for (int dy = -2; dy <= 2; ++dy) {
+      for (int dy = -1; dy <= 1; ++dy) {
         const int qy = y + dy * step;
         if (qy < 0 || qy >= H) continue;
-        for (int dx = -2; dx <= 2; ++dx) {
+        for (int dx = -1; dx <= 1; ++dx) {
           const int qx = x + dx * step;
           if (qx < 0 || qx >= W) continue;
           const std::size_t j = static_cast<std::size_t>(qy) * W + qx;
@@ -69,7 +71,7 @@ void Pass(const Guides& g, const DenoiseParams& p, int step, float level_scale,
                            (ap[2] - aq[2]) * (ap[2] - aq[2]);
           const float e = std::abs(zp - zq) * inv_z + da * inv_sa2 +
                           std::abs(lp - Lum(&src[3 * j])) * inv_l;
-          const float w = kKernel[dx + 2] * kKernel[dy + 2] * wn * std::exp(-e);
+          const float w = kKernel[dx + 1] * kKernel[dy + 1] * wn * std::exp(-e);
           for (int c = 0; c < 3; ++c) sum[c] += w * src[3 * j + c];
           wsum += w;
         }
@@ -100,7 +102,8 @@ std::vector<float> DenoiseATrous(const pt::Buffers& in, const DenoiseParams& par
   // The noise std of the illumination from the variance averaged over 5 x 5 pixels (a
   // 4-sample variance alone is too noisy to steer the filter).
   const int W = in.width, H = in.height;
-  for (int y = 0; y < H; ++y) {
+  ParallelFor(static_cast<std::size_t>(H), threads, [&](std::size_t row) {
+    const int y = static_cast<int>(row);
     for (int x = 0; x < W; ++x) {
       double v = 0;
       int k = 0;
@@ -115,7 +118,7 @@ std::vector<float> DenoiseATrous(const pt::Buffers& in, const DenoiseParams& par
       const std::size_t i = static_cast<std::size_t>(y) * W + x;
       g.sigma_l[i] = params.sigma_luminance * static_cast<float>(std::sqrt(v / k)) / g.sigma_l[i];
     }
-  }
+  });
   for (int level = 0; level < params.levels; ++level) {
     Pass(g, params, 1 << level, std::ldexp(1.0f, -level), illum, &next, threads);
     illum.swap(next);

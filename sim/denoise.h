@@ -4,8 +4,9 @@
 // by the per-pixel luminance variance (as SVGF, Schied et al. 2017, uses it).
 //
 // The illumination (radiance / albedo) is filtered, then multiplied by the albedo again,
-// so texture detail stays sharp. Each of `levels` passes is a 5 x 5 B3-spline kernel
-// with holes (step 2^level); a tap's weight is the kernel weight times
+// so texture detail stays sharp. Each of `levels` passes is a 3 x 3 linear B-spline
+// kernel with holes (step 2^level: five levels reach 31 px); a tap's weight is the
+// kernel weight times
 //   normal:    max(0, n_p . n_q)^sigma_normal
 //   distance:  exp(-|z_p - z_q| / (sigma_depth * z_p * step))
 //   albedo:    exp(-|a_p - a_q|^2 / sigma_albedo^2)
