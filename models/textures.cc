@@ -213,45 +213,6 @@ MipPyramid BuildMipPyramid(std::shared_ptr<const Texture> texture) {
   return m;
 }
 
-Eigen::Vector3f SampleBilinear(const Texture& tex, float u, float v) {
-  if (!std::isfinite(u) || !std::isfinite(v)) return Eigen::Vector3f(1.f, 1.f, 1.f);
-  const int w = tex.width, h = tex.height;
-  const float x = u * static_cast<float>(w) - 0.5f;
-  const float y = (1.f - v) * static_cast<float>(h) - 0.5f;
-  const float fx = std::floor(x), fy = std::floor(y);
-  const float ax = x - fx, ay = y - fy;
-  const auto wrap = [](long i, int n) {
-    if (i >= 0 && i < n) return static_cast<int>(i);
-    const long r = i % n;
-    return static_cast<int>(r < 0 ? r + n : r);
-  };
-  const long ix = static_cast<long>(fx), iy = static_cast<long>(fy);
-  const int x0 = wrap(ix, w), x1 = wrap(ix + 1, w), y0 = wrap(iy, h), y1 = wrap(iy + 1, h);
-  const std::uint8_t* r0 = tex.rgb.data() + static_cast<std::size_t>(y0) * w * 3;
-  const std::uint8_t* r1 = tex.rgb.data() + static_cast<std::size_t>(y1) * w * 3;
-  Eigen::Vector3f out;
-  for (int c = 0; c < 3; ++c) {
-    const float p00 = r0[3 * x0 + c], p10 = r0[3 * x1 + c];
-    const float p01 = r1[3 * x0 + c], p11 = r1[3 * x1 + c];
-    out[c] = ((1.f - ay) * ((1.f - ax) * p00 + ax * p10) +
-              ay * ((1.f - ax) * p01 + ax * p11)) / 255.f;
-  }
-  return out;
-}
-
-Eigen::Vector3f SampleTrilinear(const MipPyramid& mips, float u, float v,
-                                float footprint_texels) {
-  if (!mips.base) return Eigen::Vector3f(1.f, 1.f, 1.f);
-  if (!(footprint_texels > 1.0f)) return SampleBilinear(*mips.base, u, v);
-  const int last = mips.Levels() - 1;
-  const float lod = std::min(static_cast<float>(last), std::log2(footprint_texels));
-  const int k0 = std::min(last, static_cast<int>(lod));
-  const float a = lod - static_cast<float>(k0);
-  const Eigen::Vector3f c0 = SampleBilinear(mips.Level(k0), u, v);
-  if (k0 == last || a <= 0.0f) return c0;
-  return (1.0f - a) * c0 + a * SampleBilinear(mips.Level(k0 + 1), u, v);
-}
-
 MaterialKindRange MaterialKindOf(const std::string& kind) {
   if (kind == "cardboard") return {0.0f, 0.0f, 0.75f, 0.95f};
   if (kind == "painted_metal") return {0.0f, 0.15f, 0.25f, 0.5f};

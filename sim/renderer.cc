@@ -264,6 +264,7 @@ struct ModelData {
   // Texture filtering: per material its mip pyramid (null: untextured), per triangle
   // sqrt(uv area / object area) (uv units per metre; empty without UVs).
   std::vector<const MipPyramid*> material_mips;
+  std::vector<float> material_texels;  // sqrt(width x height) of its level 0, or 0
   std::vector<float> uv_per_m;
 
   std::size_t BufferBytes() const {
@@ -421,7 +422,12 @@ struct Renderer::Impl {
                                     std::to_string(mat));
       }
     }
-    for (const Material& m : mesh.materials) md->material_mips.push_back(Mips(m.texture));
+    for (const Material& m : mesh.materials) {
+      const MipPyramid* mp = Mips(m.texture);
+      md->material_mips.push_back(mp);
+      md->material_texels.push_back(
+          mp ? std::sqrt(static_cast<float>(mp->base->width) * mp->base->height) : 0.0f);
+    }
     if (md->has_uvs) UvDensities(mesh, &md->uv_per_m);
     md->scene = rtcNewScene(device);
     rtcSetSceneBuildQuality(md->scene, RTC_BUILD_QUALITY_HIGH);
@@ -567,9 +573,8 @@ struct Renderer::Impl {
     const Eigen::Vector3f& p2 = mesh.positions[tri[2]];
     const int mat_index = mesh.MaterialOf(prim);
     const MipPyramid* mips = md.has_uvs ? md.material_mips[mat_index] : nullptr;
-    const bool mip = mips && footprint_m > 0;
     Eigen::Vector3f ng = Eigen::Vector3f::UnitZ();
-    if (need_ng || mip || !md.has_normals) {
+    if (need_ng || !md.has_normals) {
       ng = (p1 - p0).cross(p2 - p0);
       const float ngn = ng.norm();
       ng = ngn > 0 ? Eigen::Vector3f(ng / ngn) : Eigen::Vector3f::UnitZ();
@@ -586,8 +591,7 @@ struct Renderer::Impl {
       }
     }
     s.n_world = inst.world_R_obj * n;
-    const Eigen::Vector3f ng_w = inst.world_R_obj * ng;
-    s.ng_world = need_ng ? ng_w : s.n_world;
+    s.ng_world = need_ng ? Eigen::Vector3f(inst.world_R_obj * ng) : s.n_world;
     const Material& mat = mesh.materials[mat_index];
     s.albedo = mat.base_color;
     s.ir = mat.ir_reflectance;
@@ -597,11 +601,10 @@ struct Renderer::Impl {
       const Eigen::Vector2f uv =
           bw * mesh.uvs[tri[0]] + bu * mesh.uvs[tri[1]] + bv * mesh.uvs[tri[2]];
       float texels = 0.0f;
-      if (mip) {
-        const float c = std::abs(ng_w.dot(h.dir)) / std::max(1e-20f, h.dir.norm());
-        const Texture& t0 = *mips->base;
+      if (footprint_m > 0) {  // |cos| from the shading normal (the geometric one costs more)
+        const float c = std::abs(s.n_world.dot(h.dir)) / std::max(1e-20f, h.dir.norm());
         texels = footprint_m / std::max(c, 1e-3f) * md.uv_per_m[prim] *
-                 std::sqrt(float(t0.width) * t0.height);
+                 md.material_texels[mat_index];
       }
       s.albedo = s.albedo.cwiseProduct(SampleTrilinear(*mips, uv.x(), uv.y(), texels));
     }

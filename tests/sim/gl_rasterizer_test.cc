@@ -351,9 +351,6 @@ TEST(GlRasterizer, AgreesWithEmbreeRayCasterOnRandomScenes) {
   GlRasterizer gl(lib);
   Renderer rc(lib);
   RenderOptions opt;
-  // The rasteriser samples textures with GL_LINEAR on the full-resolution level (no
-  // mip-maps): compare colours against the ray caster's bilinear path.
-  opt.mipmaps = false;
   opt.threads = 2;
   for (std::uint64_t seed = 1; seed <= 6; ++seed) {
     const Scene scene = RandomScene(seed);
@@ -408,9 +405,6 @@ TEST(GlRasterizer, AgreesWithEmbreeOnBuiltinTexturedModels) {
   GlRasterizer gl(lib);
   Renderer rc(lib);
   RenderOptions opt;
-  // The rasteriser samples textures with GL_LINEAR on the full-resolution level (no
-  // mip-maps): compare colours against the ray caster's bilinear path.
-  opt.mipmaps = false;
   opt.threads = 2;
   for (std::uint64_t seed = 20; seed < 23; ++seed) {
     RandomStream rng(seed);
