@@ -269,7 +269,7 @@ class Integrator {
     Vector3f o;
     Vector3f d = scene_.CameraRay(x, y, &o);
     Vector3f radiance = Vector3f::Zero(), beta = Vector3f::Ones();
-    float prev_pdf = 0, path_m = 0;
+    float prev_pdf = 0;
     bool prev_delta = true;
     Vector3f prev_n = Vector3f::UnitZ();
     for (int bounce = 0;; ++bounce) {
@@ -304,7 +304,6 @@ class Integrator {
         }
         break;
       }
-      path_m += hit.t;
       const Frame frame(hit.n);
       const Vector3f wo = frame.ToLocal(-d);
       if (wo.z() <= 0) break;
@@ -326,7 +325,6 @@ class Integrator {
         beta /= 1.0f - q;
       }
     }
-    (void)path_m;
     return radiance;
   }
 
