@@ -169,4 +169,69 @@ Texture ProceduralTexture(const std::string& kind, int size_px, std::uint64_t se
   return models_internal::TextureFromRgbMat(img);
 }
 
+namespace {
+
+// Level k + 1 from level k: each texel the mean of a 2 x 2 block (wrapping for odd sizes),
+// rounded to the nearest byte.
+Texture HalfSize(const Texture& t) {
+  Texture h;
+  h.width = std::max(1, (t.width + 1) / 2);
+  h.height = std::max(1, (t.height + 1) / 2);
+  h.rgb.resize(static_cast<std::size_t>(h.width) * h.height * 3);
+  for (int y = 0; y < h.height; ++y) {
+    const int y0 = (2 * y) % t.height, y1 = (2 * y + 1) % t.height;
+    for (int x = 0; x < h.width; ++x) {
+      const int x0 = (2 * x) % t.width, x1 = (2 * x + 1) % t.width;
+      for (int c = 0; c < 3; ++c) {
+        const auto at = [&](int xi, int yi) {
+          return static_cast<int>(t.rgb[(static_cast<std::size_t>(yi) * t.width + xi) * 3 + c]);
+        };
+        const int sum = at(x0, y0) + at(x1, y0) + at(x0, y1) + at(x1, y1);
+        h.rgb[(static_cast<std::size_t>(y) * h.width + x) * 3 + c] =
+            static_cast<std::uint8_t>((sum + 2) / 4);
+      }
+    }
+  }
+  return h;
+}
+
+}  // namespace
+
+MipPyramid BuildMipPyramid(std::shared_ptr<const Texture> texture) {
+  MipPyramid m;
+  m.base = std::move(texture);
+  if (!m.base || m.base->empty() ||
+      m.base->rgb.size() < static_cast<std::size_t>(m.base->width) * m.base->height * 3) {
+    m.base.reset();
+    return m;
+  }
+  const Texture* prev = m.base.get();
+  while (prev->width > 1 || prev->height > 1) {
+    m.coarser.push_back(HalfSize(*prev));
+    prev = &m.coarser.back();
+  }
+  return m;
+}
+
+MaterialKindRange MaterialKindOf(const std::string& kind) {
+  if (kind == "cardboard") return {0.0f, 0.0f, 0.75f, 0.95f};
+  if (kind == "painted_metal") return {0.0f, 0.15f, 0.25f, 0.5f};
+  if (kind == "bare_metal") return {0.85f, 1.0f, 0.15f, 0.45f};
+  if (kind == "plastic") return {0.0f, 0.0f, 0.25f, 0.6f};
+  if (kind == "rubber") return {0.0f, 0.0f, 0.7f, 0.95f};
+  if (kind == "wood") return {0.0f, 0.0f, 0.55f, 0.8f};
+  throw std::invalid_argument("unknown material kind \"" + kind +
+                              "\" (valid: cardboard, painted_metal, bare_metal, plastic, "
+                              "rubber, wood)");
+}
+
+std::string MaterialKindOfCategory(const std::string& category) {
+  if (category == "box" || category == "flat_or_box") return "cardboard";
+  if (category == "can" || category == "cylindrical") return "painted_metal";
+  if (category == "sharework" || category == "metal") return "bare_metal";
+  if (category == "convex" || category == "rubber") return "rubber";
+  if (category == "wood") return "wood";
+  return "plastic";
+}
+
 }  // namespace testbed
