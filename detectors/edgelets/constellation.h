@@ -42,6 +42,12 @@ struct EdgeletOptions {
   // (contrast_offset_px to either side of each edgelet centre) reaches this; 0 keeps all.
   double min_contrast = 0;
   double contrast_offset_px = 2;
+  // Training views only (model.cc AddTrainingView), not in the paper: the silhouette's
+  // edgelets come from LSD on the view's mask, the interior's from the colour image. The
+  // training renderer's uniform grey background can have the grey level of the object (the
+  // red screwdriver handle, the dark bracket), so that the silhouette, an edge on any real
+  // background, has no contrast in the view and min_contrast drops it.
+  bool mask_silhouette = false;
 };
 
 // Mean absolute grey-level difference across the segment (x0, y0) - (x1, y1), sampled at

@@ -31,6 +31,7 @@ const std::vector<ParamSpec>& EdgeletsParamSpecs() {
       ParamSpec::Number("edgelet_length_px", 10, "maximum edgelet length along an LSD line, pixels (paper: 10)", 1, 200),
       ParamSpec::Number("min_segment_px", 5, "LSD segments shorter than this are dropped, pixels", 0, 200),
       ParamSpec::Number("lsd_scale", 0.8, "LSD image scale (OpenCV / LSD default 0.8)", 0.1, 1),
+      ParamSpec::Bool("silhouette_from_mask", true, "not in the paper: training views take their outline's edgelets from the mask (LSD on it), the interior's from the colour image; the training renderer's grey background can match an object's grey level and hide its silhouette"),
       ParamSpec::Bool("contrast_in_training", true, "min_contrast applies to the training views too (else to test images only)"),
       ParamSpec::Number("min_contrast", 0, "not in the paper: LSD segments with a smaller mean grey-level difference across them (2 px each side) are dropped, 0-255 (0: keep all)", 0, 255),
       // Constellations and paths (III-A, III-C).
@@ -52,6 +53,9 @@ const std::vector<ParamSpec>& EdgeletsParamSpecs() {
       ParamSpec::Int("ice_iterations", 5, "iterative closest edgelet iterations", 0, 100),
       ParamSpec::Int("max_entries_per_match", 16, "library entries verified per test constellation", 1, 100000),
       ParamSpec::Int("max_candidate_tries", 8, "cone candidates tried per step of a pursued constellation", 1, 100000),
+      ParamSpec::String("explain", "first", "first: a detection's explained edgelets leave every further search (the paper) | best (not in the paper): they only stop new starting pairs, and the detections explaining most test edgelets win at the end"),
+      ParamSpec::Number("max_claimed_fraction", 0.3, "explain best: a detection is dropped when more of its explained edgelets belong to a kept one", 0, 1),
+      ParamSpec::Bool("backtrack", false, "not in the paper: a pair's constellation is completed depth first over the cone candidates (the paper: greedy, the first candidate whose partial descriptor matches is final)"),
       ParamSpec::Number("min_scale", 0.4, "affine maps scaling less than this are rejected", 0.01, 100),
       ParamSpec::Number("max_scale", 2.5, "affine maps scaling more than this are rejected", 0.01, 100),
       ParamSpec::Number("max_anisotropy", 1.8, "affine maps with a larger singular-value ratio are rejected", 1, 100),
@@ -149,6 +153,8 @@ EdgeletsDetector::EdgeletsDetector(DetectorParams params) : params_(std::move(pa
   Impl& m = *impl_;
   const std::string clock = p.String("budget_clock");
   Require(clock == "wall" || clock == "work", "budget_clock", "must be wall or work", "'" + clock + "'");
+  const std::string explain = p.String("explain");
+  Require(explain == "first" || explain == "best", "explain", "must be first or best", "'" + explain + "'");
   Require(p.Number("max_link_px") > p.Number("min_link_px"), "max_link_px", "must exceed min_link_px",
           Num(p.Number("max_link_px")));
   Require(p.Number("max_scale") > p.Number("min_scale"), "max_scale", "must exceed min_scale", Num(p.Number("max_scale")));
@@ -162,6 +168,7 @@ EdgeletsDetector::EdgeletsDetector(DetectorParams params) : params_(std::move(pa
   m.train.edgelets.min_segment_px = p.Number("min_segment_px");
   m.train.edgelets.lsd_scale = p.Number("lsd_scale");
   m.test_edgelets = m.train.edgelets;
+  m.train.edgelets.mask_silhouette = p.Bool("silhouette_from_mask");
   m.test_edgelets.min_contrast = p.Number("min_contrast");
   m.train.edgelets.min_contrast = p.Bool("contrast_in_training") ? p.Number("min_contrast") : 0.0;
   m.train.n = static_cast<int>(p.Int("n_edgelets"));
@@ -183,6 +190,9 @@ EdgeletsDetector::EdgeletsDetector(DetectorParams params) : params_(std::move(pa
   m.search.ice_iterations = static_cast<int>(p.Int("ice_iterations"));
   m.search.max_entries_per_match = static_cast<int>(p.Int("max_entries_per_match"));
   m.search.max_candidate_tries = static_cast<int>(p.Int("max_candidate_tries"));
+  m.search.backtrack = p.Bool("backtrack");
+  m.search.explain_best = p.String("explain") == "best";
+  m.search.max_claimed_fraction = p.Number("max_claimed_fraction");
   m.search.min_scale = p.Number("min_scale");
   m.search.max_scale = p.Number("max_scale");
   m.search.max_anisotropy = p.Number("max_anisotropy");
@@ -246,6 +256,7 @@ void EdgeletsDetector::Train(const ModelLibrary& library, const TrainingRenderer
         << ";min_seg=" << p.Number("min_segment_px") << ";lsd=" << p.Number("lsd_scale") << ";K=" << k.width << "x" << k.height << "," << k.fx << "," << k.fy << ","
         << k.cx << "," << k.cy << ";format=2";
     if (impl_->train.edgelets.min_contrast > 0) key << ";contrast=" << impl_->train.edgelets.min_contrast;
+    if (impl_->train.edgelets.mask_silhouette) key << ";silhouette=mask";
     file = (renderer.CachePath(Name(), key.str(), ids) / "views.bin").string();
   }
   impl_->model = edgelets::TrainEdgeletModel(renderer, ids, impl_->train, file, &impl_->loaded_from_cache);

@@ -110,6 +110,15 @@ bool PathLibrary::WithinTolerance(const float* stored, const double* desc) const
   return true;
 }
 
+double PathLibrary::Distance(const float* stored, const double* desc) const {
+  double sum = 0;
+  for (int d = 0; d < Dims(); ++d) {
+    const double r = DimIsAngle(d) ? OrientationDiff(stored[d], desc[d]) / tol_.phi_rad : (stored[d] - desc[d]) / tol_.delta;
+    sum += r * r;
+  }
+  return sum;
+}
+
 void PathLibrary::Matches(const Prefix& full, const double* desc, std::vector<std::uint32_t>* out) const {
   out->clear();
   for (std::uint64_t k : full.keys) {

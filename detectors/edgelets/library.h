@@ -56,6 +56,8 @@ class PathLibrary {
   bool Extend(const Prefix& in, const double* vals, int n, Prefix* out) const;
   // Entries in the cells of a complete prefix whose descriptor is within tolerance.
   void Matches(const Prefix& full, const double* desc, std::vector<std::uint32_t>* out) const;
+  // Sum over dimensions of the squared difference in units of the tolerance (0: equal).
+  double Distance(const float* stored, const double* desc) const;
   // Within tolerance in every dimension.
   bool WithinTolerance(const float* stored, const double* desc) const;
 

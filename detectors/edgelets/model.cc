@@ -50,7 +50,20 @@ void AddTrainingView(const TrainingView& v, const EdgeletOptions& options, Edgel
   cv::dilate(v.mask, near, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
   ViewModel view;
   view.obj_id = v.obj_id;
-  view.edgelets = ExtractEdgelets(gray, options, near);
+  if (options.mask_silhouette) {
+    // Interior edges (more than 3 px inside the mask) from the colour image, the outline
+    // from the (slightly blurred, for sub-pixel LSD) mask, whatever the background.
+    cv::Mat inner, soft;
+    cv::erode(v.mask, inner, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(7, 7)));
+    view.edgelets = ExtractEdgelets(gray, options, inner);
+    cv::GaussianBlur(v.mask, soft, cv::Size(3, 3), 0);
+    EdgeletOptions outline = options;
+    outline.min_contrast = 0;
+    const std::vector<Edgelet> s = ExtractEdgelets(soft, outline, near);
+    view.edgelets.insert(view.edgelets.end(), s.begin(), s.end());
+  } else {
+    view.edgelets = ExtractEdgelets(gray, options, near);
+  }
   if (view.edgelets.size() > 65535) view.edgelets.resize(65535);  // entries hold 16-bit indices
   std::vector<cv::Point> pts;
   cv::findNonZero(v.mask, pts);

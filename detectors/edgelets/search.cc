@@ -79,8 +79,8 @@ bool Verify(Ctx& c, int view_index, Affine2 h, Hit* hit) {
   const int nv = static_cast<int>(view.edgelets.size());
   std::vector<int> tau(nv, -1);
   std::vector<double> dist(nv, c.o.beta_px);
+  if (!AffineIsPlausible(h, c.o)) return false;
   for (int it = 0; it <= c.o.ice_iterations; ++it) {
-    if (!AffineIsPlausible(h, c.o)) return false;
     std::vector<Eigen::Vector2d> p, q;
     bool changed = false;
     for (int i = 0; i < nv; ++i) {
@@ -95,8 +95,10 @@ bool Verify(Ctx& c, int view_index, Affine2 h, Hit* hit) {
     // Early reject: the initial map must already explain a fair part of the view.
     if (it == 0 && p.size() < 0.5 * c.o.min_matched_fraction * nv) return false;
     if (it == c.o.ice_iterations || !changed || p.size() < 4) break;
+    // A refit onto wrong closest edgelets can drift into a degenerate map (a thin object's
+    // correspondences along one line): keep the last plausible map and its correspondences.
     Affine2 refined;
-    if (!FitAffine(p, q, &refined)) break;
+    if (!FitAffine(p, q, &refined) || !AffineIsPlausible(refined, c.o)) break;
     h = refined;
   }
   double sum = 0;
@@ -116,53 +118,75 @@ bool Verify(Ctx& c, int view_index, Affine2 h, Hit* hit) {
   return true;
 }
 
-// One constellation from the pair (i, j): greedy completion of the path, the
-// descriptor checked against the library prefix at each step. Returns the best hit
-// (cost < alpha) or false.
-bool Pursue(Ctx& c, const PathLibrary& lib, int i, int j, double dir1, NeighbourIndex& index, Hit* best) {
-  const Path& path = lib.GetPath();
-  const int n = path.n;
+// The tuple being completed from one starting pair.
+struct Tuple {
   std::array<Edgelet, kMaxEdgelets> t;
   std::array<int, kMaxEdgelets> idx{};
   std::array<double, kMaxDims> desc{};
-  t[0] = c.test[i], t[1] = c.test[j];
-  idx[0] = i, idx[1] = j;
-  PathLibrary::Prefix prefix = lib.Root(), next;
-  int dims = StepDims(t.data(), 1, desc.data());
-  if (!lib.Extend(prefix, desc.data(), dims, &next)) return false;
-  prefix.keys.swap(next.keys);
-  prefix.dims = next.dims;
-  double dir = dir1;
-  std::vector<int> cand;
-  for (int k = 2; k < n; ++k) {
-    dir += path.theta[k - 1];
-    c.budget.work += index.Cone(idx[k - 1], dir, c.o.eps_rad, &cand);
-    bool extended = false;
-    int tries = 0;
-    for (int q : cand) {
-      if (!c.alive[q] || std::find(idx.begin(), idx.begin() + k, q) != idx.begin() + k) continue;
-      if (++tries > c.o.max_candidate_tries) break;
-      t[k] = c.test[q];
-      double vals[2];
-      const int nv = StepDims(t.data(), k, vals);
-      if (!lib.Extend(prefix, vals, nv, &next)) continue;
-      idx[k] = q;
-      desc[dims] = vals[0];
-      if (nv > 1) desc[dims + 1] = vals[1];
-      dims += nv;
-      prefix.keys.swap(next.keys);
-      prefix.dims = next.dims;
-      extended = true;
-      break;
-    }
-    if (!extended) return false;
+  std::array<PathLibrary::Prefix, kMaxEdgelets> prefix;  // library prefix after step k
+  std::vector<int> cand[kMaxEdgelets];
+};
+
+// Step k of the path from edgelet idx[k - 1] along `dir`: cone candidates nearest the path
+// direction first, at most max_candidate_tries of them; a candidate is kept when the
+// partial descriptor still matches a library prefix. Greedy (the paper: one constellation
+// per pair, the first candidate that extends is final) or, with `backtrack`, depth first
+// until one complete constellation is found.
+bool Complete(Ctx& c, const PathLibrary& lib, NeighbourIndex& index, int k, double dir, Tuple* u) {
+  const Path& path = lib.GetPath();
+  if (k == path.n) return true;
+  dir += path.theta[k - 1];
+  std::vector<int>& cand = u->cand[k];
+  c.budget.work += index.Cone(u->idx[k - 1], dir, c.o.eps_rad, &cand);
+  const int dims = 1 + 2 * (k - 2);  // descriptor values before step k (k >= 2)
+  int tries = 0;
+  for (int q : cand) {
+    if (!c.alive[q] || std::find(u->idx.begin(), u->idx.begin() + k, q) != u->idx.begin() + k) continue;
+    if (++tries > c.o.max_candidate_tries) break;
+    u->t[k] = c.test[q];
+    double vals[2];
+    const int nv = StepDims(u->t.data(), k, vals);
+    if (!lib.Extend(u->prefix[k - 1], vals, nv, &u->prefix[k])) continue;
+    u->idx[k] = q;
+    u->desc[dims] = vals[0];
+    if (nv > 1) u->desc[dims + 1] = vals[1];
+    if (!c.o.backtrack) return Complete(c, lib, index, k + 1, dir, u);
+    if (Complete(c, lib, index, k + 1, dir, u)) return true;
   }
+  return false;
+}
+
+// One constellation from the pair (i, j) (Complete), then every matching library entry
+// verified. Returns the best hit (cost < alpha) or false.
+bool Pursue(Ctx& c, const PathLibrary& lib, int i, int j, double dir1, NeighbourIndex& index, Hit* best) {
+  const int n = lib.GetPath().n;
+  thread_local Tuple u;
+  u.t[0] = c.test[i], u.t[1] = c.test[j];
+  u.idx[0] = i, u.idx[1] = j;
+  u.prefix[0] = lib.Root();
+  StepDims(u.t.data(), 1, u.desc.data());
+  if (!lib.Extend(u.prefix[0], u.desc.data(), 1, &u.prefix[1])) return false;
+  if (!Complete(c, lib, index, 2, dir1, &u)) return false;
+  const PathLibrary::Prefix& prefix = u.prefix[n - 1];
+  const std::array<int, kMaxEdgelets>& idx = u.idx;
+  const std::array<double, kMaxDims>& desc = u.desc;
   ++c.stats.constellations;
   std::vector<std::uint32_t> entries;
   lib.Matches(prefix, desc.data(), &entries);
   c.stats.library_matches += static_cast<long long>(entries.size());
   bool found = false;
   const int limit = std::min<int>(static_cast<int>(entries.size()), c.o.max_entries_per_match);
+  if (limit < static_cast<int>(entries.size())) {
+    // More matches than are verified: the nearest descriptors first (not the first views
+    // stored: a rectangle's constellation matches hundreds of entries of every box-like
+    // object, and the true view may come last).
+    std::vector<std::pair<double, std::uint32_t>> ranked;
+    ranked.reserve(entries.size());
+    for (std::uint32_t i : entries) ranked.push_back({lib.Distance(lib.Entry(i).desc.data(), desc.data()), i});
+    c.budget.work += static_cast<long long>(entries.size());
+    std::partial_sort(ranked.begin(), ranked.begin() + limit, ranked.end());
+    for (int m = 0; m < limit; ++m) entries[m] = ranked[m].second;
+  }
   for (int m = 0; m < limit; ++m) {
     const LibraryEntry& e = lib.Entry(entries[m]);
     const ViewModel& view = c.views[e.view];
@@ -219,6 +243,41 @@ bool FitAffine(const std::vector<Eigen::Vector2d>& p, const std::vector<Eigen::V
   return true;
 }
 
+bool VerifyHypothesis(const std::vector<Edgelet>& test, const std::vector<char>& alive,
+                      const std::vector<ViewModel>& views, const SearchOptions& options, int view_index,
+                      const Affine2& affine, Hit* hit) {
+  if (test.empty()) return false;
+  EdgeletGrid grid(test, options.beta_px);
+  std::vector<char> a = alive;
+  Budget budget;
+  SearchStats stats;
+  Ctx c{test, a, views, options, grid, budget, stats};
+  return Verify(c, view_index, affine, hit);
+}
+
+namespace {
+
+// explain "best": hits in order of explained test edgelets (then cost), each kept when at
+// most max_claimed_fraction of its explained edgelets belong to hits already kept.
+std::vector<Hit> ResolveByExplained(std::vector<Hit> hits, int n_test, double max_claimed_fraction) {
+  std::stable_sort(hits.begin(), hits.end(), [](const Hit& a, const Hit& b) {
+    if (a.explained.size() != b.explained.size()) return a.explained.size() > b.explained.size();
+    return a.cost < b.cost;
+  });
+  std::vector<char> claimed(n_test, 0);
+  std::vector<Hit> kept;
+  for (Hit& h : hits) {
+    int taken = 0;
+    for (int e : h.explained) taken += claimed[e];
+    if (taken > max_claimed_fraction * double(h.explained.size())) continue;
+    for (int e : h.explained) claimed[e] = 1;
+    kept.push_back(std::move(h));
+  }
+  return kept;
+}
+
+}  // namespace
+
 std::vector<Hit> Search(const std::vector<Edgelet>& test, std::vector<char>* alive,
                         const std::vector<PathLibrary>& libraries, const std::vector<ViewModel>& views,
                         const SearchOptions& options, std::uint64_t seed, Budget* budget, SearchStats* stats) {
@@ -228,7 +287,13 @@ std::vector<Hit> Search(const std::vector<Edgelet>& test, std::vector<char>* ali
   NeighbourIndex index(test, options.min_link_px, options.max_link_px);
   Ctx c{test, *alive, views, options, grid, *budget, *stats};
   const int nt = static_cast<int>(test.size());
+  // explain "first" (the paper): a detection's explained edgelets leave every further
+  // search. "best": they only stop starting pairs; the hits compete at the end.
+  const bool best = options.explain_best;
+  std::vector<char> start = *alive;
+  std::vector<char>& starts = best ? start : *alive;
   std::vector<int> order(nt), cand;
+  auto finish = [&]() { return best ? ResolveByExplained(std::move(hits), nt, options.max_claimed_fraction) : hits; };
   for (int k = 0; k < static_cast<int>(libraries.size()); ++k) {
     const PathLibrary& lib = libraries[k];
     std::iota(order.begin(), order.end(), 0);
@@ -236,29 +301,29 @@ std::vector<Hit> Search(const std::vector<Edgelet>& test, std::vector<char>* ali
       std::swap(order[i], order[static_cast<int>(UniformFromKey(HashKey({seed, std::uint64_t(k), std::uint64_t(i)})) * (i + 1))]);
     for (int s = 0; s < nt; ++s) {
       const int i = order[s];
-      for (int side = 0; side < 2 && (*alive)[i]; ++side) {
+      for (int side = 0; side < 2 && starts[i]; ++side) {
         const double dir1 = FirstDirection(test[i], lib.GetPath(), side);
         budget->work += index.Cone(i, dir1, options.eps_rad, &cand);
         for (int j : cand) {
-          if (!(*alive)[i]) break;
+          if (!starts[i]) break;
           if (!(*alive)[j]) continue;
           if (budget->Expired()) {
             stats->stopped_at_budget = true;
-            return hits;
+            return finish();
           }
           ++stats->pairs;
           Hit hit;
           if (!Pursue(c, lib, i, j, dir1, index, &hit)) continue;
           hit.path = k;
           hit.found_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - budget->start).count();
-          for (int e : hit.explained) (*alive)[e] = 0;
+          for (int e : hit.explained) starts[e] = 0;
           hits.push_back(std::move(hit));
         }
       }
     }
     ++stats->paths_done;
   }
-  return hits;
+  return finish();
 }
 
 }  // namespace testbed::edgelets

@@ -32,6 +32,14 @@ struct SearchOptions {
   int ice_iterations = 5;
   int max_entries_per_match = 16;    // library entries verified per test constellation
   int max_candidate_tries = 8;       // cone candidates tried per step (one constellation per pair)
+  bool backtrack = false;
+  // Not the paper's: explained edgelets only stop new starting pairs, and at the end the
+  // hits explaining most test edgelets are kept first (a hit is dropped when more than
+  // max_claimed_fraction of its explained edgelets belong to kept ones). The paper (false):
+  // explained edgelets leave every further search, so a false detection found first on an
+  // object's edgelets deletes them before the true one is found.
+  bool explain_best = false;
+  double max_claimed_fraction = 0.3;            // complete a pair's constellation depth first (not the paper's greedy)
   double min_link_px = 4, max_link_px = 250;
   double min_scale = 0.4, max_scale = 2.5, max_anisotropy = 1.8;
   double min_matched_fraction = 0.5;  // of the view's edgelets (a detection explains enough)
@@ -72,6 +80,13 @@ struct SearchStats {
 std::vector<Hit> Search(const std::vector<Edgelet>& test, std::vector<char>* alive,
                         const std::vector<PathLibrary>& libraries, const std::vector<ViewModel>& views,
                         const SearchOptions& options, std::uint64_t seed, Budget* budget, SearchStats* stats);
+
+// Verification alone (ICE from `affine`, cost E, explained edgelets) of one view against the
+// alive test edgelets: true and `*hit` filled when the map is plausible, whatever E is.
+// For diagnosis (an oracle affine from the ground-truth pose) and tests.
+bool VerifyHypothesis(const std::vector<Edgelet>& test, const std::vector<char>& alive,
+                      const std::vector<ViewModel>& views, const SearchOptions& options, int view_index,
+                      const Eigen::Matrix<double, 2, 3>& affine, Hit* hit);
 
 // Least-squares affine q = A p + t over the pairs; false when degenerate.
 bool FitAffine(const std::vector<Eigen::Vector2d>& p, const std::vector<Eigen::Vector2d>& q,
