@@ -55,6 +55,7 @@ const std::vector<ParamSpec>& EdgeletsParamSpecs() {
       ParamSpec::Int("max_candidate_tries", 8, "cone candidates tried per step of a pursued constellation", 1, 100000),
       ParamSpec::String("explain", "first", "first: a detection's explained edgelets leave every further search (the paper) | best (not in the paper): they only stop new starting pairs, and the detections explaining most test edgelets win at the end"),
       ParamSpec::Number("max_claimed_fraction", 0.3, "explain best: a detection is dropped when more of its explained edgelets belong to a kept one", 0, 1),
+      ParamSpec::Bool("explain_pairs", false, "explain best: explained edgelets cannot be either edgelet of a new starting pair (still ICE and path candidates)"),
       ParamSpec::Bool("backtrack", false, "not in the paper: a pair's constellation is completed depth first over the cone candidates (the paper: greedy, the first candidate whose partial descriptor matches is final)"),
       ParamSpec::Number("min_scale", 0.4, "affine maps scaling less than this are rejected", 0.01, 100),
       ParamSpec::Number("max_scale", 2.5, "affine maps scaling more than this are rejected", 0.01, 100),
@@ -193,6 +194,7 @@ EdgeletsDetector::EdgeletsDetector(DetectorParams params) : params_(std::move(pa
   m.search.backtrack = p.Bool("backtrack");
   m.search.explain_best = p.String("explain") == "best";
   m.search.max_claimed_fraction = p.Number("max_claimed_fraction");
+  m.search.explain_pairs = p.Bool("explain_pairs");
   m.search.min_scale = p.Number("min_scale");
   m.search.max_scale = p.Number("max_scale");
   m.search.max_anisotropy = p.Number("max_anisotropy");

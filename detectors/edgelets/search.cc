@@ -306,7 +306,7 @@ std::vector<Hit> Search(const std::vector<Edgelet>& test, std::vector<char>* ali
         budget->work += index.Cone(i, dir1, options.eps_rad, &cand);
         for (int j : cand) {
           if (!starts[i]) break;
-          if (!(*alive)[j]) continue;
+          if (!(*alive)[j] || (options.explain_pairs && !starts[j])) continue;
           if (budget->Expired()) {
             stats->stopped_at_budget = true;
             return finish();

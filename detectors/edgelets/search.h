@@ -39,7 +39,8 @@ struct SearchOptions {
   // explained edgelets leave every further search, so a false detection found first on an
   // object's edgelets deletes them before the true one is found.
   bool explain_best = false;
-  double max_claimed_fraction = 0.3;            // complete a pair's constellation depth first (not the paper's greedy)
+  double max_claimed_fraction = 0.3;
+  bool explain_pairs = false;  // explain best: explained edgelets stop both edgelets of a pair            // complete a pair's constellation depth first (not the paper's greedy)
   double min_link_px = 4, max_link_px = 250;
   double min_scale = 0.4, max_scale = 2.5, max_anisotropy = 1.8;
   double min_matched_fraction = 0.5;  // of the view's edgelets (a detection explains enough)

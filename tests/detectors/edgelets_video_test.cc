@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 #include <memory>
@@ -102,11 +103,13 @@ std::vector<Frame>* EdgeletsVideo::frames_ = nullptr;
 TrainingRenderer* EdgeletsVideo::trainer_ = nullptr;
 
 TEST_F(EdgeletsVideo, CompetingDetectionsFindMoreObjectsThanFirstFoundRemoval) {
-  // Measured on these 2 frames (11 targets at least half visible): explain best 4 found,
-  // 23 false positives; the paper's removal (first) 2 found, 36 false positives: a false
-  // detection found first deleted the true object's edgelets.
-  const Recall best = Run(R"(, "explain": "best")");
+  // Measured on these 2 frames (11 targets at least half visible): explain best with
+  // explain_pairs 3 found, 23 false positives; the paper's removal (first) 2 found, 38
+  // false positives: a false detection found first deleted the true object's edgelets.
+  const Recall best = Run(R"(, "explain": "best", "explain_pairs": true)");
   const Recall first = Run(R"(, "explain": "first")");
+  std::printf("explain best: %d of %d found, %d false positives; first: %d found, %d false positives\n", best.found, best.gts,
+              best.false_positives, first.found, first.false_positives);
   ASSERT_GE(best.gts, 8);
   EXPECT_GE(best.found, 3) << best.found << " of " << best.gts;
   EXPECT_GT(best.found, first.found) << "best " << best.found << ", first " << first.found;
