@@ -534,7 +534,10 @@ struct Renderer::Impl {
     s.p_world = h.org + h.t * dir;
     const auto grazing = [&](const Eigen::Vector3f& ng) {
       const float c = std::abs(ng.dot(dir)) / std::max(1e-20f, dir.norm());
-      return footprint_m / std::max(c, 1e-3f);
+      // The pixel's footprint is an ellipse with axes f and f / cos: its area-equivalent
+      // width f / sqrt(cos) (the long axis alone, f / cos, blurs oblique textures such as
+      // a poster down a corridor far more than a camera does).
+      return footprint_m / std::sqrt(std::max(c, 1e-3f));
     };
     if (h.inst == kInvalidId) {  // the support plane
       s.n_world = Eigen::Vector3f::UnitZ();
@@ -603,7 +606,7 @@ struct Renderer::Impl {
       float texels = 0.0f;
       if (footprint_m > 0) {  // |cos| from the shading normal (the geometric one costs more)
         const float c = std::abs(s.n_world.dot(h.dir)) / std::max(1e-20f, h.dir.norm());
-        texels = footprint_m / std::max(c, 1e-3f) * md.uv_per_m[prim] *
+        texels = footprint_m / std::sqrt(std::max(c, 1e-3f)) * md.uv_per_m[prim] *
                  md.material_texels[mat_index];
       }
       s.albedo = s.albedo.cwiseProduct(SampleTrilinear(*mips, uv.x(), uv.y(), texels));
@@ -1550,9 +1553,7 @@ cv::Mat Renderer::Impl::PhotorealColor(const CameraSpec& camera, const CameraRay
   st.spp = po.spp;
   st.max_bounces = po.max_bounces;
   st.seed = po.seed;
-  st.footprint_per_m = options.mipmaps ? static_cast<float>(1.0 / std::sqrt(
-                                             camera.intrinsics.fx * camera.intrinsics.fy))
-                                       : 0.0f;
+  st.footprint_per_m = static_cast<float>(1.0 / std::sqrt(camera.intrinsics.fx * camera.intrinsics.fy));
   for (int c = 0; c < 3; ++c) st.background[c] = pt::SrgbToLinear(scene.background[c]);
   pt::Buffers buf;
   buf.Resize(W, H);

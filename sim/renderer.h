@@ -46,10 +46,12 @@ struct RenderOptions {
   bool object_coords = false;  // FrameGroundTruth::object_coords
   bool ir_reflectance = false; // FrameGroundTruth::ir_reflectance (active sensors)
   bool shadows = false;        // shadow rays (also on when Scene::shadows is set)
-  // Trilinear mip-mapped texture filtering, the level from the pixel footprint (depth /
-  // focal length / |cos|); false: bilinear on the full-resolution texture (aliases at
-  // grazing angles and in the distance; kept for comparisons).
-  bool mipmaps = true;
+  // Trilinear mip-mapped texture filtering in the fast mode, the level from the pixel
+  // footprint (depth / focal length / sqrt|cos|); false: bilinear on the full-resolution
+  // texture (aliases at grazing angles and in the distance). Off by default for now: the
+  // p001 poster's FAST counts and the p000 video test were measured on bilinear images
+  // and are re-measured before it becomes the default. The photoreal mode always filters.
+  bool mipmaps = false;
   // kFast: Lambert + ambient at the pixel centre. kPhotoreal: the path tracer on the same
   // scene (sim/path_tracer.h); depth, ids, normals, masks and all ground truth still come
   // from the pixel-centre pass and are byte-identical to kFast.

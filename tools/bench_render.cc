@@ -8,7 +8,7 @@
 //   BM_RawEmbreeDepth/2  Renderer::RawDepth: rtcIntersect16 packets, hit distance only
 //   BM_RenderDepth/2     Render with depth only (color = ground_truth = false)
 //   BM_RenderFull/2      depth + ids + normals + textured colour + GT masks
-//   BM_RenderFullNoMip/2 BM_RenderFull with mipmaps = false (bilinear, the old sampling)
+//   BM_RenderFullMip/2 BM_RenderFull with mipmaps = true (trilinear; the default is bilinear)
 //   BM_RenderPhotoreal/N photoreal colour, N spp, denoised, 2 threads (+ depth, GT masks)
 //   BM_BuildBvh/10, /100 a fresh Renderer + SetScene with N instances of the 10 models
 //   BM_SensorKinectV1/2, /1  kinect_v1 Capture (depth + RGB + GT) against the ideal
@@ -297,12 +297,12 @@ void BM_RenderFull(benchmark::State& state) {
   RenderCase(state, opt);
 }
 
-// BM_RenderFull with RenderOptions::mipmaps off (the pre-mip-map bilinear sampling): the
-// texture filter's cost in one run.
-void BM_RenderFullNoMip(benchmark::State& state) {
+// BM_RenderFull with RenderOptions::mipmaps on (trilinear mip-mapped textures; the
+// default is bilinear): the texture filter's cost in one run.
+void BM_RenderFullMip(benchmark::State& state) {
   testbed::RenderOptions opt;
   opt.normals = true;
-  opt.mipmaps = false;
+  opt.mipmaps = true;
   opt.threads = static_cast<int>(state.range(0));
   RenderCase(state, opt);
 }
@@ -349,7 +349,7 @@ void BM_BuildBvh(benchmark::State& state) {
 BENCHMARK(BM_RawEmbreeDepth)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RenderDepth)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RenderFull)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_RenderFullNoMip)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RenderFullMip)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RenderPhotoreal)->Arg(1)->Arg(2)->Arg(4)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BuildBvh)->Arg(10)->Arg(100)->UseRealTime()->Unit(benchmark::kMillisecond);
 

@@ -343,6 +343,7 @@ TEST(TextureFilter, MipmapsRemoveMoireOnGrazingCheckerboard) {
   Renderer r(library);
   r.SetScene(s);
   RenderOptions on, off;
+  on.mipmaps = true;
   off.mipmaps = false;
   const Frame a = r.Render(cam, on), b = r.Render(cam, off);
   // The far half of the plane (rows below the horizon at y = 60 down to y = 90).

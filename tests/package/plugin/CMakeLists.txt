@@ -3,7 +3,7 @@
 cmake_minimum_required(VERSION 3.20)
 project(tiny_detector LANGUAGES CXX)
 set(CMAKE_CXX_STANDARD 17)
-find_package(testbed 0.8 REQUIRED)
+find_package(testbed REQUIRED)  # any version; a real plug-in names the one it was written for
 # A MODULE library linking only testbed::plugin (headers and their header-only dependencies):
 # every testbed symbol comes from the `testbed` executable that loads it.
 add_library(tiny_detector MODULE tiny_detector.cc)
