@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/limits.h"
+#include "models/gltf_io.h"
 #include "models/image_decode.h"
 #include "models/model_io.h"
 #include "models/model_io_internal.h"
@@ -403,18 +404,21 @@ Mesh LoadWithTinyGltf(const fs::path& file, double scale) {
 
 namespace {
 
-// Builds a tinygltf model of one mesh: a single buffer of aligned views, accessors,
-// embedded PNG images, one material per mesh material and one primitive per material
-// in use.
+// Builds a tinygltf model of meshes: a single buffer of aligned views, accessors,
+// embedded PNG images (one per distinct texture), one material per mesh material and one
+// primitive per material in use.
 class GltfWriter {
  public:
-  GltfWriter(const Mesh& mesh, const fs::path& file) : mesh_(mesh), file_(file) {
+  GltfWriter(const fs::path& file, const std::string& generator) : file_(file) {
     model_.asset.version = "2.0";
-    model_.asset.generator = "testbed models";
+    model_.asset.generator = generator;
   }
-  void AddVertexAttributes();
-  void AddMaterials();
-  void AddPrimitivesAndScene();
+  // Adds `mesh` as a glTF mesh (its materials with `mr` = (metallic, roughness) per
+  // material, or 0 / 0.8 when empty); returns its index.
+  int AddMesh(const Mesh& mesh, const std::vector<std::pair<float, float>>& mr,
+              const std::string& name);
+  tinygltf::Model& model() { return model_; }
+  // Closes the buffer and writes the file (.glb when `binary`).
   void Write(bool binary);
 
  private:
@@ -422,14 +426,14 @@ class GltfWriter {
   int AddAccessor(int view, int comp_type, int type, std::size_t count, std::vector<double> mn,
                   std::vector<double> mx);
   // A float attribute of `components` per vertex (no min / max).
-  int AddFloatAttribute(const std::vector<float>& values, int type);
+  int AddFloatAttribute(const std::vector<float>& values, int type, std::size_t count);
+  std::map<std::string, int> AddVertexAttributes(const Mesh& mesh);
+  void AddMaterials(const Mesh& mesh, const std::vector<std::pair<float, float>>& mr);
   int TextureIndex(const Texture* texture);
 
-  const Mesh& mesh_;
   const fs::path& file_;
   tinygltf::Model model_;
   tinygltf::Buffer buffer_;
-  std::map<std::string, int> attributes_;
   std::map<const Texture*, int> texture_index_;
 };
 
@@ -461,14 +465,13 @@ int GltfWriter::AddAccessor(int view, int comp_type, int type, std::size_t count
   return static_cast<int>(model_.accessors.size()) - 1;
 }
 
-int GltfWriter::AddFloatAttribute(const std::vector<float>& values, int type) {
-  const std::size_t n = mesh_.positions.size();
+int GltfWriter::AddFloatAttribute(const std::vector<float>& values, int type, std::size_t count) {
   return AddAccessor(AddView(values.data(), values.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
-                     TINYGLTF_COMPONENT_TYPE_FLOAT, type, n, {}, {});
+                     TINYGLTF_COMPONENT_TYPE_FLOAT, type, count, {}, {});
 }
 
-void GltfWriter::AddVertexAttributes() {
-  const Mesh& mesh = mesh_;
+std::map<std::string, int> GltfWriter::AddVertexAttributes(const Mesh& mesh) {
+  std::map<std::string, int> attributes;
   const std::size_t n = mesh.positions.size();
   std::vector<float> pos(3 * n), nor(3 * n);
   Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max()), hi = -lo;
@@ -480,24 +483,25 @@ void GltfWriter::AddVertexAttributes() {
     lo = lo.cwiseMin(mesh.positions[i]);
     hi = hi.cwiseMax(mesh.positions[i]);
   }
-  attributes_["POSITION"] = AddAccessor(AddView(pos.data(), pos.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
-                                        TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, n,
-                                        {lo.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), hi.z()});
-  attributes_["NORMAL"] = AddFloatAttribute(nor, TINYGLTF_TYPE_VEC3);
+  attributes["POSITION"] = AddAccessor(AddView(pos.data(), pos.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
+                                       TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, n,
+                                       {lo.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), hi.z()});
+  attributes["NORMAL"] = AddFloatAttribute(nor, TINYGLTF_TYPE_VEC3, n);
   if (!mesh.uvs.empty()) {
     std::vector<float> uv(2 * n);
     for (std::size_t i = 0; i < n; ++i) {
       uv[2 * i] = mesh.uvs[i].x();
       uv[2 * i + 1] = 1.f - mesh.uvs[i].y();  // glTF: v down
     }
-    attributes_["TEXCOORD_0"] = AddFloatAttribute(uv, TINYGLTF_TYPE_VEC2);
+    attributes["TEXCOORD_0"] = AddFloatAttribute(uv, TINYGLTF_TYPE_VEC2, n);
   }
   if (!mesh.colors.empty()) {
     std::vector<float> col(3 * n);
     for (std::size_t i = 0; i < n; ++i)
       for (int c = 0; c < 3; ++c) col[3 * i + c] = SrgbToLinear(mesh.colors[i][c]);
-    attributes_["COLOR_0"] = AddFloatAttribute(col, TINYGLTF_TYPE_VEC3);
+    attributes["COLOR_0"] = AddFloatAttribute(col, TINYGLTF_TYPE_VEC3, n);
   }
+  return attributes;
 }
 
 int GltfWriter::TextureIndex(const Texture* texture) {
@@ -516,15 +520,15 @@ int GltfWriter::TextureIndex(const Texture* texture) {
   return texture_index_.emplace(texture, static_cast<int>(model_.textures.size()) - 1).first->second;
 }
 
-void GltfWriter::AddMaterials() {
-  for (std::size_t k = 0; k < mesh_.materials.size(); ++k) {
-    const Material& m = mesh_.materials[k];
+void GltfWriter::AddMaterials(const Mesh& mesh, const std::vector<std::pair<float, float>>& mr) {
+  for (std::size_t k = 0; k < mesh.materials.size(); ++k) {
+    const Material& m = mesh.materials[k];
     tinygltf::Material gm;
     gm.name = m.name;
     gm.pbrMetallicRoughness.baseColorFactor = {SrgbToLinear(m.base_color.x()), SrgbToLinear(m.base_color.y()),
                                                SrgbToLinear(m.base_color.z()), 1.0};
-    gm.pbrMetallicRoughness.metallicFactor = 0.0;
-    gm.pbrMetallicRoughness.roughnessFactor = 0.8;
+    gm.pbrMetallicRoughness.metallicFactor = k < mr.size() ? mr[k].first : 0.0;
+    gm.pbrMetallicRoughness.roughnessFactor = k < mr.size() ? mr[k].second : 0.8;
     if (m.texture && !m.texture->empty()) {
       gm.pbrMetallicRoughness.baseColorTexture.index = TextureIndex(m.texture.get());
     }
@@ -532,36 +536,35 @@ void GltfWriter::AddMaterials() {
   }
 }
 
-void GltfWriter::AddPrimitivesAndScene() {
+int GltfWriter::AddMesh(const Mesh& mesh, const std::vector<std::pair<float, float>>& mr,
+                        const std::string& name) {
+  const std::map<std::string, int> attributes = AddVertexAttributes(mesh);
+  const int first_material = static_cast<int>(model_.materials.size());
+  AddMaterials(mesh, mr);
   tinygltf::Mesh gmesh;
-  for (std::size_t k = 0; k < mesh_.materials.size(); ++k) {
+  gmesh.name = name;
+  for (std::size_t k = 0; k < mesh.materials.size(); ++k) {
     std::vector<std::uint32_t> idx;
-    for (std::size_t f = 0; f < mesh_.triangles.size(); ++f) {
-      if (mesh_.MaterialOf(f) != static_cast<int>(k)) continue;
-      for (int c = 0; c < 3; ++c) idx.push_back(static_cast<std::uint32_t>(mesh_.triangles[f][c]));
+    for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
+      if (mesh.MaterialOf(f) != static_cast<int>(k)) continue;
+      for (int c = 0; c < 3; ++c) idx.push_back(static_cast<std::uint32_t>(mesh.triangles[f][c]));
     }
     if (idx.empty()) continue;
     tinygltf::Primitive prim;
-    prim.attributes = attributes_;
-    prim.material = static_cast<int>(k);
+    prim.attributes = attributes;
+    prim.material = first_material + static_cast<int>(k);
     prim.mode = TINYGLTF_MODE_TRIANGLES;
     prim.indices = AddAccessor(AddView(idx.data(), idx.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
                                TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, idx.size(), {}, {});
     gmesh.primitives.push_back(prim);
   }
-  while (buffer_.data.size() % 4) buffer_.data.push_back(0);
-  model_.buffers.push_back(buffer_);
   model_.meshes.push_back(gmesh);
-  tinygltf::Node node;
-  node.mesh = 0;
-  model_.nodes.push_back(node);
-  tinygltf::Scene scene;
-  scene.nodes = {0};
-  model_.scenes.push_back(scene);
-  model_.defaultScene = 0;
+  return static_cast<int>(model_.meshes.size()) - 1;
 }
 
 void GltfWriter::Write(bool binary) {
+  while (buffer_.data.size() % 4) buffer_.data.push_back(0);
+  model_.buffers.push_back(buffer_);
   EnsureParent(file_);
   tinygltf::TinyGLTF writer;
   SetGltfCallbacks(&writer);
@@ -569,6 +572,74 @@ void GltfWriter::Write(bool binary) {
                                    /*embedBuffers=*/true, /*prettyPrint=*/!binary, binary)) {
     Fail(file_, "tinygltf could not write the file");
   }
+}
+
+std::vector<double> ColumnMajor(const Eigen::Matrix4d& m) {
+  std::vector<double> out(16);
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) out[4 * c + r] = m(r, c);
+  return out;
+}
+
+tinygltf::Value Extras(const std::vector<std::pair<std::string, double>>& extras) {
+  tinygltf::Value::Object o;
+  for (const auto& [key, value] : extras) o[key] = tinygltf::Value(value);
+  return tinygltf::Value(o);
+}
+
+void AddCamerasAndLights(const GltfScene& scene, tinygltf::Model* model) {
+  for (const GltfScene::Camera& c : scene.cameras) {
+    tinygltf::Camera gc;
+    gc.name = c.name;
+    gc.type = "perspective";
+    gc.perspective.yfov = c.yfov_rad;
+    gc.perspective.aspectRatio = c.aspect;
+    gc.perspective.znear = c.znear_m;
+    gc.perspective.zfar = c.zfar_m;
+    if (!c.extras.empty()) gc.extras = Extras(c.extras);
+    model->cameras.push_back(gc);
+  }
+  for (const GltfScene::Light& l : scene.lights) {
+    tinygltf::Light gl;
+    gl.name = l.name;
+    gl.type = l.type;
+    gl.color = {l.color.x(), l.color.y(), l.color.z()};
+    gl.intensity = l.intensity;
+    if (!l.extras.empty()) gl.extras = Extras(l.extras);
+    model->lights.push_back(gl);
+  }
+}
+
+// The root node (0) and its children; checks the indices.
+void AddNodes(const GltfScene& scene, const fs::path& file, const std::vector<int>& mesh_index,
+              tinygltf::Model* model) {
+  tinygltf::Node root;
+  root.name = scene.root_name;
+  if (!scene.root_matrix.isIdentity(0.0)) root.matrix = ColumnMajor(scene.root_matrix);
+  model->nodes.push_back(root);
+  for (const GltfScene::Node& n : scene.nodes) {
+    const auto bad = [&](int i, std::size_t size) { return i < -1 || i >= static_cast<int>(size); };
+    if (bad(n.mesh, mesh_index.size()) || bad(n.camera, scene.cameras.size()) ||
+        bad(n.light, scene.lights.size())) {
+      Fail(file, "SaveGltfScene: node \"" + n.name + "\" names a missing mesh, camera or light");
+    }
+    tinygltf::Node g;
+    g.name = n.name;
+    g.mesh = n.mesh >= 0 ? mesh_index[n.mesh] : -1;
+    g.camera = n.camera;
+    if (n.light >= 0) {
+      tinygltf::Value::Object ext{{"light", tinygltf::Value(n.light)}};
+      g.extensions["KHR_lights_punctual"] = tinygltf::Value(ext);
+    }
+    if (!n.parent_from_node.isIdentity(0.0)) g.matrix = ColumnMajor(n.parent_from_node);
+    model->nodes[0].children.push_back(static_cast<int>(model->nodes.size()));
+    model->nodes.push_back(g);
+  }
+  tinygltf::Scene s;
+  s.name = scene.root_name;
+  s.nodes = {0};
+  model->scenes.push_back(s);
+  model->defaultScene = 0;
 }
 
 }  // namespace
@@ -581,12 +652,32 @@ void SaveGltf(const Mesh& mesh, const fs::path& file) {
   CheckMesh(mesh, file);
   const std::string ext = Lower(file.extension().string());
   if (ext != ".gltf" && ext != ".glb") Fail(file, "SaveGltf: extension must be .gltf or .glb");
-  models_internal::GltfWriter writer(mesh, file);
-  writer.AddVertexAttributes();
-  writer.AddMaterials();
-  writer.AddPrimitivesAndScene();
+  models_internal::GltfWriter writer(file, "testbed models");
+  writer.AddMesh(mesh, {}, "");
+  tinygltf::Model& model = writer.model();
+  model.nodes.push_back(tinygltf::Node());
+  model.nodes.back().mesh = 0;
+  tinygltf::Scene scene;
+  scene.nodes = {0};
+  model.scenes.push_back(scene);
+  model.defaultScene = 0;
   writer.Write(ext == ".glb");
 }
 
+void SaveGltfScene(const GltfScene& scene, const fs::path& file) {
+  using models_internal::Fail;
+  const std::string ext = models_internal::Lower(file.extension().string());
+  if (ext != ".gltf" && ext != ".glb") Fail(file, "SaveGltfScene: extension must be .gltf or .glb");
+  models_internal::GltfWriter writer(file, scene.generator);
+  std::vector<int> mesh_index;
+  for (const GltfScene::MeshRef& m : scene.meshes) {
+    if (!m.mesh) Fail(file, "SaveGltfScene: mesh \"" + m.name + "\" is null");
+    models_internal::CheckMesh(*m.mesh, file);
+    mesh_index.push_back(writer.AddMesh(*m.mesh, m.metallic_roughness, m.name));
+  }
+  models_internal::AddCamerasAndLights(scene, &writer.model());
+  models_internal::AddNodes(scene, file, mesh_index, &writer.model());
+  writer.Write(ext == ".glb");
+}
 
 }  // namespace testbed

@@ -3,6 +3,7 @@ add_library(testbed_sim
   renderer.cc            # Embree renderer + ground truth
   path_tracer.cc         # photoreal colour: path tracer, metallic-roughness BSDF, lights
   denoise.cc             # edge-avoiding a-trous denoiser of photoreal renders
+  scene_gltf.cc          # scene export as glTF 2.0 (testbed export-scene)
   gl_rasterizer.cc       # OSMesa cross-check / preview rasteriser
   bop_writer.cc          # BOP dataset writer
   bop_reader.cc          # BOP dataset reader

@@ -480,8 +480,7 @@ struct Renderer::Impl {
   std::shared_ptr<const Texture> SupportTexture(const std::string& name) {
     auto it = texture_cache.find(name);
     if (it != texture_cache.end()) return it->second;
-    auto p = std::make_shared<const Texture>(
-        NamedTexture(name, kSupportTextureSize, kSupportTextureSeed));
+    auto p = SupportPlaneTexture(name);
     texture_cache.emplace(name, p);
     return p;
   }
@@ -1368,6 +1367,30 @@ std::pair<float, float> DrawMaterial(const Material& m, const std::string& categ
   return {metallic, roughness};
 }
 
+}  // namespace
+
+std::shared_ptr<const Texture> SupportPlaneTexture(const std::string& name) {
+  return std::make_shared<const Texture>(
+      NamedTexture(name, kSupportTextureSize, kSupportTextureSeed));
+}
+
+std::pair<float, float> PhotorealMaterialParams(const Scene& scene, const Model& model,
+                                                int material, std::uint64_t material_seed) {
+  const std::uint64_t scene_key = HashKey({material_seed, NameKey(scene.name)});
+  return DrawMaterial(model.mesh.materials.at(static_cast<std::size_t>(material)), model.category,
+                      HashKey({scene_key, static_cast<std::uint64_t>(model.id),
+                               static_cast<std::uint64_t>(material)}));
+}
+
+std::pair<float, float> PhotorealSupportParams(const Scene& scene, std::uint64_t material_seed) {
+  const std::uint64_t scene_key = HashKey({material_seed, NameKey(scene.name)});
+  Material plane;
+  plane.kind = scene.support.texture == "wood" ? "wood" : "rubber";
+  return DrawMaterial(plane, "", HashKey({scene_key, 0x5A99ull}));
+}
+
+namespace {
+
 // A square light of side `size_m` at `position` facing `target`.
 pt::Light SquareLight(const Eigen::Vector3f& position, const Eigen::Vector3f& target,
                       float size_m) {
@@ -1396,18 +1419,15 @@ struct Renderer::Impl::PtAdapter final : pt::Scene {
 
   PtAdapter(const Impl& impl, const CameraRays& c, std::uint64_t material_seed)
       : im(impl), cam(c) {
-    const std::uint64_t scene_key = HashKey({material_seed, NameKey(im.scene.name)});
     params.resize(im.instances.size());
     for (std::size_t k = 0; k < im.instances.size(); ++k) {
       const Model& model = *im.instances[k].model->model;
       for (std::size_t m = 0; m < model.mesh.materials.size(); ++m) {
-        params[k].push_back(DrawMaterial(model.mesh.materials[m], model.category,
-                                         HashKey({scene_key, static_cast<std::uint64_t>(model.id), m})));
+        params[k].push_back(
+            PhotorealMaterialParams(im.scene, model, static_cast<int>(m), material_seed));
       }
     }
-    Material plane;
-    plane.kind = im.scene.support.texture == "wood" ? "wood" : "rubber";
-    support_params = DrawMaterial(plane, "", HashKey({scene_key, 0x5A99ull}));
+    support_params = PhotorealSupportParams(im.scene, material_seed);
   }
 
   bool Intersect(const Eigen::Vector3f& o, const Eigen::Vector3f& d, float footprint_per_m,

@@ -59,6 +59,14 @@ testbed_add_tests(detectors "testbed_detectors;testbed_eval;opencv_core;opencv_i
                   ${PCL_INCLUDE_DIRS})
 testbed_add_tests(loop "testbed_loop;opencv_core;nlohmann_json::nlohmann_json")
 
+# The scene export test reads its glTF back with tinygltf (sim/scene_gltf.h).
+if(TARGET photoreal_test)
+  target_link_libraries(photoreal_test PRIVATE TinyGLTF::TinyGLTF)
+  if(STB_INCLUDE_DIR)
+    target_include_directories(photoreal_test SYSTEM PRIVATE ${STB_INCLUDE_DIR})
+  endif()
+endif()
+
 # The tests that run the testbed binary (or datasets it writes) build it first.
 foreach(t merge_presets_test cluster_script_test generate_memory_test breakdown_scene_stats_test)
   if(TARGET ${t})

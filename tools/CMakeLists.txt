@@ -5,6 +5,7 @@ add_executable(testbed
   testbed.cc
   cmd_models.cc
   cmd_render.cc
+  cmd_export_scene.cc
   cmd_generate.cc
   cmd_merge.cc
   cmd_detect.cc

@@ -18,7 +18,19 @@
 #include "sim/denoise.h"
 #include "sim/path_tracer.h"
 #include "sim/renderer.h"
+#include "sim/scene_gltf.h"
 #include "sim/sensor.h"
+#include "models/model_io.h"
+#include "scenes/generators.h"
+#include "scenes/preset.h"
+#include "tests/test_paths.h"
+
+#include <tiny_gltf.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
 
 namespace testbed {
 namespace {
@@ -399,6 +411,199 @@ TEST(PhotorealPreset, ColorModeKeysParseStrictly) {
                 .find("/photoreal/environment: must be one of"),
             std::string::npos);
   EXPECT_TRUE(LoadSensorPreset("ideal_photoreal").photoreal);
+}
+
+
+// ---- Scene export (sim/scene_gltf.h): read back with tinygltf and with LoadMesh.
+
+bool SkipImage(tinygltf::Image*, const int, std::string*, std::string*, int, int,
+               const unsigned char*, int, void*) {
+  return true;
+}
+
+tinygltf::Model ReadGltf(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  tinygltf::TinyGLTF loader;
+  loader.SetImageLoader(&SkipImage, nullptr);
+  tinygltf::Model model;
+  std::string err, warn;
+  const bool ok = file.extension() == ".glb"
+                      ? loader.LoadBinaryFromMemory(&model, &err, &warn,
+                                                    reinterpret_cast<const unsigned char*>(bytes.data()),
+                                                    static_cast<unsigned>(bytes.size()))
+                      : loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(),
+                                                   static_cast<unsigned>(bytes.size()), "");
+  EXPECT_TRUE(ok) << file << ": " << err;
+  return model;
+}
+
+Eigen::Matrix4d NodeMatrixOf(const tinygltf::Node& n) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  if (n.matrix.size() == 16) {
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r) m(r, c) = n.matrix[4 * c + r];
+  }
+  return m;
+}
+
+// A generated tabletop with repeated models (shared meshes), a directional and a point
+// light and two cameras (one with non-square pixels and an off-centre principal point).
+Scene ExportTestScene(const ModelLibrary& lib) {
+  ScenePreset p = FindPreset(std::string(TESTBED_SOURCE_DIR) + "/assets/scenes/tiny_test.json");
+  p.num_objects = {5, 5};
+  Light point;
+  point.type = Light::Type::kPoint;
+  point.position = {0.4, -0.3, 1.5};
+  point.intensity = 0.6;
+  p.lights.push_back(point);
+  Scene s = GenerateScene(p, lib, 7);
+  CameraSpec side = s.cameras.at(0);
+  side.name = "side";
+  side.intrinsics.width = 80;
+  side.intrinsics.height = 40;
+  side.intrinsics.fx = 70;
+  side.intrinsics.fy = 50;
+  side.intrinsics.cx = 45;
+  side.intrinsics.cy = 18;
+  side.world_from_cam = LookAt({0.9, 0.2, 0.5}, {0, 0, 0.05});
+  s.cameras.push_back(side);
+  return s;
+}
+
+void CheckExportedMaterials(const tinygltf::Model& g, const tinygltf::Mesh& mesh,
+                            const std::vector<std::pair<float, float>>& want, const std::string& what) {
+  ASSERT_FALSE(mesh.primitives.empty()) << what;
+  for (const tinygltf::Primitive& prim : mesh.primitives) {
+    ASSERT_GE(prim.material, 0) << what;
+    const auto& pbr = g.materials.at(static_cast<std::size_t>(prim.material)).pbrMetallicRoughness;
+    // Primitives are in material order; find which mesh material this is by value.
+    bool found = false;
+    for (const auto& [metallic, roughness] : want) {
+      found = found || (std::abs(pbr.metallicFactor - metallic) < 1e-6 &&
+                        std::abs(pbr.roughnessFactor - roughness) < 1e-6);
+    }
+    EXPECT_TRUE(found) << what << ": metallic " << pbr.metallicFactor << " roughness "
+                       << pbr.roughnessFactor;
+  }
+}
+
+void CheckExportedScene(const tinygltf::Model& g, const Scene& s, const ModelLibrary& lib,
+                        std::uint64_t material_seed) {
+  ASSERT_EQ(g.scenes.size(), 1u);
+  ASSERT_EQ(g.scenes[0].nodes, std::vector<int>{0});
+  const tinygltf::Node& root = g.nodes.at(0);
+  // z-up world -> y-up glTF: world z is glTF y, world y is glTF -z.
+  const Eigen::Matrix4d gltf_from_world = NodeMatrixOf(root);
+  EXPECT_NEAR((gltf_from_world.topLeftCorner<3, 3>() * Eigen::Vector3d::UnitZ() - Eigen::Vector3d::UnitY()).norm(), 0, 1e-12);
+  EXPECT_NEAR((gltf_from_world.topLeftCorner<3, 3>() * Eigen::Vector3d::UnitY() + Eigen::Vector3d::UnitZ()).norm(), 0, 1e-12);
+  const std::size_t n_inst = s.instances.size();
+  ASSERT_EQ(root.children.size(), n_inst + 1 + s.cameras.size() + s.lights.size());
+  ASSERT_EQ(g.nodes.size(), root.children.size() + 1);
+  std::map<int, int> mesh_of_id;
+  for (std::size_t k = 0; k < n_inst; ++k) {
+    const tinygltf::Node& n = g.nodes.at(static_cast<std::size_t>(root.children[k]));
+    EXPECT_LT((NodeMatrixOf(n) - s.instances[k].world_from_obj.matrix()).cwiseAbs().maxCoeff(), 1e-6) << k;
+    ASSERT_GE(n.mesh, 0);
+    const auto [it, fresh] = mesh_of_id.emplace(s.instances[k].obj_id, n.mesh);
+    EXPECT_EQ(it->second, n.mesh) << "instances of one model share its mesh";
+    if (!fresh) continue;
+    const auto model = lib.Get(s.instances[k].obj_id);
+    std::vector<std::pair<float, float>> want;
+    for (std::size_t m = 0; m < model->mesh.materials.size(); ++m)
+      want.push_back(PhotorealMaterialParams(s, *model, static_cast<int>(m), material_seed));
+    const tinygltf::Mesh& mesh = g.meshes.at(static_cast<std::size_t>(n.mesh));
+    std::size_t indices = 0;
+    for (const auto& prim : mesh.primitives) indices += g.accessors.at(static_cast<std::size_t>(prim.indices)).count;
+    EXPECT_EQ(indices, 3 * model->mesh.NumTriangles()) << model->name;
+    CheckExportedMaterials(g, mesh, want, model->name);
+  }
+  EXPECT_GE(n_inst, mesh_of_id.size() + 1) << "the test wants a repeated model";
+  EXPECT_EQ(g.meshes.size(), mesh_of_id.size() + 1);  // + the support plane
+  const tinygltf::Node& support = g.nodes.at(static_cast<std::size_t>(root.children[n_inst]));
+  EXPECT_EQ(support.name, "support_plane");
+  const tinygltf::Mesh& plane = g.meshes.at(static_cast<std::size_t>(support.mesh));
+  CheckExportedMaterials(g, plane, {PhotorealSupportParams(s, material_seed)}, "support");
+  EXPECT_GE(g.materials.at(static_cast<std::size_t>(plane.primitives.at(0).material))
+                .pbrMetallicRoughness.baseColorTexture.index, 0);
+
+  ASSERT_EQ(g.cameras.size(), s.cameras.size());
+  Eigen::Matrix4d cv_from_gl = Eigen::Matrix4d::Identity();
+  cv_from_gl(1, 1) = cv_from_gl(2, 2) = -1;
+  for (std::size_t c = 0; c < s.cameras.size(); ++c) {
+    const tinygltf::Node& n = g.nodes.at(static_cast<std::size_t>(root.children[n_inst + 1 + c]));
+    ASSERT_EQ(n.camera, static_cast<int>(c));
+    const CameraIntrinsics& k = s.cameras[c].intrinsics;
+    const auto& persp = g.cameras[c].perspective;
+    EXPECT_NEAR(persp.yfov, 2 * std::atan(0.5 * k.height / k.fy), 1e-9);
+    EXPECT_NEAR(persp.aspectRatio, (k.width / k.fx) / (k.height / k.fy), 1e-9);
+    EXPECT_LT((NodeMatrixOf(n) * cv_from_gl - s.cameras[c].world_from_cam.matrix()).cwiseAbs().maxCoeff(), 1e-6);
+    // The glTF camera looks down its -z: the table centre, in front of the testbed camera,
+    // has negative z in the glTF camera frame and the image's "up" is +y.
+    const Eigen::Vector4d centre_gl = NodeMatrixOf(n).inverse() * Eigen::Vector4d(0, 0, 0, 1);
+    EXPECT_LT(centre_gl.z(), 0);
+  }
+  ASSERT_EQ(g.lights.size(), s.lights.size());
+  for (std::size_t l = 0; l < s.lights.size(); ++l) {
+    const tinygltf::Node& n = g.nodes.at(static_cast<std::size_t>(root.children[n_inst + 1 + s.cameras.size() + l]));
+    ASSERT_TRUE(n.extensions.count("KHR_lights_punctual"));
+    EXPECT_EQ(n.extensions.at("KHR_lights_punctual").Get("light").GetNumberAsInt(), static_cast<int>(l));
+    const Light& want = s.lights[l];
+    const Eigen::Matrix4d m = NodeMatrixOf(n);
+    if (want.type == Light::Type::kDirectional) {
+      EXPECT_EQ(g.lights[l].type, "directional");
+      EXPECT_NEAR(g.lights[l].intensity, pt::kPi * want.intensity, 1e-6);
+      EXPECT_LT((-m.block<3, 1>(0, 2) - want.direction.normalized()).norm(), 1e-9);
+    } else {
+      EXPECT_EQ(g.lights[l].type, "point");
+      EXPECT_LT((m.block<3, 1>(0, 3) - want.position).norm(), 1e-12);
+    }
+  }
+}
+
+TEST(SceneGltf, ExportReadsBackWithPosesCamerasMaterialsAndLights) {
+  const ModelLibrary lib = ModelLibrary::Builtin();
+  const Scene s = ExportTestScene(lib);
+  const std::uint64_t material_seed = 3;
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "testbed_scene_gltf_test";
+  std::filesystem::remove_all(dir);
+  for (const char* name : {"scene.glb", "scene.gltf"}) {
+    SceneGltfOptions o;
+    o.material_seed = material_seed;
+    WriteSceneGltf(s, lib, dir / name, o);
+    SCOPED_TRACE(name);
+    CheckExportedScene(ReadGltf(dir / name), s, lib, material_seed);
+  }
+  // The project's own reader flattens the scene: every instance's triangles in glTF's y-up
+  // frame, plus the support quad.
+  const Mesh flat = LoadMesh(dir / "scene.glb");
+  std::size_t triangles = 2;
+  Eigen::AlignedBox3d want_box;
+  Eigen::Matrix3d gltf_R_world;
+  gltf_R_world << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+  for (const ObjectInstance& inst : s.instances) {
+    const auto model = lib.Get(inst.obj_id);
+    triangles += model->mesh.NumTriangles();
+    for (const Eigen::Vector3f& p : model->mesh.positions)
+      want_box.extend(gltf_R_world * (inst.world_from_obj * p.cast<double>()));
+  }
+  const double hx = s.support.size_x / 2, hy = s.support.size_y / 2;
+  want_box.extend(gltf_R_world * Eigen::Vector3d(-hx, -hy, 0));
+  want_box.extend(gltf_R_world * Eigen::Vector3d(hx, hy, 0));
+  EXPECT_EQ(flat.NumTriangles(), triangles);
+  const Eigen::AlignedBox3f box = flat.BoundingBox();
+  EXPECT_LT((box.min().cast<double>() - want_box.min()).cwiseAbs().maxCoeff(), 1e-5);
+  EXPECT_LT((box.max().cast<double>() - want_box.max()).cwiseAbs().maxCoeff(), 1e-5);
+  // One camera only; a camera out of range is an error.
+  SceneGltfOptions one;
+  one.camera = 1;
+  WriteSceneGltf(s, lib, dir / "one.glb", one);
+  const tinygltf::Model g1 = ReadGltf(dir / "one.glb");
+  ASSERT_EQ(g1.cameras.size(), 1u);
+  EXPECT_EQ(g1.cameras[0].name, "side");
+  one.camera = 2;
+  EXPECT_THROW(WriteSceneGltf(s, lib, dir / "bad.glb", one), std::invalid_argument);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
