@@ -447,17 +447,21 @@ Eigen::Matrix4d NodeMatrixOf(const tinygltf::Node& n) {
   return m;
 }
 
-// A generated tabletop with repeated models (shared meshes), a directional and a point
+// A generated tabletop plus a repeated model (shared meshes), a directional and a point
 // light and two cameras (one with non-square pixels and an off-centre principal point).
 Scene ExportTestScene(const ModelLibrary& lib) {
   ScenePreset p = FindPreset(std::string(TESTBED_SOURCE_DIR) + "/assets/scenes/tiny_test.json");
-  p.num_objects = {5, 5};
   Light point;
   point.type = Light::Type::kPoint;
   point.position = {0.4, -0.3, 1.5};
   point.intensity = 0.6;
   p.lights.push_back(point);
   Scene s = GenerateScene(p, lib, 7);
+  // The generator places each model once: a second instance of the first, turned and moved.
+  ObjectInstance copy = s.instances.at(0);
+  copy.world_from_obj = Eigen::Translation3d(0.25, -0.2, 0) *
+                        Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ()) * copy.world_from_obj;
+  s.instances.push_back(copy);
   CameraSpec side = s.cameras.at(0);
   side.name = "side";
   side.intrinsics.width = 80;

@@ -3,6 +3,7 @@
 // interruption, and writes a BOP dataset that reads back.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +13,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "core/random.h"
 #include "sim/bop_dataset.h"
 #include "tests/cli_test_util.h"
 #include "tests/test_paths.h"
@@ -359,5 +361,28 @@ TEST(TestbedCli, DistractorsAreNotTargets) {
       for (const auto& g : image.gts) distractor_gts += g.obj_id <= 6;  // the preset's distractors
   EXPECT_GT(distractor_gts, 0) << "the preset should place distractors";
   for (const auto& t : targets) EXPECT_GT(t.obj_id, 6) << "distractor listed as a target";
+  fs::remove_all(d);
+}
+
+// export-scene: the scene `generate` writes as index I, as glTF; one-line errors.
+TEST(TestbedCli, ExportSceneWritesTheGeneratedSceneAsGltf) {
+  const fs::path d = TempDir("export_scene");
+  Result r = RunTestbed("export-scene --preset tiny_test --seed 1 --index 2 --out " + (d / "s.glb").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  // Scene I of a run has seed SceneSeed(seed, I), and its name carries it.
+  EXPECT_NE(r.out.find("tiny_test_" + std::to_string(testbed::SceneSeed(1, 2))), std::string::npos) << r.out;
+  EXPECT_GT(fs::file_size(d / "s.glb"), 1000u);
+  r = RunTestbed("export-scene --scene " + std::string(TESTBED_SOURCE_DIR) +
+                 "/assets/scenes/example_scene.json --out " + (d / "e.gltf").string() + " --camera 0");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const nlohmann::json g = cli_test::ReadJson(d / "e.gltf");
+  EXPECT_EQ(g["cameras"].size(), 1u);
+  EXPECT_EQ(g["extensions"]["KHR_lights_punctual"]["lights"].size(), 2u);
+  for (const char* bad : {"--out x.glb", "--scene a.json --seed 3 --out x.glb",
+                          "--preset tiny_test --out x.obj", "--preset tiny_test --camera 9 --out x.glb"}) {
+    r = RunTestbed(std::string("export-scene ") + bad + " --threads 1", "cd " + d.string() + " && ");
+    EXPECT_EQ(r.code, 2) << bad;
+    EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << bad << ": " << r.out;
+  }
   fs::remove_all(d);
 }
