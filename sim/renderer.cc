@@ -33,6 +33,7 @@
 //   - visib_fract = px_count_visib / px_count_all; boxes [x, y, w, h], w = xmax - xmin,
 //     bbox_obj on the enlarged canvas (may be negative / exceed the image).
 #include "sim/renderer.h"
+#include "sim/renderer_materials.h"
 
 #include <embree3/rtcore.h>
 #include <sys/mman.h>

@@ -10,6 +10,7 @@
 
 #include "models/gltf_io.h"
 #include "sim/renderer.h"
+#include "sim/renderer_materials.h"
 
 namespace testbed {
 namespace {

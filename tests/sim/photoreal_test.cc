@@ -18,6 +18,7 @@
 #include "sim/denoise.h"
 #include "sim/path_tracer.h"
 #include "sim/renderer.h"
+#include "sim/renderer_materials.h"
 #include "sim/scene_gltf.h"
 #include "sim/sensor.h"
 #include "models/model_io.h"
