@@ -21,6 +21,16 @@ set(TESTBED_PYTHON_INSTALL_DIR lib/python3/dist-packages CACHE STRING
     "where `cmake --install` puts the testbed Python package (relative to the prefix)")
 install(TARGETS testbed_python LIBRARY DESTINATION ${TESTBED_PYTHON_INSTALL_DIR}/testbed COMPONENT python)
 install(FILES ${TESTBED_PY_FILES} DESTINATION ${TESTBED_PYTHON_INSTALL_DIR}/testbed COMPONENT python)
+include(GNUInstallDirs)
+# The installed package finds the installed assets (PREFIX/share/testbed/assets, cmake/install.cmake)
+# by a path relative to itself, so a prefix chosen at install time (--prefix) works.
+file(RELATIVE_PATH TESTBED_PY_ASSETS_RELATIVE /prefix/${TESTBED_PYTHON_INSTALL_DIR}/testbed
+     /prefix/${CMAKE_INSTALL_DATADIR}/testbed/assets)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/install/_installed.py
+     "# Written by python/CMakeLists.txt for `cmake --install`: the assets relative to this package.\n"
+     "ASSETS_RELATIVE = \"${TESTBED_PY_ASSETS_RELATIVE}\"\n")
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/install/_installed.py
+        DESTINATION ${TESTBED_PYTHON_INSTALL_DIR}/testbed COMPONENT python)
 
 # Tests: pytest (Debian's python3-pytest) under ctest, with the build tree on PYTHONPATH.
 if(TESTBED_BUILD_TESTS)

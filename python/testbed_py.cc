@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "core/asset_paths.h"
 #include "core/random.h"
 #include "eval/bop_scoring.h"
 #include "eval/dataset_scoring.h"
@@ -437,6 +438,9 @@ void BindModels(py::module_& m) {
     d["symmetries_continuous"] = i.symmetries_continuous.size();
     return d;
   }, py::arg("model"), "Mesh size, diameter, bounding box and symmetries of a model (id or name).");
+  m.def("assets_dir", [] { return AssetsDir(); },
+        "The assets folder in use (TESTBED_ASSETS, else the build's checkout; an installed package sets "
+        "TESTBED_ASSETS to PREFIX/share/testbed/assets on import unless it is set already).");
   m.def("sensor_presets", &ListSensorPresets, "Names of the sensor models (assets/sensors plus ideal).");
   m.def("scene_seed", &SceneSeed, py::arg("run_seed"), py::arg("index"), "The seed of scene `index` of a run.");
 }

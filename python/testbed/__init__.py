@@ -8,7 +8,18 @@
 
 See python/README.md for every function and the measured figures.
 """
-from ._testbed import (  # noqa: F401  (the C++ part)
+import os as _os
+
+try:  # written by `cmake --install` only (python/CMakeLists.txt): where the installed assets are
+    from ._installed import ASSETS_RELATIVE as _ASSETS_RELATIVE
+except ImportError:  # the build tree: the C++ part uses the checkout's assets/
+    _ASSETS_RELATIVE = None
+if _ASSETS_RELATIVE and not _os.environ.get("TESTBED_ASSETS"):
+    _installed_assets = _os.path.normpath(_os.path.join(_os.path.dirname(__file__), _ASSETS_RELATIVE))
+    if _os.path.isdir(_installed_assets):
+        _os.environ["TESTBED_ASSETS"] = _installed_assets  # read by the C++ part's AssetsDir()
+
+from ._testbed import (  # noqa: F401,E402  (the C++ part)
     BopReader,
     BopScene,
     BopSceneWriter,
@@ -19,6 +30,7 @@ from ._testbed import (  # noqa: F401  (the C++ part)
     Preset,
     Renderer,
     Scene,
+    assets_dir,
     depth_invalid_names,
     load_preset,
     model_info,
@@ -30,6 +42,6 @@ from ._testbed import (  # noqa: F401  (the C++ part)
 
 __all__ = [
     "BopReader", "BopScene", "BopSceneWriter", "BopWriter", "Camera", "Frame", "Generator",
-    "Preset", "Renderer", "Scene", "depth_invalid_names", "load_preset", "model_info", "models",
+    "Preset", "Renderer", "Scene", "assets_dir", "depth_invalid_names", "load_preset", "model_info", "models",
     "scene_seed", "score", "sensor_presets",
 ]

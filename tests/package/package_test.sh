@@ -47,8 +47,17 @@ PY
 # The Python package, when this build has it.
 if ls "$build"/python/testbed/_testbed*.so >/dev/null 2>&1; then
   "$cmake_bin" --install "$build" --prefix "$tmp/prefix" --component python >/dev/null
-  PYTHONPATH="$tmp/prefix/lib/python3/dist-packages" "$python" -c \
-    "import testbed, sys; assert testbed.__file__.startswith(sys.argv[1]); print('installed python module:', len(testbed.models()), 'models')" "$tmp/prefix"
+  # It reads the installed assets (not the build's checkout), unless TESTBED_ASSETS says otherwise.
+  env -u TESTBED_ASSETS PYTHONPATH="$tmp/prefix/lib/python3/dist-packages" "$python" -c "
+import os, sys, testbed
+prefix = sys.argv[1]
+assert testbed.__file__.startswith(prefix), testbed.__file__
+assert os.path.samefile(str(testbed.assets_dir()), prefix + '/share/testbed/assets'), testbed.assets_dir()
+assert testbed.load_preset('tiny_test') is not None
+print('installed python module:', len(testbed.models()), 'models, assets', testbed.assets_dir())" "$tmp/prefix"
+  TESTBED_ASSETS="$src/assets" PYTHONPATH="$tmp/prefix/lib/python3/dist-packages" "$python" -c "
+import os, sys, testbed
+assert os.path.samefile(str(testbed.assets_dir()), sys.argv[1]), testbed.assets_dir()" "$src/assets"
 fi
 # TESTBED_PLUGINS loads it for every command.
 TESTBED_PLUGINS="$plugin" "$tmp/prefix/bin/testbed" detect --help >/dev/null

@@ -10,14 +10,19 @@
 #include <stdexcept>
 #include <vector>
 
-#include "models/model_library.h"
 #include "core/random.h"
+#include "models/model_library.h"
+#include "models/primitives.h"
 #include "scenes/scene.h"
 #include "sim/lens.h"
 #include "sim/renderer.h"
+#include "tests/sim/test_meshes.h"
 
 namespace testbed {
 namespace {
+
+using test_meshes::MakeModel;
+using test_meshes::Quad;
 
 Distortion KinectRgb() {
   Distortion d;
@@ -39,57 +44,6 @@ Distortion StrongBarrel() {
 cv::Mat DistCoeffs(const Distortion& d) { return (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3); }
 cv::Mat CameraMatrix(const CameraIntrinsics& in) {
   return (cv::Mat_<double>(3, 3) << in.fx, 0, in.cx, 0, in.fy, in.cy, 0, 0, 1);
-}
-
-Mesh Quad(float sx, float sy) {
-  Mesh m;
-  m.positions = {{-sx / 2, -sy / 2, 0}, {sx / 2, -sy / 2, 0}, {sx / 2, sy / 2, 0}, {-sx / 2, sy / 2, 0}};
-  m.normals.assign(4, Eigen::Vector3f::UnitZ());
-  m.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-  m.triangles = {{0, 1, 2}, {0, 2, 3}};
-  m.materials = {Material{}};
-  return m;
-}
-
-Mesh BoxMesh(float s) {
-  Mesh m;
-  const float h = s / 2;
-  for (int axis = 0; axis < 3; ++axis) {
-    for (int sign = -1; sign <= 1; sign += 2) {
-      const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
-      const int base = static_cast<int>(m.positions.size());
-      const float c[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
-      for (const auto& q : c) {
-        Eigen::Vector3f p, n = Eigen::Vector3f::Zero();
-        p[axis] = sign * h;
-        p[a1] = q[0] * h;
-        p[a2] = q[1] * h;
-        n[axis] = static_cast<float>(sign);
-        m.positions.push_back(p);
-        m.normals.push_back(n);
-      }
-      if (sign > 0) {
-        m.triangles.emplace_back(base, base + 1, base + 2);
-        m.triangles.emplace_back(base, base + 2, base + 3);
-      } else {
-        m.triangles.emplace_back(base, base + 2, base + 1);
-        m.triangles.emplace_back(base, base + 3, base + 2);
-      }
-    }
-  }
-  m.materials = {Material{}};
-  m.materials[0].base_color = {0.8f, 0.3f, 0.2f};
-  return m;
-}
-
-Model MakeModel(int id, Mesh mesh) {
-  Model m;
-  m.id = id;
-  m.name = "test_" + std::to_string(id);
-  m.category = "test";
-  m.source = "builtin";
-  m.mesh = std::move(mesh);
-  return m;
 }
 
 TEST(LensDistortion, UndistortMatchesOpenCvAndRoundTrips) {
@@ -175,7 +129,7 @@ TEST(LensRender, ZeroDistortionTableEqualsPinholeByteForByte) {
   Mesh q = Quad(0.5f, 0.4f);
   q.materials[0].texture = NoiseTexture(32, 3);
   lib.Add(MakeModel(1, q));
-  lib.Add(MakeModel(2, BoxMesh(0.12f)));
+  lib.Add(MakeModel(2, MakeBox(Eigen::Vector3f::Constant(0.12f))));
   Renderer r(lib);
   Scene s;
   s.support.texture = "checker";
@@ -308,7 +262,7 @@ TEST(LensRender, DistortedCheckerboardCornersMatchProjectPoints) {
 
 TEST(LensRender, DistortedAmodalMasksAreConsistent) {
   ModelLibrary lib;
-  lib.Add(MakeModel(2, BoxMesh(0.15f)));
+  lib.Add(MakeModel(2, MakeBox(Eigen::Vector3f::Constant(0.15f))));
   Renderer r(lib);
   Scene s;
   s.support.enabled = false;

@@ -9,56 +9,20 @@
 #include <opencv2/core.hpp>
 
 #include "models/model_library.h"
+#include "models/primitives.h"
 #include "scenes/scene.h"
 #include "sim/lens.h"
 #include "sim/renderer.h"
+#include "tests/sim/test_meshes.h"
 
 namespace testbed {
 namespace {
 
-Mesh BoxMesh(float s) {
-  Mesh m;
-  const float h = s / 2;
-  for (int axis = 0; axis < 3; ++axis) {
-    for (int sign = -1; sign <= 1; sign += 2) {
-      const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
-      const int base = static_cast<int>(m.positions.size());
-      const float c[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
-      for (const auto& q : c) {
-        Eigen::Vector3f p, n = Eigen::Vector3f::Zero();
-        p[axis] = sign * h;
-        p[a1] = q[0] * h;
-        p[a2] = q[1] * h;
-        n[axis] = static_cast<float>(sign);
-        m.positions.push_back(p);
-        m.normals.push_back(n);
-      }
-      if (sign > 0) {
-        m.triangles.emplace_back(base, base + 1, base + 2);
-        m.triangles.emplace_back(base, base + 2, base + 3);
-      } else {
-        m.triangles.emplace_back(base, base + 2, base + 1);
-        m.triangles.emplace_back(base, base + 3, base + 2);
-      }
-    }
-  }
-  m.materials = {Material{}};
-  return m;
-}
-
-Model MakeModel(int id, Mesh mesh) {
-  Model m;
-  m.id = id;
-  m.name = "box";
-  m.category = "test";
-  m.source = "builtin";
-  m.mesh = std::move(mesh);
-  return m;
-}
+using test_meshes::MakeModel;
 
 TEST(RollingShutter, StaticCameraEqualsGlobalShutterAndPanShears) {
   ModelLibrary lib;
-  lib.Add(MakeModel(1, BoxMesh(0.3f)));
+  lib.Add(MakeModel(1, MakeBox(Eigen::Vector3f::Constant(0.3f))));
   Renderer r(lib);
   Scene s;
   s.support.enabled = false;

@@ -11,55 +11,18 @@
 #include <opencv2/core.hpp>
 #include <string>
 
-#include "models/model_library.h"
 #include "core/random.h"
+#include "models/model_library.h"
+#include "models/primitives.h"
 #include "scenes/scene.h"
 #include "sim/renderer.h"
+#include "tests/sim/test_meshes.h"
 
 namespace testbed {
 namespace {
 
-Mesh Quad(float sx, float sy) {
-  Mesh m;
-  m.positions = {{-sx / 2, -sy / 2, 0}, {sx / 2, -sy / 2, 0}, {sx / 2, sy / 2, 0}, {-sx / 2, sy / 2, 0}};
-  m.normals.assign(4, Eigen::Vector3f::UnitZ());
-  m.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-  m.triangles = {{0, 1, 2}, {0, 2, 3}};
-  m.materials = {Material{}};
-  return m;
-}
-
-// Axis-aligned box centred on the origin, flat normals.
-Mesh BoxMesh(const Eigen::Vector3f& size) {
-  Mesh m;
-  const Eigen::Vector3f h = size / 2;
-  for (int axis = 0; axis < 3; ++axis) {
-    for (int sign = -1; sign <= 1; sign += 2) {
-      const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
-      const int base = static_cast<int>(m.positions.size());
-      const float c[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
-      for (const auto& q : c) {
-        Eigen::Vector3f p;
-        p[axis] = sign * h[axis];
-        p[a1] = q[0] * h[a1];
-        p[a2] = q[1] * h[a2];
-        m.positions.push_back(p);
-        Eigen::Vector3f n = Eigen::Vector3f::Zero();
-        n[axis] = static_cast<float>(sign);
-        m.normals.push_back(n);
-      }
-      if (sign > 0) {
-        m.triangles.emplace_back(base, base + 1, base + 2);
-        m.triangles.emplace_back(base, base + 2, base + 3);
-      } else {
-        m.triangles.emplace_back(base, base + 2, base + 1);
-        m.triangles.emplace_back(base, base + 3, base + 2);
-      }
-    }
-  }
-  m.materials = {Material{}};
-  return m;
-}
+using test_meshes::MakeModel;
+using test_meshes::Quad;
 
 Mesh Icosphere(float r, int level) {
   const float t = (1.0f + std::sqrt(5.0f)) / 2.0f;
@@ -100,16 +63,6 @@ Mesh Icosphere(float r, int level) {
   }
   m.triangles = f;
   m.materials = {Material{}};
-  return m;
-}
-
-Model MakeModel(int id, Mesh mesh) {
-  Model m;
-  m.id = id;
-  m.name = "test_" + std::to_string(id);
-  m.category = "test";
-  m.source = "builtin";
-  m.mesh = std::move(mesh);
   return m;
 }
 
@@ -243,7 +196,7 @@ TEST(RenderDepth, SphereMatchesClosedForm) {
 TEST(RenderDepth, BoxMatchesClosedForm) {
   const Eigen::Vector3f size(0.12f, 0.08f, 0.2f);
   ModelLibrary lib;
-  lib.Add(MakeModel(1, BoxMesh(size)));
+  lib.Add(MakeModel(1, MakeBox(size)));
   Renderer r(lib);
   const Eigen::Vector3d h = size.cast<double>() / 2;
   for (std::uint64_t seed = 1; seed <= 5; ++seed) {
@@ -370,7 +323,7 @@ TEST(RenderColor, TexturedQuadMatchesTexture) {
 
 TEST(RenderColor, LambertAndShadows) {
   ModelLibrary lib;
-  lib.Add(MakeModel(1, BoxMesh({0.1f, 0.1f, 0.1f})));
+  lib.Add(MakeModel(1, MakeBox({0.1f, 0.1f, 0.1f})));
   Renderer r(lib);
   Scene s;
   s.support.texture = "plain";
@@ -427,7 +380,7 @@ TEST(RenderDeterminism, OneVsTwoThreadsByteIdentical) {
   }
   sphere.materials[0].texture = tex;
   lib.Add(MakeModel(1, sphere));
-  lib.Add(MakeModel(2, BoxMesh({0.1f, 0.06f, 0.04f})));
+  lib.Add(MakeModel(2, MakeBox({0.1f, 0.06f, 0.04f})));
   Renderer r(lib);
   Scene s;
   s.support.texture = "wood";
@@ -481,7 +434,7 @@ TEST(RenderDeterminism, OneVsTwoThreadsByteIdentical) {
 
 TEST(RenderErrors, UnknownModelIdThrowsWithId) {
   ModelLibrary lib;
-  lib.Add(MakeModel(1, BoxMesh({0.1f, 0.1f, 0.1f})));
+  lib.Add(MakeModel(1, MakeBox({0.1f, 0.1f, 0.1f})));
   Renderer r(lib);
   Scene s = BareScene();
   s.instances.push_back({1, Eigen::Isometry3d::Identity(), true});
@@ -501,7 +454,7 @@ TEST(RenderErrors, UnknownModelIdThrowsWithId) {
 TEST(RenderStats, CountsAndReuse) {
   ModelLibrary lib;
   lib.Add(MakeModel(1, Icosphere(0.05f, 3)));  // 1280
-  lib.Add(MakeModel(2, BoxMesh({0.1f, 0.1f, 0.1f})));  // 12
+  lib.Add(MakeModel(2, MakeBox({0.1f, 0.1f, 0.1f})));  // 12
   Renderer r(lib);
   Scene s = BareScene();
   for (int k = 0; k < 5; ++k) s.instances.push_back({1 + k % 2, Eigen::Isometry3d::Identity(), true});

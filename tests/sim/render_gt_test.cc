@@ -11,44 +11,17 @@
 #include <opencv2/imgproc.hpp>
 #include <string>
 
-#include "models/model_library.h"
 #include "core/random.h"
+#include "models/model_library.h"
+#include "models/primitives.h"
 #include "scenes/scene.h"
 #include "sim/renderer.h"
+#include "tests/sim/test_meshes.h"
 
 namespace testbed {
 namespace {
 
-Mesh BoxMesh(const Eigen::Vector3f& size) {
-  Mesh m;
-  const Eigen::Vector3f h = size / 2;
-  for (int axis = 0; axis < 3; ++axis) {
-    for (int sign = -1; sign <= 1; sign += 2) {
-      const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
-      const int base = static_cast<int>(m.positions.size());
-      const float c[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
-      for (const auto& q : c) {
-        Eigen::Vector3f p;
-        p[axis] = sign * h[axis];
-        p[a1] = q[0] * h[a1];
-        p[a2] = q[1] * h[a2];
-        m.positions.push_back(p);
-        Eigen::Vector3f n = Eigen::Vector3f::Zero();
-        n[axis] = static_cast<float>(sign);
-        m.normals.push_back(n);
-      }
-      if (sign > 0) {
-        m.triangles.emplace_back(base, base + 1, base + 2);
-        m.triangles.emplace_back(base, base + 2, base + 3);
-      } else {
-        m.triangles.emplace_back(base, base + 2, base + 1);
-        m.triangles.emplace_back(base, base + 3, base + 2);
-      }
-    }
-  }
-  m.materials = {Material{}};
-  return m;
-}
+using test_meshes::MakeModel;
 
 // Torus about z: major radius R, tube radius r.
 Mesh Torus(float R, float r, int nu, int nv) {
@@ -75,16 +48,6 @@ Mesh Torus(float R, float r, int nu, int nv) {
     }
   }
   m.materials = {Material{}};
-  return m;
-}
-
-Model MakeModel(int id, Mesh mesh) {
-  Model m;
-  m.id = id;
-  m.name = "gt_" + std::to_string(id);
-  m.category = "test";
-  m.source = "builtin";
-  m.mesh = std::move(mesh);
   return m;
 }
 
@@ -135,9 +98,9 @@ Eigen::Isometry3d RandomPose(RandomStream& rng) {
 
 ModelLibrary TestLibrary() {
   ModelLibrary lib;
-  lib.Add(MakeModel(1, BoxMesh({0.08f, 0.05f, 0.12f})));
+  lib.Add(MakeModel(1, MakeBox({0.08f, 0.05f, 0.12f})));
   lib.Add(MakeModel(2, Torus(0.05f, 0.015f, 24, 12)));
-  lib.Add(MakeModel(3, BoxMesh({0.2f, 0.15f, 0.001f})));  // thin plate (side faces ~0.5 % of its area off-axis)
+  lib.Add(MakeModel(3, MakeBox({0.2f, 0.15f, 0.001f})));  // thin plate (side faces ~0.5 % of its area off-axis)
   return lib;
 }
 

@@ -9,22 +9,21 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
-#include "models/model_library.h"
 #include "core/random.h"
+#include "models/model_library.h"
 #include "scenes/scene.h"
 #include "sim/renderer.h"
 #include "sim/stereo_matching.h"
+#include "tests/sim/test_meshes.h"
 
 namespace testbed {
 namespace {
 
-Mesh Quad(float sx, float sy) {
-  Mesh m;
-  m.positions = {{-sx / 2, -sy / 2, 0}, {sx / 2, -sy / 2, 0}, {sx / 2, sy / 2, 0}, {-sx / 2, sy / 2, 0}};
-  m.normals.assign(4, Eigen::Vector3f::UnitZ());
-  m.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-  m.triangles = {{0, 1, 2}, {0, 2, 3}};
-  m.materials = {Material{}};
+using test_meshes::MakeModel;
+
+// A quad whose material is white (the stereo tests put their own textures on it).
+Mesh WhiteQuad(float sx, float sy) {
+  Mesh m = test_meshes::Quad(sx, sy);
   m.materials[0].base_color = {1, 1, 1};
   return m;
 }
@@ -38,16 +37,6 @@ std::shared_ptr<Texture> NoiseTexture(int n, std::uint64_t seed) {
     for (int c = 0; c < 3; ++c) tex->rgb.push_back(v);
   }
   return tex;
-}
-
-Model MakeModel(int id, Mesh mesh) {
-  Model m;
-  m.id = id;
-  m.name = "plane_" + std::to_string(id);
-  m.category = "test";
-  m.source = "builtin";
-  m.mesh = std::move(mesh);
-  return m;
 }
 
 Scene PlaneScene(int obj_id, double z, double slant_rad) {
@@ -79,7 +68,7 @@ TEST(StereoMatching, DepthErrorGrowsWithZSquared) {
   std::vector<double> zs;
   for (double z = 1.0; z <= 5.01; z += 0.5) zs.push_back(z);
   for (std::size_t i = 0; i < zs.size(); ++i) {
-    Mesh q = Quad(static_cast<float>(2.0 * zs[i]), static_cast<float>(1.5 * zs[i]));
+    Mesh q = WhiteQuad(static_cast<float>(2.0 * zs[i]), static_cast<float>(1.5 * zs[i]));
     q.materials[0].texture = NoiseTexture(384, 17);
     lib.Add(MakeModel(static_cast<int>(i) + 1, q));
   }
@@ -133,7 +122,7 @@ TEST(StereoMatching, DepthErrorGrowsWithZSquared) {
 
 TEST(StereoMatching, TexturelessPlaneIsMismatchNotWrongDepth) {
   ModelLibrary lib;
-  lib.Add(MakeModel(1, Quad(6.0f, 4.5f)));
+  lib.Add(MakeModel(1, WhiteQuad(6.0f, 4.5f)));
   Renderer r(lib);
   Scene s = PlaneScene(1, 2.0, 0.0);
   s.lights = {Light{}};
@@ -173,7 +162,7 @@ TEST(StereoMatching, TexturelessPlaneIsMismatchNotWrongDepth) {
 
 TEST(StereoMatching, DeterministicAndParsedStrictly) {
   ModelLibrary lib;
-  Mesh q = Quad(3.0f, 2.0f);
+  Mesh q = WhiteQuad(3.0f, 2.0f);
   q.materials[0].texture = NoiseTexture(128, 3);
   lib.Add(MakeModel(1, q));
   Renderer r(lib);

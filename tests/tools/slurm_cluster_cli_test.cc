@@ -9,7 +9,9 @@
 // every node is refused up front. Skipped, saying why, only where Slurm is not installed
 // or cannot be started (not root). And an optimiser study as a Slurm array of workers
 // (slurm_optimize.sbatch) on a real PostgreSQL server (PgTestServer): one task scancelled
-// while it holds a set; every set still runs to completion exactly once.
+// while it holds a set; every set still runs to completion exactly once. And a sweep as a
+// Slurm array (slurm_sweep.sbatch) with one shard task scancelled: the finish job's table
+// equals the unsharded sweep's.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -227,6 +229,81 @@ TEST(SlurmCluster, OptimiserStudyWorkersOnPostgresCancelledTaskSetRunsOnce) {
     EXPECT_EQ(p.attempts, p.id == victim->id ? 2 : 1) << "set " << p.id;
     EXPECT_NE(p.worker.rfind("slurm-" + job + "/", 0), 0u) << "set " << p.id << " finished by the cancelled task";
   }
+  slurm.Stop();
+  if (!HasFailure()) fs::remove_all(root);
+}
+
+namespace {
+
+// Everything of a sweep.json that is a function of the inputs and seed: per point its knobs,
+// measured statistics, non-timing scores and recall interval; the breaking points.
+nlohmann::json SweepOutcome(const fs::path& sweep_json) {
+  const nlohmann::json s = cli_test::ReadJson(sweep_json);
+  nlohmann::json out = {{"complete", s.at("complete")}, {"breaking_points", s.at("breaking_points")},
+                        {"points", nlohmann::json::array()}};
+  for (const nlohmann::json& p : s.at("points")) {
+    nlohmann::json scores = nlohmann::json::object();
+    for (auto it = p.at("scores").begin(); it != p.at("scores").end(); ++it) {
+      const std::string& k = it.key();
+      const bool timing = k.find("time") != std::string::npos || k.find("fps") != std::string::npos ||
+                          (k.size() > 2 && k.compare(k.size() - 2, 2, "_s") == 0) ||
+                          (k.size() > 3 && k.compare(k.size() - 3, 3, "_ms") == 0);
+      if (!timing) scores[k] = it.value();
+    }
+    out["points"].push_back({{"point", p.at("point")}, {"knobs", p.at("knobs")}, {"measured", p.at("measured")},
+                             {"scores", scores}, {"ci", p.at("ci")}});
+  }
+  return out;
+}
+
+}  // namespace
+
+// A sweep as a Slurm array (slurm_sweep.sbatch): two shard tasks, one scancelled as soon as
+// it is seen, then the finish job (afterany) computes that shard's points; the table equals
+// the unsharded sweep's.
+TEST(SlurmCluster, SweepShardsWithCancelledTaskEqualUnshardedSweep) {
+  if (Shell("command -v slurmctld || test -x /usr/sbin/slurmctld").code != 0) {
+    GTEST_SKIP() << "Slurm not installed (apt-get install slurm-wlm munge; tools/install_deps.sh)";
+  }
+  if (geteuid() != 0) GTEST_SKIP() << "a local Slurm cluster needs root (slurmd starts jobs as their user)";
+  const fs::path root = cli_test::MakeTempRoot("testbed_slurm_sweep");
+  LocalSlurm slurm(root / "cluster");
+  if (slurm.Code() == 3) GTEST_SKIP() << slurm.Out();
+  ASSERT_EQ(slurm.Code(), 0) << slurm.Out();
+
+  const std::string args = "--preset tiny_test --detector gt-perturbed --vary detector.trans_noise_m=0:0.03:0.01 "
+                           "--scenes 2 --seed 5";
+  Result r = Shell(kTestbed + " sweep " + args + " --threads 2 --no-report --out " + (root / "full").string() +
+                   " --db " + (root / "full.sqlite").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+
+  const fs::path logs = root / "sw_logs";
+  fs::create_directories(logs);
+  const std::string env = "SWEEP_ARGS='" + args + "' OUT=" + (root / "sw").string() + " DB=" +
+                          (root / "sw.sqlite").string() + " ALLOW_SQLITE=1 TESTBED=" + kTestbed;
+  r = slurm.Run(env + " sbatch --parsable --export=ALL --array=0-1 --output=" + logs.string() + "/%x_%A_%a.log " +
+                kCluster + "slurm_sweep.sbatch");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string array = r.out.substr(0, r.out.find_first_of(";\n"));
+  // --array=0: the script's own #SBATCH --array=0-7 would make eight finish jobs.
+  r = slurm.Run("MODE=finish " + env + " sbatch --parsable --export=ALL --array=0 --dependency=afterany:" + array +
+                " --output=" + logs.string() + "/finish_%A.log " + kCluster + "slurm_sweep.sbatch");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string finish = r.out.substr(0, r.out.find_first_of(";\n"));
+  ASSERT_EQ(slurm.Run("scancel " + array + "_1").code, 0);  // shard 1 of 2: grid points 1 and 3
+  ASSERT_TRUE(WaitGone(slurm, array, 120)) << "the shard tasks never ended";
+  ASSERT_TRUE(WaitGone(slurm, finish, 120)) << "the finish job never ended";
+  const std::string all_logs = Shell("cat " + logs.string() + "/*.log").out;
+  EXPECT_EQ(JobState(slurm, finish), "COMPLETED") << all_logs;
+  // The finish job computed exactly the cancelled shard's points and kept shard 0's.
+  const Result flog = Shell("cat " + logs.string() + "/finish_" + finish + "*.log");
+  EXPECT_NE(flog.out.find("4 grid points (2 run now, 2 kept)"), std::string::npos) << all_logs;
+
+  const nlohmann::json full = SweepOutcome(root / "full" / "sweep.json");
+  const nlohmann::json sharded = SweepOutcome(root / "sw" / "sweep.json");
+  EXPECT_TRUE(sharded.at("complete").get<bool>());
+  EXPECT_EQ(sharded.at("points").size(), 4u);
+  EXPECT_EQ(sharded, full) << "sharded:\n" << sharded.dump(1) << "\nunsharded:\n" << full.dump(1);
   slurm.Stop();
   if (!HasFailure()) fs::remove_all(root);
 }
