@@ -22,6 +22,7 @@ add_library(testbed_sim
   sensor_structured_light.cc # Kinect v1 / structured light depth model
   sensor_tof.cc          # time-of-flight depth model
   sensor_stereo.cc       # cheap stereo depth model (faithful: stereo_matching.cc)
+  fidelity.cc            # the sensor fidelity scenes and measures (SENSORS.md 7; tools/sensor_fidelity, tests)
 )
 target_include_directories(testbed_sim PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}> $<INSTALL_INTERFACE:include/testbed>)
 # libdeflate: whole-buffer DEFLATE for the PNG encoder (png_encode.cc).

@@ -27,15 +27,15 @@
 #include <string>
 #include <vector>
 
+#include "sim/fidelity.h"
 #include "sim/sensor.h"
-#include "tests/sim/sensor_test_util.h"
 
 namespace testbed {
 namespace {
 
-using sensor_test::BoxLibrary;
-using sensor_test::BoxScene;
-using sensor_test::PlaneScene;
+using fidelity::BoxLibrary;
+using fidelity::BoxScene;
+using fidelity::PlaneScene;
 
 std::uint64_t g_seed = 1001;
 std::string g_only;  // --only SENSOR: measure that sensor only
@@ -63,27 +63,12 @@ void Add(const std::string& sensor, const std::string& q, double sim, double pub
   g_rows.push_back({sensor, q, sim, pub, unit, source, band});
 }
 
-// Residual std (m) of 1/z = a + b u + c v over the valid pixels of `win`; *fill = valid
-// fraction of the window.
+// Residual std (m) of the 1 / z plane fit over `win` (fidelity::FitInversePlane; NAN with
+// fewer than 20 valid pixels); *fill = valid fraction of the window.
 double PlaneSigma(const cv::Mat& depth, cv::Rect win, double* fill) {
-  cv::Mat A(0, 3, CV_64F), b(0, 1, CV_64F);
-  std::vector<double> z2;
-  for (int y = win.y; y < win.y + win.height; ++y)
-    for (int x = win.x; x < win.x + win.width; ++x) {
-      const float z = depth.at<float>(y, x);
-      if (!(z > 0)) continue;
-      A.push_back(cv::Mat((cv::Mat_<double>(1, 3) << 1, x, y)));
-      b.push_back(1.0 / z);
-      z2.push_back(static_cast<double>(z) * z);
-    }
-  if (fill) *fill = static_cast<double>(A.rows) / win.area();
-  if (A.rows < 20) return NAN;
-  cv::Mat sol;
-  cv::solve(A, b, sol, cv::DECOMP_SVD);
-  const cv::Mat res = b - A * sol;
-  double ss = 0;
-  for (int i = 0; i < res.rows; ++i) ss += std::pow(res.at<double>(i) * z2[i], 2);
-  return std::sqrt(ss / (res.rows - 3));
+  const fidelity::PlaneFit fit = fidelity::FitInversePlane(depth, win, 20);
+  if (fill) *fill = fit.fill;
+  return fit.sigma_m < 0 ? NAN : fit.sigma_m;
 }
 
 cv::Rect Central(const SensorPreset& p, int w, int h) {
@@ -98,14 +83,6 @@ SensorFrame CapturePlane(Renderer& r, const SensorPreset& p, const Scene& s) {
   return SensorSimulator(r, p).Capture(s.cameras[0], ro, g_seed, 0);
 }
 
-Scene Tilted(double dist, double deg) {
-  Scene s = PlaneScene(dist);
-  const double t = deg * M_PI / 180;
-  s.cameras[0].world_from_cam =
-      LookAt({0, -dist * std::sin(t), dist * std::cos(t)}, {0, 0, 0}, Eigen::Vector3d::UnitY());
-  return s;
-}
-
 void KinectNoise(Renderer& r) {
   const SensorPreset p = LoadSensorPreset("kinect_v1");
   const std::string src = "Nguyen et al. 2012, sigma_z = 1.2 + 1.9 (z - 0.4)^2 mm";
@@ -118,7 +95,7 @@ void KinectNoise(Renderer& r) {
     if (z == 2.0) Add("kinect_v1", "fill rate, plane at 2 m", fill * 100, 100, "%", "a matte plane in range is fully measured");
   }
   for (double deg : {30.0, 45.0, 60.0, 75.0, 80.0}) {
-    const SensorFrame f = CapturePlane(r, p, Tilted(1.5, deg));
+    const SensorFrame f = CapturePlane(r, p, fidelity::TiltedPlaneScene(1.5, deg));
     Png("kinect_v1_tilt" + std::to_string(static_cast<int>(deg)), f.frame.image.depth, 0.5, 4.0);
     double fill = 0;
     const double s = PlaneSigma(f.frame.image.depth, cv::Rect(160, 225, 320, 30), &fill);
@@ -143,18 +120,9 @@ void KinectEdges() {
   for (int k = 0; k < 4; ++k) {  // four independent draws
     const SensorFrame f = SensorSimulator(r, p).Capture(s.cameras[0], ro, g_seed + k, 0);
     if (k == 0) Png("kinect_v1_box", f.frame.image.depth, 0.9, 1.4);
-    for (int y = 190; y < 290; ++y) {
-      int xe = -1, xm = -1, sh = 0;
-      for (int x = 320; x < 600; ++x) {
-        if (f.depth_exact.at<float>(y, x) > 0 && f.depth_exact.at<float>(y, x) < 1.15f) xe = x;
-        const float zm = f.frame.image.depth.at<float>(y, x);
-        if (zm > 0 && zm < 1.15f) xm = x;
-      }
-      for (int x = 100; x < 320; ++x)
-        sh += f.invalid_reason.at<std::uint8_t>(y, x) == static_cast<int>(DepthInvalid::kProjectorShadow);
-      if (xe > 0 && xm > 0) off.push_back(xm - xe);
-      shadow.push_back(sh);
-    }
+    const fidelity::BoxEdge e = fidelity::MeasureBoxEdge(f, 190, 290);
+    off.insert(off.end(), e.offset_px.begin(), e.offset_px.end());
+    shadow.insert(shadow.end(), e.shadow_px.begin(), e.shadow_px.end());
     const double fb = 580.0 * 0.075;
     for (int y = 0; y < 480; ++y)
       for (int x = 0; x < 640; ++x) {
@@ -200,7 +168,7 @@ void StereoAndTof(Renderer& r) {
   for (double z : d415_z) {
     if (!Want("intel_d415")) break;
     double fill = 0;
-    const SensorFrame f = CapturePlane(r, i, Tilted(z, d415_tilt));
+    const SensorFrame f = CapturePlane(r, i, fidelity::TiltedPlaneScene(z, d415_tilt));
     const cv::Rect win = Central(i, 600, 400);
     const double s = PlaneSigma(f.frame.image.depth, win, &fill);
     double e2 = 0;
@@ -263,10 +231,10 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 void AzureMultipath() {
-  ModelLibrary lib = sensor_test::CornerLibrary();
+  ModelLibrary lib = fidelity::CornerLibrary();
   Renderer r(lib);
-  const CameraSpec cam = sensor_test::CornerCamera();
-  r.SetScene(sensor_test::CornerScene());
+  const CameraSpec cam = fidelity::CornerCamera();
+  r.SetScene(fidelity::CornerScene());
   SensorPreset p = LoadSensorPreset("azure_kinect_nfov");
   p.effects.tof_noise = false;
   p.tof.edge_filter = false;
@@ -306,7 +274,7 @@ void AzureMultipath() {
     const CameraIntrinsics& in = ec.intrinsics;
     const Eigen::Vector3d xw = ec.world_from_cam * Eigen::Vector3d(z * (xc - in.cx) / in.fx, z * (y - in.cy) / in.fy, z);
     ratio_sim.push_back(on.multipath_ratio.at<float>(y, xc));
-    ratio_int.push_back(sensor_test::CornerIndirectRatio(xw, ec.world_from_cam.translation(), std::pow(0.8, 2.2)));
+    ratio_int.push_back(fidelity::CornerIndirectRatio(xw, ec.world_from_cam.translation(), std::pow(0.8, 2.2)));
   }
   const auto mean = [](const std::vector<double>& v) {
     double m = 0;

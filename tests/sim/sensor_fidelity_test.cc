@@ -19,53 +19,31 @@ using sensor_test::BoxLibrary;
 using sensor_test::BoxScene;
 using sensor_test::PlaneScene;
 
-// Std (m) of the depth residual of the plane 1 / z = a + b u + c v (exact for any plane
-// under a pinhole; a z-plane fit is not, on a tilted plane) over valid pixels of the
-// window, residuals turned into depth by z^2. `expected_rms` (optional): the RMS of
-// Nguyen's total sigma over the same pixels (exact z and angle).
+// fidelity::FitInversePlane's residual std (m) over the window [x0, x1) x [y0, y1) (-1 with
+// fewer than 50 valid pixels). `expected_rms` (optional): the RMS of Nguyen's total sigma
+// over the same pixels (exact z and angle).
 double InversePlaneStd(const SensorFrame& f, const StructuredLightParams* sl, int x0, int y0,
                        int x1, int y1, int* n_out, double* expected_rms = nullptr) {
-  cv::Mat A(0, 3, CV_64F), b(0, 1, CV_64F);
-  std::vector<double> z2;
-  double exp2 = 0;
-  for (int y = y0; y < y1; ++y)
-    for (int x = x0; x < x1; ++x) {
-      const float z = f.frame.image.depth.at<float>(y, x);
-      if (!(z > 0)) continue;
-      A.push_back(cv::Mat((cv::Mat_<double>(1, 3) << 1, x, y)));
-      b.push_back(1.0 / z);
-      z2.push_back(static_cast<double>(z) * z);
-      if (sl && expected_rms) {
+  const fidelity::PlaneFit fit = fidelity::FitInversePlane(f.frame.image.depth, cv::Rect(x0, y0, x1 - x0, y1 - y0), 50);
+  *n_out = fit.valid;
+  if (sl && expected_rms && fit.valid > 0) {
+    double exp2 = 0;
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x) {
+        if (!(f.frame.image.depth.at<float>(y, x) > 0)) continue;
         const cv::Vec3f n = f.frame.gt.normals.at<cv::Vec3f>(y, x);
         const Eigen::Vector3d d = Eigen::Vector3d((x - 319.5) / 580.0, (y - 239.5) / 580.0, 1).normalized();
         const double th = std::acos(std::min(1.0, std::fabs(n[0] * d.x() + n[1] * d.y() + n[2] * d.z())));
         const double s = AxialSigmaNguyen(*sl, f.depth_exact.at<float>(y, x), th);
         exp2 += s * s;
       }
-    }
-  *n_out = A.rows;
-  if (A.rows < 50) return -1;
-  if (expected_rms) *expected_rms = std::sqrt(exp2 / A.rows);
-  cv::Mat sol;
-  cv::solve(A, b, sol, cv::DECOMP_SVD);
-  const cv::Mat res = b - A * sol;
-  double ss = 0;
-  for (int i = 0; i < res.rows; ++i) ss += res.at<double>(i) * res.at<double>(i) * z2[i] * z2[i];
-  return std::sqrt(ss / (res.rows - 3));
+    *expected_rms = std::sqrt(exp2 / fit.valid);
+  }
+  return fit.sigma_m;
 }
 
 int CountReason(const cv::Mat& reason, DepthInvalid r, cv::Rect roi) {
   return cv::countNonZero(reason(roi) == static_cast<int>(r));
-}
-
-// Camera `dist_m` from the plane's centre, its axis at `tilt_deg` from the plane normal
-// (tilted about the camera x axis: depth changes along the image rows).
-Scene TiltedPlane(double dist_m, double tilt_deg) {
-  Scene s = PlaneScene(dist_m);
-  const double t = tilt_deg * M_PI / 180;
-  s.cameras[0].world_from_cam =
-      LookAt({0, -dist_m * std::sin(t), dist_m * std::cos(t)}, {0, 0, 0}, Eigen::Vector3d::UnitY());
-  return s;
 }
 
 // Item 3: Nguyen's sigma_z is the total (quantisation included): the delivered depth's
@@ -102,7 +80,7 @@ TEST(SensorFidelity, KinectTiltFollowsNguyen) {
   ro.color = false;
   double sigma0 = 0;
   for (double tilt : {0.0, 30.0, 45.0, 60.0, 75.0, 80.0}) {
-    const Scene s = TiltedPlane(1.5, tilt);
+    const Scene s = fidelity::TiltedPlaneScene(1.5, tilt);
     r.SetScene(s);
     const SensorFrame f = sim.Capture(s.cameras[0], ro, 1002, 0);
     // A band of rows around the centre (the depth changes fast along rows when tilted).
@@ -144,19 +122,10 @@ TEST(SensorFidelity, KinectEdgeJitterMatchesNguyenLateral) {
   std::vector<double> off, shadow;
   for (int k = 0; k < 4; ++k) {
     const SensorFrame f = SensorSimulator(r, p).Capture(s.cameras[0], ro, 1001 + k, 0);
-    for (int y = 190; y < 290; ++y) {
-      int xe = -1, xm = -1, sh = 0;
-      for (int x = 320; x < 600; ++x) {
-        const float ze = f.depth_exact.at<float>(y, x), zm = f.frame.image.depth.at<float>(y, x);
-        if (ze > 0 && ze < 1.15f) xe = x;
-        if (zm > 0 && zm < 1.15f) xm = x;
-      }
-      for (int x = 100; x < 320; ++x)
-        sh += f.invalid_reason.at<std::uint8_t>(y, x) == static_cast<int>(DepthInvalid::kProjectorShadow);
-      ASSERT_GT(xe, 0);
-      if (xm > 0) off.push_back(xm - xe);
-      shadow.push_back(sh);
-    }
+    const fidelity::BoxEdge e = fidelity::MeasureBoxEdge(f, 190, 290);
+    ASSERT_EQ(e.rows_without_true_edge, 0);
+    off.insert(off.end(), e.offset_px.begin(), e.offset_px.end());
+    shadow.insert(shadow.end(), e.shadow_px.begin(), e.shadow_px.end());
   }
   ASSERT_GT(off.size(), 390u);
   double m = 0, v = 0, sh_mean = 0;
@@ -326,7 +295,6 @@ TEST(SensorFidelity, PxCountValidOnSensorDepth) {
   EXPECT_EQ(g.px_count_visib, exact.gt.instances[0].px_count_visib);
 }
 
-
 // zed_2k faithful stereo at a quarter of its resolution (552 x 310, fx 302 px): a
 // textured plane (scaled with distance, so the image looks alike at every z) slanted so
 // the disparity's fractional part varies. Item 5: no pixel locking (the fraction of
@@ -434,7 +402,6 @@ TEST(SensorFidelity, ZedStereoSubPixelAndRange) {
   for (double s : sigma_d) EXPECT_NEAR(s / sigma_d[0], 1.0, 0.5);
 }
 
-
 // Item 7: structured_light_hq's projector covers the scanner's working volume: a bare
 // plane at 0.5 - 2 m loses (almost) nothing to projector shadow at the image border.
 TEST(SensorFidelity, ScannerProjectorCoversWorkingVolume) {
@@ -454,7 +421,6 @@ TEST(SensorFidelity, ScannerProjectorCoversWorkingVolume) {
     EXPECT_LT(shadow, 0.005 * all.area()) << z;
   }
 }
-
 
 // intel_d415 (faithful active stereo) at half its resolution (640 x 360, f 460 px): the
 // dot pattern makes a textureless plane measurable; the error follows Intel's RMS formula

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "models/primitives.h"
 #include "sim/color_camera.h"
 #include "sim/sensor.h"
 #include "tests/sim/sensor_test_util.h"
