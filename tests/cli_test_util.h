@@ -1,6 +1,7 @@
 #pragma once
 // Running the `testbed` binary (or any shell command) from the CLI tests: exit code and
-// stdout + stderr; a per-process temp folder and JSON file reading.
+// stdout + stderr; a per-process temp folder and JSON file reading; a `testbed bench` run
+// and the files every bench run leaves.
 #include <sys/wait.h>
 
 #include <unistd.h>
@@ -11,6 +12,7 @@
 #include <fstream>
 #include <string>
 
+#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include "tests/test_paths.h"
 
@@ -49,6 +51,49 @@ inline std::filesystem::path MakeTempRoot(const std::string& prefix) {
 inline nlohmann::json ReadJson(const std::filesystem::path& p) {
   std::ifstream in(p);
   return nlohmann::json::parse(in);
+}
+
+// Lines of `out` (a one-line error has at most 1).
+inline std::size_t LineCount(const std::string& out) {
+  std::size_t n = 0;
+  for (char c : out) n += c == '\n';
+  return n;
+}
+
+// `testbed bench ARGS --out ROOT/runs/NAME [--params ROOT/NAME.json]` (the params file is
+// written from `params_json` when it is not empty); `prefix` goes before the command (e.g.
+// "TESTBED_CACHE=... "). `scores` is SCORES.json when the run wrote it.
+struct BenchRun {
+  Result result;
+  std::filesystem::path dir;
+  nlohmann::json scores;
+};
+inline BenchRun RunBench(const std::filesystem::path& root, const std::string& name, const std::string& args,
+                         const std::string& params_json = "", const std::string& prefix = "") {
+  BenchRun b;
+  b.dir = root / "runs" / name;
+  std::string cmd = "bench " + args + " --out " + b.dir.string();
+  if (!params_json.empty()) {
+    const std::filesystem::path params = root / (name + ".json");
+    std::ofstream(params) << params_json;
+    cmd += " --params " + params.string();
+  }
+  b.result = RunTestbed(cmd, prefix);
+  if (std::filesystem::exists(b.dir / "SCORES.json")) b.scores = ReadJson(b.dir / "SCORES.json");
+  return b;
+}
+
+// What every finished bench run leaves: SCORES.json, results.csv, bench.json, its row in
+// the experiment database beside the run folders (and the line saying so), report/index.html.
+inline ::testing::AssertionResult HasBenchFiles(const BenchRun& b) {
+  for (const char* f : {"SCORES.json", "results.csv", "bench.json", "report/index.html"}) {
+    if (!std::filesystem::exists(b.dir / f)) return ::testing::AssertionFailure() << b.dir.string() << ": no " << f;
+  }
+  if (!std::filesystem::exists(b.dir.parent_path() / "experiments.sqlite"))
+    return ::testing::AssertionFailure() << "no experiment database beside " << b.dir.string();
+  if (b.result.out.find("experiment database") == std::string::npos)
+    return ::testing::AssertionFailure() << "no 'experiment database' line in:\n" << b.result.out;
+  return ::testing::AssertionSuccess();
 }
 
 }  // namespace cli_test

@@ -21,13 +21,12 @@ using cli_test::RunTestbed;
 
 TEST(EdgeletsBenchCli, ToolsTexturelessProducesScoresDatabaseRowAndReport) {
   const fs::path root = cli_test::MakeTempRoot("edgelets_bench_cli");
-  const fs::path params = root / "edgelets.json";
-  std::ofstream(params) << R"({"views": 10, "random_paths": 30, "time_budget_ms": 300, "budget_clock": "work"})";
-  const fs::path run = root / "runs" / "edgelets";
-  const Result r = RunTestbed("bench --preset tools_textureless --detector edgelets --scenes 4 --seed 5 --threads 2 --no-vsd --out " +
-                              run.string() + " --params " + params.string());
-  ASSERT_EQ(r.code, 0) << r.out;
-  const nlohmann::json s = cli_test::ReadJson(run / "SCORES.json");
+  const cli_test::BenchRun b =
+      cli_test::RunBench(root, "edgelets", "--preset tools_textureless --detector edgelets --scenes 4 --seed 5 --threads 2 --no-vsd",
+                         R"({"views": 10, "random_paths": 30, "time_budget_ms": 300, "budget_clock": "work"})");
+  ASSERT_EQ(b.result.code, 0) << b.result.out;
+  EXPECT_TRUE(cli_test::HasBenchFiles(b));
+  const nlohmann::json& s = b.scores;
   EXPECT_EQ(s.at("detector"), "edgelets");
   ASSERT_TRUE(s.contains("detection_rate")) << s.dump();
   ASSERT_TRUE(s.contains("fppi")) << s.dump();
@@ -37,11 +36,6 @@ TEST(EdgeletsBenchCli, ToolsTexturelessProducesScoresDatabaseRowAndReport) {
   EXPECT_EQ(s.at("detector_stats").at("detection").at("images").get<int>(), 4);
   EXPECT_EQ(s.at("detector_stats").at("training").at("views").get<int>(), 100);
   EXPECT_GT(s.at("detector_stats").at("training").at("library_entries").get<double>(), 0);
-  EXPECT_TRUE(fs::exists(run / "results.csv"));
-  EXPECT_TRUE(fs::exists(run / "bench.json"));
-  EXPECT_TRUE(fs::exists(root / "runs" / "experiments.sqlite"));
-  EXPECT_NE(r.out.find("experiment database"), std::string::npos) << r.out;
-  EXPECT_TRUE(fs::exists(run / "report" / "index.html"));
   fs::remove_all(root);
 }
 
@@ -54,9 +48,7 @@ TEST(EdgeletsBenchCli, BadParametersAreOneLineErrors) {
                               (root / "run").string() + " --params " + params.string());
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("'alpha'"), std::string::npos) << r.out;
-  std::size_t lines = 0;
-  for (char c : r.out) lines += c == '\n';
-  EXPECT_LE(lines, 1u) << r.out;
+  EXPECT_LE(cli_test::LineCount(r.out), 1u) << r.out;
   fs::remove_all(root);
 }
 

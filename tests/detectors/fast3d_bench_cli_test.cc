@@ -2,10 +2,8 @@
 // with the place-localisation measure, the detector's statistics, a row in the
 // experiment database and a report. Small: the one-pattern preset, 1 scene of 6 views.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
-#include <fstream>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -15,18 +13,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using cli_test::Result;
-using cli_test::RunTestbed;
-
 TEST(Fast3dBenchCli, PatternProducesPlaceScoresDatabaseRowAndReport) {
   const fs::path root = cli_test::MakeTempRoot("fast3d_bench_cli");
-  const fs::path params = root / "fast3d.json";
-  std::ofstream(params) << R"({"places_preset": "p001_pattern"})";
-  const fs::path run = root / "runs" / "fast3d";
-  const Result r = RunTestbed("bench --preset p001_pattern --detector fast3d --scenes 1 --seed 3 --threads 2 --no-vsd --out " +
-                              run.string() + " --params " + params.string());
-  ASSERT_EQ(r.code, 0) << r.out;
-  const nlohmann::json s = cli_test::ReadJson(run / "SCORES.json");
+  const cli_test::BenchRun b =
+      cli_test::RunBench(root, "fast3d", "--preset p001_pattern --detector fast3d --scenes 1 --seed 3 --threads 2 --no-vsd",
+                         R"({"places_preset": "p001_pattern"})");
+  ASSERT_EQ(b.result.code, 0) << b.result.out;
+  EXPECT_TRUE(cli_test::HasBenchFiles(b));
+  const nlohmann::json& s = b.scores;
   EXPECT_EQ(s.at("detector"), "fast3d");
   ASSERT_TRUE(s.contains("place_localisation_rate")) << s.dump();
   // 6 views at -75..75 deg; a broken pipeline localises none (seeds 1-3 gave 5-6 of 6).
@@ -36,9 +30,6 @@ TEST(Fast3dBenchCli, PatternProducesPlaceScoresDatabaseRowAndReport) {
   EXPECT_LT(s.at("place_angle_error_deg").get<double>(), 1.0) << s.dump();
   ASSERT_TRUE(s.contains("detector_stats")) << s.dump();
   EXPECT_GT(s.at("detector_stats").at("query").at("mean_descriptors").get<double>(), 10) << s.dump();
-  EXPECT_TRUE(fs::exists(root / "runs" / "experiments.sqlite"));
-  EXPECT_NE(r.out.find("experiment database"), std::string::npos) << r.out;
-  EXPECT_TRUE(fs::exists(run / "report" / "index.html"));
   fs::remove_all(root);
 }
 

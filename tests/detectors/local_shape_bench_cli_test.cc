@@ -2,10 +2,8 @@
 // writes scores (with the paper's recognition rate), a row in the experiment database and
 // a report. One scene (11 views), spin images and few seeds keep it short.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
-#include <fstream>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -15,19 +13,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using cli_test::Result;
-using cli_test::RunTestbed;
-
 TEST(LocalShapeBenchCli, ProducesScoresDatabaseRowAndReport) {
   const fs::path root = cli_test::MakeTempRoot("local_shape_bench_cli");
-  const fs::path params = root / "ls.json";
-  std::ofstream(params) << R"({"descriptor": "si", "model_seeds": 150, "ransac_iterations": 300, "model_views": 10})";
-  const fs::path run = root / "runs" / "local_shape";
-  const Result r = RunTestbed("bench --preset tabletop_quarter_sphere --detector local-shape --scenes 1 --seed 3 --threads 2 --no-vsd --out " +
-                              run.string() + " --params " + params.string());
-  ASSERT_EQ(r.code, 0) << r.out;
-  ASSERT_TRUE(fs::exists(run / "SCORES.json")) << r.out;
-  const nlohmann::json s = cli_test::ReadJson(run / "SCORES.json");
+  const cli_test::BenchRun b = cli_test::RunBench(
+      root, "local_shape", "--preset tabletop_quarter_sphere --detector local-shape --scenes 1 --seed 3 --threads 2 --no-vsd",
+      R"({"descriptor": "si", "model_seeds": 150, "ransac_iterations": 300, "model_views": 10})");
+  ASSERT_EQ(b.result.code, 0) << b.result.out;
+  ASSERT_TRUE(cli_test::HasBenchFiles(b));
+  const nlohmann::json& s = b.scores;
   EXPECT_EQ(s.at("detector"), "local-shape");
   EXPECT_TRUE(s.contains("bop19_average_recall")) << s.dump();
   EXPECT_EQ(s.at("images").get<int>(), 11) << s.dump();
@@ -37,11 +30,6 @@ TEST(LocalShapeBenchCli, ProducesScoresDatabaseRowAndReport) {
   EXPECT_EQ(det.at("calls").get<int>(), 11) << det.dump();
   EXPECT_GT(det.at("mean_scene_seeds").get<double>(), 100) << det.dump();
   EXPECT_GT(det.at("mean_time_describe_s").get<double>(), 0) << det.dump();
-  EXPECT_TRUE(fs::exists(run / "results.csv"));
-  EXPECT_TRUE(fs::exists(run / "bench.json"));
-  EXPECT_TRUE(fs::exists(root / "runs" / "experiments.sqlite"));
-  EXPECT_NE(r.out.find("experiment database"), std::string::npos) << r.out;
-  EXPECT_TRUE(fs::exists(run / "report" / "index.html"));
   fs::remove_all(root);
 }
 

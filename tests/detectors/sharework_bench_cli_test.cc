@@ -15,21 +15,16 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using cli_test::ReadJson;
-using cli_test::Result;
-using cli_test::RunTestbed;
-
 // The issue's command on the shopfloor preset (2K, four cameras, 3 time steps): one
 // scene, two background frames, segmentation only (classification has its own case).
 TEST(ShareworkBenchCli, ShopfloorProducesScoresDatabaseRowAndReport) {
   const fs::path root = cli_test::MakeTempRoot("sharework_bench_cli");
-  const fs::path params = root / "sharework.json";
-  std::ofstream(params) << R"({"classify": false, "background_frames": 2})";
-  const fs::path run = root / "runs" / "sharework";
-  const Result r = RunTestbed("bench --preset shopfloor --detector sharework --scenes 1 --seed 3 --threads 2 --no-vsd --out " +
-                              run.string() + " --params " + params.string());
-  ASSERT_EQ(r.code, 0) << r.out;
-  const nlohmann::json s = ReadJson(run / "SCORES.json");
+  const cli_test::BenchRun b =
+      cli_test::RunBench(root, "sharework", "--preset shopfloor --detector sharework --scenes 1 --seed 3 --threads 2 --no-vsd",
+                         R"({"classify": false, "background_frames": 2})");
+  ASSERT_EQ(b.result.code, 0) << b.result.out;
+  EXPECT_TRUE(cli_test::HasBenchFiles(b));
+  const nlohmann::json& s = b.scores;
   EXPECT_EQ(s.at("detector"), "sharework");
   ASSERT_TRUE(s.contains("segmentation_accuracy")) << s.dump();
   // Seed 3: 11 / 11 items segmented in the 12 images; nothing found scores 0.
@@ -37,11 +32,6 @@ TEST(ShareworkBenchCli, ShopfloorProducesScoresDatabaseRowAndReport) {
   ASSERT_TRUE(s.contains("detector_stats")) << s.dump();
   EXPECT_EQ(s.at("detector_stats").at("detect").at("captures").get<int>(), 12);
   EXPECT_GT(s.at("detector_stats").at("cycle_time_4cams_s").get<double>(), 0);
-  EXPECT_TRUE(fs::exists(run / "results.csv"));
-  EXPECT_TRUE(fs::exists(run / "bench.json"));
-  EXPECT_TRUE(fs::exists(root / "runs" / "experiments.sqlite"));
-  EXPECT_NE(r.out.find("experiment database"), std::string::npos) << r.out;
-  EXPECT_TRUE(fs::exists(run / "report" / "index.html")) << r.out;
   fs::remove_all(root);
 }
 
@@ -49,13 +39,11 @@ TEST(ShareworkBenchCli, ShopfloorProducesScoresDatabaseRowAndReport) {
 // own segments (6 placements per item).
 TEST(ShareworkBenchCli, PaperItemsSegmentedAndClassified) {
   const fs::path root = cli_test::MakeTempRoot("sharework_bench_items");
-  const fs::path params = root / "sharework.json";
-  std::ofstream(params) << R"({"background_frames": 3, "train_placements": 6, "train_cache": "none"})";
-  const fs::path run = root / "runs" / "items";
-  const Result r = RunTestbed("bench --preset shopfloor_items_small --detector sharework --scenes 2 --seed 5 --threads 2 "
-                              "--no-vsd --out " + run.string() + " --params " + params.string());
-  ASSERT_EQ(r.code, 0) << r.out;
-  const nlohmann::json s = ReadJson(run / "SCORES.json");
+  const cli_test::BenchRun b = cli_test::RunBench(
+      root, "items", "--preset shopfloor_items_small --detector sharework --scenes 2 --seed 5 --threads 2 --no-vsd",
+      R"({"background_frames": 3, "train_placements": 6, "train_cache": "none"})");
+  ASSERT_EQ(b.result.code, 0) << b.result.out;
+  const nlohmann::json& s = b.scores;
   ASSERT_TRUE(s.contains("segmentation_accuracy")) << s.dump();
   ASSERT_TRUE(s.contains("classification_accuracy")) << s.dump();
   EXPECT_GE(s.at("segmentation_accuracy").get<double>(), 0.7) << s.dump();

@@ -22,31 +22,21 @@ using cli_test::Result;
 using cli_test::RunTestbed;
 
 TEST(TodBenchCli, ProducesScoresDatabaseRowAndReport) {
-  const fs::path root = fs::temp_directory_path() / ("tod_bench_cli_" + std::to_string(::getpid()));
-  fs::remove_all(root);
-  fs::create_directories(root);
-  const fs::path params = root / "tod.json";
-  std::ofstream(params) << R"({"poses": "gt", "views": 24})";
-  const fs::path run = root / "runs" / "tod";
+  const fs::path root = cli_test::MakeTempRoot("tod_bench_cli");
   // The closed loop on paper 003's validation set-up, small: 6 scenes, 24 training views
   // (the thesis uses 64 and reaches ~90 % here; 24 views gave 50-67 % on two seeds).
-  const Result r = RunTestbed("bench --preset tod_validation --detector tod --scenes 6 --seed 5 --threads 2 --no-vsd --out " +
-                              run.string() + " --params " + params.string());
-  ASSERT_EQ(r.code, 0) << r.out;
-  ASSERT_TRUE(fs::exists(run / "SCORES.json")) << r.out;
-  std::ifstream in(run / "SCORES.json");
-  const nlohmann::json s = nlohmann::json::parse(in);
+  const cli_test::BenchRun b =
+      cli_test::RunBench(root, "tod", "--preset tod_validation --detector tod --scenes 6 --seed 5 --threads 2 --no-vsd",
+                         R"({"poses": "gt", "views": 24})");
+  ASSERT_EQ(b.result.code, 0) << b.result.out;
+  ASSERT_TRUE(cli_test::HasBenchFiles(b));
+  const nlohmann::json& s = b.scores;
   EXPECT_EQ(s.at("detector"), "tod");
   ASSERT_TRUE(s.contains("success_rate")) << s.dump();
   // A broken pipeline (wrong poses, wrong objects, nothing found) scores 0 here.
   EXPECT_GE(s.at("success_rate").get<double>(), 0.3) << s.dump();
   EXPECT_GE(s.at("precision").get<double>(), 0.5) << s.dump();
   EXPECT_TRUE(s.contains("bop19_average_recall"));
-  EXPECT_TRUE(fs::exists(run / "results.csv"));
-  EXPECT_TRUE(fs::exists(run / "bench.json"));
-  EXPECT_TRUE(fs::exists(root / "runs" / "experiments.sqlite"));
-  EXPECT_NE(r.out.find("experiment database"), std::string::npos) << r.out;
-  EXPECT_TRUE(fs::exists(run / "report" / "index.html"));
   fs::remove_all(root);
 }
 
