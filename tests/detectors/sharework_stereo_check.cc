@@ -1,59 +1,166 @@
-// Not built by CMake (no *_test.cc): the zed_2k before/after measurement of the README.
-// Build from the build folder:
+// Not built by CMake (no *_test.cc): the zed_2k before/after measurement of the README
+// (detectors/workspace/README.md, "zed_2k stereo"). Build from the build folder:
 //   g++ -O2 -std=c++17 -I.. -I/usr/include/eigen3 -I/usr/include/opencv4 -I/usr/include/bullet \
 //     ../tests/detectors/sharework_stereo_check.cc -o stereo_check sim/libtestbed_sim.a scenes/libtestbed_scenes.a \
 //     models/libtestbed_models.a core/libtestbed_core.a -lopencv_core -lopencv_imgproc -lopencv_calib3d \
 //     -lopencv_imgcodecs -lembree3 -ltbb -lassimp -lcrypto -lpthread -ltinygltf -lBulletDynamics -lBulletCollision -lLinearMath -lpng -ljpeg -lz
-//   ./stereo_check ../assets/scenes/shopfloor_items.json [hh]
-// Before/after of zed_2k faithful stereo on shop-floor frames: time, fill rate, sigma_z.
-// Variant "zed_2k": the sensor file's own matcher (assets/sensors/zed_2k.json: MODE_SGBM_3WAY,
-// P1/P2, image noise, disparities from its 1.8-20 m range); with "hh" also the old
-// MODE_HH over 256 disparities (min depth 0.3 m) on the same noisy pairs.
+//   ./stereo_check ../assets/scenes/shopfloor_items.json [--seed 77] [--scenes 2] [--cams 2]
+//                  [--crop W H] VARIANT...
+// Variants (each matches the same noisy pairs: the sensor file's image noise, P1/P2,
+// block size, uniqueness, speckle settings unless the variant changes them):
+//   zed        the sensor file's matcher (MODE_SGBM_3WAY, disparities from its 1.8-20 m range)
+//   hh256      the old reference: MODE_HH over 256 disparities from 0, range gate 0.3-20 m
+//   hh_b       MODE_HH over the sensor's bounded range (mode alone changes)
+//   3way256    MODE_SGBM_3WAY over 0..256, gate 0.3-20 m (range alone changes)
+//   sgbm_b     MODE_SGBM (5 paths) over the bounded range
+//   hh256_g    hh256 with the sensor's 1.8-20 m range gate (the gate alone)
+//   X_uN       any of the above with uniqueness_ratio N (e.g. zed_u30, hh256_u0)
+//   X_sW       ... with a speckle filter, window W, range 2 (e.g. zed_s100); combine: zed_u25_s100
+// Per variant: matching time per frame, fill rate (valid / surfaces inside the gate),
+// sigma_z over |e| < 0.5 m (the README's figure), the share of valid pixels with
+// |e| >= 0.5 m (gross errors), and on the pixels BOTH this variant and the first
+// variant given fill ("common"): sigma_z of each. The first variant is the reference.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cctype>
+#include <cstdlib>
 #include <ctime>
+#include <string>
 #include <vector>
+
 #include "models/model_library.h"
 #include "scenes/generators.h"
 #include "scenes/preset.h"
+#include "scenes/props.h"
 #include "sim/renderer.h"
 #include "sim/sensor.h"
-#include <string>
 #include "sim/stereo_matching.h"
-#include "scenes/props.h"
 using namespace testbed;
+
+namespace {
+struct Variant {
+  std::string name;
+  StereoMatchParams p;
+  double zmin = 1.8, zmax = 20;
+};
+
+Variant MakeVariant(const std::string& name, const SensorPreset& zed) {
+  Variant v;
+  v.name = name;
+  v.p = zed.stereo_matching.value_or(StereoMatchParams{});
+  v.zmin = zed.min_depth_m;
+  v.zmax = zed.max_depth_m;
+  std::string base = name;
+  std::vector<std::string> mods;
+  for (std::size_t k; (k = base.rfind('_')) != std::string::npos && k + 1 < base.size() &&
+                      (base[k + 1] == 'u' || base[k + 1] == 's') && std::isdigit(static_cast<unsigned char>(base.back()));) {
+    mods.push_back(base.substr(k + 1));
+    base = base.substr(0, k);
+  }
+  if (base == "zed") {
+  } else if (base == "hh256" || base == "hh256_g" || base == "3way256") {
+    v.p.mode = base == "3way256" ? StereoMatchParams::Mode::kSgbm3Way : StereoMatchParams::Mode::kHh;
+    v.p.auto_min_disparity = false, v.p.min_disparity = 0, v.p.num_disparities = 256;
+    if (base != "hh256_g") v.zmin = 0.3;
+  } else if (base == "hh_b") {
+    v.p.mode = StereoMatchParams::Mode::kHh;
+  } else if (base == "sgbm_b") {
+    v.p.mode = StereoMatchParams::Mode::kSgbm;
+  } else {
+    std::fprintf(stderr, "unknown variant %s\n", name.c_str());
+    std::exit(2);
+  }
+  for (const std::string& m : mods) {
+    const int n = std::atoi(m.c_str() + 1);
+    if (m[0] == 'u') v.p.uniqueness_ratio = n;
+    if (m[0] == 's') v.p.speckle_window_size = n, v.p.speckle_range = 2;
+  }
+  return v;
+}
+
+struct Acc {
+  double match_s = 0;
+  long surf = 0, valid = 0, gross = 0, n = 0, common = 0, n_common = 0;
+  double se = 0, se_common = 0, se_common_ref = 0;
+};
+}  // namespace
+
 int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: stereo_check PRESET.json [--seed S] [--scenes N] [--cams N] [--crop W H] VARIANT...\n");
+    return 2;
+  }
   const ScenePreset preset = LoadPreset(argv[1]);
+  std::uint64_t seed = 77;
+  int scenes = 2, cams = 2, crop_w = 0, crop_h = 0;
+  std::vector<std::string> names;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--seed") seed = std::strtoull(argv[++i], nullptr, 10);
+    else if (a == "--scenes") scenes = std::atoi(argv[++i]);
+    else if (a == "--cams") cams = std::atoi(argv[++i]);
+    else if (a == "--crop") crop_w = std::atoi(argv[++i]), crop_h = std::atoi(argv[++i]);
+    else if (a == "hh") names.push_back("hh256"), names.push_back("zed");  // the old call
+    else names.push_back(a);
+  }
   ModelLibrary lib = ModelLibrary::Default();
   AddPropModels(preset, &lib);
   Renderer r(lib);
   const SensorPreset zed = LoadSensorPreset("zed_2k");
-  const bool with_hh = argc > 2 && std::string(argv[2]) == "hh";
-  for (int variant = with_hh ? 0 : 1; variant < 2; ++variant) {
-    // Both variants match the same noisy pair (the sensor file's image noise and P1/P2);
-    // before (the 8.6 s): MODE_HH over 256 disparities from 0.
-    StereoMatchParams p = zed.stereo_matching.value_or(StereoMatchParams{});
-    if (variant == 0) p.mode = StereoMatchParams::Mode::kHh, p.auto_min_disparity = false, p.min_disparity = 0, p.num_disparities = 256;
-    double wall = 0, cpu = 0, match = 0; long valid = 0, surf = 0; double se = 0; long n = 0; long valid_r = 0, surf_r = 0;
-    for (int s = 0; s < 2; ++s) {
-      const Scene scene = GenerateScene(preset, lib, SceneSeed(77, s));
-      r.SetScene(SceneAtFrame(scene, 0));
-      for (int c = 0; c < 2; ++c) {
-        CameraSpec cam = scene.cameras[c];
-        cam.min_depth_m = variant ? zed.min_depth_m : 0.3; cam.max_depth_m = variant ? zed.max_depth_m : 20;
-        const auto t0 = std::chrono::steady_clock::now(); const std::clock_t c0 = std::clock();
-        const StereoMatchResult m = RenderAndMatchStereo(r, cam, 0.12, p, 1, s * 4 + c);
-        wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        cpu += double(std::clock() - c0) / CLOCKS_PER_SEC; match += m.match_ms / 1000;
+  std::vector<Variant> vs;
+  for (const auto& n : names) vs.push_back(MakeVariant(n, zed));
+  std::vector<Acc> acc(vs.size());
+  for (int s = 0; s < scenes; ++s) {
+    const Scene scene = GenerateScene(preset, lib, SceneSeed(seed, s));
+    r.SetScene(SceneAtFrame(scene, 0));
+    for (int c = 0; c < cams && c < static_cast<int>(scene.cameras.size()); ++c) {
+      CameraSpec cam = scene.cameras[c];
+      if (crop_w > 0) {  // a centred window of the same camera (same fx, shifted principal point)
+        cam.intrinsics.cx -= (cam.intrinsics.width - crop_w) / 2;
+        cam.intrinsics.cy -= (cam.intrinsics.height - crop_h) / 2;
+        cam.intrinsics.width = crop_w, cam.intrinsics.height = crop_h;
+      }
+      cv::Mat ref_valid, ref_err;
+      for (std::size_t k = 0; k < vs.size(); ++k) {
+        cam.min_depth_m = vs[k].zmin, cam.max_depth_m = vs[k].zmax;
+        const StereoMatchResult m = RenderAndMatchStereo(r, cam, 0.12, vs[k].p, 1, s * 4 + c);
+        Acc& a = acc[k];
+        a.match_s += m.match_ms / 1000;
+        cv::Mat valid(m.depth_exact.size(), CV_8U, cv::Scalar(0)), err(m.depth_exact.size(), CV_32F, cv::Scalar(0));
         for (int y = 0; y < m.depth_exact.rows; ++y) for (int x = 0; x < m.depth_exact.cols; ++x) {
           const float ze = m.depth_exact.at<float>(y, x), zm = m.depth_measured.at<float>(y, x);
-          if (!(ze > 0)) continue; ++surf; if (x >= 256) { ++surf_r; if (zm > 0) ++valid_r; }
-          if (zm > 0) { ++valid; const double e = zm - ze; if (std::abs(e) < 0.5) { se += e * e; ++n; } }
+          // Surfaces inside the sensor's own 1.8-20 m gate (the same pixels for every variant).
+          if (!(ze >= zed.min_depth_m && ze <= zed.max_depth_m)) continue;
+          ++a.surf;
+          if (!(zm > 0)) continue;
+          ++a.valid;
+          const double e = zm - ze;
+          valid.at<std::uint8_t>(y, x) = 1, err.at<float>(y, x) = static_cast<float>(e);
+          if (std::abs(e) < 0.5) a.se += e * e, ++a.n; else ++a.gross;
+        }
+        if (k == 0) { ref_valid = valid, ref_err = err; continue; }
+        for (int y = 0; y < valid.rows; ++y) for (int x = 0; x < valid.cols; ++x) {
+          if (!valid.at<std::uint8_t>(y, x) || !ref_valid.at<std::uint8_t>(y, x)) continue;
+          ++a.common;
+          const double e = err.at<float>(y, x), er = ref_err.at<float>(y, x);
+          if (std::abs(e) < 0.5 && std::abs(er) < 0.5) a.se_common += e * e, a.se_common_ref += er * er, ++a.n_common;
         }
       }
     }
-    std::printf("%s: match %.2f s/frame (wall incl. render %.2f s, cpu %.2f s), fill rate %.4f (columns >= 256: %.4f), sigma_z %.4f m (|e|<0.5 m, %ld px)\n",
-                variant ? "zed_2k (sensor file)" : "hh_256", match / 4, wall / 4, cpu / 4, double(valid) / surf, double(valid_r) / surf_r, std::sqrt(se / n), n);
+  }
+  const int frames = scenes * cams;
+  std::printf("%d frames (%d scenes x %d cameras of %s, seed %llu)%s, reference = %s\n", frames, scenes, cams, argv[1],
+              static_cast<unsigned long long>(seed), crop_w ? (" crop " + std::to_string(crop_w) + "x" + std::to_string(crop_h)).c_str() : "",
+              vs[0].name.c_str());
+  std::printf("%-16s %9s %7s %9s %8s | %8s %11s %11s\n", "variant", "match s", "fill", "sigma_z m", "gross",
+              "common", "sigma_z com", "ref sig com");
+  for (std::size_t k = 0; k < vs.size(); ++k) {
+    const Acc& a = acc[k];
+    std::printf("%-16s %9.2f %7.4f %9.4f %8.4f", vs[k].name.c_str(), a.match_s / frames, double(a.valid) / a.surf,
+                std::sqrt(a.se / a.n), double(a.gross) / a.valid);
+    if (k > 0) std::printf(" | %8.4f %11.4f %11.4f", double(a.common) / a.surf, std::sqrt(a.se_common / a.n_common),
+                           std::sqrt(a.se_common_ref / a.n_common));
+    std::printf("\n");
   }
 }
