@@ -82,7 +82,8 @@ Variant MakeVariant(const std::string& name, const SensorPreset& zed) {
 struct Acc {
   double match_s = 0;
   long surf = 0, valid = 0, gross = 0, n = 0, common = 0, n_common = 0;
-  double se = 0, se_common = 0, se_common_ref = 0;
+  double se = 0, se_common = 0, se_common_ref = 0, bias = 0;
+  long hist[6] = {0, 0, 0, 0, 0, 0};  // |disparity error| < 0.25, 0.5, 1, 2, 5, >= 5 px
 };
 }  // namespace
 
@@ -137,7 +138,9 @@ int main(int argc, char** argv) {
           ++a.valid;
           const double e = zm - ze;
           valid.at<std::uint8_t>(y, x) = 1, err.at<float>(y, x) = static_cast<float>(e);
-          if (std::abs(e) < 0.5) a.se += e * e, ++a.n; else ++a.gross;
+          if (std::abs(e) < 0.5) a.se += e * e, a.bias += e, ++a.n; else ++a.gross;
+          const double ed = std::abs(m.disparity_measured.at<float>(y, x) - m.disparity_exact.at<float>(y, x));
+          ++a.hist[ed < 0.25 ? 0 : ed < 0.5 ? 1 : ed < 1 ? 2 : ed < 2 ? 3 : ed < 5 ? 4 : 5];
         }
         if (k == 0) { ref_valid = valid, ref_err = err; continue; }
         for (int y = 0; y < valid.rows; ++y) for (int x = 0; x < valid.cols; ++x) {
@@ -162,5 +165,12 @@ int main(int argc, char** argv) {
     if (k > 0) std::printf(" | %8.4f %11.4f %11.4f", double(a.common) / a.surf, std::sqrt(a.se_common / a.n_common),
                            std::sqrt(a.se_common_ref / a.n_common));
     std::printf("\n");
+  }
+  std::printf("%-16s %8s  share of valid pixels by |disparity error| (px): <0.25 <0.5 <1 <2 <5 >=5; fill within 1 px\n", "variant", "bias m");
+  for (std::size_t k = 0; k < vs.size(); ++k) {
+    const Acc& a = acc[k];
+    std::printf("%-16s %8.4f ", vs[k].name.c_str(), a.bias / a.n);
+    for (long h : a.hist) std::printf(" %.3f", double(h) / a.valid);
+    std::printf("  %.4f\n", double(a.hist[0] + a.hist[1] + a.hist[2]) / a.surf);
   }
 }
