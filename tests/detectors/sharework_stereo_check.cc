@@ -8,11 +8,13 @@
 //                  [--crop W H] VARIANT...
 // Variants (each matches the same noisy pairs: the sensor file's image noise, P1/P2,
 // block size, uniqueness, speckle settings unless the variant changes them):
-//   zed        the sensor file's matcher (MODE_SGBM_3WAY, disparities from its 1.8-20 m range)
-//   hh256      the old reference: MODE_HH over 256 disparities from 0, range gate 0.3-20 m
-//   hh_b       MODE_HH over the sensor's bounded range (mode alone changes)
-//   3way256    MODE_SGBM_3WAY over 0..256, gate 0.3-20 m (range alone changes)
-//   sgbm_b     MODE_SGBM (5 paths) over the bounded range
+//   zed        the sensor file's matcher (MODE_SGBM_3WAY, disparities from its 1.8-20 m range,
+//              speckle filter 100 px / 2 px); zed_s0: the same without the speckle filter
+//   hh256      the old reference: MODE_HH over 256 disparities from 0, range gate 0.3-20 m,
+//              no speckle filter
+//   hh_b       MODE_HH over the sensor's bounded range, no speckle filter
+//   3way256    MODE_SGBM_3WAY over 0..256, gate 0.3-20 m, no speckle filter
+//   sgbm_b     MODE_SGBM (5 paths) over the bounded range, no speckle filter
 //   hh256_g    hh256 with the sensor's 1.8-20 m range gate (the gate alone)
 //   X_uN       any of the above with uniqueness_ratio N (e.g. zed_u30, hh256_u0)
 //   X_sW       ... with a speckle filter, window W, range 2 (e.g. zed_s100); combine: zed_u25_s100
@@ -62,11 +64,12 @@ Variant MakeVariant(const std::string& name, const SensorPreset& zed) {
   } else if (base == "hh256" || base == "hh256_g" || base == "3way256") {
     v.p.mode = base == "3way256" ? StereoMatchParams::Mode::kSgbm3Way : StereoMatchParams::Mode::kHh;
     v.p.auto_min_disparity = false, v.p.min_disparity = 0, v.p.num_disparities = 256;
+    v.p.speckle_window_size = 0;  // the old reference had no speckle filter (add _sN for one)
     if (base != "hh256_g") v.zmin = 0.3;
   } else if (base == "hh_b") {
-    v.p.mode = StereoMatchParams::Mode::kHh;
+    v.p.mode = StereoMatchParams::Mode::kHh, v.p.speckle_window_size = 0;
   } else if (base == "sgbm_b") {
-    v.p.mode = StereoMatchParams::Mode::kSgbm;
+    v.p.mode = StereoMatchParams::Mode::kSgbm, v.p.speckle_window_size = 0;
   } else {
     std::fprintf(stderr, "unknown variant %s\n", name.c_str());
     std::exit(2);
