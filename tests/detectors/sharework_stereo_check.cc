@@ -5,7 +5,9 @@
 //     models/libtestbed_models.a core/libtestbed_core.a -lopencv_core -lopencv_imgproc -lopencv_calib3d \
 //     -lopencv_imgcodecs -lembree3 -ltbb -lassimp -lcrypto -lpthread -ltinygltf -lBulletDynamics -lBulletCollision -lLinearMath -lpng -ljpeg -lz
 //   ./stereo_check ../assets/scenes/shopfloor_items.json [--seed 77] [--scenes 2] [--cams 2]
-//                  [--crop W H] VARIANT...
+//                  [--crop W H] [--cpu] VARIANT...
+// --cpu: also the process CPU seconds of StereoSGBM::compute alone per frame (a second
+// match of the same pair; wall times suffer from other sessions' load, CPU time does not).
 // Variants (each matches the same noisy pairs: the sensor file's image noise, P1/P2,
 // block size, uniqueness, speckle settings unless the variant changes them):
 //   zed        the sensor file's matcher (MODE_SGBM_3WAY, disparities from its 1.8-20 m range,
@@ -38,6 +40,9 @@
 #include "sim/renderer.h"
 #include "sim/sensor.h"
 #include "sim/stereo_matching.h"
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <time.h>
 using namespace testbed;
 
 namespace {
@@ -82,8 +87,39 @@ Variant MakeVariant(const std::string& name, const SensorPreset& zed) {
   return v;
 }
 
+// Process CPU seconds of StereoSGBM::compute alone on the matched pair, with the search
+// range and padding of sim/stereo_matching.cc's MatchPair (timing only: the figures come
+// from RenderAndMatchStereo). CPU time is not inflated by the other sessions' load.
+double MatchCpuSeconds(const StereoMatchResult& m, const CameraSpec& cam, const StereoMatchParams& p) {
+  const double fb = cam.intrinsics.fx * 0.12;
+  const int W = cam.intrinsics.width;
+  int min_disp = p.min_disparity;
+  if (p.auto_min_disparity) min_disp = std::max(0, static_cast<int>(std::floor(fb / cam.max_depth_m)) - 1);
+  int num = p.num_disparities;
+  if (num == 0) {
+    num = static_cast<int>(std::ceil((fb / std::max(cam.min_depth_m, 1e-3) + 1 - min_disp) / 16.0)) * 16;
+    num = std::max(16, std::min(num, (W / 2) / 16 * 16));
+  }
+  const int bs2 = p.block_size * p.block_size;
+  const bool rec = p.p1 == 0 && p.p2 == 0;
+  const int mode = p.mode == StereoMatchParams::Mode::kHh ? cv::StereoSGBM::MODE_HH
+                 : p.mode == StereoMatchParams::Mode::kSgbm ? cv::StereoSGBM::MODE_SGBM
+                 : p.mode == StereoMatchParams::Mode::kSgbm3Way ? cv::StereoSGBM::MODE_SGBM_3WAY : cv::StereoSGBM::MODE_HH4;
+  auto sgbm = cv::StereoSGBM::create(min_disp, num, p.block_size, rec ? 8 * bs2 : p.p1, rec ? 32 * bs2 : p.p2,
+                                     p.disp12_max_diff, p.pre_filter_cap, p.uniqueness_ratio, p.speckle_window_size,
+                                     p.speckle_range, mode);
+  cv::Mat lp, rp, d;
+  timespec t0, t1;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t0);
+  cv::copyMakeBorder(m.left, lp, 0, 0, min_disp + num, 0, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::copyMakeBorder(m.right, rp, 0, 0, min_disp + num, 0, cv::BORDER_CONSTANT, cv::Scalar(0));
+  sgbm->compute(lp, rp, d);
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t1);
+  return (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec);
+}
+
 struct Acc {
-  double match_s = 0;
+  double match_s = 0, cpu_s = 0;
   long surf = 0, valid = 0, gross = 0, n = 0, common = 0, n_common = 0;
   double se = 0, se_common = 0, se_common_ref = 0, bias = 0;
   long hist[6] = {0, 0, 0, 0, 0, 0};  // |disparity error| < 0.25, 0.5, 1, 2, 5, >= 5 px
@@ -98,11 +134,13 @@ int main(int argc, char** argv) {
   const ScenePreset preset = LoadPreset(argv[1]);
   std::uint64_t seed = 77;
   int scenes = 2, cams = 2, crop_w = 0, crop_h = 0;
+  bool timing = false;
   std::vector<std::string> names;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--seed") seed = std::strtoull(argv[++i], nullptr, 10);
     else if (a == "--scenes") scenes = std::atoi(argv[++i]);
+    else if (a == "--cpu") timing = true;
     else if (a == "--cams") cams = std::atoi(argv[++i]);
     else if (a == "--crop") crop_w = std::atoi(argv[++i]), crop_h = std::atoi(argv[++i]);
     else if (a == "hh") names.push_back("hh256"), names.push_back("zed");  // the old call
@@ -131,6 +169,7 @@ int main(int argc, char** argv) {
         const StereoMatchResult m = RenderAndMatchStereo(r, cam, 0.12, vs[k].p, 1, s * 4 + c);
         Acc& a = acc[k];
         a.match_s += m.match_ms / 1000;
+        if (timing) a.cpu_s += MatchCpuSeconds(m, cam, vs[k].p);
         cv::Mat valid(m.depth_exact.size(), CV_8U, cv::Scalar(0)), err(m.depth_exact.size(), CV_32F, cv::Scalar(0));
         for (int y = 0; y < m.depth_exact.rows; ++y) for (int x = 0; x < m.depth_exact.cols; ++x) {
           const float ze = m.depth_exact.at<float>(y, x), zm = m.depth_measured.at<float>(y, x);
@@ -159,11 +198,11 @@ int main(int argc, char** argv) {
   std::printf("%d frames (%d scenes x %d cameras of %s, seed %llu)%s, reference = %s\n", frames, scenes, cams, argv[1],
               static_cast<unsigned long long>(seed), crop_w ? (" crop " + std::to_string(crop_w) + "x" + std::to_string(crop_h)).c_str() : "",
               vs[0].name.c_str());
-  std::printf("%-16s %9s %7s %9s %8s | %8s %11s %11s\n", "variant", "match s", "fill", "sigma_z m", "gross",
+  std::printf("%-16s %9s %9s %7s %9s %8s | %8s %11s %11s\n", "variant", "match s", "cpu s", "fill", "sigma_z m", "gross",
               "common", "sigma_z com", "ref sig com");
   for (std::size_t k = 0; k < vs.size(); ++k) {
     const Acc& a = acc[k];
-    std::printf("%-16s %9.2f %7.4f %9.4f %8.4f", vs[k].name.c_str(), a.match_s / frames, double(a.valid) / a.surf,
+    std::printf("%-16s %9.2f %9.2f %7.4f %9.4f %8.4f", vs[k].name.c_str(), a.match_s / frames, a.cpu_s / frames, double(a.valid) / a.surf,
                 std::sqrt(a.se / a.n), double(a.gross) / a.valid);
     if (k > 0) std::printf(" | %8.4f %11.4f %11.4f", double(a.common) / a.surf, std::sqrt(a.se_common / a.n_common),
                            std::sqrt(a.se_common_ref / a.n_common));
