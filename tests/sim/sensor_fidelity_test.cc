@@ -11,6 +11,7 @@
 #include "core/random.h"
 #include "sim/sensor.h"
 #include "tests/sim/sensor_test_util.h"
+#include "tests/sim/test_meshes.h"
 
 namespace testbed {
 namespace {
@@ -302,12 +303,7 @@ TEST(SensorFidelity, PxCountValidOnSensorDepth) {
 // error that follows the z^2 law (sigma_d alike at every z), and the left columns matched
 // wherever the true match lies inside the right image.
 Mesh TexturedQuad(float sx, float sy, std::uint64_t seed) {
-  Mesh m;
-  m.positions = {{-sx / 2, -sy / 2, 0}, {sx / 2, -sy / 2, 0}, {sx / 2, sy / 2, 0}, {-sx / 2, sy / 2, 0}};
-  m.normals.assign(4, Eigen::Vector3f::UnitZ());
-  m.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-  m.triangles = {{0, 1, 2}, {0, 2, 3}};
-  m.materials = {Material{}};
+  Mesh m = test_meshes::Quad(sx, sy);
   m.materials[0].base_color = {1, 1, 1};
   auto tex = std::make_shared<Texture>();
   tex->width = tex->height = 256;
