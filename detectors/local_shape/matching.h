@@ -57,6 +57,7 @@ struct Prc {
 struct ScoredMatch {
   float ratio = 1;     // rank key, ascending (best first)
   bool correct = false;
+  float distance = 0;  // L2 distance to the nearest (not the rank key)
 };
 
 // Ranks by ratio (ties keep input order); recall = correct / `possible` (the matches

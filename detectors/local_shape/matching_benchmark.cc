@@ -45,7 +45,7 @@ ObjectMatches MatchObjectWithGt(const ModelData& model, const Mesh& scene_mesh, 
   const float c2 = static_cast<float>(g.correct_distance_m * g.correct_distance_m);
   for (const Match& m : RatioMatchExact(queries, target_desc)) {
     const Eigen::Vector3f& hit = scene_mesh.positions[static_cast<size_t>(targets[static_cast<size_t>(m.target)])];
-    om.scored.push_back({m.ratio, (hit - moved[static_cast<size_t>(m.query)]).squaredNorm() <= c2});
+    om.scored.push_back({m.ratio, (hit - moved[static_cast<size_t>(m.query)]).squaredNorm() <= c2, m.distance});
   }
   return om;
 }
