@@ -1,6 +1,11 @@
-// Scratch probe (disabled): top-1 % precision per descriptor on single complex objects,
-// ideal depth, GT pose. Env: PROBE_DESC (comma list), PROBE_OBJS, PROBE_VIEWS, PROBE_SEEDS,
-// PROBE_RES (resolution_m), PROBE_MODEL_RES, PROBE_STRIDE, PROBE_RANK (ratio|distance).
+// A measurement, not a check (disabled; run with --gtest_also_run_disabled_tests): the
+// feature-matching benchmark (paper 002, 4.1) per descriptor on single objects on a table,
+// ideal depth, GT pose, the views of LocalShapeMatching.TopOnePercentAboveHalfOnComplexObjects;
+// prints pooled top-1 % / top-5 % / overall precision, AUC, model and scene description time
+// and per object top-1 % / overall precision. Figures in detectors/local_shape/README.md.
+// Environment: PROBE_DESC (comma list, default si,fpfh,usc,shot,rops), PROBE_OBJS
+// (16,11,9,18,19,20), PROBE_VIEWS (3), PROBE_SEEDS (1000), PROBE_RES (resolution_m 0.002),
+// PROBE_MODEL_RES (0.003), PROBE_STRIDE (scene pixel stride 1), PROBE_RANK (ratio | distance).
 #include <gtest/gtest.h>
 
 #include <chrono>
