@@ -29,7 +29,7 @@ struct PipelineOptions {
   int model_views = 42;               // view-sphere renders for the model's visible surface
   int model_seeds = 1000;             // paper: about 1000 voxel seeds per object
   double scene_seed_factor = 0.5;     // scene voxel = factor x median model voxel (paper: doubled resolution)
-  SceneSurfaceOptions scene;          // stride 2 (0.25 decimation), long edges, table
+  SceneSurfaceOptions scene;          // stride 1 (2: the paper's 0.25 decimation), long edges, table
   int flann_trees = 4, flann_checks = 512;
   RecognitionOptions recognition;
   bool remove_detected = false;       // paper's second experiment
