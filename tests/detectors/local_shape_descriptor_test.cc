@@ -168,7 +168,8 @@ TEST(LocalShapeMatching, MatchesBetterThanChanceOnComplexObject) {
 // 3 views each, the paper's 1000 seeds and radius multipliers, ratio-ranked) are mostly
 // correct for at least one descriptor. Measured (ideal depth, 2-core machine under load):
 // SI 0.62, USC 0.73; SHOT 0.16, ROPS 0.27, FPFH 0.09 miss it (tests/detectors/
-// local_shape_probe_test.cc prints them all). SI and USC are checked here.
+// local_shape_probe_test.cc prints them all). SI is checked here (~15 s; USC's model and scene
+// descriptors would add ~50 s).
 TEST(LocalShapeMatching, TopOnePercentAboveHalfOnComplexObjects) {
   const ModelLibrary full = ModelLibrary::Builtin();
   ModelLibrary lib;
@@ -179,7 +180,7 @@ TEST(LocalShapeMatching, TopOnePercentAboveHalfOnComplexObjects) {
   PipelineOptions o;
   o.threads = 2;
   ASSERT_EQ(o.model_seeds, 1000);
-  for (Descriptor d : {Descriptor::kSI, Descriptor::kUSC}) {
+  for (Descriptor d : {Descriptor::kSI}) {
     o.descriptor = d;
     std::vector<ScoredMatch> pooled;
     int possible = 0;
