@@ -35,19 +35,36 @@ void AddPlaceImage(const BopImage& img, const std::vector<const PoseEstimate*>& 
     return;
   }
   ++t->images;
+  PlaceGroupTotals& g = t->by_place[gt->obj_id];
+  ++g.images;
+  double time_s = -1;
+  for (const PoseEstimate* e : estimates) time_s = std::max(time_s, e->time_s);
+  if (time_s >= 0) {
+    g.time_sum_s += time_s;
+    ++g.timed;
+  }
   if (!est) return;
   ++t->estimated;
+  ++g.estimated;
   if (est->obj_id != gt->obj_id) {
     ++t->wrong_place;
     return;
   }
   ++t->right_place;
+  ++g.right_place;
+  g.right_place_score_sum += est->score;
   const double e_t = (est->cam_from_obj.inverse().translation() - gt->cam_from_obj.inverse().translation()).norm();
   const double e_a = RotationError(est->cam_from_obj, gt->cam_from_obj) * 180 / M_PI;
   t->right_place_trans_m.push_back(e_t);
   t->right_place_rot_deg.push_back(e_a);
-  t->localised += e_t <= o.trans_m && e_a <= o.rot_deg;
-  t->precise += e_t <= o.precise_trans_m && e_a <= o.precise_rot_deg;
+  const bool localised = e_t <= o.trans_m && e_a <= o.rot_deg;
+  const bool precise = e_t <= o.precise_trans_m && e_a <= o.precise_rot_deg;
+  t->localised += localised;
+  t->precise += precise;
+  g.right_place_trans_m.push_back(e_t);
+  g.right_place_rot_deg.push_back(e_a);
+  g.localised += localised;
+  g.precise += precise;
 }
 
 std::optional<PlaceScores> FinishPlaces(const PlaceTotals& t, const PlaceOptions& o) {
@@ -77,6 +94,21 @@ std::optional<PlaceScores> FinishPlaces(const PlaceTotals& t, const PlaceOptions
   if (n > 0) {
     s.mean_position_error_m = st / n;
     s.mean_angle_error_deg = sa / n;
+  }
+  for (const auto& [place, g] : t.by_place) {
+    PlaceGroupScores& r = s.by_place[place];
+    r.images = g.images;
+    r.estimated = g.estimated;
+    r.localised = g.localised;
+    r.matched_rate = double(g.estimated) / g.images;
+    r.localisation_rate = double(g.localised) / g.images;
+    r.precise_rate = double(g.precise) / g.images;
+    if (!g.right_place_trans_m.empty()) {
+      r.median_position_error_m = MedianOf(g.right_place_trans_m);
+      r.median_angle_error_deg = MedianOf(g.right_place_rot_deg);
+      r.mean_right_place_score = g.right_place_score_sum / g.right_place;
+    }
+    if (g.timed > 0) r.mean_time_s = g.time_sum_s / g.timed;
   }
   return s;
 }

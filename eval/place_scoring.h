@@ -13,6 +13,7 @@
 //
 //   PlaceTotals t;  for (each image) AddPlaceImage(gts, estimates, opt, &t);
 //   std::optional<PlaceScores> s = FinishPlaces(t);   // absent: no image shows a place
+#include <map>
 #include <optional>
 #include <vector>
 
@@ -29,12 +30,32 @@ struct PlaceOptions {
   double visib_min = 0.1;
 };
 
+// One place's share of the images (Table II's per-place rows), keyed by the GT place.
+struct PlaceGroupTotals {
+  int images = 0, estimated = 0, right_place = 0, localised = 0, precise = 0;
+  std::vector<double> right_place_trans_m, right_place_rot_deg;
+  double right_place_score_sum = 0;  // fast3d: the score is the RANSAC inlier count
+  double time_sum_s = 0;
+  int timed = 0;  // images with a known time (an image without estimates has none)
+};
+
 struct PlaceTotals {
   int images = 0;          // images with a GT place
   int estimated = 0;       // of those, with a place estimate
   int right_place = 0, localised = 0, precise = 0, wrong_place = 0;
   int false_localisations = 0;  // place estimates in images without a GT place
   std::vector<double> right_place_trans_m, right_place_rot_deg;
+  std::map<int, PlaceGroupTotals> by_place;  // GT place obj_id -> its images
+};
+
+// Table II's row of one place: its images ("times"), rates over them, median errors of
+// its right-place estimates, their mean score (fast3d: inliers, "points matched") and the
+// mean time of its images with a known time.
+struct PlaceGroupScores {
+  int images = 0, estimated = 0, localised = 0;
+  double matched_rate = 0, localisation_rate = 0, precise_rate = 0;
+  std::optional<double> median_position_error_m, median_angle_error_deg, mean_right_place_score;
+  std::optional<double> mean_time_s;
 };
 
 struct PlaceScores {
@@ -44,6 +65,7 @@ struct PlaceScores {
   double precise_rate = 0;        // right place within precise_trans_m and precise_rot_deg / images
   std::optional<double> median_position_error_m, median_angle_error_deg;  // over right-place estimates
   std::optional<double> mean_position_error_m, mean_angle_error_deg;      // over localised images
+  std::map<int, PlaceGroupScores> by_place;  // GT place obj_id -> Table II's row
 };
 
 void AddPlaceImage(const BopImage& img, const std::vector<const PoseEstimate*>& estimates, const PlaceOptions& o,

@@ -184,12 +184,32 @@ nlohmann::json KnobBreakdownJson(const std::vector<KnobBreakdown>& knobs) {
   return k;
 }
 
+// Paper 001's Table II: one row per GT place (poster obj_id).
+nlohmann::json PlaceBreakdownJson(const PlaceScores& p) {
+  nlohmann::json pl = nlohmann::json::object();
+  for (const auto& [place, g] : p.by_place) {
+    nlohmann::json o = {{"images", g.images},
+                        {"estimated", g.estimated},
+                        {"localised", g.localised},
+                        {"matched_rate", g.matched_rate},
+                        {"localisation_rate", g.localisation_rate},
+                        {"precise_rate", g.precise_rate}};
+    if (g.median_position_error_m) o["median_position_error_m"] = *g.median_position_error_m;
+    if (g.median_angle_error_deg) o["median_angle_error_deg"] = *g.median_angle_error_deg;
+    if (g.mean_right_place_score) o["mean_right_place_score"] = *g.mean_right_place_score;
+    if (g.mean_time_s) o["mean_time_s"] = *g.mean_time_s;
+    pl[std::to_string(place)] = o;
+  }
+  return pl;
+}
+
 nlohmann::json BreakdownsJson(const Bop19Scores& bop, const MeasureScores& m) {
   nlohmann::json b = {{"object", ObjectBreakdownJson(bop, m)},
                       {"visibility", VisibilityBreakdownJson(bop, m)},
                       {"distance", DistanceBreakdownJson(m)}};
   if (!m.per_clutter_bin.empty()) b["clutter"] = ClutterBreakdownJson(m);
   if (!m.per_knob.empty()) b["knobs"] = KnobBreakdownJson(m.per_knob);
+  if (m.places && !m.places->by_place.empty()) b["places"] = PlaceBreakdownJson(*m.places);
   return b;
 }
 

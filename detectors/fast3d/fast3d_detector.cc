@@ -1,7 +1,9 @@
 #include "detectors/fast3d/fast3d_detector.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
+#include <map>
 #include <mutex>
 #include <stdexcept>
 
@@ -252,6 +254,26 @@ std::string Fast3dDetector::StatisticsJson() const {
     q["mean_time_features_s"] = tf / n;
     q["mean_time_match_s"] = tm / n;
     q["mean_time_total_s"] = tt / n;
+    // Table II's per-place points: means over the queries matched to each place (the
+    // detector does not know the true place; eval's breakdowns.places has the per-GT-place
+    // rates, times and inliers).
+    std::map<int, std::array<double, 4>> by;  // matched, descriptors, inliers, time
+    for (const auto& x : qs) {
+      if (x.place < 0) continue;
+      auto& b = by[x.place];
+      b[0] += 1;
+      b[1] += x.descriptors;
+      b[2] += x.inliers;
+      b[3] += x.time_total_s;
+    }
+    nlohmann::json bp = nlohmann::json::object();
+    for (const auto& [place, b] : by) {
+      bp[std::to_string(kFirstPosterPropId + place)] = {{"matched_queries", b[0]},
+                                                         {"mean_descriptors", b[1] / b[0]},
+                                                         {"mean_inliers", b[2] / b[0]},
+                                                         {"mean_time_total_s", b[3] / b[0]}};
+    }
+    q["by_estimated_place"] = bp;
   }
   nlohmann::json j;
   j["training"] = tr;
