@@ -47,6 +47,9 @@ const std::vector<ParamSpec>& Fast3dParamSpecs() {
       ParamSpec::Number("ransac_inlier_mm", 30, "RANSAC: 3D distance of an inlier pair, mm", 0.1, 1000),
       ParamSpec::Int("min_inliers", 4, "consistent pairs for a match (paper: at least 4)", 3, 100000),
       ParamSpec::String("places_preset", "corridor_places", "places preset whose corridor is learned (generator places)"),
+      ParamSpec::String("places_poster_texture", "",
+                        "poster print of the learned corridor: shapes | dead_leaves (empty = the preset's; match a "
+                        "scene patch of places.poster_texture)"),
       ParamSpec::String("train_sensor", "kinect_v1", "sensor of the reference views and the depth-scale calibration"),
       ParamSpec::Number("reference_distance_m", 1.0, "reference view: frontal, this far from each poster (paper: 1 m)", 0.3, 5),
       ParamSpec::Int("seed", 1, "random seed (RANSAC, reference-view noise)", 0, 1e15),
@@ -100,6 +103,9 @@ Fast3dDetector::Fast3dDetector(DetectorParams params) : params_(std::move(params
   m.match.ransac.inlier_m = 1e-3 * params_.Number("ransac_inlier_mm");
   m.match.ransac.min_inliers = static_cast<int>(params_.Int("min_inliers"));
   m.seed = static_cast<std::uint64_t>(params_.Int("seed"));
+  if (const std::string t = params_.String("places_poster_texture"); !t.empty() && t != "shapes" && t != "dead_leaves")
+    throw std::invalid_argument("detector 'fast3d': parameter 'places_poster_texture': must be empty, \"shapes\" or "
+                                "\"dead_leaves\" (got \"" + t + "\")");
   try {
     (void)LoadSensorPreset(params_.String("train_sensor"));  // fails now, not in Train
   } catch (const std::exception& e) {
@@ -147,7 +153,8 @@ std::vector<std::pair<int, SensorImage>> RenderReferenceViews(const ScenePreset&
 void Fast3dDetector::Train(const ModelLibrary&, const TrainingRenderer& renderer) {
   const auto t0 = std::chrono::steady_clock::now();
   Impl& m = *impl_;
-  const ScenePreset preset = FindPreset(params_.String("places_preset"));
+  ScenePreset preset = FindPreset(params_.String("places_preset"));
+  if (!params_.String("places_poster_texture").empty()) preset.places.poster_texture = params_.String("places_poster_texture");
   if (preset.generator != "places")
     throw std::invalid_argument("detector 'fast3d': parameter 'places_preset': must name a preset of generator places (got " +
                                 params_.String("places_preset") + ")");

@@ -221,6 +221,7 @@ TEST(Fast3dParams, BadValuesNameTheKey) {
   EXPECT_NE(message(R"({"min_inliers": 2})").find("'min_inliers'"), std::string::npos);
   EXPECT_NE(message(R"({"depth_scale_a": 0.0001, "depth_scale_b": -50})").find("'depth_scale_b'"), std::string::npos);
   EXPECT_NE(message(R"({"train_sensor": "no_such_sensor"})").find("'train_sensor'"), std::string::npos);
+  EXPECT_NE(message(R"({"places_poster_texture": "gloss"})").find("'places_poster_texture'"), std::string::npos);
   EXPECT_EQ(message("{}"), "");
 }
 
