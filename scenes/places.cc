@@ -98,8 +98,10 @@ Eigen::Isometry3d PlaceView(const PlacesOptions& o, const PlaceGeometry& pl, Ran
   const double hl = 0.5 * o.length;
   double a = o.angle_deg.Sample(camera_rng) * M_PI / 180;
   double d = o.distance.Sample(camera_rng);
-  const double du = camera_rng.Uniform(-o.offset, o.offset);
-  const double dz = camera_rng.Uniform(-o.offset, o.offset);
+  double du = camera_rng.Uniform(-o.offset, o.offset);
+  double dz = camera_rng.Uniform(-o.offset, o.offset);
+  if (o.offset_along) du = o.offset_along->Sample(camera_rng);
+  if (o.offset_height) dz = o.offset_height->Sample(camera_rng);
   // Near the corridor's ends, view from the other side rather than through the end
   // wall (when the range allows it).
   const double eye_x = pl.poster_centre.x() + du * pl.along.x() + d * std::sin(a) * pl.along.x();

@@ -513,7 +513,7 @@ FloorOptions ParseFloor(const JsonCursor& v) {
 
 PlacesOptions ParsePlaces(const JsonCursor& v) {
   JsonObject po(v, {"length", "width", "height", "places", "views_per_place", "distance",
-                    "angle_deg", "offset", "poster_width", "poster_height", "poster_centre_z",
+                    "angle_deg", "offset", "offset_along", "offset_height", "poster_width", "poster_height", "poster_centre_z",
                     "doors", "cabinets", "layout_seed", "wall_color", "poster_texture", "poster_texture_px"});
   PlacesOptions pl;
   if (auto w = po.Optional("length")) pl.length = w->PositiveDouble();
@@ -530,6 +530,8 @@ PlacesOptions ParsePlaces(const JsonCursor& v) {
   if (auto w = po.Optional("distance")) pl.distance = ParseCheckedRange(*w, 0.0, 10.0, true, " metres");
   if (auto w = po.Optional("angle_deg")) pl.angle_deg = ParseCheckedRange(*w, -80.0, 80.0, false, " degrees");
   if (auto w = po.Optional("offset")) pl.offset = w->NonNegativeDouble();
+  if (auto w = po.Optional("offset_along")) pl.offset_along = ParseCheckedRange(*w, -5.0, 5.0, false, " metres");
+  if (auto w = po.Optional("offset_height")) pl.offset_height = ParseCheckedRange(*w, -1.0, 1.0, false, " metres");
   if (auto w = po.Optional("poster_width")) pl.poster_width = w->PositiveDouble();
   if (auto w = po.Optional("poster_height")) pl.poster_height = w->PositiveDouble();
   if (auto w = po.Optional("poster_centre_z")) pl.poster_centre_z = w->PositiveDouble();

@@ -12,6 +12,7 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -99,6 +100,9 @@ struct PlacesOptions {
   Range distance{0.8, 1.3};     // metres, camera to poster
   Range angle_deg{-60, 60};     // viewing direction vs the wall normal, about z
   double offset = 0.33;         // metres, station displacement along the wall / in height
+  // When set, the displacement along the wall / in height is drawn from these instead of
+  // +-offset (a number fixes it: Fig. 8's grid positions).
+  std::optional<Range> offset_along, offset_height;
   double poster_width = 0.6, poster_height = 0.45, poster_centre_z = 1.45;  // metres
   int doors = 3;                // per wall
   int cabinets = 4;             // along the walls; objects stand on them

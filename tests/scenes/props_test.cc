@@ -279,6 +279,29 @@ TEST(Props, PlacesPresetIsStrict) {
   k = j;
   k.erase("places");
   EXPECT_NE(PresetError(k).find("needs \"places\""), std::string::npos) << PresetError(k);
+  k = j;
+  k["places"]["offset_height"] = 2;
+  EXPECT_NE(PresetError(k).find("/places/offset_height"), std::string::npos) << PresetError(k);
+}
+
+// Fig. 8's grid: a fixed displacement along the wall and in height puts every view's
+// optical axis at that offset from the poster centre (frontal views).
+TEST(Props, PlacesFixedDisplacementIsTheGridPosition) {
+  ScenePreset p = FindPreset("p001_pattern");
+  p.places.angle_deg = {0, 0};
+  p.places.offset_along = Range{0.33, 0.33};
+  p.places.offset_height = Range{-0.33, -0.33};
+  ModelLibrary lib = ModelLibrary::Default();
+  AddPropModels(p, &lib);
+  const PlaceGeometry pl = CorridorLayout(p.places).places.at(0);
+  const Scene s = GenerateScene(p, lib, SceneSeed(5, 0));
+  ASSERT_FALSE(s.cameras.empty());
+  for (const CameraSpec& cam : s.cameras) {
+    const Eigen::Vector3d d = cam.world_from_cam.translation() - pl.poster_centre;
+    EXPECT_NEAR(d.dot(pl.along), 0.33, 1e-9);
+    EXPECT_NEAR(d.z(), -0.33, 1e-9);
+    EXPECT_NEAR(d.dot(pl.normal), p.places.distance.min, 1e-9);
+  }
 }
 
 }  // namespace
