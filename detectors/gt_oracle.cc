@@ -25,9 +25,16 @@ std::vector<int> GroundTruthOracle::ObjectIds() const {
 }
 
 std::vector<OracleInstance> GroundTruthOracle::FromFrame(const FrameGroundTruth& gt) {
+  // The targets as the BOP writer lists them (test_targets_bop19.json: the objects with a
+  // target instance at least kBopTargetMinVisibFract visible), then every GT of those
+  // objects, as FromBop reads them back.
+  std::set<int> target_objects;
+  for (const InstanceGt& g : gt.instances) {
+    if (g.is_target && g.visib_fract >= kBopTargetMinVisibFract) target_objects.insert(g.obj_id);
+  }
   std::vector<OracleInstance> out;
   for (const InstanceGt& g : gt.instances) {
-    if (!g.is_target) continue;
+    if (!target_objects.count(g.obj_id)) continue;
     out.push_back({g.gt_id, g.obj_id, g.cam_from_obj, g.visib_fract, g.bbox_visib});
   }
   return out;

@@ -32,7 +32,10 @@ class GroundTruthOracle {
   std::vector<int> ObjectIds() const;  // every obj_id seen, ascending
   std::size_t NumImages() const { return images_.size(); }
 
-  // The target instances (is_target) of a rendered frame.
+  // The instances of a rendered frame that FromBop reads back once the frame is written:
+  // every GT of the objects that are targets of the image (an is_target instance at least
+  // kBopTargetMinVisibFract visible), so a closed loop in memory and one on a written
+  // dataset hand the reference detectors the same ground truth.
   static std::vector<OracleInstance> FromFrame(const FrameGroundTruth& gt);
   // Every image of `split`: the GTs whose object is a target of that image
   // (test_targets_bop19.json when present, else every GT).

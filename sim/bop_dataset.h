@@ -53,12 +53,16 @@ struct BopWriterOptions {
   bool IsValid(std::string* error) const;
 };
 
+// A target instance counts in test_targets_bop19.json (and is not "ignore" in the COCO
+// annotations) when at least this fraction of it is visible (BOP19's rule).
+inline constexpr double kBopTargetMinVisibFract = 0.1;
+
 // One entry of test_targets_bop19.json.
 struct BopTarget {
   int scene_id = 0;
   int im_id = 0;
   int obj_id = 0;
-  int inst_count = 0;  // instances of obj_id in the image with visib_fract >= 0.1
+  int inst_count = 0;  // instances of obj_id in the image with visib_fract >= kBopTargetMinVisibFract
   bool operator==(const BopTarget& o) const {
     return scene_id == o.scene_id && im_id == o.im_id && obj_id == o.obj_id &&
            inst_count == o.inst_count;

@@ -290,9 +290,9 @@ void SceneWriter::Impl::AddInstance(std::size_t k, int im_id, const std::string&
              {"segmentation", json{{"counts", rle.counts}, {"size", {h, w}}}},
              {"width", w},
              {"height", h},
-             {"ignore", g.visib_fract < 0.1}});
+             {"ignore", g.visib_fract < kBopTargetMinVisibFract}});
   }
-  if (scene.instances[k].is_target && g.visib_fract >= 0.1) ++rec.targets[g.obj_id];
+  if (scene.instances[k].is_target && g.visib_fract >= kBopTargetMinVisibFract) ++rec.targets[g.obj_id];
 }
 
 // depth_invalid/ and its counts; depth_exact/ when the measured depth differs.

@@ -74,6 +74,7 @@ inline BenchRun RunBench(const std::filesystem::path& root, const std::string& n
   b.dir = root / "runs" / name;
   std::string cmd = "bench " + args + " --out " + b.dir.string();
   if (!params_json.empty()) {
+    std::filesystem::create_directories(root);
     const std::filesystem::path params = root / (name + ".json");
     std::ofstream(params) << params_json;
     cmd += " --params " + params.string();

@@ -4,11 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 #include "tests/cli_test_util.h"
@@ -64,6 +67,51 @@ TEST(BenchCli, RescoringTheWrittenDatasetGivesTheSameScores) {
   const auto a = ReadJson(Root() / "run" / "SCORES.json"), b = ReadJson(Root() / "rescored.json");
   for (const char* k : {"bop19_average_recall", "recall", "precision", "detection_rate", "guess_score"})
     EXPECT_EQ(a.at(k), b.at(k)) << k;
+}
+
+// results.csv rows (scene_id, im_id, obj_id) -> the numbers of score, R and t (the time column left out).
+std::map<std::string, std::vector<double>> ResultRows(const fs::path& csv) {
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);  // header
+  std::map<std::string, std::vector<double>> rows;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    if (f.size() < 6) continue;
+    std::vector<double> v;
+    for (int k = 3; k < 6; ++k) {
+      std::istringstream nums(f[k]);
+      for (double d; nums >> d;) v.push_back(d);
+    }
+    rows[f[0] + "/" + f[1] + "/" + f[2]] = v;
+  }
+  return rows;
+}
+
+// The loop in memory and `detect` on the dataset it wrote hand the reference detector the
+// same ground truth: on quarter-sphere views of 10 dropped objects (seed 3: 8 objects in 22
+// views are visible, but under BOP's 10 % target floor) the same estimates come out, equal
+// up to the written poses' rounding.
+TEST(BenchCli, InMemoryLoopAndDetectOnTheWrittenDatasetGiveTheSameEstimates) {
+  const fs::path root = Root() / "same_gt";
+  const cli_test::BenchRun b = cli_test::RunBench(
+      root, "loop", "--preset tabletop_quarter_sphere --detector gt-perturbed --scenes 2 --seed 3 --threads 2 --no-vsd",
+      R"({"trans_noise_m": 0.005, "seed": 2})");
+  ASSERT_EQ(b.result.code, 0) << b.result.out;
+  const Result r = RunTestbed("detect --detector gt-perturbed --dataset " + (b.dir / "dataset").string() +
+                              " --params " + (root / "loop.json").string() + " --out " + (root / "detect.csv").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto loop = ResultRows(b.dir / "results.csv"), detect = ResultRows(root / "detect.csv");
+  EXPECT_GT(loop.size(), 100u);
+  ASSERT_EQ(loop.size(), detect.size());
+  for (const auto& [key, v] : loop) {
+    ASSERT_TRUE(detect.count(key)) << key << " only in the in-memory loop's estimates";
+    const std::vector<double>& w = detect.at(key);
+    ASSERT_EQ(v.size(), w.size()) << key;
+    for (std::size_t k = 0; k < v.size(); ++k) EXPECT_NEAR(v[k], w[k], 1e-6 * (1 + std::abs(v[k]))) << key << " value " << k;
+  }
 }
 
 TEST(BenchCli, DetectThenEvalAndBaselineGateExits3OnADrop) {
