@@ -33,3 +33,6 @@ if(PostgreSQL_FOUND)
 else()
   message(STATUS "experiment database: PostgreSQL backend off (libpq not found: apt-get install libpq-dev)")
 endif()
+# The report's default npm folder (eval/report.cc CheckoutNpmDir), absolute.
+set_source_files_properties(report.cc PROPERTIES
+  COMPILE_DEFINITIONS TESTBED_CHECKOUT_NPM_DIR="${CMAKE_SOURCE_DIR}/third_party/npm")

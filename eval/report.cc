@@ -33,8 +33,10 @@ using ojson = nlohmann::ordered_json;  // keeps the files' key order (breakdown 
 namespace fs = std::filesystem;
 using namespace report_html;  // NOLINT: the page pieces shared with the other report pages
 
-// This file sits in CHECKOUT/eval/; the npm install goes to CHECKOUT/third_party/npm.
-fs::path CheckoutNpmDir() { return fs::path(__FILE__).parent_path().parent_path() / "third_party" / "npm"; }
+// CHECKOUT/third_party/npm, where tools/install_deps.sh puts the npm packages. An absolute
+// path from CMake: __FILE__ is relative under ccache's base_dir (tools/build.sh sets it), so a
+// path built from it only resolved from the build's subfolders.
+fs::path CheckoutNpmDir() { return fs::path(TESTBED_CHECKOUT_NPM_DIR); }
 
 
 
