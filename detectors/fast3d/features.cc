@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cfloat>
 #include <cmath>
 #include <stdexcept>
 
 #include <Eigen/Eigenvalues>
+#include <opencv2/core/hal/hal.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <pcl/common/centroid.h>
@@ -138,26 +140,111 @@ cv::Mat RectifiedPatch(const cv::Mat& gray, const CameraIntrinsics& k, const Pla
   return patch;
 }
 
+namespace {
+
+// Lowe's descriptor (4 x 4 cells x 8 orientations) of the keypoint at integer pixel `c` of
+// the blurred float image, orientation 0, scale `scl` (OpenCV's size / 2), written as
+// OpenCV 4.6's calcSIFTDescriptor writes it: samples within the rotated 4 x 4 window,
+// trilinear votes of gradient magnitude x Gaussian weight (sigma = half the window), L2
+// normalisation, clipping at 0.2, renormalisation to 512, rounding to 0..255.
+void SiftDescriptorAt(const cv::Mat& img, cv::Point c, float scl, float* out) {
+  constexpr int d = 4, n = 8;
+  const float hist_width = 3.0f * scl;
+  // OpenCV scans the window's circumscribed radius; only |i|, |j| < (d / 2 + 0.5) x width can
+  // pass the bin test below, so the scan stops there (the same samples).
+  const int radius = std::min(cvRound(hist_width * 1.4142135623730951f * (d + 1) * 0.5f),
+                              static_cast<int>(std::ceil((d / 2 + 0.5f) * hist_width)));
+  const float inv_width = 1.0f / hist_width, exp_scale = -1.0f / (d * d * 0.5f), bins_per_deg = n / 360.f;
+  std::vector<float> gx, gy, rbin, cbin, w;
+  const int cap = (2 * radius + 1) * (2 * radius + 1);
+  gx.reserve(cap); gy.reserve(cap); rbin.reserve(cap); cbin.reserve(cap); w.reserve(cap);
+  for (int i = -radius; i <= radius; ++i)
+    for (int j = -radius; j <= radius; ++j) {
+      const float c_rot = j * inv_width, r_rot = i * inv_width;
+      const float rb = r_rot + d / 2 - 0.5f, cb = c_rot + d / 2 - 0.5f;
+      const int r = c.y + i, col = c.x + j;
+      if (rb > -1 && rb < d && cb > -1 && cb < d && r > 0 && r < img.rows - 1 && col > 0 && col < img.cols - 1) {
+        gx.push_back(img.at<float>(r, col + 1) - img.at<float>(r, col - 1));
+        gy.push_back(img.at<float>(r - 1, col) - img.at<float>(r + 1, col));
+        rbin.push_back(rb);
+        cbin.push_back(cb);
+        w.push_back((c_rot * c_rot + r_rot * r_rot) * exp_scale);
+      }
+    }
+  const int len = static_cast<int>(gx.size());
+  std::vector<float> ori(len), mag(len);
+  cv::hal::fastAtan2(gy.data(), gx.data(), ori.data(), len, true);
+  cv::hal::magnitude32f(gx.data(), gy.data(), mag.data(), len);
+  cv::hal::exp32f(w.data(), w.data(), len);
+  float hist[(d + 2) * (d + 2) * (n + 2)] = {};
+  for (int k = 0; k < len; ++k) {
+    float rb = rbin[k], cb = cbin[k], ob = ori[k] * bins_per_deg;
+    const float m = mag[k] * w[k];
+    const int r0 = cvFloor(rb), c0 = cvFloor(cb);
+    int o0 = cvFloor(ob);
+    rb -= r0;
+    cb -= c0;
+    ob -= o0;
+    if (o0 < 0) o0 += n;
+    if (o0 >= n) o0 -= n;
+    const float v_r1 = m * rb, v_r0 = m - v_r1;
+    const float v_rc11 = v_r1 * cb, v_rc10 = v_r1 - v_rc11, v_rc01 = v_r0 * cb, v_rc00 = v_r0 - v_rc01;
+    const int idx = ((r0 + 1) * (d + 2) + c0 + 1) * (n + 2) + o0;
+    const float v[4] = {v_rc00, v_rc01, v_rc10, v_rc11};
+    const int base[4] = {idx, idx + (n + 2), idx + (d + 2) * (n + 2), idx + (d + 3) * (n + 2)};
+    for (int q = 0; q < 4; ++q) {
+      const float hi = v[q] * ob;
+      hist[base[q]] += v[q] - hi;
+      hist[base[q] + 1] += hi;
+    }
+  }
+  float raw[d * d * n];
+  for (int i = 0; i < d; ++i)
+    for (int j = 0; j < d; ++j) {
+      const int idx = ((i + 1) * (d + 2) + (j + 1)) * (n + 2);
+      hist[idx] += hist[idx + n];
+      hist[idx + 1] += hist[idx + n + 1];
+      for (int k = 0; k < n; ++k) raw[(i * d + j) * n + k] = hist[idx + k];
+    }
+  float nrm2 = 0;
+  for (float x : raw) nrm2 += x * x;
+  const float thr = std::sqrt(nrm2) * 0.2f;
+  nrm2 = 0;
+  for (float& x : raw) {
+    x = std::min(x, thr);
+    nrm2 += x * x;
+  }
+  const float scale = 512.f / std::max(std::sqrt(nrm2), FLT_EPSILON);
+  for (int k = 0; k < d * d * n; ++k) out[k] = cv::saturate_cast<uchar>(raw[k] * scale);
+}
+
+}  // namespace
+
 cv::Mat SiftPatchDescriptors(const std::vector<cv::Mat>& patches) {
   if (patches.empty()) return cv::Mat(0, 128, CV_32F);
   const int p = patches[0].cols, pad = 12, cell = p + 2 * pad;
   const int cols = static_cast<int>(std::ceil(std::sqrt(double(patches.size()))));
   const int rows = static_cast<int>((patches.size() + cols - 1) / cols);
-  // All patches on one canvas (replicated borders) so SIFT builds one pyramid.
+  // All patches on one canvas (replicated borders), blurred once to SIFT's base scale
+  // (sigma 1.6 over an assumed 0.5 of the camera: OpenCV's createInitialImage). cv::SIFT's
+  // compute() on this canvas gives the same descriptors (FastDescriptorsMatchOpenCvSift
+  // checks it) but builds five more pyramid levels it never reads: 60 % of FAST+3D's time.
   cv::Mat canvas(rows * cell, cols * cell, CV_8U, cv::Scalar(0));
-  std::vector<cv::KeyPoint> kps;
+  std::vector<cv::Point> centres;
   for (std::size_t i = 0; i < patches.size(); ++i) {
     const int x0 = static_cast<int>(i % cols) * cell, y0 = static_cast<int>(i / cols) * cell;
     cv::Mat roi = canvas(cv::Rect(x0, y0, cell, cell));
     cv::copyMakeBorder(patches[i], roi, pad, pad, pad, pad, cv::BORDER_REPLICATE);
-    // The 4 x 4 histogram grid spans 6 x size pixels: size = p / 6 covers the patch.
-    kps.emplace_back(cv::Point2f(x0 + pad + 0.5f * (p - 1), y0 + pad + 0.5f * (p - 1)), p / 6.0f, 0.0f);
+    centres.emplace_back(cvRound(x0 + pad + 0.5f * (p - 1)), cvRound(y0 + pad + 0.5f * (p - 1)));
   }
-  cv::Ptr<cv::SIFT> sift = cv::SIFT::create(0, 3, 0.04, 10, 1.6);
-  cv::Mat desc;
-  sift->compute(canvas, kps, desc);
-  if (desc.rows != static_cast<int>(patches.size()))
-    throw std::logic_error("SiftPatchDescriptors: SIFT dropped patches");
+  cv::Mat base;
+  canvas.convertTo(base, CV_32F);
+  const float sig_diff = std::sqrt(std::max(1.6f * 1.6f - 0.5f * 0.5f, 0.01f));
+  cv::GaussianBlur(base, base, cv::Size(), sig_diff, sig_diff);
+  // The 4 x 4 histogram grid spans 6 x size pixels: size = p / 6 covers the patch.
+  const float scl = 0.5f * (p / 6.0f);
+  cv::Mat desc(static_cast<int>(patches.size()), 128, CV_32F);
+  for (int i = 0; i < desc.rows; ++i) SiftDescriptorAt(base, centres[i], scl, desc.ptr<float>(i));
   return desc;
 }
 

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <random>
 
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "detectors/detector.h"
@@ -172,6 +173,44 @@ TEST(Fast3dRectification, PlaneAt45DegMatchesFrontoParallelPatch) {
   const cv::Mat d = SiftPatchDescriptors({patches[0], patches[1], patches[2]});
   ASSERT_EQ(d.rows, 3);
   EXPECT_LT(cv::norm(d.row(0), d.row(1)), cv::norm(d.row(0), d.row(2)));
+}
+
+// The patch descriptors are Lowe's histogram as OpenCV computes it: cv::SIFT::compute on
+// the same canvas of replicated-border patches (keypoints of size p / 6 at the patch
+// centres, octave 0, angle 0) gives the same 128 values up to one unit of rounding.
+TEST(Fast3dDescriptors, FastDescriptorsMatchOpenCvSift) {
+  std::mt19937 rng(11);
+  std::vector<cv::Mat> patches;
+  for (int i = 0; i < 40; ++i) {
+    cv::Mat noise(25, 25, CV_8U);
+    cv::randu(noise, cv::Scalar(0), cv::Scalar(256));
+    cv::GaussianBlur(noise, noise, cv::Size(), 1.0 + (rng() % 100) / 50.0);
+    cv::normalize(noise, noise, 0, 255, cv::NORM_MINMAX);
+    patches.push_back(noise);
+  }
+  const cv::Mat ours = SiftPatchDescriptors(patches);
+  const int p = 25, pad = 12, cell = p + 2 * pad;
+  const int cols = static_cast<int>(std::ceil(std::sqrt(double(patches.size()))));
+  const int rows = static_cast<int>((patches.size() + cols - 1) / cols);
+  cv::Mat canvas(rows * cell, cols * cell, CV_8U, cv::Scalar(0));
+  std::vector<cv::KeyPoint> kps;
+  for (std::size_t i = 0; i < patches.size(); ++i) {
+    const int x0 = static_cast<int>(i % cols) * cell, y0 = static_cast<int>(i / cols) * cell;
+    cv::Mat roi = canvas(cv::Rect(x0, y0, cell, cell));
+    cv::copyMakeBorder(patches[i], roi, pad, pad, pad, pad, cv::BORDER_REPLICATE);
+    kps.emplace_back(cv::Point2f(x0 + pad + 12.0f, y0 + pad + 12.0f), p / 6.0f, 0.0f);
+  }
+  cv::Mat reference;
+  cv::SIFT::create(0, 3, 0.04, 10, 1.6)->compute(canvas, kps, reference);
+  ASSERT_EQ(reference.rows, ours.rows);
+  ASSERT_EQ(ours.cols, 128);
+  cv::Mat diff;
+  cv::absdiff(ours, reference, diff);
+  double max_diff = 0;
+  cv::minMaxLoc(diff, nullptr, &max_diff);
+  EXPECT_LE(max_diff, 1.0);
+  EXPECT_GT(cv::countNonZero(diff == 0), 0.99 * diff.total());
+  EXPECT_GT(cv::norm(reference, cv::NORM_L1), 1000.0);  // not all zero
 }
 
 // p001_pattern's frontal view at 1 m (ideal sensor): the FAST+3D and SIFT points of
