@@ -212,6 +212,7 @@ struct Totals {
   int gap_count = 0;
   std::map<std::string, std::vector<std::pair<nlohmann::json, bool>>> knob_obs;
   PlaceTotals places;  // paper 001
+  std::map<std::string, std::vector<std::pair<nlohmann::json, bool>>> place_knob_matched, place_knob_localised;
 };
 
 // One image of the split with what is known about it.
@@ -591,7 +592,12 @@ bool SplitScorer::ScoreImage(const BopScene& scene, int im_id, const BopImage& i
   for (std::size_t g = 0; g < n_gt; ++g) frame_ok = frame_ok || (in.valid[g] && gt_correct[g]);
   CountBreakdowns(in, opt_, gt_correct, gt_recognised, &out_, &t_);
   ScoreGuess(in, opt_, models_, &out_.guess_stats, &t_);
-  AddPlaceImage(img, *in.ests, opt_.places, &t_.places);
+  const PlaceImageOutcome place = AddPlaceImage(img, *in.ests, opt_.places, &t_.places);
+  if (place.has_place)
+    for (const auto& [k, v] : in.knobs) {
+      t_.place_knob_matched[k].push_back({v, place.matched});
+      t_.place_knob_localised[k].push_back({v, place.localised});
+    }
   if (boxes_) {
     const std::vector<const Detection2d*>& bs = Lookup(boxes_by_image_, ImageKey{scene.scene_id, im_id});
     MatchBoxes(in, bs, opt_, &t_);
@@ -659,6 +665,15 @@ MeasureScores SplitScorer::Finish() {
   }
   for (const auto& [k, obs] : t_.knob_obs) out.per_knob.push_back(KnobFromObservations(k, obs, opt_));
   out.places = FinishPlaces(t_.places, opt_.places);
+  for (const auto& [k, obs] : t_.place_knob_matched) {
+    const KnobBreakdown matched = KnobFromObservations(k, obs, opt_);
+    const KnobBreakdown localised = KnobFromObservations(k, t_.place_knob_localised.at(k), opt_);
+    MeasureScores::PlaceKnobBreakdown pk;
+    pk.knob = k;
+    for (const auto& [value, g] : matched.by_value) pk.by_value[value] = {g.gts, g.correct, 0};
+    for (const auto& [value, g] : localised.by_value) pk.by_value[value].localised = g.correct;
+    out.place_per_knob.push_back(std::move(pk));
+  }
   return out;
 }
 

@@ -149,6 +149,17 @@ struct MeasureScores {
   // distinct values are binned (MeasureOptions::knob_max_distinct). Also read: a legacy
   // ROOT/scene_stats.json of the form {"SCENE_ID": {"KNOB": value}}. Empty without stats.
   std::vector<KnobBreakdown> per_knob;
+  // Paper 001: the place measure by knob value, over the images that show a place (the
+  // same knobs and bins as per_knob, with images in place of GTs); empty without places
+  // or stats.
+  struct PlaceKnobRow {
+    int images = 0, matched = 0, localised = 0;
+  };
+  struct PlaceKnobBreakdown {
+    std::string knob;
+    std::map<std::string, PlaceKnobRow> by_value;
+  };
+  std::vector<PlaceKnobBreakdown> place_per_knob;
   // Recall / precision vs time budget (paper 000), only when every image's time is known.
   // BOP results carry one time per image, so an image's estimates all become available at
   // its time: at budget b an image counts only when it finished within b. Budgets: the

@@ -20,8 +20,9 @@ double MedianOf(std::vector<double> v) {
 
 }  // namespace
 
-void AddPlaceImage(const BopImage& img, const std::vector<const PoseEstimate*>& estimates, const PlaceOptions& o,
-                   PlaceTotals* t) {
+PlaceImageOutcome AddPlaceImage(const BopImage& img, const std::vector<const PoseEstimate*>& estimates,
+                                const PlaceOptions& o, PlaceTotals* t) {
+  PlaceImageOutcome out;
   const BopGt* gt = nullptr;
   for (const BopGt& g : img.gts) {
     if (!IsPlace(g.obj_id) || (g.has_info && g.visib_fract < o.visib_min)) continue;
@@ -32,8 +33,9 @@ void AddPlaceImage(const BopImage& img, const std::vector<const PoseEstimate*>& 
     if (IsPlace(e->obj_id) && (!est || e->score > est->score)) est = e;
   if (!gt) {
     t->false_localisations += est != nullptr;
-    return;
+    return out;
   }
+  out.has_place = true;
   ++t->images;
   PlaceGroupTotals& g = t->by_place[gt->obj_id];
   ++g.images;
@@ -43,12 +45,13 @@ void AddPlaceImage(const BopImage& img, const std::vector<const PoseEstimate*>& 
     g.time_sum_s += time_s;
     ++g.timed;
   }
-  if (!est) return;
+  if (!est) return out;
+  out.matched = true;
   ++t->estimated;
   ++g.estimated;
   if (est->obj_id != gt->obj_id) {
     ++t->wrong_place;
-    return;
+    return out;
   }
   ++t->right_place;
   ++g.right_place;
@@ -65,6 +68,8 @@ void AddPlaceImage(const BopImage& img, const std::vector<const PoseEstimate*>& 
   g.right_place_rot_deg.push_back(e_a);
   g.localised += localised;
   g.precise += precise;
+  out.localised = localised;
+  return out;
 }
 
 std::optional<PlaceScores> FinishPlaces(const PlaceTotals& t, const PlaceOptions& o) {

@@ -11,7 +11,7 @@
 // Position error |c_est - c_gt| (camera centres in the poster frame, metres), angle error
 // of R_est^T R_gt (degrees). Localised: the right place within trans_m and rot_deg.
 //
-//   PlaceTotals t;  for (each image) AddPlaceImage(gts, estimates, opt, &t);
+//   PlaceTotals t;  for (each image) AddPlaceImage(img, estimates, opt, &t);
 //   std::optional<PlaceScores> s = FinishPlaces(t);   // absent: no image shows a place
 #include <map>
 #include <optional>
@@ -68,8 +68,15 @@ struct PlaceScores {
   std::map<int, PlaceGroupScores> by_place;  // GT place obj_id -> Table II's row
 };
 
-void AddPlaceImage(const BopImage& img, const std::vector<const PoseEstimate*>& estimates, const PlaceOptions& o,
-                   PlaceTotals* t);
+// What one image added: whether it shows a place (counts in `images`), and if so whether
+// it got a place estimate (matched) and was localised. The per-knob place breakdown
+// (MeasureScores::place_per_knob) counts these.
+struct PlaceImageOutcome {
+  bool has_place = false, matched = false, localised = false;
+};
+
+PlaceImageOutcome AddPlaceImage(const BopImage& img, const std::vector<const PoseEstimate*>& estimates,
+                                const PlaceOptions& o, PlaceTotals* t);
 std::optional<PlaceScores> FinishPlaces(const PlaceTotals& t, const PlaceOptions& o);
 
 }  // namespace testbed

@@ -203,6 +203,21 @@ nlohmann::json PlaceBreakdownJson(const PlaceScores& p) {
   return pl;
 }
 
+// Paper 001's place measure by knob value: {KNOB: {VALUE: {images, matched_rate,
+// localisation_rate}}}.
+nlohmann::json PlaceKnobBreakdownJson(const std::vector<MeasureScores::PlaceKnobBreakdown>& knobs) {
+  nlohmann::json k = nlohmann::json::object();
+  for (const auto& kb : knobs) {
+    nlohmann::json v = nlohmann::json::object();
+    for (const auto& [val, r] : kb.by_value)
+      v[val] = {{"images", r.images},
+                {"matched_rate", r.images ? double(r.matched) / r.images : 0.0},
+                {"localisation_rate", r.images ? double(r.localised) / r.images : 0.0}};
+    k[kb.knob] = v;
+  }
+  return k;
+}
+
 nlohmann::json BreakdownsJson(const Bop19Scores& bop, const MeasureScores& m) {
   nlohmann::json b = {{"object", ObjectBreakdownJson(bop, m)},
                       {"visibility", VisibilityBreakdownJson(bop, m)},
@@ -210,6 +225,7 @@ nlohmann::json BreakdownsJson(const Bop19Scores& bop, const MeasureScores& m) {
   if (!m.per_clutter_bin.empty()) b["clutter"] = ClutterBreakdownJson(m);
   if (!m.per_knob.empty()) b["knobs"] = KnobBreakdownJson(m.per_knob);
   if (m.places && !m.places->by_place.empty()) b["places"] = PlaceBreakdownJson(*m.places);
+  if (!m.place_per_knob.empty()) b["place_knobs"] = PlaceKnobBreakdownJson(m.place_per_knob);
   return b;
 }
 

@@ -22,7 +22,9 @@ struct MeasureScores;
 // `breakdowns` {object: {"ID": ...}, visibility: {"0.3-0.4": ...}, distance:
 // {"0.75-1.00 m": ...}, clutter: {"0-10 %": ..., ">70 %": ...} (non-empty bins; absent
 // without clutter data), knobs: {KNOB: {VALUE: ...}}}, each group with gts, correct,
-// recall (and BOP ARs for object / visibility). Keys sorted, 2-space indent.
+// recall (and BOP ARs for object / visibility); with paper 001's places also places
+// {"OBJ_ID": Table II's row} and place_knobs {KNOB: {VALUE: {images, matched_rate,
+// localisation_rate}}} over the images showing a place. Keys sorted, 2-space indent.
 std::string FormatScoresJson(const Bop19Scores& bop, const MeasureScores& m);
 
 // The regression gate over the registry's gated scores (ScoreInfo::gated: every score

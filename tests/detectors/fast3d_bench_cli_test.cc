@@ -28,6 +28,15 @@ TEST(Fast3dBenchCli, PatternProducesPlaceScoresDatabaseRowAndReport) {
   ASSERT_TRUE(s.contains("place_position_error_m")) << s.dump();
   EXPECT_LT(s.at("place_position_error_m").get<double>(), 0.02) << s.dump();
   EXPECT_LT(s.at("place_angle_error_deg").get<double>(), 1.0) << s.dump();
+  // The place measure by knob: one scene, so one ambient value holding every place image,
+  // with the headline rates.
+  const nlohmann::json& pk = s.at("breakdowns").at("place_knobs");
+  ASSERT_TRUE(pk.contains("ambient")) << pk.dump();
+  ASSERT_EQ(pk.at("ambient").size(), 1u) << pk.dump();
+  const nlohmann::json& row = pk.at("ambient").begin().value();
+  EXPECT_EQ(row.at("images").get<int>(), s.at("breakdowns").at("places").begin().value().at("images").get<int>());
+  EXPECT_DOUBLE_EQ(row.at("localisation_rate").get<double>(), s.at("place_localisation_rate").get<double>());
+  EXPECT_DOUBLE_EQ(row.at("matched_rate").get<double>(), s.at("place_matched_rate").get<double>());
   ASSERT_TRUE(s.contains("detector_stats")) << s.dump();
   EXPECT_GT(s.at("detector_stats").at("query").at("mean_descriptors").get<double>(), 10) << s.dump();
   fs::remove_all(root);
