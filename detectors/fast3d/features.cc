@@ -35,6 +35,23 @@ cv::Mat Gray(const SensorImage& image) {
   return gray;
 }
 
+// PCL's plane model without its message on collinear samples: on a pixel grid three
+// collinear points are an ordinary draw (RANSAC draws again), and PCL printed it as an
+// error about a hundred times per experiment. The same test as PCL 1.13's.
+class QuietPlaneModel : public pcl::SampleConsensusModelPlane<pcl::PointXYZ> {
+ public:
+  using pcl::SampleConsensusModelPlane<pcl::PointXYZ>::SampleConsensusModelPlane;
+
+ protected:
+  bool isSampleGood(const pcl::Indices& samples) const override {
+    if (samples.size() != sample_size_) return false;
+    const auto p0 = (*input_)[samples[0]].getVector3fMap();
+    const auto p1 = (*input_)[samples[1]].getVector3fMap();
+    const auto p2 = (*input_)[samples[2]].getVector3fMap();
+    return (p1 - p0).cross(p2 - p0).stableNorm() >= Eigen::NumTraits<float>::dummy_precision();
+  }
+};
+
 }  // namespace
 
 bool DiagonalsUniform(const cv::Mat& depth, int u, int v, int omega_px, double rho_m, double tau) {
@@ -78,7 +95,7 @@ std::vector<cv::KeyPoint> DetectFast3d(const cv::Mat& gray, const cv::Mat& depth
 
 bool FitNeighbourhoodPlane(const OrganizedCloud& cloud, const CameraIntrinsics& k, const cv::Point2f& pixel,
                            int omega_px, const Fast3dOptions& o, PlanarNeighbourhood* out) {
-  // PCL's plane model warns on every collinear sample of a pixel grid; its errors stay on.
+  // Other PCL errors stay on (QuietPlaneModel silences only the collinear samples).
   static const bool quiet = (pcl::console::setVerbosityLevel(pcl::console::L_ERROR), true);
   (void)quiet;
   const int u0 = cvRound(pixel.x), v0 = cvRound(pixel.y), h = omega_px / 2;
@@ -91,7 +108,7 @@ bool FitNeighbourhoodPlane(const OrganizedCloud& cloud, const CameraIntrinsics& 
         pts->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
       }
   if (pts->size() < 10) return false;
-  pcl::SampleConsensusModelPlane<pcl::PointXYZ>::Ptr model(new pcl::SampleConsensusModelPlane<pcl::PointXYZ>(pts));
+  pcl::SampleConsensusModelPlane<pcl::PointXYZ>::Ptr model(new QuietPlaneModel(pts));
   pcl::RandomSampleConsensus<pcl::PointXYZ> ransac(model, o.plane_inlier_m);
   ransac.setMaxIterations(o.plane_iterations);
   if (!ransac.computeModel()) return false;
