@@ -7,10 +7,13 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <opencv2/core.hpp>
+
 #include "core/parallel.h"
 #include "core/random.h"
 #include "scenes/props.h"
 #include "sim/renderer.h"
+#include "sim/sensor.h"
 
 namespace testbed {
 namespace {
@@ -27,8 +30,7 @@ std::vector<int> RigCameraIndices(const Scene& scene, const BackgroundOptions& o
 Scene FlickeredScene(const Scene& empty, const BackgroundOptions& o, int f) {
   Scene s = empty;
   if (o.flicker_std <= 0) return s;
-  const double gain = std::max(
-      0.0, 1.0 + o.flicker_std * NormalFromKey(HashKey({o.scene_seed, kFlickerStream, static_cast<std::uint64_t>(f)})));
+  const double gain = BackgroundFlickerGain(o, f);
   for (Light& l : s.lights) l.intensity *= gain;
   s.ambient *= gain;
   return s;
@@ -41,7 +43,48 @@ struct BackgroundWorker {
   int frame = -1;
 };
 
+// One rig camera's render of the still empty scene, from which every frame is derived.
+struct StillCamera {
+  SensorImage image;       // frame 0's capture without the colour stage (clean colour)
+  cv::Mat depth_exact;     // for the colour model's defocus
+  cv::Mat background;      // CV_8U 255 where no surface was hit (the background colour)
+  const SensorPreset* preset = nullptr;
+  std::uint64_t color_id = 0;
+};
+
+// Frame f of camera `c` from its still render: the flicker gain on the surface pixels,
+// then the sensor's colour model with the frame's seed (as SensorSimulator::Capture).
+SensorImage DeriveFrame(const StillCamera& c, const BackgroundOptions& o, int f, int frame_index) {
+  SensorImage img = c.image;  // depth and the other layers shared (read only)
+  if (c.image.color.empty()) return img;
+  const double gain = BackgroundFlickerGain(o, f);
+  if (gain != 1.0) {
+    cv::Mat lut(1, 256, CV_8U);
+    for (int v = 0; v < 256; ++v) {
+      const double x = std::min(1.0, std::max(0.0, gain * v / 255.0));
+      lut.at<std::uint8_t>(v) = static_cast<std::uint8_t>(static_cast<float>(x) * 255.0f + 0.5f);
+    }
+    cv::LUT(c.image.color, lut, img.color);
+    c.image.color.copyTo(img.color, c.background);
+  } else {
+    img.color = c.image.color.clone();
+  }
+  const SensorPreset& p = *c.preset;
+  if (p.effects.color && p.color) {
+    SimulateColorCameraInPlace(img.color, c.depth_exact, *p.color,
+                               HashKey({o.scene_seed, kBackgroundStream, static_cast<std::uint64_t>(f)}), frame_index,
+                               c.color_id);
+  }
+  return img;
+}
+
 }  // namespace
+
+double BackgroundFlickerGain(const BackgroundOptions& o, int f) {
+  if (o.flicker_std <= 0) return 1.0;
+  return std::max(0.0, 1.0 + o.flicker_std * NormalFromKey(HashKey({o.scene_seed, kFlickerStream,
+                                                                     static_cast<std::uint64_t>(f)})));
+}
 
 bool BackgroundOptions::IsValid(std::string* error) const {
   std::ostringstream os;
@@ -88,6 +131,51 @@ void RenderBackgroundStream(const ModelLibrary& library, const Scene& scene, int
   RenderOptions ro;
   ro.ground_truth = false;
   ro.threads = 1;
+  const auto preset_of = [&](std::size_t c) -> const SensorPreset& {
+    return o.sensor ? *o.sensor : presets.at(scene.cameras[static_cast<std::size_t>(rig[c])].sensor);
+  };
+  bool derive = o.derive_from_one_render && o.frames > 0;
+  for (std::size_t c = 0; c < cams && derive; ++c) derive = !preset_of(c).photoreal;
+  if (derive) {
+    // One capture per camera (steady light, frame 0's seed, no colour stage) ...
+    std::vector<StillCamera> still(cams);
+    ParallelForWorkers(cams, o.threads, [&](std::size_t, std::size_t c) {
+      Renderer renderer(library);
+      renderer.SetScene(empty);
+      SensorPreset p = preset_of(c);
+      p.effects.color = false;
+      RenderOptions so = ro;
+      so.normals = true;  // zero where no surface was hit
+      const CameraSpec& cam = scene.cameras[static_cast<std::size_t>(rig[c])];
+      SensorFrame sf = SensorSimulator(renderer, p).Capture(cam, so, HashKey({o.scene_seed, kBackgroundStream, 0ull}),
+                                                            rig[c]);
+      StillCamera& sc = still[c];
+      sc.image = std::move(sf.frame.image);
+      sc.depth_exact = sf.depth_exact;
+      cv::Mat n = sf.frame.gt.normals.reshape(1, static_cast<int>(sf.frame.gt.normals.total()));
+      cv::Mat any;
+      cv::reduce(cv::abs(n), any, 1, cv::REDUCE_MAX);
+      sc.background = any.reshape(1, sf.frame.gt.normals.rows) == 0;
+      sc.preset = &preset_of(c);
+      sc.color_id = HashKey({SensorIdOf(cam.name), static_cast<std::uint64_t>(SensorStream::kColor)});
+    });
+    // ... and every frame derived from it, in batches handed over in frame order.
+    for (int f0 = 0; f0 < o.frames; f0 += batch_frames) {
+      const int nf = std::min(batch_frames, o.frames - f0);
+      const std::size_t n = static_cast<std::size_t>(nf) * cams;
+      std::vector<SensorImage> images(n);
+      ParallelForWorkers(n, o.threads, [&](std::size_t, std::size_t i) {
+        const int f = f0 + static_cast<int>(i / cams);
+        images[i] = DeriveFrame(still[i % cams], o, f, rig[i % cams]);
+        images[i].timestamp_s = f * o.frame_period_s;
+      });
+      for (int k = 0; k < nf; ++k) {
+        const auto first = images.begin() + static_cast<long>(static_cast<std::size_t>(k) * cams);
+        sink(Capture::FromSensorImages(scene_id, f0 + k, std::vector<SensorImage>(first, first + static_cast<long>(cams))));
+      }
+    }
+    return;
+  }
   std::vector<std::unique_ptr<BackgroundWorker>> workers(
       ParallelWorkers(static_cast<std::size_t>(std::min(o.frames, batch_frames)) * cams, o.threads));
   // Batches of batch_frames frames rendered in parallel, handed over in frame order: at

@@ -53,6 +53,18 @@ struct BackgroundOptions {
   // (LoadSensorPreset(camera.sensor)).
   const SensorPreset* sensor = nullptr;
   int threads = 0;  // 0: all cores; results do not depend on it
+  // True (BackgroundRequest::colour_only): the still empty scene is rendered once per rig
+  // camera (steady light, sensor model without its colour stage, seed of frame 0) and
+  // frame f is derived from that render, as a camera recording a still hall: every
+  // surface pixel of the clean colour scaled by frame f's flicker gain (in the render's
+  // own units, byte = round(255 min(1, gain v / 255)); the background colour stays), then
+  // the sensor's colour model with frame f's seed (the noise a render of frame f gets).
+  // Depth, range and every other layer are frame 0's for all frames. Without flicker the
+  // colour equals a render's bit for bit; with flicker it differs by the rendering's 8-bit
+  // rounding (<= 1 step before the colour model) and where the render saturates. Cost:
+  // one capture per camera plus `frames` colour-model passes. A photoreal colour preset
+  // (Monte Carlo noise of its own per frame) is rendered per frame instead.
+  bool derive_from_one_render = false;
   // Names the field, its value and the constraint.
   bool IsValid(std::string* error) const;
 };
@@ -65,6 +77,10 @@ Scene EmptyScene(const Scene& scene);
 // props. Throws std::invalid_argument on invalid options or a camera index out of range.
 std::vector<Capture> RenderBackground(const ModelLibrary& library, const Scene& scene, int scene_id,
                                       const BackgroundOptions& options);
+
+// Frame f's lighting gain: max(0, 1 + flicker_std N(0, 1)) keyed by (scene_seed,
+// kFlickerStream, f); 1 without flicker.
+double BackgroundFlickerGain(const BackgroundOptions& options, int frame);
 
 // The same frames handed to `sink` one capture at a time, in frame order, rendered in
 // parallel batches of `batch_frames` frames: memory holds one batch, not all frames (paper

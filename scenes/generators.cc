@@ -242,6 +242,34 @@ void DropAndSettle(const ScenePreset& preset, const ModelLibrary& library,
   }
 }
 
+// The cells (ix, iy) of the grid that the footprint touches (overlaps, cells grown by
+// 1 um so that an edge on a cell boundary counts for both cells).
+std::vector<Eigen::Vector2i> CellsTouched(const Footprint& f, const GridSeparation& g) {
+  Eigen::Vector2d lo = f.corners[0], hi = f.corners[0];
+  for (const Eigen::Vector2d& c : f.corners) lo = lo.cwiseMin(c), hi = hi.cwiseMax(c);
+  const auto cell = [&](double v, double o) { return static_cast<int>(std::floor((v - o) / g.cell_m)); };
+  std::vector<Eigen::Vector2i> cells;
+  constexpr double kEps = 1e-6;
+  for (int iy = cell(lo.y() - kEps, g.origin.y()); iy <= cell(hi.y() + kEps, g.origin.y()); ++iy) {
+    for (int ix = cell(lo.x() - kEps, g.origin.x()); ix <= cell(hi.x() + kEps, g.origin.x()); ++ix) {
+      const double x0 = g.origin.x() + ix * g.cell_m - kEps, y0 = g.origin.y() + iy * g.cell_m - kEps;
+      const double x1 = x0 + g.cell_m + 2 * kEps, y1 = y0 + g.cell_m + 2 * kEps;
+      const Footprint square{{{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}};
+      if (FootprintsOverlap(f, square)) cells.emplace_back(ix, iy);
+    }
+  }
+  return cells;
+}
+
+// True when no cell of `a` is within `empty_cells` cells (Chebyshev) of a cell of `b`:
+// at least that many whole empty cells lie between the two in x or in y.
+bool GridSeparated(const std::vector<Eigen::Vector2i>& a, const std::vector<Eigen::Vector2i>& b, int empty_cells) {
+  for (const Eigen::Vector2i& p : a)
+    for (const Eigen::Vector2i& q : b)
+      if ((p - q).cwiseAbs().maxCoeff() <= empty_cells) return false;
+  return true;
+}
+
 // "upright": each item gets max_tries random poses until its footprint fits inside the
 // area without overlapping the ones placed before; one that never fits is left out.
 void PlaceUpright(const ScenePreset& preset, const ModelLibrary& library,
@@ -250,7 +278,9 @@ void PlaceUpright(const ScenePreset& preset, const ModelLibrary& library,
   const double half_x = 0.5 * preset.placement_size_x;
   const double half_y = 0.5 * preset.placement_size_y;
   const double grow = 0.5 * preset.min_gap;
+  const GridSeparation& grid = preset.grid_separation;
   std::vector<Footprint> placed;
+  std::vector<std::vector<Eigen::Vector2i>> placed_cells;  // grid_separation
   for (const Item& item : items) {
     const ModelInfo& info = library.Get(item.id)->info;
     bool ok = false;
@@ -266,7 +296,17 @@ void PlaceUpright(const ScenePreset& preset, const ModelLibrary& library,
       const Footprint grown = FootprintOf(info, world_from_obj, grow);
       ok = std::none_of(placed.begin(), placed.end(),
                         [&](const Footprint& f) { return FootprintsOverlap(f, grown); });
-      if (ok) placed.push_back(grown);
+      std::vector<Eigen::Vector2i> cells;
+      if (ok && grid.Enabled()) {
+        cells = CellsTouched(FootprintOf(info, world_from_obj, 0), grid);
+        ok = std::all_of(placed_cells.begin(), placed_cells.end(), [&](const std::vector<Eigen::Vector2i>& c) {
+          return GridSeparated(cells, c, grid.empty_cells);
+        });
+      }
+      if (ok) {
+        placed.push_back(grown);
+        placed_cells.push_back(std::move(cells));
+      }
     }
     if (ok) {
       ObjectInstance inst;

@@ -27,7 +27,9 @@
 // not overlap (separating-axis test on the rectangles). Objects are placed largest
 // footprint first (so instances come in that order, targets, their duplicates and
 // distractors mixed); each gets `max_tries` random positions; an object that does not
-// fit is dropped with a warning (fail softly: place as many as fit).
+// fit is dropped with a warning (fail softly: place as many as fit). With the preset's
+// grid_separation, a pose also needs every other item's footprint (ungrown) at least
+// empty_cells whole cells of that fixed grid away (scenes/preset.h GridSeparation).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>

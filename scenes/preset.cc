@@ -454,7 +454,7 @@ void ParsePhysics(const JsonCursor& v, ScenePreset* p) {
   if (auto w = ph.Optional("drop_gap")) so.drop_gap = w->NonNegativeDouble();
 }
 
-// "placement", "bin", "physics".
+// "placement", "bin", "physics", "grid_separation".
 void ParsePlacement(const JsonObject& o, ScenePreset* p) {
   if (auto v = o.Optional("placement")) {
     const std::string m = v->String();
@@ -463,6 +463,18 @@ void ParsePlacement(const JsonObject& o, ScenePreset* p) {
   }
   if (auto v = o.Optional("bin")) ParseBin(*v, p);
   if (auto v = o.Optional("physics")) ParsePhysics(*v, p);
+  // "grid_separation": {"cell": m, "origin": [x, y], "empty_cells": n} (upright only).
+  if (auto v = o.Optional("grid_separation")) {
+    if (p->drop) v->Fail("needs \"placement\": \"upright\" (dropped objects move after placement)");
+    JsonObject g(*v, {"cell", "origin", "empty_cells"});
+    GridSeparation& gs = p->grid_separation;
+    gs.cell_m = g.Required("cell").PositiveDouble();
+    if (auto c = g.Optional("origin")) {
+      const std::vector<double> xy = c->Doubles(2);
+      gs.origin = Eigen::Vector2d(xy[0], xy[1]);
+    }
+    if (auto e = g.Optional("empty_cells")) gs.empty_cells = e->IntIn(1, 100);
+  }
 }
 
 // "support_textures", "visib_fract", "visib_attempts".
@@ -566,7 +578,7 @@ void CheckPlacesGenerator(const JsonObject& o, const ScenePreset& p) {
   }
   for (const char* key : {"placement", "bin", "physics", "visib_fract", "rig", "frames_per_scene",
                           "distractors", "person", "always_objects", "absent_objects",
-                          "duplicates"}) {
+                          "duplicates", "grid_separation"}) {
     if (o.Has(key)) o.Required(key).Fail("not used by generator \"places\"");
   }
 }
@@ -605,7 +617,7 @@ ScenePreset ParsePreset(const std::string& json_text, const std::string& source_
                       "shadows", "camera", "frames_per_scene", "placement", "bin",
                       "physics", "support_textures", "visib_fract", "visib_attempts",
                       "rig", "person", "floor", "places", "always_objects", "absent_objects",
-                      "duplicates"});
+                      "duplicates", "grid_separation"});
   ScenePreset p;
   p.source = source_name;
   ParseIdentity(o, &p);

@@ -125,6 +125,19 @@ struct PersonOptions {
   double clearance = 0.4;         // metres between the table edge and the path
 };
 
+// "grid_separation" (upright tabletop placement): any two items' footprints (ungrown
+// bounding rectangles) keep at least `empty_cells` whole cells of a fixed xy grid
+// between them: no cell one footprint touches lies within empty_cells cells (Chebyshev)
+// of a cell the other touches. Models operators who place items for a detector that
+// merges occupied cells of a fixed grid (paper 004: "items have to be separated by at
+// least one empty voxel"). Applies on top of min_gap; cell_m 0 = off.
+struct GridSeparation {
+  double cell_m = 0;                              // cell side (paper 004: 0.1 m)
+  Eigen::Vector2d origin = Eigen::Vector2d::Zero();  // a cell corner (world xy, metres)
+  int empty_cells = 1;
+  bool Enabled() const { return cell_m > 0; }
+};
+
 // A floor below the table with four table legs (props.h id 902).
 struct FloorOptions {
   bool enabled = false;
@@ -148,6 +161,7 @@ struct ScenePreset {
   SupportPlane support;
   double placement_size_x = 1.2, placement_size_y = 0.8;  // metres, centred on origin
   double min_gap = 0.01;                                   // metres
+  GridSeparation grid_separation;                          // "grid_separation"
   Range yaw_deg{0, 360};
   int max_tries = 200;
   Eigen::Vector3f background_min{0.35f, 0.37f, 0.40f};

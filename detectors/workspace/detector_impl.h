@@ -45,7 +45,8 @@ struct ShareworkDetector::Impl {
   sharework::ClassifierOptions forest;
   sharework::MultiViewStrategy strategy = sharework::MultiViewStrategy::kConcatVoxel;
   double leaf_m = 0.01;
-  int background_frames = 10;
+  int background_frames = 1000;
+  double background_flicker_std = 0.02;
   bool background_stream = true;
   std::uint64_t seed = 0;
   int threads = 0;

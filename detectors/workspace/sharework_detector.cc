@@ -35,9 +35,12 @@ const std::vector<ParamSpec>& ShareworkParamSpecs() {
   static const std::vector<ParamSpec> specs = {
       ParamSpec::Int("seed", 0, "random seed (ESF sampling, training placements)", 0, 1e15),
       ParamSpec::Int("threads", 0, "threads (0 = all cores); results do not depend on it", 0, 256),
-      ParamSpec::Int("background_frames", 10,
-                     "empty frames per scene for the background (paper ~1000; each 2K capture holds ~19 MB)", 2,
-                     5000),
+      ParamSpec::Int("background_frames", 1000,
+                     "empty frames per scene for the background (paper ~1000), derived from one render per camera "
+                     "(BackgroundRequest::colour_only)", 2, 5000),
+      ParamSpec::Number("background_flicker_std", 0.02,
+                        "relative std of the hall lighting per background frame (the paper gives none: 2 % [design])",
+                        0, 1),
       ParamSpec::Bool("background_stream", true,
                       "background frames handed over one at a time (memory flat; false: all at once)"),
       ParamSpec::Int("mog_history", 1000, "MOG2 history (paper: ~1000 images)", 1, 100000),
@@ -100,6 +103,7 @@ ShareworkDetector::ShareworkDetector(DetectorParams p) : params_(std::move(p)), 
   m.threads = static_cast<int>(params_.Int("threads"));
   m.background_frames = static_cast<int>(params_.Int("background_frames"));
   m.background_stream = params_.Bool("background_stream");
+  m.background_flicker_std = params_.Number("background_flicker_std");
   m.bg.history = static_cast<int>(params_.Int("mog_history"));
   m.bg.var_threshold = params_.Number("mog_var_threshold");
   m.bg.mixtures = static_cast<int>(params_.Int("mog_mixtures"));
@@ -165,7 +169,12 @@ std::string ShareworkDetector::Description() const {
 }
 
 BackgroundRequest ShareworkDetector::Background() const {
-  return {impl_->background_frames, impl_->background_stream};
+  BackgroundRequest r;
+  r.frames = impl_->background_frames;
+  r.streamed = impl_->background_stream;
+  r.flicker_std = impl_->background_flicker_std;
+  r.colour_only = true;  // frame 0's depth only (ChArUco occlusion); the MOG2 learns colour
+  return r;
 }
 
 void ShareworkDetector::Train(const ModelLibrary& library, const TrainingRenderer& renderer) {

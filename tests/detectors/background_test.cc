@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
+#include <ctime>
 #include <mutex>
 #include <stdexcept>
 
@@ -18,6 +20,7 @@
 #include "models/procedural.h"
 #include "scenes/generators.h"
 #include "sim/renderer.h"
+#include "sim/sensor.h"
 
 namespace testbed {
 namespace {
@@ -151,6 +154,88 @@ TEST(RenderBackground, NoiseDiffersPerFrameAndEachFrameIsDeterministic) {
   bo.scene_seed = 10;
   const std::vector<Capture> c = RenderBackground(lib, scene, 3, bo);
   EXPECT_GT(CountDifferent(a[0].Image(0).depth, c[0].Image(0).depth), 100);
+}
+
+// derive_from_one_render (BackgroundRequest::colour_only): without flicker every frame's
+// colour is the render's bit for bit (the colour noise of frame f is the one a render of
+// frame f gets), the depth is frame 0's for all frames, and thread counts change nothing.
+TEST(RenderBackground, DerivedFramesEqualRendersWithoutFlicker) {
+  const ModelLibrary lib = TestLibrary();
+  const Scene scene = TestScene(lib, "kinect_v1");
+  SensorPreset sensor = LoadSensorPreset("kinect_v1");
+  sensor.color = ParseColorCameraParams(R"({"mode": "gaussian", "sigma": 0.02})", "test");
+  BackgroundOptions bo;
+  bo.frames = 4;
+  bo.scene_seed = 11;
+  bo.sensor = &sensor;
+  bo.threads = 2;
+  const std::vector<Capture> rendered = RenderBackground(lib, scene, 2, bo);
+  bo.derive_from_one_render = true;
+  const std::vector<Capture> derived = RenderBackground(lib, scene, 2, bo);
+  bo.threads = 1;
+  const std::vector<Capture> derived1 = RenderBackground(lib, scene, 2, bo);
+  ASSERT_EQ(derived.size(), 4u);
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(derived[k].ImId(), k);
+    EXPECT_DOUBLE_EQ(derived[k].Image(0).timestamp_s, k * kDefaultFramePeriodS);
+    EXPECT_EQ(CountDifferent(derived[k].Image(0).color, rendered[k].Image(0).color), 0) << "frame " << k;
+    EXPECT_EQ(CountDifferent(derived[k].Image(0).depth, rendered[0].Image(0).depth), 0) << "frame " << k;
+    EXPECT_EQ(CountDifferent(derived[k].Image(0).color, derived1[k].Image(0).color), 0) << "frame " << k;
+  }
+  // Each frame has its own colour noise (and the renders their own depth noise).
+  EXPECT_GT(CountDifferent(derived[0].Image(0).color, derived[1].Image(0).color), 1000);
+  EXPECT_GT(CountDifferent(rendered[0].Image(0).depth, rendered[1].Image(0).depth), 100);
+}
+
+// With flicker a derived frame is the render of that frame's light up to the render's 8-bit
+// rounding; its surface pixels scale by the frame's gain; and N derived frames cost far
+// less than N renders (process CPU time, one thread for both).
+TEST(RenderBackground, DerivedFlickerFollowsTheGainAtAFractionOfTheRenders) {
+  const ModelLibrary lib = TestLibrary();
+  Scene scene = TestScene(lib, "ideal");
+  scene.cameras[0].intrinsics = {320, 240, 290, 290, 159.5, 119.5};
+  BackgroundOptions bo;
+  bo.frames = 24;
+  bo.scene_seed = 3;
+  bo.flicker_std = 0.1;
+  bo.threads = 1;
+  const std::clock_t c0 = std::clock();
+  const std::vector<Capture> rendered = RenderBackground(lib, scene, 0, bo);
+  const std::clock_t c1 = std::clock();
+  bo.derive_from_one_render = true;
+  const std::vector<Capture> derived = RenderBackground(lib, scene, 0, bo);
+  const std::clock_t c2 = std::clock();
+  ASSERT_EQ(derived.size(), 24u);
+  const double render_s = double(c1 - c0) / CLOCKS_PER_SEC, derive_s = double(c2 - c1) / CLOCKS_PER_SEC;
+  EXPECT_LT(derive_s, 0.25 * render_s) << "derived " << derive_s << " s, rendered " << render_s << " s";
+  // Surface pixels: those of frame 0 that are neither dark nor saturated.
+  const cv::Mat g0 = [&] {
+    cv::Mat g;
+    cv::extractChannel(derived[0].Image(0).color, g, 1);
+    return g;
+  }();
+  const cv::Mat surface = (g0 > 20) & (g0 < 200);
+  ASSERT_GT(cv::countNonZero(surface), 5000);
+  double sum = 0, sum2 = 0;
+  for (int f = 0; f < 24; ++f) {
+    cv::Mat d, r, diff;
+    derived[f].Image(0).color.convertTo(d, CV_32F);
+    rendered[f].Image(0).color.convertTo(r, CV_32F);
+    cv::absdiff(d, r, diff);
+    double max_diff = 0;
+    cv::minMaxLoc(diff.reshape(1), nullptr, &max_diff);
+    EXPECT_LE(max_diff, 1.0) << "frame " << f;  // no pixel of this scene saturates
+    cv::Mat gf;
+    cv::extractChannel(derived[f].Image(0).color, gf, 1);
+    const double ratio = cv::mean(gf, surface)[0] / cv::mean(g0, surface)[0];
+    const double expected = BackgroundFlickerGain(bo, f) / BackgroundFlickerGain(bo, 0);
+    EXPECT_NEAR(ratio, expected, 0.01 * expected) << "frame " << f;
+    sum += BackgroundFlickerGain(bo, f);
+    sum2 += BackgroundFlickerGain(bo, f) * BackgroundFlickerGain(bo, f);
+  }
+  const double mean = sum / 24, sd = std::sqrt(std::max(0.0, sum2 / 24 - mean * mean));
+  EXPECT_GT(sd, 0.05) << "the frames barely flicker";
+  EXPECT_LT(sd, 0.2);
 }
 
 TEST(RenderBackground, LightingFlickersOnlyWhenAsked) {

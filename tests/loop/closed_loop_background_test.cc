@@ -6,11 +6,15 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
+#include "detectors/background.h"
 #include "tests/test_util.h"
 #include "tools/loop/closed_loop.h"
 
@@ -22,6 +26,7 @@ struct ProbeLog {
   std::mutex mutex;
   std::vector<int> background_scenes;           // LearnBackground calls, in order
   std::map<int, std::vector<cv::Mat>> empty_depth;  // scene -> depth of each empty frame
+  std::map<int, std::vector<cv::Mat>> empty_color;  // scene -> colour of each empty frame
   std::map<int, std::vector<cv::Mat>> depth;        // scene -> depth of each capture
   std::vector<double> timestamps;               // Detect calls, in call order
   int detects_before_background = 0;
@@ -30,18 +35,29 @@ struct ProbeLog {
 
 class BackgroundProbe : public Detector {
  public:
-  BackgroundProbe(std::shared_ptr<ProbeLog> log, int frames, bool sequential)
-      : log_(std::move(log)), frames_(frames), sequential_(sequential) {}
+  BackgroundProbe(std::shared_ptr<ProbeLog> log, int frames, bool sequential, double flicker_std = 0,
+                  bool colour_only = false)
+      : log_(std::move(log)), frames_(frames), sequential_(sequential), flicker_std_(flicker_std),
+        colour_only_(colour_only) {}
   std::string Name() const override { return "background-probe"; }
   std::string Description() const override { return "records what the loop hands it"; }
   const DetectorParams& Params() const override { return params_; }
   void Train(const ModelLibrary&, const TrainingRenderer&) override {}
-  BackgroundRequest Background() const override { return {frames_}; }
+  BackgroundRequest Background() const override {
+    BackgroundRequest r;
+    r.frames = frames_;
+    r.flicker_std = flicker_std_;
+    r.colour_only = colour_only_;
+    return r;
+  }
   bool Sequential() const override { return sequential_; }
   void LearnBackground(int scene_id, const std::vector<Capture>& empty) override {
     std::lock_guard<std::mutex> lock(log_->mutex);
     log_->background_scenes.push_back(scene_id);
-    for (const Capture& c : empty) log_->empty_depth[scene_id].push_back(c.Image(0).depth.clone());
+    for (const Capture& c : empty) {
+      log_->empty_depth[scene_id].push_back(c.Image(0).depth.clone());
+      log_->empty_color[scene_id].push_back(c.Image(0).color.clone());
+    }
   }
   Detections Detect(const Capture& c) const override {
     {
@@ -63,6 +79,8 @@ class BackgroundProbe : public Detector {
   std::shared_ptr<ProbeLog> log_;
   int frames_;
   bool sequential_;
+  double flicker_std_;
+  bool colour_only_;
   DetectorParams params_;
 };
 
@@ -103,6 +121,44 @@ TEST(ClosedLoopBackground, EachSceneLearnsItsEmptyRigBeforeItsFirstCapture) {
     EXPECT_GT(nearer, 20) << "scene " << scene << ": the objects are missing from the capture";
     EXPECT_EQ(farther, 0) << "scene " << scene << ": the empty rig holds something the scene lacks";
   }
+}
+
+// Paper 004's request: many frames with lighting flicker, derived from one render per
+// camera (colour_only). The loop carries both: each frame's surface pixels scale by the
+// frame's own gain (std flicker_std over the frames), the depth stays frame 0's.
+TEST(ClosedLoopBackground, FlickerReachesTheDetectorAndFramesAreDerived) {
+  auto log = std::make_shared<ProbeLog>();
+  constexpr int kFrames = 40;
+  constexpr double kFlicker = 0.05;
+  ClosedLoopOptions o = ProbeRun(log, "tiny_test", kFrames, false);
+  o.scenes = 1;
+  o.preset.camera.intrinsics = {160, 120, 150, 150, 79.5, 59.5};
+  o.make_detector = [log] { return std::make_unique<BackgroundProbe>(log, kFrames, false, kFlicker, true); };
+  RunClosedLoop(o, test::TempDir("flicker"));
+  ASSERT_EQ(log->empty_color[0].size(), static_cast<std::size_t>(kFrames));
+  BackgroundOptions bo;
+  bo.scene_seed = SceneSeed(o.seed, 0);
+  bo.flicker_std = kFlicker;
+  cv::Mat g0;
+  cv::extractChannel(log->empty_color[0][0], g0, 1);
+  const cv::Mat surface = (g0 > 20) & (g0 < 200);
+  ASSERT_GT(cv::countNonZero(surface), 2000);
+  double sum = 0, sum2 = 0;
+  for (int f = 0; f < kFrames; ++f) {
+    cv::Mat gf;
+    cv::extractChannel(log->empty_color[0][static_cast<std::size_t>(f)], gf, 1);
+    const double ratio = cv::mean(gf, surface)[0] / cv::mean(g0, surface)[0];
+    EXPECT_NEAR(ratio, BackgroundFlickerGain(bo, f) / BackgroundFlickerGain(bo, 0), 0.01) << "frame " << f;
+    sum += ratio;
+    sum2 += ratio * ratio;
+    cv::Mat diff;
+    cv::compare(log->empty_depth[0][static_cast<std::size_t>(f)], log->empty_depth[0][0], diff, cv::CMP_NE);
+    EXPECT_EQ(cv::countNonZero(diff), 0) << "frame " << f << ": derived frames keep frame 0's depth";
+  }
+  // The frames differ by about the requested std (40 draws: within +-40 %).
+  const double mean = sum / kFrames, sd = std::sqrt(std::max(0.0, sum2 / kFrames - mean * mean)) / mean;
+  EXPECT_GT(sd, 0.6 * kFlicker);
+  EXPECT_LT(sd, 1.4 * kFlicker);
 }
 
 TEST(ClosedLoopBackground, NoRequestNoBackground) {

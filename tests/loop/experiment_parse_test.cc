@@ -51,6 +51,7 @@ TEST(ExperimentParse, BadFilesNameTheFileAndTheJsonPath) {
        ": /repeat: \"detector_seeds\": expected scenes or detector_seed"},
       {R"("columns": [{"key": "recall"}], "arms": [{"id": "a"}], "seed": 1.5)", ": /seed: must be an integer"},
       {R"("arms": [{"id": "a"}])", ": /columns: required key missing"},
+      {R"("columns": [{"key": "recall"}], "arms": [{"id": "a", "seed": -1}])", ": /arms/0/seed: -1 is outside"},
   };
   int i = 0;
   for (const Case& c : cases) {
@@ -84,6 +85,7 @@ TEST(ExperimentParse, ArmsInheritAndMerge) {
   EXPECT_FALSE(x.arms[1].params.contains("trans_noise_m"));
   EXPECT_EQ(x.arms[1].preset.num_objects.max, 1);
   EXPECT_EQ(x.arms[1].label, "Few");
+  EXPECT_FALSE(x.arms[0].seed.has_value());
   ASSERT_TRUE(x.columns[0].missing.has_value());
   EXPECT_EQ(x.ratios[0].label, "few / low recall");
 }

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -211,6 +212,62 @@ void CheckLayout(const Scene& s, const ScenePreset& p, const ModelLibrary& lib) 
     for (const Footprint& other : fps) ASSERT_FALSE(FootprintsOverlap(g, other));
     fps.push_back(g);
   }
+}
+
+// grid_separation: parsed strictly; every pair of footprints keeps a whole empty cell of
+// the fixed grid between them (checked on a finer sampling of the footprints than the
+// generator's own cell test), and without it the same preset places items closer.
+TEST(Generator, GridSeparationKeepsAnEmptyCellBetweenItems) {
+  json j = BasePreset();
+  j["min_gap"] = 0.0;
+  j["num_objects"] = 4;
+  j["max_tries"] = 2000;
+  j["grid_separation"] = {{"cell", 0.1}, {"origin", {0.05, 0.0}}};
+  ExpectPresetError([&] { json k = j; k["grid_separation"]["cell"] = 0; return k; }(), "/grid_separation/cell",
+                    "must be > 0");
+  ExpectPresetError([&] { json k = j; k["grid_separation"]["empty_cells"] = 0; return k; }(),
+                    "/grid_separation/empty_cells", "must be in [1, 100]");
+  ExpectPresetError([&] { json k = j; k["grid_separation"]["origin"] = {1.0}; return k; }(), "/grid_separation/origin",
+                    "");
+  ExpectPresetError([&] { json k = j; k["grid_separation"]["size"] = 1; return k; }(), "/grid_separation", "size");
+  ExpectPresetError([&] { json k = j; k["placement"] = "drop"; return k; }(), "/grid_separation", "upright");
+  const ScenePreset p = ParsePreset(j.dump(), "p.json");
+  ASSERT_TRUE(p.grid_separation.Enabled());
+  EXPECT_EQ(p.grid_separation.empty_cells, 1);
+  json off = j;
+  off.erase("grid_separation");
+  const ScenePreset q = ParsePreset(off.dump(), "p.json");
+  const ModelLibrary lib = scenes_test::BoxLibrary();
+  // The cells a footprint covers, from points sampled every 2 mm over it.
+  const auto cells_of = [&](const ObjectInstance& inst) {
+    const ModelInfo& info = lib.Get(inst.obj_id)->info;
+    std::set<std::pair<int, int>> cells;
+    for (double u = 0; u <= 1.0; u += 0.002 / info.size.x())
+      for (double v = 0; v <= 1.0; v += 0.002 / info.size.y()) {
+        const Eigen::Vector3d local(info.min.x() + u * info.size.x(), info.min.y() + v * info.size.y(), 0);
+        const Eigen::Vector3d w = inst.world_from_obj * local;
+        cells.insert({static_cast<int>(std::floor((w.x() - 0.05) / 0.1)), static_cast<int>(std::floor(w.y() / 0.1))});
+      }
+    return cells;
+  };
+  const auto min_cell_distance = [&](const Scene& s) {
+    int best = 1000;
+    for (std::size_t a = 0; a < s.instances.size(); ++a)
+      for (std::size_t b = a + 1; b < s.instances.size(); ++b)
+        for (const auto& ca : cells_of(s.instances[a]))
+          for (const auto& cb : cells_of(s.instances[b]))
+            best = std::min(best, std::max(std::abs(ca.first - cb.first), std::abs(ca.second - cb.second)));
+    return best;
+  };
+  int placed = 0, closer_without = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    const Scene s = GenerateScene(p, lib, seed);
+    placed += static_cast<int>(s.instances.size());
+    if (s.instances.size() >= 2) EXPECT_GE(min_cell_distance(s), 2) << "seed " << seed;
+    if (min_cell_distance(GenerateScene(q, lib, seed)) < 2) ++closer_without;
+  }
+  EXPECT_GE(placed, 30) << "items left out";
+  EXPECT_GE(closer_without, 3) << "without the rule items touch neighbouring cells";
 }
 
 TEST(Generator, DeterministicForASeedDifferentForAnother) {

@@ -106,6 +106,35 @@ TEST(ExperimentCli, DetectorSeedRepeatKeepsTheImages) {
   EXPECT_NE(e0, e1);
 }
 
+// An arm's own seed: its runs use it (seed + k), so two arms of the same preset see other
+// scenes (no shared dataset); an arm without one keeps the experiment's.
+TEST(ExperimentCli, ArmSeedGivesTheArmItsOwnScenes) {
+  const fs::path file = WriteFile("arm_seed.json", R"({"name": "arm_seed", "preset": "tiny_test",
+  "detector": "gt-perturbed", "params": {"rot_noise_deg": 1, "seed": 3}, "scenes": 2, "seed": 11, "runs": 2,
+  "columns": [{"key": "recall", "format": "percent"}],
+  "arms": [{"id": "a"}, {"id": "b", "seed": 500}, {"id": "c"}]})");
+  const fs::path out = Root() / "arm_seed";
+  const Result r = RunTestbed("experiment " + file.string() + " --out " + out.string() + " --no-report");
+  ASSERT_EQ(r.code, 0) << r.out;
+  for (int k = 0; k < 2; ++k) {
+    const std::string run = "run_0" + std::to_string(k);
+    const nlohmann::json a = ReadJson(out / "a" / run / "bench.json");
+    const nlohmann::json b = ReadJson(out / "b" / run / "bench.json");
+    const nlohmann::json c = ReadJson(out / "c" / run / "bench.json");
+    EXPECT_EQ(a["seed"].get<int>(), 11 + k);
+    EXPECT_EQ(b["seed"].get<int>(), 500 + k);
+    EXPECT_FALSE(b["reused_dataset"].get<bool>());
+    EXPECT_TRUE(c["reused_dataset"].get<bool>());  // same preset and seed as a
+    EXPECT_EQ(c["dataset"], a["dataset"]);
+    const std::string scene = "dataset/test/000000/scene_gt.json";
+    std::ifstream fa(out / "a" / run / scene), fb(out / "b" / run / scene);
+    const std::string ta((std::istreambuf_iterator<char>(fa)), {}), tb((std::istreambuf_iterator<char>(fb)), {});
+    ASSERT_FALSE(ta.empty());
+    EXPECT_NE(ta, tb) << "arm b must see other scenes";
+  }
+  EXPECT_EQ(ReadJson(out / "experiment.json")["arms"][1]["seed"].get<int>(), 500);
+}
+
 // The parser's rules are unit tests (tests/loop/experiment_parse_test.cc); here the
 // command: a bad file exits 2 with one line "FILE: /json/path: ..." before any work.
 TEST(ExperimentCli, BadFileFailsUpFrontOnOneLine) {

@@ -192,6 +192,8 @@ void LearnSceneBackground(LoopState& s, int scene_id, std::uint64_t scene_seed, 
   bo.scene_seed = scene_seed;
   bo.sensor = s.o.sensor ? &*s.o.sensor : nullptr;
   bo.threads = s.o.threads;
+  bo.flicker_std = want.flicker_std;
+  bo.derive_from_one_render = want.colour_only;
   // A trajectory is one moving camera: its first pose is the rig.
   if (s.o.preset.rig.type == RigPreset::Type::kTrajectory) bo.cameras = {0};
   if (want.streamed) {  // one capture at a time: memory holds one render batch

@@ -155,6 +155,7 @@ ExperimentArm ParseArm(const JsonObject& f, const ArmDefaults& d, const std::str
   a.params.merge_patch(ObjectOr(f, "params"));
   a.sensor = StringOr(f, "sensor", d.sensor);
   a.scenes = static_cast<int>(IntOr(f, "scenes", d.scenes, 1, 1000000));
+  if (const auto v = f.Optional("seed")) a.seed = static_cast<std::uint64_t>(IntIn(*v, 0, 9000000000000000LL));
   // The cheap validity test: the parameters parse and the detector can be made.
   if (const std::string problem = ValidityProblem(a.detector, a.params.dump()); !problem.empty()) {
     FailAt(f, "params", problem);
@@ -175,7 +176,7 @@ void ParseArms(const JsonObject& top, const ArmDefaults& d, Experiment& x) {
   if (n == 0) arms.Fail("needs at least one arm");
   std::set<std::string> ids;
   for (std::size_t i = 0; i < n; ++i) {
-    const JsonObject f(arms.At(i), {"id", "label", "detector", "preset", "scene", "params", "sensor", "scenes"});
+    const JsonObject f(arms.At(i), {"id", "label", "detector", "preset", "scene", "params", "sensor", "scenes", "seed"});
     x.arms.push_back(ParseArm(f, d, x.detector, ids));
   }
 }
@@ -275,7 +276,8 @@ std::optional<json> KeptRun(RunContext& c, const fs::path& run, const std::strin
 // the same images exists), recorded and reported. Returns its SCORES.json.
 json RunArm(RunContext& c, const ExperimentArm& a, int k) {
   const Experiment& x = c.x;
-  const std::uint64_t run_seed = x.repeat == "scenes" ? x.seed + static_cast<std::uint64_t>(k) : x.seed;
+  const std::uint64_t base_seed = a.seed.value_or(x.seed);
+  const std::uint64_t run_seed = x.repeat == "scenes" ? base_seed + static_cast<std::uint64_t>(k) : base_seed;
   json params = a.params;
   if (x.repeat == "detector_seed") params["seed"] = params.value("seed", 0LL) + k;
   const std::string params_text = CanonicalJson(params.dump());
@@ -320,6 +322,7 @@ json RunArm(RunContext& c, const ExperimentArm& a, int k) {
 json PoolArm(const Experiment& x, const ExperimentArm& a, const std::vector<json>& all) {
   json arm = {{"id", a.id}, {"label", a.label}, {"detector", a.detector}, {"preset", a.preset.name}, {"params", a.params},
               {"scenes", a.scenes}, {"sensor", a.sensor}};
+  if (a.seed) arm["seed"] = *a.seed;
   json runs_out = json::array();
   for (int k = 0; k < x.runs; ++k) {
     json values = json::object();

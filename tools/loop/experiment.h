@@ -48,6 +48,8 @@ struct ExperimentArm {
   nlohmann::json params;  // merged (over {} when the arm names another detector)
   std::string sensor;     // empty: each camera's own
   int scenes = 0;
+  // The arm's own run seed (run k: seed + k with repeat "scenes"); none: the experiment's.
+  std::optional<std::uint64_t> seed;
 };
 struct ExperimentRatio {
   std::string label, key, numerator, denominator;
