@@ -86,6 +86,10 @@ void ForRows(int threads, int rows, const Body& body) {
 }
 
 void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out);
+// Test hook: the structured-light window filter counts inliers by scanning every window
+// pixel (the original form) instead of the window's dot lists; the output is the same
+// (SensorStructuredLight.DotListWindowFilterMatchesFullScan). Not for production use.
+void SetReferenceWindowFilter(bool on);
 void ApplyTimeOfFlight(const CaptureContext& ctx, SensorFrame& out);
 void ApplyStereo(const CaptureContext& ctx, SensorFrame& out);
 

@@ -33,7 +33,10 @@
 //      the result by half a step]. Depth z = f b / d lies on the 1/8-px lattice.
 #include <algorithm>
 #include <cmath>
+#include <atomic>
+#include <limits>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <tuple>
 #include <vector>
@@ -46,14 +49,42 @@ namespace {
 
 constexpr std::uint8_t kValidCode = 0;
 
-const cv::Mat& CachedDots(const StructuredLightParams& p, int w, int h) {
+// The dot pattern and, for the window filter's inlier count, its dots as lists: dot k
+// (row-major order) lies at column xs[k] of its row, and the dots of row y in columns
+// [xa, xb] are k in [first[y (W + 1) + xa], first[y (W + 1) + xb + 1]).
+struct DotIndex {
+  cv::Mat dots;
+  std::vector<std::int32_t> first;
+  std::vector<std::int16_t> xs;
+};
+
+const DotIndex& CachedDots(const StructuredLightParams& p, int w, int h) {
   static std::mutex mu;
-  static std::map<std::tuple<std::uint64_t, double, int, int>, cv::Mat> cache;
+  static std::map<std::tuple<std::uint64_t, double, int, int>, std::unique_ptr<DotIndex>> cache;
   std::lock_guard<std::mutex> lock(mu);
   auto& m = cache[{p.dot_seed, p.dot_density, w, h}];
-  if (m.empty()) m = DotPattern(p, w, h);
-  return m;
+  if (!m) {
+    m = std::make_unique<DotIndex>();
+    m->dots = DotPattern(p, w, h);
+    m->first.resize(static_cast<std::size_t>(h) * (w + 1));
+    std::int32_t k = 0;
+    for (int y = 0; y < h; ++y) {
+      const auto* row = m->dots.ptr<std::uint8_t>(y);
+      std::int32_t* f = &m->first[static_cast<std::size_t>(y) * (w + 1)];
+      for (int x = 0; x < w; ++x) {
+        f[x] = k;
+        if (row[x]) {
+          m->xs.push_back(static_cast<std::int16_t>(x));
+          ++k;
+        }
+      }
+      f[w] = k;
+    }
+  }
+  return *m;
 }
+
+std::atomic<bool> g_reference_window_filter{false};
 
 struct Offset {
   int dx, dy, r2;
@@ -92,6 +123,7 @@ struct Scratch {
   std::vector<std::int32_t> edges, dots, vdots, acc;
   std::vector<std::int64_t> counts;
   std::vector<std::uint8_t> pacc;
+  std::vector<float> dotq;  // per dot (DotIndex order): dq there, NaN where not valid
   cv::Mat pts, theta, state, dc, dq, src_x, src_y, accepted;  // per-frame working images
   cv::Mat gu, gv, dg;  // exact disparity gradient (px / px) and the noise-free disparity
 };
@@ -191,8 +223,14 @@ class StructuredLightPasses {
                     const KeyStream& k_graze, std::uint8_t* st, float* dcr, float* dqr,
                     float* dgr) const;
   WindowSums BuildWindowIntegrals(const cv::Mat& dots);
-  bool AcceptCentre(int x, int y, int half, const cv::Mat& dots, const WindowSums& sums,
+  bool AcceptCentre(int x, int y, int half, const DotIndex& dots, const WindowSums& sums,
                     const std::vector<float>& wgt) const;
+  // The same decision by a scan of every window pixel (the equivalence test's reference).
+  bool AcceptCentreReference(int x, int y, int half, const cv::Mat& dots,
+                             const WindowSums& sums, const std::vector<float>& wgt) const;
+  // Counts of the window at (x, y); false when too few of its dots are valid.
+  bool EnoughValidDots(int x, int y, int half, const WindowSums& sums, int* n_dots,
+                       int* n_valid) const;
   void NearestCentres(const cv::Mat& accepted);
 
   const CaptureContext& ctx_;
@@ -450,41 +488,81 @@ WindowSums StructuredLightPasses::BuildWindowIntegrals(const cv::Mat& dots) {
 // window's plain mean, which a 10 px disparity jump in 1 / 9 of the window moves by
 // 1.1 px, so every centre within ~5 px of an edge fails and the edge erodes; the plain
 // mean also rejects every window on a plane slanted past ~70 deg].
-bool StructuredLightPasses::AcceptCentre(int x, int y, int half, const cv::Mat& dots,
-                                         const WindowSums& sums,
-                                         const std::vector<float>& wgt) const {
+bool StructuredLightPasses::EnoughValidDots(int x, int y, int half, const WindowSums& sums,
+                                            int* n_dots, int* n_valid) const {
   const int W = W_, H = H_;
-  const int ws = 2 * half + 1;
-  const double ratio = sl_.window_valid_ratio, inl = sl_.window_inlier_px;
   const int ya = std::max(0, y - half), yb = std::min(H - 1, y + half);
   const int xa = std::max(0, x - half), xb = std::min(W - 1, x + half);
-  int n_dots = 0, n_valid = 0;
   if (sums.packed_counts) {
     // Box sums of packed fields: every field of every corner is < 2^21 and the box
     // values are non-negative, so the fields do not interfere.
     const std::int64_t c = BoxSum(scratch_.counts, W, xa, xb, ya, yb);
     constexpr std::int64_t kMask = (std::int64_t{1} << 21) - 1;
-    n_dots = static_cast<int>(c & kMask);
-    n_valid = static_cast<int>((c >> 21) & kMask);
+    *n_dots = static_cast<int>(c & kMask);
+    *n_valid = static_cast<int>((c >> 21) & kMask);
   } else {
-    n_dots = BoxSum(scratch_.dots, W, xa, xb, ya, yb);
-    n_valid = BoxSum(scratch_.vdots, W, xa, xb, ya, yb);
+    *n_dots = BoxSum(scratch_.dots, W, xa, xb, ya, yb);
+    *n_valid = BoxSum(scratch_.vdots, W, xa, xb, ya, yb);
   }
-  if (!(n_valid > n_dots / ratio)) return false;
+  return *n_valid > *n_dots / sl_.window_valid_ratio;
+}
+
+// The inlier count visits only the window's dots (DotIndex), whose disparity (NaN where
+// not valid) sits in one array; the decision is AcceptCentreReference's: the total count
+// of inliers against n_dots / ratio, the early exits being exact.
+bool StructuredLightPasses::AcceptCentre(int x, int y, int half, const DotIndex& dots,
+                                         const WindowSums& sums,
+                                         const std::vector<float>& wgt) const {
+  const int W = W_, H = H_;
+  const int ws = 2 * half + 1;
+  int n_dots = 0, n_valid = 0;
+  if (!EnoughValidDots(x, y, half, sums, &n_dots, &n_valid)) return false;
+  const int ya = std::max(0, y - half), yb = std::min(H - 1, y + half);
+  const int xa = std::max(0, x - half), xb = std::min(W - 1, x + half);
+  const double inl = sl_.window_inlier_px;
   const double gx = gu_.ptr<float>(y)[x], gy = gv_.ptr<float>(y)[x];
   const double qc = dq_.ptr<float>(y)[x];
-  const double need = n_dots / ratio;
-  // Rows stop once the decision is known: accepted as soon as n_in > need, rejected
-  // once even all the unchecked valid dots could not get it there.
+  const double need = n_dots / sl_.window_valid_ratio;
+  const float* dotq = scratch_.dotq.data();
+  const std::int16_t* xs = dots.xs.data();
   int n_in = 0, left = n_valid;
   for (int yy = ya; yy <= yb && !(n_in > need) && n_in + left > need; ++yy) {
+    const std::int32_t* f = &dots.first[static_cast<std::size_t>(yy) * (W + 1)];
+    const int k1 = f[xb + 1];
+    const float* wr = &wgt[(yy - y + half) * ws + half];
+    for (int k = f[xa]; k < k1; ++k) {
+      const float q = dotq[k];
+      if (std::isnan(q)) continue;
+      --left;
+      const int xx = xs[k];
+      const double trend = gx * (xx - x) + gy * (yy - y);
+      if (std::fabs(q - trend - qc) * wr[xx - x] < inl) ++n_in;
+    }
+  }
+  return n_in > need;
+}
+
+bool StructuredLightPasses::AcceptCentreReference(int x, int y, int half, const cv::Mat& dots,
+                                                  const WindowSums& sums,
+                                                  const std::vector<float>& wgt) const {
+  const int W = W_, H = H_;
+  const int ws = 2 * half + 1;
+  const double inl = sl_.window_inlier_px;
+  const int ya = std::max(0, y - half), yb = std::min(H - 1, y + half);
+  const int xa = std::max(0, x - half), xb = std::min(W - 1, x + half);
+  int n_dots = 0, n_valid = 0;
+  if (!EnoughValidDots(x, y, half, sums, &n_dots, &n_valid)) return false;
+  const double gx = gu_.ptr<float>(y)[x], gy = gv_.ptr<float>(y)[x];
+  const double qc = dq_.ptr<float>(y)[x];
+  const double need = n_dots / sl_.window_valid_ratio;
+  int n_in = 0;
+  for (int yy = ya; yy <= yb; ++yy) {
     const auto* dr = dots.ptr<std::uint8_t>(yy);
     const auto* sr = state_.ptr<std::uint8_t>(yy);
     const float* qr = dq_.ptr<float>(yy);
     const float* wr = &wgt[(yy - y + half) * ws + half];
     for (int xx = xa; xx <= xb; ++xx) {
       if (!dr[xx] || sr[xx] != kValidCode) continue;
-      --left;
       const double trend = gx * (xx - x) + gy * (yy - y);
       if (std::fabs(qr[xx] - trend - qc) * wr[xx - x] < inl) ++n_in;
     }
@@ -549,17 +627,33 @@ void StructuredLightPasses::WindowFilter() {
   // Chosen source centre, -1 = none (every pixel is written below).
   Zeroed(src_x_, H_, W_, CV_16S);
   Zeroed(src_y_, H_, W_, CV_16S);
-  const cv::Mat& dots = CachedDots(sl_, W_, H_);
+  const DotIndex& dots = CachedDots(sl_, W_, H_);
   const int half = sl_.window_size / 2;
   const std::vector<float> wgt = WindowWeights(half);
-  const WindowSums sums = BuildWindowIntegrals(dots);
+  const WindowSums sums = BuildWindowIntegrals(dots.dots);
+  const bool reference = g_reference_window_filter.load();
+  if (!reference) {
+    std::vector<float>& dotq = scratch_.dotq;
+    dotq.resize(dots.xs.size());
+    ForRows(threads_, H_, [&](int y) {
+      const auto* sr = state_.ptr<std::uint8_t>(y);
+      const float* qr = dq_.ptr<float>(y);
+      const std::int32_t* f = &dots.first[static_cast<std::size_t>(y) * (W_ + 1)];
+      for (int k = f[0]; k < f[W_]; ++k) {
+        const int x = dots.xs[k];
+        dotq[k] = sr[x] == kValidCode ? qr[x] : std::numeric_limits<float>::quiet_NaN();
+      }
+    });
+  }
   cv::Mat& accepted = Zeroed(scratch_.accepted, H_, W_, CV_8U);
   ForRows(threads_, H_, [&](int y) {
     const auto* strow = state_.ptr<std::uint8_t>(y);
     auto* acc = accepted.ptr<std::uint8_t>(y);
     for (int x = 0; x < W_; ++x) {
       if (strow[x] != kValidCode) continue;
-      if (AcceptCentre(x, y, half, dots, sums, wgt)) acc[x] = 1;
+      const bool a = reference ? AcceptCentreReference(x, y, half, dots.dots, sums, wgt)
+                               : AcceptCentre(x, y, half, dots, sums, wgt);
+      if (a) acc[x] = 1;
     }
   });
   NearestCentres(accepted);
@@ -650,6 +744,8 @@ void StructuredLightPasses::DisparityNoiseToDepth() {
 }
 
 }  // namespace
+
+void SetReferenceWindowFilter(bool on) { g_reference_window_filter.store(on); }
 
 void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out) {
   StructuredLightPasses passes(ctx, out);

@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "sim/sensor.h"
+#include "sim/sensor_internal.h"
 #include "tests/sim/sensor_test_util.h"
 
 namespace testbed {
@@ -190,6 +191,43 @@ TEST(SensorStructuredLight, ReasonMapConsistentWithDepth) {
   EXPECT_GT(counts[static_cast<int>(DepthInvalid::kNoSurface)], 1000);
   EXPECT_GT(counts[static_cast<int>(DepthInvalid::kProjectorShadow)], 500);
   EXPECT_GT(counts[0], 100000);
+}
+
+// The window filter's inlier count over the window's dot lists (the fast path) gives the
+// same bytes as the scan of every window pixel it replaced, on scenes with depth edges,
+// projector shadows, a grazing plane and a concave corner, over several seeds and both
+// thread counts; and the filter does reject centres there (edge_filter pixels).
+TEST(SensorStructuredLight, DotListWindowFilterMatchesFullScan) {
+  struct Case {
+    ModelLibrary lib;
+    Scene scene;
+  };
+  std::vector<Case> cases;
+  cases.push_back({BoxLibrary(0.3f), BoxScene(1.3, 0.3f)});
+  cases.push_back({ModelLibrary{}, sensor_test::TiltedPlaneScene(1.5, 72.0)});
+  cases.push_back({sensor_test::CornerLibrary(), sensor_test::CornerScene()});
+  cases[2].scene.cameras = {sensor_test::CornerCamera()};
+  const SensorPreset p = LoadSensorPreset("kinect_v1");
+  int n_edge_filter = 0;
+  for (const Case& c : cases) {
+    Renderer r(c.lib);
+    r.SetScene(c.scene);
+    const SensorSimulator sim(r, p);
+    for (int seed : {1, 2}) {
+      RenderOptions o;
+      o.threads = seed;  // 1 and 2 threads
+      sensor_internal::SetReferenceWindowFilter(true);
+      const SensorFrame ref = sim.Capture(c.scene.cameras[0], o, seed, 0);
+      sensor_internal::SetReferenceWindowFilter(false);
+      const SensorFrame fast = sim.Capture(c.scene.cameras[0], o, seed, 0);
+      EXPECT_TRUE(SameBytes(ref.frame.image.depth, fast.frame.image.depth)) << c.scene.name << " " << seed;
+      EXPECT_TRUE(SameBytes(ref.invalid_reason, fast.invalid_reason)) << c.scene.name << " " << seed;
+      EXPECT_TRUE(SameBytes(ref.disparity_measured, fast.disparity_measured)) << c.scene.name;
+      n_edge_filter += cv::countNonZero(fast.invalid_reason ==
+                                        static_cast<int>(DepthInvalid::kEdgeFilter));
+    }
+  }
+  EXPECT_GT(n_edge_filter, 100);
 }
 
 }  // namespace
