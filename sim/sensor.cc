@@ -214,13 +214,25 @@ namespace {
 // BOP's px_count_valid: the amodal mask's pixels with valid depth in the depth image the
 // dataset writes, i.e. the sensor's (bop_toolkit calc_gt_info). The renderer counted it
 // on the exact depth; px_count_visib stays the exact first hit.
+// Each mask is scanned inside its amodal box only (bbox_obj [x, y, w, h] with w = xmax -
+// xmin, which holds every pixel of the mask), so the cost follows the instances' areas,
+// not their count times the image.
 void CountValidOnSensorDepth(SensorFrame& out) {
   const cv::Mat& depth = out.frame.image.depth;
   if (depth.empty()) return;
-  const cv::Mat valid = depth > 0;
+  const cv::Rect image(0, 0, depth.cols, depth.rows);
   for (InstanceGt& g : out.frame.gt.instances) {
     if (g.mask.empty() || g.mask.size() != depth.size()) continue;
-    g.px_count_valid = cv::countNonZero(g.mask & valid);
+    const auto& b = g.bbox_obj;
+    const cv::Rect box =
+        b[2] >= 0 && b[3] >= 0 ? cv::Rect(b[0], b[1], b[2] + 1, b[3] + 1) & image : image;
+    int n = 0;
+    for (int y = box.y; y < box.y + box.height; ++y) {
+      const std::uint8_t* m = g.mask.ptr<std::uint8_t>(y);
+      const float* d = depth.ptr<float>(y);
+      for (int x = box.x; x < box.x + box.width; ++x) n += m[x] != 0 && d[x] > 0;
+    }
+    g.px_count_valid = n;
   }
 }
 }  // namespace
