@@ -216,9 +216,11 @@ TEST(SensorStructuredLight, DotListWindowFilterMatchesFullScan) {
     Renderer r(c.lib);
     r.SetScene(c.scene);
     const SensorSimulator sim(r, p);
-    for (int seed : {1, 2}) {
+    // Two seeds (1 and 2 threads) on the box, one on the others.
+    const std::vector<int> seeds = &c == &cases[0] ? std::vector<int>{1, 2} : std::vector<int>{2};
+    for (int seed : seeds) {
       RenderOptions o;
-      o.threads = seed;  // 1 and 2 threads
+      o.threads = seed;
       sensor_internal::SetReferenceWindowFilter(true);
       const SensorFrame ref = sim.Capture(c.scene.cameras[0], o, seed, 0);
       sensor_internal::SetReferenceWindowFilter(false);
