@@ -5,7 +5,6 @@
 #include <tbb/task_arena.h>
 
 #include <array>
-#include <cmath>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -84,23 +83,6 @@ void ForRows(int threads, int rows, const Body& body) {
       for (int y = r.begin(); y != r.end(); ++y) body(y);
     });
   });
-}
-
-// std::round (half away from zero, the sign kept) without the libm call that the
-// baseline x86-64 build makes for it: exact for every double (NaN, inf and |v| >= 2^52,
-// already integers, go through std::round).
-inline double RoundHalfAway(double v) {
-  if (!(std::fabs(v) < 4503599627370496.0)) return std::round(v);
-  const double t = static_cast<double>(static_cast<std::int64_t>(v));  // trunc, exact
-  const double f = v - t;                                               // exact
-  const double r = f >= 0.5 ? t + 1.0 : (f <= -0.5 ? t - 1.0 : t);
-  return std::copysign(r, v);
-}
-// std::floor likewise (exact for every double).
-inline double FloorExact(double v) {
-  if (!(std::fabs(v) < 4503599627370496.0)) return std::floor(v);
-  const double t = static_cast<double>(static_cast<std::int64_t>(v));
-  return std::copysign(t > v ? t - 1.0 : t, v);
 }
 
 void ApplyStructuredLight(const CaptureContext& ctx, SensorFrame& out);

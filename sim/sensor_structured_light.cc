@@ -351,8 +351,8 @@ bool StructuredLightPasses::LateralShift(int x, int y, std::uint64_t pix, int re
   const double fys = y + s * ZigguratNormal(KeyStream::Sub(kp, 1));
   const double cxs = std::min<double>(W - 1, std::max(0.0, fxs));
   const double cys = std::min<double>(H - 1, std::max(0.0, fys));
-  *sx = static_cast<int>(RoundHalfAway(cxs));  // == std::lround
-  *sy = static_cast<int>(RoundHalfAway(cys));
+  *sx = static_cast<int>(std::lround(cxs));
+  *sy = static_cast<int>(std::lround(cys));
   const std::uint8_t rs = R(*sy, *sx);
   if (rs != kValidCode) {
     st[x] = rs;
@@ -365,7 +365,7 @@ bool StructuredLightPasses::LateralShift(int x, int y, std::uint64_t pix, int re
     *z = Z0(y, x);
     return true;
   }
-  const int x0 = static_cast<int>(FloorExact(cxs)), y0 = static_cast<int>(FloorExact(cys));
+  const int x0 = static_cast<int>(std::floor(cxs)), y0 = static_cast<int>(std::floor(cys));
   const int x1 = std::min(W - 1, x0 + 1), y1 = std::min(H - 1, y0 + 1);
   const double ax = cxs - x0, ay = cys - y0;
   const bool all = R(y0, x0) == kValidCode && R(y0, x1) == kValidCode &&
@@ -405,7 +405,7 @@ void StructuredLightPasses::MeasurePixel(int x, std::uint64_t pix, int sx, int s
   // The window filter judges the noise-free lattice disparity, as SimKinect's does (its
   // noise comes after the filter): the axial noise rides on the centre's dc.
   const double d_clean = fb_ / z_clean;
-  dqr[x] = static_cast<float>(fx_.quantization ? RoundHalfAway(d_clean / step) * step : d_clean);
+  dqr[x] = static_cast<float>(fx_.quantization ? std::round(d_clean / step) * step : d_clean);
 }
 
 void StructuredLightPasses::ShiftNoiseDropouts() {
@@ -722,9 +722,9 @@ void StructuredLightPasses::DisparityNoiseToDepth() {
       if (fx_.disparity_noise) {
         const std::uint64_t pix = static_cast<std::uint64_t>(y) * W + x;
         d += sl_.disparity_noise_px * ZigguratNormal(k_dn.Key(pix));
-        if (fx_.quantization) d = RoundHalfAway(d / step) * step;
+        if (fx_.quantization) d = std::round(d / step) * step;
       } else if (own) {
-        if (fx_.quantization) d = RoundHalfAway(d / step) * step;
+        if (fx_.quantization) d = std::round(d / step) * step;
       } else {
         d = dq_.ptr<float>(cy)[cx];
       }

@@ -5,10 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <limits>
-#include <vector>
 
-#include "core/random.h"
 #include "sim/sensor.h"
 #include "sim/sensor_internal.h"
 #include "tests/sim/sensor_test_util.h"
@@ -233,31 +230,6 @@ TEST(SensorStructuredLight, DotListWindowFilterMatchesFullScan) {
     }
   }
   EXPECT_GT(n_edge_filter, 100);
-}
-
-// The inline rounding of the structured-light passes gives std::round's / std::floor's
-// bits (sign of zero included) on edge cases and on random doubles of every magnitude.
-TEST(SensorStructuredLight, InlineRoundingEqualsLibm) {
-  std::vector<double> v = {0.0, -0.0, 0.5, -0.5, 1.5, -1.5, 2.5, -2.5, 0.49999999999999994,
-                           -0.49999999999999994, 4503599627370495.5, 4503599627370496.0,
-                           -4503599627370495.5, 1e300, -1e300, 1e-300, -1e-300,
-                           std::numeric_limits<double>::infinity(),
-                           -std::numeric_limits<double>::infinity(),
-                           std::numeric_limits<double>::quiet_NaN(), 639.0, 639.5, 3.0, -3.0};
-  RandomStream rng(5);
-  for (int i = 0; i < 200000; ++i) {
-    const double m = rng.Uniform(-1, 1), e = rng.Uniform(-20, 60);
-    v.push_back(m * std::pow(2.0, e));
-    v.push_back(std::round(v.back() * 8) / 8);  // on the 1/8 lattice (ties)
-  }
-  int bad = 0;
-  for (double x : v) {
-    const double a = sensor_internal::RoundHalfAway(x), b = std::round(x);
-    const double c = sensor_internal::FloorExact(x), d = std::floor(x);
-    if (std::memcmp(&a, &b, sizeof a) != 0 && !(std::isnan(a) && std::isnan(b))) ++bad;
-    if (std::memcmp(&c, &d, sizeof c) != 0 && !(std::isnan(c) && std::isnan(d))) ++bad;
-  }
-  EXPECT_EQ(bad, 0);
 }
 
 }  // namespace
