@@ -304,7 +304,7 @@ namespace {
 std::string TrainKey(const Model& model, const ppf::PpfTrainOptions& t) {
   std::ostringstream s;
   s.precision(17);
-  s << "ppf model v2 sampling " << t.sampling_rel << " distance " << t.distance_rel << " angles " << t.num_angles
+  s << "ppf model v3 sampling " << t.sampling_rel << " distance " << t.distance_rel << " angles " << t.num_angles
     << " normal_cluster " << t.normal_cluster_deg << " coplanar " << t.skip_coplanar << " diameter " << model.info.diameter << "\n";
   return Sha1Hex(s.str() + Fingerprint(model));
 }

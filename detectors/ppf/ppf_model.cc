@@ -35,65 +35,108 @@ Eigen::Matrix3f AlignToX(const Eigen::Vector3f& n) {
   return Eigen::AngleAxisf(std::atan2(s, c), axis / s).toRotationMatrix();
 }
 
-float Angle(const Eigen::Vector3f& a, const Eigen::Vector3f& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
-
-// Continuous feature coordinates (bin units) of the pair (p1, n1) -> (p2, n2).
-struct Feature {
-  std::array<float, 4> x;
-};
-
-bool ComputeFeature(const Eigen::Vector3f& p1, const Eigen::Vector3f& n1, const Eigen::Vector3f& p2,
-                    const Eigen::Vector3f& n2, float inv_dist_step, float inv_angle_step, float max_dist,
-                    Feature* f) {
-  const Eigen::Vector3f d = p2 - p1;
-  const float len = d.norm();
-  if (len <= 0 || len > max_dist) return false;
-  f->x = {len * inv_dist_step, Angle(n1, d) * inv_angle_step, Angle(n2, d) * inv_angle_step,
-          Angle(n1, n2) * inv_angle_step};
-  return true;
-}
-
 std::uint32_t KeyOf(const std::array<int, 4>& b, int angle_bins) {
   return static_cast<std::uint32_t>(((b[0] * angle_bins + b[1]) * angle_bins + b[2]) * angle_bins + b[3]);
 }
 
-// The primary key and, with `spread`, the keys with each dimension moved to the
-// neighbouring bin on the nearer side (Vidal): up to 16 keys, primary first.
-int FeatureKeys(const Feature& f, int dist_bins, int angle_bins, bool spread, std::uint32_t* keys) {
-  std::array<int, 4> b, nb;
-  const std::array<int, 4> limit = {dist_bins, angle_bins, angle_bins, angle_bins};
-  for (int k = 0; k < 4; ++k) {
-    const float fl = std::floor(f.x[k]);
-    b[k] = std::min(static_cast<int>(fl), limit[k] - 1);
-    nb[k] = (f.x[k] - fl) < 0.5f ? b[k] - 1 : b[k] + 1;
-  }
-  if (!spread) {
-    keys[0] = KeyOf(b, angle_bins);
-    return 1;
-  }
-  int n = 0;
-  for (int mask = 0; mask < 16; ++mask) {
-    std::array<int, 4> c = b;
-    bool ok = true;
-    for (int k = 0; k < 4; ++k) {
-      if (!(mask & (1 << k))) continue;
-      c[k] = nb[k];
-      if (c[k] < 0 || c[k] >= limit[k]) ok = false;
+// The feature angles' bins without atan2: cos(angle) against the cosines of the half-
+// bin boundaries (angle in [0, pi], half a bin = pi / num_angles). A table over cos
+// finds the boundary below; one comparison settles the rest (a table cell spans at
+// most one boundary). `Half(c)` = floor(angle / half bin) as from the angle itself.
+class HalfBinOfCos {
+ public:
+  explicit HalfBinOfCos(int num_angles) : n_(num_angles) {
+    const double w = kPi / num_angles;
+    th_.assign(static_cast<std::size_t>(n_) + 2, -2.f);
+    th_[0] = 2.f;  // never exceeded: half bin 0 needs no test
+    for (int j = 1; j <= n_; ++j) th_[j] = static_cast<float>(std::cos(j * w));
+    // th_[n_] = cos(pi) = -1 exactly only up to rounding: angle pi is half bin n_.
+    th_[n_] = -1.f;
+    lut_.resize(kCells + 1);
+    for (int c = 0; c <= kCells; ++c) {
+      const float lo = -1.f + 2.f * static_cast<float>(c) / kCells;  // the cell's lowest cos: its largest half bin
+      int h = 0;
+      while (h < n_ && lo <= th_[h + 1]) ++h;
+      lut_[c] = static_cast<std::uint8_t>(h);
     }
-    if (ok) keys[n++] = KeyOf(c, angle_bins);
+  }
+  int Half(float c) const {
+    c = std::clamp(c, -1.f, 1.f);
+    const int cell = static_cast<int>((c + 1.f) * (0.5f * kCells));
+    const int h = lut_[cell];
+    return h - (c > th_[h] ? 1 : 0);
+  }
+
+ private:
+  static constexpr int kCells = 4096;
+  int n_;
+  std::vector<float> th_;
+  std::vector<std::uint8_t> lut_;
+};
+
+// One scene pair's quantised feature: bins b and the neighbour nb on the nearer side
+// per dimension (as FeatureKeys), or false when the pair does not vote (too far, or
+// coplanar when skipped).
+struct PairBins {
+  std::array<int, 4> b, nb;
+};
+
+struct FeatureQuantiser {
+  HalfBinOfCos half;
+  float inv_d, max_d, cos_step, sin_half_step;
+  bool skip_coplanar;
+  int limit[4];
+  FeatureQuantiser(const PpfModel& m)
+      : half(m.options.num_angles),
+        inv_d(static_cast<float>(1.0 / m.DistanceStepM())),
+        max_d(static_cast<float>(m.diameter_m)),
+        cos_step(static_cast<float>(std::cos(2 * kPi / m.options.num_angles))),
+        sin_half_step(static_cast<float>(std::sin(kPi / m.options.num_angles))),
+        skip_coplanar(m.options.skip_coplanar),
+        limit{m.DistanceBins(), m.AngleBins(), m.AngleBins(), m.AngleBins()} {}
+  // d = p2 - p1, len = |d| > 0.
+  bool Quantise(const Eigen::Vector3f& n1, const Eigen::Vector3f& n2, const Eigen::Vector3f& d, float len,
+                PairBins* q) const {
+    const float inv_len = 1.f / len;
+    const float c1 = n1.dot(d) * inv_len, c2 = n2.dot(d) * inv_len, c3 = n1.dot(n2);
+    // Coplanar (as Coplanar()): normals within one bin, both within half a bin of
+    // perpendicular to d.
+    if (skip_coplanar && c3 > cos_step && std::abs(c1) < sin_half_step && std::abs(c2) < sin_half_step) return false;
+    const float x0 = len * inv_d;
+    const float fl = std::floor(x0);
+    q->b[0] = std::min(static_cast<int>(fl), limit[0] - 1);
+    q->nb[0] = (x0 - fl) < 0.5f ? q->b[0] - 1 : q->b[0] + 1;
+    const int h[3] = {half.Half(c1), half.Half(c2), half.Half(c3)};
+    for (int k = 1; k < 4; ++k) {
+      q->b[k] = std::min(h[k - 1] >> 1, limit[k] - 1);
+      q->nb[k] = (h[k - 1] & 1) == 0 ? q->b[k] - 1 : q->b[k] + 1;
+    }
+    return true;
+  }
+};
+
+// Keys of `q` as FeatureKeys: the primary and, with `spread`, every combination of
+// dimensions moved to their neighbour, primary first.
+int PairKeys(const PairBins& q, int angle_bins, const int* limit, bool spread, std::uint32_t* keys) {
+  keys[0] = KeyOf(q.b, angle_bins);
+  if (!spread) return 1;
+  // Every subset of the dimensions whose neighbour is inside the table: each valid
+  // dimension doubles the list by its key offset (the order differs from a mask loop's;
+  // voting does not depend on it).
+  const int a = angle_bins;
+  const int mult[4] = {a * a * a, a * a, a, 1};
+  int n = 1;
+  for (int k = 0; k < 4; ++k) {
+    if (q.nb[k] < 0 || q.nb[k] >= limit[k]) continue;
+    const std::uint32_t delta = static_cast<std::uint32_t>((q.nb[k] - q.b[k]) * mult[k]);
+    for (int j = 0; j < n; ++j) keys[n + j] = keys[j] + delta;
+    n *= 2;
   }
   return n;
 }
 
-// Normals within one angle bin of each other, both within half a bin of perpendicular
-// to the pair's direction (f in bin units: pi / 2 is num_angles / 4 bins).
-bool Coplanar(const Feature& f, int num_angles) {
-  const float quarter = 0.25f * static_cast<float>(num_angles);
-  return f.x[3] < 1.0f && std::abs(f.x[1] - quarter) < 0.5f && std::abs(f.x[2] - quarter) < 0.5f;
-}
-
-// Angle of the point q (in a reference point's aligned frame) about the x axis.
-float HalfPlaneAngle(const Eigen::Vector3f& q) { return std::atan2(q.z(), q.y()); }
+// Angle about the x axis of a point (y, z) in a reference point's aligned frame.
+float HalfPlaneAngle(float y, float z) { return std::atan2(z, y); }
 
 struct VoxelKey {
   std::int64_t x, y, z;
@@ -116,7 +159,7 @@ bool ReadVec(std::ifstream& f, std::vector<T>* v) {
   return static_cast<bool>(f.read(reinterpret_cast<char*>(v->data()), static_cast<std::streamsize>(n * sizeof(T))));
 }
 
-constexpr char kMagic[8] = {'P', 'P', 'F', 'M', 'O', 'D', '0', '2'};
+constexpr char kMagic[8] = {'P', 'P', 'F', 'M', 'O', 'D', '0', '3'};
 
 }  // namespace
 
@@ -225,23 +268,25 @@ PpfModel TrainPpfModel(int obj_id, const Mesh& mesh, double diameter_m, const Pp
   std::vector<Eigen::Vector3f> dense_p, dense_n;
   SampleMeshSurface(mesh, m.SamplingM() / 3, &dense_p, &dense_n);
   NormalAwareSample(dense_p, dense_n, m.SamplingM(), options.normal_cluster_deg, &m.points, &m.normals);
-  const int dist_bins = m.DistanceBins(), angle_bins = m.AngleBins();
-  const float inv_d = static_cast<float>(1.0 / m.DistanceStepM());
-  const float inv_a = static_cast<float>(options.num_angles / (2 * kPi));
-  const float max_d = static_cast<float>(diameter_m);
+  // The same quantisation as the scene's (FeatureQuantiser, PairKeys), primary key only.
+  const FeatureQuantiser fq(m);
+  const int angle_bins = m.AngleBins();
+  const float max_d2 = fq.max_d * fq.max_d;
   const std::size_t n = m.points.size();
   std::vector<std::pair<std::uint32_t, PpfEntry>> pairs;
   pairs.reserve(n * n / 2);
   for (std::size_t r = 0; r < n; ++r) {
     const Eigen::Matrix3f R = AlignToX(m.normals[r]);
+    const Eigen::Vector3f ry = R.row(1).transpose(), rz = R.row(2).transpose();
     for (std::size_t i = 0; i < n; ++i) {
-      Feature f;
-      if (i == r || !ComputeFeature(m.points[r], m.normals[r], m.points[i], m.normals[i], inv_d, inv_a, max_d, &f))
-        continue;
-      if (options.skip_coplanar && Coplanar(f, options.num_angles)) continue;
+      const Eigen::Vector3f d = m.points[i] - m.points[r];
+      const float len2 = d.squaredNorm();
+      if (i == r || len2 <= 0 || len2 > max_d2) continue;
+      PairBins q;
+      if (!fq.Quantise(m.normals[r], m.normals[i], d, std::sqrt(len2), &q)) continue;
       std::uint32_t key;
-      FeatureKeys(f, dist_bins, angle_bins, false, &key);
-      pairs.push_back({key, {static_cast<std::int32_t>(r), HalfPlaneAngle(R * (m.points[i] - m.points[r]))}});
+      PairKeys(q, angle_bins, fq.limit, false, &key);
+      pairs.push_back({key, {static_cast<std::int32_t>(r), HalfPlaneAngle(ry.dot(d), rz.dot(d))}});
     }
   }
   // Counting sort by key (stable: reference order within a key).
@@ -305,61 +350,84 @@ struct RefPeak {
 
 // Per-worker scratch of the voting.
 struct VoteScratch {
-  std::vector<float> accumulator;          // model points x num_angles (weighted votes)
-  std::vector<std::uint32_t> flags;        // per key: alpha_s bins voted (Vidal)
+  std::vector<std::uint32_t> accumulator;  // model points x num_angles (weighted votes)
+  // Per key: {first entry, alpha_s bins voted (Vidal's flags)}; the key's entries end
+  // where the next key's begin. One cache line gives both (the table's offsets are
+  // copied in per model, the flags reset by the touched list).
+  std::vector<std::array<std::uint32_t, 2>> keys;
+  const PpfModel* keys_of = nullptr;
   std::vector<std::uint32_t> touched;
 };
 
-RefPeak VoteOneReference(const PpfModel& m, const std::vector<Eigen::Vector3f>& pts,
+RefPeak VoteOneReference(const PpfModel& m, const FeatureQuantiser& fq, const std::vector<Eigen::Vector3f>& pts,
                          const std::vector<Eigen::Vector3f>& nrm, std::size_t r, bool spread, int max_key_entries,
-                         VoteScratch* s,
-                         double* votes_cast) {
-  const int na = m.options.num_angles, dist_bins = m.DistanceBins(), angle_bins = m.AngleBins();
+                         VoteScratch* s, double* votes_cast) {
+  const int na = m.options.num_angles, angle_bins = m.AngleBins();
   const float step = static_cast<float>(2 * kPi / na);
-  const float inv_d = static_cast<float>(1.0 / m.DistanceStepM()), inv_a = 1.0f / step;
-  const float max_d = static_cast<float>(m.diameter_m);
+  const float inv_a = 1.0f / step, two_pi = static_cast<float>(2 * kPi), pi = static_cast<float>(kPi);
+  const float max_d2 = fq.max_d * fq.max_d;
   const std::size_t nm = m.points.size();
-  s->accumulator.assign(nm * static_cast<std::size_t>(na), 0.f);
-  if (s->flags.size() != m.NumKeys()) s->flags.assign(m.NumKeys(), 0);
+  s->accumulator.assign(nm * static_cast<std::size_t>(na), 0u);
+  if (s->keys_of != &m) {
+    s->keys.resize(m.key_offsets.size());
+    for (std::size_t k = 0; k < m.key_offsets.size(); ++k) s->keys[k] = {m.key_offsets[k], 0u};
+    s->keys_of = &m;
+  }
   const Eigen::Matrix3f Rs = AlignToX(nrm[r]);
+  const Eigen::Vector3f ry = Rs.row(1).transpose(), rz = Rs.row(2).transpose();
+  const Eigen::Vector3f pr = pts[r], nr = nrm[r];
+  std::array<std::uint32_t, 2>* table = s->keys.data();
+  const PpfEntry* entries = m.entries.data();
+  std::uint32_t* acc = s->accumulator.data();
   std::uint32_t keys[16];
   double cast = 0;
   for (std::size_t i = 0; i < pts.size(); ++i) {
-    Feature f;
-    if (i == r || !ComputeFeature(pts[r], nrm[r], pts[i], nrm[i], inv_d, inv_a, max_d, &f)) continue;
-    if (m.options.skip_coplanar && Coplanar(f, na)) continue;
-    const float alpha_s = HalfPlaneAngle(Rs * (pts[i] - pts[r]));
-    const int as_bin = std::min(na - 1, static_cast<int>((alpha_s + static_cast<float>(kPi)) * inv_a));
-    const int nk = FeatureKeys(f, dist_bins, angle_bins, spread, keys);
+    const Eigen::Vector3f d = pts[i] - pr;
+    const float len2 = d.squaredNorm();
+    if (i == r || len2 <= 0 || len2 > max_d2) continue;
+    PairBins q;
+    if (!fq.Quantise(nr, nrm[i], d, std::sqrt(len2), &q)) continue;
+    const float alpha_s = HalfPlaneAngle(ry.dot(d), rz.dot(d));
+    const int as_bin = std::min(na - 1, static_cast<int>((alpha_s + pi) * inv_a));
+    const std::uint32_t as_flag = 1u << as_bin;
+    const int nk = PairKeys(q, angle_bins, fq.limit, spread, keys);
     for (int k = 0; k < nk; ++k) {
-      std::uint32_t& flag = s->flags[keys[k]];
-      if (flag & (1u << as_bin)) continue;
+      std::array<std::uint32_t, 2>* slot = table + keys[k];
+      const std::uint32_t begin = (*slot)[0], end = slot[1][0];
+      if (begin == end) continue;  // no model pair: nothing to vote, no flag to keep
+      std::uint32_t& flag = (*slot)[1];
+      if (flag & as_flag) continue;
       if (flag == 0) s->touched.push_back(keys[k]);
-      flag |= 1u << as_bin;
-      const std::uint32_t begin = m.key_offsets[keys[k]], end = m.key_offsets[keys[k] + 1];
+      flag |= as_flag;
       const std::uint32_t count = end - begin;
       const std::uint32_t stride =
           max_key_entries > 0 && count > static_cast<std::uint32_t>(max_key_entries)
               ? (count + static_cast<std::uint32_t>(max_key_entries) - 1) / static_cast<std::uint32_t>(max_key_entries)
               : 1;
-      const float weight = static_cast<float>(stride);
-      for (std::uint32_t e = begin + static_cast<std::uint32_t>((i + r) % stride); e < end; e += stride) {
-        float theta = alpha_s - m.entries[e].alpha;
-        if (theta < 0) theta += static_cast<float>(2 * kPi);
+      const std::uint32_t n_votes = (count + stride - 1) / stride;
+      // Branch-free: theta = alpha_s - alpha_m wrapped into [0, 2 pi).
+      auto vote = [&](std::uint32_t e) {
+        float theta = alpha_s - entries[e].alpha;
+        theta += theta < 0 ? two_pi : 0.f;
         const int bin = std::min(na - 1, static_cast<int>(theta * inv_a));
-        s->accumulator[static_cast<std::size_t>(m.entries[e].ref) * na + bin] += weight;
+        acc[static_cast<std::size_t>(entries[e].ref) * na + bin] += stride;
+      };
+      if (stride == 1) {
+        for (std::uint32_t e = begin; e < end; ++e) vote(e);
+      } else {
+        for (std::uint32_t e = begin + static_cast<std::uint32_t>((i + r) % stride); e < end; e += stride) vote(e);
       }
-      cast += (count + stride - 1) / stride;
+      cast += n_votes;
     }
   }
-  for (std::uint32_t k : s->touched) s->flags[k] = 0;
+  for (std::uint32_t k : s->touched) s->keys[k][1] = 0;
   s->touched.clear();
   *votes_cast = cast;
   const auto best = std::max_element(s->accumulator.begin(), s->accumulator.end());
   RefPeak peak;
-  peak.votes = *best;
-  if (peak.votes <= 0) return peak;
+  peak.votes = static_cast<double>(*best);
   const std::size_t idx = static_cast<std::size_t>(best - s->accumulator.begin());
+  if (peak.votes <= 0) return peak;
   const std::size_t mr = idx / na;
   const double theta = (static_cast<double>(idx % na) + 0.5) * step;
   // cam_from_obj = T_s^-1 Rx(theta) T_m, T_x = [R_x | -R_x p_x].
@@ -386,8 +454,9 @@ std::vector<PpfHypothesis> MatchPpf(const PpfModel& m, const std::vector<Eigen::
   std::vector<double> cast(refs.size(), 0);
   std::vector<VoteScratch> scratch(ParallelWorkers(refs.size(), o.threads));
   if (!m.points.empty()) {
+    const FeatureQuantiser fq(m);
     ParallelForWorkers(refs.size(), o.threads, [&](std::size_t w, std::size_t k) {
-      peaks[k] = VoteOneReference(m, pts, nrm, refs[k], o.spread, o.max_key_entries, &scratch[w], &cast[k]);
+      peaks[k] = VoteOneReference(m, fq, pts, nrm, refs[k], o.spread, o.max_key_entries, &scratch[w], &cast[k]);
     });
   }
   const auto t1 = std::chrono::steady_clock::now();
