@@ -70,10 +70,14 @@ SceneCloud PrepareScene(const SensorImage& image, int stride, double table_margi
   const OrganizedCloud cloud = DepthToCloud(image);
   s.normal_image = cloud.normals;
   s.depth.assign(static_cast<std::size_t>(cloud.width) * cloud.height, 0.f);
-  for (int v = 0; v < cloud.height; ++v)
-    for (int u = 0; u < cloud.width; ++u)
-      if (cloud.Valid(u, v)) s.depth[cloud.Index(u, v)] = cloud.Point(u, v).z();
   const Eigen::Isometry3f wfc = image.world_from_cam.cast<float>();
+  if (table_margin_m > 0) s.support.assign(s.depth.size(), 0);
+  for (int v = 0; v < cloud.height; ++v)
+    for (int u = 0; u < cloud.width; ++u) {
+      if (!cloud.Valid(u, v)) continue;
+      s.depth[cloud.Index(u, v)] = cloud.Point(u, v).z();
+      if (table_margin_m > 0 && (wfc * cloud.Point(u, v)).z() < table_margin_m) s.support[cloud.Index(u, v)] = 1;
+    }
   for (int v = 0; v < cloud.height; v += stride) {
     for (int u = 0; u < cloud.width; u += stride) {
       if (!cloud.Valid(u, v) || std::isnan(cloud.Normal(u, v).x())) continue;
@@ -151,6 +155,7 @@ std::vector<ParamSpec> VerifyParamSpecs() {
       ParamSpec::Number("icp_tolerance", 0.005, "OpenCV ICP relative residual change that stops it", 1e-6, 1),
       ParamSpec::Number("rescore_tau_rel", 0.03, "re-scoring: depth agreement threshold / diameter", 0.001, 1),
       ParamSpec::Number("rescore_normal_deg", 25, "re-scoring: an inlier's observed normal within this angle of the model's, degrees", 0, 180),
+      ParamSpec::Bool("rescore_boundary", true, "re-scoring: times the fraction of the silhouette where the observed surface steps back (a face laid onto a larger surface has no depth edge; not in Vidal 2018)"),
       ParamSpec::Number("score_threshold", 0.45, "keep poses whose score (inliers - violations) / facing points is at least this", -1, 1),
       ParamSpec::Int("top_n", 1, "poses per object at most (separated by half a diameter)", 1, 100),
   };
@@ -167,6 +172,7 @@ VerifyOptions VerifyOptionsFrom(const DetectorParams& p, int clusters) {
   o.score_threshold = p.Number("score_threshold");
   o.max_normal_deg = p.Number("rescore_normal_deg");
   o.top_n = static_cast<int>(p.Int("top_n"));
+  o.boundary = p.Bool("rescore_boundary");
   return o;
 }
 
@@ -176,7 +182,7 @@ std::vector<Verified> Verify(const ppf::PpfModel& m, const std::vector<Eigen::Is
   auto t0 = std::chrono::steady_clock::now();
   std::vector<Verified> v;
   for (std::size_t i = 0; i < hyps.size() && static_cast<int>(i) < o.clusters; ++i)
-    v.push_back({hyps[i], ppf::Rescore(m, hyps[i], scene.depth, scene.normal_image, scene.intrinsics, tau, o.max_normal_deg)});
+    v.push_back({hyps[i], ppf::Rescore(m, hyps[i], scene.depth, scene.normal_image, scene.intrinsics, tau, o.max_normal_deg, scene.support, o.boundary)});
   auto by_score = [](const Verified& a, const Verified& b) { return a.rescore.score > b.rescore.score; };
   std::stable_sort(v.begin(), v.end(), by_score);
   st->time_rescore_s += Seconds(t0);
@@ -187,7 +193,7 @@ std::vector<Verified> Verify(const ppf::PpfModel& m, const std::vector<Eigen::Is
     if (!RefineIcp(m, scene, v[i].cam_from_obj, o, &refined, &residual)) continue;
     ++st->icp_runs;
     if (std::isfinite(residual) && residual < 1) st->icp_residual += residual, ++st->icp_converged;
-    const ppf::RescoreResult r = ppf::Rescore(m, refined, scene.depth, scene.normal_image, scene.intrinsics, tau, o.max_normal_deg);
+    const ppf::RescoreResult r = ppf::Rescore(m, refined, scene.depth, scene.normal_image, scene.intrinsics, tau, o.max_normal_deg, scene.support, o.boundary);
     if (r.score >= v[i].rescore.score) v[i] = {refined, r};
   }
   st->time_icp_s += Seconds(t0);
@@ -417,7 +423,9 @@ Detections PpfDetector::Detect(const Capture& capture) const {
   call.time_cloud_s = Seconds(t0);
   call.scene_points = static_cast<double>(scene.points.size());
   const std::size_t n = m.models.size();
-  const int inner = n > 1 ? 1 : m.threads;
+  // Objects and, inside each, reference points in parallel: one large model does not
+  // leave the other cores idle at the end of an image (TBB balances the nested loops).
+  const int inner = m.threads;
   std::vector<std::vector<Verified>> found(n);
   std::vector<DetectTotals> per(n);
   std::vector<VerifyStats> vs(n);

@@ -493,9 +493,70 @@ std::vector<PpfHypothesis> MatchPpf(const PpfModel& m, const std::vector<Eigen::
   return clusters;
 }
 
+namespace {
+
+// The silhouette test of Rescore: all model points (front and back) projected into
+// cells of about 1.5 projected sampling steps (so the silhouette has no holes); just
+// outside each silhouette cell, the observed surface must step back by more than tau
+// (ok), or lie in front (an occluder: no vote) or on the support plane (no vote);
+// a surface continuing at the silhouette's depth is bad (a face laid onto a larger
+// surface).
+void BoundaryCheck(const PpfModel& m, const Eigen::Isometry3f& T, const std::vector<float>& depth,
+                   const CameraIntrinsics& k, double tau_m, const std::vector<std::uint8_t>& support,
+                   RescoreResult* r) {
+  struct Px {
+    float u, v, z;
+  };
+  std::vector<Px> px;
+  px.reserve(m.points.size());
+  float z_min = std::numeric_limits<float>::infinity();
+  for (const Eigen::Vector3f& q : m.points) {
+    const Eigen::Vector3f p = T * q;
+    if (p.z() <= 0) return;
+    px.push_back({static_cast<float>(k.fx * p.x() / p.z() + k.cx), static_cast<float>(k.fy * p.y() / p.z() + k.cy), p.z()});
+    z_min = std::min(z_min, p.z());
+  }
+  if (px.empty()) return;
+  const float cell = std::max(4.f, 1.5f * static_cast<float>(k.fx * m.SamplingM()) / z_min);
+  float u0 = px[0].u, v0 = px[0].v, u1 = u0, v1 = v0;
+  for (const Px& q : px) u0 = std::min(u0, q.u), v0 = std::min(v0, q.v), u1 = std::max(u1, q.u), v1 = std::max(v1, q.v);
+  // One empty cell of margin on each side.
+  u0 -= cell, v0 -= cell;
+  const int cw = static_cast<int>((u1 - u0) / cell) + 2, ch = static_cast<int>((v1 - v0) / cell) + 2;
+  if (static_cast<double>(cw) * ch > 4e6) return;
+  std::vector<float> front(static_cast<std::size_t>(cw) * ch, std::numeric_limits<float>::infinity());
+  for (const Px& q : px) {
+    float& f = front[static_cast<std::size_t>((q.v - v0) / cell) * cw + static_cast<std::size_t>((q.u - u0) / cell)];
+    f = std::min(f, q.z);
+  }
+  const float tau = static_cast<float>(tau_m);
+  for (int cy = 0; cy < ch; ++cy) {
+    for (int cx = 0; cx < cw; ++cx) {
+      const float zc = front[static_cast<std::size_t>(cy) * cw + cx];
+      if (!std::isfinite(zc)) continue;
+      const int dx[4] = {1, -1, 0, 0}, dy[4] = {0, 0, 1, -1};
+      for (int d = 0; d < 4; ++d) {
+        const int nx = cx + dx[d], ny = cy + dy[d];
+        if (nx >= 0 && ny >= 0 && nx < cw && ny < ch && std::isfinite(front[static_cast<std::size_t>(ny) * cw + nx])) continue;
+        const int u = static_cast<int>(std::lround(u0 + (nx + 0.5f) * cell)), v = static_cast<int>(std::lround(v0 + (ny + 0.5f) * cell));
+        if (u < 0 || v < 0 || u >= k.width || v >= k.height) continue;
+        const std::size_t idx = static_cast<std::size_t>(v) * k.width + u;
+        const float z = depth[idx];
+        if (!(z > 0) || z > zc + tau) {
+          ++r->boundary_ok;
+        } else if (z >= zc - tau && (support.empty() || !support[idx])) {
+          ++r->boundary_bad;
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+
 RescoreResult Rescore(const PpfModel& m, const Eigen::Isometry3d& cam_from_obj, const std::vector<float>& depth,
                       const std::vector<Eigen::Vector3f>& normals, const CameraIntrinsics& k, double tau_m,
-                      double max_normal_deg) {
+                      double max_normal_deg, const std::vector<std::uint8_t>& support, bool boundary) {
   RescoreResult r;
   const Eigen::Isometry3f T = cam_from_obj.cast<float>();
   const float min_cos = static_cast<float>(std::cos(max_normal_deg * kPi / 180));
@@ -532,12 +593,17 @@ RescoreResult Rescore(const PpfModel& m, const Eigen::Isometry3d& cam_from_obj, 
     if (!(z > 0)) continue;
     ++r.facing;
     if (std::abs(z - q.z) < tau_m) {
-      if (normals.empty() || normals[idx].dot(q.n) >= min_cos) ++r.inliers;
+      if ((support.empty() || !support[idx]) && (normals.empty() || normals[idx].dot(q.n) >= min_cos)) ++r.inliers;
     } else if (q.z < z - tau_m) {
       ++r.violations;
     }
   }
   r.score = r.facing > 0 ? static_cast<double>(r.inliers - r.violations) / r.facing : 0;
+  if (boundary) {
+    BoundaryCheck(m, T, depth, k, tau_m, support, &r);
+    if (r.boundary_ok + r.boundary_bad > 0)
+      r.score *= static_cast<double>(r.boundary_ok) / (r.boundary_ok + r.boundary_bad);
+  }
   return r;
 }
 

@@ -113,16 +113,24 @@ std::vector<PpfHypothesis> MatchPpf(const PpfModel& model, const std::vector<Eig
                                     PpfMatchStats* stats);
 
 struct RescoreResult {
-  double score = 0;  // (inliers - violations) / facing points in the image
+  double score = 0;  // (inliers - violations) / facing points in the image [x boundary_ok / (ok + bad)]
   int inliers = 0, violations = 0, facing = 0;
+  int boundary_ok = 0, boundary_bad = 0;  // silhouette cells (boundary check only)
 };
 
 // `depth`: row-major width x height metres (0 invalid) of `intrinsics`; `normals` the
 // same size (camera frame, towards the camera; NaN unknown) or empty. With normals an
-// inlier's observed normal is within `max_normal_deg` of the model's.
+// inlier's observed normal is within `max_normal_deg` of the model's. `support` (the
+// same size, or empty): pixels of the support plane, which give no inliers (a point
+// matching them counts in `facing` only; one in front of them is still a violation).
+// `boundary` (not in Vidal 2018): the score is multiplied by the fraction of the
+// silhouette's outside cells where the observed surface steps back by more than tau
+// (occluders in front and the support plane do not count): a flat face laid onto a
+// larger surface fits the depth but has no depth edge around it.
 RescoreResult Rescore(const PpfModel& model, const Eigen::Isometry3d& cam_from_obj, const std::vector<float>& depth,
                       const std::vector<Eigen::Vector3f>& normals, const CameraIntrinsics& intrinsics, double tau_m,
-                      double max_normal_deg = 30);
+                      double max_normal_deg = 30, const std::vector<std::uint8_t>& support = {},
+                      bool boundary = false);
 
 // The model's points whose normals face a camera at `cam_from_obj` (camera frame, with
 // their normals), e.g. for ICP.

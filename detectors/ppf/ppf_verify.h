@@ -8,6 +8,7 @@
 //   SceneCloud scene = PrepareScene(image, 2, 0.005);
 //   std::vector<Verified> v = Verify(model, hypotheses, scene, options, &stats);
 #include <Eigen/Geometry>
+#include <cstdint>
 #include <vector>
 
 #include "detectors/detector.h"
@@ -21,6 +22,10 @@ struct SceneCloud {
   std::vector<Eigen::Vector3f> points, normals;  // camera frame, every stride-th pixel, valid normals only
   std::vector<float> depth;                      // the full image, metres (0 invalid)
   std::vector<Eigen::Vector3f> normal_image;     // the full image's normals (NaN unknown)
+  // The full image: 1 where the pixel is the support plane (world height below the
+  // table margin). Re-scoring takes no inliers there: a flat face laid on the table
+  // anywhere is not evidence of the object (empty: no support plane known).
+  std::vector<std::uint8_t> support;
   CameraIntrinsics intrinsics;
 };
 
@@ -31,6 +36,7 @@ SceneCloud PrepareScene(const SensorImage& image, int stride, double table_margi
 struct VerifyOptions {
   int clusters = 20, icp_candidates = 4, icp_iterations = 50, icp_levels = 3, top_n = 1;
   double icp_tolerance = 0.005, tau_rel = 0.03, score_threshold = 0.45, max_normal_deg = 25;
+  bool boundary = true;
 };
 
 // The verification's parameters, shared by the depth baselines' ParamSpecs: icp_candidates,
