@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <limits>
 #include <mutex>
 #include <sstream>
 #include <stdexcept>
@@ -71,12 +72,13 @@ SceneCloud PrepareScene(const SensorImage& image, int stride, double table_margi
   s.normal_image = cloud.normals;
   s.depth.assign(static_cast<std::size_t>(cloud.width) * cloud.height, 0.f);
   const Eigen::Isometry3f wfc = image.world_from_cam.cast<float>();
-  if (table_margin_m > 0) s.support.assign(s.depth.size(), 0);
+  s.support_m = table_margin_m;
+  if (table_margin_m > 0) s.height.assign(s.depth.size(), std::numeric_limits<float>::infinity());
   for (int v = 0; v < cloud.height; ++v)
     for (int u = 0; u < cloud.width; ++u) {
       if (!cloud.Valid(u, v)) continue;
       s.depth[cloud.Index(u, v)] = cloud.Point(u, v).z();
-      if (table_margin_m > 0 && (wfc * cloud.Point(u, v)).z() < table_margin_m) s.support[cloud.Index(u, v)] = 1;
+      if (table_margin_m > 0) s.height[cloud.Index(u, v)] = (wfc * cloud.Point(u, v)).z();
     }
   for (int v = 0; v < cloud.height; v += stride) {
     for (int u = 0; u < cloud.width; u += stride) {
@@ -182,7 +184,7 @@ std::vector<Verified> Verify(const ppf::PpfModel& m, const std::vector<Eigen::Is
   auto t0 = std::chrono::steady_clock::now();
   std::vector<Verified> v;
   for (std::size_t i = 0; i < hyps.size() && static_cast<int>(i) < o.clusters; ++i)
-    v.push_back({hyps[i], ppf::Rescore(m, hyps[i], scene.depth, scene.normal_image, scene.intrinsics, tau, o.max_normal_deg, scene.support, o.boundary)});
+    v.push_back({hyps[i], ppf::Rescore(m, hyps[i], scene.depth, scene.normal_image, scene.intrinsics, tau, o.max_normal_deg, scene.height, scene.support_m, o.boundary)});
   auto by_score = [](const Verified& a, const Verified& b) { return a.rescore.score > b.rescore.score; };
   std::stable_sort(v.begin(), v.end(), by_score);
   st->time_rescore_s += Seconds(t0);
@@ -193,7 +195,7 @@ std::vector<Verified> Verify(const ppf::PpfModel& m, const std::vector<Eigen::Is
     if (!RefineIcp(m, scene, v[i].cam_from_obj, o, &refined, &residual)) continue;
     ++st->icp_runs;
     if (std::isfinite(residual) && residual < 1) st->icp_residual += residual, ++st->icp_converged;
-    const ppf::RescoreResult r = ppf::Rescore(m, refined, scene.depth, scene.normal_image, scene.intrinsics, tau, o.max_normal_deg, scene.support, o.boundary);
+    const ppf::RescoreResult r = ppf::Rescore(m, refined, scene.depth, scene.normal_image, scene.intrinsics, tau, o.max_normal_deg, scene.height, scene.support_m, o.boundary);
     if (r.score >= v[i].rescore.score) v[i] = {refined, r};
   }
   st->time_icp_s += Seconds(t0);

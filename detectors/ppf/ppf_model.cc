@@ -502,7 +502,7 @@ namespace {
 // a surface continuing at the silhouette's depth is bad (a face laid onto a larger
 // surface).
 void BoundaryCheck(const PpfModel& m, const Eigen::Isometry3f& T, const std::vector<float>& depth,
-                   const CameraIntrinsics& k, double tau_m, const std::vector<std::uint8_t>& support,
+                   const CameraIntrinsics& k, double tau_m, const std::vector<float>& height, double support_m,
                    RescoreResult* r) {
   struct Px {
     float u, v, z;
@@ -544,7 +544,7 @@ void BoundaryCheck(const PpfModel& m, const Eigen::Isometry3f& T, const std::vec
         const float z = depth[idx];
         if (!(z > 0) || z > zc + tau) {
           ++r->boundary_ok;
-        } else if (z >= zc - tau && (support.empty() || !support[idx])) {
+        } else if (z >= zc - tau && (height.empty() || height[idx] >= support_m)) {
           ++r->boundary_bad;
         }
       }
@@ -556,8 +556,9 @@ void BoundaryCheck(const PpfModel& m, const Eigen::Isometry3f& T, const std::vec
 
 RescoreResult Rescore(const PpfModel& m, const Eigen::Isometry3d& cam_from_obj, const std::vector<float>& depth,
                       const std::vector<Eigen::Vector3f>& normals, const CameraIntrinsics& k, double tau_m,
-                      double max_normal_deg, const std::vector<std::uint8_t>& support, bool boundary) {
+                      double max_normal_deg, const std::vector<float>& height, double support_m, bool boundary) {
   RescoreResult r;
+  const float plane_m = static_cast<float>(std::min(support_m, 0.5 * tau_m));
   const Eigen::Isometry3f T = cam_from_obj.cast<float>();
   const float min_cos = static_cast<float>(std::cos(max_normal_deg * kPi / 180));
   struct Projected {
@@ -593,14 +594,14 @@ RescoreResult Rescore(const PpfModel& m, const Eigen::Isometry3d& cam_from_obj, 
     if (!(z > 0)) continue;
     ++r.facing;
     if (std::abs(z - q.z) < tau_m) {
-      if ((support.empty() || !support[idx]) && (normals.empty() || normals[idx].dot(q.n) >= min_cos)) ++r.inliers;
+      if ((height.empty() || height[idx] >= plane_m) && (normals.empty() || normals[idx].dot(q.n) >= min_cos)) ++r.inliers;
     } else if (q.z < z - tau_m) {
       ++r.violations;
     }
   }
   r.score = r.facing > 0 ? static_cast<double>(r.inliers - r.violations) / r.facing : 0;
   if (boundary) {
-    BoundaryCheck(m, T, depth, k, tau_m, support, &r);
+    BoundaryCheck(m, T, depth, k, tau_m, height, support_m, &r);
     if (r.boundary_ok + r.boundary_bad > 0)
       r.score *= static_cast<double>(r.boundary_ok) / (r.boundary_ok + r.boundary_bad);
   }

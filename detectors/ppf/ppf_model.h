@@ -120,16 +120,18 @@ struct RescoreResult {
 
 // `depth`: row-major width x height metres (0 invalid) of `intrinsics`; `normals` the
 // same size (camera frame, towards the camera; NaN unknown) or empty. With normals an
-// inlier's observed normal is within `max_normal_deg` of the model's. `support` (the
-// same size, or empty): pixels of the support plane, which give no inliers (a point
-// matching them counts in `facing` only; one in front of them is still a violation).
+// inlier's observed normal is within `max_normal_deg` of the model's. `height` (the
+// same size, or empty): the pixels' world heights; pixels below min(support_m, tau / 2)
+// are the support plane and give no inliers (a point matching them counts in `facing`
+// only; one in front of them is still a violation): a face laid on the table anywhere
+// is no evidence. (tau / 2: the top of a thin part lying flat is not the table.)
 // `boundary` (not in Vidal 2018): the score is multiplied by the fraction of the
 // silhouette's outside cells where the observed surface steps back by more than tau
-// (occluders in front and the support plane do not count): a flat face laid onto a
+// (occluders in front and pixels below support_m do not count): a flat face laid onto a
 // larger surface fits the depth but has no depth edge around it.
 RescoreResult Rescore(const PpfModel& model, const Eigen::Isometry3d& cam_from_obj, const std::vector<float>& depth,
                       const std::vector<Eigen::Vector3f>& normals, const CameraIntrinsics& intrinsics, double tau_m,
-                      double max_normal_deg = 30, const std::vector<std::uint8_t>& support = {},
+                      double max_normal_deg = 30, const std::vector<float>& height = {}, double support_m = 0,
                       bool boundary = false);
 
 // The model's points whose normals face a camera at `cam_from_obj` (camera frame, with

@@ -8,7 +8,6 @@
 //   SceneCloud scene = PrepareScene(image, 2, 0.005);
 //   std::vector<Verified> v = Verify(model, hypotheses, scene, options, &stats);
 #include <Eigen/Geometry>
-#include <cstdint>
 #include <vector>
 
 #include "detectors/detector.h"
@@ -22,10 +21,10 @@ struct SceneCloud {
   std::vector<Eigen::Vector3f> points, normals;  // camera frame, every stride-th pixel, valid normals only
   std::vector<float> depth;                      // the full image, metres (0 invalid)
   std::vector<Eigen::Vector3f> normal_image;     // the full image's normals (NaN unknown)
-  // The full image: 1 where the pixel is the support plane (world height below the
-  // table margin). Re-scoring takes no inliers there: a flat face laid on the table
-  // anywhere is not evidence of the object (empty: no support plane known).
-  std::vector<std::uint8_t> support;
+  // The full image's world heights, metres (+inf invalid; empty: table_margin_m 0).
+  // Re-scoring treats pixels below the table margin as the support plane.
+  std::vector<float> height;
+  double support_m = 0;  // the table margin
   CameraIntrinsics intrinsics;
 };
 

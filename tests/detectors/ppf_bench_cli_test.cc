@@ -1,6 +1,6 @@
 // `testbed bench --preset tabletop_basic` with the baselines (issue 16): ppf and linemod
 // each give scores with their statistics, a row in the experiment database and a
-// report. One scene (3 views); linemod with few training views keeps it short.
+// report. One scene (3 views); few reference points and training views keep it short.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -31,11 +31,11 @@ void ExpectBench(const std::string& detector, const std::string& params_json, co
 }
 
 TEST(PpfBenchCli, ProducesScoresDatabaseRowAndReport) {
-  ExpectBench("ppf", R"({"spread": false})", "mean_votes");
+  ExpectBench("ppf", R"({"spread": false, "ref_step": 20, "icp_candidates": 1})", "mean_votes");
 }
 
 TEST(LinemodBenchCli, ProducesScoresDatabaseRowAndReport) {
-  ExpectBench("linemod", R"({"views": 30})", "mean_time_match_s");
+  ExpectBench("linemod", R"({"views": 8})", "mean_time_match_s");
 }
 
 }  // namespace

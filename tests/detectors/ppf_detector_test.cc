@@ -10,6 +10,7 @@
 #include "detectors/detector.h"
 #include "detectors/ppf/ppf_detector.h"
 #include "detectors/ppf/ppf_model.h"
+#include "models/primitives.h"
 #include "tests/cli_test_util.h"
 #include "tests/detectors/local_shape_test_util.h"
 
@@ -59,6 +60,43 @@ TEST(PpfModel, SelfMatchRecoversKnownPose) {
   ASSERT_FALSE(h.empty());
   EXPECT_LE((h[0].cam_from_obj.translation() - cam_from_obj.translation()).norm(), 0.1 * model->info.diameter);
   EXPECT_LE(ppf::RotationAngleDeg(h[0].cam_from_obj.linear(), cam_from_obj.linear()), 12.0);
+}
+
+// Re-scoring's silhouette check: a 6 x 4 x 1 cm plate facing the camera at 0.8 m fits
+// a depth image of a wall at its front face's depth exactly (every facing point an
+// inlier), but only the plate standing in front of a farther background has a depth
+// edge around it; laid onto the wall it scores near 0. Pixels below the support
+// height give no inliers.
+TEST(PpfRescore, SilhouetteNeedsADepthEdge) {
+  const Mesh plate = MakeBox(Eigen::Vector3f(0.06f, 0.04f, 0.01f));
+  const double diameter = std::sqrt(0.06 * 0.06 + 0.04 * 0.04 + 0.01 * 0.01);
+  const ppf::PpfModel m = ppf::TrainPpfModel(1, plate, diameter, {});
+  CameraIntrinsics k;
+  k.fx = k.fy = 600;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(0, 0, 0.8);  // front face (z = -5 mm) at 0.795 m
+  const std::size_t n = static_cast<std::size_t>(k.width) * k.height;
+  std::vector<float> wall(n, 0.795f), step(n, 1.2f);
+  for (int v = 0; v < k.height; ++v)
+    for (int u = 0; u < k.width; ++u)
+      if (std::abs((u - k.cx) / k.fx * 0.795) < 0.03 && std::abs((v - k.cy) / k.fy * 0.795) < 0.02)
+        step[static_cast<std::size_t>(v) * k.width + u] = 0.795f;
+  const double tau = 0.03 * diameter;
+  const ppf::RescoreResult on_wall = ppf::Rescore(m, pose, wall, {}, k, tau, 25, {}, 0, true);
+  const ppf::RescoreResult in_front = ppf::Rescore(m, pose, step, {}, k, tau, 25, {}, 0, true);
+  const ppf::RescoreResult no_check = ppf::Rescore(m, pose, wall, {}, k, tau, 25, {}, 0, false);
+  EXPECT_GT(no_check.score, 0.9);
+  EXPECT_GT(in_front.score, 0.9);
+  EXPECT_GT(in_front.boundary_ok, 10);
+  EXPECT_EQ(in_front.boundary_bad, 0);
+  EXPECT_LT(on_wall.score, 0.1);
+  EXPECT_GT(on_wall.boundary_bad, 10);
+  // The wall as the support plane (heights below the margin): no inliers on it, and its
+  // silhouette cells are no evidence either way.
+  const std::vector<float> low(n, 0.001f);
+  const ppf::RescoreResult on_table = ppf::Rescore(m, pose, wall, {}, k, tau, 25, low, 0.005, true);
+  EXPECT_EQ(on_table.inliers, 0);
+  EXPECT_EQ(on_table.boundary_ok + on_table.boundary_bad, 0);
 }
 
 Capture RenderOne(const ModelLibrary& lib, int id, double yaw, double el, double az, int im_id, Scene* scene_out) {
