@@ -14,13 +14,19 @@
 // point within the diameter votes for (model point, alpha) in a 2D accumulator; keys
 // are spread to the neighbouring bin on the nearer side in each dimension (Vidal), and
 // one (key, alpha_s bin) votes only once per reference point (Vidal's 32-bit flags).
+// Voting without atan2 for the feature angles (their bins from cosines against the half-
+// bin boundaries, model and scene through one quantiser), spread keys by per-dimension
+// offsets, empty keys skipped before their flags, offsets and flags in one per-worker
+// table, a branch-free alpha wrap and integer votes: the same poses as the plain loop
+// at half the CPU time (README).
 // The peak of each accumulator is a hypothesis; hypotheses are clustered greedily in
 // descending votes (translation < cluster_distance_rel x diameter, rotation < cluster_
 // angle_deg), a cluster keeps its best member's pose (no quaternion averaging).
 // Rescore (Vidal's view-dependent re-scoring and verification): the model's camera-
 // facing points at a pose, projected into the depth image; inliers lie within tau of
 // the observed depth, violations in front of it by more than tau (free space seen
-// through the object); score = (inliers - violations) / facing points in the image.
+// through the object); score = (inliers - violations) / facing points in the image,
+// optionally times the silhouette check's fraction (a depth edge around the object).
 //
 //   PpfModel m = TrainPpfModel(obj_id, mesh, diameter_m, options);
 //   std::vector<PpfHypothesis> h = MatchPpf(m, scene_points, scene_normals, match_options);
