@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <limits>
 #include <mutex>
 #include <sstream>
 #include <stdexcept>
@@ -70,10 +71,15 @@ SceneCloud PrepareScene(const SensorImage& image, int stride, double table_margi
   const OrganizedCloud cloud = DepthToCloud(image);
   s.normal_image = cloud.normals;
   s.depth.assign(static_cast<std::size_t>(cloud.width) * cloud.height, 0.f);
-  for (int v = 0; v < cloud.height; ++v)
-    for (int u = 0; u < cloud.width; ++u)
-      if (cloud.Valid(u, v)) s.depth[cloud.Index(u, v)] = cloud.Point(u, v).z();
   const Eigen::Isometry3f wfc = image.world_from_cam.cast<float>();
+  s.support_m = table_margin_m;
+  if (table_margin_m > 0) s.height.assign(s.depth.size(), std::numeric_limits<float>::infinity());
+  for (int v = 0; v < cloud.height; ++v)
+    for (int u = 0; u < cloud.width; ++u) {
+      if (!cloud.Valid(u, v)) continue;
+      s.depth[cloud.Index(u, v)] = cloud.Point(u, v).z();
+      if (table_margin_m > 0) s.height[cloud.Index(u, v)] = (wfc * cloud.Point(u, v)).z();
+    }
   for (int v = 0; v < cloud.height; v += stride) {
     for (int u = 0; u < cloud.width; u += stride) {
       if (!cloud.Valid(u, v) || std::isnan(cloud.Normal(u, v).x())) continue;
@@ -151,6 +157,7 @@ std::vector<ParamSpec> VerifyParamSpecs() {
       ParamSpec::Number("icp_tolerance", 0.005, "OpenCV ICP relative residual change that stops it", 1e-6, 1),
       ParamSpec::Number("rescore_tau_rel", 0.03, "re-scoring: depth agreement threshold / diameter", 0.001, 1),
       ParamSpec::Number("rescore_normal_deg", 25, "re-scoring: an inlier's observed normal within this angle of the model's, degrees", 0, 180),
+      ParamSpec::Bool("rescore_boundary", true, "re-scoring: times the fraction of the silhouette where the observed surface steps back (a face laid onto a larger surface has no depth edge; not in Vidal 2018)"),
       ParamSpec::Number("score_threshold", 0.45, "keep poses whose score (inliers - violations) / facing points is at least this", -1, 1),
       ParamSpec::Int("top_n", 1, "poses per object at most (separated by half a diameter)", 1, 100),
   };
@@ -167,6 +174,7 @@ VerifyOptions VerifyOptionsFrom(const DetectorParams& p, int clusters) {
   o.score_threshold = p.Number("score_threshold");
   o.max_normal_deg = p.Number("rescore_normal_deg");
   o.top_n = static_cast<int>(p.Int("top_n"));
+  o.boundary = p.Bool("rescore_boundary");
   return o;
 }
 
@@ -176,7 +184,7 @@ std::vector<Verified> Verify(const ppf::PpfModel& m, const std::vector<Eigen::Is
   auto t0 = std::chrono::steady_clock::now();
   std::vector<Verified> v;
   for (std::size_t i = 0; i < hyps.size() && static_cast<int>(i) < o.clusters; ++i)
-    v.push_back({hyps[i], ppf::Rescore(m, hyps[i], scene.depth, scene.normal_image, scene.intrinsics, tau, o.max_normal_deg)});
+    v.push_back({hyps[i], ppf::Rescore(m, hyps[i], scene.depth, scene.normal_image, scene.intrinsics, tau, o.max_normal_deg, scene.height, scene.support_m, o.boundary)});
   auto by_score = [](const Verified& a, const Verified& b) { return a.rescore.score > b.rescore.score; };
   std::stable_sort(v.begin(), v.end(), by_score);
   st->time_rescore_s += Seconds(t0);
@@ -187,7 +195,7 @@ std::vector<Verified> Verify(const ppf::PpfModel& m, const std::vector<Eigen::Is
     if (!RefineIcp(m, scene, v[i].cam_from_obj, o, &refined, &residual)) continue;
     ++st->icp_runs;
     if (std::isfinite(residual) && residual < 1) st->icp_residual += residual, ++st->icp_converged;
-    const ppf::RescoreResult r = ppf::Rescore(m, refined, scene.depth, scene.normal_image, scene.intrinsics, tau, o.max_normal_deg);
+    const ppf::RescoreResult r = ppf::Rescore(m, refined, scene.depth, scene.normal_image, scene.intrinsics, tau, o.max_normal_deg, scene.height, scene.support_m, o.boundary);
     if (r.score >= v[i].rescore.score) v[i] = {refined, r};
   }
   st->time_icp_s += Seconds(t0);
@@ -304,7 +312,7 @@ namespace {
 std::string TrainKey(const Model& model, const ppf::PpfTrainOptions& t) {
   std::ostringstream s;
   s.precision(17);
-  s << "ppf model v2 sampling " << t.sampling_rel << " distance " << t.distance_rel << " angles " << t.num_angles
+  s << "ppf model v3 sampling " << t.sampling_rel << " distance " << t.distance_rel << " angles " << t.num_angles
     << " normal_cluster " << t.normal_cluster_deg << " coplanar " << t.skip_coplanar << " diameter " << model.info.diameter << "\n";
   return Sha1Hex(s.str() + Fingerprint(model));
 }
@@ -417,7 +425,9 @@ Detections PpfDetector::Detect(const Capture& capture) const {
   call.time_cloud_s = Seconds(t0);
   call.scene_points = static_cast<double>(scene.points.size());
   const std::size_t n = m.models.size();
-  const int inner = n > 1 ? 1 : m.threads;
+  // Objects and, inside each, reference points in parallel: one large model does not
+  // leave the other cores idle at the end of an image (TBB balances the nested loops).
+  const int inner = m.threads;
   std::vector<std::vector<Verified>> found(n);
   std::vector<DetectTotals> per(n);
   std::vector<VerifyStats> vs(n);

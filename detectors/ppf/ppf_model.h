@@ -14,13 +14,19 @@
 // point within the diameter votes for (model point, alpha) in a 2D accumulator; keys
 // are spread to the neighbouring bin on the nearer side in each dimension (Vidal), and
 // one (key, alpha_s bin) votes only once per reference point (Vidal's 32-bit flags).
+// Voting without atan2 for the feature angles (their bins from cosines against the half-
+// bin boundaries, model and scene through one quantiser), spread keys by per-dimension
+// offsets, empty keys skipped before their flags, offsets and flags in one per-worker
+// table, a branch-free alpha wrap and integer votes: the same poses as the plain loop
+// at half the CPU time (README).
 // The peak of each accumulator is a hypothesis; hypotheses are clustered greedily in
 // descending votes (translation < cluster_distance_rel x diameter, rotation < cluster_
 // angle_deg), a cluster keeps its best member's pose (no quaternion averaging).
 // Rescore (Vidal's view-dependent re-scoring and verification): the model's camera-
 // facing points at a pose, projected into the depth image; inliers lie within tau of
 // the observed depth, violations in front of it by more than tau (free space seen
-// through the object); score = (inliers - violations) / facing points in the image.
+// through the object); score = (inliers - violations) / facing points in the image,
+// optionally times the silhouette check's fraction (a depth edge around the object).
 //
 //   PpfModel m = TrainPpfModel(obj_id, mesh, diameter_m, options);
 //   std::vector<PpfHypothesis> h = MatchPpf(m, scene_points, scene_normals, match_options);
@@ -113,16 +119,26 @@ std::vector<PpfHypothesis> MatchPpf(const PpfModel& model, const std::vector<Eig
                                     PpfMatchStats* stats);
 
 struct RescoreResult {
-  double score = 0;  // (inliers - violations) / facing points in the image
+  double score = 0;  // (inliers - violations) / facing points in the image [x boundary_ok / (ok + bad)]
   int inliers = 0, violations = 0, facing = 0;
+  int boundary_ok = 0, boundary_bad = 0;  // silhouette cells (boundary check only)
 };
 
 // `depth`: row-major width x height metres (0 invalid) of `intrinsics`; `normals` the
 // same size (camera frame, towards the camera; NaN unknown) or empty. With normals an
-// inlier's observed normal is within `max_normal_deg` of the model's.
+// inlier's observed normal is within `max_normal_deg` of the model's. `height` (the
+// same size, or empty): the pixels' world heights; pixels below min(support_m, tau / 2)
+// are the support plane and give no inliers (a point matching them counts in `facing`
+// only; one in front of them is still a violation): a face laid on the table anywhere
+// is no evidence. (tau / 2: the top of a thin part lying flat is not the table.)
+// `boundary` (not in Vidal 2018): the score is multiplied by the fraction of the
+// silhouette's outside cells where the observed surface steps back by more than tau
+// (occluders in front and pixels below support_m do not count): a flat face laid onto a
+// larger surface fits the depth but has no depth edge around it.
 RescoreResult Rescore(const PpfModel& model, const Eigen::Isometry3d& cam_from_obj, const std::vector<float>& depth,
                       const std::vector<Eigen::Vector3f>& normals, const CameraIntrinsics& intrinsics, double tau_m,
-                      double max_normal_deg = 30);
+                      double max_normal_deg = 30, const std::vector<float>& height = {}, double support_m = 0,
+                      bool boundary = false);
 
 // The model's points whose normals face a camera at `cam_from_obj` (camera frame, with
 // their normals), e.g. for ICP.

@@ -21,6 +21,10 @@ struct SceneCloud {
   std::vector<Eigen::Vector3f> points, normals;  // camera frame, every stride-th pixel, valid normals only
   std::vector<float> depth;                      // the full image, metres (0 invalid)
   std::vector<Eigen::Vector3f> normal_image;     // the full image's normals (NaN unknown)
+  // The full image's world heights, metres (+inf invalid; empty: table_margin_m 0).
+  // Re-scoring treats pixels below the table margin as the support plane.
+  std::vector<float> height;
+  double support_m = 0;  // the table margin
   CameraIntrinsics intrinsics;
 };
 
@@ -31,6 +35,7 @@ SceneCloud PrepareScene(const SensorImage& image, int stride, double table_margi
 struct VerifyOptions {
   int clusters = 20, icp_candidates = 4, icp_iterations = 50, icp_levels = 3, top_n = 1;
   double icp_tolerance = 0.005, tau_rel = 0.03, score_threshold = 0.45, max_normal_deg = 25;
+  bool boundary = true;
 };
 
 // The verification's parameters, shared by the depth baselines' ParamSpecs: icp_candidates,
