@@ -57,6 +57,7 @@ struct StillCamera {
 SensorImage DeriveFrame(const StillCamera& c, const BackgroundOptions& o, int f, int frame_index) {
   SensorImage img = c.image;  // depth and the other layers shared (read only)
   if (c.image.color.empty()) return img;
+  img.color = cv::Mat();      // its own pixels: the still render is never written
   const double gain = BackgroundFlickerGain(o, f);
   if (gain != 1.0) {
     cv::Mat lut(1, 256, CV_8U);

@@ -188,36 +188,37 @@ TEST(RenderBackground, DerivedFramesEqualRendersWithoutFlicker) {
 }
 
 // With flicker a derived frame is the render of that frame's light up to the render's 8-bit
-// rounding; its surface pixels scale by the frame's gain; and N derived frames cost far
-// less than N renders (process CPU time, one thread for both).
+// rounding; its surface pixels scale by the frame's gain; and each further derived frame
+// costs far less than a further render (process CPU time of 4 and 44 frames, one thread).
 TEST(RenderBackground, DerivedFlickerFollowsTheGainAtAFractionOfTheRenders) {
   const ModelLibrary lib = TestLibrary();
   Scene scene = TestScene(lib, "ideal");
   scene.cameras[0].intrinsics = {320, 240, 290, 290, 159.5, 119.5};
   BackgroundOptions bo;
-  bo.frames = 24;
   bo.scene_seed = 3;
   bo.flicker_std = 0.1;
   bo.threads = 1;
-  const std::clock_t c0 = std::clock();
-  const std::vector<Capture> rendered = RenderBackground(lib, scene, 0, bo);
-  const std::clock_t c1 = std::clock();
-  bo.derive_from_one_render = true;
-  const std::vector<Capture> derived = RenderBackground(lib, scene, 0, bo);
-  const std::clock_t c2 = std::clock();
-  ASSERT_EQ(derived.size(), 24u);
-  const double render_s = double(c1 - c0) / CLOCKS_PER_SEC, derive_s = double(c2 - c1) / CLOCKS_PER_SEC;
-  EXPECT_LT(derive_s, 0.25 * render_s) << "derived " << derive_s << " s, rendered " << render_s << " s";
-  // Surface pixels: those of frame 0 that are neither dark nor saturated.
-  const cv::Mat g0 = [&] {
-    cv::Mat g;
-    cv::extractChannel(derived[0].Image(0).color, g, 1);
-    return g;
-  }();
-  const cv::Mat surface = (g0 > 20) & (g0 < 200);
+  const auto cpu_s = [&](int frames, bool derive, std::vector<Capture>* out) {
+    BackgroundOptions o = bo;
+    o.frames = frames;
+    o.derive_from_one_render = derive;
+    const std::clock_t c0 = std::clock();
+    *out = RenderBackground(lib, scene, 0, o);
+    return double(std::clock() - c0) / CLOCKS_PER_SEC;
+  };
+  std::vector<Capture> rendered, derived, few;
+  const double render_extra = cpu_s(44, false, &rendered) - cpu_s(4, false, &few);
+  const double derive_extra = cpu_s(44, true, &derived) - cpu_s(4, true, &few);
+  ASSERT_EQ(derived.size(), 44u);
+  EXPECT_LT(derive_extra, 0.1 * render_extra) << "40 more frames: derived " << derive_extra << " s, rendered "
+                                              << render_extra << " s";
+  // Surface pixels: those of frame 0 with a surface that are neither dark nor saturated.
+  cv::Mat g0;
+  cv::extractChannel(derived[0].Image(0).color, g0, 1);
+  const cv::Mat surface = (g0 > 20) & (g0 < 200) & (derived[0].Image(0).depth > 0);
   ASSERT_GT(cv::countNonZero(surface), 5000);
   double sum = 0, sum2 = 0;
-  for (int f = 0; f < 24; ++f) {
+  for (int f = 0; f < 44; ++f) {
     cv::Mat d, r, diff;
     derived[f].Image(0).color.convertTo(d, CV_32F);
     rendered[f].Image(0).color.convertTo(r, CV_32F);
@@ -233,9 +234,9 @@ TEST(RenderBackground, DerivedFlickerFollowsTheGainAtAFractionOfTheRenders) {
     sum += BackgroundFlickerGain(bo, f);
     sum2 += BackgroundFlickerGain(bo, f) * BackgroundFlickerGain(bo, f);
   }
-  const double mean = sum / 24, sd = std::sqrt(std::max(0.0, sum2 / 24 - mean * mean));
-  EXPECT_GT(sd, 0.05) << "the frames barely flicker";
-  EXPECT_LT(sd, 0.2);
+  const double mean = sum / 44, sd = std::sqrt(std::max(0.0, sum2 / 44 - mean * mean));
+  EXPECT_GT(sd, 0.06) << "the frames barely flicker";
+  EXPECT_LT(sd, 0.14);
 }
 
 TEST(RenderBackground, LightingFlickersOnlyWhenAsked) {

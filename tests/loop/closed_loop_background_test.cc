@@ -128,11 +128,11 @@ TEST(ClosedLoopBackground, EachSceneLearnsItsEmptyRigBeforeItsFirstCapture) {
 // frame's own gain (std flicker_std over the frames), the depth stays frame 0's.
 TEST(ClosedLoopBackground, FlickerReachesTheDetectorAndFramesAreDerived) {
   auto log = std::make_shared<ProbeLog>();
-  constexpr int kFrames = 40;
-  constexpr double kFlicker = 0.05;
+  static constexpr int kFrames = 40;
+  static constexpr double kFlicker = 0.05;
   ClosedLoopOptions o = ProbeRun(log, "tiny_test", kFrames, false);
   o.scenes = 1;
-  o.preset.camera.intrinsics = {160, 120, 150, 150, 79.5, 59.5};
+  o.sensor = LoadSensorPreset("kinect_v1");  // depth noise: a render per frame would differ
   o.make_detector = [log] { return std::make_unique<BackgroundProbe>(log, kFrames, false, kFlicker, true); };
   RunClosedLoop(o, test::TempDir("flicker"));
   ASSERT_EQ(log->empty_color[0].size(), static_cast<std::size_t>(kFrames));
@@ -141,7 +141,7 @@ TEST(ClosedLoopBackground, FlickerReachesTheDetectorAndFramesAreDerived) {
   bo.flicker_std = kFlicker;
   cv::Mat g0;
   cv::extractChannel(log->empty_color[0][0], g0, 1);
-  const cv::Mat surface = (g0 > 20) & (g0 < 200);
+  const cv::Mat surface = (g0 > 20) & (g0 < 200) & (log->empty_depth[0][0] > 0);  // lit, not the backdrop
   ASSERT_GT(cv::countNonZero(surface), 2000);
   double sum = 0, sum2 = 0;
   for (int f = 0; f < kFrames; ++f) {
