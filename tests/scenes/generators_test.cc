@@ -229,7 +229,8 @@ TEST(Generator, GridSeparationKeepsAnEmptyCellBetweenItems) {
                     "/grid_separation/empty_cells", "must be in [1, 100]");
   ExpectPresetError([&] { json k = j; k["grid_separation"]["origin"] = {1.0}; return k; }(), "/grid_separation/origin",
                     "");
-  ExpectPresetError([&] { json k = j; k["grid_separation"]["size"] = 1; return k; }(), "/grid_separation", "size");
+  ExpectPresetError([&] { json k = j; k["grid_separation"]["size"] = 1; return k; }(), "/grid_separation/size",
+                    "unknown key (allowed: cell, origin, empty_cells)");
   ExpectPresetError([&] { json k = j; k["placement"] = "drop"; return k; }(), "/grid_separation", "upright");
   const ScenePreset p = ParsePreset(j.dump(), "p.json");
   ASSERT_TRUE(p.grid_separation.Enabled());
