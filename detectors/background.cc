@@ -55,7 +55,8 @@ struct StillCamera {
 // Frame f of camera `c` from its still render: the flicker gain on the surface pixels,
 // then the sensor's colour model with the frame's seed (as SensorSimulator::Capture).
 SensorImage DeriveFrame(const StillCamera& c, const BackgroundOptions& o, int f, int frame_index) {
-  SensorImage img = c.image;  // depth and the other layers shared (read only)
+  SensorImage img = c.image;
+  if (f > 0) img.depth = cv::Mat();  // colour only after the first frame
   if (c.image.color.empty()) return img;
   img.color = cv::Mat();      // its own pixels: the still render is never written
   const double gain = BackgroundFlickerGain(o, f);
@@ -67,11 +68,11 @@ SensorImage DeriveFrame(const StillCamera& c, const BackgroundOptions& o, int f,
     }
     cv::LUT(c.image.color, lut, img.color);
     c.image.color.copyTo(img.color, c.background);
-  } else {
-    img.color = c.image.color.clone();
   }
   const SensorPreset& p = *c.preset;
-  if (p.effects.color && p.color) {
+  const bool colour_model = p.effects.color && p.color;
+  if (gain == 1.0) img.color = colour_model ? c.image.color.clone() : c.image.color;  // the Capture copies it
+  if (colour_model) {
     SimulateColorCameraInPlace(img.color, c.depth_exact, *p.color,
                                HashKey({o.scene_seed, kBackgroundStream, static_cast<std::uint64_t>(f)}), frame_index,
                                c.color_id);

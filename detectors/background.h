@@ -59,7 +59,8 @@ struct BackgroundOptions {
   // surface pixel of the clean colour scaled by frame f's flicker gain (in the render's
   // own units, byte = round(255 min(1, gain v / 255)); the background colour stays), then
   // the sensor's colour model with frame f's seed (the noise a render of frame f gets).
-  // Depth, range and every other layer are frame 0's for all frames. Without flicker the
+  // Frame 0 carries the render's depth; later frames carry colour only (empty depth:
+  // copying a 2K depth map per frame cost more than the rest). Without flicker the
   // colour equals a render's bit for bit; with flicker it differs by the rendering's 8-bit
   // rounding (<= 1 step before the colour model) and where the render saturates. Cost:
   // one capture per camera plus `frames` colour-model passes. A photoreal colour preset

@@ -57,10 +57,10 @@ struct BackgroundRequest {
   // ambient term of frame f scaled by max(0, 1 + flicker_std N(0, 1)), keyed per frame
   // (paper 004's flicker filter learns which pixels such changes flip).
   double flicker_std = 0;
-  // True: the detector learns from the frames' colour only (depth of frame 0 suffices),
-  // so the loop may render the still empty scene once per camera and derive every frame
-  // from that render: the clean colour times the frame's flicker gain through the
-  // sensor's colour model with the frame's own noise, the depth frame 0's for all (a
+  // True: the detector learns from the frames' colour only (frames after the first come
+  // without depth), so the loop renders the still empty scene once per camera and derives
+  // every frame from that render: the clean colour times the frame's flicker gain through
+  // the sensor's colour model with the frame's own noise; frame 0 keeps its depth (a
   // camera recording a still hall: only the light and the colour noise change). Cost:
   // one render per camera plus `frames` colour-model passes (detectors/background.h).
   bool colour_only = false;

@@ -179,7 +179,8 @@ TEST(RenderBackground, DerivedFramesEqualRendersWithoutFlicker) {
     EXPECT_EQ(derived[k].ImId(), k);
     EXPECT_DOUBLE_EQ(derived[k].Image(0).timestamp_s, k * kDefaultFramePeriodS);
     EXPECT_EQ(CountDifferent(derived[k].Image(0).color, rendered[k].Image(0).color), 0) << "frame " << k;
-    EXPECT_EQ(CountDifferent(derived[k].Image(0).depth, rendered[0].Image(0).depth), 0) << "frame " << k;
+    if (k == 0) EXPECT_EQ(CountDifferent(derived[k].Image(0).depth, rendered[0].Image(0).depth), 0);
+    else EXPECT_TRUE(derived[k].Image(0).depth.empty()) << "frame " << k << ": colour only";
     EXPECT_EQ(CountDifferent(derived[k].Image(0).color, derived1[k].Image(0).color), 0) << "frame " << k;
   }
   // Each frame has its own colour noise (and the renders their own depth noise).

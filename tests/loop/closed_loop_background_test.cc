@@ -125,7 +125,7 @@ TEST(ClosedLoopBackground, EachSceneLearnsItsEmptyRigBeforeItsFirstCapture) {
 
 // Paper 004's request: many frames with lighting flicker, derived from one render per
 // camera (colour_only). The loop carries both: each frame's surface pixels scale by the
-// frame's own gain (std flicker_std over the frames), the depth stays frame 0's.
+// frame's own gain (std flicker_std over the frames); only frame 0 has depth.
 TEST(ClosedLoopBackground, FlickerReachesTheDetectorAndFramesAreDerived) {
   auto log = std::make_shared<ProbeLog>();
   static constexpr int kFrames = 40;
@@ -136,6 +136,7 @@ TEST(ClosedLoopBackground, FlickerReachesTheDetectorAndFramesAreDerived) {
   o.make_detector = [log] { return std::make_unique<BackgroundProbe>(log, kFrames, false, kFlicker, true); };
   RunClosedLoop(o, test::TempDir("flicker"));
   ASSERT_EQ(log->empty_color[0].size(), static_cast<std::size_t>(kFrames));
+  ASSERT_FALSE(log->empty_depth[0][0].empty());
   BackgroundOptions bo;
   bo.scene_seed = SceneSeed(o.seed, 0);
   bo.flicker_std = kFlicker;
@@ -151,9 +152,8 @@ TEST(ClosedLoopBackground, FlickerReachesTheDetectorAndFramesAreDerived) {
     EXPECT_NEAR(ratio, BackgroundFlickerGain(bo, f) / BackgroundFlickerGain(bo, 0), 0.01) << "frame " << f;
     sum += ratio;
     sum2 += ratio * ratio;
-    cv::Mat diff;
-    cv::compare(log->empty_depth[0][static_cast<std::size_t>(f)], log->empty_depth[0][0], diff, cv::CMP_NE);
-    EXPECT_EQ(cv::countNonZero(diff), 0) << "frame " << f << ": derived frames keep frame 0's depth";
+    // Derived (colour only after frame 0); rendered frames would carry kinect_v1 depth.
+    if (f > 0) EXPECT_TRUE(log->empty_depth[0][static_cast<std::size_t>(f)].empty()) << "frame " << f;
   }
   // The frames differ by about the requested std (40 draws: within +-40 %).
   const double mean = sum / kFrames, sd = std::sqrt(std::max(0.0, sum2 / kFrames - mean * mean)) / mean;
