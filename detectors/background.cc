@@ -47,31 +47,36 @@ struct BackgroundWorker {
 struct StillCamera {
   SensorImage image;       // frame 0's capture without the colour stage (clean colour)
   cv::Mat depth_exact;     // for the colour model's defocus
-  cv::Mat background;      // CV_8U 255 where no surface was hit (the background colour)
+  cv::Mat surface;         // the clean colour where a surface was hit, 0 elsewhere
+  cv::Mat backdrop;        // the clean colour where no surface was hit (background colour), 0 elsewhere
   const SensorPreset* preset = nullptr;
   std::uint64_t color_id = 0;
 };
 
-// Frame f of camera `c` from its still render: the flicker gain on the surface pixels,
-// then the sensor's colour model with the frame's seed (as SensorSimulator::Capture).
-SensorImage DeriveFrame(const StillCamera& c, const BackgroundOptions& o, int f, int frame_index) {
+// Frame f of camera `c` from its still render, written into `scratch` (reused from batch
+// to batch: the Capture copies it): the flicker gain on the surface pixels (a LUT; 0 stays
+// 0, so the backdrop is OR-ed back in), then the sensor's colour model with the frame's
+// seed (as SensorSimulator::Capture).
+SensorImage DeriveFrame(const StillCamera& c, const BackgroundOptions& o, int f, int frame_index, cv::Mat& scratch) {
   SensorImage img = c.image;
   if (f > 0) img.depth = cv::Mat();  // colour only after the first frame
   if (c.image.color.empty()) return img;
-  img.color = cv::Mat();      // its own pixels: the still render is never written
   const double gain = BackgroundFlickerGain(o, f);
+  const SensorPreset& p = *c.preset;
+  const bool colour_model = p.effects.color && p.color;
+  if (gain == 1.0 && !colour_model) return img;  // the still render itself (the Capture copies it)
   if (gain != 1.0) {
     cv::Mat lut(1, 256, CV_8U);
     for (int v = 0; v < 256; ++v) {
       const double x = std::min(1.0, std::max(0.0, gain * v / 255.0));
       lut.at<std::uint8_t>(v) = static_cast<std::uint8_t>(static_cast<float>(x) * 255.0f + 0.5f);
     }
-    cv::LUT(c.image.color, lut, img.color);
-    c.image.color.copyTo(img.color, c.background);
+    cv::LUT(c.surface, lut, scratch);
+    cv::bitwise_or(scratch, c.backdrop, scratch);
+  } else {
+    c.image.color.copyTo(scratch);
   }
-  const SensorPreset& p = *c.preset;
-  const bool colour_model = p.effects.color && p.color;
-  if (gain == 1.0) img.color = colour_model ? c.image.color.clone() : c.image.color;  // the Capture copies it
+  img.color = scratch;
   if (colour_model) {
     SimulateColorCameraInPlace(img.color, c.depth_exact, *p.color,
                                HashKey({o.scene_seed, kBackgroundStream, static_cast<std::uint64_t>(f)}), frame_index,
@@ -157,18 +162,25 @@ void RenderBackgroundStream(const ModelLibrary& library, const Scene& scene, int
       cv::Mat n = sf.frame.gt.normals.reshape(1, static_cast<int>(sf.frame.gt.normals.total()));
       cv::Mat any;
       cv::reduce(cv::abs(n), any, 1, cv::REDUCE_MAX);
-      sc.background = any.reshape(1, sf.frame.gt.normals.rows) == 0;
+      const cv::Mat backdrop = any.reshape(1, sf.frame.gt.normals.rows) == 0;
+      sc.surface = cv::Mat::zeros(sc.image.color.size(), sc.image.color.type());
+      sc.backdrop = cv::Mat::zeros(sc.image.color.size(), sc.image.color.type());
+      if (!sc.image.color.empty()) {
+        sc.image.color.copyTo(sc.surface, ~backdrop);
+        sc.image.color.copyTo(sc.backdrop, backdrop);
+      }
       sc.preset = &preset_of(c);
       sc.color_id = HashKey({SensorIdOf(cam.name), static_cast<std::uint64_t>(SensorStream::kColor)});
     });
     // ... and every frame derived from it, in batches handed over in frame order.
+    std::vector<cv::Mat> scratch(static_cast<std::size_t>(std::min(o.frames, batch_frames)) * cams);
     for (int f0 = 0; f0 < o.frames; f0 += batch_frames) {
       const int nf = std::min(batch_frames, o.frames - f0);
       const std::size_t n = static_cast<std::size_t>(nf) * cams;
       std::vector<SensorImage> images(n);
       ParallelForWorkers(n, o.threads, [&](std::size_t, std::size_t i) {
         const int f = f0 + static_cast<int>(i / cams);
-        images[i] = DeriveFrame(still[i % cams], o, f, rig[i % cams]);
+        images[i] = DeriveFrame(still[i % cams], o, f, rig[i % cams], scratch[i]);
         images[i].timestamp_s = f * o.frame_period_s;
       });
       for (int k = 0; k < nf; ++k) {
