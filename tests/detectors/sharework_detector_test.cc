@@ -44,7 +44,12 @@ TEST(ShareworkParams, BadValuesNameTheKey) {
   EXPECT_EQ(d->Params().Number("canny_high"), 80);
   EXPECT_EQ(d->Params().Int("min_segment_points"), 50);
   EXPECT_TRUE(d->Sequential());
-  EXPECT_GT(d->Background().frames, 0);
+  // The paper's ~1000 background frames with flicker, derived from one render per camera.
+  EXPECT_EQ(d->Background().frames, 1000);
+  EXPECT_DOUBLE_EQ(d->Background().flicker_std, 0.02);
+  EXPECT_TRUE(d->Background().colour_only);
+  EXPECT_DOUBLE_EQ(MakeDetector("sharework", R"({"background_flicker_std": 0})")->Background().flicker_std, 0);
+  ExpectThrowNaming(R"({"background_flicker_std": 2})", "background_flicker_std");
 }
 
 TEST(ShareworkBackground, RgChromaticityIgnoresBrightness) {
