@@ -237,31 +237,38 @@ void SiftDescriptorAt(const cv::Mat& img, cv::Point c, float scl, float* out) {
 
 }  // namespace
 
-cv::Mat SiftPatchDescriptors(const std::vector<cv::Mat>& patches) {
-  if (patches.empty()) return cv::Mat(0, 128, CV_32F);
+PatchCanvas LayOutPatches(const std::vector<cv::Mat>& patches) {
+  PatchCanvas c;
+  if (patches.empty()) return c;
   const int p = patches[0].cols, pad = 12, cell = p + 2 * pad;
   const int cols = static_cast<int>(std::ceil(std::sqrt(double(patches.size()))));
   const int rows = static_cast<int>((patches.size() + cols - 1) / cols);
-  // All patches on one canvas (replicated borders), blurred once to SIFT's base scale
-  // (sigma 1.6 over an assumed 0.5 of the camera: OpenCV's createInitialImage). cv::SIFT's
-  // compute() on this canvas gives the same descriptors (FastDescriptorsMatchOpenCvSift
-  // checks it) but builds five more pyramid levels it never reads: 60 % of FAST+3D's time.
-  cv::Mat canvas(rows * cell, cols * cell, CV_8U, cv::Scalar(0));
-  std::vector<cv::Point> centres;
+  c.image = cv::Mat(rows * cell, cols * cell, CV_8U, cv::Scalar(0));
   for (std::size_t i = 0; i < patches.size(); ++i) {
     const int x0 = static_cast<int>(i % cols) * cell, y0 = static_cast<int>(i / cols) * cell;
-    cv::Mat roi = canvas(cv::Rect(x0, y0, cell, cell));
+    cv::Mat roi = c.image(cv::Rect(x0, y0, cell, cell));
     cv::copyMakeBorder(patches[i], roi, pad, pad, pad, pad, cv::BORDER_REPLICATE);
-    centres.emplace_back(cvRound(x0 + pad + 0.5f * (p - 1)), cvRound(y0 + pad + 0.5f * (p - 1)));
+    c.centres.emplace_back(cvRound(x0 + pad + 0.5f * (p - 1)), cvRound(y0 + pad + 0.5f * (p - 1)));
   }
+  return c;
+}
+
+cv::Mat SiftPatchDescriptors(const std::vector<cv::Mat>& patches) {
+  if (patches.empty()) return cv::Mat(0, 128, CV_32F);
+  const int p = patches[0].cols;
+  // All patches on one canvas, blurred once to SIFT's base scale (sigma 1.6 over an assumed
+  // 0.5 of the camera: OpenCV's createInitialImage). cv::SIFT's compute() on this canvas
+  // gives the same descriptors (FastDescriptorsMatchOpenCvSift checks it) but builds five
+  // more pyramid levels it never reads: 60 % of FAST+3D's time.
+  const PatchCanvas layout = LayOutPatches(patches);
   cv::Mat base;
-  canvas.convertTo(base, CV_32F);
+  layout.image.convertTo(base, CV_32F);
   const float sig_diff = std::sqrt(std::max(1.6f * 1.6f - 0.5f * 0.5f, 0.01f));
   cv::GaussianBlur(base, base, cv::Size(), sig_diff, sig_diff);
   // The 4 x 4 histogram grid spans 6 x size pixels: size = p / 6 covers the patch.
   const float scl = 0.5f * (p / 6.0f);
   cv::Mat desc(static_cast<int>(patches.size()), 128, CV_32F);
-  for (int i = 0; i < desc.rows; ++i) SiftDescriptorAt(base, centres[i], scl, desc.ptr<float>(i));
+  for (int i = 0; i < desc.rows; ++i) SiftDescriptorAt(base, layout.centres[i], scl, desc.ptr<float>(i));
   return desc;
 }
 

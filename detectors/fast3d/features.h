@@ -70,6 +70,14 @@ bool FitNeighbourhoodPlane(const OrganizedCloud& cloud, const CameraIntrinsics& 
 // The fronto-parallel patch_px x patch_px CV_8U patch of `n` (square side n.side_m).
 cv::Mat RectifiedPatch(const cv::Mat& gray, const CameraIntrinsics& k, const PlanarNeighbourhood& n, int patch_px);
 // OpenCV SIFT descriptors (rows, CV_32F N x 128) of square CV_8U patches of one size.
+// Square patches of one size side by side on one 8-bit canvas, each inside a replicated
+// border wide enough for the descriptor's window; `centres` are the patches' centre pixels.
+struct PatchCanvas {
+  cv::Mat image;
+  std::vector<cv::Point> centres;
+};
+PatchCanvas LayOutPatches(const std::vector<cv::Mat>& patches);
+
 cv::Mat SiftPatchDescriptors(const std::vector<cv::Mat>& patches);
 
 PlaceFeatures ExtractFast3d(const SensorImage& image, const Fast3dOptions& o);

@@ -189,19 +189,11 @@ TEST(Fast3dDescriptors, FastDescriptorsMatchOpenCvSift) {
     patches.push_back(noise);
   }
   const cv::Mat ours = SiftPatchDescriptors(patches);
-  const int p = 25, pad = 12, cell = p + 2 * pad;
-  const int cols = static_cast<int>(std::ceil(std::sqrt(double(patches.size()))));
-  const int rows = static_cast<int>((patches.size() + cols - 1) / cols);
-  cv::Mat canvas(rows * cell, cols * cell, CV_8U, cv::Scalar(0));
+  const PatchCanvas canvas = LayOutPatches(patches);
   std::vector<cv::KeyPoint> kps;
-  for (std::size_t i = 0; i < patches.size(); ++i) {
-    const int x0 = static_cast<int>(i % cols) * cell, y0 = static_cast<int>(i / cols) * cell;
-    cv::Mat roi = canvas(cv::Rect(x0, y0, cell, cell));
-    cv::copyMakeBorder(patches[i], roi, pad, pad, pad, pad, cv::BORDER_REPLICATE);
-    kps.emplace_back(cv::Point2f(x0 + pad + 12.0f, y0 + pad + 12.0f), p / 6.0f, 0.0f);
-  }
+  for (const cv::Point& c : canvas.centres) kps.emplace_back(cv::Point2f(c), 25 / 6.0f, 0.0f);
   cv::Mat reference;
-  cv::SIFT::create(0, 3, 0.04, 10, 1.6)->compute(canvas, kps, reference);
+  cv::SIFT::create(0, 3, 0.04, 10, 1.6)->compute(canvas.image, kps, reference);
   ASSERT_EQ(reference.rows, ours.rows);
   ASSERT_EQ(ours.cols, 128);
   cv::Mat diff;
