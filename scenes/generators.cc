@@ -271,7 +271,14 @@ bool GridSeparated(const std::vector<Eigen::Vector2i>& a, const std::vector<Eige
 }
 
 // "upright": each item gets max_tries random poses until its footprint fits inside the
-// area without overlapping the ones placed before; one that never fits is left out.
+// area without overlapping the ones placed before. Sequential placement can jam (the
+// first items take the room a later large one needs, e.g. four of paper 004's items under
+// grid_separation), so when an item never fits the whole layout is drawn again, up to
+// kUprightLayoutAttempts times from the continuing stream; the first complete layout is
+// kept, else the first with the most items, and the items it leaves out are reported.
+// A layout that is complete at the first attempt is the same as without the retries.
+constexpr int kUprightLayoutAttempts = 20;
+
 void PlaceUpright(const ScenePreset& preset, const ModelLibrary& library,
                   const std::vector<Item>& items, RandomStream& layout_rng, Scene* s,
                   std::vector<std::string>* warnings) {
@@ -279,46 +286,62 @@ void PlaceUpright(const ScenePreset& preset, const ModelLibrary& library,
   const double half_y = 0.5 * preset.placement_size_y;
   const double grow = 0.5 * preset.min_gap;
   const GridSeparation& grid = preset.grid_separation;
-  std::vector<Footprint> placed;
-  std::vector<std::vector<Eigen::Vector2i>> placed_cells;  // grid_separation
-  for (const Item& item : items) {
-    const ModelInfo& info = library.Get(item.id)->info;
-    bool ok = false;
-    Eigen::Isometry3d world_from_obj = Eigen::Isometry3d::Identity();
-    for (int t = 0; t < preset.max_tries && !ok; ++t) {
-      const double x = layout_rng.Uniform(-half_x, half_x);
-      const double y = layout_rng.Uniform(-half_y, half_y);
-      const double yaw = preset.yaw_deg.Sample(layout_rng) * kDegToRad;
-      world_from_obj = Eigen::Isometry3d::Identity();
-      world_from_obj.translation() = Eigen::Vector3d(x, y, -info.min.z());
-      world_from_obj.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-      if (!InsideArea(FootprintOf(info, world_from_obj, 0), half_x, half_y)) continue;
-      const Footprint grown = FootprintOf(info, world_from_obj, grow);
-      ok = std::none_of(placed.begin(), placed.end(),
-                        [&](const Footprint& f) { return FootprintsOverlap(f, grown); });
-      std::vector<Eigen::Vector2i> cells;
-      if (ok && grid.Enabled()) {
-        cells = CellsTouched(FootprintOf(info, world_from_obj, 0), grid);
-        ok = std::all_of(placed_cells.begin(), placed_cells.end(), [&](const std::vector<Eigen::Vector2i>& c) {
-          return GridSeparated(cells, c, grid.empty_cells);
-        });
+  std::vector<ObjectInstance> best;
+  std::vector<int> best_missing;
+  for (int attempt = 0; attempt < kUprightLayoutAttempts; ++attempt) {
+    std::vector<ObjectInstance> layout;
+    std::vector<int> missing;
+    std::vector<Footprint> placed;
+    std::vector<std::vector<Eigen::Vector2i>> placed_cells;  // grid_separation
+    for (const Item& item : items) {
+      const ModelInfo& info = library.Get(item.id)->info;
+      bool ok = false;
+      Eigen::Isometry3d world_from_obj = Eigen::Isometry3d::Identity();
+      for (int t = 0; t < preset.max_tries && !ok; ++t) {
+        const double x = layout_rng.Uniform(-half_x, half_x);
+        const double y = layout_rng.Uniform(-half_y, half_y);
+        const double yaw = preset.yaw_deg.Sample(layout_rng) * kDegToRad;
+        world_from_obj = Eigen::Isometry3d::Identity();
+        world_from_obj.translation() = Eigen::Vector3d(x, y, -info.min.z());
+        world_from_obj.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+        if (!InsideArea(FootprintOf(info, world_from_obj, 0), half_x, half_y)) continue;
+        const Footprint grown = FootprintOf(info, world_from_obj, grow);
+        ok = std::none_of(placed.begin(), placed.end(),
+                          [&](const Footprint& f) { return FootprintsOverlap(f, grown); });
+        std::vector<Eigen::Vector2i> cells;
+        if (ok && grid.Enabled()) {
+          cells = CellsTouched(FootprintOf(info, world_from_obj, 0), grid);
+          ok = std::all_of(placed_cells.begin(), placed_cells.end(), [&](const std::vector<Eigen::Vector2i>& c) {
+            return GridSeparated(cells, c, grid.empty_cells);
+          });
+        }
+        if (ok) {
+          placed.push_back(grown);
+          placed_cells.push_back(std::move(cells));
+        }
       }
       if (ok) {
-        placed.push_back(grown);
-        placed_cells.push_back(std::move(cells));
+        ObjectInstance inst;
+        inst.obj_id = item.id;
+        inst.world_from_obj = world_from_obj;
+        inst.is_target = item.is_target;
+        layout.push_back(inst);
+      } else {
+        missing.push_back(item.id);
       }
     }
-    if (ok) {
-      ObjectInstance inst;
-      inst.obj_id = item.id;
-      inst.world_from_obj = world_from_obj;
-      inst.is_target = item.is_target;
-      s->instances.push_back(inst);
-    } else if (warnings) {
-      warnings->push_back(s->name + ": model " + std::to_string(item.id) + " did not fit after " +
-                          std::to_string(preset.max_tries) + " tries; left out");
+    if (attempt == 0 || layout.size() > best.size()) {
+      best = std::move(layout);
+      best_missing = std::move(missing);
     }
+    if (best_missing.empty()) break;
   }
+  s->instances.insert(s->instances.end(), best.begin(), best.end());
+  if (warnings)
+    for (int id : best_missing)
+      warnings->push_back(s->name + ": model " + std::to_string(id) + " did not fit after " +
+                          std::to_string(preset.max_tries) + " tries in each of " +
+                          std::to_string(kUprightLayoutAttempts) + " layouts; left out");
 }
 
 // Props after the objects (gt_id order: objects, then props): bin walls, floor.
