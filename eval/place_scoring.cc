@@ -36,58 +36,67 @@ PlaceImageOutcome AddPlaceImage(const BopImage& img, const std::vector<const Pos
     return out;
   }
   out.has_place = true;
-  ++t->images;
   PlaceGroupTotals& g = t->by_place[gt->obj_id];
-  ++g.images;
+  PlaceGroupTotals* const counts[] = {t, &g};
   double time_s = -1;
   for (const PoseEstimate* e : estimates) time_s = std::max(time_s, e->time_s);
-  if (time_s >= 0) {
-    g.time_sum_s += time_s;
-    ++g.timed;
+  for (PlaceGroupTotals* c : counts) {
+    ++c->images;
+    if (time_s >= 0) {
+      c->time_sum_s += time_s;
+      ++c->timed;
+    }
   }
   if (!est) return out;
   out.matched = true;
-  ++t->estimated;
-  ++g.estimated;
+  for (PlaceGroupTotals* c : counts) ++c->estimated;
   if (est->obj_id != gt->obj_id) {
     ++t->wrong_place;
     return out;
   }
-  ++t->right_place;
-  ++g.right_place;
-  g.right_place_score_sum += est->score;
   const double e_t = (est->cam_from_obj.inverse().translation() - gt->cam_from_obj.inverse().translation()).norm();
   const double e_a = RotationError(est->cam_from_obj, gt->cam_from_obj) * 180 / M_PI;
-  t->right_place_trans_m.push_back(e_t);
-  t->right_place_rot_deg.push_back(e_a);
-  const bool localised = e_t <= o.trans_m && e_a <= o.rot_deg;
+  out.localised = e_t <= o.trans_m && e_a <= o.rot_deg;
   const bool precise = e_t <= o.precise_trans_m && e_a <= o.precise_rot_deg;
-  t->localised += localised;
-  t->precise += precise;
-  g.right_place_trans_m.push_back(e_t);
-  g.right_place_rot_deg.push_back(e_a);
-  g.localised += localised;
-  g.precise += precise;
-  out.localised = localised;
+  for (PlaceGroupTotals* c : counts) {
+    ++c->right_place;
+    c->right_place_score_sum += est->score;
+    c->right_place_trans_m.push_back(e_t);
+    c->right_place_rot_deg.push_back(e_a);
+    c->localised += out.localised;
+    c->precise += precise;
+  }
   return out;
 }
+
+namespace {
+
+PlaceGroupScores GroupScores(const PlaceGroupTotals& g) {
+  PlaceGroupScores r;
+  r.images = g.images;
+  r.estimated = g.estimated;
+  r.localised = g.localised;
+  r.matched_rate = double(g.estimated) / g.images;
+  r.localisation_rate = double(g.localised) / g.images;
+  r.precise_rate = double(g.precise) / g.images;
+  if (!g.right_place_trans_m.empty()) {
+    r.median_position_error_m = MedianOf(g.right_place_trans_m);
+    r.median_angle_error_deg = MedianOf(g.right_place_rot_deg);
+    r.mean_right_place_score = g.right_place_score_sum / g.right_place;
+  }
+  if (g.timed > 0) r.mean_time_s = g.time_sum_s / g.timed;
+  return r;
+}
+
+}  // namespace
 
 std::optional<PlaceScores> FinishPlaces(const PlaceTotals& t, const PlaceOptions& o) {
   if (t.images == 0) return std::nullopt;
   PlaceScores s;
-  s.images = t.images;
-  s.estimated = t.estimated;
+  static_cast<PlaceGroupScores&>(s) = GroupScores(t);
   s.right_place = t.right_place;
-  s.localised = t.localised;
   s.wrong_place = t.wrong_place;
   s.false_localisations = t.false_localisations;
-  s.localisation_rate = double(t.localised) / t.images;
-  s.matched_rate = double(t.estimated) / t.images;
-  s.precise_rate = double(t.precise) / t.images;
-  if (!t.right_place_trans_m.empty()) {
-    s.median_position_error_m = MedianOf(t.right_place_trans_m);
-    s.median_angle_error_deg = MedianOf(t.right_place_rot_deg);
-  }
   double st = 0, sa = 0;
   int n = 0;
   for (std::size_t i = 0; i < t.right_place_trans_m.size(); ++i) {
@@ -100,21 +109,7 @@ std::optional<PlaceScores> FinishPlaces(const PlaceTotals& t, const PlaceOptions
     s.mean_position_error_m = st / n;
     s.mean_angle_error_deg = sa / n;
   }
-  for (const auto& [place, g] : t.by_place) {
-    PlaceGroupScores& r = s.by_place[place];
-    r.images = g.images;
-    r.estimated = g.estimated;
-    r.localised = g.localised;
-    r.matched_rate = double(g.estimated) / g.images;
-    r.localisation_rate = double(g.localised) / g.images;
-    r.precise_rate = double(g.precise) / g.images;
-    if (!g.right_place_trans_m.empty()) {
-      r.median_position_error_m = MedianOf(g.right_place_trans_m);
-      r.median_angle_error_deg = MedianOf(g.right_place_rot_deg);
-      r.mean_right_place_score = g.right_place_score_sum / g.right_place;
-    }
-    if (g.timed > 0) r.mean_time_s = g.time_sum_s / g.timed;
-  }
+  for (const auto& [place, g] : t.by_place) s.by_place[place] = GroupScores(g);
   return s;
 }
 

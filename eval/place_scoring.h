@@ -30,7 +30,8 @@ struct PlaceOptions {
   double visib_min = 0.1;
 };
 
-// One place's share of the images (Table II's per-place rows), keyed by the GT place.
+// Counts over a set of images: all of them (PlaceTotals) or one GT place's (Table II's
+// per-place rows).
 struct PlaceGroupTotals {
   int images = 0, estimated = 0, right_place = 0, localised = 0, precise = 0;
   std::vector<double> right_place_trans_m, right_place_rot_deg;
@@ -39,18 +40,19 @@ struct PlaceGroupTotals {
   int timed = 0;  // images with a known time (an image without estimates has none)
 };
 
-struct PlaceTotals {
-  int images = 0;          // images with a GT place
-  int estimated = 0;       // of those, with a place estimate
-  int right_place = 0, localised = 0, precise = 0, wrong_place = 0;
+// All images with a GT place (`images`; `estimated`: with a place estimate), plus what only
+// the whole set has.
+struct PlaceTotals : PlaceGroupTotals {
+  int wrong_place = 0;
   int false_localisations = 0;  // place estimates in images without a GT place
-  std::vector<double> right_place_trans_m, right_place_rot_deg;
   std::map<int, PlaceGroupTotals> by_place;  // GT place obj_id -> its images
 };
 
-// Table II's row of one place: its images ("times"), rates over them, median errors of
-// its right-place estimates, their mean score (fast3d: inliers, "points matched") and the
-// mean time of its images with a known time.
+// The rates of a set of images: localised / images, matched (any place estimate) / images
+// (Table I "% matched"), precise (right place within precise_trans_m and precise_rot_deg) /
+// images; median errors of its right-place estimates, their mean score (fast3d: inliers,
+// "points matched") and the mean time of its images with a known time. Per place: Table II's
+// row ("times" = images).
 struct PlaceGroupScores {
   int images = 0, estimated = 0, localised = 0;
   double matched_rate = 0, localisation_rate = 0, precise_rate = 0;
@@ -58,13 +60,9 @@ struct PlaceGroupScores {
   std::optional<double> mean_time_s;
 };
 
-struct PlaceScores {
-  int images = 0, estimated = 0, right_place = 0, localised = 0, wrong_place = 0, false_localisations = 0;
-  double localisation_rate = 0;   // localised / images
-  double matched_rate = 0;        // images with any place estimate / images (Table I "% matched")
-  double precise_rate = 0;        // right place within precise_trans_m and precise_rot_deg / images
-  std::optional<double> median_position_error_m, median_angle_error_deg;  // over right-place estimates
-  std::optional<double> mean_position_error_m, mean_angle_error_deg;      // over localised images
+struct PlaceScores : PlaceGroupScores {
+  int right_place = 0, wrong_place = 0, false_localisations = 0;
+  std::optional<double> mean_position_error_m, mean_angle_error_deg;  // over localised images
   std::map<int, PlaceGroupScores> by_place;  // GT place obj_id -> Table II's row
 };
 

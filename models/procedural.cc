@@ -121,13 +121,8 @@ Model GroceryBox(const BoxRecipe& r, const FlavourVariant* variant = nullptr) {
   };
   // +x: right side, -x: left side, +y: back, -y: front.
   const std::array<Eigen::Vector4f, 6> rects = {uv(right), uv(left), uv(back), uv(front), uv(top), uv(bottom)};
-  Model m;
-  m.id = r.id;
-  m.name = r.name;
-  m.category = "box";
-  m.source = "builtin";
+  Model m = BuiltinModel(r.id, r.name, "box", MakeBox(Eigen::Vector3f(r.w, r.d, r.h), &rects));
   m.textured = true;
-  m.mesh = MakeBox(Eigen::Vector3f(r.w, r.d, r.h), &rects);
   m.mesh.materials[0].name = std::string(r.name) + "_label";
   m.mesh.materials[0].base_color.setOnes();
   m.mesh.materials[0].texture = std::make_shared<Texture>(TextureFromRgbMat(atlas));
@@ -163,13 +158,8 @@ Model Can(int id, const char* name, const char* brand, std::uint64_t seed) {
   const Eigen::Vector4f side(0.f, 1.f - SH / ah, 1.f, 1.f);
   const Eigen::Vector4f top(0.f / aw, 0.f, C / aw, C / ah);
   const Eigen::Vector4f bottom(C / aw, 0.f, 2 * C / aw, C / ah);
-  Model m;
-  m.id = id;
-  m.name = name;
-  m.category = "can";
-  m.source = "builtin";
+  Model m = BuiltinModel(id, name, "can", MakeCylinder(radius, height, 96, &side, &top, &bottom));
   m.textured = true;
-  m.mesh = MakeCylinder(radius, height, 96, &side, &top, &bottom);
   m.mesh.materials[0].name = std::string(name) + "_label";
   m.mesh.materials[0].base_color.setOnes();
   m.mesh.materials[0].texture = std::make_shared<Texture>(TextureFromRgbMat(atlas));
@@ -180,15 +170,8 @@ Model Can(int id, const char* name, const char* brand, std::uint64_t seed) {
 }
 
 Model Plain(int id, const char* name, const char* category, Mesh mesh) {
-  Model m;
-  m.id = id;
-  m.name = name;
-  m.category = category;
-  m.source = "builtin";
-  m.textured = false;
   PlaceOnGround(&mesh);
-  m.mesh = std::move(mesh);
-  return m;
+  return BuiltinModel(id, name, category, std::move(mesh));
 }
 
 const Eigen::Vector3f kSteel(0.62f, 0.63f, 0.66f);
@@ -369,6 +352,16 @@ Model Bracket() {
 }
 
 }  // namespace
+
+Model BuiltinModel(int id, std::string name, std::string category, Mesh mesh) {
+  Model m;
+  m.id = id;
+  m.name = std::move(name);
+  m.category = std::move(category);
+  m.source = "builtin";
+  m.mesh = std::move(mesh);
+  return m;
+}
 
 std::vector<Model> BuiltinModels() {
   std::vector<Model> models;

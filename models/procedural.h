@@ -36,4 +36,8 @@ namespace testbed {
 
 std::vector<Model> BuiltinModels();
 
+// A model made in code (source "builtin"): `mesh` under `id`, `name` and `category`; not
+// textured unless the caller says so; ModelLibrary::Add fills its info.
+Model BuiltinModel(int id, std::string name, std::string category, Mesh mesh);
+
 }  // namespace testbed

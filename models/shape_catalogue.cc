@@ -7,6 +7,7 @@
 #include <map>
 
 #include "models/primitives.h"
+#include "models/procedural.h"
 
 namespace testbed {
 namespace {
@@ -367,12 +368,7 @@ std::vector<Model> ShapeCatalogue() {
     const Eigen::AlignedBox3f box = mesh.BoundingBox();
     const Eigen::Vector3f shift(-box.center().x(), -box.center().y(), -box.min().z());
     for (auto& p : mesh.positions) p += shift;
-    Model m;
-    m.id = id++;
-    m.name = r.name;
-    m.category = ShapeGroupName(r.group);
-    m.source = "builtin";
-    m.mesh = std::move(mesh);
+    Model m = BuiltinModel(id++, r.name, ShapeGroupName(r.group), std::move(mesh));
     if (r.round) m.info.symmetries_continuous.push_back(ContinuousSymmetry{});
     out.push_back(std::move(m));
   }

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "models/primitives.h"
+#include "models/procedural.h"
 
 namespace testbed {
 namespace {
@@ -37,13 +38,7 @@ Model Item(int id, const char* name, Mesh mesh) {
   const Eigen::AlignedBox3f box = mesh.BoundingBox();
   const Eigen::Vector3f shift(-box.center().x(), -box.center().y(), -box.min().z());
   for (auto& p : mesh.positions) p += shift;
-  Model m;
-  m.id = id;
-  m.name = name;
-  m.category = "sharework";
-  m.source = "builtin";
-  m.mesh = std::move(mesh);
-  return m;
+  return BuiltinModel(id, name, "sharework", std::move(mesh));
 }
 
 Mesh Bar() { return Painted(MakeBox({0.50f, 0.04f, 0.04f}), kAluminiumColor, "profile"); }

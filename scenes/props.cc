@@ -231,14 +231,10 @@ Mesh FloorMesh(const FloorOptions& f, const SupportPlane& table) {
 }
 
 Model MakeProp(int id, const std::string& name, Mesh mesh) {
-  Model m;
-  m.id = id;
-  m.name = name;
-  m.category = "prop";
-  m.source = "builtin";
-  m.textured = false;
-  for (const Material& mat : mesh.materials) m.textured |= static_cast<bool>(mat.texture);
-  m.mesh = std::move(mesh);
+  bool textured = false;
+  for (const Material& mat : mesh.materials) textured |= static_cast<bool>(mat.texture);
+  Model m = BuiltinModel(id, name, "prop", std::move(mesh));
+  m.textured = textured;
   m.info = ComputeModelInfo(m.mesh);
   return m;
 }

@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "models/primitives.h"
+#include "models/procedural.h"
 #include "sim/sensor.h"
 
 namespace testbed {
@@ -34,15 +35,10 @@ Scene TiltedPlaneScene(double dist_m, double tilt_deg) {
 }
 
 ModelLibrary BoxLibrary(float size) {
+  Mesh box = MakeBox(Eigen::Vector3f(size, size, size));
+  if (box.materials.empty()) box.materials = {Material{}};
   ModelLibrary lib;
-  Model m;
-  m.id = 1;
-  m.name = "test_box";
-  m.category = "box";
-  m.source = "builtin";
-  m.mesh = MakeBox(Eigen::Vector3f(size, size, size));
-  if (m.mesh.materials.empty()) m.mesh.materials = {Material{}};
-  lib.Add(std::move(m));
+  lib.Add(BuiltinModel(1, "test_box", "box", std::move(box)));
   return lib;
 }
 
@@ -75,13 +71,7 @@ ModelLibrary CornerLibrary() {
   mat.base_color = {0.8f, 0.8f, 0.8f};
   m.materials = {mat};
   ModelLibrary lib;
-  Model model;
-  model.id = 1;
-  model.name = "corner";
-  model.category = "test";
-  model.source = "builtin";
-  model.mesh = std::move(m);
-  lib.Add(std::move(model));
+  lib.Add(BuiltinModel(1, "corner", "test", std::move(m)));
   return lib;
 }
 

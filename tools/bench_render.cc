@@ -29,6 +29,7 @@
 
 #include "models/model_library.h"
 #include "core/random.h"
+#include "models/procedural.h"
 #include "scenes/scene.h"
 #include "sim/renderer.h"
 #include "sim/stereo_matching.h"
@@ -174,13 +175,8 @@ struct BenchWorld {
       }
       SetMaterial(&mesh, 100 + k);
       triangles += mesh.NumTriangles();
-      testbed::Model model;
-      model.id = k + 1;
-      model.name = "bench_" + std::to_string(k);
-      model.category = "bench";
-      model.source = "builtin";
+      testbed::Model model = testbed::BuiltinModel(k + 1, "bench_" + std::to_string(k), "bench", std::move(mesh));
       model.textured = true;
-      model.mesh = std::move(mesh);
       library.Add(std::move(model));
     }
     scene = MakeScene(10);

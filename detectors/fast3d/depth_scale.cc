@@ -7,6 +7,7 @@
 
 #include "models/model_library.h"
 #include "models/primitives.h"
+#include "models/procedural.h"
 #include "scenes/scene.h"
 #include "sim/renderer.h"
 
@@ -16,13 +17,8 @@ namespace {
 
 // A thin square plate facing +z with its front face at z = 0.
 ModelLibrary PlateLibrary(double side_m) {
-  Model m;
-  m.id = 1;
-  m.name = "depth_scale_plate";
-  m.category = "plate";
-  m.source = "builtin";
   const float s = static_cast<float>(side_m);
-  m.mesh = MakeBox(Eigen::Vector3f(s, s, 0.004f));
+  Model m = BuiltinModel(1, "depth_scale_plate", "plate", MakeBox(Eigen::Vector3f(s, s, 0.004f)));
   for (auto& v : m.mesh.positions) v.z() -= 0.002f;
   m.info = ComputeModelInfo(m.mesh);
   ModelLibrary lib;

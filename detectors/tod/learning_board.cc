@@ -4,6 +4,8 @@
 #include <cmath>
 #include <memory>
 
+#include "models/procedural.h"
+
 namespace testbed::tod_learning {
 
 Eigen::Vector3d ChessPattern::Corner(int a, int b) const {
@@ -67,13 +69,7 @@ Model MakeBoardModel(const BoardGeometry& g, int id, const std::string& name) {
       }
     }
   }
-  Model m;
-  m.id = id;
-  m.name = name;
-  m.category = "board";
-  m.source = "builtin";
-  m.textured = true;
-  Mesh& mesh = m.mesh;
+  Mesh mesh;
   const float hx = static_cast<float>(g.size_x / 2), hy = static_cast<float>(g.size_y / 2);
   mesh.positions = {{-hx, -hy, 0}, {hx, -hy, 0}, {hx, hy, 0}, {-hx, hy, 0}};
   mesh.normals.assign(4, Eigen::Vector3f::UnitZ());
@@ -84,7 +80,9 @@ Model MakeBoardModel(const BoardGeometry& g, int id, const std::string& name) {
   mat.base_color = Eigen::Vector3f::Ones();
   mat.texture = tex;
   mesh.materials = {mat};
-  m.info = ComputeModelInfo(mesh);
+  Model m = BuiltinModel(id, name, "board", std::move(mesh));
+  m.textured = true;
+  m.info = ComputeModelInfo(m.mesh);
   return m;
 }
 

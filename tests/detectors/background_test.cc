@@ -31,14 +31,7 @@ constexpr int kWalkerId = 910;  // a moving prop
 ModelLibrary TestLibrary() {
   ModelLibrary lib = ModelLibrary::Default();
   for (int id : {kWallId, kWalkerId}) {
-    Model m;
-    m.id = id;
-    m.name = "test_prop_" + std::to_string(id);
-    m.category = "prop";
-    m.source = "builtin";
-    m.mesh = MakeBox(Eigen::Vector3f(0.06f, 0.3f, 0.2f));
-    m.info = ComputeModelInfo(m.mesh);
-    lib.Add(m);
+    lib.Add(BuiltinModel(id, "test_prop_" + std::to_string(id), "prop", MakeBox(Eigen::Vector3f(0.06f, 0.3f, 0.2f))));
   }
   return lib;
 }

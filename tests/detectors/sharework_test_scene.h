@@ -7,6 +7,7 @@
 #include "detectors/capture.h"
 #include "models/model_library.h"
 #include "models/primitives.h"
+#include "models/procedural.h"
 #include "scenes/scene.h"
 #include "sim/renderer.h"
 
@@ -17,12 +18,7 @@ inline Model BoxModel(int id, const Eigen::Vector3f& size, const Eigen::Vector3f
   Mesh mesh = MakeBox(size);
   for (auto& p : mesh.positions) p.z() += 0.5f * size.z();
   SetSingleColor(&mesh, color);
-  Model m;
-  m.id = id;
-  m.name = "box" + std::to_string(id);
-  m.category = "test";
-  m.source = "builtin";
-  m.mesh = std::move(mesh);
+  Model m = BuiltinModel(id, "box" + std::to_string(id), "test", std::move(mesh));
   m.info = ComputeModelInfo(m.mesh);
   return m;
 }

@@ -13,6 +13,7 @@
 #include "core/random.h"
 #include "models/model_library.h"
 #include "models/primitives.h"
+#include "models/procedural.h"
 #include "models/textures.h"
 #include "scenes/scene.h"
 #include "sim/denoise.h"
@@ -208,12 +209,8 @@ struct Tabletop {
   Scene scene;
   Tabletop() {
     for (int k = 0; k < 3; ++k) {
-      Model m;
-      m.id = k + 1;
-      m.name = "pt_" + std::to_string(k);
-      m.category = k == 0 ? "box" : k == 1 ? "can" : "sharework";
-      m.source = "builtin";
-      m.mesh = k == 1 ? MakeCylinder(0.03f, 0.1f, 32) : MakeBox(Eigen::Vector3f(0.08f, 0.06f, 0.05f));
+      Model m = BuiltinModel(k + 1, "pt_" + std::to_string(k), k == 0 ? "box" : k == 1 ? "can" : "sharework",
+                             k == 1 ? MakeCylinder(0.03f, 0.1f, 32) : MakeBox(Eigen::Vector3f(0.08f, 0.06f, 0.05f)));
       SetSingleColor(&m.mesh, k == 0 ? Vector3f(0.7f, 0.55f, 0.35f)
                               : k == 1 ? Vector3f(0.8f, 0.1f, 0.1f) : Vector3f(0.6f, 0.6f, 0.65f));
       library.Add(std::move(m));

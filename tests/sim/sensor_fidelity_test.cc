@@ -9,6 +9,7 @@
 #include <string>
 
 #include "core/random.h"
+#include "models/procedural.h"
 #include "sim/sensor.h"
 #include "tests/sim/sensor_test_util.h"
 #include "tests/sim/test_meshes.h"
@@ -320,13 +321,8 @@ TEST(SensorFidelity, ZedStereoSubPixelAndRange) {
   const std::vector<double> zs = {1.0, 2.0, 4.0};
   ModelLibrary lib;
   for (std::size_t i = 0; i < zs.size(); ++i) {
-    Model m;
-    m.id = static_cast<int>(i) + 1;
-    m.name = "quad_" + std::to_string(i);
-    m.category = "test";
-    m.source = "builtin";
-    m.mesh = TexturedQuad(static_cast<float>(4.0 * zs[i]), static_cast<float>(2.5 * zs[i]), 29);
-    lib.Add(std::move(m));
+    lib.Add(BuiltinModel(static_cast<int>(i) + 1, "quad_" + std::to_string(i), "test",
+                         TexturedQuad(static_cast<float>(4.0 * zs[i]), static_cast<float>(2.5 * zs[i]), 29)));
   }
   Renderer r(lib);
   SensorPreset p = LoadSensorPreset("zed_2k");

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "models/primitives.h"
+#include "models/procedural.h"
 #include "sim/color_camera.h"
 #include "sim/sensor.h"
 #include "tests/sim/sensor_test_util.h"
@@ -29,12 +30,7 @@ struct EdgeWorld {
   ModelLibrary lib;
   Scene scene;
   EdgeWorld() {
-    Model m;
-    m.id = 1;
-    m.name = "white_box";
-    m.category = "box";
-    m.source = "builtin";
-    m.mesh = MakeBox(Eigen::Vector3f(0.3f, 0.3f, 0.3f));
+    Model m = BuiltinModel(1, "white_box", "box", MakeBox(Eigen::Vector3f(0.3f, 0.3f, 0.3f)));
     Material mat;
     mat.base_color = {1.0f, 1.0f, 1.0f};
     m.mesh.materials = {mat};

@@ -7,6 +7,7 @@
 
 #include "models/mesh.h"
 #include "models/model_library.h"
+#include "models/procedural.h"
 
 namespace testbed {
 namespace test_meshes {
@@ -25,13 +26,7 @@ inline Mesh Quad(float sx, float sy) {
 
 // A built-in test model "test_ID" holding `mesh`.
 inline Model MakeModel(int id, Mesh mesh) {
-  Model m;
-  m.id = id;
-  m.name = "test_" + std::to_string(id);
-  m.category = "test";
-  m.source = "builtin";
-  m.mesh = std::move(mesh);
-  return m;
+  return BuiltinModel(id, "test_" + std::to_string(id), "test", std::move(mesh));
 }
 
 }  // namespace test_meshes

@@ -88,13 +88,19 @@ bool WaitGone(const LocalSlurm& s, const std::string& id, double timeout_s) {
   return false;
 }
 
+// Why a local cluster cannot be brought up here ("" when it can be tried).
+std::string WhyNoLocalSlurm() {
+  if (Shell("command -v slurmctld || test -x /usr/sbin/slurmctld").code != 0) {
+    return "Slurm not installed (apt-get install slurm-wlm munge; tools/install_deps.sh)";
+  }
+  if (geteuid() != 0) return "a local Slurm cluster needs root (slurmd starts jobs as their user)";
+  return "";
+}
+
 }  // namespace
 
 TEST(SlurmCluster, CancelledTaskResubmittedMergeEqualsUnshardedRun) {
-  if (Shell("command -v slurmctld || test -x /usr/sbin/slurmctld").code != 0) {
-    GTEST_SKIP() << "Slurm not installed (apt-get install slurm-wlm munge; tools/install_deps.sh)";
-  }
-  if (geteuid() != 0) GTEST_SKIP() << "a local Slurm cluster needs root (slurmd starts jobs as their user)";
+  if (const std::string why = WhyNoLocalSlurm(); !why.empty()) GTEST_SKIP() << why;
   const fs::path root = cli_test::MakeTempRoot("testbed_slurm");
   LocalSlurm slurm(root / "cluster");
   if (slurm.Code() == 3) GTEST_SKIP() << slurm.Out();
@@ -165,10 +171,7 @@ TEST(SlurmCluster, CancelledTaskResubmittedMergeEqualsUnshardedRun) {
 
 TEST(SlurmCluster, OptimiserStudyWorkersOnPostgresCancelledTaskSetRunsOnce) {
   using namespace testbed;
-  if (Shell("command -v slurmctld || test -x /usr/sbin/slurmctld").code != 0) {
-    GTEST_SKIP() << "Slurm not installed (apt-get install slurm-wlm munge; tools/install_deps.sh)";
-  }
-  if (geteuid() != 0) GTEST_SKIP() << "a local Slurm cluster needs root (slurmd starts jobs as their user)";
+  if (const std::string why = WhyNoLocalSlurm(); !why.empty()) GTEST_SKIP() << why;
   if (!ExperimentDbHasPostgres()) GTEST_SKIP() << "this build has no PostgreSQL backend (libpq)";
   PgTestServer pg;
   if (!pg.Installed()) GTEST_SKIP() << pg.Error();
@@ -262,10 +265,7 @@ nlohmann::json SweepOutcome(const fs::path& sweep_json) {
 // it is seen, then the finish job (afterany) computes that shard's points; the table equals
 // the unsharded sweep's.
 TEST(SlurmCluster, SweepShardsWithCancelledTaskEqualUnshardedSweep) {
-  if (Shell("command -v slurmctld || test -x /usr/sbin/slurmctld").code != 0) {
-    GTEST_SKIP() << "Slurm not installed (apt-get install slurm-wlm munge; tools/install_deps.sh)";
-  }
-  if (geteuid() != 0) GTEST_SKIP() << "a local Slurm cluster needs root (slurmd starts jobs as their user)";
+  if (const std::string why = WhyNoLocalSlurm(); !why.empty()) GTEST_SKIP() << why;
   const fs::path root = cli_test::MakeTempRoot("testbed_slurm_sweep");
   LocalSlurm slurm(root / "cluster");
   if (slurm.Code() == 3) GTEST_SKIP() << slurm.Out();
