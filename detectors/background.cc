@@ -118,6 +118,114 @@ Scene EmptyScene(const Scene& scene) {
   return s;
 }
 
+namespace {
+
+// The sensor model of rig camera c (the run's for every camera when o.sensor is set).
+using PresetOf = std::function<const SensorPreset&(std::size_t)>;
+
+// Camera `cam`'s capture of the still empty scene (steady light, frame 0's seed, the
+// sensor without its colour stage), split into surface and backdrop pixels.
+StillCamera RenderStillCamera(const ModelLibrary& library, const Scene& empty, const CameraSpec& cam, int rig_index,
+                              const SensorPreset& preset, const BackgroundOptions& o) {
+  Renderer renderer(library);
+  renderer.SetScene(empty);
+  SensorPreset p = preset;
+  p.effects.color = false;
+  RenderOptions so;
+  so.ground_truth = false;
+  so.threads = 1;
+  so.normals = true;  // zero where no surface was hit
+  SensorFrame sf = SensorSimulator(renderer, p).Capture(cam, so, HashKey({o.scene_seed, kBackgroundStream, 0ull}),
+                                                        rig_index);
+  StillCamera sc;
+  sc.image = std::move(sf.frame.image);
+  sc.depth_exact = sf.depth_exact;
+  cv::Mat n = sf.frame.gt.normals.reshape(1, static_cast<int>(sf.frame.gt.normals.total()));
+  cv::Mat any;
+  cv::reduce(cv::abs(n), any, 1, cv::REDUCE_MAX);
+  const cv::Mat backdrop = any.reshape(1, sf.frame.gt.normals.rows) == 0;
+  sc.surface = cv::Mat::zeros(sc.image.color.size(), sc.image.color.type());
+  sc.backdrop = cv::Mat::zeros(sc.image.color.size(), sc.image.color.type());
+  if (!sc.image.color.empty()) {
+    sc.image.color.copyTo(sc.surface, ~backdrop);
+    sc.image.color.copyTo(sc.backdrop, backdrop);
+  }
+  sc.preset = &preset;
+  sc.color_id = HashKey({SensorIdOf(cam.name), static_cast<std::uint64_t>(SensorStream::kColor)});
+  return sc;
+}
+
+// The derive path (BackgroundOptions::derive_from_one_render): one render per rig camera,
+// every frame derived from it (DeriveFrame), in batches handed over in frame order.
+void StreamDerivedFrames(const ModelLibrary& library, const Scene& scene, const Scene& empty, int scene_id,
+                         const std::vector<int>& rig, const BackgroundOptions& o, const PresetOf& preset_of,
+                         const std::function<void(Capture&&)>& sink, int batch_frames) {
+  const std::size_t cams = rig.size();
+  std::vector<StillCamera> still(cams);
+  ParallelForWorkers(cams, o.threads, [&](std::size_t, std::size_t c) {
+    still[c] = RenderStillCamera(library, empty, scene.cameras[static_cast<std::size_t>(rig[c])], rig[c], preset_of(c), o);
+  });
+  std::vector<cv::Mat> scratch(static_cast<std::size_t>(std::min(o.frames, batch_frames)) * cams);
+  for (int f0 = 0; f0 < o.frames; f0 += batch_frames) {
+    const int nf = std::min(batch_frames, o.frames - f0);
+    const std::size_t n = static_cast<std::size_t>(nf) * cams;
+    std::vector<SensorImage> images(n);
+    ParallelForWorkers(n, o.threads, [&](std::size_t, std::size_t i) {
+      const int f = f0 + static_cast<int>(i / cams);
+      images[i] = DeriveFrame(still[i % cams], o, f, rig[i % cams], scratch[i]);
+      images[i].timestamp_s = f * o.frame_period_s;
+    });
+    for (int k = 0; k < nf; ++k) {
+      const auto first = images.begin() + static_cast<long>(static_cast<std::size_t>(k) * cams);
+      sink(Capture::FromSensorImages(scene_id, f0 + k, std::vector<SensorImage>(first, first + static_cast<long>(cams))));
+    }
+  }
+}
+
+// The render path: every frame of every rig camera rendered (its own flicker, its own
+// sensor noise), in batches of batch_frames frames rendered in parallel and handed over
+// in frame order: at most one batch of images is held at a time.
+void StreamRenderedFrames(const ModelLibrary& library, const Scene& scene, const Scene& empty, int scene_id,
+                          const std::vector<int>& rig, const BackgroundOptions& o, const PresetOf& preset_of,
+                          const std::function<void(Capture&&)>& sink, int batch_frames) {
+  const std::size_t cams = rig.size();
+  RenderOptions ro;
+  ro.ground_truth = false;
+  ro.threads = 1;
+  std::vector<std::unique_ptr<BackgroundWorker>> workers(
+      ParallelWorkers(static_cast<std::size_t>(std::min(o.frames, batch_frames)) * cams, o.threads));
+  for (int f0 = 0; f0 < o.frames; f0 += batch_frames) {
+    const int nf = std::min(batch_frames, o.frames - f0);
+    const std::size_t n = static_cast<std::size_t>(nf) * cams;
+    std::vector<SensorImage> images(n);
+    ParallelForWorkers(n, o.threads, [&](std::size_t w, std::size_t i) {
+      if (!workers[w]) workers[w] = std::make_unique<BackgroundWorker>(library);
+      BackgroundWorker& wk = *workers[w];
+      const int f = f0 + static_cast<int>(i / cams);
+      // Steady light: one scene for every frame; flicker: the frame's own.
+      const int scene_frame = o.flicker_std > 0 ? f : 0;
+      if (wk.frame != scene_frame) {
+        wk.renderer.SetScene(FlickeredScene(empty, o, f));
+        wk.frame = scene_frame;
+      }
+      const CameraSpec& cam = scene.cameras[static_cast<std::size_t>(rig[i % cams])];
+      SensorFrame sf = SensorSimulator(wk.renderer, preset_of(i % cams))
+                           .Capture(cam, ro, HashKey({o.scene_seed, kBackgroundStream, static_cast<std::uint64_t>(f)}),
+                                    rig[i % cams]);
+      images[i] = std::move(sf.frame.image);
+      images[i].timestamp_s = f * o.frame_period_s;
+    });
+    for (int k = 0; k < nf; ++k) {
+      const auto first = images.begin() + static_cast<long>(static_cast<std::size_t>(k) * cams);
+      const auto last = first + static_cast<long>(cams);
+      sink(Capture::FromSensorImages(scene_id, f0 + k, std::vector<SensorImage>(first, last)));
+      std::fill(first, last, SensorImage());  // the capture holds its own copy: free ours
+    }
+  }
+}
+
+}  // namespace
+
 void RenderBackgroundStream(const ModelLibrary& library, const Scene& scene, int scene_id,
                             const BackgroundOptions& o, const std::function<void(Capture&&)>& sink,
                             int batch_frames) {
@@ -134,94 +242,16 @@ void RenderBackgroundStream(const ModelLibrary& library, const Scene& scene, int
     if (!o.sensor && !presets.count(name)) presets.emplace(name, LoadSensorPreset(name));
   }
   const Scene empty = EmptyScene(scene);
-  const std::size_t cams = rig.size();
-  RenderOptions ro;
-  ro.ground_truth = false;
-  ro.threads = 1;
-  const auto preset_of = [&](std::size_t c) -> const SensorPreset& {
+  const PresetOf preset_of = [&](std::size_t c) -> const SensorPreset& {
     return o.sensor ? *o.sensor : presets.at(scene.cameras[static_cast<std::size_t>(rig[c])].sensor);
   };
+  // Deriving needs the colour of one render to stand for every frame: not photoreal.
   bool derive = o.derive_from_one_render && o.frames > 0;
-  for (std::size_t c = 0; c < cams && derive; ++c) derive = !preset_of(c).photoreal;
+  for (std::size_t c = 0; c < rig.size() && derive; ++c) derive = !preset_of(c).photoreal;
   if (derive) {
-    // One capture per camera (steady light, frame 0's seed, no colour stage) ...
-    std::vector<StillCamera> still(cams);
-    ParallelForWorkers(cams, o.threads, [&](std::size_t, std::size_t c) {
-      Renderer renderer(library);
-      renderer.SetScene(empty);
-      SensorPreset p = preset_of(c);
-      p.effects.color = false;
-      RenderOptions so = ro;
-      so.normals = true;  // zero where no surface was hit
-      const CameraSpec& cam = scene.cameras[static_cast<std::size_t>(rig[c])];
-      SensorFrame sf = SensorSimulator(renderer, p).Capture(cam, so, HashKey({o.scene_seed, kBackgroundStream, 0ull}),
-                                                            rig[c]);
-      StillCamera& sc = still[c];
-      sc.image = std::move(sf.frame.image);
-      sc.depth_exact = sf.depth_exact;
-      cv::Mat n = sf.frame.gt.normals.reshape(1, static_cast<int>(sf.frame.gt.normals.total()));
-      cv::Mat any;
-      cv::reduce(cv::abs(n), any, 1, cv::REDUCE_MAX);
-      const cv::Mat backdrop = any.reshape(1, sf.frame.gt.normals.rows) == 0;
-      sc.surface = cv::Mat::zeros(sc.image.color.size(), sc.image.color.type());
-      sc.backdrop = cv::Mat::zeros(sc.image.color.size(), sc.image.color.type());
-      if (!sc.image.color.empty()) {
-        sc.image.color.copyTo(sc.surface, ~backdrop);
-        sc.image.color.copyTo(sc.backdrop, backdrop);
-      }
-      sc.preset = &preset_of(c);
-      sc.color_id = HashKey({SensorIdOf(cam.name), static_cast<std::uint64_t>(SensorStream::kColor)});
-    });
-    // ... and every frame derived from it, in batches handed over in frame order.
-    std::vector<cv::Mat> scratch(static_cast<std::size_t>(std::min(o.frames, batch_frames)) * cams);
-    for (int f0 = 0; f0 < o.frames; f0 += batch_frames) {
-      const int nf = std::min(batch_frames, o.frames - f0);
-      const std::size_t n = static_cast<std::size_t>(nf) * cams;
-      std::vector<SensorImage> images(n);
-      ParallelForWorkers(n, o.threads, [&](std::size_t, std::size_t i) {
-        const int f = f0 + static_cast<int>(i / cams);
-        images[i] = DeriveFrame(still[i % cams], o, f, rig[i % cams], scratch[i]);
-        images[i].timestamp_s = f * o.frame_period_s;
-      });
-      for (int k = 0; k < nf; ++k) {
-        const auto first = images.begin() + static_cast<long>(static_cast<std::size_t>(k) * cams);
-        sink(Capture::FromSensorImages(scene_id, f0 + k, std::vector<SensorImage>(first, first + static_cast<long>(cams))));
-      }
-    }
-    return;
-  }
-  std::vector<std::unique_ptr<BackgroundWorker>> workers(
-      ParallelWorkers(static_cast<std::size_t>(std::min(o.frames, batch_frames)) * cams, o.threads));
-  // Batches of batch_frames frames rendered in parallel, handed over in frame order: at
-  // most one batch of images is held at a time.
-  for (int f0 = 0; f0 < o.frames; f0 += batch_frames) {
-    const int nf = std::min(batch_frames, o.frames - f0);
-    const std::size_t n = static_cast<std::size_t>(nf) * cams;
-    std::vector<SensorImage> images(n);
-    ParallelForWorkers(n, o.threads, [&](std::size_t w, std::size_t i) {
-      if (!workers[w]) workers[w] = std::make_unique<BackgroundWorker>(library);
-      BackgroundWorker& wk = *workers[w];
-      const int f = f0 + static_cast<int>(i / cams);
-      // Steady light: one scene for every frame; flicker: the frame's own.
-      const int scene_frame = o.flicker_std > 0 ? f : 0;
-      if (wk.frame != scene_frame) {
-        wk.renderer.SetScene(FlickeredScene(empty, o, f));
-        wk.frame = scene_frame;
-      }
-      const CameraSpec& cam = scene.cameras[static_cast<std::size_t>(rig[i % cams])];
-      const SensorPreset& preset = o.sensor ? *o.sensor : presets.at(cam.sensor);
-      SensorFrame sf = SensorSimulator(wk.renderer, preset)
-                           .Capture(cam, ro, HashKey({o.scene_seed, kBackgroundStream, static_cast<std::uint64_t>(f)}),
-                                    rig[i % cams]);
-      images[i] = std::move(sf.frame.image);
-      images[i].timestamp_s = f * o.frame_period_s;
-    });
-    for (int k = 0; k < nf; ++k) {
-      const auto first = images.begin() + static_cast<long>(static_cast<std::size_t>(k) * cams);
-      const auto last = first + static_cast<long>(cams);
-      sink(Capture::FromSensorImages(scene_id, f0 + k, std::vector<SensorImage>(first, last)));
-      std::fill(first, last, SensorImage());  // the capture holds its own copy: free ours
-    }
+    StreamDerivedFrames(library, scene, empty, scene_id, rig, o, preset_of, sink, batch_frames);
+  } else {
+    StreamRenderedFrames(library, scene, empty, scene_id, rig, o, preset_of, sink, batch_frames);
   }
 }
 
