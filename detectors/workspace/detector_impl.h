@@ -6,6 +6,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,7 @@ struct ShareworkStats {
   int train_placements = 0, train_segments = 0, train_placements_without_segment = 0;
   double train_time_s = 0;
   bool train_from_cache = false;
+  bool train_in_hall = false;  // the sensor path (placements in the hall, through the sensor)
   // Background.
   int background_scenes = 0, background_frames = 0;
   double background_learn_s = 0, flicker_fraction_sum = 0, roi_fraction_sum = 0;
@@ -59,6 +61,9 @@ struct ShareworkDetector::Impl {
   int mask_dilate_px = 0;
   std::string debug_dir;  // "" = no stage images
   std::string train_cache;  // "" = default cache root; "none" = no cache
+  std::string train_sensor = "run";  // "run" = run_sensor (else ideal), or a sensor preset name / file
+  std::string train_preset = "shopfloor_items";  // the hall of the sensor-path training placements
+  std::optional<SensorPreset> run_sensor;  // RunSensorAware::SetRunSensor
 
   std::unique_ptr<sharework::SegmentClassifier> classifier;
   std::vector<int> classes;

@@ -85,6 +85,13 @@ const std::vector<ParamSpec>& ShareworkParamSpecs() {
       ParamSpec::Number("train_floor_y_m", 5, "training rig: floor size y", 0.5, 100),
       ParamSpec::Number("train_area_x_m", 1.4, "training placements: area x on the table", 0, 10),
       ParamSpec::Number("train_area_y_m", 0.7, "training placements: area y on the table", 0, 10),
+      ParamSpec::String("train_sensor", "run",
+                        "sensor of the training placements: run = the run's cameras' (the closed loop tells it; "
+                        "ideal when not told), or a sensor preset name / file. Ideal: the item alone "
+                        "(TrainingRenderer); other: the item on the table of train_preset's empty hall, captured "
+                        "through the sensor"),
+      ParamSpec::String("train_preset", "shopfloor_items",
+                        "scene preset whose empty hall, rig cameras and lights the sensor-path training uses"),
       ParamSpec::String("train_cache", "", "classifier cache: \"\" = the renderer's cache root, \"none\" = off"),
       ParamSpec::String("extrinsics", "given", "camera extrinsics: given (the rig's) | charuco (estimated)"),
       ParamSpec::String("board", "large", "ChArUco board: large (2.23 x 1.5 m) | a0 (DIN A0)"),
@@ -139,6 +146,15 @@ ShareworkDetector::ShareworkDetector(DetectorParams p) : params_(std::move(p)), 
   m.area_x_m = params_.Number("train_area_x_m");
   m.area_y_m = params_.Number("train_area_y_m");
   m.train_cache = params_.String("train_cache");
+  m.train_sensor = params_.String("train_sensor");
+  m.train_preset = params_.String("train_preset");
+  if (m.train_sensor != "run") {
+    try {
+      (void)LoadSensorPreset(m.train_sensor);  // fails now, not in Train
+    } catch (const std::exception& e) {
+      Require(false, "train_sensor", e.what());
+    }
+  }
   m.extrinsics = params_.String("extrinsics");
   m.board = params_.String("board");
   m.sync_max_age_s = params_.Number("sync_max_age_s");
@@ -176,6 +192,8 @@ BackgroundRequest ShareworkDetector::Background() const {
   r.colour_only = true;  // frame 0's depth only (ChArUco occlusion); the MOG2 learns colour
   return r;
 }
+
+void ShareworkDetector::SetRunSensor(const SensorPreset& sensor) { impl_->run_sensor = sensor; }
 
 void ShareworkDetector::Train(const ModelLibrary& library, const TrainingRenderer& renderer) {
   if (impl_->classify) TrainShareworkClassifier(*impl_, params_.CanonicalJson(), library, renderer);
@@ -401,7 +419,8 @@ std::string ShareworkDetector::StatisticsJson() const {
   nlohmann::json j;
   j["train"] = {{"placements", s.train_placements}, {"segments", s.train_segments},
                 {"placements_without_segment", s.train_placements_without_segment},
-                {"from_cache", s.train_from_cache ? 1 : 0}, {"time_s", s.train_time_s}};
+                {"from_cache", s.train_from_cache ? 1 : 0}, {"in_hall", s.train_in_hall ? 1 : 0},
+                {"time_s", s.train_time_s}};
   j["background"] = {{"scenes", s.background_scenes}, {"frames", s.background_frames},
                      {"learn_time_s", s.background_learn_s},
                      {"flicker_fraction", per(s.flicker_fraction_sum, s.background_cameras)},

@@ -16,8 +16,12 @@
 // returned as a mask in the capture's image (its own foreground pixels of the segment),
 // a box, the world centroid and the class.
 // Train: the paper's own-data loop: each target item placed, rotated and moved on the
-// table before the four rig cameras (TrainingRenderer views), its merged cloud segmented
-// by the same stages, the segments' descriptors train the forest (cached).
+// table before the four rig cameras, its merged cloud segmented by the same stages, the
+// segments' descriptors train the forest (cached). With the ideal sensor the item is
+// rendered alone (TrainingRenderer views); with any other sensor of the run
+// (RunSensorAware, parameter train_sensor) it lies on the table of the empty hall of
+// `train_preset` and is captured through that sensor (faithful stereo for zed_2k), so the
+// forest learns the segments the run's cameras produce.
 //
 // OpenCV and PCL stay in the .cc files of detectors/workspace/.
 #include <memory>
@@ -25,12 +29,13 @@
 #include <vector>
 
 #include "detectors/detector.h"
+#include "detectors/run_sensor.h"
 
 namespace testbed {
 
 const std::vector<ParamSpec>& ShareworkParamSpecs();
 
-class ShareworkDetector : public Detector {
+class ShareworkDetector : public Detector, public RunSensorAware {
  public:
   explicit ShareworkDetector(DetectorParams params);
   ~ShareworkDetector() override;
@@ -44,6 +49,7 @@ class ShareworkDetector : public Detector {
   void LearnBackground(int scene_id, const std::vector<Capture>& empty_frames) override;
   bool Sequential() const override { return true; }
   std::string StatisticsJson() const override;
+  void SetRunSensor(const SensorPreset& sensor) override;
 
   struct Impl;
 

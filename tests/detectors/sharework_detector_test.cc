@@ -2,11 +2,14 @@
 // approximate-time synchronisation, classification on its own segments, determinism.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <opencv2/core.hpp>
 
 #include "core/random.h"
 #include "detectors/background.h"
 #include "detectors/detector.h"
+#include "detectors/run_sensor.h"
 #include "detectors/training_renderer.h"
 #include "detectors/workspace/background_model.h"
 #include "detectors/workspace/synchronizer.h"
@@ -37,6 +40,7 @@ TEST(ShareworkParams, BadValuesNameTheKey) {
   ExpectThrowNaming(R"({"canny_low": 90, "canny_high": 80})", "canny_high");
   ExpectThrowNaming(R"({"flicker_window": 1})", "flicker_window");
   ExpectThrowNaming(R"({"max_base_height_m": 0.005})", "max_base_height_m");
+  ExpectThrowNaming(R"({"train_sensor": "no_such_sensor"})", "train_sensor");
   const auto d = MakeDetector("sharework", "{}");
   EXPECT_EQ(d->Params().Number("voxel_size_m"), 0.10);
   EXPECT_EQ(d->Params().Int("subpixels"), 16);
@@ -168,6 +172,42 @@ TEST(ShareworkDetector, ClassifiesItsOwnSegmentsAndIsDeterministic) {
   }
   EXPECT_EQ(runs[0], runs[1]);
   std::filesystem::remove_all(to.cache_root);
+}
+
+// Paper 5.1 with the run's sensor: a detector told a non-ideal sensor (RunSensorAware)
+// trains on placements on the hall's table captured through that sensor, an ideal one on
+// the item alone. A sensor whose range ends before the table (1 m; the cameras are ~4.9 m
+// away) leaves every placement without points: the training sees the sensor's depth.
+TEST(ShareworkTraining, PlacementsGoThroughTheRunsSensorInTheHall) {
+  const ModelLibrary full = ModelLibrary::Builtin();
+  ModelLibrary lib;
+  for (int id : {50, 54}) lib.Add(*full.Get(id));  // bar, drill
+  TrainingRenderOptions to;
+  to.intrinsics = ShopScene({}).cameras[0].intrinsics;  // 552 x 310, as shopfloor_items_small
+  to.threads = 2;
+  TrainingRenderer trainer(lib, to);
+  SensorPreset stereo = LoadSensorPreset("zed_2k");
+  stereo.faithful = false;      // the cheap z^2 model: a test-sized cost
+  stereo.intrinsics.reset();    // keep the run's 552 x 310
+  SensorPreset short_range = stereo;
+  short_range.min_depth_m = 0.2;
+  short_range.max_depth_m = 1.0;
+  auto train = [&](const std::optional<SensorPreset>& told) {
+    auto d = MakeDetector("sharework", R"({"train_placements": 2, "train_cache": "none", "threads": 2,
+                                           "train_preset": "shopfloor_items_small"})");
+    if (told) dynamic_cast<RunSensorAware&>(*d).SetRunSensor(*told);
+    d->Train(lib, trainer);
+    return nlohmann::json::parse(d->StatisticsJson()).at("train");
+  };
+  const nlohmann::json ideal = train(std::nullopt), hall = train(stereo), none = train(short_range);
+  EXPECT_EQ(ideal.at("in_hall"), 0);
+  EXPECT_EQ(ideal.at("segments"), 4);
+  EXPECT_EQ(hall.at("in_hall"), 1);
+  EXPECT_EQ(hall.at("placements"), 4);
+  EXPECT_EQ(hall.at("segments"), 4);  // every placement segmented through the stereo model
+  EXPECT_EQ(none.at("in_hall"), 1);
+  EXPECT_EQ(none.at("segments"), 0);
+  EXPECT_EQ(none.at("placements_without_segment"), 4);
 }
 
 }  // namespace

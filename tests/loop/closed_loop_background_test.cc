@@ -15,6 +15,7 @@
 #include <opencv2/core.hpp>
 
 #include "detectors/background.h"
+#include "detectors/run_sensor.h"
 #include "tests/test_util.h"
 #include "tools/loop/closed_loop.h"
 
@@ -181,6 +182,36 @@ TEST(ClosedLoopBackground, AVideoComesInTimeOrderOneFrameAtATime) {
     EXPECT_GT(log->timestamps[k], log->timestamps[k - 1]) << "frame " << k;
   }
   EXPECT_NEAR(log->timestamps.back() - log->timestamps.front(), 11.0 / 30.0, 1e-9);
+}
+
+// A detector that trains through the run's sensor (RunSensorAware, paper 004) is told it
+// before Train: --sensor when given, else the preset camera's own.
+class SensorProbe : public Detector, public RunSensorAware {
+ public:
+  explicit SensorProbe(std::shared_ptr<std::vector<std::string>> log) : log_(std::move(log)) {}
+  std::string Name() const override { return "sensor-probe"; }
+  std::string Description() const override { return "records the sensor it is told"; }
+  const DetectorParams& Params() const override { return params_; }
+  void SetRunSensor(const SensorPreset& sensor) override { log_->push_back(sensor.name); }
+  void Train(const ModelLibrary&, const TrainingRenderer&) override { log_->push_back("train"); }
+  Detections Detect(const Capture&) const override { return {}; }
+
+ private:
+  std::shared_ptr<std::vector<std::string>> log_;
+  DetectorParams params_;
+};
+
+TEST(ClosedLoopRunSensor, TheDetectorIsToldTheRunsSensorBeforeTrain) {
+  for (const std::string sensor : {"", "kinect_v1"}) {
+    auto log = std::make_shared<std::vector<std::string>>();
+    ClosedLoopOptions o = ProbeRun(std::make_shared<ProbeLog>(), "tiny_test", 0, false);
+    o.scenes = 1;
+    if (!sensor.empty()) o.sensor = LoadSensorPreset(sensor);
+    o.make_detector = [log] { return std::make_unique<SensorProbe>(log); };
+    RunClosedLoop(o, test::TempDir("run_sensor"));
+    const std::string want = sensor.empty() ? o.preset.camera.sensor : sensor;
+    EXPECT_EQ(*log, (std::vector<std::string>{want, "train"})) << "--sensor " << sensor;
+  }
 }
 
 }  // namespace

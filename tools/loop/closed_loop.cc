@@ -13,6 +13,7 @@
 #include "detectors/detector.h"
 #include "detectors/external.h"
 #include "detectors/run_detector.h"
+#include "detectors/run_sensor.h"
 #include "eval/results_io.h"
 #include "models/model_library.h"
 #include "scenes/props.h"
@@ -171,6 +172,9 @@ void TrainDetector(LoopState& s) {
   topt.intrinsics = s.intrinsics;
   topt.threads = s.o.threads;
   TrainingRenderer trainer(s.models.train, topt);
+  // A detector that trains through the run's sensor (paper 004) is told it: --sensor, else
+  // the preset camera's own.
+  if (auto* aware = dynamic_cast<RunSensorAware*>(s.detector.get())) aware->SetRunSensor(s.SensorOf(s.o.preset.camera.sensor));
   const double t0 = NowMs();
   s.detector->Train(s.models.train, trainer);
   s.res.t_train = NowMs() - t0;
