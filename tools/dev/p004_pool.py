@@ -8,7 +8,10 @@ class (Fig. 16) over all 45 validation scenarios (Table 3: 18 with one item, 10 
 their output folders and sums the counts of every arm's runs:
 
   testbed experiment p004_scenarios_1 --out D1 --threads 2   # ... _2, _3, _4 likewise
-  python3 tools/dev/p004_pool.py D1 D2 D3 D4 [--markdown]
+  python3 tools/dev/p004_pool.py D1 D2 D3 D4 [--markdown] [--arms]
+
+(--arms: one line per scenario as well). Finished runs only: an experiment still running
+contributes the arms it has finished.
 
 Per folder (item count) and pooled: scenarios (arms with a run), TP / FN / FP summed,
 accuracy = TP / (TP + FN + FP) (the paper's 87.84 % is the same formula with TN = 0),
@@ -33,6 +36,8 @@ def runs_of(folder):
     """SCORES.json of every arm's runs under an experiment output folder, by arm id."""
     out = {}
     for path in sorted(glob.glob(os.path.join(folder, "*", "run_*", "SCORES.json"))):
+        if not os.path.isfile(os.path.join(os.path.dirname(path), "bench.json")):
+            continue  # a run still being written
         arm = os.path.basename(os.path.dirname(os.path.dirname(path)))
         with open(path) as f:
             out.setdefault(arm, []).append(json.load(f))
@@ -40,9 +45,14 @@ def runs_of(folder):
 
 
 def item_count(folder):
-    with open(os.path.join(folder, "experiment.json")) as f:
-        name = json.load(f).get("name", "")
-    return int(name.rsplit("_", 1)[-1]) if name.rsplit("_", 1)[-1].isdigit() else name
+    """The item count of p004_scenarios_N (from its runs' bench.json: experiment.json is
+    written only when the whole experiment has finished)."""
+    for path in sorted(glob.glob(os.path.join(folder, "*", "run_*", "bench.json"))):
+        with open(path) as f:
+            name = json.load(f).get("experiment", "")
+        tail = name.rsplit("_", 1)[-1]
+        return int(tail) if tail.isdigit() else name
+    return folder
 
 
 class Pool:
@@ -95,6 +105,7 @@ def pct(x):
 
 def main(argv):
     md = "--markdown" in argv
+    per_arm = "--arms" in argv
     folders = [a for a in argv if not a.startswith("--")]
     if not folders:
         print(__doc__)
@@ -104,9 +115,14 @@ def main(argv):
     for folder in folders:
         p = Pool()
         arms = runs_of(folder)
-        for arm in arms.values():
+        for arm_id, arm in arms.items():
             for s in arm:
                 p.add(s)
+                if per_arm:
+                    g = s["segmentation"]
+                    print("%s\t%s\tTP %d FN %d FP %d\t%s\tclass. %s" % (
+                        os.path.basename(os.path.normpath(folder)), arm_id, g["tp"], g["fn"], g["fp"],
+                        pct(s["segmentation_accuracy"]), pct(s.get("classification_accuracy", float("nan")))))
         rows.append((item_count(folder), len(arms), p))
         total.merge(p)
     rows.append(("pooled", sum(r[1] for r in rows), total))
