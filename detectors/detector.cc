@@ -82,6 +82,14 @@ const std::vector<Entry>& Registry() {
                   DetectorInfo::Kind::kPipeline, LocalShapeParamSpecs()},
                  [](DetectorParams p) { return std::make_unique<LocalShapeDetector>(std::move(p)); },
                  nullptr});
+    e.push_back({{"local-shape-targets",
+                  std::string("paper 002 recognition as the paper runs it (") + kReferenceNote +
+                      ": which objects each view holds, not their poses): local-shape with the view's objects as the query models",
+                  DetectorInfo::Kind::kReference, LocalShapeParamSpecs()},
+                 nullptr,
+                 [](DetectorParams p, std::shared_ptr<const GroundTruthOracle> o) {
+                   return std::make_unique<LocalShapeTargetsDetector>(std::move(p), std::move(o));
+                 }});
     e.push_back({{"local-shape-matching",
                   std::string("paper 002 feature-matching benchmark (") + kReferenceNote +
                       "): local-shape's descriptors matched against the GT-moved target seeds, PRC and AUC",

@@ -2,8 +2,10 @@
 
 #include <chrono>
 #include <map>
+#include <set>
 #include <tuple>
 #include <cstdio>
+#include <filesystem>
 #include <mutex>
 #include <sstream>
 #include <stdexcept>
@@ -41,6 +43,7 @@ const std::vector<ParamSpec>& LocalShapeParamSpecs() {
       ParamSpec::Int("icp_iterations", 150, "ICP iterations on the seeds (paper: 150)", 0, 100000),
       ParamSpec::Number("icp_max_distance_m", 0.005, "ICP correspondence distance, metres", 1e-4, 0.1),
       ParamSpec::Bool("remove_detected", false, "remove each detected object's scene seeds before the next model (paper's second experiment)"),
+      ParamSpec::Bool("cache", true, "load / store each model's seeds and descriptors under CacheRoot()/local_shape/SHA-1(model, descriptor, model parameters)"),
       ParamSpec::Int("seed", 0, "random seed (RANSAC, FLANN trees)"),
       ParamSpec::Int("threads", 0, "threads per Detect / Train (0 = all cores); results do not depend on it", 0, 1024),
   };
@@ -85,7 +88,7 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
 struct DetectTotals {
   long long calls = 0;
   double scene_points = 0, scene_triangles = 0, scene_seeds = 0, scene_resolution_m = 0, matches = 0,
-         accepted = 0, ransac_iterations = 0;
+         accepted = 0, ransac_iterations = 0, models_searched = 0;
   double time_cloud_s = 0, time_mesh_s = 0, time_seeds_s = 0, time_describe_s = 0, time_match_s = 0,
          time_ransac_s = 0, time_icp_s = 0, time_total_s = 0;
 };
@@ -98,6 +101,8 @@ struct LocalShapeDetector::Impl {
   std::vector<ModelData> models;
   double scene_voxel_m = 0;
   double train_s = 0;
+  bool cache = true;
+  int loaded_from_cache = 0;
   mutable std::mutex mutex;
   mutable DetectTotals totals;
 };
@@ -105,6 +110,7 @@ struct LocalShapeDetector::Impl {
 LocalShapeDetector::LocalShapeDetector(DetectorParams params) : params_(std::move(params)), impl_(new Impl) {
   impl_->options = OptionsFrom(params_);
   impl_->seed = static_cast<std::uint64_t>(params_.Int("seed"));
+  impl_->cache = params_.Bool("cache");
 }
 
 LocalShapeDetector::~LocalShapeDetector() = default;
@@ -121,19 +127,38 @@ void LocalShapeDetector::Train(const ModelLibrary& library, const TrainingRender
   m.models.assign(ids.size(), ModelData());
   PipelineOptions inner = m.options;
   inner.threads = 1;  // parallel over models
+  std::vector<int> loaded(ids.size(), 0);
   ParallelFor(ids.size(), m.options.threads, [&](std::size_t i) {
-    m.models[i] = local_shape::LearnModel(*library.Get(ids[i]), inner, &renderer);
+    const auto model = library.Get(ids[i]);
+    std::filesystem::path file;
+    if (m.cache) {
+      file = renderer.CacheRoot() / "local_shape" / local_shape::ModelCacheKey(*model, inner, &renderer) / "model.bin";
+      if (local_shape::LoadModelData(file, &m.models[i]) && m.models[i].obj_id == ids[i]) {
+        loaded[i] = 1;
+        return;
+      }
+    }
+    m.models[i] = local_shape::LearnModel(*model, inner, &renderer);
+    if (m.cache) local_shape::SaveModelData(m.models[i], file);
   });
+  m.loaded_from_cache = 0;
+  for (int l : loaded) m.loaded_from_cache += l;
   std::vector<double> voxels;
   for (const ModelData& md : m.models) voxels.push_back(md.seed_voxel_m);
   m.scene_voxel_m = local_shape::SceneSeedVoxel(m.options, voxels);
   m.train_s = Seconds(t0);
 }
 
-Detections LocalShapeDetector::Detect(const Capture& capture) const {
+Detections LocalShapeDetector::Detect(const Capture& capture) const { return DetectModels(capture, nullptr); }
+
+Detections LocalShapeDetector::DetectModels(const Capture& capture, const std::set<int>* obj_ids) const {
   const auto t0 = std::chrono::steady_clock::now();
   const Impl& m = *impl_;
   Detections out;
+  // The models searched, in id order: all, or those named by `obj_ids`.
+  std::vector<std::size_t> sel;
+  for (std::size_t i = 0; i < m.models.size(); ++i)
+    if (!obj_ids || obj_ids->count(m.models[i].obj_id)) sel.push_back(i);
   const SensorImage& image = capture.Image(0);
   const local_shape::SceneData scene = local_shape::DescribeScene(image, m.options, m.scene_voxel_m);
   auto t1 = std::chrono::steady_clock::now();
@@ -141,8 +166,8 @@ Detections LocalShapeDetector::Detect(const Capture& capture) const {
                                      static_cast<std::uint64_t>(capture.ImId()), 0x10CA15ull});
   const local_shape::ApproxIndex index(scene.descriptors, m.options.flann_trees, key);
   std::vector<std::vector<local_shape::Match>> matches(m.models.size());
-  ParallelFor(m.models.size(), m.options.threads, [&](std::size_t i) {
-    matches[i] = index.Search(m.models[i].descriptors, m.options.flann_checks);
+  ParallelFor(sel.size(), m.options.threads, [&](std::size_t j) {
+    matches[sel[j]] = index.Search(m.models[sel[j]].descriptors, m.options.flann_checks);
   });
   const double time_match_s = Seconds(t1);
   local_shape::SceneSeeds seeds(scene.seed_points);
@@ -152,7 +177,7 @@ Detections LocalShapeDetector::Detect(const Capture& capture) const {
                                             HashKey({key, static_cast<std::uint64_t>(m.models[i].obj_id)}));
   };
   if (m.options.remove_detected) {
-    for (std::size_t i = 0; i < m.models.size(); ++i) {
+    for (std::size_t i : sel) {
       recognise(i);
       if (!poses[i].accepted) continue;
       std::vector<Eigen::Vector3f> placed;
@@ -161,10 +186,11 @@ Detections LocalShapeDetector::Detect(const Capture& capture) const {
       seeds.RemoveNear(placed, m.options.recognition.inlier_threshold_m);
     }
   } else {
-    ParallelFor(m.models.size(), m.options.threads, recognise);
+    ParallelFor(sel.size(), m.options.threads, [&](std::size_t j) { recognise(sel[j]); });
   }
   DetectTotals call;
-  for (std::size_t i = 0; i < m.models.size(); ++i) {
+  call.models_searched = static_cast<double>(sel.size());
+  for (std::size_t i : sel) {
     const local_shape::PoseResult& r = poses[i];
     call.matches += static_cast<double>(matches[i].size());
     call.ransac_iterations += r.iterations;
@@ -194,7 +220,7 @@ Detections LocalShapeDetector::Detect(const Capture& capture) const {
   ++t.calls;
   t.scene_points += call.scene_points, t.scene_triangles += call.scene_triangles, t.scene_seeds += call.scene_seeds;
   t.scene_resolution_m += call.scene_resolution_m, t.matches += call.matches, t.accepted += call.accepted;
-  t.ransac_iterations += call.ransac_iterations;
+  t.ransac_iterations += call.ransac_iterations, t.models_searched += call.models_searched;
   t.time_cloud_s += call.time_cloud_s, t.time_mesh_s += call.time_mesh_s, t.time_seeds_s += call.time_seeds_s;
   t.time_describe_s += call.time_describe_s, t.time_match_s += call.time_match_s;
   t.time_ransac_s += call.time_ransac_s, t.time_icp_s += call.time_icp_s, t.time_total_s += call.time_total_s;
@@ -218,16 +244,42 @@ std::string LocalShapeDetector::StatisticsJson() const {
   s << "{\"train\": {\"models\": " << m.models.size() << ", \"mean_model_seeds\": " << seeds / nm
     << ", \"mean_valid_descriptors\": " << valid / nm << ", \"mean_model_seed_voxel_m\": " << voxel / nm
     << ", \"scene_seed_voxel_m\": " << m.scene_voxel_m << ", \"radius_m\": " << m.options.RadiusM()
-    << ", \"time_train_s\": " << m.train_s << "}, \"detect\": {\"calls\": " << t.calls
+    << ", \"loaded_from_cache\": " << m.loaded_from_cache << ", \"time_train_s\": " << m.train_s << "}, \"detect\": {\"calls\": " << t.calls
     << ", \"mean_scene_points\": " << t.scene_points / n << ", \"mean_scene_triangles\": " << t.scene_triangles / n
     << ", \"mean_scene_seeds\": " << t.scene_seeds / n << ", \"mean_scene_resolution_m\": " << t.scene_resolution_m / n
-    << ", \"mean_matches\": " << t.matches / n << ", \"mean_accepted\": " << t.accepted / n
+    << ", \"mean_models_searched\": " << t.models_searched / n << ", \"mean_matches\": " << t.matches / n << ", \"mean_accepted\": " << t.accepted / n
     << ", \"mean_ransac_iterations\": " << t.ransac_iterations / n << ", \"mean_time_cloud_s\": " << t.time_cloud_s / n
     << ", \"mean_time_mesh_s\": " << t.time_mesh_s / n << ", \"mean_time_seeds_s\": " << t.time_seeds_s / n
     << ", \"mean_time_describe_s\": " << t.time_describe_s / n << ", \"mean_time_match_s\": " << t.time_match_s / n
     << ", \"mean_time_ransac_s\": " << t.time_ransac_s / n << ", \"mean_time_icp_s\": " << t.time_icp_s / n
     << ", \"mean_time_total_s\": " << t.time_total_s / n << "}}";
   return s.str();
+}
+
+// ---- local-shape-targets: the view's annotated objects as the queries (reference) ----
+
+LocalShapeTargetsDetector::LocalShapeTargetsDetector(DetectorParams params,
+                                                     std::shared_ptr<const GroundTruthOracle> oracle)
+    : learner_(std::move(params)), oracle_(std::move(oracle)) {
+  if (!oracle_) throw std::invalid_argument("detector 'local-shape-targets': needs a ground-truth oracle");
+}
+
+LocalShapeTargetsDetector::~LocalShapeTargetsDetector() = default;
+
+std::string LocalShapeTargetsDetector::Description() const {
+  return "paper 002 recognition (" + local_shape::DescriptorLabel(learner_.Internals().options.descriptor) + ", " +
+         kReferenceNote + ": only which objects are in the view): the view's objects as the query models";
+}
+
+void LocalShapeTargetsDetector::Train(const ModelLibrary& library, const TrainingRenderer& renderer) {
+  learner_.Train(library, renderer);
+}
+
+Detections LocalShapeTargetsDetector::Detect(const Capture& capture) const {
+  std::set<int> ids;
+  if (const std::vector<OracleInstance>* gts = oracle_->Find(capture.SceneId(), capture.ImId()))
+    for (const OracleInstance& g : *gts) ids.insert(g.obj_id);
+  return learner_.DetectModels(capture, &ids);
 }
 
 // ---- local-shape-matching: the feature-matching benchmark (reference) ----

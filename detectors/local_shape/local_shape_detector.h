@@ -5,7 +5,11 @@
 // Train: per target model, the library mesh welded and subdivided to
 // `model_resolution_m` (detectors/local_shape/surface.h), ~`model_seeds` voxel-grid
 // seeds and their descriptors (param `descriptor`: si, 3dsc, fpfh, usc, shot, rops; PCL;
-// support radius = the paper's multiplier x `resolution_m`).
+// support radius = the paper's multiplier x `resolution_m`). With `cache` (default) each
+// model's seeds and descriptors are stored under TrainingRenderer::CacheRoot()/local_shape/
+// ModelCacheKey (pipeline.h: the model's geometry, the descriptor and the model-side
+// parameters, the renderer's intrinsics), so the arms and experiments that share them
+// describe each model once.
 // Detect: depth of image 0 -> cloud (sim/depth_cloud.h) -> scene mesh (2D Delaunay of
 // the z-normalised points, stride 2 = 0.25 decimation, long edges removed, area-weighted
 // normals) -> seeds at half the models' median voxel (the paper's doubled target
@@ -23,6 +27,7 @@
 //   d->Train(library, renderer);
 //   Detections dets = d->Detect(capture);
 #include <memory>
+#include <set>
 #include <string>
 
 #include "detectors/detector.h"
@@ -40,6 +45,10 @@ class LocalShapeDetector : public Detector {
   const DetectorParams& Params() const override { return params_; }
   void Train(const ModelLibrary& library, const TrainingRenderer& renderer) override;
   Detections Detect(const Capture& capture) const override;
+  // Detect with only the models whose obj_id is in `obj_ids` searched (nullptr: all, as
+  // Detect). A model's pose does not depend on which other models are searched (its
+  // RANSAC seed is keyed by its id), except through `remove_detected`.
+  Detections DetectModels(const Capture& capture, const std::set<int>* obj_ids) const;
   // {"train": {...}, "detect": {means of counts and stage times (keys ending _s)}}.
   std::string StatisticsJson() const override;
 
@@ -49,6 +58,30 @@ class LocalShapeDetector : public Detector {
  private:
   DetectorParams params_;
   std::unique_ptr<Impl> impl_;
+};
+
+// "local-shape-targets": local-shape as paper 002's recognition experiments run it (4.2, 5:
+// each view's annotated objects are the query models, as BOP19's test targets), a
+// REFERENCE: per capture it reads from the GroundTruthOracle WHICH objects the view
+// holds (never their poses) and searches only those models (DetectModels). Same
+// parameters and statistics as local-shape; with remove_detected the view's objects are
+// tried in id order and each detected one's scene seeds removed before the next (the
+// paper's second experiment).
+class LocalShapeTargetsDetector : public Detector {
+ public:
+  LocalShapeTargetsDetector(DetectorParams params, std::shared_ptr<const GroundTruthOracle> oracle);
+  ~LocalShapeTargetsDetector() override;
+  std::string Name() const override { return "local-shape-targets"; }
+  std::string Description() const override;
+  bool IsReference() const override { return true; }
+  const DetectorParams& Params() const override { return learner_.Params(); }
+  void Train(const ModelLibrary& library, const TrainingRenderer& renderer) override;
+  Detections Detect(const Capture& capture) const override;
+  std::string StatisticsJson() const override { return learner_.StatisticsJson(); }
+
+ private:
+  LocalShapeDetector learner_;
+  std::shared_ptr<const GroundTruthOracle> oracle_;
 };
 
 // "local-shape-matching": paper 002's feature-matching benchmark (4.1) over a closed loop,

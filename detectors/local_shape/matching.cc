@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/flann/dist.h>
 #include <opencv2/flann/kdtree_index.h>
+#include <opencv2/flann/result_set.h>
 
 #include "detectors/local_shape/descriptors.h"
 
@@ -25,6 +27,88 @@ cv::Mat ValidRows(const cv::Mat& d, std::vector<int>* rows) {
 }
 
 float Ratio(float d1, float d2) { return d2 > 0 ? d1 / d2 : (d1 > 0 ? 1.f : 0.f); }
+
+// The k (<= 2) best (distance, index) pairs of one query, with the semantics of cvflann's
+// KNNUniqueResultSet (what knnSearch uses: pairs ordered by distance, then index; a
+// distance >= the worst of a full set is rejected; full once k pairs are in), without its
+// std::set. The search below reads worstDist() for the early exit of the distance.
+class BestK : public cvflann::ResultSet<float> {
+ public:
+  explicit BestK(int k) : k_(k) {}
+  void Clear() {
+    n_ = 0;
+    full_ = false;
+    worst_ = std::numeric_limits<float>::max();
+  }
+  bool full() const override { return full_; }
+  float worstDist() const override { return worst_; }
+  void addPoint(float dist, int index) override {
+    if (dist >= worst_) return;
+    const unsigned ui = static_cast<unsigned>(index);
+    for (int j = 0; j < n_; ++j)
+      if (d_[j] == dist && i_[j] == ui) return;  // already in (a set)
+    int pos = n_;
+    while (pos > 0 && (dist < d_[pos - 1] || (dist == d_[pos - 1] && ui < i_[pos - 1]))) --pos;
+    const int last = std::min(n_, k_ - 1);  // a full set drops its largest
+    for (int j = last; j > pos; --j) d_[j] = d_[j - 1], i_[j] = i_[j - 1];
+    if (pos < k_) d_[pos] = dist, i_[pos] = ui;
+    n_ = std::min(n_ + 1, k_);
+    if (n_ == k_) full_ = true, worst_ = d_[k_ - 1];
+  }
+  int Size() const { return n_; }
+  float Dist(int j) const { return d_[j]; }
+  int Index(int j) const { return static_cast<int>(i_[j]); }
+
+ private:
+  int k_, n_ = 0;
+  bool full_ = false;
+  float worst_ = std::numeric_limits<float>::max();
+  float d_[2] = {0, 0};
+  unsigned i_[2] = {0, 0};
+};
+
+// The result set the running search fills, per thread (read by EarlyExitL2).
+thread_local const BestK* tls_result = nullptr;
+
+// cvflann::L2<float> with the same arithmetic (groups of 4 summed in the same order), which
+// stops once the partial sum exceeds the current result set's worst distance. The kd-tree
+// passes no worst distance to its leaf distances; a partial sum above it is rejected by
+// addPoint exactly as the full one (sums of squares only grow), so the neighbours and
+// their distances are the stock search's, bit for bit.
+struct EarlyExitL2 {
+  typedef cvflann::True is_kdtree_distance;
+  typedef cvflann::True is_vector_space_distance;
+  typedef float ElementType;
+  typedef float ResultType;
+  typedef float CentersType;
+  template <typename Iterator1, typename Iterator2>
+  ResultType operator()(Iterator1 a, Iterator2 b, size_t size, ResultType worst_dist = -1) const {
+    if (worst_dist <= 0 && tls_result) worst_dist = tls_result->worstDist();
+    ResultType result = ResultType();
+    ResultType diff0, diff1, diff2, diff3;
+    Iterator1 last = a + size;
+    Iterator1 lastgroup = last - 3;
+    while (a < lastgroup) {
+      diff0 = (ResultType)(a[0] - b[0]);
+      diff1 = (ResultType)(a[1] - b[1]);
+      diff2 = (ResultType)(a[2] - b[2]);
+      diff3 = (ResultType)(a[3] - b[3]);
+      result += diff0 * diff0 + diff1 * diff1 + diff2 * diff2 + diff3 * diff3;
+      a += 4;
+      b += 4;
+      if ((worst_dist > 0) && (result > worst_dist)) return result;
+    }
+    while (a < last) {
+      diff0 = (ResultType)(*a++ - *b++);
+      result += diff0 * diff0;
+    }
+    return result;
+  }
+  template <typename U, typename V>
+  inline ResultType accum_dist(const U& a, const V& b, int) const {
+    return (a - b) * (a - b);
+  }
+};
 
 }  // namespace
 
@@ -52,7 +136,7 @@ struct ApproxIndex::Impl {
   cv::Mat data;
   std::vector<int> rows;
   std::unique_ptr<cvflann::Matrix<float>> matrix;
-  std::unique_ptr<cvflann::KDTreeIndex<cvflann::L2<float>>> index;
+  std::unique_ptr<cvflann::KDTreeIndex<EarlyExitL2>> index;
 };
 
 ApproxIndex::ApproxIndex(const cv::Mat& target, int trees, std::uint64_t seed) : impl_(new Impl) {
@@ -60,8 +144,7 @@ ApproxIndex::ApproxIndex(const cv::Mat& target, int trees, std::uint64_t seed) :
   if (impl_->data.rows == 0) return;
   impl_->matrix = std::make_unique<cvflann::Matrix<float>>(impl_->data.ptr<float>(), static_cast<size_t>(impl_->data.rows),
                                                            static_cast<size_t>(impl_->data.cols));
-  impl_->index = std::make_unique<cvflann::KDTreeIndex<cvflann::L2<float>>>(*impl_->matrix,
-                                                                           cvflann::KDTreeIndexParams(trees));
+  impl_->index = std::make_unique<cvflann::KDTreeIndex<EarlyExitL2>>(*impl_->matrix, cvflann::KDTreeIndexParams(trees));
   // The trees' random splits draw from cv::theRNG() (thread-local): seeded for the build,
   // so the index is a pure function of (descriptors, seed).
   const cv::RNG saved = cv::theRNG();
@@ -80,23 +163,27 @@ std::vector<Match> ApproxIndex::Search(const cv::Mat& query, int checks) const {
   std::vector<int> qrows;
   cv::Mat q = ValidRows(query, &qrows);
   if (q.rows == 0) return out;
+  // cvflann's knnSearch (NNIndex::knnSearch: per query a cleared unique result set,
+  // findNeighbors, the pairs in ascending order) with BestK and the early-exit distance.
   const int k = std::min(2, impl_->data.rows);
-  std::vector<int> idx(static_cast<size_t>(q.rows) * k, -1);
-  std::vector<float> dist(static_cast<size_t>(q.rows) * k, 0);
-  cvflann::Matrix<float> qm(q.ptr<float>(), static_cast<size_t>(q.rows), static_cast<size_t>(q.cols));
-  cvflann::Matrix<int> im(idx.data(), static_cast<size_t>(q.rows), static_cast<size_t>(k));
-  cvflann::Matrix<float> dm(dist.data(), static_cast<size_t>(q.rows), static_cast<size_t>(k));
-  impl_->index->knnSearch(qm, im, dm, k, cvflann::SearchParams(checks));
+  const cvflann::SearchParams params(checks);
+  BestK best(k);
+  tls_result = &best;
+  out.reserve(static_cast<size_t>(q.rows));
   for (int i = 0; i < q.rows; ++i) {
-    const int a = idx[static_cast<size_t>(i) * k];
+    best.Clear();
+    impl_->index->findNeighbors(best, q.ptr<float>(i), params);
+    if (best.Size() < 1) continue;
+    const int a = best.Index(0);
     if (a < 0 || a >= impl_->data.rows) continue;
     Match m;
     m.query = qrows[static_cast<size_t>(i)];
     m.target = impl_->rows[static_cast<size_t>(a)];
-    m.distance = std::sqrt(dist[static_cast<size_t>(i) * k]);  // L2 functor: squared distances
-    m.ratio = k > 1 ? Ratio(m.distance, std::sqrt(dist[static_cast<size_t>(i) * k + 1])) : 1.f;
+    m.distance = std::sqrt(best.Dist(0));  // L2 functor: squared distances
+    m.ratio = k > 1 && best.Size() > 1 ? Ratio(m.distance, std::sqrt(best.Dist(1))) : 1.f;
     out.push_back(m);
   }
+  tls_result = nullptr;
   return out;
 }
 

@@ -3,11 +3,17 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <tuple>
 
+#include <unistd.h>
+
+#include "core/sha1.h"
 #include "sim/depth_cloud.h"
 
 namespace testbed {
@@ -105,6 +111,94 @@ ModelData LearnModel(const Model& model, const PipelineOptions& o, const Trainin
   m.descriptors = ComputeDescriptors(m.surface, m.seeds, o.descriptor, o.RadiusM(), o.threads, 2 * o.resolution_m);
   m.time_s = Seconds(t0);
   return m;
+}
+
+namespace {
+
+constexpr char kModelMagic[8] = {'L', 'S', 'H', 'M', 'D', '0', '0', '1'};
+// Part of every cache key: bump when descriptors.cc, surface.cc or LearnModel change
+// what a model's seeds or descriptors are.
+constexpr int kModelCacheVersion = 1;
+
+template <typename T>
+void AppendRaw(std::string& s, const std::vector<T>& v) {
+  const std::uint64_t n = v.size();
+  s.append(reinterpret_cast<const char*>(&n), sizeof(n));
+  if (!v.empty()) s.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+
+template <typename T>
+void WriteVec(std::ofstream& f, const std::vector<T>& v) {
+  const std::uint64_t n = v.size();
+  f.write(reinterpret_cast<const char*>(&n), sizeof(n));
+  if (n) f.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(n * sizeof(T)));
+}
+
+template <typename T>
+bool ReadVec(std::ifstream& f, std::vector<T>* v) {
+  std::uint64_t n = 0;
+  if (!f.read(reinterpret_cast<char*>(&n), sizeof(n)) || n > (1ull << 32)) return false;
+  v->resize(n);
+  return n == 0 || static_cast<bool>(f.read(reinterpret_cast<char*>(v->data()), static_cast<std::streamsize>(n * sizeof(T))));
+}
+
+}  // namespace
+
+std::string ModelCacheKey(const Model& model, const PipelineOptions& o, const TrainingRenderer* renderer) {
+  char head[512];
+  const int views = renderer ? o.model_views : 0;
+  std::snprintf(head, sizeof head, "local_shape model v%d %s res %.17g model_res %.17g views %d seeds %d diameter %.17g\n",
+                kModelCacheVersion, DescriptorName(o.descriptor).c_str(), o.resolution_m, o.model_resolution_m, views,
+                o.model_seeds, model.info.diameter);
+  std::string s = head;
+  if (views > 0) {
+    const CameraIntrinsics& k = renderer->Options().intrinsics;
+    std::snprintf(head, sizeof head, "intrinsics %d %d %.17g %.17g %.17g %.17g\n", k.width, k.height, k.fx, k.fy, k.cx, k.cy);
+    s += head;
+  }
+  s += "model " + std::to_string(model.id) + " " + model.name + "\n";
+  AppendRaw(s, model.mesh.positions);
+  AppendRaw(s, model.mesh.triangles);
+  return Sha1Hex(s);
+}
+
+void SaveModelData(const ModelData& m, const std::filesystem::path& file) {
+  std::filesystem::create_directories(file.parent_path());
+  // Per process: two processes may train the same model at once.
+  const std::filesystem::path tmp = file.string() + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    f.write(kModelMagic, sizeof(kModelMagic));
+    const std::int32_t head[3] = {m.obj_id, m.descriptors.rows, m.descriptors.cols};
+    f.write(reinterpret_cast<const char*>(head), sizeof(head));
+    f.write(reinterpret_cast<const char*>(&m.seed_voxel_m), sizeof(m.seed_voxel_m));
+    WriteVec(f, m.seeds);
+    WriteVec(f, m.seed_points);
+    const cv::Mat d = m.descriptors.isContinuous() ? m.descriptors : m.descriptors.clone();
+    if (d.rows > 0) f.write(reinterpret_cast<const char*>(d.ptr<float>()), static_cast<std::streamsize>(d.total() * sizeof(float)));
+    if (!f) return;  // no cache then (disk full): the next Train describes again
+  }
+  std::filesystem::rename(tmp, file);
+}
+
+bool LoadModelData(const std::filesystem::path& file, ModelData* m) {
+  std::ifstream f(file, std::ios::binary);
+  char magic[8];
+  if (!f || !f.read(magic, sizeof(magic)) || std::memcmp(magic, kModelMagic, sizeof(kModelMagic)) != 0) return false;
+  std::int32_t head[3];
+  ModelData out;
+  if (!f.read(reinterpret_cast<char*>(head), sizeof(head)) || head[1] < 0 || head[2] <= 0 ||
+      !f.read(reinterpret_cast<char*>(&out.seed_voxel_m), sizeof(out.seed_voxel_m)) || !ReadVec(f, &out.seeds) ||
+      !ReadVec(f, &out.seed_points) || out.seeds.size() != static_cast<size_t>(head[1]) ||
+      out.seed_points.size() != out.seeds.size())
+    return false;
+  out.obj_id = head[0];
+  out.descriptors.create(head[1], head[2], CV_32F);
+  if (head[1] > 0 &&
+      !f.read(reinterpret_cast<char*>(out.descriptors.ptr<float>()), static_cast<std::streamsize>(out.descriptors.total() * sizeof(float))))
+    return false;
+  *m = std::move(out);
+  return true;
 }
 
 double SceneSeedVoxel(const PipelineOptions& o, std::vector<double> v) {

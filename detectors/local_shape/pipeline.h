@@ -7,6 +7,7 @@
 //   ModelData m = LearnModel(*library.Get(9), o);
 //   SceneData s = DescribeScene(image, o, SceneSeedVoxel(o, {m.seed_voxel_m}));
 #include <Eigen/Geometry>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,17 @@ struct SceneData {
 // vertices no view of `renderer` (a full view sphere of `views`) sees, i.e. without the
 // faces hidden inside the procedural parts' overlaps. `renderer` null or views 0: all.
 ModelData LearnModel(const Model& model, const PipelineOptions& o, const TrainingRenderer* renderer = nullptr);
+// What LearnModel's result depends on, as 40 hex digits: the model's geometry (id, name,
+// positions, triangles, diameter), the options that shape the model surface, seeds and
+// descriptors (descriptor, resolution_m, model_resolution_m, model_views, model_seeds)
+// and, with views, the renderer's intrinsics; plus kModelCacheVersion (bump it when the
+// descriptors' or the model surface's code changes).
+std::string ModelCacheKey(const Model& model, const PipelineOptions& o, const TrainingRenderer* renderer);
+// ModelData without `surface` (Detect and the matching benchmark read seeds, points,
+// descriptors and the voxel only). Save writes through a temporary file and renames it;
+// Load returns false on a missing or malformed file.
+void SaveModelData(const ModelData& m, const std::filesystem::path& file);
+bool LoadModelData(const std::filesystem::path& file, ModelData* m);
 // Keeps the triangles whose three vertices are seen (facing the camera, depth within
 // 2 mm in a 3 x 3 pixel neighbourhood) in at least one of `views` (object frame poses).
 Mesh VisibleSurface(const Mesh& dense, const std::vector<TrainingView>& views);
