@@ -2,7 +2,9 @@
 // instantiations (PointXYZ, Normal, the standard signature types).
 #include "detectors/local_shape/descriptors.h"
 
+#include <atomic>
 #include <cmath>
+#include <memory>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
@@ -29,6 +31,11 @@ namespace local_shape {
 namespace {
 
 constexpr int kChunk = 64;  // seeds per estimator call (fixed: results independent of threads)
+
+// 3DSC's and USC's point density radius (PCL's example value: a fifth of the support).
+double DensityRadius(double radius_m) { return radius_m / 5; }
+
+std::atomic<bool> density_cache_on{true};
 
 // PCL's k-d tree returning only the neighbours strictly inside the radius (by a relative
 // 1e-4). 3DSC and USC bin a neighbour's distance against radii whose last edge PCL
@@ -59,6 +66,36 @@ class InsideRadiusTree : public pcl::search::KdTree<pcl::PointXYZ> {
   // stapler's thin parts have vertices exactly below each other; heap corruption).
   int radiusSearch(const pcl::PointCloud<pcl::PointXYZ>& cloud, pcl::index_t index, double radius,
                    pcl::Indices& k_indices, std::vector<float>& k_sqr_distances, unsigned int max_nn = 0) const override {
+    const bool density_query = density_radius > 0 && radius == density_radius && &cloud == input_.get() && max_nn == 0 &&
+                               index >= 0 && static_cast<size_t>(index) < density_size;
+    if (density_query) {
+      const int known = density[static_cast<size_t>(index)].load(std::memory_order_relaxed);
+      if (known >= 0) {
+        k_indices.clear();
+        k_sqr_distances.clear();
+        return known;
+      }
+    }
+    const int n = Filtered(cloud, index, radius, k_indices, k_sqr_distances, max_nn);
+    if (density_query) density[static_cast<size_t>(index)].store(n, std::memory_order_relaxed);
+    return n;
+  }
+  // Radius searches of exactly `radius_m` around a point of the input cloud are the point
+  // density queries 3DSC and USC make for every neighbour of every seed (a function of the
+  // neighbour alone): their count is computed once per point and then returned with empty
+  // index / distance lists, which PCL 1.13 never reads there (3dsc.hpp, usc.hpp: only the
+  // count weighs the bin). The counts are the uncached ones, so the descriptors do not change.
+  void CacheDensityCounts(double radius_m) {
+    density_radius = radius_m;
+    density_size = input_ ? input_->size() : 0;
+    density.reset(new std::atomic<int>[density_size]);
+    for (size_t i = 0; i < density_size; ++i) density[i].store(-1, std::memory_order_relaxed);
+  }
+  pcl::PointCloud<pcl::Normal>::ConstPtr antipode_normals;
+
+ private:
+  int Filtered(const pcl::PointCloud<pcl::PointXYZ>& cloud, pcl::index_t index, double radius, pcl::Indices& k_indices,
+               std::vector<float>& k_sqr_distances, unsigned int max_nn) const {
     const Eigen::Vector3f p = cloud[static_cast<size_t>(index)].getVector3fMap();
     radiusSearch(cloud[static_cast<size_t>(index)], radius, k_indices, k_sqr_distances, max_nn);
     if (!antipode_normals || static_cast<size_t>(index) >= antipode_normals->size()) return static_cast<int>(k_indices.size());
@@ -74,7 +111,9 @@ class InsideRadiusTree : public pcl::search::KdTree<pcl::PointXYZ> {
     k_sqr_distances.resize(kept);
     return static_cast<int>(kept);
   }
-  pcl::PointCloud<pcl::Normal>::ConstPtr antipode_normals;
+  double density_radius = 0;
+  size_t density_size = 0;
+  std::unique_ptr<std::atomic<int>[]> density;
 };
 
 struct PclSurface {
@@ -84,7 +123,9 @@ struct PclSurface {
   std::vector<pcl::Vertices> triangles;
 };
 
-PclSurface ToPcl(const Mesh& mesh, bool with_triangles, bool inside_radius, bool antipode_filter) {
+// `density_radius_m` > 0 (3DSC, USC): the tree caches the point density counts of that radius.
+PclSurface ToPcl(const Mesh& mesh, bool with_triangles, bool inside_radius, bool antipode_filter,
+                 double density_radius_m = 0) {
   PclSurface s;
   InsideRadiusTree* inside = inside_radius ? new InsideRadiusTree : nullptr;
   s.tree.reset(inside ? inside : new pcl::search::KdTree<pcl::PointXYZ>(false));
@@ -97,6 +138,7 @@ PclSurface ToPcl(const Mesh& mesh, bool with_triangles, bool inside_radius, bool
   }
   s.tree->setInputCloud(s.cloud);
   if (inside && antipode_filter) inside->antipode_normals = s.normals;
+  if (inside && density_radius_m > 0 && density_cache_on.load()) inside->CacheDensityCounts(density_radius_m);
   if (with_triangles) {
     s.triangles.resize(mesh.triangles.size());
     for (size_t t = 0; t < mesh.triangles.size(); ++t)
@@ -154,7 +196,7 @@ void DescribeChunk(const PclSurface& s, const pcl::IndicesPtr& idx, Descriptor d
       SetCommon(e, s, idx, r);
       e.setInputNormals(s.normals);
       e.setMinimalRadius(r / 10);
-      e.setPointDensityRadius(r / 5);
+      e.setPointDensityRadius(DensityRadius(r));
       pcl::PointCloud<pcl::ShapeContext1980> f;
       e.compute(f);
       CopyRows(f, first, n, out, [](const pcl::ShapeContext1980& h) { return h.descriptor; });
@@ -174,7 +216,7 @@ void DescribeChunk(const PclSurface& s, const pcl::IndicesPtr& idx, Descriptor d
       pcl::UniqueShapeContext<pcl::PointXYZ, pcl::UniqueShapeContext1960, pcl::ReferenceFrame> e;
       SetCommon(e, s, idx, r);
       e.setMinimalRadius(r / 10);
-      e.setPointDensityRadius(r / 5);
+      e.setPointDensityRadius(DensityRadius(r));
       e.setLocalRadius(r);
       pcl::PointCloud<pcl::UniqueShapeContext1960> f;
       e.compute(f);
@@ -341,7 +383,9 @@ cv::Mat ComputeDescriptors(const Mesh& mesh_in, const std::vector<int>& seeds_in
   constexpr double kOffRound = 1.01234;
   if (thin) thinned = ThinnedWithSeedsFirst(mesh_in, seeds_in, kOffRound * thin_voxel_m, &seeds);
   const Mesh& mesh = thin ? thinned : mesh_in;
-  const PclSurface s = ToPcl(mesh, d == Descriptor::kROPS, d == Descriptor::k3DSC || d == Descriptor::kUSC, d == Descriptor::k3DSC);
+  const bool shape_context = d == Descriptor::k3DSC || d == Descriptor::kUSC;
+  const PclSurface s = ToPcl(mesh, d == Descriptor::kROPS, shape_context, d == Descriptor::k3DSC,
+                             shape_context ? DensityRadius(radius_m) : 0);
   if (d == Descriptor::kFPFH) {
     // One call: FPFH first computes the simplified histograms of every neighbour of every
     // seed, shared between seeds (OpenMP inside PCL; per-point results, thread-independent).
@@ -365,6 +409,8 @@ cv::Mat ComputeDescriptors(const Mesh& mesh_in, const std::vector<int>& seeds_in
   });
   return out;
 }
+
+void SetShapeContextDensityCache(bool on) { density_cache_on.store(on); }
 
 bool RowIsValid(const cv::Mat& descriptors, int row) {
   const float* p = descriptors.ptr<float>(row);

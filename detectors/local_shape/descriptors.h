@@ -40,5 +40,11 @@ cv::Mat ComputeDescriptors(const Mesh& mesh, const std::vector<int>& seeds, Desc
 
 bool RowIsValid(const cv::Mat& descriptors, int row);
 
+// 3DSC and USC count each support neighbour's neighbours within the density radius; the
+// count is a function of the neighbour alone and is computed once per surface point per
+// ComputeDescriptors call (default on). Off: every count searched again (the reference the
+// tests compare against). Process-wide.
+void SetShapeContextDensityCache(bool on);
+
 }  // namespace local_shape
 }  // namespace testbed

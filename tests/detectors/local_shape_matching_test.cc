@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
@@ -17,7 +18,9 @@
 #include "core/random.h"
 #include "detectors/detector.h"
 #include "detectors/gt_oracle.h"
+#include "detectors/local_shape/descriptors.h"
 #include "detectors/local_shape/matching.h"
+#include "detectors/local_shape/surface.h"
 #include "tests/detectors/local_shape_test_util.h"
 
 namespace testbed {
@@ -86,6 +89,38 @@ TEST(LocalShapeFlann, SearchGivesTheStockKdTreeNeighboursBitForBit) {
     EXPECT_EQ(ours[3].distance, 0.f);
     EXPECT_GT(nontrivial, query.rows / 4);  // the data has near neighbours and near ties
     std::printf("cols %d: ours %.3f s (build + search), stock %.3f s\n", cols, t_ours, t_stock);
+  }
+}
+
+// 3DSC and USC with the density counts cached per point (default) and searched per
+// neighbour (PCL's own way): the same descriptors, bit for bit.
+TEST(LocalShapeDescriptors, ShapeContextDensityCacheChangesNoDescriptor) {
+  const ModelLibrary lib = ModelLibrary::Builtin();
+  const Mesh surface = DenseModelSurface(lib.Get(11)->mesh, 0.004);
+  std::vector<int> seeds = VoxelSeeds(surface.positions, 0.012);
+  ASSERT_GE(seeds.size(), 40u);
+  seeds.resize(40);
+  for (Descriptor d : {Descriptor::kUSC, Descriptor::k3DSC}) {
+    SCOPED_TRACE(DescriptorName(d));
+    const double radius = RadiusMultiplier(d) * 0.002;
+    const auto t0 = std::chrono::steady_clock::now();
+    const cv::Mat cached = ComputeDescriptors(surface, seeds, d, radius, 2, 0.004);
+    const auto t1 = std::chrono::steady_clock::now();
+    SetShapeContextDensityCache(false);
+    const cv::Mat searched = ComputeDescriptors(surface, seeds, d, radius, 2, 0.004);
+    SetShapeContextDensityCache(true);
+    const auto t2 = std::chrono::steady_clock::now();
+    int valid = 0;
+    for (int r = 0; r < cached.rows; ++r) valid += RowIsValid(cached, r) ? 1 : 0;
+    EXPECT_GE(valid, 35);
+    for (int r = 0; r < cached.rows; ++r) {
+      ASSERT_EQ(RowIsValid(cached, r), RowIsValid(searched, r)) << "row " << r;
+      if (RowIsValid(cached, r))
+        EXPECT_EQ(std::memcmp(cached.ptr<float>(r), searched.ptr<float>(r), sizeof(float) * static_cast<size_t>(cached.cols)), 0)
+            << "row " << r;
+    }
+    std::printf("%s: cached %.2f s, searched %.2f s\n", DescriptorName(d).c_str(),
+                std::chrono::duration<double>(t1 - t0).count(), std::chrono::duration<double>(t2 - t1).count());
   }
 }
 
