@@ -203,18 +203,31 @@ void ParseRatios(const JsonObject& top, Experiment& x) {
 
 // ---------------------------------------------------------------------------- runner
 
-// SCORES.json value at a dotted path; nullopt when absent or not a number.
+// SCORES.json value at a dotted path; nullopt when absent or not a number. A key that
+// itself holds dots (the visibility bins "0.10-0.20") is matched by joining path parts:
+// "breakdowns.visibility.0.10-0.20.recall".
+std::optional<double> ValueAtParts(const json& at, const std::vector<std::string>& parts, std::size_t i) {
+  if (i == parts.size()) {
+    if (at.is_boolean()) return at.get<bool>() ? 1.0 : 0.0;
+    if (!at.is_number()) return std::nullopt;
+    return at.get<double>();
+  }
+  if (!at.is_object()) return std::nullopt;
+  std::string key;
+  for (std::size_t j = i; j < parts.size(); ++j) {
+    key += (j > i ? "." : "") + parts[j];
+    if (!at.contains(key)) continue;
+    if (std::optional<double> v = ValueAtParts(at[key], parts, j + 1)) return v;
+  }
+  return std::nullopt;
+}
+
 std::optional<double> ValueAt(const json& scores, const std::string& dotted) {
-  const json* at = &scores;
+  std::vector<std::string> parts;
   std::stringstream ss(dotted);
   std::string part;
-  while (std::getline(ss, part, '.')) {
-    if (!at->is_object() || !at->contains(part)) return std::nullopt;
-    at = &(*at)[part];
-  }
-  if (at->is_boolean()) return at->get<bool>() ? 1.0 : 0.0;
-  if (!at->is_number()) return std::nullopt;
-  return at->get<double>();
+  while (std::getline(ss, part, '.')) parts.push_back(part);
+  return ValueAtParts(scores, parts, 0);
 }
 
 json Stats(const std::vector<double>& v) {
