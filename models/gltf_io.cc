@@ -638,6 +638,15 @@ void AddNodes(const GltfScene& scene, const fs::path& file, const std::vector<in
   tinygltf::Scene s;
   s.name = scene.root_name;
   s.nodes = {0};
+  if (!scene.scene_extras.empty()) {
+    tinygltf::Value::Object o;
+    for (const auto& [key, values] : scene.scene_extras) {
+      tinygltf::Value::Array a;
+      for (double v : values) a.emplace_back(v);
+      o[key] = tinygltf::Value(a);
+    }
+    s.extras = tinygltf::Value(o);
+  }
   model->scenes.push_back(s);
   model->defaultScene = 0;
 }

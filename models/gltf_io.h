@@ -55,6 +55,9 @@ struct GltfScene {
   std::vector<Node> nodes;  // children of the root, in this order
   std::vector<Camera> cameras;
   std::vector<Light> lights;
+  // The glTF scene's extras: named arrays of numbers (e.g. what a renderer needs to match
+  // the testbed's lighting, sim/scene_gltf.h).
+  std::vector<std::pair<std::string, std::vector<double>>> scene_extras;
 };
 
 // Writes `scene` (meshes checked as SaveGltf does); throws std::runtime_error naming the

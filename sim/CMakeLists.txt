@@ -4,6 +4,7 @@ add_library(testbed_sim
   path_tracer.cc         # photoreal colour: path tracer, metallic-roughness BSDF, lights
   denoise.cc             # edge-avoiding a-trous denoiser of photoreal renders
   scene_gltf.cc          # scene export as glTF 2.0 (testbed export-scene)
+  image_quality.cc       # PSNR and SSIM against a reference render (testbed realism)
   gl_rasterizer.cc       # OSMesa cross-check / preview rasteriser
   bop_writer.cc          # BOP dataset writer
   bop_reader.cc          # BOP dataset reader

@@ -1504,11 +1504,13 @@ struct Renderer::Impl::PtAdapter final : pt::Scene {
 
 namespace {
 
+}  // namespace
+
 // The path tracer's lights: the scene's (a directional light of intensity I gives
 // irradiance pi I, so a white Lambert surface facing it has radiance I as in fast mode;
 // a point light matches that at the table centre, or becomes a square light), or random
 // ones when the scene has none.
-std::vector<pt::Light> PtLights(const Scene& scene, const PhotorealOptions& o) {
+std::vector<pt::Light> PhotorealLights(const Scene& scene, const PhotorealOptions& o) {
   std::vector<pt::Light> out;
   const float size = static_cast<float>(o.light_size_m);
   for (const Light& l : scene.lights) {
@@ -1556,20 +1558,23 @@ std::vector<pt::Light> PtLights(const Scene& scene, const PhotorealOptions& o) {
   return out;
 }
 
-}  // namespace
-
-cv::Mat Renderer::Impl::PhotorealColor(const CameraSpec& camera, const CameraRays& cam,
-                                       const RenderOptions& options) const {
-  const PhotorealOptions& po = options.photoreal;
-  const int W = camera.intrinsics.width, H = camera.intrinsics.height;
-  const PtAdapter adapter(*this, cam, po.material_seed);
-  const std::vector<pt::Light> lights = PtLights(scene, po);
+pt::Environment PhotorealEnvironment(const Scene& scene, const PhotorealOptions& po) {
   pt::Environment env;
   env.kind = po.environment == PhotorealOptions::Environment::kStudio ? pt::Environment::Kind::kStudio
              : po.environment == PhotorealOptions::Environment::kUniform
                  ? pt::Environment::Kind::kUniform
                  : pt::Environment::Kind::kSky;
   env.scale = Eigen::Vector3f::Constant(static_cast<float>(scene.ambient * po.environment_scale));
+  return env;
+}
+
+cv::Mat Renderer::Impl::PhotorealColor(const CameraSpec& camera, const CameraRays& cam,
+                                       const RenderOptions& options) const {
+  const PhotorealOptions& po = options.photoreal;
+  const int W = camera.intrinsics.width, H = camera.intrinsics.height;
+  const PtAdapter adapter(*this, cam, po.material_seed);
+  const std::vector<pt::Light> lights = PhotorealLights(scene, po);
+  const pt::Environment env = PhotorealEnvironment(scene, po);
   pt::Settings st;
   st.spp = po.spp;
   st.max_bounces = po.max_bounces;

@@ -75,7 +75,7 @@ void AddLights(const Scene& scene, const SceneGltfOptions& options, GltfScene* g
     GltfScene::Light gl;
     GltfScene::Node node;
     gl.name = node.name = "light" + std::to_string(k);
-    gl.extras = {{"testbed_intensity", l.intensity}, {"testbed_size_m", options.light_size_m}};
+    gl.extras = {{"testbed_intensity", l.intensity}, {"testbed_size_m", options.photoreal.light_size_m}};
     if (l.type == Light::Type::kDirectional) {
       gl.type = "directional";
       gl.intensity = kPi * l.intensity;
@@ -92,6 +92,31 @@ void AddLights(const Scene& scene, const SceneGltfOptions& options, GltfScene* g
     g->lights.push_back(gl);
     g->nodes.push_back(node);
   }
+}
+
+// The path tracer's lights, environment and background as the scene's extras.
+void AddPhotorealLighting(const Scene& scene, const PhotorealOptions& po, GltfScene* g) {
+  std::vector<double> lights;
+  for (const pt::Light& l : PhotorealLights(scene, po)) {
+    lights.push_back(l.kind == pt::Light::Kind::kDirectional ? 0 : l.kind == pt::Light::Kind::kPoint ? 1 : 2);
+    for (const Eigen::Vector3f* v : {&l.position, &l.to_light, &l.edge_u, &l.edge_v, &l.radiance})
+      lights.insert(lights.end(), v->data(), v->data() + 3);
+  }
+  const pt::Environment env = PhotorealEnvironment(scene, po);
+  std::vector<double> profile;
+  for (int e = -90; e <= 90; ++e) {
+    const double a = e * kPi / 180;
+    const Eigen::Vector3f r = env.Radiance(Eigen::Vector3f(static_cast<float>(std::cos(a)), 0.0f,
+                                                           static_cast<float>(std::sin(a))));
+    profile.insert(profile.end(), r.data(), r.data() + 3);
+  }
+  std::vector<double> background;
+  for (int c = 0; c < 3; ++c) background.push_back(pt::SrgbToLinear(static_cast<float>(scene.background[c])));
+  g->scene_extras = {{"testbed_lights", lights},
+                     {"testbed_environment_profile", profile},
+                     {"testbed_background_linear", background},
+                     {"testbed_max_bounces", {static_cast<double>(po.max_bounces)}},
+                     {"testbed_clamp_indirect", {static_cast<double>(pt::Settings{}.clamp_indirect)}}};
 }
 
 }  // namespace
@@ -119,7 +144,7 @@ void WriteSceneGltf(const Scene& scene_in, const ModelLibrary& library,
       GltfScene::MeshRef ref{model.name, &model.mesh, {}};
       for (std::size_t m = 0; m < model.mesh.materials.size(); ++m) {
         ref.metallic_roughness.push_back(
-            PhotorealMaterialParams(scene, model, static_cast<int>(m), options.material_seed));
+            PhotorealMaterialParams(scene, model, static_cast<int>(m), options.photoreal.material_seed));
       }
       it = mesh_of_id.emplace(inst.obj_id, static_cast<int>(g.meshes.size())).first;
       g.meshes.push_back(ref);
@@ -130,7 +155,7 @@ void WriteSceneGltf(const Scene& scene_in, const ModelLibrary& library,
   Mesh support;
   if (scene.support.enabled && scene.support.size_x > 0 && scene.support.size_y > 0) {
     support = SupportMesh(scene.support);
-    g.meshes.push_back({"support_plane", &support, {PhotorealSupportParams(scene, options.material_seed)}});
+    g.meshes.push_back({"support_plane", &support, {PhotorealSupportParams(scene, options.photoreal.material_seed)}});
     g.nodes.push_back({"support_plane", static_cast<int>(g.meshes.size()) - 1, -1, -1,
                        Eigen::Matrix4d::Identity()});
   }
@@ -143,6 +168,7 @@ void WriteSceneGltf(const Scene& scene_in, const ModelLibrary& library,
     g.cameras.push_back(CameraOf(scene.cameras[c]));
   }
   AddLights(scene, options, &g);
+  AddPhotorealLighting(scene, options.photoreal, &g);
   SaveGltfScene(g, file);
 }
 

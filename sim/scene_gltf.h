@@ -18,9 +18,17 @@
 //     units (sim/path_tracer.h): directional = irradiance pi x intensity (W/m^2), point =
 //     radiant intensity pi x intensity x |position|^2 (W/sr), white; extras hold the
 //     testbed intensity and the photoreal square-light size.
+//   - the photoreal mode's lighting, for renderers that should match it
+//     (tools/realism/cycles_render.py), as the glTF scene's extras (arrays of numbers):
+//     testbed_lights (16 a light: kind 0 directional / 1 point / 2 square, position,
+//     unit direction to the light, half edges u and v, linear RGB radiance, in
+//     sim/path_tracer.h's units and the z-up world), testbed_environment_profile (linear
+//     RGB environment radiance at elevations -90, -89, ..., 90 degrees: the environments
+//     depend on elevation only), testbed_background_linear (what camera rays that miss
+//     see), testbed_max_bounces, testbed_clamp_indirect;
 // Materials are PBR metallic-roughness: base colour factor (linearised sRGB), the base
 // colour texture as an embedded PNG, and the metallic / roughness the photoreal mode uses
-// for this scene (PhotorealMaterialParams, sim/renderer.h, with options.material_seed).
+// for this scene (PhotorealMaterialParams, sim/renderer_materials.h, with options.photoreal.material_seed).
 //
 //   WriteSceneGltf(scene, library, "out/scene.glb", SceneGltfOptions{});
 #include <cstdint>
@@ -28,13 +36,15 @@
 
 #include "models/model_library.h"
 #include "scenes/scene.h"
+#include "sim/renderer.h"
 
 namespace testbed {
 
 struct SceneGltfOptions {
-  int camera = -1;                  // -1: every rig camera; else only this one
-  std::uint64_t material_seed = 0;  // as PhotorealOptions::material_seed
-  double light_size_m = 0.25;       // as PhotorealOptions::light_size_m (extras only)
+  int camera = -1;  // -1: every rig camera; else only this one
+  // The photoreal settings whose materials, lights and environment are exported
+  // (material_seed, light_size_m, environment, environment_scale, max_bounces).
+  PhotorealOptions photoreal;
 };
 
 // Throws std::invalid_argument for a camera index out of range, std::out_of_range for a

@@ -6,6 +6,7 @@ add_executable(testbed
   cmd_models.cc
   cmd_render.cc
   cmd_export_scene.cc
+  cmd_realism.cc
   cmd_generate.cc
   cmd_merge.cc
   cmd_detect.cc

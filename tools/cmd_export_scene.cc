@@ -2,15 +2,10 @@
 // glTF 2.0 for Blender and other viewers (sim/scene_gltf.h): flags and printing only.
 #include <cstdio>
 
-#include "scenes/generators.h"
-#include "scenes/preset.h"
-#include "scenes/props.h"
-#include "scenes/scene_io.h"
-#include "sim/renderer.h"
 #include "sim/scene_gltf.h"
 #include "tools/cli_common.h"
 #include "tools/commands.h"
-#include "tools/loop/scene_capture.h"
+#include "tools/scene_choice.h"
 
 namespace testbed {
 
@@ -45,26 +40,11 @@ int RunExportScene(int argc, char** argv) {
     throw std::invalid_argument("--seed and --index generate a scene: not with --scene (see --help)");
 
   ModelLibrary lib = ModelLibrary::Default();
-  ScenePreset preset;
-  if (preset_opt->count()) {
-    preset = FindPreset(preset_name);
-    AddPropModels(preset, &lib);
-  }
-  Scene scene;
-  if (scene_opt->count()) {
-    scene = LoadScene(scene_path, lib);
-  } else {
-    Renderer renderer(lib);  // occlusion-targeted presets place objects by rendering
-    SceneCaptureOptions copt;
-    copt.threads = threads;
-    std::vector<std::string> warnings;
-    scene = GenerateSceneLayout(preset, lib, renderer, SceneSeed(seed, static_cast<std::uint64_t>(index)), copt,
-                                nullptr, &warnings)
-                .scene;
-  }
+  const Scene scene = ChosenScene(scene_opt->count() ? scene_path : "", preset_opt->count() ? preset_name : "",
+                                  seed, index, threads, &lib);
   SceneGltfOptions o;
   o.camera = camera;
-  o.material_seed = material_seed;
+  o.photoreal.material_seed = material_seed;
   WriteSceneGltf(scene, lib, out, o);
   std::printf("%s: %zu instances, %zu cameras, %zu lights%s -> %s\n", scene.name.c_str(),
               scene.instances.size(), camera >= 0 ? std::size_t{1} : scene.cameras.size(),

@@ -7,6 +7,7 @@ namespace testbed {
 int RunModels(int argc, char** argv);    // testbed models list|export|info
 int RunRender(int argc, char** argv);    // testbed render --scene S.json --out DIR
 int RunExportScene(int argc, char** argv);  // testbed export-scene --scene S.json | --preset P --out F.glb
+int RunRealism(int argc, char** argv);      // testbed realism render|score: the realism benchmark (tools/realism_bench.sh)
 int RunGenerate(int argc, char** argv);  // testbed generate --preset P --scenes N ...
 int RunMerge(int argc, char** argv);     // testbed merge DIR... --out DIR
 int RunDetect(int argc, char** argv);    // testbed detect --detector D --dataset DIR --out R.csv

@@ -22,6 +22,7 @@ const Command kCommands[] = {
     {"models", testbed::RunModels, "list, export or describe the model library"},
     {"render", testbed::RunRender, "render one scene file from every camera of its rig"},
     {"export-scene", testbed::RunExportScene, "write one scene (file or generated) as glTF 2.0 for Blender / viewers"},
+    {"realism", testbed::RunRealism, "realism benchmark: time photoreal renders, score renders against a Cycles reference"},
     {"generate", testbed::RunGenerate, "write a BOP dataset of generated scenes"},
     {"merge", testbed::RunMerge, "merge shards of one generate run into one dataset"},
     {"detect", testbed::RunDetect, "run a detector over a BOP dataset, write BOP results"},

@@ -575,10 +575,38 @@ TEST(SceneGltf, ExportReadsBackWithPosesCamerasMaterialsAndLights) {
   std::filesystem::remove_all(dir);
   for (const char* name : {"scene.glb", "scene.gltf"}) {
     SceneGltfOptions o;
-    o.material_seed = material_seed;
+    o.photoreal.material_seed = material_seed;
     WriteSceneGltf(s, lib, dir / name, o);
     SCOPED_TRACE(name);
-    CheckExportedScene(ReadGltf(dir / name), s, lib, material_seed);
+    const tinygltf::Model g = ReadGltf(dir / name);
+    CheckExportedScene(g, s, lib, material_seed);
+    // The photoreal lighting for other renderers: the path tracer's own lights,
+    // environment profile and background (tools/realism/cycles_render.py reads them).
+    ASSERT_EQ(g.scenes.size(), 1u);
+    const tinygltf::Value& ex = g.scenes[0].extras;
+    const std::vector<pt::Light> lights = PhotorealLights(s, o.photoreal);
+    const tinygltf::Value& vl = ex.Get("testbed_lights");
+    ASSERT_EQ(vl.ArrayLen(), 16 * lights.size());
+    for (std::size_t k = 0; k < lights.size(); ++k) {
+      EXPECT_EQ(vl.Get(static_cast<int>(16 * k)).GetNumberAsDouble(),
+                lights[k].kind == pt::Light::Kind::kDirectional ? 0 : lights[k].kind == pt::Light::Kind::kPoint ? 1 : 2);
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_FLOAT_EQ(vl.Get(static_cast<int>(16 * k + 1 + c)).GetNumberAsDouble(), lights[k].position[c]);
+        EXPECT_FLOAT_EQ(vl.Get(static_cast<int>(16 * k + 7 + c)).GetNumberAsDouble(), lights[k].edge_u[c]);
+        EXPECT_FLOAT_EQ(vl.Get(static_cast<int>(16 * k + 13 + c)).GetNumberAsDouble(), lights[k].radiance[c]);
+      }
+    }
+    const pt::Environment env = PhotorealEnvironment(s, o.photoreal);
+    const tinygltf::Value& prof = ex.Get("testbed_environment_profile");
+    ASSERT_EQ(prof.ArrayLen(), 3u * 181);
+    for (int e : {-90, -30, 0, 45, 90}) {
+      const double a = e * M_PI / 180;
+      const Eigen::Vector3f want = env.Radiance(Eigen::Vector3f(static_cast<float>(std::cos(a)), 0, static_cast<float>(std::sin(a))));
+      for (int c = 0; c < 3; ++c) EXPECT_NEAR(prof.Get(3 * (e + 90) + c).GetNumberAsDouble(), want[c], 1e-6) << e;
+    }
+    ASSERT_EQ(ex.Get("testbed_background_linear").ArrayLen(), 3u);
+    EXPECT_NEAR(ex.Get("testbed_background_linear").Get(1).GetNumberAsDouble(), pt::SrgbToLinear(s.background[1]), 1e-7);
+    EXPECT_EQ(ex.Get("testbed_max_bounces").Get(0).GetNumberAsDouble(), o.photoreal.max_bounces);
   }
   // The project's own reader flattens the scene: every instance's triangles in glTF's y-up
   // frame, plus the support quad.
