@@ -1,8 +1,8 @@
 // The photoreal path tracer (sim/path_tracer.h).
 //
-// Per sample: a stratified sub-pixel camera ray; at every surface hit next-event
-// estimation to one light chosen uniformly among the lights and the environment (shadow
-// ray), weighted against BSDF sampling by the power heuristic; the BSDF-sampled ray
+// Per sample: a stratified sub-pixel camera ray; next-event estimation (shadow rays) to
+// every light and the environment at the camera hit, to one chosen uniformly at later hits,
+// weighted against BSDF sampling by the power heuristic; the BSDF-sampled ray
 // continues the path and, when it reaches a rectangular light or leaves the scene, adds
 // the emission with the complementary weight. Russian roulette from roulette_after on;
 // delta lights (point, directional) take no MIS weight.
@@ -270,6 +270,7 @@ class Integrator {
     Vector3f d = scene_.CameraRay(x, y, &o);
     Vector3f radiance = Vector3f::Zero(), beta = Vector3f::Ones();
     float prev_pdf = 0;
+    float prev_sel = 1;  // probability that next-event estimation sampled a given light there
     bool prev_delta = true;
     Vector3f prev_n = Vector3f::UnitZ();
     for (int bounce = 0;; ++bounce) {
@@ -287,7 +288,7 @@ class Integrator {
         if (cos_l > 0) {
           float w = 1.0f;
           if (!prev_delta) {
-            const float lpdf = rh.t * rh.t / (RectArea(l) * cos_l) / n_sel_;
+            const float lpdf = rh.t * rh.t / (RectArea(l) * cos_l) * prev_sel;
             w = PowerHeuristic(prev_pdf, lpdf);
           }
           Add(&radiance, beta.cwiseProduct(l.radiance) * w, bounce);
@@ -298,7 +299,7 @@ class Integrator {
         if (bounce == 0) {
           radiance = s_.background;
         } else if (has_env_) {
-          const float lpdf = std::max(0.0f, prev_n.dot(d)) / kPi / n_sel_;
+          const float lpdf = std::max(0.0f, prev_n.dot(d)) / kPi * prev_sel;
           const float w = prev_delta ? 1.0f : PowerHeuristic(prev_pdf, lpdf);
           Add(&radiance, beta.cwiseProduct(env_.Radiance(d)) * w, bounce);
         }
@@ -307,7 +308,17 @@ class Integrator {
       const Frame frame(hit.n);
       const Vector3f wo = frame.ToLocal(-d);
       if (wo.z() <= 0) break;
-      if (n_sel_ > 0) Add(&radiance, beta.cwiseProduct(DirectLight(hit, frame, wo, rng)), bounce + 1);
+      // Next-event estimation: every light at the camera hit (most of what the image shows,
+      // and the scenes have few lights), one chosen uniformly at later hits.
+      if (n_sel_ > 0) {
+        if (bounce == 0) {
+          for (int k = 0; k < n_sel_; ++k)
+            Add(&radiance, beta.cwiseProduct(DirectLight(k, 1.0f, hit, frame, wo, rng)), bounce + 1);
+        } else {
+          const int k = std::min(n_sel_ - 1, static_cast<int>(rng.Next() * n_sel_));
+          Add(&radiance, beta.cwiseProduct(DirectLight(k, 1.0f / n_sel_, hit, frame, wo, rng)), bounce + 1);
+        }
+      }
       if (bounce >= s_.max_bounces) break;
       Vector3f wi, weight;
       float pdf;
@@ -317,6 +328,7 @@ class Integrator {
       d = frame.ToWorld(wi).normalized();
       o = Offset(hit, d);
       prev_pdf = pdf;
+      prev_sel = bounce == 0 ? 1.0f : 1.0f / n_sel_;
       prev_delta = false;
       prev_n = hit.n;
       if (bounce + 1 >= s_.roulette_after) {
@@ -403,9 +415,9 @@ class Integrator {
     return s;
   }
 
-  // One light chosen uniformly, its shadow ray, MIS-weighted against the BSDF.
-  Vector3f DirectLight(const Hit& hit, const Frame& frame, const Vector3f& wo, Rng& rng) const {
-    const int k = std::min(n_sel_ - 1, static_cast<int>(rng.Next() * n_sel_));
+  // Light k (sampled with probability `sel`), its shadow ray, MIS-weighted against the BSDF.
+  Vector3f DirectLight(int k, float sel, const Hit& hit, const Frame& frame, const Vector3f& wo,
+                       Rng& rng) const {
     const LightSample s = SampleLight(k, hit, rng);
     if (!(s.pdf > 0)) return Vector3f::Zero();
     const Vector3f wi = frame.ToLocal(s.wi);
@@ -416,7 +428,7 @@ class Integrator {
     const float t_max = std::isfinite(s.dist) ? s.dist * (1.0f - 1e-4f) - kRayEps
                                               : std::numeric_limits<float>::infinity();
     if (scene_.Occluded(o, s.wi, t_max)) return Vector3f::Zero();
-    const float lpdf = s.pdf / n_sel_;
+    const float lpdf = s.pdf * sel;
     const float w = s.delta ? 1.0f : PowerHeuristic(lpdf, BsdfPdf(hit.bsdf, wo, wi));
     return f.cwiseProduct(s.li) * (w / lpdf);
   }

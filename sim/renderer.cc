@@ -1579,7 +1579,11 @@ cv::Mat Renderer::Impl::PhotorealColor(const CameraSpec& camera, const CameraRay
   st.spp = po.spp;
   st.max_bounces = po.max_bounces;
   st.seed = po.seed;
-  st.footprint_per_m = static_cast<float>(1.0 / std::sqrt(camera.intrinsics.fx * camera.intrinsics.fy));
+  // Texture footprint of one sample: the pixel divided by the stratification grid (the
+  // samples average over the pixel, as a supersampling renderer's box filter does), so
+  // textures converge to their pixel average instead of a blur of about two pixels.
+  const double grid = std::ceil(std::sqrt(static_cast<double>(std::max(1, po.spp))));
+  st.footprint_per_m = static_cast<float>(1.0 / std::sqrt(camera.intrinsics.fx * camera.intrinsics.fy) / grid);
   for (int c = 0; c < 3; ++c) st.background[c] = pt::SrgbToLinear(scene.background[c]);
   pt::Buffers buf;
   buf.Resize(W, H);

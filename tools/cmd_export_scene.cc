@@ -32,6 +32,9 @@ int RunExportScene(int argc, char** argv) {
   app.add_option("--material-seed", material_seed,
                  "photoreal material_seed: the metallic / roughness draw (default 0)")
       ->check(SeedValue());
+  double resolution_scale = 1;
+  app.add_option("--resolution-scale", resolution_scale,
+                 "scale every camera's image (e.g. 0.5: 640x480 -> 320x240, same view)");
   AddThreadsFlag(app, threads);
   if (int rc = ParseFlags(app, argc, argv); rc >= 0) return rc;
   if (!scene_opt->count() && !preset_opt->count())
@@ -40,8 +43,9 @@ int RunExportScene(int argc, char** argv) {
     throw std::invalid_argument("--seed and --index generate a scene: not with --scene (see --help)");
 
   ModelLibrary lib = ModelLibrary::Default();
-  const Scene scene = ChosenScene(scene_opt->count() ? scene_path : "", preset_opt->count() ? preset_name : "",
-                                  seed, index, threads, &lib);
+  Scene scene = ChosenScene(scene_opt->count() ? scene_path : "", preset_opt->count() ? preset_name : "",
+                            seed, index, threads, &lib);
+  if (resolution_scale != 1) ScaleCameras(&scene, resolution_scale);
   SceneGltfOptions o;
   o.camera = camera;
   o.photoreal.material_seed = material_seed;

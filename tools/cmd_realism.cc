@@ -200,12 +200,15 @@ int Render(int argc, char** argv) {
   app.add_option("--label", label, "scene label in the runs table")->required();
   app.add_option("--out-dir", out_dir, "folder for the PNGs")->required();
   app.add_option("--runs", runs, "runs table to append to")->required();
+  double resolution_scale = 1;
+  app.add_option("--resolution-scale", resolution_scale, "scale the camera image (as testbed export-scene)");
   AddThreadsFlag(app, threads);
   if (int rc = ParseFlags(app, argc, argv); rc >= 0) return rc;
   if (!scene_opt->count() && !preset_opt->count()) throw std::invalid_argument("give --scene FILE or --preset P");
   const std::vector<int> spps = ParseList(spp_list);
   ModelLibrary lib = ModelLibrary::Default();
-  const Scene scene = ChosenScene(scene_opt->count() ? scene_path : "", preset_name, seed, index, threads, &lib);
+  Scene scene = ChosenScene(scene_opt->count() ? scene_path : "", preset_name, seed, index, threads, &lib);
+  if (resolution_scale != 1) ScaleCameras(&scene, resolution_scale);
   if (camera >= static_cast<int>(scene.cameras.size())) throw std::invalid_argument("--camera out of range");
   const CameraSpec& cam = scene.cameras[camera];
   std::filesystem::create_directories(out_dir);

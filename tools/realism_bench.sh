@@ -10,7 +10,8 @@
 # Environment: TESTBED (default build/bin/testbed), SCENES (default
 # "tabletop_basic:1001:0 textured_groceries:1001:0 tools_textureless:1001:0", preset:seed:index),
 # REF_SAMPLES (1024), CYCLES_SAMPLES (1,2,4,8,16,32,64), TESTBED_SPP (1,2,4,8,16,32),
-# THREADS (2), BLENDER (blender). Debian's blender (3.4) is installed on demand with apt-get
+# THREADS (2), RES_SCALE (0.5: the presets' 640x480 cameras at 320x240, same view),
+# BLENDER (blender). Debian's blender (3.4) is installed on demand with apt-get
 # (as root, or through sudo). Blender runs tools/realism/cycles_render.py, which reads the
 # exported glTF and the testbed's lighting extras (sim/scene_gltf.h). Renders are
 # interleaved per scene (reference, Cycles series, testbed series) so machine load hits
@@ -24,6 +25,7 @@ REF_SAMPLES=${REF_SAMPLES:-1024}
 CYCLES_SAMPLES=${CYCLES_SAMPLES:-1,2,4,8,16,32,64}
 TESTBED_SPP=${TESTBED_SPP:-1,2,4,8,16,32}
 THREADS=${THREADS:-2}
+RES_SCALE=${RES_SCALE:-0.5}
 BLENDER=${BLENDER:-blender}
 
 if ! command -v "$BLENDER" > /dev/null; then
@@ -45,7 +47,8 @@ for s in $SCENES; do
   IFS=: read -r preset seed index <<< "$s"
   label="${preset}_s${seed}_i${index}"
   gltf="$OUT/$label.gltf"
-  "$TESTBED" export-scene --preset "$preset" --seed "$seed" --index "$index" --camera 0 --out "$gltf"
+  "$TESTBED" export-scene --preset "$preset" --seed "$seed" --index "$index" --camera 0 \
+    --resolution-scale "$RES_SCALE" --out "$gltf"
   blend() {  # renderer samples seed [flags]
     "$BLENDER" -b --factory-startup --python-exit-code 1 --python tools/realism/cycles_render.py -- \
       --gltf "$gltf" --out-dir "$OUT/img" --label "$label" --renderer "$1" --samples "$2" \
@@ -56,6 +59,7 @@ for s in $SCENES; do
   blend cycles_ref "$REF_SAMPLES" 1000 --no-warmup
   blend cycles "$CYCLES_SAMPLES" 0
   "$TESTBED" realism render --preset "$preset" --seed "$seed" --index "$index" --camera 0 \
+    --resolution-scale "$RES_SCALE" \
     --spp "$TESTBED_SPP" --denoise both --threads "$THREADS" --label "$label" \
     --out-dir "$OUT/img" --runs "$RUNS"
 done

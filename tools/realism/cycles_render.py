@@ -21,8 +21,10 @@
 #   - environment: `testbed_environment_profile` (linear RGB radiance at elevations -90..90
 #     degrees in 1-degree steps; the testbed's environments depend on elevation only) as an
 #     equirectangular world map; camera rays that miss see `testbed_background_linear`;
-#   - materials: the importer's Principled BSDF with GGX (not multiscatter), specular 0.5
-#     (F0 = 0.04), no sheen, clearcoat or subsurface;
+#   - materials: the importer's Principled BSDF replaced by the testbed's BSDF in Cycles
+#     nodes (Lambert diffuse + GGX specular, Fresnel F0 = 0.04, metallic mix; testbed_bsdf):
+#     Cycles' Principled diffuse (Disney, with retro-reflection) rendered vertical faces
+#     under the sky 30 % brighter than the testbed's Lambert;
 #   - integrator: `testbed_max_bounces` bounces, indirect clamp `testbed_clamp_indirect`,
 #     no glossy filter, no adaptive sampling, no denoiser, light threshold 0;
 #   - colour: Standard view transform (not Filmic), sRGB display, no look, no dither,
@@ -36,6 +38,10 @@ import time
 
 import bpy
 import numpy as np
+
+# Debian 12's Blender 3.4.1 glTF importer uses np.bool, which numpy 1.24 (Debian's) removed.
+if "bool" not in np.__dict__:
+    np.bool = np.bool_
 
 
 def parse_args():
@@ -191,20 +197,74 @@ def setup_lights(extras):
                      "square lights")
 
 
-def setup_materials():
-    for mat in bpy.data.materials:
-        if not mat.use_nodes:
+def testbed_bsdf(mat):
+    """Replaces the importer's Principled BSDF by the testbed's metallic-roughness model
+    (sim/path_tracer.cc) in Cycles nodes: metallic mixes a dielectric, Lambert diffuse
+    (Diffuse BSDF, roughness 0: no Oren-Nayar, no Principled retro-reflection) under a GGX
+    white specular weighted by the Fresnel of IOR 1.5 (F0 = 0.04), with a metal, GGX tinted
+    by the base colour. The testbed weights its diffuse by (1 - F(n.wo)) (1 - F(n.wi)); the
+    mix gives 1 - F(n.wo), and the diffuse colour carries the cosine-weighted hemispherical
+    mean of 1 - F(n.wi) for Schlick F0 = 0.04: 1 - (0.04 + 0.96 / 21) = 0.9143."""
+    nt = mat.node_tree
+    for node in list(nt.nodes):
+        if node.type != "BSDF_PRINCIPLED":
             continue
-        for node in mat.node_tree.nodes:
-            if node.type != "BSDF_PRINCIPLED":
-                continue
-            node.distribution = "GGX"
-            node.subsurface_method = "BURLEY"
-            for name, value in (("Specular", 0.5), ("Specular Tint", 0.0), ("Sheen", 0.0),
-                                ("Clearcoat", 0.0), ("Subsurface", 0.0), ("Transmission", 0.0),
-                                ("Anisotropic", 0.0)):
-                if name in node.inputs:
-                    node.inputs[name].default_value = value
+        base = node.inputs["Base Color"]
+        out_links = [l.to_socket for l in node.outputs["BSDF"].links]
+        def source(sock):  # the linked output feeding an input, or None
+            return sock.links[0].from_socket if sock.is_linked else None
+        base_src = source(base)
+        metal_src, rough_src = source(node.inputs["Metallic"]), source(node.inputs["Roughness"])
+        metallic = node.inputs["Metallic"].default_value
+        roughness = node.inputs["Roughness"].default_value
+        loc = node.location
+        diffuse_tint = nt.nodes.new("ShaderNodeMixRGB")
+        diffuse_tint.blend_type = "MULTIPLY"
+        diffuse_tint.inputs["Fac"].default_value = 1.0
+        diffuse_tint.inputs["Color2"].default_value = (0.9143, 0.9143, 0.9143, 1.0)
+        if base_src is not None:
+            nt.links.new(base_src, diffuse_tint.inputs["Color1"])
+        else:
+            diffuse_tint.inputs["Color1"].default_value = base.default_value
+        diff = nt.nodes.new("ShaderNodeBsdfDiffuse")
+        diff.inputs["Roughness"].default_value = 0.0
+        nt.links.new(diffuse_tint.outputs["Color"], diff.inputs["Color"])
+        spec = nt.nodes.new("ShaderNodeBsdfGlossy")
+        spec.distribution = "GGX"
+        spec.inputs["Color"].default_value = (1, 1, 1, 1)
+        metal = nt.nodes.new("ShaderNodeBsdfGlossy")
+        metal.distribution = "GGX"
+        if base_src is not None:
+            nt.links.new(base_src, metal.inputs["Color"])
+        else:
+            metal.inputs["Color"].default_value = base.default_value
+        for g in (spec, metal):
+            if rough_src is not None:
+                nt.links.new(rough_src, g.inputs["Roughness"])
+            else:
+                g.inputs["Roughness"].default_value = roughness
+        fres = nt.nodes.new("ShaderNodeFresnel")
+        fres.inputs["IOR"].default_value = 1.5
+        dielectric = nt.nodes.new("ShaderNodeMixShader")
+        nt.links.new(fres.outputs["Fac"], dielectric.inputs["Fac"])
+        nt.links.new(diff.outputs["BSDF"], dielectric.inputs[1])
+        nt.links.new(spec.outputs["BSDF"], dielectric.inputs[2])
+        mix = nt.nodes.new("ShaderNodeMixShader")
+        if metal_src is not None:
+            nt.links.new(metal_src, mix.inputs["Fac"])
+        else:
+            mix.inputs["Fac"].default_value = metallic
+        nt.links.new(dielectric.outputs["Shader"], mix.inputs[1])
+        nt.links.new(metal.outputs["BSDF"], mix.inputs[2])
+        for sock in out_links:
+            nt.links.new(mix.outputs["Shader"], sock)
+        nt.nodes.remove(node)
+
+
+def setup_materials():
+    for mat in list(bpy.data.materials):
+        if mat.use_nodes and not mat.name.startswith("testbed_area"):
+            testbed_bsdf(mat)
 
 
 def setup_render(extras, threads, seed):
