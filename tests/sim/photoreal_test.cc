@@ -143,7 +143,7 @@ TEST(PhotorealBsdf, GgxSamplingPdfIntegratesToOne) {
 // A unit sphere at the origin seen by a pinhole camera on -z: the white furnace.
 class SphereScene final : public pt::Scene {
  public:
-  explicit SphereScene(const pt::Bsdf& b) : bsdf_(b) {}
+  explicit SphereScene(const pt::Bsdf& b, int size = 32) : bsdf_(b), size_(size) {}
   bool Intersect(const Vector3f& o, const Vector3f& d, float, pt::Hit* hit) const override {
     const float b = o.dot(d), c = o.squaredNorm() - 1.0f, disc = b * b - c;
     if (disc < 0) return false;
@@ -164,11 +164,13 @@ class SphereScene final : public pt::Scene {
   }
   Vector3f CameraRay(float x, float y, Vector3f* origin) const override {
     *origin = Vector3f(0, 0, -3);
-    return Vector3f((x - 15.5f) / 40.0f, (y - 15.5f) / 40.0f, 1.0f).normalized();
+    const float c = 0.5f * static_cast<float>(size_ - 1), f = 1.25f * static_cast<float>(size_);
+    return Vector3f((x - c) / f, (y - c) / f, 1.0f).normalized();
   }
 
  private:
   pt::Bsdf bsdf_;
+  int size_;
 };
 
 TEST(PhotorealPathTracer, WhiteFurnace) {
@@ -303,7 +305,7 @@ TEST(PhotorealDenoise, RaisesPsnrAgainstHighSampleReference) {
   pt::Bsdf b;
   b.base_color = Vector3f(0.7f, 0.5f, 0.3f);
   b.roughness = 0.6f;
-  const SphereScene scene(b);
+  const SphereScene scene(b, 64);  // the sphere about 50 px across
   pt::Light sun;
   sun.kind = pt::Light::Kind::kRect;
   sun.position = Vector3f(2, -2, -3);
@@ -318,8 +320,8 @@ TEST(PhotorealDenoise, RaisesPsnrAgainstHighSampleReference) {
     st.spp = spp;
     st.seed = seed;
     pt::Buffers buf;
-    buf.Resize(32, 32);
-    pt::TraceTile(scene, {sun}, env, st, 0, 0, 32, 32, &buf);
+    buf.Resize(64, 64);
+    pt::TraceTile(scene, {sun}, env, st, 0, 0, 64, 64, &buf);
     return buf;
   };
   // 1 spp: since every light is sampled at the camera hit, 4 spp is already within
