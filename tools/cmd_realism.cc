@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
@@ -202,6 +203,11 @@ int Render(int argc, char** argv) {
   app.add_option("--runs", runs, "runs table to append to")->required();
   double resolution_scale = 1;
   app.add_option("--resolution-scale", resolution_scale, "scale the camera image (as testbed export-scene)");
+  bool warm = false;
+  app.add_flag("--warm", warm,
+               "time the frame only: one renderer, scene set up before the timed renders (as "
+               "a generator reuses it; default: renderer, scene set-up and BVH build timed too, "
+               "as Cycles' render is)");
   AddThreadsFlag(app, threads);
   if (int rc = ParseFlags(app, argc, argv); rc >= 0) return rc;
   if (!scene_opt->count() && !preset_opt->count()) throw std::invalid_argument("give --scene FILE or --preset P");
@@ -226,6 +232,8 @@ int Render(int argc, char** argv) {
     o.photoreal.spp = 1;
     r.Render(cam, o);
   }
+  Renderer warm_renderer(lib);
+  if (warm) warm_renderer.SetScene(SceneAtFrame(scene, cam.frame));
   for (bool dn : modes) {
     for (int spp : spps) {
       std::vector<double> walls, cpus;
@@ -233,8 +241,12 @@ int Render(int argc, char** argv) {
       for (int k = 0; k < repeat; ++k) {
         const auto t0 = std::chrono::steady_clock::now();
         const double c0 = CpuSeconds();
-        Renderer r(lib);
-        r.SetScene(SceneAtFrame(scene, cam.frame));
+        std::optional<Renderer> fresh;
+        if (!warm) {
+          fresh.emplace(lib);
+          fresh->SetScene(SceneAtFrame(scene, cam.frame));
+        }
+        Renderer& r = warm ? warm_renderer : *fresh;
         RenderOptions o;
         o.threads = threads;
         o.depth = false;
@@ -283,6 +295,9 @@ int Score(int argc, char** argv) {
   std::map<std::string, const Run*> refs;
   for (const Run& r : runs)
     if (r.renderer == reference && (!refs.count(r.label) || refs[r.label]->samples < r.samples)) refs[r.label] = &r;
+  for (const Run& r : runs)
+    if (r.renderer != reference && !refs.count(r.label))
+      throw std::runtime_error("no " + reference + " row for label " + r.label + " in " + runs_path);
   std::filesystem::create_directories(out_dir);
   std::ofstream scores(std::filesystem::path(out_dir) / "scores.tsv");
   scores << "label\trenderer\tsamples\twall_s\tcpu_s\tpsnr_db\tssim\n";

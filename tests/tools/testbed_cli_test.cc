@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 
@@ -361,6 +362,64 @@ TEST(TestbedCli, DistractorsAreNotTargets) {
       for (const auto& g : image.gts) distractor_gts += g.obj_id <= 6;  // the preset's distractors
   EXPECT_GT(distractor_gts, 0) << "the preset should place distractors";
   for (const auto& t : targets) EXPECT_GT(t.obj_id, 6) << "distractor listed as a target";
+  fs::remove_all(d);
+}
+
+// realism render / score, the realism benchmark without Blender: the testbed's own
+// 64-spp render stands in for the Cycles reference and its raw renders for Cycles'.
+TEST(TestbedCli, RealismRendersTimesAndScoresAgainstAReference) {
+  const fs::path d = TempDir("realism");
+  const std::string scene = std::string(TESTBED_SOURCE_DIR) + "/assets/scenes/example_scene.json";
+  const std::string common = " --scene " + scene + " --resolution-scale 0.125 --label ex --out-dir " +
+                             (d / "img").string() + " --threads 2 --runs ";
+  Result r = RunTestbed("realism render --spp 1,4 --denoise both" + common + (d / "runs.tsv").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = RunTestbed("realism render --spp 64 --denoise off --sample-seed 9" + common + (d / "ref.tsv").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::ifstream runs_in(d / "runs.tsv"), ref_in(d / "ref.tsv");
+  std::string line, text;
+  int rows = 0;
+  while (std::getline(runs_in, line)) {
+    ++rows;
+    text += line + "\n";
+    if (line.find("\ttestbed\t") != std::string::npos) {  // raw rows again, as "cycles"
+      const std::size_t at = line.find("\ttestbed\t");
+      text += line.substr(0, at) + "\tcycles\t" + line.substr(at + 9) + "\n";
+    }
+  }
+  EXPECT_EQ(rows, 4);
+  std::getline(ref_in, line);
+  const std::size_t at = line.find("\ttestbed\t");
+  ASSERT_NE(at, std::string::npos) << line;
+  text += line.substr(0, at) + "\tcycles_ref\t" + line.substr(at + 9) + "\n";
+  std::ofstream(d / "all.tsv") << text;
+  r = RunTestbed("realism score --target-samples 4 --runs " + (d / "all.tsv").string() + " --out-dir " + (d / "out").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("equal time"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Cycles 4 samples SSIM"), std::string::npos) << r.out;
+  EXPECT_GT(fs::file_size(d / "out" / "ssim_vs_seconds.png"), 1000u);
+  // scores.tsv: more samples are closer to the reference; SSIM in (0, 1).
+  std::ifstream scores(d / "out" / "scores.tsv");
+  std::map<std::string, double> ssim;
+  std::getline(scores, line);
+  while (std::getline(scores, line)) {
+    std::stringstream ss(line);
+    std::string label, renderer, samples, wall, cpu, psnr, value;
+    ss >> label >> renderer >> samples >> wall >> cpu >> psnr >> value;
+    ssim[renderer + samples] = std::stod(value);
+  }
+  ASSERT_EQ(ssim.size(), 6u);
+  EXPECT_GT(ssim["testbed4"], ssim["testbed1"]);
+  EXPECT_GT(ssim["testbed_dn1"], ssim["testbed1"]);
+  for (const auto& [k, v] : ssim) {
+    EXPECT_GT(v, 0.2) << k;
+    EXPECT_LT(v, 1.0) << k;
+  }
+  // A table naming a missing reference fails in one line.
+  std::ofstream(d / "bad.tsv") << "ex\ttestbed\t1\t0.1\t0.1\t" << (d / "none.png").string() << "\n";
+  r = RunTestbed("realism score --runs " + (d / "bad.tsv").string() + " --out-dir " + (d / "out2").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
   fs::remove_all(d);
 }
 

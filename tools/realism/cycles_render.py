@@ -22,7 +22,7 @@
 #     degrees in 1-degree steps; the testbed's environments depend on elevation only) as an
 #     equirectangular world map; camera rays that miss see `testbed_background_linear`;
 #   - materials: the importer's Principled BSDF replaced by the testbed's BSDF in Cycles
-#     nodes (Lambert diffuse + GGX specular, Fresnel F0 = 0.04, metallic mix; testbed_bsdf):
+#     nodes (Lambert diffuse + Principled's GGX lobe, F0 = 0.04, metallic mix; testbed_bsdf):
 #     Cycles' Principled diffuse (Disney, with retro-reflection) rendered vertical faces
 #     under the sky 30 % brighter than the testbed's Lambert;
 #   - integrator: `testbed_max_bounces` bounces, indirect clamp `testbed_clamp_indirect`,
@@ -197,14 +197,40 @@ def setup_lights(extras):
                      "square lights")
 
 
+def principled(nt, base, base_src, rough_src, roughness, metallic):
+    """A Principled BSDF reduced to its GGX specular lobe (Fresnel per microfacet, as the
+    testbed's): black base colour for the dielectric lobe (F0 = 0.08 x specular 0.5 = 0.04),
+    metallic 1 with the base colour for the metal."""
+    p = nt.nodes.new("ShaderNodeBsdfPrincipled")
+    p.distribution = "GGX"
+    for name, value in (("Specular", 0.5), ("Specular Tint", 0.0), ("Sheen", 0.0),
+                        ("Clearcoat", 0.0), ("Subsurface", 0.0), ("Transmission", 0.0),
+                        ("Anisotropic", 0.0), ("Metallic", metallic)):
+        p.inputs[name].default_value = value
+    if metallic == 0.0:
+        p.inputs["Base Color"].default_value = (0, 0, 0, 1)
+    elif base_src is not None:
+        nt.links.new(base_src, p.inputs["Base Color"])
+    else:
+        p.inputs["Base Color"].default_value = base
+    if rough_src is not None:
+        nt.links.new(rough_src, p.inputs["Roughness"])
+    else:
+        p.inputs["Roughness"].default_value = roughness
+    return p
+
+
 def testbed_bsdf(mat):
     """Replaces the importer's Principled BSDF by the testbed's metallic-roughness model
     (sim/path_tracer.cc) in Cycles nodes: metallic mixes a dielectric, Lambert diffuse
-    (Diffuse BSDF, roughness 0: no Oren-Nayar, no Principled retro-reflection) under a GGX
-    white specular weighted by the Fresnel of IOR 1.5 (F0 = 0.04), with a metal, GGX tinted
-    by the base colour. The testbed weights its diffuse by (1 - F(n.wo)) (1 - F(n.wi)); the
-    mix gives 1 - F(n.wo), and the diffuse colour carries the cosine-weighted hemispherical
-    mean of 1 - F(n.wi) for Schlick F0 = 0.04: 1 - (0.04 + 0.96 / 21) = 0.9143."""
+    (Diffuse BSDF, roughness 0: no Oren-Nayar, no Principled retro-reflection) plus the GGX
+    specular lobe of F0 = 0.04, with a metal, the GGX lobe with the base colour as F0. The
+    testbed weights its diffuse by (1 - F(n.wo)) (1 - F(n.wi)); here the diffuse colour is
+    the base colour x (1 - F(n.wo)) (Fresnel node, IOR 1.5) x the cosine-weighted
+    hemispherical mean of 1 - F(n.wi) for Schlick F0 = 0.04, 1 - (0.04 + 0.96 / 21) = 0.9143.
+    (A first version weighted a white GGX Glossy BSDF by F(n.wo): at grazing views it
+    mirrored the sky far more than a rough microfacet lobe does; the table top was 20 grey
+    levels brighter than the testbed's.)"""
     nt = mat.node_tree
     for node in list(nt.nodes):
         if node.type != "BSDF_PRINCIPLED":
@@ -217,38 +243,33 @@ def testbed_bsdf(mat):
         metal_src, rough_src = source(node.inputs["Metallic"]), source(node.inputs["Roughness"])
         metallic = node.inputs["Metallic"].default_value
         roughness = node.inputs["Roughness"].default_value
-        loc = node.location
-        diffuse_tint = nt.nodes.new("ShaderNodeMixRGB")
-        diffuse_tint.blend_type = "MULTIPLY"
-        diffuse_tint.inputs["Fac"].default_value = 1.0
-        diffuse_tint.inputs["Color2"].default_value = (0.9143, 0.9143, 0.9143, 1.0)
-        if base_src is not None:
-            nt.links.new(base_src, diffuse_tint.inputs["Color1"])
-        else:
-            diffuse_tint.inputs["Color1"].default_value = base.default_value
-        diff = nt.nodes.new("ShaderNodeBsdfDiffuse")
-        diff.inputs["Roughness"].default_value = 0.0
-        nt.links.new(diffuse_tint.outputs["Color"], diff.inputs["Color"])
-        spec = nt.nodes.new("ShaderNodeBsdfGlossy")
-        spec.distribution = "GGX"
-        spec.inputs["Color"].default_value = (1, 1, 1, 1)
-        metal = nt.nodes.new("ShaderNodeBsdfGlossy")
-        metal.distribution = "GGX"
-        if base_src is not None:
-            nt.links.new(base_src, metal.inputs["Color"])
-        else:
-            metal.inputs["Color"].default_value = base.default_value
-        for g in (spec, metal):
-            if rough_src is not None:
-                nt.links.new(rough_src, g.inputs["Roughness"])
-            else:
-                g.inputs["Roughness"].default_value = roughness
+        base_value = tuple(base.default_value)
         fres = nt.nodes.new("ShaderNodeFresnel")
         fres.inputs["IOR"].default_value = 1.5
-        dielectric = nt.nodes.new("ShaderNodeMixShader")
-        nt.links.new(fres.outputs["Fac"], dielectric.inputs["Fac"])
-        nt.links.new(diff.outputs["BSDF"], dielectric.inputs[1])
-        nt.links.new(spec.outputs["BSDF"], dielectric.inputs[2])
+        one_minus = nt.nodes.new("ShaderNodeMath")
+        one_minus.operation = "SUBTRACT"
+        one_minus.inputs[0].default_value = 1.0
+        nt.links.new(fres.outputs["Fac"], one_minus.inputs[1])
+        weight = nt.nodes.new("ShaderNodeMath")
+        weight.operation = "MULTIPLY"
+        weight.inputs[1].default_value = 0.9143
+        nt.links.new(one_minus.outputs["Value"], weight.inputs[0])
+        tint = nt.nodes.new("ShaderNodeMixRGB")
+        tint.blend_type = "MULTIPLY"
+        tint.inputs["Fac"].default_value = 1.0
+        if base_src is not None:
+            nt.links.new(base_src, tint.inputs["Color1"])
+        else:
+            tint.inputs["Color1"].default_value = base_value
+        nt.links.new(weight.outputs["Value"], tint.inputs["Color2"])
+        diff = nt.nodes.new("ShaderNodeBsdfDiffuse")
+        diff.inputs["Roughness"].default_value = 0.0
+        nt.links.new(tint.outputs["Color"], diff.inputs["Color"])
+        spec = principled(nt, base_value, base_src, rough_src, roughness, 0.0)
+        dielectric = nt.nodes.new("ShaderNodeAddShader")
+        nt.links.new(diff.outputs["BSDF"], dielectric.inputs[0])
+        nt.links.new(spec.outputs["BSDF"], dielectric.inputs[1])
+        metal = principled(nt, base_value, base_src, rough_src, roughness, 1.0)
         mix = nt.nodes.new("ShaderNodeMixShader")
         if metal_src is not None:
             nt.links.new(metal_src, mix.inputs["Fac"])
