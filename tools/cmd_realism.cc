@@ -331,39 +331,44 @@ int Score(int argc, char** argv) {
   const auto time = [cpu](const Run* r) { return cpu ? r->cpu : r->wall; };
   std::printf("\nTargets (%s time):\n", cpu ? "CPU" : "wall");
   for (const auto& [label, by] : curves) {
-    auto tb = by.find("testbed_dn"), cy = by.find("cycles");
-    if (tb == by.end() || cy == by.end()) continue;
-    int wins = 0, compared = 0;
-    for (const Run* c : cy->second) {
-      const double s = SsimAt(tb->second, cpu, time(c));
-      if (std::isnan(s)) continue;
-      ++compared;
-      wins += s > c->ssim;
-      std::printf("  %s: at %.2f s Cycles %d samples SSIM %.4f, testbed denoised %.4f\n", label.c_str(), time(c),
-                  c->samples, c->ssim, s);
-    }
-    for (const Run* t : tb->second) {
-      const double s = SsimAt(cy->second, cpu, time(t));
-      if (std::isnan(s)) continue;
-      ++compared;
-      wins += t->ssim > s;
-      std::printf("  %s: at %.2f s testbed denoised %d spp SSIM %.4f, Cycles %.4f\n", label.c_str(), time(t),
-                  t->samples, t->ssim, s);
-    }
-    std::printf("  %s: equal time: testbed denoised higher at %d of %d common times%s\n", label.c_str(), wins, compared,
-                compared > 0 && wins == compared ? " (target met)" : "");
-    const Run* c64 = nullptr;
-    for (const Run* c : cy->second)
-      if (c->samples == target_samples) c64 = c;
-    if (c64) {
+    auto cy = by.find("cycles");
+    if (cy == by.end()) continue;
+    for (const char* name : {"testbed_dn", "testbed"}) {
+      auto tb = by.find(name);
+      if (tb == by.end()) continue;
+      const char* what = tb->first == "testbed_dn" ? "testbed denoised" : "testbed raw";
+      int wins = 0, compared = 0;
+      for (const Run* c : cy->second) {
+        const double s = SsimAt(tb->second, cpu, time(c));
+        if (std::isnan(s)) continue;
+        ++compared;
+        wins += s > c->ssim;
+        std::printf("  %s: at %.2f s Cycles %d samples SSIM %.4f, %s %.4f\n", label.c_str(), time(c), c->samples,
+                    c->ssim, what, s);
+      }
+      for (const Run* t : tb->second) {
+        const double s = SsimAt(cy->second, cpu, time(t));
+        if (std::isnan(s)) continue;
+        ++compared;
+        wins += t->ssim > s;
+        std::printf("  %s: at %.2f s %s %d spp SSIM %.4f, Cycles %.4f\n", label.c_str(), time(t), what, t->samples,
+                    t->ssim, s);
+      }
+      std::printf("  %s: equal time: %s higher at %d of %d common times%s\n", label.c_str(), what, wins, compared,
+                  compared > 0 && wins == compared ? " (target met)" : "");
+      const Run* c64 = nullptr;
+      for (const Run* c : cy->second)
+        if (c->samples == target_samples) c64 = c;
+      if (!c64) continue;
       const double t = TimeToReach(tb->second, cpu, c64->ssim);
       if (std::isnan(t)) {
-        std::printf("  %s: Cycles %d samples SSIM %.4f in %.2f s; testbed denoised never reaches it (max %.4f)\n",
-                    label.c_str(), target_samples, c64->ssim, time(c64),
-                    tb->second.empty() ? 0.0 : std::max_element(tb->second.begin(), tb->second.end(), [](const Run* a, const Run* b) { return a->ssim < b->ssim; })[0]->ssim);
+        double best = 0;
+        for (const Run* r : tb->second) best = std::max(best, r->ssim);
+        std::printf("  %s: Cycles %d samples SSIM %.4f in %.2f s; %s never reaches it (max %.4f)\n", label.c_str(),
+                    target_samples, c64->ssim, time(c64), what, best);
       } else {
-        std::printf("  %s: Cycles %d samples SSIM %.4f in %.2f s; testbed denoised reaches it in %.2f s: %.1fx less%s\n",
-                    label.c_str(), target_samples, c64->ssim, time(c64), t, time(c64) / t,
+        std::printf("  %s: Cycles %d samples SSIM %.4f in %.2f s; %s reaches it in %.2f s: %.1fx less%s\n",
+                    label.c_str(), target_samples, c64->ssim, time(c64), what, t, time(c64) / t,
                     time(c64) / t >= 5 ? " (target met)" : " (target: 5x)");
       }
     }
