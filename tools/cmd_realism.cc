@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
@@ -202,6 +203,11 @@ int Render(int argc, char** argv) {
   app.add_option("--runs", runs, "runs table to append to")->required();
   double resolution_scale = 1;
   app.add_option("--resolution-scale", resolution_scale, "scale the camera image (as testbed export-scene)");
+  bool warm = false;
+  app.add_flag("--warm", warm,
+               "time the frame only: one renderer, scene set up before the timed renders (as "
+               "a generator reuses it; default: renderer, scene set-up and BVH build timed too, "
+               "as Cycles' render is)");
   AddThreadsFlag(app, threads);
   if (int rc = ParseFlags(app, argc, argv); rc >= 0) return rc;
   if (!scene_opt->count() && !preset_opt->count()) throw std::invalid_argument("give --scene FILE or --preset P");
@@ -226,6 +232,8 @@ int Render(int argc, char** argv) {
     o.photoreal.spp = 1;
     r.Render(cam, o);
   }
+  Renderer warm_renderer(lib);
+  if (warm) warm_renderer.SetScene(SceneAtFrame(scene, cam.frame));
   for (bool dn : modes) {
     for (int spp : spps) {
       std::vector<double> walls, cpus;
@@ -233,8 +241,12 @@ int Render(int argc, char** argv) {
       for (int k = 0; k < repeat; ++k) {
         const auto t0 = std::chrono::steady_clock::now();
         const double c0 = CpuSeconds();
-        Renderer r(lib);
-        r.SetScene(SceneAtFrame(scene, cam.frame));
+        std::optional<Renderer> fresh;
+        if (!warm) {
+          fresh.emplace(lib);
+          fresh->SetScene(SceneAtFrame(scene, cam.frame));
+        }
+        Renderer& r = warm ? warm_renderer : *fresh;
         RenderOptions o;
         o.threads = threads;
         o.depth = false;
@@ -283,6 +295,9 @@ int Score(int argc, char** argv) {
   std::map<std::string, const Run*> refs;
   for (const Run& r : runs)
     if (r.renderer == reference && (!refs.count(r.label) || refs[r.label]->samples < r.samples)) refs[r.label] = &r;
+  for (const Run& r : runs)
+    if (r.renderer != reference && !refs.count(r.label))
+      throw std::runtime_error("no " + reference + " row for label " + r.label + " in " + runs_path);
   std::filesystem::create_directories(out_dir);
   std::ofstream scores(std::filesystem::path(out_dir) / "scores.tsv");
   scores << "label\trenderer\tsamples\twall_s\tcpu_s\tpsnr_db\tssim\n";
@@ -316,39 +331,44 @@ int Score(int argc, char** argv) {
   const auto time = [cpu](const Run* r) { return cpu ? r->cpu : r->wall; };
   std::printf("\nTargets (%s time):\n", cpu ? "CPU" : "wall");
   for (const auto& [label, by] : curves) {
-    auto tb = by.find("testbed_dn"), cy = by.find("cycles");
-    if (tb == by.end() || cy == by.end()) continue;
-    int wins = 0, compared = 0;
-    for (const Run* c : cy->second) {
-      const double s = SsimAt(tb->second, cpu, time(c));
-      if (std::isnan(s)) continue;
-      ++compared;
-      wins += s > c->ssim;
-      std::printf("  %s: at %.2f s Cycles %d samples SSIM %.4f, testbed denoised %.4f\n", label.c_str(), time(c),
-                  c->samples, c->ssim, s);
-    }
-    for (const Run* t : tb->second) {
-      const double s = SsimAt(cy->second, cpu, time(t));
-      if (std::isnan(s)) continue;
-      ++compared;
-      wins += t->ssim > s;
-      std::printf("  %s: at %.2f s testbed denoised %d spp SSIM %.4f, Cycles %.4f\n", label.c_str(), time(t),
-                  t->samples, t->ssim, s);
-    }
-    std::printf("  %s: equal time: testbed denoised higher at %d of %d common times%s\n", label.c_str(), wins, compared,
-                compared > 0 && wins == compared ? " (target met)" : "");
-    const Run* c64 = nullptr;
-    for (const Run* c : cy->second)
-      if (c->samples == target_samples) c64 = c;
-    if (c64) {
+    auto cy = by.find("cycles");
+    if (cy == by.end()) continue;
+    for (const char* name : {"testbed_dn", "testbed"}) {
+      auto tb = by.find(name);
+      if (tb == by.end()) continue;
+      const char* what = tb->first == "testbed_dn" ? "testbed denoised" : "testbed raw";
+      int wins = 0, compared = 0;
+      for (const Run* c : cy->second) {
+        const double s = SsimAt(tb->second, cpu, time(c));
+        if (std::isnan(s)) continue;
+        ++compared;
+        wins += s > c->ssim;
+        std::printf("  %s: at %.2f s Cycles %d samples SSIM %.4f, %s %.4f\n", label.c_str(), time(c), c->samples,
+                    c->ssim, what, s);
+      }
+      for (const Run* t : tb->second) {
+        const double s = SsimAt(cy->second, cpu, time(t));
+        if (std::isnan(s)) continue;
+        ++compared;
+        wins += t->ssim > s;
+        std::printf("  %s: at %.2f s %s %d spp SSIM %.4f, Cycles %.4f\n", label.c_str(), time(t), what, t->samples,
+                    t->ssim, s);
+      }
+      std::printf("  %s: equal time: %s higher at %d of %d common times%s\n", label.c_str(), what, wins, compared,
+                  compared > 0 && wins == compared ? " (target met)" : "");
+      const Run* c64 = nullptr;
+      for (const Run* c : cy->second)
+        if (c->samples == target_samples) c64 = c;
+      if (!c64) continue;
       const double t = TimeToReach(tb->second, cpu, c64->ssim);
       if (std::isnan(t)) {
-        std::printf("  %s: Cycles %d samples SSIM %.4f in %.2f s; testbed denoised never reaches it (max %.4f)\n",
-                    label.c_str(), target_samples, c64->ssim, time(c64),
-                    tb->second.empty() ? 0.0 : std::max_element(tb->second.begin(), tb->second.end(), [](const Run* a, const Run* b) { return a->ssim < b->ssim; })[0]->ssim);
+        double best = 0;
+        for (const Run* r : tb->second) best = std::max(best, r->ssim);
+        std::printf("  %s: Cycles %d samples SSIM %.4f in %.2f s; %s never reaches it (max %.4f)\n", label.c_str(),
+                    target_samples, c64->ssim, time(c64), what, best);
       } else {
-        std::printf("  %s: Cycles %d samples SSIM %.4f in %.2f s; testbed denoised reaches it in %.2f s: %.1fx less%s\n",
-                    label.c_str(), target_samples, c64->ssim, time(c64), t, time(c64) / t,
+        std::printf("  %s: Cycles %d samples SSIM %.4f in %.2f s; %s reaches it in %.2f s: %.1fx less%s\n",
+                    label.c_str(), target_samples, c64->ssim, time(c64), what, t, time(c64) / t,
                     time(c64) / t >= 5 ? " (target met)" : " (target: 5x)");
       }
     }
