@@ -321,13 +321,18 @@ Detections LocalShapeMatchingBenchmark::Detect(const Capture& capture) const {
   const std::vector<OracleInstance>* gts = oracle_->Find(capture.SceneId(), capture.ImId());
   if (!gts || gts->empty()) return {};
   const Mesh mesh = local_shape::SceneMesh(capture.Image(0), m.options);
-  std::vector<std::pair<int, local_shape::ObjectMatches>> found;
+  std::vector<const ModelData*> models;
+  std::vector<Eigen::Isometry3d> poses;
+  std::vector<int> gt_ids;
   for (const OracleInstance& g : *gts) {
     for (const ModelData& md : m.models) {
       if (md.obj_id != g.obj_id) continue;
-      found.emplace_back(g.gt_id, local_shape::MatchObjectWithGt(md, mesh, g.cam_from_obj, m.options, {}));
+      models.push_back(&md), poses.push_back(g.cam_from_obj), gt_ids.push_back(g.gt_id);
     }
   }
+  std::vector<local_shape::ObjectMatches> matched = local_shape::MatchObjectsWithGt(models, mesh, poses, m.options, {});
+  std::vector<std::pair<int, local_shape::ObjectMatches>> found;
+  for (size_t k = 0; k < matched.size(); ++k) found.emplace_back(gt_ids[k], std::move(matched[k]));
   std::lock_guard<std::mutex> lock(state_->mutex);
   for (auto& [gt_id, om] : found) state_->objects[{capture.SceneId(), capture.ImId(), gt_id}] = std::move(om);
   state_->time_s += Seconds(t0);

@@ -34,5 +34,13 @@ struct ObjectMatches {
 ObjectMatches MatchObjectWithGt(const ModelData& model, const Mesh& scene_mesh, const Eigen::Isometry3d& cam_from_obj,
                                 const PipelineOptions& o, const GtMatchOptions& g);
 
+// MatchObjectWithGt for every object of one view (models[k] at cam_from_obj[k]), the same
+// results: one k-d tree over the scene mesh, and for the descriptors whose value at a seed
+// does not depend on the call's other seeds (SI, FPFH, SHOT, ROPS) one description of the
+// union of all objects' target vertices (FPFH's SPFH of a point is then computed once).
+std::vector<ObjectMatches> MatchObjectsWithGt(const std::vector<const ModelData*>& models, const Mesh& scene_mesh,
+                                              const std::vector<Eigen::Isometry3d>& cam_from_obj,
+                                              const PipelineOptions& o, const GtMatchOptions& g);
+
 }  // namespace local_shape
 }  // namespace testbed
