@@ -10,6 +10,8 @@
 #include <cstring>
 #include <filesystem>
 
+#include <unistd.h>
+
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/flann/dist.h>
