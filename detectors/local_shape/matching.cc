@@ -70,6 +70,24 @@ class BestK : public cvflann::ResultSet<float> {
 // The result set the running search fills, per thread (read by EarlyExitL2).
 thread_local const BestK* tls_result = nullptr;
 
+// Sparse rows (3DSC, USC: most of their 1960-1980 bins are 0): per row and per query a bit
+// per group of 4 floats, set when the group holds a non-zero value. A group that is 0 in
+// both vectors adds exactly +0 to the running sum (and cannot trigger the early exit), so
+// skipping it leaves every distance bit-identical.
+struct SparseGroups {
+  const float* base = nullptr;  // the index's data, row-major
+  size_t cols = 0, rows = 0, words = 0;
+  const std::uint64_t* row_masks = nullptr;  // rows x words
+  const std::uint64_t* query_mask = nullptr;  // words
+};
+thread_local const SparseGroups* tls_sparse = nullptr;
+
+void GroupMask(const float* v, size_t cols, size_t words, std::uint64_t* mask) {
+  std::fill(mask, mask + words, 0);
+  for (size_t g = 0; g < cols / 4; ++g)
+    if (v[4 * g] != 0 || v[4 * g + 1] != 0 || v[4 * g + 2] != 0 || v[4 * g + 3] != 0) mask[g / 64] |= 1ull << (g % 64);
+}
+
 // cvflann::L2<float> with the same arithmetic (groups of 4 summed in the same order), which
 // stops once the partial sum exceeds the current result set's worst distance. The kd-tree
 // passes no worst distance to its leaf distances; a partial sum above it is rejected by
@@ -84,6 +102,13 @@ struct EarlyExitL2 {
   template <typename Iterator1, typename Iterator2>
   ResultType operator()(Iterator1 a, Iterator2 b, size_t size, ResultType worst_dist = -1) const {
     if (worst_dist <= 0 && tls_result) worst_dist = tls_result->worstDist();
+    if (const SparseGroups* sp = tls_sparse) {
+      const float* row = &*a;
+      if (sp->query_mask && row >= sp->base && row < sp->base + sp->rows * sp->cols && size == sp->cols &&
+          static_cast<size_t>(row - sp->base) % sp->cols == 0)
+        return Sparse(row, &*b, size, worst_dist, sp->row_masks + static_cast<size_t>(row - sp->base) / sp->cols * sp->words,
+                      sp->query_mask, sp->words);
+    }
     ResultType result = ResultType();
     ResultType diff0, diff1, diff2, diff3;
     Iterator1 last = a + size;
@@ -107,6 +132,32 @@ struct EarlyExitL2 {
   template <typename U, typename V>
   inline ResultType accum_dist(const U& a, const V& b, int) const {
     return (a - b) * (a - b);
+  }
+  // The loop above over the groups non-zero in either vector (ascending), then the tail.
+  static ResultType Sparse(const float* a, const float* b, size_t size, ResultType worst_dist, const std::uint64_t* ra,
+                           const std::uint64_t* rb, size_t words) {
+    ResultType result = ResultType();
+    ResultType diff0, diff1, diff2, diff3;
+    for (size_t w = 0; w < words; ++w) {
+      std::uint64_t m = ra[w] | rb[w];
+      while (m) {
+        const size_t g = w * 64 + static_cast<size_t>(__builtin_ctzll(m));
+        m &= m - 1;
+        const float* x = a + 4 * g;
+        const float* y = b + 4 * g;
+        diff0 = (ResultType)(x[0] - y[0]);
+        diff1 = (ResultType)(x[1] - y[1]);
+        diff2 = (ResultType)(x[2] - y[2]);
+        diff3 = (ResultType)(x[3] - y[3]);
+        result += diff0 * diff0 + diff1 * diff1 + diff2 * diff2 + diff3 * diff3;
+        if ((worst_dist > 0) && (result > worst_dist)) return result;
+      }
+    }
+    for (size_t k = size / 4 * 4; k < size; ++k) {
+      diff0 = (ResultType)(a[k] - b[k]);
+      result += diff0 * diff0;
+    }
+    return result;
   }
 };
 
@@ -135,6 +186,8 @@ std::vector<Match> RatioMatchExact(const cv::Mat& query, const cv::Mat& target) 
 struct ApproxIndex::Impl {
   cv::Mat data;
   std::vector<int> rows;
+  SparseGroups sparse;            // used when most groups of the data are 0
+  std::vector<std::uint64_t> row_masks;
   std::unique_ptr<cvflann::Matrix<float>> matrix;
   std::unique_ptr<cvflann::KDTreeIndex<EarlyExitL2>> index;
 };
@@ -151,6 +204,27 @@ ApproxIndex::ApproxIndex(const cv::Mat& target, int trees, std::uint64_t seed) :
   cv::theRNG() = cv::RNG(seed | 1);
   impl_->index->buildIndex();
   cv::theRNG() = saved;
+  // Group masks when at least half of the data's groups of 4 are 0 (3DSC, USC; results do
+  // not depend on it, only the time).
+  const size_t cols = static_cast<size_t>(impl_->data.cols), nrows = static_cast<size_t>(impl_->data.rows);
+  const size_t words = (cols / 4 + 63) / 64;
+  if (words > 0) {
+    impl_->row_masks.assign(nrows * words, 0);
+    size_t set = 0;
+    for (size_t r = 0; r < nrows; ++r) {
+      GroupMask(impl_->data.ptr<float>(static_cast<int>(r)), cols, words, &impl_->row_masks[r * words]);
+      for (size_t w = 0; w < words; ++w) set += static_cast<size_t>(__builtin_popcountll(impl_->row_masks[r * words + w]));
+    }
+    if (2 * set <= nrows * (cols / 4)) {
+      impl_->sparse.base = impl_->data.ptr<float>();
+      impl_->sparse.cols = cols;
+      impl_->sparse.rows = nrows;
+      impl_->sparse.words = words;
+      impl_->sparse.row_masks = impl_->row_masks.data();
+    } else {
+      impl_->row_masks.clear();
+    }
+  }
 }
 
 ApproxIndex::~ApproxIndex() = default;
@@ -169,9 +243,16 @@ std::vector<Match> ApproxIndex::Search(const cv::Mat& query, int checks) const {
   const cvflann::SearchParams params(checks);
   BestK best(k);
   tls_result = &best;
+  SparseGroups sparse = impl_->sparse;
+  std::vector<std::uint64_t> qmask(sparse.words);
+  tls_sparse = sparse.row_masks ? &sparse : nullptr;
   out.reserve(static_cast<size_t>(q.rows));
   for (int i = 0; i < q.rows; ++i) {
     best.Clear();
+    if (tls_sparse) {
+      GroupMask(q.ptr<float>(i), sparse.cols, sparse.words, qmask.data());
+      sparse.query_mask = qmask.data();
+    }
     impl_->index->findNeighbors(best, q.ptr<float>(i), params);
     if (best.Size() < 1) continue;
     const int a = best.Index(0);
@@ -184,6 +265,7 @@ std::vector<Match> ApproxIndex::Search(const cv::Mat& query, int checks) const {
     out.push_back(m);
   }
   tls_result = nullptr;
+  tls_sparse = nullptr;
   return out;
 }
 

@@ -33,24 +33,30 @@ using namespace local_shape_test;
 
 // Histogram-like rows: non-negative, a few dominant bins, rows drawn around a few
 // prototypes (so near neighbours and near ties exist, as with real descriptors).
-cv::Mat RandomHistograms(int rows, int cols, RandomStream& rng, const cv::Mat& prototypes) {
+// `sparse`: noise only on the prototype's non-zero bins (most groups of 4 stay 0, as in
+// 3DSC / USC; the search then skips groups that are 0 in both vectors).
+cv::Mat RandomHistograms(int rows, int cols, RandomStream& rng, const cv::Mat& prototypes, bool sparse) {
   cv::Mat out(rows, cols, CV_32F);
   for (int r = 0; r < rows; ++r) {
     const int p = static_cast<int>(rng.Uniform(0, prototypes.rows - 1e-9));
-    for (int c = 0; c < cols; ++c)
-      out.at<float>(r, c) = std::max(0.f, prototypes.at<float>(p, c) + static_cast<float>(rng.Normal() * 0.05));
+    for (int c = 0; c < cols; ++c) {
+      const float v = prototypes.at<float>(p, c);
+      out.at<float>(r, c) = sparse && v == 0 ? 0.f : std::max(0.f, v + static_cast<float>(rng.Normal() * 0.05));
+    }
   }
   return out;
 }
 
 TEST(LocalShapeFlann, SearchGivesTheStockKdTreeNeighboursBitForBit) {
-  for (int cols : {153, 352}) {
+  for (int cols : {153, 352, 1960}) {
+    const bool sparse = cols == 1960;
     RandomStream rng(1400 + static_cast<std::uint64_t>(cols));
     cv::Mat protos(40, cols, CV_32F);
     for (int r = 0; r < protos.rows; ++r)
-      for (int c = 0; c < cols; ++c) protos.at<float>(r, c) = rng.Uniform() < 0.2 ? static_cast<float>(rng.Uniform()) : 0.f;
-    const cv::Mat target = RandomHistograms(1500, cols, rng, protos);
-    cv::Mat query = RandomHistograms(600, cols, rng, protos);
+      for (int c = 0; c < cols; ++c)
+        protos.at<float>(r, c) = rng.Uniform() < (sparse ? 0.05 : 0.2) ? static_cast<float>(rng.Uniform()) : 0.f;
+    const cv::Mat target = RandomHistograms(sparse ? 800 : 1500, cols, rng, protos, sparse);
+    cv::Mat query = RandomHistograms(sparse ? 300 : 600, cols, rng, protos, sparse);
     target.row(7).copyTo(query.row(3));  // an exact hit: distance 0
     const std::uint64_t seed = 0xF1A77ull + static_cast<std::uint64_t>(cols);
 
