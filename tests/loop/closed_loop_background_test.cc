@@ -184,6 +184,35 @@ TEST(ClosedLoopBackground, AVideoComesInTimeOrderOneFrameAtATime) {
   EXPECT_NEAR(log->timestamps.back() - log->timestamps.front(), 11.0 / 30.0, 1e-9);
 }
 
+// An arm on the images of an earlier arm (testbed experiment) reads its dataset; the
+// background captures it renders anew go through the sensor those images were sensed
+// with, not the preset camera's own: the same frames as the run that wrote the dataset.
+TEST(ClosedLoopBackground, AReusedDatasetLearnsItsBackgroundThroughItsSensor) {
+  auto first = std::make_shared<ProbeLog>(), reused = std::make_shared<ProbeLog>(), plain = std::make_shared<ProbeLog>();
+  ClosedLoopOptions o = ProbeRun(first, "tiny_test", 2, false);
+  o.scenes = 1;
+  o.sensor = LoadSensorPreset("kinect_v1");
+  const std::filesystem::path dir = test::TempDir("reused_sensor");
+  RunClosedLoop(o, dir / "first");
+  o.reuse_dataset = dir / "first" / "dataset";
+  o.make_detector = [reused] { return std::make_unique<BackgroundProbe>(reused, 2, false); };
+  RunClosedLoop(o, dir / "reused");
+  o.sensor.reset();
+  o.make_detector = [plain] { return std::make_unique<BackgroundProbe>(plain, 2, false); };
+  RunClosedLoop(o, dir / "plain");
+  ASSERT_EQ(first->empty_depth[0].size(), 2u);
+  ASSERT_EQ(reused->empty_depth[0].size(), 2u);
+  ASSERT_EQ(plain->empty_depth[0].size(), 2u);
+  const auto same = [](const cv::Mat& a, const cv::Mat& b) {
+    return a.size() == b.size() && cv::norm(a, b, cv::NORM_INF) == 0;
+  };
+  for (std::size_t f = 0; f < 2; ++f) {
+    EXPECT_TRUE(same(first->empty_depth[0][f], reused->empty_depth[0][f])) << "frame " << f;
+    // Without the sensor: the preset camera's own (ideal, its own resolution).
+    EXPECT_FALSE(same(first->empty_depth[0][f], plain->empty_depth[0][f])) << "frame " << f;
+  }
+}
+
 // A detector that trains through the run's sensor (RunSensorAware, paper 004) is told it
 // before Train: --sensor when given, else the preset camera's own.
 class SensorProbe : public Detector, public RunSensorAware {

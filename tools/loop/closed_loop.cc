@@ -63,7 +63,6 @@ struct ReusedDataset {
 
 ReusedDataset OpenReusedDataset(const ClosedLoopOptions& o, int* scenes) {
   ReusedDataset r;
-  if (o.sensor) throw std::invalid_argument("a reused dataset is already sensed: no sensor override");
   const std::string where = o.reuse_dataset.string();
   if (!std::filesystem::is_directory(o.reuse_dataset / kSplit)) {
     throw std::runtime_error(where + ": not a BOP dataset (no " + kSplit + "/ folder)");

@@ -68,8 +68,11 @@ struct ClosedLoopOptions {
   // of the same preset): when set, nothing is generated or rendered; the detector runs
   // on every image of its split "test" and is scored against it, RUN/dataset is not
   // written and bench.json "dataset" names this folder. `scenes` must not exceed the
-  // dataset's complete scenes (0: all of them); `sensor` must be unset (the images are
-  // already sensed). A fixed validation set evaluated under many parameter sets
+  // dataset's complete scenes (0: all of them). The images are already sensed: `sensor`,
+  // when set, names the model they were sensed with (the dataset's scene.json keeps each
+  // camera's own sensor name under an override), and is used only where the run renders
+  // anew: the background captures of a detector that asks for them and the sensor told to
+  // a RunSensorAware detector. A fixed validation set evaluated under many parameter sets
   // (`testbed optimize`, `testbed experiment`) is generated once this way.
   std::filesystem::path reuse_dataset;
   // A pipeline of the caller's own (C++ code linked against the testbed, tests) instead

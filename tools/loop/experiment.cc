@@ -300,10 +300,9 @@ json RunArm(RunContext& c, const ExperimentArm& a, int k) {
   o.library = &c.library;
   o.progress = &c.bar;
   if (!a.sensor.empty()) o.sensor = LoadSensorPreset(a.sensor);
-  if (auto it = c.dataset_of.find(images_key); it != c.dataset_of.end()) {
-    o.reuse_dataset = it->second;
-    o.sensor.reset();
-  }
+  // An arm on the images of an earlier arm reads them; its sensor stays set, as the model
+  // those images were sensed with, for what the run renders anew (background captures).
+  if (auto it = c.dataset_of.find(images_key); it != c.dataset_of.end()) o.reuse_dataset = it->second;
   o.bench_extra = {{"experiment", x.name},
                    {"experiment_arm", a.id},
                    {"experiment_run", k},
