@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.20)
 # VERSION: raised whenever the bytes a run writes change (it is part of a run's identity,
 # tools/loop/run_identity.h, so a resumed run never mixes two versions' output).
-project(testbed VERSION 0.10.0 LANGUAGES C CXX)
+project(testbed VERSION 0.11.0 LANGUAGES C CXX)
 
 # Simulation-backed synthetic testbed for 3D object detection.
 # Layering (arrows = may link): core -> models -> scenes -> sim -> detectors -> eval -> tools.
