@@ -58,6 +58,22 @@ struct TrainingSample {
   int obj_id = 0;
 };
 
+// A placement's training sample: the rig's foreground frames segmented, the largest
+// segment described (none: no descriptors).
+TrainingSample SampleOfLargestSegment(const ShareworkDetector::Impl& m, int obj_id,
+                                      const std::vector<ForegroundFrame>& frames, std::uint64_t describe_seed) {
+  std::vector<const ForegroundFrame*> set;
+  for (const auto& f : frames) set.push_back(&f);
+  const std::vector<Segment> segments = SegmentFrames(set, m.seg);
+  TrainingSample out;
+  out.obj_id = obj_id;
+  const Segment* best = nullptr;
+  for (const Segment& s : segments)
+    if (!best || s.points > best->points) best = &s;
+  if (best) out.descriptors = DescribeSegment(*best, set, m.strategy, m.leaf_m, describe_seed);
+  return out;
+}
+
 // One placement: the item at a random position and yaw on the table, seen by the rig.
 TrainingSample Placement(const ShareworkDetector::Impl& m, const TrainingRenderer& renderer,
                          const std::vector<Eigen::Isometry3d>& rig, int obj_id, int p) {
@@ -72,16 +88,7 @@ TrainingSample Placement(const ShareworkDetector::Impl& m, const TrainingRendere
     frames.push_back(ForegroundPoints(v.mask, v.image.depth, v.image.intrinsics, rig[c], m.seg));
     frames.back().rig_camera = static_cast<int>(c);
   }
-  std::vector<const ForegroundFrame*> set;
-  for (const auto& f : frames) set.push_back(&f);
-  const std::vector<Segment> segments = SegmentFrames(set, m.seg);
-  TrainingSample out;
-  out.obj_id = obj_id;
-  const Segment* best = nullptr;
-  for (const Segment& s : segments)
-    if (!best || s.points > best->points) best = &s;
-  if (best) out.descriptors = DescribeSegment(*best, set, m.strategy, m.leaf_m, HashKey({m.seed, 0xDE5Cull, rng.Next()}));
-  return out;
+  return SampleOfLargestSegment(m, obj_id, frames, HashKey({m.seed, 0xDE5Cull, rng.Next()}));
 }
 
 // The sensor path's set-up: the empty hall of train_preset with its rig cameras (time
@@ -146,16 +153,7 @@ TrainingSample HallPlacement(const ShareworkDetector::Impl& m, const TrainingHal
                                       img.world_from_cam, m.seg));
     frames.back().rig_camera = static_cast<int>(c);
   }
-  std::vector<const ForegroundFrame*> set;
-  for (const auto& f : frames) set.push_back(&f);
-  const std::vector<Segment> segments = SegmentFrames(set, m.seg);
-  TrainingSample out;
-  out.obj_id = obj_id;
-  const Segment* best = nullptr;
-  for (const Segment& s : segments)
-    if (!best || s.points > best->points) best = &s;
-  if (best) out.descriptors = DescribeSegment(*best, set, m.strategy, m.leaf_m, HashKey({m.seed, 0xDE5Cull, rng.Next()}));
-  return out;
+  return SampleOfLargestSegment(m, obj_id, frames, HashKey({m.seed, 0xDE5Cull, rng.Next()}));
 }
 
 // The sensor the training placements go through (train_sensor; "run": the run's, ideal
