@@ -166,8 +166,9 @@ double AverageTimePerImage(const std::vector<PoseEstimate>& estimates) {
 // The scenes of a split, loaded on first use.
 class SceneCache {
  public:
-  SceneCache(const BopReader& reader, const std::string& split, const std::string& targets_file)
-      : reader_(reader), split_(split), targets_file_(targets_file), ids_(reader.Scenes(split)),
+  SceneCache(const BopReader& reader, const std::string& split, const std::string& targets_file,
+             const std::vector<int>& only)
+      : reader_(reader), split_(split), targets_file_(targets_file), ids_(only.empty() ? reader.Scenes(split) : only),
         id_set_(ids_.begin(), ids_.end()) {}
   const std::vector<int>& Ids() const { return ids_; }
   const BopScene& Get(int scene_id) {
@@ -192,7 +193,16 @@ class SceneCache {
 // visib_fract >= targets_visib_min.
 std::vector<BopTarget> ReadOrComputeTargets(const BopReader& reader, SceneCache& scenes,
                                             const Bop19Options& options) {
-  if (std::filesystem::exists(reader.Root() / options.targets_file)) return reader.Targets(options.targets_file);
+  if (std::filesystem::exists(reader.Root() / options.targets_file)) {
+    std::vector<BopTarget> targets = reader.Targets(options.targets_file);
+    if (!options.scenes.empty()) {
+      const std::set<int> keep(options.scenes.begin(), options.scenes.end());
+      targets.erase(std::remove_if(targets.begin(), targets.end(),
+                                   [&](const BopTarget& t) { return !keep.count(t.scene_id); }),
+                    targets.end());
+    }
+    return targets;
+  }
   std::vector<BopTarget> targets;
   for (int scene_id : scenes.Ids()) {
     const BopScene& s = scenes.Get(scene_id);
@@ -509,7 +519,7 @@ Bop19Scores ScoreBop19(const BopReader& reader, const std::string& split,
   out.estimates_total = static_cast<int>(estimates.size());
   out.average_time_per_image_s = AverageTimePerImage(estimates);
 
-  SceneCache scenes(reader, split, options.targets_file);
+  SceneCache scenes(reader, split, options.targets_file, options.scenes);
   const std::vector<BopTarget> targets = ReadOrComputeTargets(reader, scenes, options);
   const std::vector<ImageTask> tasks = ImageTasks(reader, scenes, targets, estimates, options);
   out.images = static_cast<int>(tasks.size());

@@ -49,6 +49,9 @@ struct Bop19Options {
   bool compute_vsd = true;  // false: VSD skipped (AR then averages MSSD and MSPD only)
   std::string targets_file = "test_targets_bop19.json";
   double targets_visib_min = 0.1;  // when computing targets without a targets file
+  // The scenes scored (empty: every complete scene of the split); the targets of other
+  // scenes are left out (a closed loop that ran on part of a dataset).
+  std::vector<int> scenes;
   int threads = 0;                 // 0 = all cores
   // Bins of GT visib_fract for the breakdown: [edges[i], edges[i+1]).
   std::vector<double> visib_bin_edges = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0000001};

@@ -683,7 +683,7 @@ MeasureScores ComputeMeasures(const BopReader& reader, const std::string& split,
                               const std::vector<PoseEstimate>& estimates,
                               const std::vector<Detection2d>* boxes, const MeasureOptions& opt) {
   SplitScorer scorer(reader, estimates, boxes, opt);
-  for (int scene_id : reader.Scenes(split)) scorer.ScoreScene(split, scene_id);
+  for (int scene_id : opt.scenes.empty() ? reader.Scenes(split) : opt.scenes) scorer.ScoreScene(split, scene_id);
   return scorer.Finish();
 }
 

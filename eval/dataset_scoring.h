@@ -65,6 +65,7 @@ struct MeasureOptions {
   double success_trans_m = 0.03, success_rot_deg = 20;
   std::string targets_file = "test_targets_bop19.json";
   double targets_visib_min = 0.1;   // when the targets file is absent
+  std::vector<int> scenes;          // the scenes scored (empty: every complete scene of the split)
   std::vector<double> visib_bin_edges = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0000001};
   std::vector<double> distance_bin_edges = {0.0, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 3.0, 1e9};  // m
   // Paper 000's clutter of the GT's image (scene_stats.json frames[].clutter), [min, max):

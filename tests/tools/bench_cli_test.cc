@@ -37,6 +37,20 @@ const Result& ZeroNoiseBench() {
   return r;
 }
 
+// `--dataset DS --scenes N` scores the N scenes it ran, not every scene of DS (whose other
+// images would count as misses).
+TEST(BenchCli, ReusedDatasetScoresOnlyTheScenesItRan) {
+  ASSERT_EQ(ZeroNoiseBench().code, 0) << ZeroNoiseBench().out;
+  const Result r = RunTestbed("bench --preset tabletop_basic --detector gt-perturbed --dataset " +
+                              (Root() / "run" / "dataset").string() + " --scenes 1 --threads 2 --no-vsd --no-report --out " +
+                              (Root() / "one_scene").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const nlohmann::json s = ReadJson(Root() / "one_scene" / "SCORES.json");
+  EXPECT_EQ(s.at("images").get<int>(), 3);
+  EXPECT_NEAR(s.at("bop19_average_recall").get<double>(), 1.0, 1e-6);
+  EXPECT_NEAR(s.at("recall").get<double>(), 1.0, 1e-6);
+}
+
 TEST(BenchCli, ZeroNoiseClosedLoopScoresOneAndRecordsTheRun) {
   const Result& r = ZeroNoiseBench();
   ASSERT_EQ(r.code, 0) << r.out;

@@ -331,9 +331,11 @@ void ScoreRun(LoopState& s, const std::filesystem::path& run) {
   Bop19Options bopt;
   bopt.compute_vsd = s.o.compute_vsd;
   bopt.threads = s.o.threads;
+  if (s.Reuse()) bopt.scenes = s.reused.scenes;  // the scenes this run used, not the whole dataset
   s.res.bop = ScoreBop19(reader, kSplit, s.estimates, bopt);
   MeasureOptions mopt;
   mopt.image_times = s.time_of;
+  mopt.scenes = bopt.scenes;
   s.res.measures = ComputeMeasures(reader, kSplit, s.estimates, s.boxes.empty() ? nullptr : &s.boxes, mopt);
   s.res.t_score = NowMs() - t0;
   nlohmann::json scores = nlohmann::json::parse(FormatScoresJson(s.res.bop, s.res.measures));
