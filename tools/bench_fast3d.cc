@@ -18,6 +18,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/cpu_time.h"
 #include "detectors/fast3d/features.h"
 #include "models/model_library.h"
 #include "scenes/generators.h"
@@ -30,12 +31,6 @@
 namespace {
 
 using namespace testbed;
-
-double ProcessCpuSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
 
 // One kinect_v1 capture of p001_pattern with the camera turned by `angle_deg`, cached.
 const SensorImage& PatternImage(int angle_deg) {

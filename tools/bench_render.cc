@@ -27,6 +27,7 @@
 #include <memory>
 #include <vector>
 
+#include "core/cpu_time.h"
 #include "models/model_library.h"
 #include "core/random.h"
 #include "models/procedural.h"
@@ -362,11 +363,7 @@ double Median(std::vector<double> v) {
 }
 
 // CPU time (ms) of this process, all threads.
-double ProcessCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
+double ProcessCpuMs() { return 1e3 * testbed::ProcessCpuSeconds(); }
 
 void BM_SensorKinectV1(benchmark::State& state) {
   const testbed::Renderer& r = Prepared();

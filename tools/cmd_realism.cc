@@ -6,7 +6,6 @@
 //
 // Runs table (TSV, one render a line, appended to by `render` and by
 // tools/realism/cycles_render.py): label, renderer, samples, wall s, CPU s, png path.
-#include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
@@ -23,6 +22,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/cpu_time.h"
 #include "sim/image_quality.h"
 #include "tools/cli_common.h"
 #include "tools/commands.h"
@@ -30,13 +30,6 @@
 
 namespace testbed {
 namespace {
-
-double CpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
-         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
 
 std::vector<int> ParseList(const std::string& s) {
   std::vector<int> out;
@@ -59,6 +52,7 @@ struct Run {
   double wall = 0, cpu = 0;
   std::string png;
   double psnr = 0, ssim = 0;
+  double Seconds(bool cpu_time) const { return cpu_time ? cpu : wall; }
 };
 
 std::vector<Run> ReadRuns(const std::string& path) {
@@ -89,9 +83,8 @@ std::vector<Run> ReadRuns(const std::string& path) {
 
 // SSIM of a curve (points sorted by time) at time t, linear in log t; NaN outside.
 double SsimAt(const std::vector<const Run*>& curve, bool cpu, double t) {
-  const auto time = [cpu](const Run* r) { return cpu ? r->cpu : r->wall; };
   for (std::size_t k = 0; k + 1 < curve.size(); ++k) {
-    const double t0 = time(curve[k]), t1 = time(curve[k + 1]);
+    const double t0 = curve[k]->Seconds(cpu), t1 = curve[k + 1]->Seconds(cpu);
     if (t >= t0 && t <= t1) {
       const double a = t1 > t0 ? (std::log(t) - std::log(t0)) / (std::log(t1) - std::log(t0)) : 0;
       return curve[k]->ssim + a * (curve[k + 1]->ssim - curve[k]->ssim);
@@ -102,14 +95,14 @@ double SsimAt(const std::vector<const Run*>& curve, bool cpu, double t) {
 
 // First time at which a curve reaches `ssim` (linear in log t between points); NaN if never.
 double TimeToReach(const std::vector<const Run*>& curve, bool cpu, double ssim) {
-  const auto time = [cpu](const Run* r) { return cpu ? r->cpu : r->wall; };
   if (curve.empty()) return std::nan("");
-  if (curve[0]->ssim >= ssim) return time(curve[0]);
+  if (curve[0]->ssim >= ssim) return curve[0]->Seconds(cpu);
   for (std::size_t k = 0; k + 1 < curve.size(); ++k) {
     const double s0 = curve[k]->ssim, s1 = curve[k + 1]->ssim;
     if (s1 >= ssim && s1 > s0) {
       const double a = (ssim - s0) / (s1 - s0);
-      return std::exp(std::log(time(curve[k])) + a * (std::log(time(curve[k + 1])) - std::log(time(curve[k]))));
+      const double l0 = std::log(curve[k]->Seconds(cpu)), l1 = std::log(curve[k + 1]->Seconds(cpu));
+      return std::exp(l0 + a * (l1 - l0));
     }
   }
   return std::nan("");
@@ -125,7 +118,7 @@ void Plot(const std::map<std::string, std::map<std::string, std::vector<const Ru
   for (const auto& [label, by] : curves)
     for (const auto& [renderer, c] : by)
       for (const Run* r : c) {
-        const double t = cpu ? r->cpu : r->wall;
+        const double t = r->Seconds(cpu);
         tmin = std::min(tmin, t);
         tmax = std::max(tmax, t);
         smin = std::min(smin, r->ssim);
@@ -167,7 +160,7 @@ void Plot(const std::map<std::string, std::map<std::string, std::vector<const Ru
       if (it == by.end()) continue;
       cv::Point prev(-1, -1);
       for (const Run* r : it->second) {
-        const cv::Point q(X(cpu ? r->cpu : r->wall), Y(r->ssim));
+        const cv::Point q(X(r->Seconds(cpu)), Y(r->ssim));
         cv::circle(img, q, 3, colour, cv::FILLED);
         if (prev.x >= 0) cv::line(img, prev, q, colour, 2, cv::LINE_AA);
         prev = q;
@@ -240,7 +233,7 @@ int Render(int argc, char** argv) {
       cv::Mat img;
       for (int k = 0; k < repeat; ++k) {
         const auto t0 = std::chrono::steady_clock::now();
-        const double c0 = CpuSeconds();
+        const double c0 = ProcessCpuSeconds();
         std::optional<Renderer> fresh;
         if (!warm) {
           fresh.emplace(lib);
@@ -256,7 +249,7 @@ int Render(int argc, char** argv) {
         o.photoreal.denoise = dn;
         o.photoreal.seed = sample_seed;
         img = r.Render(cam, o).image.color;
-        cpus.push_back(CpuSeconds() - c0);
+        cpus.push_back(ProcessCpuSeconds() - c0);
         walls.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       }
       std::sort(walls.begin(), walls.end());
@@ -326,9 +319,8 @@ int Score(int argc, char** argv) {
   }
   for (auto& [label, by] : curves)
     for (auto& [renderer, c] : by)
-      std::sort(c.begin(), c.end(), [cpu](const Run* a, const Run* b) { return (cpu ? a->cpu : a->wall) < (cpu ? b->cpu : b->wall); });
+      std::sort(c.begin(), c.end(), [cpu](const Run* a, const Run* b) { return a->Seconds(cpu) < b->Seconds(cpu); });
   // Targets, per label.
-  const auto time = [cpu](const Run* r) { return cpu ? r->cpu : r->wall; };
   std::printf("\nTargets (%s time):\n", cpu ? "CPU" : "wall");
   for (const auto& [label, by] : curves) {
     auto cy = by.find("cycles");
@@ -339,19 +331,19 @@ int Score(int argc, char** argv) {
       const char* what = tb->first == "testbed_dn" ? "testbed denoised" : "testbed raw";
       int wins = 0, compared = 0;
       for (const Run* c : cy->second) {
-        const double s = SsimAt(tb->second, cpu, time(c));
+        const double s = SsimAt(tb->second, cpu, c->Seconds(cpu));
         if (std::isnan(s)) continue;
         ++compared;
         wins += s > c->ssim;
-        std::printf("  %s: at %.2f s Cycles %d samples SSIM %.4f, %s %.4f\n", label.c_str(), time(c), c->samples,
+        std::printf("  %s: at %.2f s Cycles %d samples SSIM %.4f, %s %.4f\n", label.c_str(), c->Seconds(cpu), c->samples,
                     c->ssim, what, s);
       }
       for (const Run* t : tb->second) {
-        const double s = SsimAt(cy->second, cpu, time(t));
+        const double s = SsimAt(cy->second, cpu, t->Seconds(cpu));
         if (std::isnan(s)) continue;
         ++compared;
         wins += t->ssim > s;
-        std::printf("  %s: at %.2f s %s %d spp SSIM %.4f, Cycles %.4f\n", label.c_str(), time(t), what, t->samples,
+        std::printf("  %s: at %.2f s %s %d spp SSIM %.4f, Cycles %.4f\n", label.c_str(), t->Seconds(cpu), what, t->samples,
                     t->ssim, s);
       }
       std::printf("  %s: equal time: %s higher at %d of %d common times%s\n", label.c_str(), what, wins, compared,
@@ -365,11 +357,11 @@ int Score(int argc, char** argv) {
         double best = 0;
         for (const Run* r : tb->second) best = std::max(best, r->ssim);
         std::printf("  %s: Cycles %d samples SSIM %.4f in %.2f s; %s never reaches it (max %.4f)\n", label.c_str(),
-                    target_samples, c64->ssim, time(c64), what, best);
+                    target_samples, c64->ssim, c64->Seconds(cpu), what, best);
       } else {
         std::printf("  %s: Cycles %d samples SSIM %.4f in %.2f s; %s reaches it in %.2f s: %.1fx less%s\n",
-                    label.c_str(), target_samples, c64->ssim, time(c64), what, t, time(c64) / t,
-                    time(c64) / t >= 5 ? " (target met)" : " (target: 5x)");
+                    label.c_str(), target_samples, c64->ssim, c64->Seconds(cpu), what, t, c64->Seconds(cpu) / t,
+                    c64->Seconds(cpu) / t >= 5 ? " (target met)" : " (target: 5x)");
       }
     }
   }

@@ -8,6 +8,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "core/cpu_time.h"
 #include "core/parallel.h"
 #include "core/random.h"
 
@@ -20,12 +21,6 @@ namespace {
 
 double Seconds(Recognizer::Clock::time_point a, Recognizer::Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
-}
-
-double ProcessCpuSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 cv::Mat EmptyLike(const Modelbase& mb) {
